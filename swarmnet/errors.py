@@ -1,11 +1,11 @@
 """The one exception tree of swarmnet.
 
-    SwarmError                 base of everything swarmnet raises on purpose
-    ├── ConfigError            a scenario or parameter is invalid (CLI exit code 2)
-    ├── TransportError         the bus below (Zenoh) failed; wraps the library's own error
-    ├── CodecError             a payload could not be decoded or failed validation
-    ├── SafetyError            the run failed its own safety checks (CLI exit code 1)
-    └── NumericalError         a simulated state became non-finite
+SwarmError                 base of everything swarmnet raises on purpose
+├── ConfigError            a scenario or parameter is invalid (CLI exit code 2)
+├── TransportError         the bus below (Zenoh) failed; wraps the library's own error
+├── CodecError             a payload could not be decoded or failed validation
+├── SafetyError            the run failed its own safety checks (CLI exit code 1)
+└── NumericalError         a simulated state became non-finite
 """
 
 from __future__ import annotations

@@ -58,7 +58,7 @@ class Odometry:
 
 @dataclass(frozen=True, slots=True)
 class Cylinder:
-    """A vertical cylinder (a tree): axis along z through ``(x, y)``, from ``z_min`` to ``z_max``."""
+    """A vertical cylinder (a tree): axis along z through ``(x, y)``, ``z_min`` to ``z_max``."""
 
     x: float
     y: float
