@@ -1,0 +1,123 @@
+"""Key expressions of DESIGN §4, as functions, so no module spells a key by hand.
+
+``<run>`` isolates concurrent runs (like a ROS domain id); ``<uav>`` is the chunk ``uav<id>``
+(``uav0``, ``uav12``; no leading zeros), which keeps UAV chunks apart from the infrastructure
+chunks at the same depth (``radio``, ``clock``)::
+
+    swarm/<run>/<uav>/tx/odom      UAV -> radio (TxFrame)
+    swarm/<run>/<uav>/rx           radio -> UAV, one batch per emulator tick (RxBatch)
+    swarm/<run>/<uav>/truth        ground truth for dashboard/recorder (TruthState)
+    swarm/<run>/<uav>/clock/ack    lockstep acknowledgement (ClockAck)
+    swarm/<run>/radio/stats        radio counters
+    swarm/<run>/radio/ctl          radio control (partitions, loss changes)
+    swarm/<run>/clock              lockstep ticks (ClockTick)
+    @swarm/<run>/<uav>/alive       liveliness token of a UAV process
+
+``clock/ack`` is our addition to the DESIGN list: acknowledgements need a per-UAV key so that
+``check_sender`` can hold each UAV to its own id.
+"""
+
+from __future__ import annotations
+
+import re
+
+from swarmnet.transport.messages import MAX_UAV_ID
+
+ROOT = "swarm"
+ALIVE_ROOT = "@swarm"
+"""Liveliness keys live under ``@swarm``: a leading ``@`` chunk is never matched by ``**``
+in Zenoh, so ``swarm/**`` data subscribers do not see liveliness traffic."""
+
+_RUN_RE = re.compile(r"[A-Za-z0-9_.\-]+")
+_UAV_RE = re.compile(r"uav(0|[1-9][0-9]*)")
+
+
+def check_run(run: str) -> str:
+    """``run`` if it is a valid run id (one chunk of letters, digits, ``_.-``); else ValueError."""
+    if not _RUN_RE.fullmatch(run):
+        raise ValueError(f"run id must be one chunk of [A-Za-z0-9_.-], got {run!r}")
+    return run
+
+
+def uav_chunk(uav: int) -> str:
+    """The key chunk of UAV ``uav``: ``uav<id>``."""
+    if type(uav) is not int or not 0 <= uav <= MAX_UAV_ID:
+        raise ValueError(f"uav id must be an int in 0..{MAX_UAV_ID}, got {uav!r}")
+    return f"uav{uav}"
+
+
+def tx_odom(run: str, uav: int) -> str:
+    return f"{ROOT}/{check_run(run)}/{uav_chunk(uav)}/tx/odom"
+
+
+def rx(run: str, uav: int) -> str:
+    return f"{ROOT}/{check_run(run)}/{uav_chunk(uav)}/rx"
+
+
+def truth(run: str, uav: int) -> str:
+    return f"{ROOT}/{check_run(run)}/{uav_chunk(uav)}/truth"
+
+
+def clock_ack(run: str, uav: int) -> str:
+    return f"{ROOT}/{check_run(run)}/{uav_chunk(uav)}/clock/ack"
+
+
+def radio_stats(run: str) -> str:
+    return f"{ROOT}/{check_run(run)}/radio/stats"
+
+
+def radio_ctl(run: str) -> str:
+    return f"{ROOT}/{check_run(run)}/radio/ctl"
+
+
+def clock(run: str) -> str:
+    return f"{ROOT}/{check_run(run)}/clock"
+
+
+def alive(run: str, uav: int) -> str:
+    return f"{ALIVE_ROOT}/{check_run(run)}/{uav_chunk(uav)}/alive"
+
+
+# Subscription patterns (wildcards) for the many-to-one consumers.
+
+
+def all_tx_odom(run: str) -> str:
+    """What the radio subscribes to: every UAV's broadcast."""
+    return f"{ROOT}/{check_run(run)}/*/tx/odom"
+
+
+def all_truth(run: str) -> str:
+    """What the dashboard and the recorder subscribe to."""
+    return f"{ROOT}/{check_run(run)}/*/truth"
+
+
+def all_clock_acks(run: str) -> str:
+    return f"{ROOT}/{check_run(run)}/*/clock/ack"
+
+
+def all_alive(run: str) -> str:
+    return f"{ALIVE_ROOT}/{check_run(run)}/*/alive"
+
+
+def parse_uav(key: str) -> int | None:
+    """The UAV id in ``key``'s uav chunk (``swarm/<run>/uav<id>/...`` or the ``@swarm`` form).
+
+    ``None`` when the key has no uav chunk (``swarm/<run>/clock``, ``swarm/<run>/radio/...``)
+    or is not a swarm key at all.
+    """
+    chunks = key.split("/")
+    if len(chunks) < 3 or chunks[0] not in (ROOT, ALIVE_ROOT):
+        return None
+    m = _UAV_RE.fullmatch(chunks[2])
+    if m is None:
+        return None
+    uav = int(m.group(1))
+    return uav if uav <= MAX_UAV_ID else None
+
+
+def parse_run(key: str) -> str | None:
+    """The run id of a swarm key, ``None`` if ``key`` is not under ``swarm/`` or ``@swarm/``."""
+    chunks = key.split("/")
+    if len(chunks) < 2 or chunks[0] not in (ROOT, ALIVE_ROOT):
+        return None
+    return chunks[1] if _RUN_RE.fullmatch(chunks[1]) else None

@@ -1,0 +1,130 @@
+"""Wire message types: what travels on the bus, as frozen dataclasses.
+
+The codec (``swarmnet.transport.codec``) turns these into versioned msgpack maps and back, and
+is the one place that validates them (types, finiteness, ranges), so that a message built here
+and a message decoded from the network obey the same limits.
+
+Sender ids: UAVs use ``0..MAX_UAV_ID``; the infrastructure processes have reserved ids above
+that range (``RADIO_ID``, ``CLOCK_ID``), so a UAV cannot pass for the radio or the clock by
+choosing an id.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from swarmnet.core.types import Odometry, Vec3
+
+MAX_UAV_ID = 9_999
+"""Largest UAV id; ids are ``0..MAX_UAV_ID`` (the key segment is ``uav<id>``)."""
+
+RADIO_ID = 10_000
+"""Sender id of the radio emulator (the only sender allowed on ``.../<uav>/rx``)."""
+
+CLOCK_ID = 10_001
+"""Sender id of the lockstep clock authority (the only sender of ``ClockTick``)."""
+
+
+@dataclass(frozen=True, slots=True)
+class TxFrame:
+    """What a UAV hands to the radio on ``swarm/<run>/<uav>/tx/odom``.
+
+    ``true_position`` is the PHY header: the sender's *true* position, which the radio needs to
+    decide range and loss. The radio strips it; receivers only ever see ``odometry`` (the
+    sender's own noisy estimate).
+    """
+
+    odometry: Odometry
+    true_position: Vec3
+
+    @property
+    def uav_id(self) -> int:
+        return self.odometry.uav_id
+
+    @property
+    def seq(self) -> int:
+        return self.odometry.seq
+
+    @property
+    def stamp(self) -> float:
+        return self.odometry.stamp
+
+
+@dataclass(frozen=True, slots=True)
+class RxBatch:
+    """What the radio delivers to one receiver on ``swarm/<run>/<uav>/rx`` per emulator tick.
+
+    ``receiver`` is the UAV the batch is addressed to (the key's uav segment); the sender is
+    always the radio (``RADIO_ID``). ``seq`` counts batches per receiver; ``stamp`` is the
+    delivery time.
+    """
+
+    receiver: int
+    seq: int
+    stamp: float
+    odometry: tuple[Odometry, ...]
+
+    @property
+    def uav_id(self) -> int:
+        """The sender id carried in the header: always the radio."""
+        return RADIO_ID
+
+
+@dataclass(frozen=True, slots=True)
+class TruthState:
+    """Ground truth of one UAV on ``swarm/<run>/<uav>/truth`` (dashboard and recorder only).
+
+    The optional fields are what the dashboard shows per UAV; ``None`` means "not known"
+    (e.g. no neighbour in range), never a sentinel like ``inf``.
+    """
+
+    uav_id: int
+    seq: int
+    stamp: float
+    position: Vec3
+    velocity: Vec3
+    neighbours: int | None = None
+    nearest_neighbour_m: float | None = None
+    nearest_obstacle_m: float | None = None
+    neighbour_age_s: float | None = None
+    """Age of the newest neighbour odometry the UAV holds, in seconds."""
+    health: str | None = None
+    """Short free-form process state, e.g. ``"ok"``, ``"overrun"``, ``"mpc-fallback"``."""
+
+
+@dataclass(frozen=True, slots=True)
+class ClockTick:
+    """Lockstep clock authority on ``swarm/<run>/clock``: advance simulated time to ``t``."""
+
+    tick: int
+    t: float
+
+    @property
+    def uav_id(self) -> int:
+        return CLOCK_ID
+
+
+@dataclass(frozen=True, slots=True)
+class ClockAck:
+    """A UAV's acknowledgement that it has finished ``tick`` (simulated time ``t``)."""
+
+    uav_id: int
+    tick: int
+    t: float = 0.0
+
+
+Message = Odometry | TxFrame | RxBatch | TruthState | ClockTick | ClockAck
+"""Every type the codec encodes."""
+
+__all__ = [
+    "CLOCK_ID",
+    "MAX_UAV_ID",
+    "RADIO_ID",
+    "ClockAck",
+    "ClockTick",
+    "Message",
+    "Odometry",
+    "RxBatch",
+    "TruthState",
+    "TxFrame",
+]
