@@ -1,57 +1,668 @@
-"""Radio channel models: pure and seeded (no I/O, no clocks, no Zenoh).
+"""Radio channel models: pure and seeded (no I/O, no clocks, no Zenoh, no logging).
 
 A ``RadioChannel`` decides, for one broadcast from ``sender`` heard by ``receiver``, whether it
-is delivered and when. Callers pass simulated time explicitly, so the same seed gives the same
-decisions in ``swarm sim`` (MemoryBus) and ``swarm run`` (Zenoh relay).
+is delivered and when. Callers pass simulated time explicitly, in time order, so the same seed
+gives the same decisions in ``swarm sim`` (MemoryBus) and ``swarm run`` (Zenoh relay).
 
-This first version implements the unit-disk range cutoff; richer models extend ``RadioParams``
-and ``RadioChannel.transmit`` without changing the call.
+Pipeline of one ``transmit`` call (the first stage that drops decides the reason)::
+
+    sender blacked out?                     -> "blackout"
+    sender queue full (bitrate cap)?        -> "queue"      (per sender, once per broadcast)
+    receiver blacked out?                   -> "blackout"
+    sender and receiver in different groups -> "partition"
+    distance > range_m?                     -> "range"
+    Gilbert-Elliott link in a lossy state?  -> "burst"      (per link, two-state Markov chain)
+    distance model / shadowing / i.i.d.     -> "loss"       (one draw for the combined loss)
+    deliver at depart + base + d/c + jitter  (clamped >= t), maybe a duplicate, FIFO clamp
+
+Determinism: every random draw of link (sender, receiver) comes from that directed link's own
+``random.Random`` stream, seeded from a BLAKE2b digest of ``(seed, sender, receiver)`` (never the
+salted built-in ``hash()``), so a link's decisions depend only on the seed and on the calls made
+*on that link*, not on other links or the order links are evaluated within a tick. The sender
+queue is the one piece of shared state, and it is deterministic and receiver-order independent:
+all calls of one broadcast (same sender, ``t`` and ``seq``) share one queue decision.
+
+Parameters are frozen dataclasses (the scenario's ``[radio]`` table and its sub-tables);
+``__post_init__`` raises ``ValueError("field: must be ..., got ...")``. The defaults are the
+ideal channel: unit disk of 50 m, no loss, no delay. See ``docs/radio.md``.
 """
 
 from __future__ import annotations
 
+import bisect
+import hashlib
 import math
-from collections import Counter
-from dataclasses import dataclass, field
+import random
+from collections import Counter, deque
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, fields, replace
+from typing import Any, TypeVar
 
 Vec3 = tuple[float, float, float]
+
+MODELS = ("disk", "quadratic", "ramp", "logdistance")
+JITTERS = ("none", "uniform", "normal")
+PER_CURVES = ("logistic", "table")
+REASONS = ("range", "loss", "burst", "queue", "partition", "blackout")
+COUNTER_KEYS = ("sent", "delivered", "duplicated", *(f"dropped_{r}" for r in REASONS))
+SPEED_OF_LIGHT_MPS = 299_792_458.0
+
+
+def _unit(name: str, value: float) -> None:
+    # Written as a negated range test so NaN fails too.
+    if not 0.0 <= value <= 1.0:
+        raise ValueError(f"{name}: must be in [0, 1], got {value}")
+
+
+def _positive(name: str, value: float) -> None:
+    if not value > 0.0:
+        raise ValueError(f"{name}: must be > 0, got {value}")
+
+
+def _non_negative_finite(name: str, value: float) -> None:
+    if not 0.0 <= value < math.inf:
+        raise ValueError(f"{name}: must be finite and >= 0, got {value}")
+
+
+def _finite(name: str, value: float) -> None:
+    if not math.isfinite(value):
+        raise ValueError(f"{name}: must be finite, got {value}")
+
+
+def _one_of(name: str, value: str, allowed: tuple[str, ...]) -> None:
+    if value not in allowed:
+        raise ValueError(f"{name}: must be one of {', '.join(allowed)}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class LossParams:
+    """Packet loss that does not come from bursts (``[radio.loss]``)."""
+
+    iid_p: float = 0.0
+    """Independent loss probability per packet, on top of any distance model."""
+    edge_p: float = 1.0
+    """``quadratic``/``ramp``: loss probability reached at ``range_m``."""
+    ramp_start_m: float = 0.0
+    """``ramp``: no distance loss up to here, then linear up to ``edge_p`` at ``range_m``."""
+
+    def __post_init__(self) -> None:
+        _unit("iid_p", self.iid_p)
+        _unit("edge_p", self.edge_p)
+        _non_negative_finite("ramp_start_m", self.ramp_start_m)
+
+
+@dataclass(frozen=True)
+class PathLossParams:
+    """Log-distance path loss, log-normal shadowing and the PER curve (``[radio.pathloss]``).
+
+    ``PL(d) = ref_loss_db + 10 * exponent * log10(max(d, ref_distance_m) / ref_distance_m)``,
+    ``SNR = tx_power_dbm - PL(d) - X - noise_dbm`` with ``X ~ N(0, shadowing_db)`` drawn per
+    packet, and the packet error rate is ``per_curve(SNR)``.
+    """
+
+    tx_power_dbm: float = 20.0
+    ref_distance_m: float = 1.0
+    ref_loss_db: float = 40.05
+    """Free-space loss at 1 m and 2.4 GHz: 20 log10(4 pi / lambda)."""
+    exponent: float = 3.0
+    shadowing_db: float = 4.0
+    noise_dbm: float = -95.0
+    per_curve: str = "logistic"
+    """``logistic``: ``1 / (1 + exp((SNR - snr50_db) / slope_db))``; ``table``: linear
+    interpolation of ``table_per`` over ``table_snr_db`` (clamped at the ends)."""
+    snr50_db: float = 10.0
+    slope_db: float = 1.0
+    table_snr_db: tuple[float, ...] = ()
+    table_per: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        for name in ("tx_power_dbm", "ref_loss_db", "noise_dbm", "snr50_db"):
+            _finite(name, getattr(self, name))
+        _positive("ref_distance_m", self.ref_distance_m)
+        _finite("ref_distance_m", self.ref_distance_m)
+        _positive("exponent", self.exponent)
+        _non_negative_finite("shadowing_db", self.shadowing_db)
+        _positive("slope_db", self.slope_db)
+        _one_of("per_curve", self.per_curve, PER_CURVES)
+        if self.per_curve == "table":
+            snr, per = self.table_snr_db, self.table_per
+            if len(snr) < 2 or len(snr) != len(per):
+                raise ValueError(
+                    f"table_per: must have as many (>= 2) entries as table_snr_db, "
+                    f"got {len(per)} and {len(snr)}"
+                )
+            for value in snr:
+                _finite("table_snr_db", value)
+            if any(b <= a for a, b in zip(snr, snr[1:], strict=False)):
+                raise ValueError(f"table_snr_db: must be strictly increasing, got {snr}")
+            for value in per:
+                _unit("table_per", value)
+
+
+@dataclass(frozen=True)
+class BurstParams:
+    """Gilbert-Elliott bursts per directed link (``[radio.burst]``); off when bad_fraction = 0.
+
+    The chain steps once per packet on the link. ``mean_burst_len`` is the mean number of
+    consecutive packets spent in the bad state (``1 / P(bad -> good)``), ``bad_fraction`` the
+    stationary share of packets in the bad state. With ``loss_bad = 1`` and ``loss_good = 0``
+    these are the mean loss-run length and the long-run loss rate.
+    """
+
+    bad_fraction: float = 0.0
+    mean_burst_len: float = 4.0
+    loss_bad: float = 1.0
+    loss_good: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 1.0 <= self.mean_burst_len < math.inf:
+            raise ValueError(f"mean_burst_len: must be finite and >= 1, got {self.mean_burst_len}")
+        limit = self.mean_burst_len / (self.mean_burst_len + 1.0)
+        # P(good -> bad) = bad_fraction / ((1 - bad_fraction) * mean_burst_len) must be <= 1.
+        if not 0.0 <= self.bad_fraction <= limit:
+            raise ValueError(
+                f"bad_fraction: must be in [0, mean_burst_len / (mean_burst_len + 1) = "
+                f"{limit:.4g}], got {self.bad_fraction}"
+            )
+        _unit("loss_bad", self.loss_bad)
+        _unit("loss_good", self.loss_good)
+
+    @property
+    def p_good_to_bad(self) -> float:
+        """Per-packet transition probability good -> bad."""
+        return self.bad_fraction / ((1.0 - self.bad_fraction) * self.mean_burst_len)
+
+    @property
+    def p_bad_to_good(self) -> float:
+        """Per-packet transition probability bad -> good."""
+        return 1.0 / self.mean_burst_len
+
+
+@dataclass(frozen=True)
+class DelayParams:
+    """Delay ``base_s + d / propagation_mps + jitter``, clamped at >= 0 (``[radio.delay]``).
+
+    Jitter is symmetric around zero (as netem): ``uniform`` on ``[-jitter_s, +jitter_s]``,
+    ``normal`` is N(0, jitter_s) truncated to ``+-jitter_trunc * jitter_s``. Keep ``base_s`` at
+    least the jitter bound if the distribution must not be distorted by the clamp at zero.
+    """
+
+    base_s: float = 0.0
+    propagation_mps: float = math.inf
+    """Propagation speed for the ``d / c`` term; ``inf`` (default) leaves it out so the ideal
+    channel delivers at exactly ``t``; ``SPEED_OF_LIGHT_MPS`` is 299792458."""
+    jitter: str = "none"
+    jitter_s: float = 0.0
+    jitter_trunc: float = 2.0
+    fifo: bool = False
+    """Per-link FIFO: a delivery is never scheduled before the link's previous one."""
+
+    def __post_init__(self) -> None:
+        _non_negative_finite("base_s", self.base_s)
+        _positive("propagation_mps", self.propagation_mps)
+        _one_of("jitter", self.jitter, JITTERS)
+        _non_negative_finite("jitter_s", self.jitter_s)
+        # Below ~0.1 sigma the rejection sampler would spin on ~92 % rejections.
+        if not 0.1 <= self.jitter_trunc < math.inf:
+            raise ValueError(f"jitter_trunc: must be finite and >= 0.1, got {self.jitter_trunc}")
+
+
+@dataclass(frozen=True)
+class QueueParams:
+    """Per-sender bitrate cap with a bounded FIFO queue (``[radio.queue]``); off at inf."""
+
+    bitrate_bps: float = math.inf
+    message_bytes: int = 200
+    """Size of one broadcast when the caller does not pass ``size_bytes``."""
+    capacity: int = 16
+    """Broadcasts held by a sender (the one on air included); a full queue drops the new one."""
+
+    def __post_init__(self) -> None:
+        _positive("bitrate_bps", self.bitrate_bps)
+        if self.message_bytes < 1:
+            raise ValueError(f"message_bytes: must be >= 1, got {self.message_bytes}")
+        if self.capacity < 1:
+            raise ValueError(f"capacity: must be >= 1, got {self.capacity}")
+
+
+_SECTIONS: dict[str, type] = {
+    "loss": LossParams,
+    "pathloss": PathLossParams,
+    "burst": BurstParams,
+    "delay": DelayParams,
+    "queue": QueueParams,
+}
 
 
 @dataclass(frozen=True)
 class RadioParams:
     """Parameters of the channel; the scenario's ``[radio]`` table maps onto these fields."""
 
+    model: str = "disk"
+    """Distance model: ``disk`` | ``quadratic`` | ``ramp`` | ``logdistance``."""
     range_m: float = 50.0
-    """Unit-disk range: a receiver farther than this from the sender never hears it."""
+    """Hard cutoff in every model: a receiver farther than this never hears the sender."""
+    duplicate_p: float = 0.0
+    """Probability that a delivered packet arrives twice (second copy with its own delay)."""
+    reach_max_loss: float = 0.5
+    """``reach``: a link counts when its median distance loss is at most this."""
+    loss: LossParams = LossParams()
+    pathloss: PathLossParams = PathLossParams()
+    burst: BurstParams = BurstParams()
+    delay: DelayParams = DelayParams()
+    queue: QueueParams = QueueParams()
+
+    def __post_init__(self) -> None:
+        _one_of("model", self.model, MODELS)
+        _positive("range_m", self.range_m)
+        _unit("duplicate_p", self.duplicate_p)
+        _unit("reach_max_loss", self.reach_max_loss)
+        for name, kind in _SECTIONS.items():
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(f"{name}: must be a {kind.__name__}, got {getattr(self, name)!r}")
+        if self.model in ("quadratic", "ramp") and math.isinf(self.range_m):
+            raise ValueError(f"range_m: must be finite for model {self.model!r}, got inf")
+        if self.model == "ramp" and not self.loss.ramp_start_m < self.range_m:
+            raise ValueError(
+                f"loss.ramp_start_m: must be < range_m ({self.range_m}), "
+                f"got {self.loss.ramp_start_m}"
+            )
+
+    def with_changes(self, changes: Mapping[str, object]) -> RadioParams:
+        """A validated copy with ``changes`` applied; keys are dotted paths below ``[radio]``.
+
+        ``{"range_m": 30, "delay.base_s": 0.2, "loss": {"iid_p": 0.1}}`` all work; values are
+        checked against the field's type (ints are accepted for floats, lists for tuples).
+        Errors name the path: ``delay.base_s: must be finite and >= 0, got -1.0``.
+        """
+        top: dict[str, object] = {}
+        nested: dict[str, dict[str, object]] = {}
+        for key, value in changes.items():
+            head, _, rest = key.partition(".")
+            if head in _SECTIONS and rest:
+                nested.setdefault(head, {})[rest] = value
+            elif head in _SECTIONS and isinstance(value, Mapping):
+                nested.setdefault(head, {}).update(value)
+            elif head in _SECTIONS and not isinstance(value, _SECTIONS[head]):
+                raise ValueError(f"{head}: must be a table, got {value!r}")
+            elif rest:
+                raise ValueError(f"{key}: unknown key")
+            else:
+                top[head] = value
+        for section, sub in nested.items():
+            base = top.get(section, getattr(self, section))
+            top[section] = _replace_checked(base, sub, prefix=f"{section}.")
+        return _replace_checked(self, top, prefix="")
+
+
+def _coerce(path: str, default: object, value: object) -> object:
+    """Check ``value`` against the type of the field's default (the fields are plain types)."""
+    if isinstance(default, bool):
+        if isinstance(value, bool):
+            return value
+        raise ValueError(f"{path}: must be true or false, got {value!r}")
+    if isinstance(default, int):
+        if isinstance(value, int) and not isinstance(value, bool):
+            return value
+        raise ValueError(f"{path}: must be an integer, got {value!r}")
+    if isinstance(default, float):
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            return float(value)
+        raise ValueError(f"{path}: must be a number, got {value!r}")
+    if isinstance(default, str):
+        if isinstance(value, str):
+            return value
+        raise ValueError(f"{path}: must be a string, got {value!r}")
+    if isinstance(default, tuple):
+        items = value if isinstance(value, list | tuple) else None
+        if items is None or any(
+            isinstance(v, bool) or not isinstance(v, int | float) for v in items
+        ):
+            raise ValueError(f"{path}: must be an array of numbers, got {value!r}")
+        return tuple(float(v) for v in items)
+    return value  # a nested section, already built by the caller
+
+
+_P = TypeVar("_P", bound=Any)
+
+
+def _replace_checked(obj: _P, changes: Mapping[str, object], prefix: str) -> _P:
+    defaults = {f.name: getattr(obj, f.name) for f in fields(obj)}
+    checked: dict[str, object] = {}
+    for key, value in changes.items():
+        if key not in defaults:
+            raise ValueError(f"{prefix}{key}: unknown key (known: {', '.join(defaults)})")
+        checked[key] = _coerce(prefix + key, defaults[key], value)
+    try:
+        return replace(obj, **checked)
+    except ValueError as err:
+        raise ValueError(f"{prefix}{err}") from None
+
+
+def params_from_mapping(table: Mapping[str, object]) -> RadioParams:
+    """Build ``RadioParams`` from a ``[radio]`` TOML table (nested tables or dotted keys)."""
+    return RadioParams().with_changes(table)
+
+
+# --- pure channel formulas (used by the hot path and by tests/docs as reference) -------------
+
+
+def path_loss_db(distance_m: float, p: PathLossParams) -> float:
+    """Median log-distance path loss in dB (no shadowing); flat below ``ref_distance_m``."""
+    ratio = max(distance_m, p.ref_distance_m) / p.ref_distance_m
+    return p.ref_loss_db + 10.0 * p.exponent * math.log10(ratio)
+
+
+def packet_error_rate(snr_db: float, p: PathLossParams) -> float:
+    """Packet error rate at ``snr_db`` through the configured curve."""
+    if p.per_curve == "table":
+        xs, ys = p.table_snr_db, p.table_per
+        if snr_db <= xs[0]:
+            return ys[0]
+        if snr_db >= xs[-1]:
+            return ys[-1]
+        i = bisect.bisect_right(xs, snr_db)
+        w = (snr_db - xs[i - 1]) / (xs[i] - xs[i - 1])
+        return ys[i - 1] + w * (ys[i] - ys[i - 1])
+    z = (snr_db - p.snr50_db) / p.slope_db
+    # Two branches so exp() never overflows for SNRs far from the midpoint.
+    if z >= 0.0:
+        e = math.exp(-z)
+        return e / (1.0 + e)
+    return 1.0 / (1.0 + math.exp(z))
+
+
+def distance_loss(distance_m: float, params: RadioParams) -> float:
+    """Loss probability of the distance model at median shadowing (0 dB), within range."""
+    if params.model == "disk":
+        return 0.0
+    if params.model == "quadratic":
+        return params.loss.edge_p * (distance_m / params.range_m) ** 2
+    if params.model == "ramp":
+        start = params.loss.ramp_start_m
+        if distance_m <= start:
+            return 0.0
+        return params.loss.edge_p * min(1.0, (distance_m - start) / (params.range_m - start))
+    pl = params.pathloss
+    return packet_error_rate(pl.tx_power_dbm - path_loss_db(distance_m, pl) - pl.noise_dbm, pl)
+
+
+def link_seed(seed: int, sender: int, receiver: int) -> int:
+    """128-bit seed of the directed link's stream; identical in every process and platform."""
+    text = f"swarmnet.radio/v1/{seed}/{sender}/{receiver}".encode()
+    return int.from_bytes(hashlib.blake2b(text, digest_size=16).digest(), "big")
+
+
+# --- the channel -------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True, slots=True)
 class Delivery:
     """The channel's decision for one (broadcast, receiver) pair.
 
-    ``deliver_at`` holds the simulated arrival times (empty when dropped, more than one when
-    the channel duplicates); ``reason`` names why it was dropped (``"range"``, ``"loss"``, ...).
+    ``deliver_at`` holds the simulated arrival times in ascending order (empty when dropped,
+    two when the channel duplicates); ``reason`` names why it was dropped (one of ``REASONS``).
     """
 
     deliver_at: tuple[float, ...]
     reason: str | None = None
 
 
-@dataclass
-class RadioChannel:
-    """Seeded channel for a whole swarm: per-link decisions and counters."""
+_DROPPED = {reason: Delivery((), reason) for reason in REASONS}
 
-    params: RadioParams
-    seed: int
-    counters: Counter[str] = field(default_factory=Counter)
+
+class _Link:
+    """Mutable state of one directed link: its random stream, burst state, last delivery."""
+
+    __slots__ = ("rng", "bad", "last_at")
+
+    def __init__(self, rng: random.Random, bad: bool) -> None:
+        self.rng = rng
+        self.bad = bad
+        self.last_at = -math.inf
+
+
+class _SenderQueue:
+    """Transmission-finish times of a sender's queued broadcasts and its last decision."""
+
+    __slots__ = ("finishes", "key", "depart")
+
+    def __init__(self) -> None:
+        self.finishes: deque[float] = deque()
+        self.key: tuple[float, int | None] | None = None
+        self.depart: float | None = None
+
+
+class RadioChannel:
+    """Seeded channel for a whole swarm: per-link decisions, runtime faults and counters.
+
+    ``counters`` is a ``Counter`` over ``COUNTER_KEYS`` (all present from the start), with
+    ``sent == delivered + sum(dropped_*)``; ``duplicated`` counts extra copies.
+    """
+
+    def __init__(self, params: RadioParams, seed: int) -> None:
+        self.seed = seed
+        self.counters: Counter[str] = Counter(dict.fromkeys(COUNTER_KEYS, 0))
+        self._links: dict[tuple[int, int], _Link] = {}
+        self._queues: dict[int, _SenderQueue] = {}
+        self._blackout: set[int] = set()
+        self._group: dict[int, int] = {}
+        self._faults = False
+        self._configure(params)
+
+    @property
+    def params(self) -> RadioParams:
+        """The parameters in force (replace them with ``update``)."""
+        return self._params
+
+    def _configure(self, params: RadioParams) -> None:
+        """Cache what the hot path needs as plain attributes (one lookup each per call)."""
+        self._params = params
+        self._range = params.range_m
+        self._iid = params.loss.iid_p
+        self._dup = params.duplicate_p
+        burst = params.burst
+        self._burst = burst.bad_fraction > 0.0
+        self._p_gb = burst.p_good_to_bad
+        self._stay_bad = 1.0 - burst.p_bad_to_good
+        self._loss_bad, self._loss_good = burst.loss_bad, burst.loss_good
+        delay = params.delay
+        self._base = delay.base_s
+        self._inv_c = 1.0 / delay.propagation_mps
+        self._jitter = JITTERS.index(delay.jitter) if delay.jitter_s > 0.0 else 0
+        self._jitter_s = delay.jitter_s
+        self._jitter_bound = delay.jitter_trunc * delay.jitter_s
+        self._fifo = delay.fifo
+        queue = params.queue
+        self._queued = math.isfinite(queue.bitrate_bps)
+        self._capacity = queue.capacity
+        self._s_per_byte = 8.0 / queue.bitrate_bps
+        self._default_bytes = queue.message_bytes
+        pl = params.pathloss
+        self._snr_d0 = pl.tx_power_dbm - pl.ref_loss_db - pl.noise_dbm
+        self._ten_n = 10.0 * pl.exponent
+        self._d0 = pl.ref_distance_m
+        self._shadow = pl.shadowing_db
+        self._distance_p = self._distance_function(params)
+        self._logdistance = params.model == "logdistance"
+
+    @staticmethod
+    def _distance_function(params: RadioParams) -> Callable[[float], float] | None:
+        """A closure of the distance model on plain floats (``distance_loss`` is the reference)."""
+        if params.model == "quadratic":
+            k = params.loss.edge_p / params.range_m**2
+            return lambda d: k * d * d
+        if params.model == "ramp":
+            start, edge = params.loss.ramp_start_m, params.loss.edge_p
+            slope = edge / (params.range_m - start)
+            return lambda d: 0.0 if d <= start else min(edge, slope * (d - start))
+        return None  # disk: none; logdistance draws shadowing inline
+
+    def _new_link(self, key: tuple[int, int]) -> _Link:
+        rng = random.Random(link_seed(self.seed, key[0], key[1]))
+        # Start each chain in its stationary distribution so statistics hold from packet one.
+        link = _Link(rng, self._burst and rng.random() < self._params.burst.bad_fraction)
+        self._links[key] = link
+        return link
+
+    def _enqueue(self, t: float, sender: int, seq: int | None, size: int | None) -> float | None:
+        """Departure time of the broadcast (sender, t, seq), or None when the queue is full."""
+        queue = self._queues.get(sender)
+        if queue is None:
+            queue = self._queues[sender] = _SenderQueue()
+        key = (t, seq)
+        if queue.key == key:  # another receiver of the same broadcast: same decision
+            return queue.depart
+        queue.key = key
+        finishes = queue.finishes
+        while finishes and finishes[0] <= t:
+            finishes.popleft()
+        if len(finishes) >= self._capacity:
+            queue.depart = None
+            return None
+        start = finishes[-1] if finishes else t
+        queue.depart = start + (self._default_bytes if size is None else size) * self._s_per_byte
+        finishes.append(queue.depart)
+        return queue.depart
+
+    def _drop(self, reason: str) -> Delivery:
+        self.counters["dropped_" + reason] += 1
+        return _DROPPED[reason]
 
     def transmit(
-        self, t: float, sender: int, receiver: int, sender_pos: Vec3, receiver_pos: Vec3
+        self,
+        t: float,
+        sender: int,
+        receiver: int,
+        sender_pos: Vec3,
+        receiver_pos: Vec3,
+        *,
+        seq: int | None = None,
+        size_bytes: int | None = None,
     ) -> Delivery:
-        """Decide the fate of one broadcast sent at time ``t`` from ``sender`` to ``receiver``."""
+        """Decide the fate of one broadcast sent at time ``t`` from ``sender`` to ``receiver``.
+
+        Call in time order of ``t``. ``seq`` tells apart two broadcasts of one sender at the
+        same ``t`` and ``size_bytes`` overrides ``queue.message_bytes``; both matter only to the
+        bitrate cap. Every returned time is ``>= t``.
+        """
         self.counters["sent"] += 1
-        if math.dist(sender_pos, receiver_pos) > self.params.range_m:
-            self.counters["dropped_range"] += 1
-            return Delivery((), "range")
+        if self._faults and sender in self._blackout:
+            return self._drop("blackout")
+        depart = t
+        if self._queued:
+            queued = self._enqueue(t, sender, seq, size_bytes)
+            if queued is None:
+                return self._drop("queue")
+            depart = queued
+        if self._faults:
+            if receiver in self._blackout:
+                return self._drop("blackout")
+            if self._group.get(sender, -1) != self._group.get(receiver, -1):
+                return self._drop("partition")
+        d = math.dist(sender_pos, receiver_pos)
+        if not d <= self._range:  # negated so a NaN position is out of range, not delivered
+            return self._drop("range")
+        link = self._links.get((sender, receiver))
+        if link is None:
+            link = self._new_link((sender, receiver))
+        rand = link.rng.random
+        if self._burst:
+            # Loss from the current state, then one step of the chain: two draws every packet.
+            bad = link.bad
+            lost = rand() < (self._loss_bad if bad else self._loss_good)
+            link.bad = rand() < (self._stay_bad if bad else self._p_gb)
+            if lost:
+                return self._drop("burst")
+        p = self._iid
+        if self._logdistance:
+            # Inline path_loss_db: SNR at d0 minus 10 n log10(d / d0), plus the shadowing draw.
+            snr = self._snr_d0 - self._ten_n * math.log10(max(d, self._d0) / self._d0)
+            if self._shadow > 0.0:
+                snr += link.rng.gauss(0.0, self._shadow)
+            p = 1.0 - (1.0 - p) * (1.0 - packet_error_rate(snr, self._params.pathloss))
+        elif self._distance_p is not None:
+            p = 1.0 - (1.0 - p) * (1.0 - self._distance_p(d))
+        if p > 0.0 and rand() < p:
+            return self._drop("loss")
         self.counters["delivered"] += 1
-        return Delivery((t,))
+        at = self._arrival(t, depart, d, link)
+        times: tuple[float, ...]
+        if self._dup > 0.0 and rand() < self._dup:
+            self.counters["duplicated"] += 1
+            at2 = self._arrival(t, depart, d, link)
+            times = (at, at2) if at <= at2 else (at2, at)
+        else:
+            times = (at,)
+        if self._fifo:
+            if times[0] < link.last_at:
+                times = tuple(max(x, link.last_at) for x in times)
+            link.last_at = times[-1]
+        return Delivery(times)
+
+    def _arrival(self, t: float, depart: float, d: float, link: _Link) -> float:
+        delay = self._base + d * self._inv_c
+        if self._jitter == 1:
+            delay += self._jitter_s * (2.0 * link.rng.random() - 1.0)
+        elif self._jitter == 2:
+            bound, sigma, gauss = self._jitter_bound, self._jitter_s, link.rng.gauss
+            x = gauss(0.0, sigma)
+            while abs(x) > bound:  # rejection keeps the exact truncated-normal shape
+                x = gauss(0.0, sigma)
+            delay += x
+        return max(t, depart + delay)
+
+    # --- runtime faults and live changes --------------------------------------------------
+
+    def partition(self, groups: Sequence[Sequence[int]]) -> None:
+        """Cut every link between different groups (reason ``partition``) until ``heal``.
+
+        UAVs named in no group form one more group together ("the rest"). Replaces any
+        earlier partition; blackouts stay.
+        """
+        group: dict[int, int] = {}
+        for index, members in enumerate(groups):
+            for uav in members:
+                if uav in group:
+                    raise ValueError(f"groups: UAV {uav} is in more than one group")
+                group[uav] = index
+        self._group = group
+        self._faults = bool(self._group or self._blackout)
+
+    def blackout(self, uav: int) -> None:
+        """Switch ``uav``'s radio off: it neither sends nor receives (reason ``blackout``)."""
+        self._blackout.add(uav)
+        self._faults = True
+
+    def heal(self) -> None:
+        """Remove every partition and blackout (parameters changed by ``update`` stay)."""
+        self._group = {}
+        self._blackout = set()
+        self._faults = False
+
+    def update(self, changes: Mapping[str, object] | None = None, /, **kw: object) -> RadioParams:
+        """Change parameters live: ``update({"delay.base_s": 0.2})`` or ``update(range_m=30)``.
+
+        Validates the whole new ``RadioParams`` first (on error nothing changes), then keeps
+        every link's stream, burst state and FIFO time and every sender queue. Returns it.
+        """
+        params = self._params.with_changes({**(changes or {}), **kw})
+        self._configure(params)
+        return params
+
+    def reach(self, pos_a: Vec3, pos_b: Vec3, a: int | None = None, b: int | None = None) -> bool:
+        """Whether a link a-b is possible: an edge of the radio-reach graph.
+
+        True when the distance is within ``range_m``, the median distance loss (no shadowing,
+        bursts or i.i.d. loss) is at most ``reach_max_loss`` and, when the ids are given,
+        neither UAV is blacked out and both are in the same partition group.
+        """
+        if a is not None and b is not None and self._faults:
+            if a in self._blackout or b in self._blackout:
+                return False
+            if self._group.get(a, -1) != self._group.get(b, -1):
+                return False
+        d = math.dist(pos_a, pos_b)
+        if not d <= self._range:
+            return False
+        return distance_loss(d, self._params) <= self._params.reach_max_loss
