@@ -5,7 +5,20 @@ A ``Bus`` moves opaque byte payloads between key expressions, like Zenoh does. `
 the same contract test suite, so code above the bus cannot tell them apart.
 
 Key expressions follow Zenoh: ``/``-separated chunks, ``*`` matches exactly one chunk, ``**``
-matches zero or more chunks.
+matches zero or more chunks, and a *verbatim* chunk (one starting with ``@``, as in
+``@swarm/...``) is matched only by the same chunk, never by a wildcard. Zenoh's sub-chunk
+wildcard ``$*`` is not supported by ``key_matches``.
+
+Contract details both buses honour (tests/integration/test_bus_contract.py):
+- samples from one publisher arrive in the order they were put, payload bytes unchanged;
+- ``put`` on a key with a wildcard raises ``ValueError``; ``put`` after ``close`` is a no-op
+  (shutdown races between a loop and a callback must not crash);
+- ``subscribe`` after ``close`` raises ``TransportError``;
+- ``Subscription.close`` and ``Bus.close`` are idempotent; after ``Subscription.close``
+  returns the handler is not called again.
+Delivery differs and code must not rely on either: MemoryBus calls handlers synchronously
+inside ``put`` (and lets their exceptions propagate, so bugs surface in tests); ZenohBus calls
+them later on Zenoh's threads (and logs and counts their exceptions).
 """
 
 from __future__ import annotations
@@ -36,6 +49,13 @@ class Bus(Protocol):
         """Release every subscription and the session; idempotent."""
 
 
+def check_concrete(key: str) -> str:
+    """``key`` if it has no wildcard (a key one can ``put`` on); else ``ValueError``."""
+    if "*" in key:
+        raise ValueError(f"put needs a concrete key, got the key expression {key!r}")
+    return key
+
+
 def key_matches(key_expr: str, key: str) -> bool:
     """Whether concrete ``key`` matches ``key_expr`` with Zenoh's ``*`` and ``**`` rules."""
     return _match(key_expr.split("/"), key.split("/"))
@@ -46,9 +66,15 @@ def _match(pattern: list[str], chunks: list[str]) -> bool:
         return not chunks
     head, rest = pattern[0], pattern[1:]
     if head == "**":
-        return any(_match(rest, chunks[i:]) for i in range(len(chunks) + 1))
+        # ``**`` spans zero or more chunks but, like ``*``, never a verbatim ``@`` chunk.
+        for i in range(len(chunks) + 1):
+            if _match(rest, chunks[i:]):
+                return True
+            if i < len(chunks) and chunks[i].startswith("@"):
+                return False
+        return False
     if not chunks:
         return False
-    if head == "*" or head == chunks[0]:
+    if head == chunks[0] or (head == "*" and not chunks[0].startswith("@")):
         return _match(rest, chunks[1:])
     return False

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from swarmnet.transport.base import Handler, key_matches
+from swarmnet.errors import TransportError
+from swarmnet.transport.base import Handler, check_concrete, key_matches
 
 
 @dataclass
@@ -28,6 +29,7 @@ class MemoryBus:
     _closed: bool = False
 
     def put(self, key: str, payload: bytes) -> None:
+        check_concrete(key)
         if self._closed:
             return
         # Copy: a handler may subscribe or close while we iterate.
@@ -36,6 +38,8 @@ class MemoryBus:
                 sub.handler(key, payload)
 
     def subscribe(self, key_expr: str, handler: Handler) -> _MemorySubscription:
+        if self._closed:
+            raise TransportError(f"subscribe({key_expr!r}) on a closed MemoryBus")
         sub = _MemorySubscription(self, key_expr, handler)
         self._subscriptions.append(sub)
         return sub

@@ -1,0 +1,326 @@
+"""Codec: round trips, and hand-made malformed payloads rejected with the right reason."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import msgpack
+import pytest
+
+from swarmnet.errors import CodecError
+from swarmnet.transport import codec, keys
+from swarmnet.transport.codec import RejectCounter, Rejected, check_sender, decode, encode
+from swarmnet.transport.messages import (
+    CLOCK_ID,
+    MAX_UAV_ID,
+    RADIO_ID,
+    ClockAck,
+    ClockTick,
+    Message,
+    Odometry,
+    RxBatch,
+    TruthState,
+    TxFrame,
+)
+
+ODOM = Odometry(3, 41, 12.5, (1.0, -2.0, 3.5), (0.5, 0.0, -0.25))
+
+MESSAGES: list[Message] = [
+    ODOM,
+    TxFrame(ODOM, (1.1, -2.05, 3.4)),
+    RxBatch(7, 9, 12.6, (ODOM, Odometry(4, 2, 12.4, (0.0, 0.0, 2.0), (0.0, 0.0, 0.0)))),
+    RxBatch(7, 10, 12.7, ()),
+    TruthState(3, 41, 12.5, (1.0, 2.0, 3.0), (0.0, 1.0, 0.0)),
+    TruthState(3, 42, 12.6, (1.0, 2.0, 3.0), (0.0, 1.0, 0.0), 4, 2.75, 8.5, 0.12, "ok"),
+    ClockTick(17, 1.7),
+    ClockAck(3, 17, 1.7),
+]
+
+
+def raw(**changes: Any) -> bytes:
+    """A valid odometry payload with header/body fields replaced (``None`` deletes a field)."""
+    d: dict[str, Any] = msgpack.unpackb(encode(ODOM))
+    for k, v in changes.items():
+        if v is None:
+            d.pop(k, None)
+        else:
+            d[k] = v
+    return msgpack.packb(d)
+
+
+def reason_of(payload: bytes, expected: type | None = None) -> str:
+    with pytest.raises(CodecError) as info:
+        decode(payload, expected)
+    assert isinstance(info.value, Rejected)
+    return info.value.reason
+
+
+# ----------------------------------------------------------------------------- round trips
+
+
+@pytest.mark.parametrize("msg", MESSAGES, ids=lambda m: type(m).__name__)
+def test_round_trip(msg: Message) -> None:
+    payload = encode(msg)
+    assert decode(payload) == msg
+    assert decode(payload, type(msg)) == msg
+    assert len(payload) < 200 or isinstance(msg, RxBatch)
+
+
+def test_header_fields_are_a_versioned_map() -> None:
+    d = msgpack.unpackb(encode(TxFrame(ODOM, (0.0, 0.0, 0.0))))
+    assert d["v"] == codec.SCHEMA_VERSION
+    assert (d["k"], d["src"], d["seq"], d["t"]) == ("tx", 3, 41, 12.5)
+
+
+def test_ints_from_other_encoders_are_widened_to_float() -> None:
+    msg = decode(raw(p=[1, 2, 3], vel=[0, 0, 1], t=5), Odometry)
+    assert msg.position == (1.0, 2.0, 3.0) and all(type(x) is float for x in msg.position)
+    assert type(msg.stamp) is float
+
+
+def test_unknown_fields_are_ignored() -> None:
+    assert decode(raw(extra="future field")) == ODOM
+
+
+def test_full_batch_fits_the_payload_limit() -> None:
+    big = RxBatch(1, 1, 1.0, (ODOM,) * codec.MAX_BATCH)
+    assert decode(encode(big), RxBatch) == big
+
+
+# ----------------------------------------------------------------------------- malformed
+
+
+@pytest.mark.parametrize(
+    "payload",
+    [b"", b"\xc1", b"\xff" * 8, b"hello world", encode(ODOM)[:-3], encode(ODOM) + b"\x00"],
+    ids=["empty", "reserved-byte", "ff", "text", "truncated", "trailing"],
+)
+def test_garbage_bytes(payload: bytes) -> None:
+    assert reason_of(payload) == codec.MALFORMED
+
+
+def test_not_a_map() -> None:
+    assert reason_of(msgpack.packb([1, 2, 3])) == codec.MALFORMED
+    assert reason_of(msgpack.packb({1: 2})) == codec.MALFORMED  # non-str map key
+
+
+def test_not_bytes() -> None:
+    assert reason_of("a string") == codec.TYPE  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("version", [2, 0, "1", True, 1.0, None])
+def test_wrong_version(version: object) -> None:
+    assert reason_of(raw(v=version)) == codec.VERSION  # None: the field is missing
+
+
+def test_unknown_and_unexpected_kind() -> None:
+    assert reason_of(raw(k="teleport")) == codec.KIND
+    assert reason_of(raw(k=7)) == codec.KIND
+    assert reason_of(encode(ODOM), RxBatch) == codec.KIND
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"p": [math.nan, 0.0, 0.0]},
+        {"p": [0.0, math.inf, 0.0]},
+        {"vel": [0.0, 0.0, -math.inf]},
+        {"vel": [math.nan, 0.0, 0.0]},
+        {"t": math.nan},
+    ],
+)
+def test_non_finite(changes: dict[str, Any]) -> None:
+    assert reason_of(raw(**changes)) == codec.NONFINITE
+
+
+def test_non_finite_in_batch_entry_and_true_position() -> None:
+    d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM, ODOM))))
+    d["o"][1][4] = math.nan
+    assert reason_of(msgpack.packb(d)) == codec.NONFINITE
+    d = msgpack.unpackb(encode(TxFrame(ODOM, (0.0, 0.0, 0.0))))
+    d["tp"] = [0.0, 0.0, math.nan]
+    assert reason_of(msgpack.packb(d)) == codec.NONFINITE
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"p": [1.0e5 + 1.0, 0.0, 0.0]},
+        {"p": [0.0, 0.0, -2.0e5]},
+        {"vel": [90.0, 90.0, 0.0]},  # each component fine, speed 127 m/s is not
+        {"vel": [0.0, 0.0, 101.0]},
+        {"seq": -1},
+        {"seq": 2**64 - 1},
+        {"t": -0.5},
+        {"t": 1.0e11},
+    ],
+)
+def test_out_of_range(changes: dict[str, Any]) -> None:
+    assert reason_of(raw(**changes)) == codec.RANGE
+
+
+@pytest.mark.parametrize("src", [-1, MAX_UAV_ID + 1, RADIO_ID, CLOCK_ID])
+def test_uav_id_out_of_range(src: int) -> None:
+    assert reason_of(raw(src=src)) == codec.SENDER
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"seq": 1.0},
+        {"seq": True},
+        {"src": "3"},
+        {"src": False},
+        {"p": "1,2,3"},
+        {"p": [1.0, 2.0]},
+        {"p": [1.0, 2.0, 3.0, 4.0]},
+        {"p": [1.0, "2", 3.0]},
+        {"vel": {"x": 1.0}},
+        {"t": "now"},
+        {"p": None},
+        {"seq": None},
+        {"src": None},
+    ],
+)
+def test_wrong_types_and_missing_fields(changes: dict[str, Any]) -> None:
+    assert reason_of(raw(**changes)) == codec.TYPE
+
+
+def test_wrong_types_in_batch() -> None:
+    d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM,))))
+    d["o"][0] = d["o"][0][:8]
+    assert reason_of(msgpack.packb(d)) == codec.TYPE
+    d["o"] = "none"
+    assert reason_of(msgpack.packb(d)) == codec.TYPE
+
+
+def test_huge_arrays() -> None:
+    row = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM,))))["o"][0]
+    d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, ())))
+    d["o"] = [row] * (codec.MAX_BATCH + 1)
+    assert reason_of(msgpack.packb(d)) == codec.OVERSIZE
+    # A 5-byte header claiming 4 billion entries must fail before anything is allocated.
+    assert reason_of(b"\xdd\xff\xff\xff\xff") == codec.OVERSIZE
+    assert reason_of(b"\xdf\xff\xff\xff\xff") == codec.OVERSIZE  # map32 of 4G pairs
+    assert reason_of(raw(pad="x" * (codec.MAX_PAYLOAD_BYTES + 1))) == codec.OVERSIZE
+    assert reason_of(raw(blob=b"\x00" * 16)) == codec.OVERSIZE  # bin is never legitimate
+    with pytest.raises(Rejected) as info:
+        encode(RxBatch(3, 1, 1.0, (ODOM,) * (codec.MAX_BATCH + 1)))
+    assert info.value.reason == codec.OVERSIZE
+
+
+def test_truth_optional_fields_validated() -> None:
+    base = msgpack.unpackb(encode(TruthState(3, 1, 1.0, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0))))
+    for field, value, reason in [
+        ("nn", -1, codec.RANGE),
+        ("nn", 2.0, codec.TYPE),
+        ("dn", math.nan, codec.NONFINITE),
+        ("do", -1.0, codec.RANGE),
+        ("h", 5, codec.TYPE),
+        ("h", "x" * 1000, codec.OVERSIZE),
+    ]:
+        assert reason_of(msgpack.packb({**base, field: value})) == reason, field
+    assert decode(msgpack.packb({**base, "nn": None})) == decode(msgpack.packb(base))
+
+
+def test_encode_validates_too() -> None:
+    with pytest.raises(Rejected) as info:
+        encode(Odometry(1, 1, 1.0, (math.nan, 0.0, 0.0), (0.0, 0.0, 0.0)))
+    assert info.value.reason == codec.NONFINITE
+    with pytest.raises(Rejected):
+        encode(ClockAck(MAX_UAV_ID + 1, 1))
+    with pytest.raises(Rejected):
+        encode("not a message")  # type: ignore[arg-type]
+
+
+# ----------------------------------------------------------------------------- spoofing
+
+
+def test_reserved_senders() -> None:
+    d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM,))))
+    assert reason_of(msgpack.packb({**d, "src": 5})) == codec.SENDER  # a UAV posing as radio
+    d = msgpack.unpackb(encode(ClockTick(1, 0.1)))
+    assert reason_of(msgpack.packb({**d, "src": 3})) == codec.SENDER  # a UAV posing as clock
+
+
+def test_check_sender() -> None:
+    run = "r1"
+    tx = TxFrame(ODOM, (0.0, 0.0, 0.0))  # from uav 3
+    check_sender(keys.tx_odom(run, 3), tx)
+    check_sender(keys.truth(run, 3), TruthState(3, 1, 1.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+    check_sender(keys.rx(run, 7), RxBatch(7, 1, 1.0, (ODOM,)))
+    check_sender(keys.clock_ack(run, 3), ClockAck(3, 1))
+    check_sender(keys.clock(run), ClockTick(1, 0.1))
+    spoofed: list[tuple[str, Message]] = [
+        (keys.tx_odom(run, 4), tx),  # uav 3 writing on uav 4's key
+        (keys.rx(run, 3), RxBatch(7, 1, 1.0, ())),  # batch for 7 on 3's key
+        (keys.clock_ack(run, 2), ClockAck(3, 1)),
+        (keys.truth(run, 3), ClockTick(1, 0.1)),
+        (keys.clock(run), ClockAck(3, 1)),
+    ]
+    for key, msg in spoofed:
+        with pytest.raises(Rejected) as info:
+            check_sender(key, msg)
+        assert info.value.reason == codec.SENDER, key
+
+
+# ----------------------------------------------------------------------------- counting
+
+
+def test_reject_counter_counts_and_never_raises() -> None:
+    rejects = RejectCounter()
+    key = keys.tx_odom("r", 3)
+    good = encode(TxFrame(ODOM, (0.0, 0.0, 0.0)))
+    assert rejects.decode(key, good, TxFrame) == TxFrame(ODOM, (0.0, 0.0, 0.0))
+    bad = [
+        b"\x00garbage",
+        raw(v=9),
+        raw(p=[math.nan, 0.0, 0.0]),
+        raw(p=[math.nan, 0.0, 0.0]),
+        b"\xdd\xff\xff\xff\xff",
+        good,  # spoofed: decoded fine, but on uav 4's key
+    ]
+    results = [rejects.decode(keys.tx_odom("r", 4) if p is good else key, p) for p in bad]
+    assert results == [None] * len(bad)
+    assert rejects.snapshot() == {
+        codec.MALFORMED: 1,
+        codec.VERSION: 1,
+        codec.NONFINITE: 2,
+        codec.OVERSIZE: 1,
+        codec.SENDER: 1,
+    }
+    assert rejects.total == 6
+    assert rejects.last is not None and "uav4" in rejects.last and "sender" in rejects.last
+
+
+# ----------------------------------------------------------------------------- keys
+
+
+def test_keys() -> None:
+    assert keys.tx_odom("r1", 3) == "swarm/r1/uav3/tx/odom"
+    assert keys.rx("r1", 0) == "swarm/r1/uav0/rx"
+    assert keys.truth("r1", 12) == "swarm/r1/uav12/truth"
+    assert keys.radio_stats("r1") == "swarm/r1/radio/stats"
+    assert keys.radio_ctl("r1") == "swarm/r1/radio/ctl"
+    assert keys.clock("r1") == "swarm/r1/clock"
+    assert keys.alive("r1", 3) == "@swarm/r1/uav3/alive"
+    for key, uav in [
+        (keys.tx_odom("r", 5), 5),
+        (keys.alive("r", 9), 9),
+        (keys.clock_ack("r", 0), 0),
+        (keys.clock("r"), None),
+        (keys.radio_stats("r"), None),
+        ("swarm/r/uav03/rx", None),  # not canonical
+        ("swarm/r/uav99999/rx", None),
+        ("other/r/uav1/rx", None),
+        ("swarm", None),
+    ]:
+        assert keys.parse_uav(key) == uav, key
+    assert keys.parse_run(keys.rx("run-7", 1)) == "run-7"
+    for bad_run in ["", "a/b", "*", "**", "a b", "$x"]:
+        with pytest.raises(ValueError):
+            keys.rx(bad_run, 1)
+    for bad_uav in [-1, MAX_UAV_ID + 1, True, 1.0]:
+        with pytest.raises(ValueError):
+            keys.rx("r", bad_uav)  # type: ignore[arg-type]
