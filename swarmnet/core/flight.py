@@ -1,0 +1,138 @@
+"""The flight stack one UAV runs: MPC tracker -> SE(3) controller -> multirotor dynamics.
+
+The swarm loop calls :meth:`MultirotorVehicle.fly_to` with a new position goal (typically every
+0.1 s, a few decimetres ahead) and :meth:`MultirotorVehicle.advance` to let simulated time pass.
+Inside ``advance`` every physics step (default 200 Hz) runs, in order:
+
+1. the MPC solve, when one is due (default 10 Hz, on the physics step grid);
+2. the SE(3) controller on the current reference and true state -> motor commands;
+3. one RK4 step of the dynamics (motor lag, drag, wind);
+4. the reference propagated along the MPC plan by one physics step.
+
+Everything is seeded by the ``seed`` argument alone (the wind gusts are the only randomness),
+so the same seed and the same calls give a bit-identical trajectory.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from swarmnet.core.control import ControlParams, GeometricController
+from swarmnet.core.dynamics import Multirotor, MultirotorParams, MultirotorState, WindParams
+from swarmnet.core.mpc import PRESETS, MpcParams, MpcTracker
+from swarmnet.core.types import Vec3
+
+
+@dataclass(frozen=True)
+class FlightParams:
+    """Rates, MPC preset and the nested parameters of every stage."""
+
+    physics_rate_hz: float = 200.0
+    mpc_rate_hz: float = 10.0
+    preset: str = "medium"
+    yaw: float = 0.0  # rad, heading held by the controller
+    multirotor: MultirotorParams = field(default_factory=MultirotorParams)
+    wind: WindParams = field(default_factory=WindParams)
+    control: ControlParams = field(default_factory=ControlParams)
+    mpc: MpcParams = field(default_factory=MpcParams)
+
+    def __post_init__(self) -> None:
+        for name in ("physics_rate_hz", "mpc_rate_hz"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name}: must be > 0, got {value}")
+        ratio = self.physics_rate_hz / self.mpc_rate_hz
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(
+                f"mpc_rate_hz: must divide physics_rate_hz ({self.physics_rate_hz}) into a "
+                f"whole number of steps, got {self.mpc_rate_hz}"
+            )
+        if self.preset not in PRESETS:
+            names = ", ".join(repr(n) for n in PRESETS)
+            raise ValueError(f"preset: must be one of {names}, got {self.preset!r}")
+        if not math.isfinite(self.yaw):
+            raise ValueError(f"yaw: must be finite, got {self.yaw}")
+
+
+def _finite_vec(name: str, v: Vec3) -> Vec3:
+    out = (float(v[0]), float(v[1]), float(v[2]))
+    if not all(math.isfinite(c) for c in out):
+        raise ValueError(f"{name}: must be finite, got {v}")
+    return out
+
+
+class MultirotorVehicle:
+    """One simulated UAV with its own flight stack. Starts hovering at ``position``."""
+
+    def __init__(self, params: FlightParams, position: Vec3, seed: int) -> None:
+        self.params = params
+        start = _finite_vec("position", position)
+        self.body = Multirotor(params.multirotor, params.wind, seed)
+        hover = params.multirotor.hover_motor_speed
+        self.body.reset(MultirotorState(start, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0),
+                                        (0.0, 0.0, 0.0), (hover,) * 4))  # fmt: skip
+        horizontal, vertical = PRESETS[params.preset]
+        self.mpc = MpcTracker(params.mpc, horizontal, vertical, start)
+        self.controller = GeometricController(params.control, params.multirotor)
+        self.dt = 1.0 / params.physics_rate_hz
+        self._steps_per_mpc = round(params.physics_rate_hz / params.mpc_rate_hz)
+        self.steps = 0
+        self.acceleration: Vec3 = (0.0, 0.0, 0.0)
+        """True acceleration over the last physics step (velocity difference / dt), m/s^2."""
+
+    @property
+    def time(self) -> float:
+        """Simulated seconds since creation."""
+        return self.steps * self.dt
+
+    @property
+    def position(self) -> Vec3:
+        """True position, m."""
+        b = self.body
+        return (b.px, b.py, b.pz)
+
+    @property
+    def velocity(self) -> Vec3:
+        """True velocity, m/s."""
+        b = self.body
+        return (b.vx, b.vy, b.vz)
+
+    @property
+    def attitude(self) -> tuple[Vec3, Vec3, Vec3]:
+        """Rotation matrix body -> world, row-major."""
+        return self.body.rotation()
+
+    @property
+    def reference(self) -> tuple[Vec3, Vec3, Vec3, Vec3]:
+        """The MPC reference (position, velocity, acceleration, jerk) tracked now."""
+        return self.mpc.reference
+
+    @property
+    def goal(self) -> Vec3:
+        """The last position given to :meth:`fly_to`."""
+        return self.mpc.goal
+
+    def fly_to(self, target: Vec3) -> None:
+        """Set a new position goal; the MPC plans towards it (within the preset limits) and
+        holds there. Raises ValueError for a non-finite target."""
+        self.mpc.set_goal(_finite_vec("target", target))
+
+    def advance(self, duration: float) -> None:
+        """Simulate ``duration`` seconds, a whole number of physics steps."""
+        n = round(duration * self.params.physics_rate_hz)
+        if not (math.isfinite(duration) and duration >= 0.0) or abs(n * self.dt - duration) > 1e-9:
+            raise ValueError(
+                f"duration: must be a non-negative multiple of {self.dt} s, got {duration}"
+            )
+        body, mpc, ctrl, dt = self.body, self.mpc, self.controller, self.dt
+        yaw, per_mpc = self.params.yaw, self._steps_per_mpc
+        for _ in range(n):
+            if self.steps % per_mpc == 0:
+                mpc.solve()
+            command = ctrl.update(body, mpc.reference, yaw, dt)
+            vx, vy, vz = body.vx, body.vy, body.vz
+            body.step(command, dt)
+            mpc.propagate(dt)
+            self.steps += 1
+            self.acceleration = ((body.vx - vx) / dt, (body.vy - vy) / dt, (body.vz - vz) / dt)
