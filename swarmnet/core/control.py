@@ -34,6 +34,9 @@ class ControlParams:
     kv_z: float = 5.5
     ki_z: float = 1.5
     integral_limit: float = 2.0  # m/s^2, largest acceleration the integral may add per axis
+    # Integrate only while the error is small: large errors (recoveries, pushes) are the
+    # proportional term's job, and integrating them winds up a bias that unwinds slowly.
+    integral_zone: float = 0.3  # m
     attitude_frequency: float = 16.0  # rad/s, roll/pitch loop natural frequency
     attitude_damping: float = 0.8
     yaw_frequency: float = 4.0  # rad/s
@@ -52,7 +55,7 @@ class ControlParams:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name}: must be > 0, got {value}")
-        for name in ("ki_xy", "ki_z", "integral_limit", "jerk_lead"):
+        for name in ("ki_xy", "ki_z", "integral_limit", "integral_zone", "jerk_lead"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name}: must be >= 0, got {value}")
@@ -100,11 +103,14 @@ class GeometricController:
 
         # Integral with clamping anti-windup: the state itself is bounded so that ki*I <= limit.
         ix, iy, iz = self.integral
+        zone = c.integral_zone
         if c.ki_xy > 0.0:
             lim = c.integral_limit / c.ki_xy
-            ix = min(max(ix + ex * dt, -lim), lim)
-            iy = min(max(iy + ey * dt, -lim), lim)
-        if c.ki_z > 0.0:
+            if abs(ex) < zone:
+                ix = min(max(ix + ex * dt, -lim), lim)
+            if abs(ey) < zone:
+                iy = min(max(iy + ey * dt, -lim), lim)
+        if c.ki_z > 0.0 and abs(ez) < zone:
             lim = c.integral_limit / c.ki_z
             iz = min(max(iz + ez * dt, -lim), lim)
         self.integral = (ix, iy, iz)
@@ -177,9 +183,9 @@ class GeometricController:
         s = 1.0
         for r, y in zip(rp, yw, strict=True):
             t = base + r
-            if t + y > t_hi:
+            if y > 0.0 and t + y > t_hi:
                 s = min(s, (t_hi - t) / y)
-            elif t + y < t_lo:
+            elif y < 0.0 and t + y < t_lo:
                 s = min(s, (t_lo - t) / y)
         s = max(s, 0.0)
         self.last_thrust = 4.0 * base

@@ -139,7 +139,8 @@ class Multirotor:
         self.gust: Vec3 = (0.0, 0.0, 0.0)
         if wind.gust_std > 0.0:
             # Start the gust process in its stationary distribution, not at rest.
-            self.gust = tuple(self._rng.gauss(0.0, wind.gust_std) for _ in range(3))  # type: ignore[assignment]
+            gauss, std = self._rng.gauss, wind.gust_std
+            self.gust = (gauss(0.0, std), gauss(0.0, std), gauss(0.0, std))
         w = params.hover_motor_speed
         self.reset(MultirotorState((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0),
                                    (0.0, 0.0, 0.0), (w, w, w, w)))  # fmt: skip
