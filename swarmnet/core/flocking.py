@@ -1,0 +1,323 @@
+"""The flocking forces and one step of Algorithm 1, for one UAV, in loop units (m/loop).
+
+The thesis's loop (seed, Algorithm 1)::
+
+    steering     = separation + alignment + cohesion + obstacle + navigation - v
+    v_new        = limit(v + steering, loop_distance)
+    p_new        = p + v_new
+    p_new.z      = clamp(p_new.z, alt_min, alt_max)     # saturation (see below)
+    fly_to(p_new)
+
+The pseudocode writes ``altitude = limit - altitude``; its text says the altitude is
+*saturated* between the limits, which is what we implement. Because ``v + steering`` cancels
+``v``, the new velocity is the sum of the forces, and velocity persists only through alignment.
+
+Everything here is a pure function of its arguments: no I/O, no clocks, no randomness.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+from swarmnet.core.geometry import (
+    ObstacleField,
+    SurfaceHit,
+    horizontal_half_width,
+    obstacle_centre,
+    ray_blocked,
+)
+from swarmnet.core.params import (
+    CohesionParams,
+    NavigationParams,
+    ObstacleParams,
+    SeparationParams,
+    SwarmParams,
+)
+from swarmnet.core.types import ZERO3, Vec3, add, limit, scale, sub
+
+
+@dataclass(frozen=True, slots=True)
+class Neighbour:
+    """A localized neighbour: position relative to me, velocity in m/loop."""
+
+    uav_id: int
+    offset: Vec3
+    """Neighbour's position minus mine (both from odometry), m."""
+    velocity: Vec3
+
+
+@dataclass(frozen=True, slots=True)
+class Forces:
+    """The five flocking forces of one step, m/loop (kept for recording and tests)."""
+
+    separation: Vec3
+    alignment: Vec3
+    cohesion: Vec3
+    obstacle: Vec3
+    navigation: Vec3
+
+
+@dataclass(frozen=True, slots=True)
+class StepResult:
+    """What one Algorithm-1 step decides: the target for ``fly_to`` and how it got there."""
+
+    target: Vec3
+    velocity: Vec3
+    """The limited new velocity, m/loop."""
+    forces: Forces
+    sides: dict[int, int]
+    """Steer-around side per blocking obstacle, to pass to the next step."""
+
+
+def separation_force(neighbours: Sequence[Neighbour], params: SeparationParams) -> Vec3:
+    """Sum over neighbours closer than ``d`` of a push away from each (linear ramp + safety)."""
+    d, s = params.distance_m, params.safety_distance_m
+    fx = fy = fz = 0.0
+    for nb in neighbours:
+        ox, oy, oz = nb.offset
+        r = math.sqrt(ox * ox + oy * oy + oz * oz)
+        if r >= d:
+            continue
+        if r < 1e-6:
+            # Coincident estimates: push along a fixed, id-dependent direction so two UAVs
+            # that see each other at the same point move apart instead of staying put.
+            angle = 2.0 * math.pi * ((nb.uav_id * 0.618033988749895) % 1.0)
+            ux, uy, uz = -math.cos(angle), -math.sin(angle), 0.0
+            r = 0.0
+        else:
+            ux, uy, uz = -ox / r, -oy / r, -oz / r
+        magnitude = params.gain * (d - r) / d
+        if r < s:
+            magnitude += params.safety_gain * (s - r) / s
+        fx += magnitude * ux
+        fy += magnitude * uy
+        fz += magnitude * uz
+    return (fx, fy, fz)
+
+
+def cohesion_force(neighbours: Sequence[Neighbour], params: CohesionParams) -> Vec3:
+    """``gain`` times the vector to the neighbours' centroid (zero without neighbours)."""
+    if not neighbours:
+        return ZERO3
+    n = len(neighbours)
+    cx = sum(nb.offset[0] for nb in neighbours) / n
+    cy = sum(nb.offset[1] for nb in neighbours) / n
+    cz = sum(nb.offset[2] for nb in neighbours) / n
+    return (params.gain * cx, params.gain * cy, params.gain * cz)
+
+
+def alignment_force(neighbours: Sequence[Neighbour], gain: float) -> Vec3:
+    """``gain`` times the neighbours' mean velocity (zero without neighbours)."""
+    if not neighbours:
+        return ZERO3
+    k = gain / len(neighbours)
+    return (
+        k * sum(nb.velocity[0] for nb in neighbours),
+        k * sum(nb.velocity[1] for nb in neighbours),
+        k * sum(nb.velocity[2] for nb in neighbours),
+    )
+
+
+def navigation_force(
+    position: Vec3, velocity: Vec3, goal: Vec3 | None, params: NavigationParams
+) -> Vec3:
+    """Capped pull toward the goal, damped by the UAV's own velocity (zero without a goal).
+
+    The pull is ``gain * (dist - standoff)`` along the goal direction: inside the standoff
+    it pushes out, so the goal is a point to gather around rather than to occupy. A plain
+    linear pull also admits "one UAV parked on the goal, the rest ringed round it" as a
+    stable end state; the standoff removes it and leaves the ring of Fig. 36/37.
+    """
+    if goal is None:
+        return ZERO3
+    to_goal = sub(goal, position)
+    dist = math.sqrt(to_goal[0] ** 2 + to_goal[1] ** 2 + to_goal[2] ** 2)
+    if dist < 1e-9:
+        pull = ZERO3
+    else:
+        pull = limit(scale(to_goal, params.gain * (dist - params.standoff_m) / dist), params.max_m)
+    return sub(pull, scale(velocity, params.damping))
+
+
+def _horizontal_unit(v: Vec3) -> Vec3 | None:
+    n = math.hypot(v[0], v[1])
+    if n < 1e-6:
+        return None
+    return (v[0] / n, v[1] / n, 0.0)
+
+
+def obstacle_force(
+    position: Vec3,
+    heading: Vec3 | None,
+    strength: float,
+    reach: float,
+    group: Group,
+    hits: Sequence[SurfaceHit],
+    field: ObstacleField,
+    params: ObstacleParams,
+    sides: Mapping[int, int],
+) -> tuple[Vec3, dict[int, int]]:
+    """Repulsion from each obstacle within range, plus a steer-around term when blocked.
+
+    ``heading`` is where the UAV means to go (toward the goal, else along its velocity), or
+    None; ``strength`` the size of the attraction (navigation + cohesion + alignment) that
+    the steer-around redirects along the surface; ``reach`` how far ahead the way matters
+    (the goal's distance, else unbounded).
+    ``group`` describes the UAV and its neighbours. Which way round an obstacle: an obstacle
+    wider than the group (a wall) is passed the way the neighbours already move sideways, or
+    if they do not yet, on the side the group's centroid is on, so the group goes round
+    together; a narrower one (a tree) on the UAV's own nearer side, so the swarm splits and
+    re-forms behind it. That is
+    the thesis's observation (Fig. 40-43) that disintegration depends on the obstacle's size
+    relative to the swarm. ``sides`` holds the side (+1 left / -1 right of the attraction)
+    chosen earlier for each still-blocking obstacle: once chosen, a side is kept until the
+    obstacle no longer blocks, so a UAV dead behind a tree does not dither between sides.
+    Returns the force and the updated side choices.
+    """
+    fx = fy = fz = 0.0
+    r, s = params.range_m, params.safety_distance_m
+    h = _horizontal_unit(heading) if heading is not None else None
+    chosen: dict[int, int] = {}
+    for hit in hits:
+        if hit.distance < r:
+            ramp = min((r - hit.distance) / r, 1.5)
+            push = params.gain * ramp * ramp
+            if hit.distance < s:
+                push += params.safety_gain * (s - hit.distance) / s
+            nx, ny, nz = hit.normal
+            fx += push * nx
+            fy += push * ny
+            fz += push * nz
+        if h is None or params.tangential_gain == 0.0:
+            continue
+        obstacle = field.obstacles[hit.index]
+        # Blocked when the way ahead (up to the look-ahead, or the goal if nearer) meets
+        # the obstacle grown by the safety distance.
+        if not ray_blocked(position, h, min(params.lookahead_m, reach), obstacle, s):
+            continue
+        centre = obstacle_centre(obstacle, position[2])
+        across = (-h[1], h[0], 0.0)
+        side = sides.get(hit.index)
+        if side is None:
+            g = _horizontal_unit(group.heading) or h
+            group_across = (-g[1], g[0], 0.0)
+            if horizontal_half_width(obstacle, group_across) > group.radius:
+                drift = group.velocity[0] * g[1] * -1.0 + group.velocity[1] * g[0]
+                if abs(drift) > params.follow_speed_m:
+                    side = 1 if drift > 0 else -1
+                else:
+                    side = _choose_side(group.centroid, position, centre, group_across)
+            else:
+                side = _choose_side(position, position, centre, across)
+        chosen[hit.index] = side
+        tangent = _tangent(hit, across, side)
+        look = params.lookahead_m
+        k = params.tangential_gain * strength * min(max((look - hit.distance) / look, 0.0), 1.0)
+        fx += k * tangent[0]
+        fy += k * tangent[1]
+    return (fx, fy, fz), chosen
+
+
+def _choose_side(reference: Vec3, position: Vec3, centre: Vec3, across: Vec3) -> int:
+    """+1 to pass on the ``across`` side of the obstacle's centre line, -1 for the other.
+
+    Decided by ``reference`` (the group centroid or the UAV), then by the UAV itself when
+    the reference is on the centre line, then a fixed choice.
+    """
+    for point in (reference, position):
+        offset = (point[0] - centre[0]) * across[0] + (point[1] - centre[1]) * across[1]
+        if abs(offset) > 0.05:
+            return 1 if offset > 0 else -1
+    return 1
+
+
+def _tangent(hit: SurfaceHit, across: Vec3, side: int) -> Vec3:
+    """Horizontal unit vector along the obstacle's surface toward ``side`` of ``across``."""
+    n = _horizontal_unit(hit.normal) or (-across[1], across[0], 0.0)
+    tangent = (-n[1], n[0], 0.0)
+    if (tangent[0] * across[0] + tangent[1] * across[1]) * side < 0:
+        tangent = (-tangent[0], -tangent[1], 0.0)
+    return tangent
+
+
+@dataclass(frozen=True, slots=True)
+class Group:
+    """What a UAV knows of its group (itself and its neighbours), for obstacle decisions."""
+
+    centroid: Vec3
+    radius: float
+    """Largest horizontal distance of a member from the centroid, m."""
+    velocity: Vec3
+    """Neighbours' mean velocity, m/loop (zero without neighbours)."""
+    heading: Vec3
+    """Where the group means to go: centroid to goal, else its mean velocity."""
+
+
+def group_of(position: Vec3, neighbours: Sequence[Neighbour], goal: Vec3 | None) -> Group:
+    """Centroid, horizontal radius and mean neighbour velocity of the UAV's group."""
+    n = len(neighbours) + 1
+    cx = position[0] + sum(nb.offset[0] for nb in neighbours) / n
+    cy = position[1] + sum(nb.offset[1] for nb in neighbours) / n
+    radius = math.hypot(position[0] - cx, position[1] - cy)
+    for nb in neighbours:
+        radius = max(
+            radius, math.hypot(position[0] + nb.offset[0] - cx, position[1] + nb.offset[1] - cy)
+        )
+    velocity = alignment_force(neighbours, 1.0)
+    heading = (goal[0] - cx, goal[1] - cy, 0.0) if goal is not None else velocity
+    return Group((cx, cy, position[2]), radius, velocity, heading)
+
+
+def swarm_step(
+    position: Vec3,
+    velocity: Vec3,
+    neighbours: Sequence[Neighbour],
+    field: ObstacleField | None,
+    goal: Vec3 | None,
+    altitude_limits: tuple[float, float],
+    params: SwarmParams,
+    sides: Mapping[int, int] | None = None,
+) -> StepResult:
+    """One iteration of Algorithm 1 for one UAV.
+
+    ``position`` and ``velocity`` (m/loop) come from the UAV's own odometry; ``neighbours``
+    from the odometry others broadcast. ``neighbours`` should be in a fixed order (by id) so
+    float sums, and hence trajectories, are reproducible.
+    """
+    separation = separation_force(neighbours, params.separation)
+    cohesion = cohesion_force(neighbours, params.cohesion)
+    alignment = alignment_force(neighbours, params.alignment.gain)
+    navigation = navigation_force(position, velocity, goal, params.navigation)
+    obstacle = ZERO3
+    chosen: dict[int, int] = {}
+    if field is not None and len(field):
+        hits = field.within(position, max(params.obstacle.range_m, params.obstacle.lookahead_m))
+        if hits:
+            attraction = add(add(navigation, cohesion), alignment)
+            heading = sub(goal, position) if goal is not None else velocity
+            strength = math.hypot(attraction[0], attraction[1])
+            group = group_of(position, neighbours, goal)
+            reach = math.dist(goal, position) if goal is not None else math.inf
+            obstacle, chosen = obstacle_force(
+                position,
+                heading,
+                strength,
+                reach,
+                group,
+                hits,
+                field,
+                params.obstacle,
+                sides or {},
+            )
+    # v + (forces - v): the current velocity cancels, as in the thesis.
+    steering = sub(
+        add(add(add(add(separation, alignment), cohesion), obstacle), navigation), velocity
+    )
+    new_velocity = limit(add(velocity, steering), params.loop_distance_m)
+    target = add(position, new_velocity)
+    lo, hi = altitude_limits
+    target = (target[0], target[1], min(max(target[2], lo), hi))
+    forces = Forces(separation, alignment, cohesion, obstacle, navigation)
+    return StepResult(target, new_velocity, forces, chosen)

@@ -1,0 +1,192 @@
+"""Obstacles known a priori (trees = vertical cylinders, walls = boxes), queried with python-fcl.
+
+Why FCL and not closed forms: the obstacle set is meant to grow (meshes, rotated walls), and FCL
+gives one signed-distance query for all shapes. Pitfalls handled here (DESIGN §5):
+
+* without ``enable_signed_distance`` a penetrating query returns -1 and no points, so it is on;
+* in penetration the nearest-point difference points *into* the obstacle, so the sign of the
+  distance decides which way is out;
+* a reused ``DistanceResult`` keeps an older, smaller minimum, so every query gets a fresh one;
+* Halfspace/Plane distance crashes, so walls are thin boxes.
+
+A cheap axis-aligned pre-filter keeps FCL calls to the obstacles that can be within range.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import fcl
+import numpy as np
+
+from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
+
+# The query point is a sphere this small; its radius is added back to the distance.
+_PROBE_RADIUS = 1e-4
+
+
+@dataclass(frozen=True, slots=True)
+class SurfaceHit:
+    """Nearest surface point of one obstacle to a query point."""
+
+    index: int
+    distance: float
+    """Signed distance from the query point to the surface, m (negative inside)."""
+    point: Vec3
+    """Nearest point on the obstacle's surface."""
+    normal: Vec3
+    """Unit vector from the surface point towards the outside (away from the obstacle)."""
+
+
+def _aabb(obstacle: Obstacle) -> tuple[Vec3, Vec3]:
+    if isinstance(obstacle, Cylinder):
+        r = obstacle.radius
+        return (
+            (obstacle.x - r, obstacle.y - r, obstacle.z_min),
+            (obstacle.x + r, obstacle.y + r, obstacle.z_max),
+        )
+    c, s = obstacle.center, obstacle.size
+    return (
+        (c[0] - s[0] / 2, c[1] - s[1] / 2, c[2] - s[2] / 2),
+        (c[0] + s[0] / 2, c[1] + s[1] / 2, c[2] + s[2] / 2),
+    )
+
+
+def _fcl_object(obstacle: Obstacle) -> fcl.CollisionObject:
+    if isinstance(obstacle, Cylinder):
+        height = obstacle.z_max - obstacle.z_min
+        centre = np.array([obstacle.x, obstacle.y, (obstacle.z_min + obstacle.z_max) / 2])
+        # fcl.Cylinder's axis is its local z and it is centred on its origin.
+        return fcl.CollisionObject(fcl.Cylinder(obstacle.radius, height), fcl.Transform(centre))
+    return fcl.CollisionObject(fcl.Box(*obstacle.size), fcl.Transform(np.array(obstacle.center)))
+
+
+def obstacle_centre(obstacle: Obstacle, z: float) -> Vec3:
+    """The obstacle's centre line at height ``z`` (cylinder axis; box centre at z)."""
+    if isinstance(obstacle, Cylinder):
+        return (obstacle.x, obstacle.y, z)
+    return (obstacle.center[0], obstacle.center[1], z)
+
+
+def horizontal_half_width(obstacle: Obstacle, across: Vec3) -> float:
+    """Half the obstacle's horizontal extent along unit horizontal direction ``across``."""
+    if isinstance(obstacle, Cylinder):
+        return obstacle.radius
+    return abs(across[0]) * obstacle.size[0] / 2 + abs(across[1]) * obstacle.size[1] / 2
+
+
+class ObstacleField:
+    """All obstacles of a world, with signed-distance queries through FCL."""
+
+    def __init__(self, obstacles: tuple[Obstacle, ...]) -> None:
+        self.obstacles = obstacles
+        self._objects = [_fcl_object(o) for o in obstacles]
+        self._boxes = [_aabb(o) for o in obstacles]
+        self._probe = fcl.Sphere(_PROBE_RADIUS)
+        self._request = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True)
+
+    def __len__(self) -> int:
+        return len(self.obstacles)
+
+    def within(self, p: Vec3, max_range: float) -> list[SurfaceHit]:
+        """Every obstacle whose surface is closer than ``max_range`` to ``p``, nearest first."""
+        hits = []
+        for i, (lo, hi) in enumerate(self._boxes):
+            # Distance to the AABB is a lower bound on the distance to the shape.
+            dx = max(lo[0] - p[0], 0.0, p[0] - hi[0])
+            dy = max(lo[1] - p[1], 0.0, p[1] - hi[1])
+            dz = max(lo[2] - p[2], 0.0, p[2] - hi[2])
+            if dx * dx + dy * dy + dz * dz < max_range * max_range:
+                hit = self.query(i, p)
+                if hit.distance < max_range:
+                    hits.append(hit)
+        hits.sort(key=lambda h: h.distance)
+        return hits
+
+    def nearest_distance(self, p: Vec3) -> float:
+        """Signed distance from ``p`` to the closest obstacle surface (``inf`` if none)."""
+        best = math.inf
+        for i, (lo, hi) in enumerate(self._boxes):
+            dx = max(lo[0] - p[0], 0.0, p[0] - hi[0])
+            dy = max(lo[1] - p[1], 0.0, p[1] - hi[1])
+            dz = max(lo[2] - p[2], 0.0, p[2] - hi[2])
+            if dx * dx + dy * dy + dz * dz < best * best:
+                best = min(best, self.query(i, p).distance)
+        return best
+
+    def query(self, index: int, p: Vec3) -> SurfaceHit:
+        """Signed distance, nearest surface point and outward normal of obstacle ``index``."""
+        probe = fcl.CollisionObject(self._probe, fcl.Transform(np.array(p, dtype=float)))
+        result = fcl.DistanceResult()  # fresh every time: a reused one keeps an old minimum
+        raw = fcl.distance(probe, self._objects[index], self._request, result)
+        q = result.nearest_points[1]
+        point: Vec3 = (float(q[0]), float(q[1]), float(q[2]))
+        # Outside, FCL measures from the probe's surface; inside, the depth includes it: +r both.
+        distance = float(raw) + _PROBE_RADIUS
+        dx, dy, dz = p[0] - point[0], p[1] - point[1], p[2] - point[2]
+        if distance < 0:
+            # Inside: the surface point lies outward from p, so the normal is p -> q.
+            dx, dy, dz = -dx, -dy, -dz
+        n = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if n < 1e-9:
+            c = obstacle_centre(self.obstacles[index], p[2])
+            dx, dy, dz = p[0] - c[0], p[1] - c[1], 0.0
+            n = math.hypot(dx, dy) or 1.0
+        return SurfaceHit(index, distance, point, (dx / n, dy / n, dz / n))
+
+
+def contains(obstacle: Obstacle, p: Vec3, margin: float = 0.0) -> bool:
+    """Whether ``p`` lies inside ``obstacle`` grown by ``margin`` (closed form, for validation)."""
+    if isinstance(obstacle, Cylinder):
+        inside_z = obstacle.z_min - margin <= p[2] <= obstacle.z_max + margin
+        return inside_z and math.hypot(p[0] - obstacle.x, p[1] - obstacle.y) <= (
+            obstacle.radius + margin
+        )
+    assert isinstance(obstacle, Box)
+    return all(abs(p[k] - obstacle.center[k]) <= obstacle.size[k] / 2 + margin for k in range(3))
+
+
+def ray_blocked(
+    origin: Vec3, direction: Vec3, length: float, obstacle: Obstacle, clearance: float
+) -> bool:
+    """Whether the horizontal ray from ``origin`` along unit ``direction`` (length ``length``)
+    meets the obstacle's footprint grown by ``clearance``, at the origin's height.
+
+    A closed form on the 2D footprint (circle or rectangle), cheap enough to run for every
+    obstacle in look-ahead range each loop.
+    """
+    if isinstance(obstacle, Cylinder):
+        z_lo, z_hi = obstacle.z_min, obstacle.z_max
+    else:
+        z_lo = obstacle.center[2] - obstacle.size[2] / 2
+        z_hi = obstacle.center[2] + obstacle.size[2] / 2
+    if not z_lo - clearance <= origin[2] <= z_hi + clearance:
+        return False
+    dx, dy = direction[0], direction[1]
+    if isinstance(obstacle, Cylinder):
+        rx, ry = obstacle.x - origin[0], obstacle.y - origin[1]
+        radius = obstacle.radius + clearance
+        along = rx * dx + ry * dy
+        lateral_sq = (rx * rx + ry * ry) - along * along
+        if lateral_sq > radius * radius:
+            return False
+        half_chord = math.sqrt(radius * radius - lateral_sq)
+        return along + half_chord > 0.0 and along - half_chord < length
+    # Slab test against the grown rectangle.
+    t_enter, t_exit = 0.0, length
+    for o, d, c, half in (
+        (origin[0], dx, obstacle.center[0], obstacle.size[0] / 2 + clearance),
+        (origin[1], dy, obstacle.center[1], obstacle.size[1] / 2 + clearance),
+    ):
+        if abs(d) < 1e-12:
+            if abs(o - c) > half:
+                return False
+            continue
+        t1, t2 = (c - half - o) / d, (c + half - o) / d
+        if t1 > t2:
+            t1, t2 = t2, t1
+        t_enter, t_exit = max(t_enter, t1), min(t_exit, t2)
+        if t_enter > t_exit:
+            return False
+    return True

@@ -1,0 +1,168 @@
+"""Parameters of the swarming controller (Algorithm 1), calibrated to the thesis's Section 4.
+
+Units: Algorithm 1 works in *loop units*: a velocity is the displacement per loop (m/loop),
+and every force is a velocity contribution in m/loop. ``loop_distance_m`` bounds the speed:
+at 10 Hz, 0.3 m/loop is 3 m/s.
+
+Every dataclass validates in ``__post_init__`` and raises ``ValueError("field: must ..., got x")``;
+the scenario loader prefixes the key path (``swarm.separation.distance_m: ...``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+
+def require_positive(name: str, value: float) -> None:
+    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
+
+
+def require_non_negative(name: str, value: float) -> None:
+    if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+        raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")
+
+
+@dataclass(frozen=True)
+class SeparationParams:
+    """Push away from every neighbour closer than ``distance_m`` (summed, not averaged).
+
+    Magnitude per neighbour: ``gain * (d - r) / d`` (a linear ramp, which sets the lattice
+    edge against cohesion), plus ``safety_gain * (s - r) / s`` below ``safety_distance_m``, a
+    steep last-resort term that keeps UAVs apart when obstacles squeeze the swarm, without
+    moving the free-space equilibrium (which lies beyond ``safety_distance_m``).
+    """
+
+    distance_m: float = 4.0
+    gain: float = 0.16
+    safety_distance_m: float = 1.6
+    safety_gain: float = 0.5
+
+    def __post_init__(self) -> None:
+        require_positive("distance_m", self.distance_m)
+        require_non_negative("gain", self.gain)
+        require_positive("safety_distance_m", self.safety_distance_m)
+        require_non_negative("safety_gain", self.safety_gain)
+        if self.safety_distance_m >= self.distance_m:
+            raise ValueError(
+                f"safety_distance_m: must be < distance_m ({self.distance_m}), "
+                f"got {self.safety_distance_m}"
+            )
+
+
+@dataclass(frozen=True)
+class CohesionParams:
+    """Pull toward the centroid of the neighbours: ``gain * (centroid - p)``."""
+
+    gain: float = 0.05
+
+    def __post_init__(self) -> None:
+        require_non_negative("gain", self.gain)
+
+
+@dataclass(frozen=True)
+class AlignmentParams:
+    """The neighbours' mean velocity times ``gain``.
+
+    Algorithm 1 cancels the UAV's own velocity (``v + steering`` with ``- v`` inside steering),
+    so velocity persists only through alignment; a gain of 1 keeps the swarm's common velocity,
+    above 1 the flock accelerates to the loop distance (the self-propelled Boids flock of Fig. 28).
+    """
+
+    gain: float = 1.02
+
+    def __post_init__(self) -> None:
+        require_non_negative("gain", self.gain)
+
+
+@dataclass(frozen=True)
+class NavigationParams:
+    """Pull toward the common goal, capped at ``max_m``, minus damping (see navigation_force).
+
+    The damping term ``- damping * v`` makes the goal a stable equilibrium: without it an
+    alignment gain >= 1 makes the swarm circle the goal forever.
+    """
+
+    gain: float = 0.02
+    max_m: float = 0.05
+    damping: float = 0.3
+    standoff_m: float = 1.0
+
+    def __post_init__(self) -> None:
+        require_non_negative("gain", self.gain)
+        require_non_negative("standoff_m", self.standoff_m)
+        require_positive("max_m", self.max_m)
+        require_non_negative("damping", self.damping)
+
+
+@dataclass(frozen=True)
+class ObstacleParams:
+    """Repulsion from every obstacle surface within ``range_m`` plus a steer-around term.
+
+    Repulsion per obstacle: ``gain * ((range - dist) / range) ** 2`` along the outward normal,
+    plus ``safety_gain * (s - dist) / s`` closer than ``safety_distance_m`` (a barrier that
+    neighbours pressing from behind cannot overcome). Steer-around: when the way ahead is
+    blocked, ``tangential_gain`` times the ramp, sideways along the surface, so pure repulsion
+    cannot deadlock in front of a wall (which side: see ``flocking.obstacle_force``).
+    """
+
+    range_m: float = 3.0
+    gain: float = 0.6
+    safety_distance_m: float = 1.2
+    safety_gain: float = 2.0
+    tangential_gain: float = 1.5
+    lookahead_m: float = 8.0
+    follow_speed_m: float = 0.02
+
+    def __post_init__(self) -> None:
+        require_positive("range_m", self.range_m)
+        require_non_negative("gain", self.gain)
+        require_positive("safety_distance_m", self.safety_distance_m)
+        require_non_negative("safety_gain", self.safety_gain)
+        require_non_negative("tangential_gain", self.tangential_gain)
+        require_positive("lookahead_m", self.lookahead_m)
+        require_non_negative("follow_speed_m", self.follow_speed_m)
+
+
+@dataclass(frozen=True)
+class SwarmParams:
+    """Everything Algorithm 1 needs besides the world."""
+
+    loop_rate_hz: float = 10.0
+    loop_distance_m: float = 0.3
+    neighbour_timeout_s: float = 1.0
+    separation: SeparationParams = field(default_factory=SeparationParams)
+    cohesion: CohesionParams = field(default_factory=CohesionParams)
+    alignment: AlignmentParams = field(default_factory=AlignmentParams)
+    navigation: NavigationParams = field(default_factory=NavigationParams)
+    obstacle: ObstacleParams = field(default_factory=ObstacleParams)
+
+    def __post_init__(self) -> None:
+        require_positive("loop_rate_hz", self.loop_rate_hz)
+        require_positive("loop_distance_m", self.loop_distance_m)
+        require_positive("neighbour_timeout_s", self.neighbour_timeout_s)
+        if self.loop_rate_hz > 1000:
+            raise ValueError(f"loop_rate_hz: must be <= 1000, got {self.loop_rate_hz}")
+
+    @property
+    def loop_period_s(self) -> float:
+        return 1.0 / self.loop_rate_hz
+
+
+@dataclass(frozen=True)
+class OdometryParams:
+    """Noise of each UAV's own odometry: Gauss–Markov position drift plus white velocity noise.
+
+    Neighbours are localized as "their odometry minus mine", so drift appears as relative
+    localization error (the thesis's "relative localization inaccuracy").
+    """
+
+    position_sigma_m: float = 0.05
+    correlation_time_s: float = 10.0
+    velocity_sigma_mps: float = 0.02
+
+    def __post_init__(self) -> None:
+        require_non_negative("position_sigma_m", self.position_sigma_m)
+        require_positive("correlation_time_s", self.correlation_time_s)
+        require_non_negative("velocity_sigma_mps", self.velocity_sigma_mps)

@@ -1,0 +1,57 @@
+"""What Algorithm 1 flies: anything with ``fly_to`` and ``advance``.
+
+``KinematicVehicle`` is the ideal tracker of ``--fidelity kinematic``: it is at the commanded
+target after one loop. ``--fidelity multirotor`` plugs ``swarmnet.core.flight.MultirotorVehicle``
+(dynamics + SE(3) controller + MPC) into the same place.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+from swarmnet.core.types import ZERO3, Vec3
+
+
+class Vehicle(Protocol):
+    @property
+    def position(self) -> Vec3:
+        """True position, m."""
+
+    @property
+    def velocity(self) -> Vec3:
+        """True velocity, m/s."""
+
+    def fly_to(self, target: Vec3) -> None:
+        """New position reference (in the world frame)."""
+
+    def advance(self, duration: float) -> None:
+        """Fly for ``duration`` seconds of simulated time."""
+
+
+class KinematicVehicle:
+    """Reaches the commanded target exactly at the end of each ``advance``."""
+
+    def __init__(self, position: Vec3) -> None:
+        self._position = position
+        self._velocity = ZERO3
+        self._target = position
+
+    @property
+    def position(self) -> Vec3:
+        return self._position
+
+    @property
+    def velocity(self) -> Vec3:
+        return self._velocity
+
+    def fly_to(self, target: Vec3) -> None:
+        self._target = target
+
+    def advance(self, duration: float) -> None:
+        p, q = self._position, self._target
+        self._velocity = (
+            (q[0] - p[0]) / duration,
+            (q[1] - p[1]) / duration,
+            (q[2] - p[2]) / duration,
+        )
+        self._position = q
