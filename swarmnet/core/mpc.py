@@ -83,12 +83,16 @@ class MpcParams:
                 raise ValueError(f"{name}: must be >= 0, got {value}")
 
 
+_USABLE = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+
+
 class AxisPlanner:
     """The condensed QP of one axis with its own warm-started OSQP solver."""
 
     def __init__(self, params: MpcParams, limits: AxisLimits) -> None:
         n, dt = params.horizon_steps, params.step_s
         self.limits = limits
+        self.last_status = "unsolved"
         a = np.array([[1.0, dt, dt * dt / 2.0], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
         b = np.array([dt**3 / 6.0, dt * dt / 2.0, dt])
         phi = np.zeros((n, 3, 3))  # phi[k] = A^(k+1): state k+1 from x0
@@ -139,7 +143,11 @@ class AxisPlanner:
         lower, upper = self._bounds(x, box)
         self._solver.update(q=self._fx @ x - self._fr * goal, l=lower, u=upper)
         result = self._solver.solve(raise_error=False)
-        if result.info.status_val != osqp.SolverStatus.OSQP_SOLVED:
+        self.last_status = str(result.info.status)
+        # "Solved inaccurate" (tolerance not met within max_iter, typically with a constraint
+        # active to within eps) is still a usable plan: the jerk is clipped when applied and
+        # the reference state is kept inside the box. Anything else is a failure.
+        if result.info.status_val not in _USABLE:
             return None
         sol = result.x
         if sol is None or not np.all(np.isfinite(sol)):

@@ -1,0 +1,145 @@
+"""MultirotorVehicle, the whole stack: hover, wind, steps, fallback, determinism, swarm use."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from swarmnet.core.dynamics import WindParams
+from swarmnet.core.flight import FlightParams, MultirotorVehicle
+from swarmnet.core.mpc import PRESETS
+from swarmnet.core.types import Vec3, norm, sub
+
+HOVER: Vec3 = (0.0, 0.0, 5.0)
+
+
+def hover_error(params: FlightParams, seconds: float, seed: int = 1) -> float:
+    uav = MultirotorVehicle(params, HOVER, seed)
+    worst = 0.0
+    for _ in range(round(seconds / 0.1)):
+        uav.advance(0.1)
+        worst = max(worst, math.dist(uav.position, HOVER))
+    return worst
+
+
+def test_hover_60s_without_wind() -> None:
+    assert hover_error(FlightParams(), 60.0) < 0.05
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_hover_60s_in_steady_wind_with_gusts(seed: int) -> None:
+    wind = WindParams(steady=(3.0, 0.0, 0.0), gust_std=1.0, gust_time_constant=2.0)
+    error = hover_error(FlightParams(wind=wind), 60.0, seed)
+    assert error < 0.5
+    assert error > 0.001  # the wind did act
+
+
+@pytest.mark.parametrize("preset", ["slow", "medium", "fast"])
+@pytest.mark.parametrize("step", [(10.0, 0.0, 0.0), (-6.0, 8.0, 0.0), (0.0, 0.0, 10.0)])
+def test_step_of_10m(preset: str, step: Vec3) -> None:
+    uav = MultirotorVehicle(FlightParams(preset=preset), HOVER, 3)
+    goal = (HOVER[0] + step[0], HOVER[1] + step[1], HOVER[2] + step[2])
+    direction = tuple(c / norm(step) for c in step)
+    horizontal, vertical = PRESETS[preset]
+    limits = vertical if step[2] else horizontal
+    uav.fly_to(goal)
+    peak_speed = peak_acc = overshoot = 0.0
+    last_outside = 0.0
+    for _ in range(round(25.0 / uav.dt)):
+        uav.advance(uav.dt)
+        peak_speed = max(peak_speed, norm(uav.velocity))
+        peak_acc = max(peak_acc, norm(uav.acceleration))
+        along = sum(d * c for d, c in zip(direction, sub(uav.position, HOVER), strict=True))
+        overshoot = max(overshoot, along - norm(step))
+        if math.dist(uav.position, goal) > 0.1:
+            last_outside = uav.time
+    assert last_outside < 20.0  # settled inside 0.1 m and stayed there
+    assert math.dist(uav.position, goal) < 0.02
+    assert peak_speed <= 1.05 * limits.v_max
+    assert peak_acc <= 1.10 * limits.a_max
+    assert overshoot < 0.3
+    assert peak_speed > 0.5 * min(limits.v_max, 4.0)  # it did not crawl
+
+
+def test_injected_solver_failure_uses_fallback_and_flight_continues() -> None:
+    uav = MultirotorVehicle(FlightParams(), HOVER, 1)
+    uav.fly_to((10.0, 0.0, 5.0))
+    uav.advance(1.0)
+    uav.mpc.inject_failures(10)  # one second of failed solves mid-manoeuvre
+    uav.advance(1.0)
+    assert uav.mpc.failures == 10
+    assert not uav.mpc.last_ok
+    assert all(math.isfinite(c) for c in (*uav.position, *uav.velocity))
+    assert uav.position[0] > 2.0  # kept flying the old plan
+    uav.advance(10.0)
+    assert uav.mpc.last_ok
+    assert math.dist(uav.position, (10.0, 0.0, 5.0)) < 0.05
+
+
+def test_same_seed_same_calls_bit_identical() -> None:
+    wind = WindParams(steady=(1.0, 2.0, 0.0), gust_std=0.8)
+    runs = []
+    for seed in (5, 5, 6):
+        uav = MultirotorVehicle(FlightParams(wind=wind), HOVER, seed)
+        trace = []
+        for k in range(30):
+            uav.fly_to((0.3 * k, 0.1 * k, 5.0))
+            uav.advance(0.1)
+            trace.append((uav.position, uav.velocity, uav.attitude))
+        runs.append(trace)
+    assert runs[0] == runs[1]
+    assert runs[0] != runs[2]
+
+
+def test_swarm_loop_use_tracks_a_moving_goal_smoothly() -> None:
+    # What Algorithm 1 does: every 0.1 s a goal 0.3 m ahead of the current position.
+    uav = MultirotorVehicle(FlightParams(), HOVER, 1)
+    speeds, accs = [], []
+    for k in range(200):
+        heading = 0.01 * k
+        p = uav.position
+        uav.fly_to((p[0] + 0.3 * math.cos(heading), p[1] + 0.3 * math.sin(heading), 5.0))
+        uav.advance(0.1)
+        speeds.append(norm(uav.velocity))
+        accs.append(norm(uav.acceleration))
+    assert uav.mpc.failures == 0
+    assert min(speeds[50:]) > 0.1
+    assert max(speeds[50:]) - min(speeds[50:]) < 0.05  # steady, no stop-and-go
+    assert max(accs) < 1.1 * PRESETS["medium"][0].a_max
+    assert abs(uav.position[2] - 5.0) < 0.02
+
+
+def test_exposed_state_is_consistent() -> None:
+    uav = MultirotorVehicle(FlightParams(), (1.0, 2.0, 3.0), 1)
+    assert uav.position == (1.0, 2.0, 3.0)
+    assert uav.velocity == (0.0, 0.0, 0.0)
+    assert uav.goal == (1.0, 2.0, 3.0)
+    r = uav.attitude
+    assert r == ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    uav.advance(0.5)
+    assert uav.time == pytest.approx(0.5)
+    assert uav.steps == 100
+
+
+def test_bad_calls_raise_value_error() -> None:
+    uav = MultirotorVehicle(FlightParams(), HOVER, 1)
+    with pytest.raises(ValueError, match="duration: must be a non-negative multiple"):
+        uav.advance(0.0123)
+    with pytest.raises(ValueError, match="target: must be finite"):
+        uav.fly_to((math.nan, 0.0, 0.0))
+    with pytest.raises(ValueError, match="position: must be finite"):
+        MultirotorVehicle(FlightParams(), (0.0, math.inf, 0.0), 1)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"preset": "warp"}, "preset: must be one of 'slow', 'medium', 'fast', got 'warp'"),
+        ({"physics_rate_hz": -1.0}, "physics_rate_hz: must be > 0, got -1.0"),
+        ({"mpc_rate_hz": 30.0}, "mpc_rate_hz: must divide physics_rate_hz"),
+    ],
+)
+def test_flight_params_validate(kwargs: dict[str, object], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        FlightParams(**kwargs)  # type: ignore[arg-type]

@@ -1,0 +1,158 @@
+"""MPC tracker: limits honoured by the reference, status checks, fallback, braking, presets."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from swarmnet.core.mpc import PRESETS, AxisLimits, MpcParams, MpcTracker
+from swarmnet.core.types import Vec3
+
+DT = 0.005
+STEPS_PER_SOLVE = 20  # 10 Hz solves on a 200 Hz grid, as the flight stack runs it
+START: Vec3 = (0.0, 0.0, 5.0)
+
+
+def tracker(preset: str = "medium", params: MpcParams | None = None) -> MpcTracker:
+    horizontal, vertical = PRESETS[preset]
+    return MpcTracker(params or MpcParams(), horizontal, vertical, START)
+
+
+def run(t: MpcTracker, seconds: float) -> dict[str, float]:
+    """Solve at 10 Hz and propagate at 200 Hz; returns the peaks of the reference."""
+    peaks = {"v_h": 0.0, "a_h": 0.0, "v_z": 0.0, "a_z": 0.0, "j": 0.0}
+    for k in range(round(seconds / DT)):
+        if k % STEPS_PER_SOLVE == 0:
+            t.solve()
+        _, v, a, j = t.reference
+        peaks["v_h"] = max(peaks["v_h"], math.hypot(v[0], v[1]))
+        peaks["a_h"] = max(peaks["a_h"], math.hypot(a[0], a[1]))
+        peaks["v_z"] = max(peaks["v_z"], abs(v[2]))
+        peaks["a_z"] = max(peaks["a_z"], abs(a[2]))
+        peaks["j"] = max(peaks["j"], *(abs(c) for c in j))
+        t.propagate(DT)
+    return peaks
+
+
+def test_presets_are_the_mrs_values() -> None:
+    assert PRESETS["slow"][0] == AxisLimits(1.0, 1.0, 20.0)
+    assert PRESETS["medium"][0] == AxisLimits(4.0, 2.0, 40.0)
+    assert PRESETS["fast"][0] == AxisLimits(8.0, 4.0, 60.0)
+    for horizontal, vertical in PRESETS.values():
+        assert vertical.v_max <= horizontal.v_max
+
+
+@pytest.mark.parametrize("preset", ["slow", "medium", "fast"])
+@pytest.mark.parametrize("goal", [(10.0, 0.0, 5.0), (7.0, -7.0, 5.0), (3.0, 4.0, 12.0)])
+def test_reference_reaches_goal_within_limits(preset: str, goal: Vec3) -> None:
+    t = tracker(preset)
+    t.set_goal(goal)
+    peaks = run(t, 20.0)
+    horizontal, vertical = PRESETS[preset]
+    # The horizontal *norm* is limited (the boxes are shared along the direction of travel).
+    assert peaks["v_h"] <= horizontal.v_max * 1.01
+    assert peaks["a_h"] <= horizontal.a_max * 1.01
+    assert peaks["v_z"] <= vertical.v_max + 1e-9
+    assert peaks["a_z"] <= vertical.a_max + 1e-9
+    assert peaks["j"] <= horizontal.j_max + 1e-9
+    assert t.failures == 0
+    p, v, _, _ = t.reference
+    assert math.dist(p, goal) < 0.02
+    assert math.hypot(*v) < 0.01
+
+
+def test_step_overshoot_is_small() -> None:
+    t = tracker()
+    t.set_goal((10.0, 0.0, 5.0))
+    farthest = 0.0
+    for _ in range(150):
+        t.solve()
+        for _ in range(STEPS_PER_SOLVE):
+            t.propagate(DT)
+        farthest = max(farthest, t.reference[0][0])
+    assert farthest - 10.0 < 0.1
+
+
+def test_injected_failures_follow_the_shifted_plan() -> None:
+    healthy, failing = tracker(), tracker()
+    for t in (healthy, failing):
+        t.set_goal((10.0, 0.0, 5.0))
+        run(t, 1.0)
+    failing.inject_failures(5)
+    plan_end = [list(p) for p in failing._plans]
+    for k in range(5 * STEPS_PER_SOLVE):
+        if k % STEPS_PER_SOLVE == 0:
+            assert not failing.solve()
+        failing.propagate(DT)
+    assert failing.failures == 5
+    assert failing._plans == plan_end  # the old plan was kept, not replaced
+    p, v, a, _ = failing.reference
+    assert all(math.isfinite(c) for c in (*p, *v, *a))
+    # Integrating the kept plan is what the healthy tracker planned half a second earlier,
+    # so the two stay close; and re-planning afterwards works again.
+    run(healthy, 0.5)
+    assert math.dist(p, healthy.reference[0]) < 0.05
+    assert failing.solve()
+
+
+def test_exhausted_plan_brakes_to_a_stop() -> None:
+    t = tracker()
+    t.set_goal((30.0, 0.0, 5.0))
+    run(t, 3.0)  # cruising at v_max
+    t.inject_failures(10_000)
+    run(t, 15.0)  # the 8 s plan runs out, then the braking law takes over
+    p, v, a, _ = t.reference
+    assert all(math.isfinite(c) for c in (*p, *v, *a))
+    assert math.hypot(*v) < 0.05
+    assert t.failures > 100
+
+
+def test_real_solver_failure_is_detected_and_never_raises() -> None:
+    # One ADMM iteration cannot converge: OSQP reports max-iter, the tracker must notice.
+    t = tracker(params=MpcParams(max_iter=1))
+    t.set_goal((5.0, 0.0, 5.0))
+    run(t, 2.0)
+    assert t.failures == t.solves == 20
+    assert not t.last_ok
+    p, v, _, _ = t.reference
+    assert p == pytest.approx(START)  # the (zero) fallback plan holds the start
+    assert math.hypot(*v) == 0.0
+
+
+def test_chasing_a_goal_just_ahead_is_smooth() -> None:
+    # The swarm loop's use: every 0.1 s a new goal ~0.3 m ahead of the current reference.
+    t = tracker()
+    accelerations = []
+    for k in range(100):
+        p = t.reference[0]
+        heading = 0.02 * k
+        t.set_goal((p[0] + 0.3 * math.cos(heading), p[1] + 0.3 * math.sin(heading), 5.0))
+        t.solve()
+        for _ in range(STEPS_PER_SOLVE):
+            t.propagate(DT)
+        accelerations.append(math.hypot(*t.reference[2][:2]))
+    assert t.failures == 0
+    speed = math.hypot(*t.reference[1][:2])
+    assert 0.1 < speed < 1.0
+    # Smooth: after the start-up no big swings of the acceleration from loop to loop.
+    swings = [abs(b - a) for a, b in zip(accelerations[20:], accelerations[21:], strict=False)]
+    assert max(swings) < 0.05
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("horizon_steps", 1, "horizon_steps: must be >= 2, got 1"),
+        ("step_s", 0.0, "step_s: must be > 0, got 0.0"),
+        ("weight_velocity", -1.0, "weight_velocity: must be >= 0, got -1.0"),
+    ],
+)
+def test_params_validate(field: str, value: float, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        MpcParams(**{field: value})  # type: ignore[arg-type]
+
+
+def test_axis_limits_validate() -> None:
+    with pytest.raises(ValueError, match="j_max: must be > 0, got -3"):
+        AxisLimits(1.0, 1.0, -3.0)
