@@ -261,7 +261,13 @@ class MpcTracker:
                 # and an infeasible start would make every later solve fail.
                 v = min(max(v, -lim.v_max), lim.v_max)
                 a = min(max(a, -lim.a_max), lim.a_max)
-                plan = planner.solve((p, v, a), self.goal[axis], (bx, by, bz)[axis])
+                goal = self.goal[axis]
+                if abs(p - goal) < 1e-6 and abs(v) < 1e-6 and abs(a) < 1e-6:
+                    # At rest on the goal the optimum is exactly zero jerk: skip OSQP (the
+                    # z axis of a planar swarm lives here).
+                    plans.append([0.0] * len(self._plans[axis]))
+                    continue
+                plan = planner.solve((p, v, a), goal, (bx, by, bz)[axis])
                 if plan is None:
                     break
                 plans.append(plan)
