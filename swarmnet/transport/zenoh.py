@@ -10,8 +10,9 @@ Facts this module is built around (DESIGN §4, re-checked on zenoh 1.10.2):
   queue and, under ``congestion="drop"``, samples are dropped silently. Decode, store, return;
   do the work in your own loop. A handler that raises is logged and counted
   (``handler_errors``), never propagated into Zenoh.
-- ``close()`` must be called (use ``try/finally`` or ``with``): a live callback subscriber keeps
-  the interpreter from exiting.
+- ``close()`` must be called (use ``try/finally`` or ``with``): an open session keeps the
+  interpreter from exiting (zenoh-python's non-daemon thread is joined before atexit hooks).
+  As a safety net, buses still open when the main thread ends are closed by a watcher thread.
 - Never ``fork`` after a session is open (the child hangs): start processes with
   ``subprocess``/spawn.
 - A SIGKILLed process's liveliness token disappears in 1-3 ms (the TCP link closes); a
@@ -27,6 +28,7 @@ import logging
 import socket
 import threading
 import time
+import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -40,6 +42,17 @@ _log = logging.getLogger(__name__)
 
 Mode = Literal["peer", "client", "router"]
 Congestion = Literal["drop", "block"]
+
+# The one piece of module state, a safety net. A session left open hangs the interpreter at
+# exit: zenoh-python runs a non-daemon thread, and ``threading._shutdown`` joins it *before*
+# atexit hooks run, so an atexit hook never gets the chance. Instead a watcher thread waits for
+# the main thread to finish (which happens at the start of shutdown) and closes every bus still
+# open. The watcher is *not* a daemon: shutdown joins it, so the interpreter never finalizes
+# while it is inside a native close (a daemon there aborted with "FATAL: exception not
+# rethrown"). Code must still close its buses; this only turns a hang into a clean exit.
+_open_buses: weakref.WeakSet[ZenohBus] = weakref.WeakSet()
+_exit_watcher: list[threading.Thread] = []
+_exit_watcher_lock = threading.Lock()
 
 _CONGESTION = {"drop": zenoh.CongestionControl.DROP, "block": zenoh.CongestionControl.BLOCK}
 
@@ -104,7 +117,7 @@ def _json_list(items: Sequence[str]) -> str:
     return "[" + ",".join(f'"{item}"' for item in items) + "]"
 
 
-@dataclass
+@dataclass(eq=False)
 class ZenohSubscription:
     """A data or liveliness subscription; ``close`` is idempotent and stops delivery at once."""
 
@@ -128,7 +141,7 @@ class ZenohSubscription:
                 _log.debug("undeclare %s: %s", self.key_expr, e)
 
 
-@dataclass
+@dataclass(eq=False)
 class LivelinessToken:
     """A declared liveliness token; ``close`` undeclares it (idempotent)."""
 
@@ -148,7 +161,7 @@ class LivelinessToken:
                 _log.debug("undeclare token %s: %s", self.key_expr, e)
 
 
-@dataclass
+@dataclass(eq=False)
 class ZenohBus:
     """A ``Bus`` over one Zenoh session.
 
@@ -194,6 +207,8 @@ class ZenohBus:
             extra=self.extra,
         )
         self._session = _open_with_retry(conf, self.open_timeout_s, self._describe())
+        _open_buses.add(self)
+        _start_exit_watcher()
 
     def _describe(self) -> str:
         where = ", ".join([*(f"connect {e}" for e in self.connect),
@@ -273,6 +288,7 @@ class ZenohBus:
             subs, self._subscriptions = self._subscriptions, []
             tokens, self._tokens = self._tokens, []
             self._publishers.clear()
+        _open_buses.discard(self)
         for sub in subs:
             sub.closed = True  # the session close below undeclares them all at once
         for token in tokens:
@@ -355,6 +371,25 @@ class ZenohBus:
     def _forget(self, sub: ZenohSubscription) -> None:
         with self._lock, contextlib.suppress(ValueError):  # closed by Bus.close already
             self._subscriptions.remove(sub)
+
+
+def _start_exit_watcher() -> None:
+    with _exit_watcher_lock:
+        if not _exit_watcher:
+            watcher = threading.Thread(
+                target=_close_when_main_exits, name="zenohbus-exit-watcher", daemon=False
+            )
+            watcher.start()
+            _exit_watcher.append(watcher)
+
+
+def _close_when_main_exits() -> None:
+    threading.main_thread().join()
+    for bus in list(_open_buses):
+        try:
+            bus.close()
+        except TransportError as e:  # at exit there is nobody left to raise to
+            _log.warning("closing %s at exit: %s", bus._describe(), e)
 
 
 def _open_with_retry(conf: Any, timeout_s: float, what: str) -> Any:

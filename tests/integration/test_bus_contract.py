@@ -340,3 +340,29 @@ def test_sigkilled_process_is_seen_gone() -> None:
             child.wait(timeout=10)
             assert child.stderr is not None
             child.stderr.close()
+
+
+FORGETFUL = textwrap.dedent(
+    """
+    from swarmnet.transport.zenoh import free_tcp_port, open_client, open_router
+    port = free_tcp_port()
+    router, client = open_router(port), open_client(port)
+    client.subscribe("x/**", lambda key, payload: None)
+    client.declare_alive("@swarm/r/uav1/alive")
+    # no close(): without the exit watcher the interpreter hangs here forever
+    """
+)
+
+
+@pytest.mark.multiprocess
+def test_process_that_forgets_close_still_exits() -> None:
+    child = subprocess.Popen(
+        [sys.executable, "-c", FORGETFUL], start_new_session=True, stderr=subprocess.PIPE
+    )
+    try:
+        _, err = child.communicate(timeout=15)
+        assert child.returncode == 0, err.decode()
+    finally:
+        if child.poll() is None:
+            os.killpg(child.pid, signal.SIGKILL)
+            child.communicate(timeout=10)
