@@ -1,0 +1,83 @@
+"""One UAV as the swarm sees it: vehicle + odometry sensor + swarming agent, bus-agnostic.
+
+The same ``UavNode`` runs inside ``swarm sim`` (all nodes in one loop over a MemoryBus) and
+inside each ``swarm uav`` process (one node over Zenoh), which is what makes lockstep runs
+reproduce the in-process trajectories. The node never touches the bus itself: its owner moves
+frames between the node and the bus.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from swarmnet.core.agent import SwarmAgent
+from swarmnet.core.flocking import StepResult
+from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.odometry import OdometrySensor, stream_seed
+from swarmnet.core.types import Odometry, Vec3
+from swarmnet.core.vehicle import KinematicVehicle, Vehicle
+from swarmnet.scenario import Scenario
+from swarmnet.transport.messages import RxBatch, TxFrame
+
+STREAM_FLIGHT = 4
+
+
+def make_vehicle(scenario: Scenario, uav_id: int, position: Vec3) -> Vehicle:
+    """The vehicle ``scenario.fidelity`` asks for, seeded per UAV."""
+    if scenario.fidelity == "multirotor":
+        from swarmnet.core.flight import MultirotorVehicle
+
+        return MultirotorVehicle(
+            scenario.flight, position, seed=stream_seed(scenario.seed, uav_id, STREAM_FLIGHT)
+        )
+    return KinematicVehicle(position)
+
+
+@dataclass
+class UavNode:
+    uav_id: int
+    vehicle: Vehicle
+    sensor: OdometrySensor
+    agent: SwarmAgent
+    loop_period_s: float
+    odometry: Odometry | None = None
+    """The odometry measured at the last broadcast (what the agent decides from)."""
+    last_step: StepResult | None = None
+
+    @classmethod
+    def create(cls, scenario: Scenario, uav_id: int, field: ObstacleField) -> UavNode:
+        index = scenario.uav_ids.index(uav_id)
+        position = scenario.initial_positions[index]
+        dt = scenario.swarm.loop_period_s
+        goal = scenario.goal.position if scenario.goal else None
+        return cls(
+            uav_id=uav_id,
+            vehicle=make_vehicle(scenario, uav_id, position),
+            sensor=OdometrySensor(uav_id, scenario.odometry, scenario.seed, dt),
+            agent=SwarmAgent(uav_id, scenario.swarm, field, goal, scenario.altitude),
+            loop_period_s=dt,
+        )
+
+    def broadcast(self, t: float) -> TxFrame:
+        """Measure odometry at ``t`` and wrap it with the true position for the radio."""
+        self.odometry = self.sensor.measure(t, self.vehicle.position, self.vehicle.velocity)
+        return TxFrame(odometry=self.odometry, true_position=self.vehicle.position)
+
+    def receive(self, batch: RxBatch, now: float) -> None:
+        for odom in batch.odometry:
+            self.agent.hear(odom, now)
+
+    def step(self, t: float) -> StepResult:
+        """Algorithm 1 from the last odometry, then fly one loop toward its target.
+
+        The target is in the odometry frame; the vehicle flies in the true one, so the
+        odometry's current error is taken off (the tracker believes its odometry).
+        """
+        assert self.odometry is not None, "broadcast() before step()"
+        result = self.agent.decide(self.odometry, t)
+        bias = self.sensor.bias
+        target = result.target
+        self.vehicle.fly_to((target[0] - bias[0], target[1] - bias[1], target[2] - bias[2]))
+        self.vehicle.advance(self.loop_period_s)
+        self.last_step = result
+        return result

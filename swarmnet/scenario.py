@@ -1,0 +1,94 @@
+"""A fully resolved scenario: the world, the swarm, and every parameter, ready to run.
+
+Built by ``swarmnet.config.load_scenario`` from a TOML file; everything random about the set-up
+(spawn positions, generated forests) is already drawn here from the scenario's seeds, so a
+``Scenario`` is plain data that every runner (``swarm sim``, ``swarm run``) reads the same way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from radio_emu.model import RadioParams
+from swarmnet.core.flight import FlightParams
+from swarmnet.core.params import OdometryParams, SwarmParams
+from swarmnet.core.types import Obstacle, Vec3
+from swarmnet.record import obstacle_to_meta
+
+MODES = ("planar", "3d")
+FIDELITIES = ("kinematic", "multirotor")
+
+
+@dataclass(frozen=True)
+class Goal:
+    """The common static motion goal; a UAV within ``tolerance_m`` of it has reached it."""
+
+    position: Vec3
+    tolerance_m: float = 5.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    mode: str
+    seed: int
+    duration_s: float
+    fidelity: str
+    uav_radius_m: float
+    altitude: tuple[float, float]
+    uav_ids: tuple[int, ...]
+    initial_positions: tuple[Vec3, ...]
+    groups: tuple[tuple[int, ...], ...]
+    goal: Goal | None
+    obstacles: tuple[Obstacle, ...]
+    swarm: SwarmParams
+    odometry: OdometryParams
+    radio: RadioParams
+    flight: FlightParams
+    description: str = ""
+    figure: str = ""
+    source: Path | None = None
+    raw: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+    """The TOML table after overrides, kept so processes can be handed the same input."""
+
+    @property
+    def loops(self) -> int:
+        """How many Algorithm-1 loops the run lasts."""
+        return round(self.duration_s * self.swarm.loop_rate_hz)
+
+    def subset(self, ids: tuple[int, ...]) -> Scenario:
+        """The same scenario with only the UAVs ``ids`` (same ids, spawns and noise streams)."""
+        keep = [i for i, uid in enumerate(self.uav_ids) if uid in ids]
+        groups = tuple(g for g in (tuple(u for u in grp if u in ids) for grp in self.groups) if g)
+        return replace(
+            self,
+            uav_ids=tuple(self.uav_ids[i] for i in keep),
+            initial_positions=tuple(self.initial_positions[i] for i in keep),
+            groups=groups,
+        )
+
+    def meta(self) -> dict[str, Any]:
+        """JSON-serialisable description for recordings and plots (docs/formats.md)."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "figure": self.figure,
+            "seed": self.seed,
+            "uavs": len(self.uav_ids),
+            "uav_ids": list(self.uav_ids),
+            "groups": [list(g) for g in self.groups],
+            "mode": self.mode,
+            "fidelity": self.fidelity,
+            "loop_rate": self.swarm.loop_rate_hz,
+            "dt": self.swarm.loop_period_s,
+            "duration_s": self.duration_s,
+            "uav_radius": self.uav_radius_m,
+            "separation_distance": self.swarm.separation.distance_m,
+            "altitude": list(self.altitude),
+            "goal": list(self.goal.position) if self.goal else None,
+            "goal_tolerance": self.goal.tolerance_m if self.goal else None,
+            "obstacles": [obstacle_to_meta(o) for o in self.obstacles],
+            "radio_range": self.radio.range_m,
+        }
