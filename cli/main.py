@@ -1,0 +1,252 @@
+"""The ``swarm`` command: one entry point, one sub-command per job.
+
+Exit codes (DESIGN §6): 0 success, 1 the run failed its own safety checks (a collision or an
+obstacle penetration), 2 bad input (the message names the key and the value; no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+
+from swarmnet.errors import ConfigError, SwarmError
+
+EXIT_OK, EXIT_SAFETY, EXIT_BAD_INPUT = 0, 1, 2
+
+err = Console(stderr=True, highlight=False)
+out = Console(highlight=False)
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that exits with code 2 and one clear line (its default is 2 as well)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        err.print(f"[bold red]error:[/] {message}  (see: {self.prog} --help)")
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def _scenario_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", help="scenario file, e.g. worlds/forest9_3d.toml (or its name)")
+    p.add_argument("--seed", type=int, help="scenario seed (spawn positions, noise, radio)")
+    p.add_argument("--uavs", type=int, help="number of UAVs (single-group scenarios)")
+    p.add_argument("--duration", type=float, metavar="S", help="simulated seconds")
+    p.add_argument(
+        "--fidelity",
+        choices=("kinematic", "multirotor"),
+        help="kinematic: ideal tracker; multirotor: dynamics + SE(3) + MPC per UAV",
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario key, e.g. --set swarm.separation.distance_m=5 (repeatable)",
+    )
+    p.add_argument(
+        "--out", type=Path, metavar="DIR", help="write DIR/metrics.json and DIR/run.mcap"
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="swarm",
+        description=(
+            "swarmnet: a decentralized UAV swarm (Boids + navigation + obstacle avoidance, "
+            "Algorithm 1 of the source thesis), run in one process or one process per UAV."
+        ),
+        epilog="Exit codes: 0 ok, 1 collision or penetration, 2 bad input.",
+    )
+    sub = parser.add_subparsers(
+        dest="command", required=True, metavar="COMMAND", parser_class=_Parser
+    )
+
+    sim = sub.add_parser(
+        "sim",
+        help="simulate a scenario in this process",
+        description="Run every UAV of SCENARIO in this process over an in-memory bus.",
+    )
+    _scenario_options(sim)
+    sim.add_argument("--plot", action="store_true", help="also draw the figures into --out DIR")
+    sim.add_argument("--quiet", action="store_true", help="no progress bar, no summary table")
+
+    check = sub.add_parser(
+        "check",
+        help="validate a scenario file",
+        description="Load and validate SCENARIO; print a summary or the problem (exit 2).",
+    )
+    check.add_argument("scenario", nargs="+", help="scenario file(s)")
+
+    plot = sub.add_parser(
+        "plot",
+        help="draw the figures of a run folder",
+        description="Draw thesis-style PNG figures from DIR/run.mcap (needs the plot extra).",
+    )
+    plot.add_argument("dir", type=Path, help="a run folder written by --out")
+    plot.add_argument(
+        "--loops",
+        type=int,
+        nargs="+",
+        metavar="T",
+        help="loops t at which to show positions and velocity arrows",
+    )
+    return parser
+
+
+def resolve_scenario_path(name: str) -> Path:
+    """A path as given, or a bare name looked up in ``worlds/`` (``forest9_3d``)."""
+    path = Path(name)
+    if path.exists() or path.suffix:
+        return path
+    candidate = Path(__file__).resolve().parent.parent / "worlds" / f"{name}.toml"
+    return candidate if candidate.exists() else path
+
+
+def _load(args: argparse.Namespace) -> Any:
+    from swarmnet.config import load_scenario
+
+    if args.uavs is not None and args.uavs < 1:
+        raise ConfigError(f"--uavs: must be at least 1, got {args.uavs}")
+    return load_scenario(
+        resolve_scenario_path(args.scenario),
+        seed=args.seed,
+        uavs=args.uavs,
+        duration_s=args.duration,
+        fidelity=args.fidelity,
+        overrides=args.overrides,
+    )
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from swarmnet.record import RunRecorder
+    from swarmnet.sim import simulate
+
+    scenario = _load(args)
+    recorder = None
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        recorder = RunRecorder(args.out / "run.mcap", scenario.meta())
+    try:
+        if args.quiet or not err.is_terminal:
+            result = simulate(scenario, recorder=recorder)
+        else:
+            with Progress(
+                TextColumn(f"[bold]{scenario.name}[/] seed {scenario.seed}"),
+                BarColumn(),
+                TextColumn("loop {task.completed}/{task.total}"),
+                TimeRemainingColumn(),
+                console=err,
+                transient=True,
+            ) as bar:
+                task = bar.add_task("sim", total=scenario.loops)
+                result = simulate(
+                    scenario,
+                    recorder=recorder,
+                    progress=lambda k, _n: bar.update(task, completed=k),
+                )
+    finally:
+        if recorder is not None:
+            recorder.close()
+    if args.out is not None:
+        (args.out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
+        if args.plot:
+            from swarmnet.plot import plot_run
+
+            for png in plot_run(args.out):
+                err.print(f"wrote {png}")
+    if not args.quiet:
+        out.print(summary_table(result.metrics))
+        if args.out is not None:
+            err.print(f"wrote {args.out / 'metrics.json'} and {args.out / 'run.mcap'}")
+    if result.failed_safety:
+        err.print(
+            f"[bold red]safety:[/] {result.metrics['collisions']} collision(s), "
+            f"{result.metrics['obstacle_penetrations']} obstacle penetration(s)"
+        )
+        return EXIT_SAFETY
+    return EXIT_OK
+
+
+def summary_table(metrics: dict[str, Any]) -> Any:
+    from rich.table import Table
+
+    def fmt(v: Any) -> str:
+        if v is None:
+            return "–"
+        if isinstance(v, float):
+            return f"{v:.3f}"
+        return str(v)
+
+    table = Table(title=f"{metrics['scenario']} · seed {metrics['seed']} · {metrics['uavs']} UAVs")
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    rows = [
+        ("min pair distance (m)", metrics["min_pair_distance_m"]),
+        ("collisions", metrics["collisions"]),
+        ("min obstacle distance (m)", metrics["min_obstacle_distance_m"]),
+        ("obstacle penetrations", metrics["obstacle_penetrations"]),
+        ("lattice edge mean (m)", metrics["lattice"]["edge_mean_m"]),
+        ("lattice edge std (m)", metrics["lattice"]["edge_std_m"]),
+        ("order", metrics["order"]),
+        ("components", metrics["components"]),
+        ("side split", metrics["side_split"]),
+    ]
+    if metrics.get("goal"):
+        rows += [
+            ("goal reached", f"{metrics['goal']['reached']}/{metrics['uavs']}"),
+            ("goal distance spread (m)", metrics["goal"]["distance_spread_m"]),
+        ]
+    for name, value in rows:
+        table.add_row(name, fmt(value))
+    return table
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from swarmnet.config import load_scenario
+
+    for name in args.scenario:
+        s = load_scenario(resolve_scenario_path(name))
+        goal = f", goal {list(s.goal.position)}" if s.goal else ""
+        out.print(
+            f"[green]ok[/] {name}: {s.name}, {len(s.uav_ids)} UAVs in {len(s.groups)} group(s), "
+            f"{s.mode}, {len(s.obstacles)} obstacle(s){goal}, {s.duration_s:g} s"
+        )
+    return EXIT_OK
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from swarmnet.plot import plot_run
+
+    for png in plot_run(args.dir, at_loops=args.loops):
+        out.print(f"wrote {png}")
+    return EXIT_OK
+
+
+COMMANDS = {"sim": cmd_sim, "check": cmd_check, "plot": cmd_plot}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return COMMANDS[args.command](args)
+    except ConfigError as exc:
+        err.print(f"[bold red]error:[/] {exc}")
+        return EXIT_BAD_INPUT
+    except SwarmError as exc:
+        err.print(f"[bold red]error:[/] {type(exc).__name__}: {exc}")
+        return EXIT_SAFETY
+    except KeyboardInterrupt:
+        err.print("interrupted")
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
