@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -96,6 +96,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="T",
         help="loops t at which to show positions and velocity arrows",
     )
+    # Sub-commands of the distributed runtime and of the tools live in their own modules,
+    # each adding its sub-parsers and handlers.
+    from cli import runtime_cmds, tool_cmds
+
+    COMMANDS.update(runtime_cmds.register(sub, _scenario_options))
+    COMMANDS.update(tool_cmds.register(sub, _scenario_options))
     return parser
 
 
@@ -230,7 +236,11 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-COMMANDS = {"sim": cmd_sim, "check": cmd_check, "plot": cmd_plot}
+COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "sim": cmd_sim,
+    "check": cmd_check,
+    "plot": cmd_plot,
+}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

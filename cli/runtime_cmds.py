@@ -1,0 +1,16 @@
+"""``swarm`` sub-commands of the distributed runtime: run, router, radio, uav, record."""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable
+from typing import Any
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+def register(
+    sub: Any, scenario_options: Callable[[argparse.ArgumentParser], None]
+) -> dict[str, Handler]:
+    """Add this module's sub-parsers to ``sub``; return their handlers by command name."""
+    return {}
