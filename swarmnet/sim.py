@@ -76,12 +76,10 @@ def simulate(
     positions = np.empty((loops, n, 3))
     velocities = np.empty((loops, n, 3))
     obstacle_distance = np.full((loops, n), math.inf)
-    reach = np.zeros((loops, n, n), dtype=bool)
     neighbour_counts = np.zeros((loops, n), dtype=np.int32)
-    t_axis = np.arange(1, loops + 1) * dt
     penetrating: set[tuple[int, int]] = set()
-    events: list[dict[str, Any]] = []
     collided: set[tuple[int, int]] = set()
+    events: list[dict[str, Any]] = []
     for k in range(loops):
         t = k * dt
         now[0] = t
@@ -93,28 +91,28 @@ def simulate(
             node.step(t)
         t_end = (k + 1) * dt
         for i, node in enumerate(nodes):
-            p = node.vehicle.position
-            positions[k, i] = p
+            positions[k, i] = node.vehicle.position
             velocities[k, i] = node.vehicle.velocity
             neighbour_counts[k, i] = len(node.agent.table)
-            if len(field_):
-                obstacle_distance[k, i] = field_.nearest_distance(p)
-                for hit in field_.within(p, scenario.uav_radius_m):
-                    if (i, hit.index) not in penetrating:
-                        penetrating.add((i, hit.index))
-                        events.append(
-                            _event(t_end, "penetration", node.uav_id, f"obstacle {hit.index}")
-                        )
-        for i in range(n):
-            for j in range(i + 1, n):
-                pi, pj = positions[k, i], positions[k, j]
-                linked = channel.reach(tuple(pi), tuple(pj), nodes[i].uav_id, nodes[j].uav_id)
-                reach[k, i, j] = reach[k, j, i] = linked
-                if (i, j) not in collided and np.linalg.norm(pi - pj) < 2 * scenario.uav_radius_m:
-                    collided.add((i, j))
-                    events.append(
-                        _event(t_end, "collision", nodes[i].uav_id, f"with UAV {nodes[j].uav_id}")
-                    )
+        if len(field_):
+            for i in range(n):
+                p = nodes[i].vehicle.position
+                obstacle_distance[k, i] = d = field_.nearest_distance(p)
+                if d < scenario.uav_radius_m:
+                    for hit in field_.within(p, scenario.uav_radius_m):
+                        if (i, hit.index) not in penetrating:
+                            penetrating.add((i, hit.index))
+                            events.append(
+                                _event(
+                                    t_end, "penetration", nodes[i].uav_id, f"obstacle {hit.index}"
+                                )
+                            )
+        for i, j in m.close_pairs(positions[k], 2 * scenario.uav_radius_m):
+            if (i, j) not in collided:
+                collided.add((i, j))
+                events.append(
+                    _event(t_end, "collision", nodes[i].uav_id, f"with UAV {nodes[j].uav_id}")
+                )
         for node in nodes:
             for e in node.agent.events:
                 events.append(_event(e.t, e.kind, e.uav_id, f"neighbour {e.neighbour_id}"))
@@ -126,10 +124,41 @@ def simulate(
     relay.close()
     bus.close()
 
+    reach = reach_graphs(scenario, positions, channel)
     trajectory = m.Trajectory(positions, velocities, obstacle_distance, reach, neighbour_counts)
-    result_metrics = compute_metrics(scenario, trajectory, channel, len(penetrating))
-    result_metrics["radio"]["rejected"] = relay.rejects.total
-    return SimResult(scenario, trajectory, t_axis, result_metrics, events)
+    result_metrics = compute_metrics(scenario, trajectory, len(penetrating))
+    result_metrics["radio"] = radio_counters(channel, relay.rejects.total)
+    return SimResult(scenario, trajectory, t_axis(scenario), result_metrics, events)
+
+
+def t_axis(scenario: Scenario) -> np.ndarray:
+    """Time of each recorded state: the end of loop k, (k + 1) * dt."""
+    return np.arange(1, scenario.loops + 1) * scenario.swarm.loop_period_s
+
+
+def reach_graphs(
+    scenario: Scenario, positions: np.ndarray, channel: RadioChannel | None = None
+) -> np.ndarray:
+    """(T, N, N) radio-reach graph of every loop from true positions (NaN: not reachable)."""
+    channel = channel or RadioChannel(scenario.radio, scenario.seed)
+    loops, n = positions.shape[:2]
+    reach = np.zeros((loops, n, n), dtype=bool)
+    ids = scenario.uav_ids
+    for k in range(loops):
+        rows = [tuple(p) for p in positions[k].tolist()]
+        for i in range(n):
+            for j in range(i + 1, n):
+                if math.isnan(rows[i][0]) or math.isnan(rows[j][0]):
+                    continue
+                linked = channel.reach(rows[i], rows[j], ids[i], ids[j])
+                reach[k, i, j] = reach[k, j, i] = linked
+    return reach
+
+
+def radio_counters(channel: RadioChannel, rejected: int) -> dict[str, int]:
+    counters = dict(sorted(channel.counters.items()))
+    counters["rejected"] = rejected
+    return counters
 
 
 def _receiver(node: UavNode, now: list[float]) -> Callable[[str, bytes], None]:
@@ -162,12 +191,9 @@ def _record(
 
 
 def compute_metrics(
-    scenario: Scenario,
-    trajectory: m.Trajectory,
-    channel: RadioChannel,
-    penetrating_pairs: int,
+    scenario: Scenario, trajectory: m.Trajectory, penetrating_pairs: int
 ) -> dict[str, Any]:
-    """The ``metrics.json`` of DESIGN §6 for an in-process run."""
+    """The ``metrics.json`` of DESIGN §6 from true states (``radio``/``timing`` set by caller)."""
     positions, velocities = trajectory.positions, trajectory.velocities
     min_pair, n_collisions = m.collisions(positions, scenario.uav_radius_m)
     finite = trajectory.obstacle_distance[np.isfinite(trajectory.obstacle_distance)]
@@ -201,7 +227,7 @@ def compute_metrics(
         ),
         "mean_speed_mps": float(np.linalg.norm(velocities[-1], axis=1).mean()),
         "trajectory_sha256": m.trajectory_sha256(positions, velocities),
-        "radio": dict(sorted(channel.counters.items())),
+        "radio": None,
         "timing": None,
     }
     return out

@@ -56,6 +56,13 @@ def lattice_stats(positions: np.ndarray, separation_m: float) -> dict[str, float
     return {"edge_mean_m": float(edges.mean()), "edge_std_m": float(edges.std())}
 
 
+def close_pairs(positions: np.ndarray, threshold: float) -> list[tuple[int, int]]:
+    """Index pairs (i < j) of one loop's (N, 3) positions closer than ``threshold``."""
+    d = np.linalg.norm(positions[:, None, :] - positions[None, :, :], axis=2)
+    i, j = np.nonzero(np.triu(d < threshold, k=1))
+    return list(zip(i.tolist(), j.tolist(), strict=True))
+
+
 def collisions(positions: np.ndarray, uav_radius: float) -> tuple[float | None, int]:
     """Smallest pair distance ever, and pairs that ever came closer than ``2 * radius``."""
     if positions.shape[1] < 2:
