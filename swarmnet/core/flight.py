@@ -1,7 +1,8 @@
 """The flight stack one UAV runs: MPC tracker -> SE(3) controller -> multirotor dynamics.
 
 The swarm loop calls :meth:`MultirotorVehicle.fly_to` with a new position goal (typically every
-0.1 s, a few decimetres ahead) and :meth:`MultirotorVehicle.advance` to let simulated time pass.
+0.1 s, a few decimetres ahead, with the velocity it implies as feed-forward) and
+:meth:`MultirotorVehicle.advance` to let simulated time pass.
 Inside ``advance`` every physics step (default 200 Hz) runs, in order:
 
 1. the MPC solve, when one is due (default 10 Hz, on the physics step grid);
@@ -113,10 +114,24 @@ class MultirotorVehicle:
         """The last position given to :meth:`fly_to`."""
         return self.mpc.goal
 
-    def fly_to(self, target: Vec3) -> None:
-        """Set a new position goal; the MPC plans towards it (within the preset limits) and
-        holds there. Raises ValueError for a non-finite target."""
-        self.mpc.set_goal(_finite_vec("target", target))
+    @property
+    def setpoint(self) -> Vec3:
+        """The point tracked now: the goal, moved along the feed-forward velocity (if any)."""
+        return self.mpc.setpoint
+
+    def fly_to(self, target: Vec3, velocity: Vec3 | None = None) -> None:
+        """Set a new position goal; the MPC plans towards it (within the preset limits).
+
+        Without ``velocity`` the UAV stops and holds at ``target``. With ``velocity`` (m/s,
+        world frame) it follows the moving setpoint ``target + velocity * tau`` (``tau`` from
+        this call), as the swarm loop needs when it sends ``p + v_new`` with
+        ``velocity = v_new / loop_dt`` every loop. A setpoint not refreshed keeps moving for
+        ``MpcParams.feedforward_timeout_s`` (1 s) and is then held. The velocity is clipped
+        to the preset's limits. Raises ValueError for a non-finite target or velocity.
+        """
+        goal = _finite_vec("target", target)
+        feedforward = None if velocity is None else _finite_vec("velocity", velocity)
+        self.mpc.set_goal(goal, feedforward)
 
     def advance(self, duration: float) -> None:
         """Simulate ``duration`` seconds, a whole number of physics steps."""

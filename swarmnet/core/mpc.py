@@ -12,6 +12,12 @@ Condensed QP over the N jerks ``u``: the stacked states are ``Phi x0 + Gamma u``
 axis owns one OSQP solver set up once; a solve updates only ``q``, ``l``, ``u`` and is warm
 started from the previous solution.
 
+With a velocity feed-forward (``set_goal(goal, velocity)``) the reference is the moving point
+``goal + velocity * tau`` with reference velocity ``velocity`` over the whole horizon, tracked
+by a second solver per axis with its own weights (``track_weight_*``); the linear term then
+carries the reference positions and velocities, P and A stay constant. A command older than
+``feedforward_timeout_s`` is held where its point got to.
+
 The plan starts from the tracker's own reference state, not the measured one (as MRS does):
 the reference is then continuous, always within the limits, and the controller absorbs the
 tracking error. Every solve's status is checked; on failure the shifted previous plan is used,
@@ -67,17 +73,34 @@ class MpcParams:
     weight_jerk: float = 0.005
     eps: float = 1e-3  # OSQP absolute and relative tolerance
     max_iter: int = 400
+    # Weights when tracking a moving setpoint (set_goal with a velocity). The reference is
+    # extrapolated at constant velocity, so a setpoint that turns or slows is followed only
+    # through the position error; a small acceleration weight lets that error stay small.
+    track_weight_position: float = 10.0
+    track_weight_velocity: float = 1.0
+    track_weight_acceleration: float = 0.02
+    track_weight_jerk: float = 0.002
+    # A velocity command moves its setpoint for this long, then the point reached is held:
+    # a stale command (no refresh, e.g. a stalled swarm loop) cannot carry the UAV further
+    # than velocity * timeout plus the braking distance. 1 s = 9 missed 10 Hz loops.
+    feedforward_timeout_s: float = 1.0
 
     def __post_init__(self) -> None:
         if self.horizon_steps < 2:
             raise ValueError(f"horizon_steps: must be >= 2, got {self.horizon_steps}")
         if self.max_iter < 1:
             raise ValueError(f"max_iter: must be >= 1, got {self.max_iter}")
-        for name in ("step_s", "weight_position", "weight_jerk", "eps"):
+        for name in (
+            "step_s", "weight_position", "weight_jerk", "eps",
+            "track_weight_position", "track_weight_jerk",
+        ):  # fmt: skip
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name}: must be > 0, got {value}")
-        for name in ("weight_velocity", "weight_acceleration"):
+        for name in (
+            "weight_velocity", "weight_acceleration", "track_weight_velocity",
+            "track_weight_acceleration", "feedforward_timeout_s",
+        ):  # fmt: skip
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name}: must be >= 0, got {value}")
@@ -87,9 +110,17 @@ _USABLE = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURA
 
 
 class AxisPlanner:
-    """The condensed QP of one axis with its own warm-started OSQP solver."""
+    """The condensed QP of one axis with its own warm-started OSQP solver.
 
-    def __init__(self, params: MpcParams, limits: AxisLimits) -> None:
+    ``weights`` are (position, velocity, acceleration, jerk); default: the hold weights.
+    """
+
+    def __init__(
+        self,
+        params: MpcParams,
+        limits: AxisLimits,
+        weights: tuple[float, float, float, float] | None = None,
+    ) -> None:
         n, dt = params.horizon_steps, params.step_s
         self.limits = limits
         self.last_status = "unsolved"
@@ -107,13 +138,21 @@ class AxisPlanner:
                 gamma[j, :, k] = col
                 col = a @ col
         gp, gv, ga = gamma[:, 0, :], gamma[:, 1, :], gamma[:, 2, :]
-        qp, qv, qa = params.weight_position, params.weight_velocity, params.weight_acceleration
+        if weights is None:
+            weights = (params.weight_position, params.weight_velocity,
+                       params.weight_acceleration, params.weight_jerk)  # fmt: skip
+        qp, qv, qa, qj = weights
         hess = 2.0 * (qp * gp.T @ gp + qv * gv.T @ gv + qa * ga.T @ ga)
-        hess += 2.0 * params.weight_jerk * np.eye(n)
+        hess += 2.0 * qj * np.eye(n)
         # q = fx @ x0 - fr * goal (the goal is held constant over the horizon).
         self._fx = 2.0 * (qp * gp.T @ phi[:, 0, :] + qv * gv.T @ phi[:, 1, :]
                           + qa * ga.T @ phi[:, 2, :])  # fmt: skip
         self._fr = 2.0 * qp * gp.sum(axis=0)
+        # For a moving reference (positions g + r_k, velocities w_k) instead:
+        # q = fx @ (p - g, v, a) - fp @ r - fv @ w. Positions relative to the goal g keep the
+        # numbers small however far from the origin the UAV flies (fx's p column is fr).
+        self._fp = 2.0 * qp * gp.T
+        self._fv = 2.0 * qv * gv.T
         self._phi_va = np.vstack([phi[:, 1, :], phi[:, 2, :]])
         self._u_box = np.full(n, limits.j_max)
         self.times = dt * np.arange(1, n + 1)  # time of each constrained state, s
@@ -135,13 +174,26 @@ class AxisPlanner:
         )
 
     def solve(self, x0: Vec3, goal: float, box: np.ndarray) -> list[float] | None:
-        """Optimal jerks from ``x0 = (p, v, a)``, or None if the solver did not succeed.
+        """Optimal jerks from ``x0 = (p, v, a)`` to reach and hold ``goal``, or None if the
+        solver did not succeed.
 
         ``box`` holds the N velocity bounds then the N acceleration bounds (symmetric).
         """
         x = np.array(x0)
+        return self._solve(self._fx @ x - self._fr * goal, x, box)
+
+    def solve_tracking(
+        self, x0: Vec3, goal: float, offsets: np.ndarray, velocities: np.ndarray, box: np.ndarray
+    ) -> list[float] | None:
+        """Like :meth:`solve`, but tracking a moving reference: position ``goal + offsets[k]``
+        and velocity ``velocities[k]`` at the k-th constrained state (time ``times[k]``)."""
+        x = np.array(x0)
+        rel = np.array((x0[0] - goal, x0[1], x0[2]))
+        return self._solve(self._fx @ rel - self._fp @ offsets - self._fv @ velocities, x, box)
+
+    def _solve(self, q: np.ndarray, x: np.ndarray, box: np.ndarray) -> list[float] | None:
         lower, upper = self._bounds(x, box)
-        self._solver.update(q=self._fx @ x - self._fr * goal, l=lower, u=upper)
+        self._solver.update(q=q, l=lower, u=upper)
         result = self._solver.solve(raise_error=False)
         self.last_status = str(result.info.status)
         # "Solved inaccurate" (tolerance not met within max_iter, typically with a constraint
@@ -169,7 +221,10 @@ class MpcTracker:
         self.params = params
         self.limits = (horizontal, horizontal, vertical)
         self._planners = [AxisPlanner(params, lim) for lim in self.limits]
+        self._track_planners: list[AxisPlanner] = []  # set up on the first velocity command
         self.goal: Vec3 = start
+        self.goal_velocity: Vec3 | None = None  # feed-forward in use (clipped), m/s
+        self._command_age = 0.0  # seconds since the last set_goal
         # Reference state per axis: [p, v, a]
         self._state = [[float(start[i]), 0.0, 0.0] for i in range(3)]
         self._plans: list[list[float]] = [[0.0] * params.horizon_steps for _ in range(3)]
@@ -183,9 +238,62 @@ class MpcTracker:
         """Make the next ``count`` solves fail as if OSQP had not converged (for tests)."""
         self._inject = max(0, int(count))
 
-    def set_goal(self, goal: Vec3) -> None:
-        """The position to reach and hold; used from the next solve on."""
+    def set_goal(self, goal: Vec3, velocity: Vec3 | None = None) -> None:
+        """The position to reach and hold; used from the next solve on.
+
+        With a ``velocity`` (m/s, world frame) the setpoint moves instead: the reference over
+        the horizon is ``goal + velocity * tau`` (``tau`` from this call) with reference
+        velocity ``velocity``, tracked with the ``track_weight_*`` weights. The velocity is
+        clipped to the preset (horizontal norm, vertical component) so the reference is one
+        the limits let the plan follow. After ``feedforward_timeout_s`` without a new call the
+        point reached, ``goal + velocity * timeout``, is held.
+        """
         self.goal = (float(goal[0]), float(goal[1]), float(goal[2]))
+        self._command_age = 0.0
+        if velocity is None:
+            self.goal_velocity = None
+            return
+        vx, vy, vz = float(velocity[0]), float(velocity[1]), float(velocity[2])
+        vm, vzm = self.limits[0].v_max, self.limits[2].v_max
+        speed = math.hypot(vx, vy)
+        if speed > vm:
+            vx, vy = vx * vm / speed, vy * vm / speed
+        self.goal_velocity = (vx, vy, min(max(vz, -vzm), vzm))
+        if not self._track_planners:
+            p = self.params
+            weights = (p.track_weight_position, p.track_weight_velocity,
+                       p.track_weight_acceleration, p.track_weight_jerk)  # fmt: skip
+            self._track_planners = [AxisPlanner(p, lim, weights) for lim in self.limits]
+
+    @property
+    def setpoint(self) -> Vec3:
+        """The point tracked now: the goal, moved along the feed-forward velocity (if any)."""
+        w = self.goal_velocity
+        if w is None:
+            return self.goal
+        tau = min(self._command_age, self.params.feedforward_timeout_s)
+        g = self.goal
+        return (g[0] + w[0] * tau, g[1] + w[1] * tau, g[2] + w[2] * tau)
+
+    def _moving(self) -> bool:
+        """Whether the reference over the horizon moves: a non-zero velocity command that has
+        not timed out. A setpoint at rest is held with the hold weights (better damped)."""
+        w = self.goal_velocity
+        return (
+            w is not None
+            and w != (0.0, 0.0, 0.0)
+            and self._command_age < self.params.feedforward_timeout_s
+        )
+
+    def _aim(self) -> Vec3:
+        """Where the reference is headed: the goal, the held point, or for a moving setpoint
+        its position at the end of the horizon (so the direction is that of travel)."""
+        w = self.goal_velocity
+        if w is None or not self._moving():
+            return self.setpoint  # the goal itself without feed-forward
+        tau = self._command_age + self.params.horizon_steps * self.params.step_s
+        g = self.goal
+        return (g[0] + w[0] * tau, g[1] + w[1] * tau, g[2] + w[2] * tau)
 
     @property
     def reference(self) -> tuple[Vec3, Vec3, Vec3, Vec3]:
@@ -218,14 +326,28 @@ class MpcTracker:
         along the direction to the goal (with a floor, so no axis is frozen), and relaxed near
         the start where the current state is outside them: the relaxation decays at a rate the
         jerk and acceleration limits can follow, which keeps the QP feasible.
+
+        For a moving setpoint the velocity boxes are instead centred on its velocity ``w``:
+        ``(|w_x| + m, |w_y| + m)`` with the equal margin ``m`` that puts the corner on the
+        v_max circle. Shared along the direction of travel, the across-track box of a nearly
+        axis-aligned course would be the 0.1 v_max floor, too little to follow a turn.
         """
         lim = self.limits[0]
         vm, am, jm = lim.v_max, lim.a_max, lim.j_max
         times = self._planners[0].times
-        dx = self.goal[0] - self._state[0][0]
-        dy = self.goal[1] - self._state[1][0]
+        aim = self._aim()
+        dx = aim[0] - self._state[0][0]
+        dy = aim[1] - self._state[1][0]
         d = math.hypot(dx, dy)
         shares = (abs(dx) / d, abs(dy) / d) if d > 1e-3 else (math.sqrt(0.5), math.sqrt(0.5))
+        caps = (shares[0] * vm, shares[1] * vm)
+        w = self.goal_velocity
+        if w is not None and self._moving():
+            wx, wy = abs(w[0]), abs(w[1])
+            # (wx + m)^2 + (wy + m)^2 = vm^2, m >= 0 since |w| <= vm (clipped in set_goal).
+            half_sum = 0.5 * (wx + wy)
+            m = -half_sum + math.sqrt(max(half_sum**2 - 0.5 * (wx * wx + wy * wy - vm * vm), 0.0))
+            caps = (wx + m, wy + m)
         hold = 2.0 * am / jm  # time to undo any acceleration and build up a deceleration
         v_relax, v_share, a_box = [], [], []
         for axis in (0, 1):
@@ -233,7 +355,7 @@ class MpcTracker:
             v, a = abs(v), abs(a)
             ramp = v + a * hold - 0.25 * am * np.maximum(times - hold, 0.0)
             v_relax.append(np.minimum(ramp, vm))
-            v_share.append(max(shares[axis], 0.1) * vm)
+            v_share.append(max(caps[axis], 0.1 * vm))
             a_lo = max(shares[axis], 0.5) * am
             a_box.append(np.clip(a - 0.5 * jm * times, a_lo, am))
         vx = np.maximum(v_relax[0], v_share[0])
@@ -254,20 +376,32 @@ class MpcTracker:
             n = self.params.horizon_steps
             lz = self.limits[2]
             bz = np.concatenate([np.full(n, lz.v_max), np.full(n, lz.a_max)])
-            for axis, planner in enumerate(self._planners):
+            feedforward, moving = self.goal_velocity, self._moving()
+            target = self.setpoint  # the goal, or where a stopped/stale setpoint is held
+            for axis in range(3):
                 lim = self.limits[axis]
                 p, v, a = self._state[axis]
                 # Clip the start into the box: inter-sample motion may have left it by a hair,
                 # and an infeasible start would make every later solve fail.
                 v = min(max(v, -lim.v_max), lim.v_max)
                 a = min(max(a, -lim.a_max), lim.a_max)
-                goal = self.goal[axis]
-                if abs(p - goal) < 1e-6 and abs(v) < 1e-6 and abs(a) < 1e-6:
-                    # At rest on the goal the optimum is exactly zero jerk: skip OSQP (the
-                    # z axis of a planar swarm lives here).
+                box = (bx, by, bz)[axis]
+                w = 0.0 if feedforward is None or not moving else feedforward[axis]
+                goal = target[axis]
+                if w == 0.0 and abs(p - goal) < 1e-6 and abs(v) < 1e-6 and abs(a) < 1e-6:
+                    # At rest on a goal that does not move, the optimum is exactly zero jerk:
+                    # skip OSQP (the z axis of a planar swarm lives here).
                     plans.append([0.0] * len(self._plans[axis]))
                     continue
-                plan = planner.solve((p, v, a), goal, (bx, by, bz)[axis])
+                if moving and feedforward is not None:
+                    planner = self._track_planners[axis]
+                    offsets = w * (self._command_age + planner.times)
+                    velocities = np.full(n, w)
+                    plan = planner.solve_tracking(
+                        (p, v, a), self.goal[axis], offsets, velocities, box
+                    )
+                else:
+                    plan = self._planners[axis].solve((p, v, a), goal, box)
                 if plan is None:
                     break
                 plans.append(plan)
@@ -283,6 +417,7 @@ class MpcTracker:
         """Advance the reference by ``dt`` along the plan (exact for constant jerk)."""
         index = self._plan_index()
         self._plan_age += dt
+        self._command_age += dt
         dt2, dt3 = dt * dt / 2.0, dt * dt * dt / 6.0
         for axis in range(3):
             lim = self.limits[axis]

@@ -75,3 +75,41 @@ def test_random_flights_stay_finite_and_orthonormal(
             assert abs(det - 1.0) < 1e-9
             ref = uav.reference
             assert all(math.isfinite(c) for vec in ref for c in vec)
+
+
+@settings(
+    max_examples=8,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+    derandomize=True,
+)
+@given(
+    heading=st.floats(-math.pi, math.pi),
+    turn=st.floats(-0.3, 0.3),  # rad/s amplitude: |v| * turn <= 0.9 m/s^2 lateral
+    turn_period=st.floats(3.0, 20.0),
+    cruise=st.floats(1.0, 3.0),
+    climb=st.floats(-0.5, 0.5),
+    seed=st.integers(0, 2**31),
+)
+def test_swarm_like_random_walk_is_tracked_with_feedforward(
+    heading: float, turn: float, turn_period: float, cruise: float, climb: float, seed: int
+) -> None:
+    """The swarm loop's use: p_{k+1} = p_k + v_k * 0.1 with |v_k| <= 3 m/s turning and
+    changing speed smoothly, sent as fly_to(p_k, velocity=v_k) at 10 Hz."""
+    uav = MultirotorVehicle(FlightParams(wind=WindParams(gust_std=0.5)), (0.0, 0.0, 10.0), seed)
+    setpoint = uav.position
+    worst = 0.0
+    for k in range(100):
+        t = 0.1 * k
+        heading += 0.1 * turn * math.sin(2.0 * math.pi * t / turn_period)
+        ramp = min(0.5 * t, 1.0)  # <= 1.5 m/s^2 from hover, inside the 2 m/s^2 limit
+        speed = ramp * cruise * (0.75 + 0.25 * math.cos(0.5 * t))
+        v = (speed * math.cos(heading), speed * math.sin(heading), ramp * climb)
+        uav.fly_to(setpoint, velocity=v)
+        setpoint = (setpoint[0] + 0.1 * v[0], setpoint[1] + 0.1 * v[1], setpoint[2] + 0.1 * v[2])
+        uav.advance(0.1)
+        values = (*uav.position, *uav.velocity, *uav.acceleration)
+        assert all(math.isfinite(c) for c in values)
+        worst = max(worst, math.dist(uav.position, setpoint))
+    assert worst < 1.0
+    assert uav.mpc.failures == 0

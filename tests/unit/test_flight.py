@@ -143,3 +143,93 @@ def test_bad_calls_raise_value_error() -> None:
 def test_flight_params_validate(kwargs: dict[str, object], message: str) -> None:
     with pytest.raises(ValueError, match=message):
         FlightParams(**kwargs)  # type: ignore[arg-type]
+
+
+# Velocity feed-forward: the swarm loop's fly_to(p + v_new, velocity=v_new / 0.1) every 0.1 s.
+
+
+Sample = tuple[float, Vec3, Vec3, Vec3]
+
+
+def follow(uav: MultirotorVehicle, velocities: list[Vec3]) -> list[Sample]:
+    """Drive a setpoint that moves at ``velocities[k]`` during loop k (10 Hz refresh); returns
+    (time, setpoint now, true position, true velocity) after every loop."""
+    setpoint = uav.position
+    trace = []
+    for v in velocities:
+        uav.fly_to(setpoint, velocity=v)
+        setpoint = (setpoint[0] + 0.1 * v[0], setpoint[1] + 0.1 * v[1], setpoint[2] + 0.1 * v[2])
+        uav.advance(0.1)
+        trace.append((uav.time, setpoint, uav.position, uav.velocity))
+    return trace
+
+
+def test_feedforward_follows_a_3_m_s_setpoint() -> None:
+    uav = MultirotorVehicle(FlightParams(), HOVER, 1)
+    peak = 0.0
+    late_speeds, late_lags = [], []
+    trace = follow(uav, [(3.0, 0.0, 0.0)] * 100)
+    for t, setpoint, position, velocity in trace:
+        speed = norm(velocity)
+        peak = max(peak, speed)
+        # Starting from hover the setpoint is 2.25 m ahead at best (a_max 2 m/s^2) when the
+        # UAV reaches 3 m/s; it catches up at <= v_max and settles at ~5.2 s.
+        if t >= 5.5:
+            late_speeds.append(speed)
+            late_lags.append(math.dist(setpoint, position))
+    assert uav.mpc.failures == 0
+    assert all(abs(s - 3.0) < 0.05 * 3.0 for s in late_speeds)
+    assert max(late_lags) < 0.5
+    assert peak <= 1.05 * PRESETS["medium"][0].v_max
+    assert abs(uav.position[2] - 5.0) < 0.05
+    assert uav.setpoint == pytest.approx(trace[-1][1])  # goal + 0.1 s of feed-forward
+
+
+def test_feedforward_setpoint_that_slows_and_stops_settles_without_overshoot() -> None:
+    uav = MultirotorVehicle(FlightParams(), HOVER, 2)
+    # 3 m/s for 6 s (caught up), then slowing at 1 m/s^2 (half the preset's a_max), then held.
+    profile = [3.0] * 60 + [3.0 - 0.1 * (k + 1) for k in range(30)] + [0.0] * 60
+    trace = follow(uav, [(v, 0.0, 0.0) for v in profile])
+    final = trace[-1][1]
+    stopped = trace[89][0]
+    overshoot = max(position[0] - final[0] for _, _, position, _ in trace)
+    last_outside = max(t for t, _, position, _ in trace if math.dist(position, final) > 0.1)
+    assert overshoot < 0.3
+    assert last_outside - stopped < 2.0
+    assert math.dist(uav.position, final) < 0.05
+
+
+def test_feedforward_abrupt_stop_brakes_at_the_limits() -> None:
+    # 3 m/s, then velocity 0 at once: no vehicle can stop within 0.3 m, the braking distance
+    # at a_max = 2 m/s^2 alone is 2.25 m. It must brake, come back and settle.
+    uav = MultirotorVehicle(FlightParams(), HOVER, 2)
+    trace = follow(uav, [(3.0, 0.0, 0.0)] * 60 + [(0.0, 0.0, 0.0)] * 100)
+    final = trace[-1][1]
+    overshoot = max(position[0] - final[0] for _, _, position, _ in trace)
+    last_outside = max(t for t, _, position, _ in trace if math.dist(position, final) > 0.1)
+    assert 2.0 < overshoot < 3.5
+    assert last_outside - 6.0 < 8.0
+    assert math.dist(uav.position, final) < 0.05
+    assert uav.mpc.failures == 0
+
+
+def test_stale_feedforward_command_stops_after_the_timeout() -> None:
+    uav = MultirotorVehicle(FlightParams(), HOVER, 1)
+    follow(uav, [(2.0, 0.0, 0.0)] * 50)  # cruising at 2 m/s
+    last = uav.goal
+    uav.fly_to(last, velocity=(2.0, 0.0, 0.0))
+    farthest = 0.0
+    for _ in range(150):  # 15 s without a new command
+        uav.advance(0.1)
+        farthest = max(farthest, uav.position[0] - last[0])
+    timeout = uav.params.mpc.feedforward_timeout_s
+    held = (last[0] + 2.0 * timeout, last[1], last[2])
+    assert uav.setpoint == pytest.approx(held)
+    assert math.dist(uav.position, held) < 0.05
+    assert farthest < 2.0 * timeout + 2.0  # the held point plus the braking overshoot
+
+
+def test_fly_to_velocity_must_be_finite() -> None:
+    uav = MultirotorVehicle(FlightParams(), HOVER, 1)
+    with pytest.raises(ValueError, match="velocity: must be finite"):
+        uav.fly_to(HOVER, velocity=(1.0, math.inf, 0.0))

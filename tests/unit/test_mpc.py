@@ -156,3 +156,53 @@ def test_params_validate(field: str, value: float, message: str) -> None:
 def test_axis_limits_validate() -> None:
     with pytest.raises(ValueError, match="j_max: must be > 0, got -3"):
         AxisLimits(1.0, 1.0, -3.0)
+
+
+def test_feedforward_reference_moves_within_limits_and_is_held_after_the_timeout() -> None:
+    t = tracker()
+    t.set_goal(START, velocity=(3.0, 0.0, 0.0))
+    peaks = run(t, 0.5)
+    assert t.setpoint == pytest.approx((1.5, 0.0, 5.0))  # goal + velocity * 0.5 s
+    horizontal, _ = PRESETS["medium"]
+    assert peaks["v_h"] <= horizontal.v_max * 1.01
+    assert peaks["j"] <= horizontal.j_max + 1e-9
+    run(t, 20.0)  # no new command: after the timeout the point reached is held
+    held = (3.0 * MpcParams().feedforward_timeout_s, 0.0, 5.0)
+    assert t.setpoint == pytest.approx(held)
+    p, v, _, _ = t.reference
+    assert math.dist(p, held) < 0.02
+    assert math.hypot(*v) < 0.01
+    assert t.failures == 0
+
+
+def test_feedforward_tracks_a_moving_reference_exactly_in_steady_state() -> None:
+    t = tracker()
+    for k in range(100):  # refreshed at 10 Hz: the moving point x = 2 m/s * time
+        t.set_goal((0.2 * k, 0.0, 5.0), velocity=(2.0, 0.0, 0.0))
+        run(t, 0.1)
+    p, v, a, _ = t.reference
+    assert p[0] == pytest.approx(20.0, abs=0.01)
+    assert v[0] == pytest.approx(2.0, abs=0.01)
+    assert abs(a[0]) < 0.01
+    assert p[1:] == (0.0, 5.0)  # the axes without feed-forward stayed put (skipped)
+
+
+def test_feedforward_velocity_is_clipped_to_the_preset() -> None:
+    t = tracker()
+    t.set_goal(START, velocity=(6.0, 8.0, -5.0))
+    assert t.goal_velocity == pytest.approx((2.4, 3.2, -2.0))  # |v_h| = 4, |v_z| = 2
+    t.set_goal(START)
+    assert t.goal_velocity is None
+    assert t.setpoint == START
+
+
+def test_feedforward_solver_failure_keeps_the_plan() -> None:
+    t = tracker()
+    t.set_goal(START, velocity=(2.0, 1.0, 0.0))
+    run(t, 2.0)
+    t.inject_failures(3)
+    run(t, 0.3)
+    assert t.failures == 3
+    assert t.solve()
+    p, v, a, _ = t.reference
+    assert all(math.isfinite(c) for c in (*p, *v, *a))
