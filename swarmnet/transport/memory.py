@@ -19,6 +19,7 @@ class _MemorySubscription:
         if not self.closed:
             self.closed = True
             self.bus._subscriptions.remove(self)
+            self.bus._routes.clear()
 
 
 @dataclass
@@ -27,14 +28,21 @@ class MemoryBus:
 
     _subscriptions: list[_MemorySubscription] = field(default_factory=list)
     _closed: bool = False
+    _routes: dict[str, tuple[_MemorySubscription, ...]] = field(default_factory=dict)
+    """Matching subscriptions per concrete key; cleared whenever subscriptions change.
+    ``swarm sim`` puts on the same few keys every loop, so matching is done once per key."""
 
     def put(self, key: str, payload: bytes) -> None:
-        check_concrete(key)
         if self._closed:
             return
-        # Copy: a handler may subscribe or close while we iterate.
-        for sub in list(self._subscriptions):
-            if not sub.closed and key_matches(sub.key_expr, key):
+        route = self._routes.get(key)
+        if route is None:
+            check_concrete(key)
+            route = tuple(s for s in self._subscriptions if key_matches(s.key_expr, key))
+            self._routes[key] = route
+        # A tuple snapshot: a handler may subscribe or close while we iterate.
+        for sub in route:
+            if not sub.closed:
                 sub.handler(key, payload)
 
     def subscribe(self, key_expr: str, handler: Handler) -> _MemorySubscription:
@@ -42,6 +50,7 @@ class MemoryBus:
             raise TransportError(f"subscribe({key_expr!r}) on a closed MemoryBus")
         sub = _MemorySubscription(self, key_expr, handler)
         self._subscriptions.append(sub)
+        self._routes.clear()
         return sub
 
     def close(self) -> None:
