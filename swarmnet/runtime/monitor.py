@@ -1,0 +1,416 @@
+"""What the dashboard shows, gathered from a running swarm: ``SwarmMonitor`` -> ``Snapshot``.
+
+``SwarmMonitor(bus, run, scenario)`` subscribes, on any ``Bus``, to
+
+- ``keys.all_truth(run)``: every UAV's ``TruthState`` (decoded and sender-checked through a
+  ``RejectCounter``; a rejected payload is counted and logged as an event, never raised);
+- ``keys.radio_stats(run)``: the radio's counters (format below);
+- liveliness ``keys.all_alive(run)``, when the bus offers ``subscribe_alive`` (``ZenohBus``
+  does, ``MemoryBus`` does not: there, health comes from message age alone).
+
+Handlers only decode and store under one lock (they run on Zenoh's threads and must not
+block, DESIGN §4); ``snapshot(now)`` builds the immutable ``Snapshot`` that
+``cli.dashboard.render`` draws. ``now`` is read from the same clock the monitor stamps
+arrivals with (``clock``, ``time.monotonic`` by default; tests inject a fake one).
+
+Health of a UAV process (``UavRow.health``):
+
+``waiting``  expected (scenario) or announced (liveliness) but no truth message yet;
+``alive``    newest truth message younger than ``stale_after_s``;
+``stale``    older than that, or its token is still there but data stopped (a frozen process
+             keeps its token until the Zenoh lease ends);
+``lost``     its liveliness token went away, or (without liveliness) no message for
+             ``lost_after_s``. A lost UAV that speaks again is reported as back.
+
+Radio stats payload: a msgpack map (JSON object accepted too) of counter name -> number,
+at the top level or under a ``"counters"`` or ``"c"`` map (the runtime's ``RadioStats``
+message, kind ``rstats``, uses ``c`` and puts reject counts by reason under ``r``);
+header keys (``v``, ``k``, ``src``, ``seq``, ``t``), flags and non-numeric values are ignored.
+The names are the radio's (``radio_emu.model.COUNTER_KEYS`` plus ``rejected``), shown in the
+order they come. A payload that is not a map is counted as rejected (reason ``malformed``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from typing import Any, Final
+
+import msgpack
+
+from swarmnet.core.types import Obstacle, Vec3
+from swarmnet.errors import CodecError
+from swarmnet.scenario import Scenario
+from swarmnet.transport import codec, keys
+from swarmnet.transport.base import Bus, Subscription
+from swarmnet.transport.messages import TruthState
+
+WAITING: Final = "waiting"
+ALIVE: Final = "alive"
+STALE: Final = "stale"
+LOST: Final = "lost"
+HEALTHS: Final = (WAITING, ALIVE, STALE, LOST)
+
+# Event kinds of the log.
+JOINED: Final = "joined"
+BACK: Final = "back"
+LEFT: Final = "lost"
+REJECTED: Final = "rejected"
+
+_HEADER_KEYS: Final = frozenset({"v", "k", "src", "seq", "t"})
+
+
+@dataclass(frozen=True, slots=True)
+class UavRow:
+    """One UAV as the dashboard shows it; ``None`` means "not known yet"."""
+
+    uav_id: int
+    health: str
+    """One of ``HEALTHS``."""
+    position: Vec3 | None = None
+    speed_mps: float | None = None
+    neighbours: int | None = None
+    nearest_neighbour_m: float | None = None
+    nearest_obstacle_m: float | None = None
+    neighbour_age_s: float | None = None
+    """Age of the newest neighbour odometry the UAV holds (reported by the UAV)."""
+    message_age_s: float | None = None
+    """Time since the monitor received this UAV's newest truth message."""
+    status: str | None = None
+    """The UAV's own short state (``TruthState.health``: ``ok``, ``overrun``, ...)."""
+    stamp: float | None = None
+    """Simulated time of the newest truth message."""
+
+
+@dataclass(frozen=True, slots=True)
+class Event:
+    """One line of the event log; ``count`` > 1 when identical events were coalesced."""
+
+    t: float
+    """Seconds since the monitor started (wall clock)."""
+    kind: str
+    uav_id: int | None
+    detail: str
+    count: int = 1
+
+
+@dataclass(frozen=True, slots=True)
+class Snapshot:
+    """Everything the dashboard draws, at one instant; plain immutable data."""
+
+    run: str
+    elapsed_s: float
+    """Seconds since the monitor started."""
+    uavs: tuple[UavRow, ...]
+    """Sorted by id."""
+    scenario: str | None = None
+    mode: str | None = None
+    sim_time_s: float | None = None
+    """Newest simulated time any UAV reported."""
+    obstacles: tuple[Obstacle, ...] = ()
+    goal: Vec3 | None = None
+    goal_tolerance_m: float | None = None
+    uav_radius_m: float | None = None
+    radio: tuple[tuple[str, float], ...] = ()
+    """Radio counters as (name, value), in the order the radio sent them."""
+    radio_age_s: float | None = None
+    rejected: tuple[tuple[str, int], ...] = ()
+    """Payloads this monitor rejected, by reason (sorted)."""
+    events: tuple[Event, ...] = ()
+    """Oldest first."""
+    liveliness: bool = False
+    """Whether health uses liveliness tokens (a ZenohBus) or message age only."""
+
+    def count(self, health: str) -> int:
+        """How many UAVs are in ``health``."""
+        return sum(1 for row in self.uavs if row.health == health)
+
+    @property
+    def rejected_total(self) -> int:
+        return sum(n for _, n in self.rejected)
+
+
+@dataclass
+class _Uav:
+    """Mutable per-UAV state, touched only under the monitor's lock."""
+
+    truth: TruthState | None = None
+    received_at: float | None = None
+    token: bool | None = None
+    """Liveliness: True present, False gone, None never heard of."""
+    lost: bool = False
+
+
+class SwarmMonitor:
+    """Collects truth, radio counters and liveliness of run ``run`` from ``bus``.
+
+    Subscribes at construction; ``close()`` (or ``with``) releases the subscriptions but not
+    the bus, which belongs to the caller. Thread-safe: handlers may run on any thread while
+    another calls ``snapshot``.
+    """
+
+    def __init__(
+        self,
+        bus: Bus,
+        run: str,
+        scenario: Scenario | None = None,
+        *,
+        clock: Callable[[], float] = time.monotonic,
+        stale_after_s: float = 1.0,
+        lost_after_s: float = 5.0,
+        max_events: int = 200,
+    ) -> None:
+        if not 0.0 < stale_after_s <= lost_after_s:
+            raise ValueError(
+                f"need 0 < stale_after_s <= lost_after_s, got {stale_after_s}, {lost_after_s}"
+            )
+        self.run = keys.check_run(run)
+        self.scenario = scenario
+        self.stale_after_s = stale_after_s
+        self.lost_after_s = lost_after_s
+        self._clock = clock
+        self._start = clock()
+        self._lock = threading.Lock()
+        self._uavs: dict[int, _Uav] = {}
+        if scenario is not None:
+            for uid in scenario.uav_ids:
+                self._uavs[uid] = _Uav()
+        self._radio: dict[str, float] = {}
+        self._radio_at: float | None = None
+        self.rejects = codec.RejectCounter()
+        self._events: deque[Event] = deque(maxlen=max_events)
+        self._last_reject: Event | None = None
+        self._last_reject_key: tuple[int | None, str] | None = None
+        self._subs: list[Subscription] = []
+        self.liveliness = False
+        try:
+            self._subs.append(bus.subscribe(keys.all_truth(run), self._on_truth))
+            self._subs.append(bus.subscribe(keys.radio_stats(run), self._on_radio))
+            # Duck-typed so any bus with liveliness works (ZenohBus; a test double).
+            subscribe_alive = getattr(bus, "subscribe_alive", None)
+            if subscribe_alive is not None:
+                self._subs.append(
+                    subscribe_alive(keys.all_alive(run), self._on_alive, self._on_gone)
+                )
+                self.liveliness = True
+        except BaseException:
+            self.close()
+            raise
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def close(self) -> None:
+        """Release the subscriptions (idempotent); the bus stays open."""
+        subs, self._subs = self._subs, []
+        for sub in subs:
+            sub.close()
+
+    def __enter__(self) -> SwarmMonitor:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ handlers (store only)
+
+    def _on_truth(self, key: str, payload: bytes) -> None:
+        now = self._clock()
+        try:
+            msg = codec.decode(payload, TruthState)
+            codec.check_sender(key, msg)
+        except CodecError as e:
+            self._reject(now, key, e)
+            return
+        with self._lock:
+            uav = self._uavs.setdefault(msg.uav_id, _Uav())
+            if uav.truth is None and uav.token is None:
+                self._log(now, JOINED, msg.uav_id, "first truth message")
+            elif uav.lost:
+                self._log(now, BACK, msg.uav_id, "truth messages again")
+            uav.lost = False
+            uav.truth = msg
+            uav.received_at = now
+
+    def _on_radio(self, key: str, payload: bytes) -> None:
+        now = self._clock()
+        counters = parse_radio_stats(payload)
+        if counters is None:
+            self._reject(now, key, codec.Rejected(codec.MALFORMED, "radio stats: not a map"))
+            return
+        with self._lock:
+            self._radio = counters
+            self._radio_at = now
+
+    def _on_alive(self, key: str) -> None:
+        uid = keys.parse_uav(key)
+        if uid is None:
+            return
+        now = self._clock()
+        with self._lock:
+            uav = self._uavs.setdefault(uid, _Uav())
+            if uav.lost:
+                self._log(now, BACK, uid, "liveliness token back")
+            elif uav.token is None and uav.truth is None:
+                self._log(now, JOINED, uid, "liveliness token")
+            uav.token = True
+            uav.lost = False
+
+    def _on_gone(self, key: str) -> None:
+        uid = keys.parse_uav(key)
+        if uid is None:
+            return
+        now = self._clock()
+        with self._lock:
+            uav = self._uavs.setdefault(uid, _Uav())
+            uav.token = False
+            if not uav.lost:
+                uav.lost = True
+                self._log(now, LEFT, uid, "liveliness token gone")
+
+    def _reject(self, now: float, key: str, error: CodecError) -> None:
+        self.rejects.record(error, key)
+        reason = error.reason if isinstance(error, codec.Rejected) else codec.MALFORMED
+        uid = keys.parse_uav(key)
+        with self._lock:
+            # A flood of identical rejects must not push every other event out of the log:
+            # a repeat of the newest event (same UAV, same reason) only bumps its count.
+            last = self._events[-1] if self._events else None
+            if (
+                last is not None
+                and last is self._last_reject
+                and self._last_reject_key
+                == (
+                    uid,
+                    reason,
+                )
+            ):
+                self._events[-1] = self._last_reject = replace(
+                    last, t=now - self._start, detail=f"{key}: {error}", count=last.count + 1
+                )
+                return
+            self._log(now, REJECTED, uid, f"{key}: {error}")
+            self._last_reject = self._events[-1]
+            self._last_reject_key = (uid, reason)
+
+    def _log(self, now: float, kind: str, uav_id: int | None, detail: str) -> None:
+        """Append an event (lock held)."""
+        self._events.append(Event(now - self._start, kind, uav_id, detail))
+
+    # ------------------------------------------------------------------ snapshot
+
+    def snapshot(self, now: float | None = None) -> Snapshot:
+        """The state at ``now`` (the monitor's clock; default: read it)."""
+        if now is None:
+            now = self._clock()
+        with self._lock:
+            rows = tuple(self._row(uid, uav, now) for uid, uav in sorted(self._uavs.items()))
+            radio = tuple(self._radio.items())
+            radio_age = None if self._radio_at is None else max(0.0, now - self._radio_at)
+            events = tuple(self._events)
+        stamps = [row.stamp for row in rows if row.stamp is not None]
+        s = self.scenario
+        return Snapshot(
+            run=self.run,
+            elapsed_s=now - self._start,
+            uavs=rows,
+            scenario=s.name if s else None,
+            mode=s.mode if s else None,
+            sim_time_s=max(stamps) if stamps else None,
+            obstacles=s.obstacles if s else (),
+            goal=s.goal.position if s and s.goal else None,
+            goal_tolerance_m=s.goal.tolerance_m if s and s.goal else None,
+            uav_radius_m=s.uav_radius_m if s else None,
+            radio=radio,
+            radio_age_s=radio_age,
+            rejected=tuple(sorted(self.rejects.snapshot().items())),
+            events=events,
+            liveliness=self.liveliness,
+        )
+
+    def _row(self, uid: int, uav: _Uav, now: float) -> UavRow:
+        """The row of one UAV (lock held); marks age-based losses as it finds them."""
+        msg = uav.truth
+        age = None if uav.received_at is None else max(0.0, now - uav.received_at)
+        if (
+            age is not None
+            and age > self.lost_after_s
+            and not uav.lost
+            and uav.token is not True  # a token that is still there says "frozen", not "dead"
+        ):
+            uav.lost = True
+            # Stamped when the silence crossed the limit, not when someone happened to look.
+            assert uav.received_at is not None
+            self._log(uav.received_at + self.lost_after_s, LEFT, uid, "no truth message")
+        health = self._health(uav, age)
+        if msg is None:
+            return UavRow(uid, health)
+        vx, vy, vz = msg.velocity
+        return UavRow(
+            uav_id=uid,
+            health=health,
+            position=msg.position,
+            speed_mps=math.sqrt(vx * vx + vy * vy + vz * vz),
+            neighbours=msg.neighbours,
+            nearest_neighbour_m=msg.nearest_neighbour_m,
+            nearest_obstacle_m=msg.nearest_obstacle_m,
+            neighbour_age_s=msg.neighbour_age_s,
+            message_age_s=age,
+            status=msg.health,
+            stamp=msg.stamp,
+        )
+
+    def _health(self, uav: _Uav, age: float | None) -> str:
+        if uav.lost:
+            return LOST
+        if age is None:
+            return WAITING
+        return STALE if age > self.stale_after_s else ALIVE
+
+
+def parse_radio_stats(payload: bytes) -> dict[str, float] | None:
+    """The counters in a radio stats payload (module docstring), ``None`` if it has none.
+
+    The radio's ``RadioStats`` message (kind ``rstats``) keeps its counters under ``c`` and
+    its reject counts by reason under ``r``; those are summed into ``rejected`` unless the
+    counters already carry one.
+    """
+    obj: Any
+    try:
+        obj = msgpack.unpackb(payload, raw=False, strict_map_key=True, max_bin_len=0)
+    except Exception:  # not msgpack: maybe JSON; anything else is garbage
+        try:
+            obj = json.loads(payload)
+        except (ValueError, UnicodeDecodeError):
+            return None
+    if not isinstance(obj, dict):
+        return None
+    table: Mapping[Any, Any] = obj
+    for name in ("counters", "c"):
+        if isinstance(obj.get(name), dict):
+            table = obj[name]
+            break
+    counters = _numbers(table)
+    rejects = obj.get("r")
+    if isinstance(rejects, dict) and "rejected" not in counters:
+        counters["rejected"] = sum(_numbers(rejects).values())
+    return counters
+
+
+def _numbers(table: Mapping[Any, Any]) -> dict[str, float]:
+    """The finite numeric entries of ``table`` with short string names, header keys left out."""
+    out: dict[str, float] = {}
+    for name, value in table.items():
+        if not isinstance(name, str) or name in _HEADER_KEYS or len(name) > 64:
+            continue
+        # bool is an int subclass; a flag (``fin``) is not a counter.
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            continue
+        if isinstance(value, float) and not math.isfinite(value):
+            continue
+        out[name] = value
+    return out

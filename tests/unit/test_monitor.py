@@ -1,0 +1,310 @@
+"""SwarmMonitor over a MemoryBus: rows from truth messages, radio counters, rejects, health."""
+
+from __future__ import annotations
+
+import json
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import msgpack
+import pytest
+
+from swarmnet.config import load_scenario
+from swarmnet.runtime.monitor import (
+    ALIVE,
+    BACK,
+    JOINED,
+    LEFT,
+    LOST,
+    REJECTED,
+    STALE,
+    WAITING,
+    Snapshot,
+    SwarmMonitor,
+    UavRow,
+    parse_radio_stats,
+)
+from swarmnet.transport import codec, keys
+from swarmnet.transport.base import Handler
+from swarmnet.transport.memory import MemoryBus
+from swarmnet.transport.messages import TruthState
+
+RUN = "t1"
+
+
+class FakeClock:
+    """Monotonic time the test moves by hand."""
+
+    def __init__(self, t: float = 1000.0) -> None:
+        self.t = t
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def truth(uav: int, seq: int = 0, **kw: object) -> TruthState:
+    base: dict[str, object] = {
+        "position": (float(uav), 2.0 * uav, 5.0),
+        "velocity": (3.0, 4.0, 0.0),
+        "neighbours": 2,
+        "nearest_neighbour_m": 2.75,
+        "nearest_obstacle_m": 7.5,
+        "neighbour_age_s": 0.12,
+        "health": "ok",
+    }
+    base.update(kw)
+    return TruthState(uav, seq, 0.1 * seq, **base)  # type: ignore[arg-type]
+
+
+def put_truth(bus: MemoryBus, msg: TruthState) -> None:
+    bus.put(keys.truth(RUN, msg.uav_id), codec.encode(msg))
+
+
+def row(snap: Snapshot, uav: int) -> UavRow:
+    (found,) = [r for r in snap.uavs if r.uav_id == uav]
+    return found
+
+
+@pytest.fixture
+def clock() -> FakeClock:
+    return FakeClock()
+
+
+@pytest.fixture
+def bus() -> MemoryBus:
+    return MemoryBus()
+
+
+def test_rows_from_truth_messages(bus: MemoryBus, clock: FakeClock) -> None:
+    mon = SwarmMonitor(bus, RUN, clock=clock)
+    for uav in (2, 0, 1):
+        put_truth(bus, truth(uav, seq=5))
+    clock.t += 0.25
+    snap = mon.snapshot(clock())
+    assert [r.uav_id for r in snap.uavs] == [0, 1, 2]
+    r2 = row(snap, 2)
+    assert r2.position == (2.0, 4.0, 5.0)
+    assert r2.speed_mps == pytest.approx(5.0)
+    assert (r2.neighbours, r2.nearest_neighbour_m, r2.nearest_obstacle_m) == (2, 2.75, 7.5)
+    assert r2.neighbour_age_s == pytest.approx(0.12)
+    assert r2.message_age_s == pytest.approx(0.25)
+    assert (r2.health, r2.status, r2.stamp) == (ALIVE, "ok", pytest.approx(0.5))
+    assert snap.sim_time_s == pytest.approx(0.5)
+    assert [(e.kind, e.uav_id) for e in snap.events] == [(JOINED, 2), (JOINED, 0), (JOINED, 1)]
+    assert not snap.liveliness and snap.rejected_total == 0
+
+
+def test_newest_message_wins_and_optional_fields_stay_unknown(
+    bus: MemoryBus, clock: FakeClock
+) -> None:
+    mon = SwarmMonitor(bus, RUN, clock=clock)
+    put_truth(bus, truth(0, seq=1))
+    put_truth(
+        bus,
+        TruthState(0, 2, 0.2, (9.0, 9.0, 9.0), (0.0, 0.0, 0.0)),
+    )
+    r = row(mon.snapshot(clock()), 0)
+    assert r.position == (9.0, 9.0, 9.0)
+    assert r.neighbours is None and r.nearest_obstacle_m is None and r.status is None
+
+
+def test_scenario_uavs_wait_until_heard(bus: MemoryBus, clock: FakeClock) -> None:
+    scenario = load_scenario("worlds/cylinder_planar_5.toml")
+    mon = SwarmMonitor(bus, RUN, scenario, clock=clock)
+    put_truth(bus, truth(scenario.uav_ids[0]))
+    snap = mon.snapshot(clock())
+    assert [r.uav_id for r in snap.uavs] == list(scenario.uav_ids)
+    assert snap.count(WAITING) == len(scenario.uav_ids) - 1 and snap.count(ALIVE) == 1
+    assert row(snap, scenario.uav_ids[1]).position is None
+    assert snap.obstacles == scenario.obstacles and len(snap.obstacles) >= 1
+    assert scenario.goal is not None and snap.goal == scenario.goal.position
+    assert snap.scenario == scenario.name and snap.uav_radius_m == scenario.uav_radius_m
+
+
+def test_garbage_and_spoofed_truth_are_counted_and_logged(bus: MemoryBus, clock: FakeClock) -> None:
+    mon = SwarmMonitor(bus, RUN, clock=clock)
+    put_truth(bus, truth(1))
+    key3 = keys.truth(RUN, 3)
+    bus.put(key3, b"\x00garbage")
+    bus.put(key3, b"\xc1\xc1")  # msgpack's never-used byte: malformed again
+    bus.put(key3, codec.encode(truth(4)))  # uav 4 speaking on uav 3's key
+    bus.put(key3, codec.encode(TruthState(3, 0, 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))))
+    snap = mon.snapshot(clock())
+    assert dict(snap.rejected) == {codec.MALFORMED: 2, codec.SENDER: 1}
+    assert snap.rejected_total == 3
+    rejected = [e for e in snap.events if e.kind == REJECTED]
+    # Identical rejects coalesce into one line with a count; another reason gets its own.
+    assert [(e.uav_id, e.count) for e in rejected] == [(3, 2), (3, 1)]
+    assert codec.MALFORMED in rejected[0].detail and key3 in rejected[0].detail
+    assert codec.SENDER in rejected[1].detail
+    # The bad payloads never became rows; the good one for uav 3 did, and uav 4 is unknown.
+    assert [r.uav_id for r in snap.uavs] == [1, 3]
+
+
+def test_staleness_and_loss_by_message_age(bus: MemoryBus, clock: FakeClock) -> None:
+    mon = SwarmMonitor(bus, RUN, clock=clock, stale_after_s=1.0, lost_after_s=5.0)
+    put_truth(bus, truth(0))
+    start = clock.t
+    assert row(mon.snapshot(start + 0.9), 0).health == ALIVE
+    assert row(mon.snapshot(start + 1.5), 0).health == STALE
+    assert row(mon.snapshot(start + 4.9), 0).health == STALE
+    snap = mon.snapshot(start + 7.0)
+    assert row(snap, 0).health == LOST
+    assert row(snap, 0).message_age_s == pytest.approx(7.0)
+    lost = [e for e in snap.events if e.kind == LEFT]
+    assert len(lost) == 1 and lost[0].uav_id == 0
+    assert lost[0].t == pytest.approx(5.0)  # when the silence crossed the limit
+    # Looking again does not log the loss twice; a new message brings it back.
+    assert len([e for e in mon.snapshot(start + 8.0).events if e.kind == LEFT]) == 1
+    clock.t = start + 9.0
+    put_truth(bus, truth(0, seq=1))
+    snap = mon.snapshot(start + 9.1)
+    assert row(snap, 0).health == ALIVE
+    assert snap.events[-1].kind == BACK and snap.events[-1].uav_id == 0
+
+
+def test_radio_stats_payloads(bus: MemoryBus, clock: FakeClock) -> None:
+    mon = SwarmMonitor(bus, RUN, clock=clock)
+    assert mon.snapshot(clock()).radio == ()
+    stats = {"sent": 120, "delivered": 800, "dropped_range": 7, "rejected": 0}
+    bus.put(keys.radio_stats(RUN), msgpack.packb(stats))
+    clock.t += 0.5
+    snap = mon.snapshot(clock())
+    assert dict(snap.radio) == stats
+    assert [name for name, _ in snap.radio] == list(stats)  # the radio's order
+    assert snap.radio_age_s == pytest.approx(0.5)
+    bus.put(keys.radio_stats(RUN), json.dumps({"counters": {"sent": 121}}).encode())
+    assert dict(mon.snapshot(clock()).radio) == {"sent": 121}
+    bus.put(keys.radio_stats(RUN), b"\xff not a map")
+    snap = mon.snapshot(clock())
+    assert dict(snap.radio) == {"sent": 121}  # the last good counters stay
+    assert dict(snap.rejected) == {codec.MALFORMED: 1}
+    assert snap.events[-1].kind == REJECTED and snap.events[-1].uav_id is None
+
+
+def test_parse_radio_stats_formats() -> None:
+    # The runtime's RadioStats wire form: header, counters under "c", rejects under "r".
+    rstats = {
+        "v": 1,
+        "k": "rstats",
+        "src": 10_000,
+        "seq": 3,
+        "t": 1.5,
+        "c": {"sent": 10, "delivered": 9},
+        "r": {"malformed": 2, "sender": 1},
+        "fin": False,
+    }
+    assert parse_radio_stats(msgpack.packb(rstats)) == {"sent": 10, "delivered": 9, "rejected": 3}
+    flat = {"v": 1, "seq": 2, "sent": 5, "ok": True, "name": "x", "bad": float("nan")}
+    assert parse_radio_stats(msgpack.packb(flat)) == {"sent": 5}
+    assert parse_radio_stats(msgpack.packb([1, 2])) is None
+    assert parse_radio_stats(b"") is None
+
+
+@dataclass
+class LivelinessBus:
+    """A MemoryBus plus ``subscribe_alive``, the one extra a ZenohBus offers the monitor."""
+
+    inner: MemoryBus = field(default_factory=MemoryBus)
+    alive_handlers: list[tuple[Callable[[str], None], Callable[[str], None]]] = field(
+        default_factory=list
+    )
+
+    def put(self, key: str, payload: bytes) -> None:
+        self.inner.put(key, payload)
+
+    def subscribe(self, key_expr: str, handler: Handler) -> object:
+        return self.inner.subscribe(key_expr, handler)
+
+    def close(self) -> None:
+        self.inner.close()
+
+    def subscribe_alive(
+        self, key_expr: str, on_alive: Callable[[str], None], on_gone: Callable[[str], None]
+    ) -> _Closer:
+        assert key_expr == keys.all_alive(RUN)
+        self.alive_handlers.append((on_alive, on_gone))
+        return _Closer(self.alive_handlers, (on_alive, on_gone))
+
+    def token(self, uav: int, present: bool) -> None:
+        for on_alive, on_gone in list(self.alive_handlers):
+            (on_alive if present else on_gone)(keys.alive(RUN, uav))
+
+
+@dataclass
+class _Closer:
+    handlers: list[tuple[Callable[[str], None], Callable[[str], None]]]
+    entry: tuple[Callable[[str], None], Callable[[str], None]]
+
+    def close(self) -> None:
+        if self.entry in self.handlers:
+            self.handlers.remove(self.entry)
+
+
+def test_liveliness_decides_lost_and_frozen(clock: FakeClock) -> None:
+    bus = LivelinessBus()
+    mon = SwarmMonitor(bus, RUN, clock=clock)  # type: ignore[arg-type]
+    assert mon.snapshot(clock()).liveliness
+    bus.token(0, True)
+    bus.token(1, True)
+    assert [r.health for r in mon.snapshot(clock()).uavs] == [WAITING, WAITING]
+    bus.put(keys.truth(RUN, 0), codec.encode(truth(0)))
+    bus.put(keys.truth(RUN, 1), codec.encode(truth(1)))
+    # uav 0 dies: its token goes at once, whatever the age of its data.
+    bus.token(0, False)
+    snap = mon.snapshot(clock())
+    assert row(snap, 0).health == LOST and row(snap, 1).health == ALIVE
+    # uav 1 freezes: data stops but the token stays (until Zenoh's lease): stale, not lost.
+    assert row(mon.snapshot(clock() + 60.0), 1).health == STALE
+    kinds = [(e.kind, e.uav_id) for e in mon.snapshot(clock()).events]
+    assert kinds == [(JOINED, 0), (JOINED, 1), (LEFT, 0)]
+    bus.token(0, True)
+    assert mon.snapshot(clock()).events[-1].kind == BACK
+    mon.close()
+    assert bus.alive_handlers == []
+
+
+def test_close_stops_updates(bus: MemoryBus, clock: FakeClock) -> None:
+    with SwarmMonitor(bus, RUN, clock=clock) as mon:
+        put_truth(bus, truth(0))
+    put_truth(bus, truth(1))
+    bus.put(keys.truth(RUN, 2), b"garbage")
+    snap = mon.snapshot(clock())
+    assert [r.uav_id for r in snap.uavs] == [0] and snap.rejected_total == 0
+
+
+def test_handlers_on_other_threads_while_snapshotting(clock: FakeClock) -> None:
+    bus = LivelinessBus()
+    mon = SwarmMonitor(bus, RUN, clock=clock)  # type: ignore[arg-type]
+    payloads = {uav: [codec.encode(truth(uav, seq)) for seq in range(300)] for uav in range(4)}
+    errors: list[BaseException] = []
+
+    def feed(uav: int) -> None:
+        try:
+            for i, p in enumerate(payloads[uav]):
+                bus.put(keys.truth(RUN, uav), p)
+                if i % 50 == 0:
+                    bus.put(keys.truth(RUN, uav), b"junk")
+                    bus.token(uav, i % 100 == 0)
+        except BaseException as e:  # pragma: no cover - reported below
+            errors.append(e)
+
+    threads = [threading.Thread(target=feed, args=(u,)) for u in payloads]
+    for t in threads:
+        t.start()
+    while any(t.is_alive() for t in threads):
+        mon.snapshot(clock())
+    for t in threads:
+        t.join(timeout=10)
+    assert not errors
+    snap = mon.snapshot(clock())
+    assert [r.stamp for r in snap.uavs] == [pytest.approx(29.9)] * 4
+    assert snap.rejected_total == 4 * 6
+
+
+def test_rejects_bad_thresholds(bus: MemoryBus) -> None:
+    with pytest.raises(ValueError, match="stale_after_s"):
+        SwarmMonitor(bus, RUN, stale_after_s=5.0, lost_after_s=1.0)
+    with pytest.raises(ValueError, match="run id"):
+        SwarmMonitor(bus, "bad/run")
