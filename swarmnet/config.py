@@ -119,7 +119,10 @@ def read_toml(path: Path) -> dict[str, Any]:
 
 
 def apply_override(table: dict[str, Any], item: str) -> None:
-    """Apply one ``--set KEY=VALUE``: a dotted key, a TOML value (bare words are strings)."""
+    """Apply one ``--set KEY=VALUE``: a dotted key, a TOML value (bare words are strings).
+
+    Numbers index arrays of tables (``groups.0.count``).
+    """
     key, sep, text = item.partition("=")
     key = key.strip()
     if not sep or not key:
@@ -128,14 +131,26 @@ def apply_override(table: dict[str, Any], item: str) -> None:
         value = tomllib.loads(f"v = {text}")["v"]
     except tomllib.TOMLDecodeError:
         value = text
-    node = table
+    node: Any = table
     parts = key.split(".")
-    for i, part in enumerate(parts[:-1]):
-        child = node.setdefault(part, {})
-        if not isinstance(child, dict):
-            raise ConfigError(f"--set {key}: {'.'.join(parts[: i + 1])} is not a table")
-        node = child
-    node[parts[-1]] = value
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        where = ".".join(parts[: i + 1])
+        if isinstance(node, list):
+            # Arrays of tables are indexed by number: --set groups.0.count=9
+            if not part.isdigit() or int(part) >= len(node):
+                raise ConfigError(f"--set {key}: {where}: no entry {part!r} (has {len(node)})")
+            if last:
+                node[int(part)] = value
+            else:
+                node = node[int(part)]
+        elif isinstance(node, dict):
+            if last:
+                node[part] = value
+            else:
+                node = node.setdefault(part, {})
+        else:
+            raise ConfigError(f"--set {key}: {'.'.join(parts[:i])} is not a table")
 
 
 def build_scenario(

@@ -34,6 +34,8 @@ Progress = Callable[[int, int], None]
 """Called as ``progress(loops_done, loops_total)``."""
 
 RUN_ID = "sim"
+OBSTACLE_RANGE_M = 10.0
+"""Obstacle distances are tracked up to this far; beyond, a UAV counts as clear (inf)."""
 
 
 @dataclass
@@ -97,7 +99,7 @@ def simulate(
         if len(field_):
             for i in range(n):
                 p = nodes[i].vehicle.position
-                obstacle_distance[k, i] = d = field_.nearest_distance(p)
+                obstacle_distance[k, i] = d = field_.nearest_distance(p, OBSTACLE_RANGE_M)
                 if d < scenario.uav_radius_m:
                     for hit in field_.within(p, scenario.uav_radius_m):
                         if (i, hit.index) not in penetrating:

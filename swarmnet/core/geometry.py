@@ -77,43 +77,82 @@ def horizontal_half_width(obstacle: Obstacle, across: Vec3) -> float:
 
 
 class ObstacleField:
-    """All obstacles of a world, with signed-distance queries through FCL."""
+    """All obstacles of a world, with signed-distance queries through FCL.
 
-    def __init__(self, obstacles: tuple[Obstacle, ...]) -> None:
+    A uniform grid over the horizontal plane (cells of ``cell_m``) lists the obstacles whose
+    footprint touches each cell, so a query only looks at the obstacles near it: a forest of
+    hundreds of trees costs about what a handful does.
+    """
+
+    def __init__(self, obstacles: tuple[Obstacle, ...], cell_m: float = 5.0) -> None:
         self.obstacles = obstacles
         self._objects = [_fcl_object(o) for o in obstacles]
         self._boxes = [_aabb(o) for o in obstacles]
         self._probe = fcl.Sphere(_PROBE_RADIUS)
         self._request = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True)
+        self._cell = cell_m
+        self._grid: dict[tuple[int, int], list[int]] = {}
+        for i, (lo, hi) in enumerate(self._boxes):
+            for ix in range(self._ix(lo[0]), self._ix(hi[0]) + 1):
+                for iy in range(self._ix(lo[1]), self._ix(hi[1]) + 1):
+                    self._grid.setdefault((ix, iy), []).append(i)
 
     def __len__(self) -> int:
         return len(self.obstacles)
 
-    def within(self, p: Vec3, max_range: float) -> list[SurfaceHit]:
-        """Every obstacle whose surface is closer than ``max_range`` to ``p``, nearest first."""
-        hits = []
-        for i, (lo, hi) in enumerate(self._boxes):
+    def _ix(self, coordinate: float) -> int:
+        return math.floor(coordinate / self._cell)
+
+    def _candidates(self, p: Vec3, radius: float) -> list[int]:
+        """Obstacles whose AABB is closer than ``radius`` to ``p``, in index order."""
+        found: set[int] = set()
+        grid = self._grid
+        for ix in range(self._ix(p[0] - radius), self._ix(p[0] + radius) + 1):
+            for iy in range(self._ix(p[1] - radius), self._ix(p[1] + radius) + 1):
+                cell = grid.get((ix, iy))
+                if cell:
+                    found.update(cell)
+        out = []
+        r2 = radius * radius
+        for i in sorted(found):
+            lo, hi = self._boxes[i]
             # Distance to the AABB is a lower bound on the distance to the shape.
             dx = max(lo[0] - p[0], 0.0, p[0] - hi[0])
             dy = max(lo[1] - p[1], 0.0, p[1] - hi[1])
             dz = max(lo[2] - p[2], 0.0, p[2] - hi[2])
-            if dx * dx + dy * dy + dz * dz < max_range * max_range:
-                hit = self.query(i, p)
-                if hit.distance < max_range:
-                    hits.append(hit)
+            if dx * dx + dy * dy + dz * dz < r2:
+                out.append(i)
+        return out
+
+    def within(self, p: Vec3, max_range: float) -> list[SurfaceHit]:
+        """Every obstacle whose surface is closer than ``max_range`` to ``p``, nearest first."""
+        hits = [self.query(i, p) for i in self._candidates(p, max_range)]
+        hits = [h for h in hits if h.distance < max_range]
         hits.sort(key=lambda h: h.distance)
         return hits
 
-    def nearest_distance(self, p: Vec3) -> float:
-        """Signed distance from ``p`` to the closest obstacle surface (``inf`` if none)."""
-        best = math.inf
-        for i, (lo, hi) in enumerate(self._boxes):
-            dx = max(lo[0] - p[0], 0.0, p[0] - hi[0])
-            dy = max(lo[1] - p[1], 0.0, p[1] - hi[1])
-            dz = max(lo[2] - p[2], 0.0, p[2] - hi[2])
-            if dx * dx + dy * dy + dz * dz < best * best:
-                best = min(best, self.query(i, p).distance)
-        return best
+    def nearest_distance(self, p: Vec3, max_range: float = math.inf) -> float:
+        """Signed distance from ``p`` to the closest obstacle surface.
+
+        ``inf`` if there is none, or none closer than ``max_range`` (a bound keeps the query
+        local, which is what the per-loop safety checks need).
+        """
+        if not self.obstacles:
+            return math.inf
+        radius = min(self._cell, max_range)
+        while True:
+            candidates = self._candidates(p, radius)
+            if candidates:
+                best = min(self.query(i, p).distance for i in candidates)
+                # Exact once the best lies inside the searched radius: anything nearer
+                # would have been a candidate.
+                if best <= radius:
+                    return best
+            if radius >= max_range:
+                return math.inf
+            if radius > 1e6:
+                return min(self.query(i, p).distance for i in range(len(self.obstacles)))
+            radius = min(radius * 2.0, max_range)
 
     def query(self, index: int, p: Vec3) -> SurfaceHit:
         """Signed distance, nearest surface point and outward normal of obstacle ``index``."""

@@ -57,3 +57,10 @@ def test_contains_with_margin() -> None:
     assert contains(Cylinder(0, 0, 1.0, 0, 10), (1.2, 0, 5), margin=0.3)
     assert not contains(Cylinder(0, 0, 1.0, 0, 10), (1.2, 0, 5))
     assert contains(Box((0, 0, 0), (2, 2, 2)), (1.1, 0, 0), margin=0.2)
+
+
+def test_nearest_distance_bounded_and_expanding() -> None:
+    field = ObstacleField((Cylinder(100.0, 0.0, 1.0), Cylinder(-30.0, 0.0, 1.0)))
+    assert field.nearest_distance((0.0, 0.0, 5.0)) == pytest.approx(29.0, abs=1e-6)
+    assert field.nearest_distance((0.0, 0.0, 5.0), max_range=20.0) == math.inf
+    assert field.nearest_distance((95.0, 0.0, 5.0), max_range=20.0) == pytest.approx(4.0, abs=1e-6)
