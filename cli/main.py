@@ -20,7 +20,7 @@ from swarmnet.errors import ConfigError, SwarmError
 EXIT_OK, EXIT_SAFETY, EXIT_BAD_INPUT = 0, 1, 2
 
 err = Console(stderr=True, highlight=False, soft_wrap=True)
-out = Console(highlight=False)
+out = Console(highlight=False, soft_wrap=True)
 
 
 class _Parser(argparse.ArgumentParser):
