@@ -1,9 +1,14 @@
-"""``swarm`` sub-commands of tools around a run: dash, compose."""
+"""``swarm`` sub-commands of tools around a run: dash, compose.
+
+The handlers import their modules lazily so that ``swarm --help`` and the other commands do
+not pay for rich.live or Zenoh.
+"""
 
 from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 Handler = Callable[[argparse.Namespace], int]
@@ -13,4 +18,51 @@ def register(
     sub: Any, scenario_options: Callable[[argparse.ArgumentParser], None]
 ) -> dict[str, Handler]:
     """Add this module's sub-parsers to ``sub``; return their handlers by command name."""
-    return {}
+    from cli.dashboard import add_dash_parser
+
+    add_dash_parser(sub)
+
+    compose = sub.add_parser(
+        "compose",
+        help="write docker-compose.yml and a Dockerfile for a scenario",
+        description="Write DIR/docker-compose.yml (router, radio, recorder, one service per UAV, "
+        "dashboard as the optional profile 'dashboard') and DIR/Dockerfile (image "
+        "swarmnet:latest). See docs/dashboard.md.",
+    )
+    compose.add_argument("scenario", help="scenario file, e.g. worlds/forest9_3d.toml, or its name")
+    compose.add_argument(
+        "--out", type=Path, default=Path("."), metavar="DIR", help="where to write (default .)"
+    )
+    compose.add_argument("--seed", type=int, help="passed to the radio and every UAV")
+    compose.add_argument(
+        "--fidelity", choices=("kinematic", "multirotor"), help="passed to every UAV"
+    )
+    compose.add_argument("--run", help="run id (key prefix); default: the scenario's name")
+    return {"dash": _cmd_dash, "compose": _cmd_compose}
+
+
+def _cmd_dash(args: argparse.Namespace) -> int:
+    from cli.dashboard import cmd_dash
+
+    return cmd_dash(args)
+
+
+def _cmd_compose(args: argparse.Namespace) -> int:
+    from cli.compose import write_compose
+    from cli.main import EXIT_BAD_INPUT, EXIT_OK, err, resolve_scenario_path
+
+    try:
+        written = write_compose(
+            resolve_scenario_path(args.scenario),
+            args.out,
+            run=args.run,
+            seed=args.seed,
+            fidelity=args.fidelity,
+        )
+    except ValueError as e:  # a bad --run id (a ConfigError is reported by cli.main)
+        err.print(f"[bold red]error:[/] --run: {e}")
+        return EXIT_BAD_INPUT
+    for path in written:
+        err.print(f"wrote {path}")
+    err.print(f"up: docker compose -f {written[0]} up --build")
+    return EXIT_OK

@@ -1,0 +1,246 @@
+"""``swarm compose``: the docker-compose file and Dockerfile that bring a scenario up as containers.
+
+One image (``swarmnet:latest``, built from the project by the generated ``Dockerfile``) runs
+every process of the swarm, each service one ``swarm`` invocation (entrypoint ``swarm``)::
+
+    router     swarm router --listen tcp/0.0.0.0:7447          (port 7447 published on the host)
+    radio      swarm radio SCENARIO --connect tcp/router:7447 --run RUN [--seed N]
+    recorder   swarm record SCENARIO --connect tcp/router:7447 --run RUN --out /data
+    uav<K>     swarm uav SCENARIO --id K --connect tcp/router:7447 --run RUN [--seed N]
+               [--fidelity F]                                   (one service per UAV id)
+    dash       swarm dash --connect tcp/router:7447 --run RUN --scenario SCENARIO
+               (profile ``dashboard``: only with ``--profile dashboard`` or ``compose run``)
+
+SCENARIO is ``/app/worlds/<file name>`` inside the image (the Dockerfile copies ``worlds/``); a
+scenario file from elsewhere is bind-mounted read-only onto that path. Recordings go to the named
+volume ``recordings`` (``/data``). The build context is the project root, wherever ``--out``
+puts the files, so the root's ``.dockerignore`` applies.
+
+The text is generated deterministically (no timestamps, fixed key order) by a small YAML
+emitter: the committed ``docker-compose.yml`` and ``Dockerfile`` at the repository root are the
+output for ``worlds/forest9_3d.toml`` and a test keeps them equal. Regenerate them with
+``swarm compose worlds/forest9_3d.toml --out .``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Final
+
+IMAGE: Final = "swarmnet:latest"
+ROUTER_PORT: Final = 7447
+ROUTER_ENDPOINT: Final = f"tcp/router:{ROUTER_PORT}"
+CONTAINER_WORLDS: Final = "/app/worlds"
+DATA_DIR: Final = "/data"
+RECORDINGS_VOLUME: Final = "recordings"
+DASHBOARD_PROFILE: Final = "dashboard"
+COMPOSE_FILE: Final = "docker-compose.yml"
+DOCKERFILE: Final = "Dockerfile"
+
+PROJECT_ROOT: Final = Path(__file__).resolve().parent.parent
+"""The checkout this module lives in: the image's build context."""
+
+
+@dataclass(frozen=True)
+class ComposeSpec:
+    """What the generated files depend on (and nothing else, so the output is reproducible)."""
+
+    scenario_file: Path
+    """The scenario on the host (resolved path)."""
+    uav_ids: tuple[int, ...]
+    run: str
+    seed: int | None = None
+    fidelity: str | None = None
+
+    @property
+    def container_scenario(self) -> str:
+        return f"{CONTAINER_WORLDS}/{self.scenario_file.name}"
+
+
+def commands(spec: ComposeSpec) -> dict[str, list[str]]:
+    """Service name -> ``swarm`` arguments (after the entrypoint), in service order."""
+    scenario, run = spec.container_scenario, spec.run
+    seed = [] if spec.seed is None else ["--seed", str(spec.seed)]
+    fidelity = [] if spec.fidelity is None else ["--fidelity", spec.fidelity]
+    link = ["--connect", ROUTER_ENDPOINT, "--run", run]
+    out: dict[str, list[str]] = {
+        "router": ["router", "--listen", f"tcp/0.0.0.0:{ROUTER_PORT}"],
+        "radio": ["radio", scenario, *link, *seed],
+        "recorder": ["record", scenario, *link, "--out", DATA_DIR],
+    }
+    for uid in spec.uav_ids:
+        out[f"uav{uid}"] = ["uav", scenario, "--id", str(uid), *link, *seed, *fidelity]
+    out["dash"] = ["dash", *link, "--scenario", scenario]
+    return out
+
+
+def compose_document(spec: ComposeSpec, out_dir: Path) -> dict[str, object]:
+    """The compose file as plain data (the emitter turns it into YAML)."""
+    out_dir = out_dir.resolve()
+    context = _rel(PROJECT_ROOT, out_dir)
+    build = {"context": context, "dockerfile": _rel(out_dir / DOCKERFILE, PROJECT_ROOT)}
+    # A scenario that is not the image's own copy is mounted over that path.
+    bundled = PROJECT_ROOT / "worlds" / spec.scenario_file.name
+    mounts: list[str] = []
+    if spec.scenario_file.resolve() != bundled:
+        mounts = [f"{_rel(spec.scenario_file.resolve(), out_dir)}:{spec.container_scenario}:ro"]
+
+    services: dict[str, object] = {}
+    for name, argv in commands(spec).items():
+        svc: dict[str, object] = {"image": IMAGE, "build": build, "command": argv, "init": True}
+        volumes = list(mounts)
+        if name == "router":
+            # Published so that `swarm dash --connect tcp/127.0.0.1:7447` works from the host.
+            svc["ports"] = [f"{ROUTER_PORT}:{ROUTER_PORT}"]
+        else:
+            # UAVs start after the radio so their first broadcasts have somewhere to go.
+            svc["depends_on"] = ["router", "radio"] if name.startswith("uav") else ["router"]
+        if name == "recorder":
+            volumes.append(f"{RECORDINGS_VOLUME}:{DATA_DIR}")
+        if name == "dash":
+            svc["profiles"] = [DASHBOARD_PROFILE]
+            svc["stdin_open"] = True
+            svc["tty"] = True
+        if volumes:
+            svc["volumes"] = volumes
+        services[name] = svc
+    return {"services": services, "volumes": {RECORDINGS_VOLUME: {}}}
+
+
+def compose_text(spec: ComposeSpec, out_dir: Path) -> str:
+    """``docker-compose.yml`` for ``spec``, as written into ``out_dir``."""
+    header = (
+        f"# Generated by `swarm compose` for {spec.scenario_file.name} (run {spec.run}); "
+        "regenerate, do not edit.\n"
+        "# Up: docker compose up --build    Dashboard: docker compose run --rm dash\n"
+        "# Docs: docs/dashboard.md\n"
+    )
+    return header + to_yaml(compose_document(spec, out_dir))
+
+
+def dockerfile_text() -> str:
+    """The one image every service runs (entrypoint ``swarm``)."""
+    return """\
+# Generated by `swarm compose`; regenerate, do not edit. One image for every swarm process.
+FROM python:3.11-slim
+
+ENV PYTHONUNBUFFERED=1 \\
+    PYTHONDONTWRITEBYTECODE=1 \\
+    PIP_NO_CACHE_DIR=1 \\
+    PIP_DISABLE_PIP_VERSION_CHECK=1
+
+WORKDIR /app
+
+# Sources first and scenarios last: editing a world does not reinstall the dependencies.
+COPY pyproject.toml README.md ./
+COPY swarmnet ./swarmnet
+COPY radio_emu ./radio_emu
+COPY cli ./cli
+RUN pip install . && swarm --help > /dev/null
+COPY worlds ./worlds
+
+# An unprivileged user; /data is created here so a named volume mounted on it is writable.
+RUN useradd --create-home --uid 1000 swarm && mkdir -p /data && chown swarm:swarm /data
+USER swarm
+VOLUME ["/data"]
+
+EXPOSE 7447
+ENTRYPOINT ["swarm"]
+CMD ["--help"]
+"""
+
+
+def compose_files(
+    scenario_file: Path,
+    out_dir: Path,
+    *,
+    run: str | None = None,
+    seed: int | None = None,
+    fidelity: str | None = None,
+) -> dict[str, str]:
+    """File name -> text of what ``swarm compose`` writes into ``out_dir`` (nothing written).
+
+    Loads the scenario to validate it (``ConfigError``) and to learn its UAV ids; ``run``
+    defaults to the scenario's name (``ValueError`` if it is not a valid run id).
+    """
+    from swarmnet.config import load_scenario
+    from swarmnet.transport.keys import check_run
+
+    scenario = load_scenario(scenario_file, seed=seed, fidelity=fidelity)
+    spec = ComposeSpec(
+        scenario_file=Path(scenario_file).resolve(),
+        uav_ids=scenario.uav_ids,
+        run=check_run(run or scenario.name),
+        seed=seed,
+        fidelity=fidelity,
+    )
+    return {COMPOSE_FILE: compose_text(spec, out_dir), DOCKERFILE: dockerfile_text()}
+
+
+def write_compose(
+    scenario_file: Path,
+    out_dir: Path,
+    *,
+    run: str | None = None,
+    seed: int | None = None,
+    fidelity: str | None = None,
+) -> list[Path]:
+    """Write ``compose_files`` into ``out_dir`` (created if missing); the paths written."""
+    files = compose_files(scenario_file, out_dir, run=run, seed=seed, fidelity=fidelity)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for name, text in files.items():
+        path = out_dir / name
+        path.write_text(text, encoding="utf-8")
+        written.append(path)
+    return written
+
+
+def _rel(path: Path, start: Path) -> str:
+    rel = os.path.relpath(path, start)
+    return "." if rel == "." else rel.replace(os.sep, "/")
+
+
+# ----------------------------------------------------------------------------- YAML emitter
+
+# Plain (unquoted) scalars: conservative, so nothing is read back as another type (YAML 1.1
+# reads "7447:7447" as a base-60 number and "no" as false; those get quoted).
+_PLAIN = re.compile(r"[A-Za-z_/.][A-Za-z0-9_./-]*")
+_RESERVED = frozenset({"y", "n", "yes", "no", "on", "off", "true", "false", "null", "~"})
+
+
+def _scalar(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, str):
+        if _PLAIN.fullmatch(value) and value.lower() not in _RESERVED:
+            return value
+        return json.dumps(value)  # a JSON string is a valid double-quoted YAML scalar
+    raise TypeError(f"cannot emit {type(value).__name__} as a YAML scalar")
+
+
+def to_yaml(data: Mapping[str, object], indent: int = 0) -> str:
+    """Block-style YAML of nested mappings; lists of scalars as one-line flow sequences."""
+    lines: list[str] = []
+    pad = "  " * indent
+    for key, value in data.items():
+        name = _scalar(key)
+        if isinstance(value, Mapping):
+            if value:
+                lines.append(f"{pad}{name}:")
+                lines.append(to_yaml(value, indent + 1).rstrip("\n"))
+            else:
+                lines.append(f"{pad}{name}: {{}}")
+        elif isinstance(value, Sequence) and not isinstance(value, str):
+            items = ", ".join(json.dumps(v) if isinstance(v, str) else _scalar(v) for v in value)
+            lines.append(f"{pad}{name}: [{items}]")
+        else:
+            lines.append(f"{pad}{name}: {_scalar(value)}")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,255 @@
+"""``swarm compose``: the committed files are the generated ones; every command is valid."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import shutil
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from cli.compose import (
+    COMPOSE_FILE,
+    DOCKERFILE,
+    IMAGE,
+    PROJECT_ROOT,
+    compose_files,
+    to_yaml,
+)
+from cli.main import build_parser, main
+
+FOREST = PROJECT_ROOT / "worlds" / "forest9_3d.toml"
+
+# The CLI the runtime processes implement (issue 4): sub-command -> (positional arguments,
+# options that take a value, required options). Used to check a command structurally while a
+# sub-command is not registered in the parser yet; once it is, the parser itself decides.
+RUNTIME_CLI: dict[str, tuple[int, set[str], set[str]]] = {
+    "router": (0, {"--listen"}, {"--listen"}),
+    "radio": (1, {"--connect", "--run", "--seed"}, {"--connect", "--run"}),
+    "record": (1, {"--connect", "--run", "--out"}, {"--connect", "--run", "--out"}),
+    "uav": (
+        1,
+        {"--id", "--connect", "--run", "--seed", "--fidelity"},
+        {"--id", "--connect", "--run"},
+    ),
+}
+
+
+# ----------------------------------------------------------------------------- a strict reader
+
+
+def parse_yaml(text: str) -> dict[str, Any]:
+    """Read the YAML subset the generator writes, refusing anything else.
+
+    Block mappings indented by two spaces; values are plain scalars, JSON strings, JSON flow
+    lists, ``{}``, ``true``/``false`` or integers. Comment lines are skipped.
+    """
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+
+    def value(raw: str) -> Any:
+        if raw[0] in '["{':
+            return json.loads(raw)
+        if raw in ("true", "false"):
+            return raw == "true"
+        if re.fullmatch(r"-?\d+", raw):
+            return int(raw)
+        if re.fullmatch(r"[A-Za-z_/.][A-Za-z0-9_./-]*", raw):
+            return raw
+        raise ValueError(f"not in the generator's YAML subset: {raw!r}")
+
+    def block(i: int, indent: int) -> tuple[dict[str, Any], int]:
+        out: dict[str, Any] = {}
+        while i < len(lines):
+            line = lines[i]
+            depth = len(line) - len(line.lstrip(" "))
+            if depth < indent:
+                break
+            if depth != indent:
+                raise ValueError(f"bad indentation: {line!r}")
+            key, sep, rest = line.strip().partition(":")
+            if not sep or not re.fullmatch(r"[A-Za-z0-9_-]+", key) or key in out:
+                raise ValueError(f"bad or repeated key: {line!r}")
+            rest = rest.strip()
+            if rest:
+                out[key], i = value(rest), i + 1
+            else:
+                out[key], i = block(i + 1, indent + 2)
+        return out, i
+
+    doc, end = block(0, 0)
+    if end != len(lines):
+        raise ValueError(f"unparsed line: {lines[end]!r}")
+    return doc
+
+
+def subcommands() -> dict[str, argparse.ArgumentParser]:
+    parser = build_parser()
+    (sub,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    return dict(sub.choices)
+
+
+def check_structure(argv: list[str]) -> None:
+    """``argv`` obeys ``RUNTIME_CLI``: known options with a value each, required ones present."""
+    positionals, valued, required = RUNTIME_CLI[argv[0]]
+    rest, seen, loose = argv[1:], set(), []
+    while rest:
+        token = rest.pop(0)
+        if token.startswith("--"):
+            assert token in valued, f"{argv[0]}: unknown option {token}"
+            assert rest and not rest[0].startswith("--"), f"{token} needs a value"
+            seen.add(token)
+            rest.pop(0)
+        else:
+            loose.append(token)
+    assert len(loose) == positionals, f"{argv}: expected {positionals} positional argument(s)"
+    assert required <= seen, f"{argv}: missing {required - seen}"
+
+
+# ----------------------------------------------------------------------------- tests
+
+
+@pytest.fixture(scope="module")
+def committed() -> dict[str, Any]:
+    return parse_yaml((PROJECT_ROOT / COMPOSE_FILE).read_text())
+
+
+def test_committed_files_are_the_generated_ones() -> None:
+    files = compose_files(FOREST, PROJECT_ROOT)
+    assert (PROJECT_ROOT / COMPOSE_FILE).read_text() == files[COMPOSE_FILE], (
+        "docker-compose.yml is stale: run `swarm compose worlds/forest9_3d.toml --out .`"
+    )
+    assert (PROJECT_ROOT / DOCKERFILE).read_text() == files[DOCKERFILE]
+    # Deterministic: a second run gives the same bytes.
+    assert compose_files(FOREST, PROJECT_ROOT) == files
+
+
+def test_services_of_forest9(committed: dict[str, Any]) -> None:
+    services = committed["services"]
+    uavs = [f"uav{k}" for k in range(9)]
+    assert list(services) == ["router", "radio", "recorder", *uavs, "dash"]
+    for name, svc in services.items():
+        assert svc["image"] == IMAGE and svc["build"] == {
+            "context": ".",
+            "dockerfile": "Dockerfile",
+        }
+        assert svc["init"] is True  # signals reach `swarm` (not PID 1) and children are reaped
+        if name != "router":
+            assert "router" in svc["depends_on"]
+    assert services["router"]["ports"] == ["7447:7447"]
+    assert services["recorder"]["volumes"] == ["recordings:/data"]
+    assert committed["volumes"] == {"recordings": {}}
+    dash = services["dash"]
+    assert dash["profiles"] == ["dashboard"] and dash["tty"] and dash["stdin_open"]
+    assert all("profiles" not in services[n] for n in services if n != "dash")
+    for k, name in enumerate(uavs):
+        command = services[name]["command"]
+        assert command[:4] == ["uav", "/app/worlds/forest9_3d.toml", "--id", str(k)]
+        assert "radio" in services[name]["depends_on"]
+
+
+def test_every_command_is_a_valid_swarm_invocation(committed: dict[str, Any]) -> None:
+    parsers = subcommands()
+    assert {"dash", "compose"} <= set(parsers)  # this module's own commands
+    parser = build_parser()
+    checked_by_parser = set()
+    for name, svc in committed["services"].items():
+        argv = svc["command"]
+        assert all(isinstance(a, str) for a in argv)
+        command = argv[0]
+        assert command in parsers or command in RUNTIME_CLI, f"{name}: unknown {command!r}"
+        if command in parsers:
+            args = parser.parse_args(argv)  # exits (code 2) on any invalid argument
+            assert args.command == command
+            if hasattr(args, "connect") and command != "router":
+                assert args.connect == "tcp/router:7447"
+            if hasattr(args, "run"):
+                assert args.run == "forest9_3d"
+            checked_by_parser.add(command)
+        else:
+            check_structure(argv)
+    assert "dash" in checked_by_parser
+
+
+def test_dash_command_parses_into_its_options(committed: dict[str, Any]) -> None:
+    args = build_parser().parse_args(committed["services"]["dash"]["command"])
+    assert (args.connect, args.run, args.scenario) == (
+        "tcp/router:7447",
+        "forest9_3d",
+        "/app/worlds/forest9_3d.toml",
+    )
+
+
+def test_scenario_paths_exist_in_the_image(committed: dict[str, Any]) -> None:
+    dockerfile = (PROJECT_ROOT / DOCKERFILE).read_text()
+    assert dockerfile.startswith("# ") and "\nFROM python:3.11-slim\n" in dockerfile
+    assert "COPY worlds ./worlds" in dockerfile and "WORKDIR /app" in dockerfile
+    assert 'ENTRYPOINT ["swarm"]' in dockerfile and "RUN pip install ." in dockerfile
+    for svc in committed["services"].values():
+        for arg in svc["command"]:
+            if arg.startswith("/app/worlds/"):
+                assert (PROJECT_ROOT / "worlds" / Path(arg).name).is_file()
+
+
+def test_dockerignore_keeps_what_the_image_copies() -> None:
+    ignored = {
+        ln.strip()
+        for ln in (PROJECT_ROOT / ".dockerignore").read_text().splitlines()
+        if ln.strip() and not ln.startswith("#")
+    }
+    copied = re.findall(r"^COPY (.+) \S+$", (PROJECT_ROOT / DOCKERFILE).read_text(), re.M)
+    for sources in copied:
+        for src in sources.split():
+            assert src not in ignored, f"{src} is copied but ignored"
+    assert ".venv" in ignored and ".git" in ignored
+
+
+def test_swarm_compose_writes_to_out(tmp_path: Path) -> None:
+    out = tmp_path / "deploy"
+    code = main(
+        ["compose", "nav_planar_5", "--out", str(out), "--seed", "3", "--fidelity", "multirotor"]
+    )
+    assert code == 0
+    doc = parse_yaml((out / COMPOSE_FILE).read_text())
+    assert (out / DOCKERFILE).read_text() == (PROJECT_ROOT / DOCKERFILE).read_text()
+    services = doc["services"]
+    assert [n for n in services if n.startswith("uav")] == [f"uav{k}" for k in range(5)]
+    uav = services["uav2"]["command"]
+    assert uav[uav.index("--seed") + 1] == "3" and uav[uav.index("--fidelity") + 1] == "multirotor"
+    assert services["radio"]["command"][-2:] == ["--seed", "3"]
+    assert "--seed" not in services["recorder"]["command"]
+    assert services["radio"]["command"][services["radio"]["command"].index("--run") + 1] == (
+        "nav_planar_5"
+    )
+    # The build context is the project, wherever the files went.
+    build = services["router"]["build"]
+    assert (out / build["context"]).resolve() == PROJECT_ROOT
+    assert (PROJECT_ROOT / build["dockerfile"]).resolve() == (out / DOCKERFILE).resolve()
+    assert all("volumes" not in s for n, s in services.items() if n != "recorder")
+
+
+def test_scenario_from_elsewhere_is_mounted(tmp_path: Path) -> None:
+    custom = tmp_path / "my_world.toml"
+    shutil.copy(PROJECT_ROOT / "worlds" / "boids_3d_4.toml", custom)
+    assert main(["compose", str(custom), "--out", str(tmp_path), "--run", "exp-1"]) == 0
+    doc = parse_yaml((tmp_path / COMPOSE_FILE).read_text())
+    mount = "my_world.toml:/app/worlds/my_world.toml:ro"
+    for name, svc in doc["services"].items():
+        assert mount in svc["volumes"], name
+        if name != "router":
+            assert svc["command"][svc["command"].index("--run") + 1] == "exp-1"
+
+
+def test_bad_input_exits_2(tmp_path: Path) -> None:
+    assert main(["compose", "no_such_world", "--out", str(tmp_path)]) == 2
+    assert main(["compose", "nav_planar_5", "--out", str(tmp_path), "--run", "a/b"]) == 2
+    assert not (tmp_path / COMPOSE_FILE).exists()
+
+
+def test_yaml_emitter_quotes_what_would_change_type() -> None:
+    data = {"a": {"p": "7447:7447", "b": "no", "num": "12", "ok": "x/y.z", "e": {}}}
+    text = to_yaml(data)
+    assert parse_yaml(text) == data
+    assert '"7447:7447"' in text and '"no"' in text and '"12"' in text and "ok: x/y.z" in text
