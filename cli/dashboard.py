@@ -322,8 +322,32 @@ def _view(s: Snapshot, cols: int, rows: int) -> View:
     ext_x, ext_y = max(xs) - min(xs), max(ys) - min(ys)
     margin = max(3.0, 0.08 * max(ext_x, ext_y))
     dots_w, dots_h = 2 * cols, 4 * rows
-    scale = max((ext_x + 2 * margin) / dots_w, (ext_y + 2 * margin) / dots_h, 20.0 / dots_w)
+    # A moving swarm must not make the map breathe and slide on every frame: the scale is
+    # rounded up to a "nice" step and the centre snapped to a grid of _SNAP_CELLS cells, so
+    # the picture only jumps when the swarm leaves the frame. The snap moves the centre by
+    # up to half a grid step, which the scale leaves room for.
+    slack = _SNAP_CELLS * 2  # dots: half a grid step on each side
+    need = max(
+        (ext_x + 2 * margin) / max(1, dots_w - 2 * slack),
+        (ext_y + 2 * margin) / max(1, dots_h - 4 * slack),
+        20.0 / dots_w,
+    )
+    scale = _nice(need)
+    step_x, step_y = 2 * _SNAP_CELLS * scale, 4 * _SNAP_CELLS * scale
+    cx, cy = round(cx / step_x) * step_x, round(cy / step_y) * step_y
     return cx - scale * dots_w / 2, cy - scale * dots_h / 2, scale
+
+
+_SNAP_CELLS: Final = 2
+
+
+def _nice(x: float) -> float:
+    """The smallest of 1, 1.25, 1.5, 2, 2.5, 3, 4, 5, 6, 8 times a power of ten that is >= x."""
+    exp = math.floor(math.log10(x))
+    for m in (1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0):
+        if m * 10.0**exp >= x * (1 - 1e-12):
+            return m * 10.0**exp
+    return 10.0 ** (exp + 1)  # pragma: no cover - 10 * 10**exp always qualifies
 
 
 # Braille dot bits by (column, row) inside a cell (Unicode 2800 block).

@@ -1,0 +1,203 @@
+"""The live dashboard under a pseudo-terminal: it draws, updates, and leaves cleanly on Ctrl-C.
+
+``swarm dash`` attaches to a real Zenoh router through which a feeder process publishes truth
+messages, radio counters and a liveliness token, as a running swarm would. When ``swarm run``
+is registered (the runtime's launcher), the same is checked on its built-in dashboard.
+
+Every process gets its own session and is killed in ``finally``; every wait is bounded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fcntl
+import os
+import re
+import select
+import signal
+import struct
+import subprocess
+import sys
+import termios
+import textwrap
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager, suppress
+from pathlib import Path
+
+import pytest
+
+from cli.main import build_parser
+from swarmnet.transport.zenoh import free_tcp_port
+
+pytestmark = pytest.mark.multiprocess
+
+ROOT = Path(__file__).resolve().parents[2]
+SWARM = [sys.executable, "-m", "cli"]
+ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]|\x1b[()][A-Z0-9]|\r")
+
+FEEDER = textwrap.dedent(
+    """
+    import math, sys, time
+    import msgpack
+    from swarmnet.transport import codec, keys
+    from swarmnet.transport.messages import TruthState
+    from swarmnet.transport.zenoh import open_client, open_router
+
+    port, run = int(sys.argv[1]), sys.argv[2]
+    router = open_router(port)
+    bus = open_client(port)
+    tokens = [bus.declare_alive(keys.alive(run, u)) for u in range(3)]
+    k = 0
+    try:
+        while True:  # until the test kills the process group
+            for u in range(3):
+                msg = TruthState(u, k, 0.1 * k, (0.1 * k + 3.0 * u, 2.0 * u, 5.0),
+                                 (1.0, 0.0, 0.0), neighbours=2, nearest_neighbour_m=3.0,
+                                 health="ok")
+                bus.put(keys.truth(run, u), codec.encode(msg))
+            bus.put(keys.radio_stats(run), msgpack.packb({"sent": 3 * k, "delivered": 6 * k}))
+            k += 1
+            time.sleep(0.1)
+    finally:
+        bus.close()
+        router.close()
+    """
+)
+
+
+class Pty:
+    """A process on a 100x30 pseudo-terminal whose output is collected as plain text."""
+
+    def __init__(self, argv: list[str]) -> None:
+        self.master, slave = os.openpty()
+        fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 30, 100, 0, 0))
+        env = {**os.environ, "TERM": "xterm-256color", "COLUMNS": "100", "LINES": "30"}
+        env.pop("NO_COLOR", None)
+        self.proc = subprocess.Popen(
+            argv,
+            stdin=slave,
+            stdout=slave,
+            stderr=slave,
+            cwd=ROOT,
+            env=env,
+            start_new_session=True,
+        )
+        os.close(slave)
+        self.raw = b""
+
+    @property
+    def text(self) -> str:
+        return ANSI.sub("", self.raw.decode("utf-8", errors="replace"))
+
+    def read_for(self, seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while (left := deadline - time.monotonic()) > 0:
+            ready, _, _ = select.select([self.master], [], [], min(left, 0.1))
+            if ready:
+                try:
+                    chunk = os.read(self.master, 65536)
+                except OSError:  # the child closed the terminal
+                    return
+                if not chunk:
+                    return
+                self.raw += chunk
+
+    def wait_for(self, pred: Callable[[str], bool], timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.read_for(0.2)
+            if pred(self.text):
+                return True
+            if self.proc.poll() is not None:
+                self.read_for(0.2)
+                return pred(self.text)
+        return False
+
+    def interrupt(self, timeout: float) -> int | None:
+        os.killpg(self.proc.pid, signal.SIGINT)
+        deadline = time.monotonic() + timeout
+        while self.proc.poll() is None and time.monotonic() < deadline:
+            self.read_for(0.1)
+        self.read_for(0.2)
+        return self.proc.poll()
+
+    def kill(self) -> None:
+        kill_group(self.proc)
+        os.close(self.master)
+
+
+def kill_group(proc: subprocess.Popen[bytes]) -> None:
+    # The whole group, even if the leader is gone: its children must not outlive the test.
+    with suppress(ProcessLookupError, PermissionError):
+        os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+
+
+@contextmanager
+def feeder(run: str) -> Iterator[int]:
+    port = free_tcp_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-c", FEEDER, str(port), run],
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        yield port
+    finally:
+        kill_group(proc)
+
+
+def sim_times(text: str) -> list[float]:
+    return [float(t) for t in re.findall(r"· t (\d+\.\d) s ·", text)]
+
+
+def registered() -> set[str]:
+    (sub,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    return set(sub.choices)
+
+
+def test_swarm_dash_attaches_updates_and_exits_on_ctrl_c() -> None:
+    with feeder("ptyrun") as port:
+        term = Pty(
+            [
+                *SWARM,
+                "dash",
+                "--connect",
+                f"tcp/127.0.0.1:{port}",
+                "--run",
+                "ptyrun",
+                "--scenario",
+                "worlds/nav_planar_5.toml",
+            ]
+        )
+        try:
+            # The table fills in: three UAVs alive (liveliness + truth), two still waiting.
+            assert term.wait_for(lambda t: "3 alive 2 waiting" in t, timeout=20), term.text[-3000:]
+            # ... and keeps updating: the simulated time shown moves on between frames.
+            assert term.wait_for(lambda t: len(set(sim_times(t))) >= 3, timeout=10)
+            text = term.text
+            assert re.search(r"^\s*2\s+\d+\.\d\s+4\.0\s+5\.0", text, re.M)  # uav 2's row
+            assert re.search(r"sent\s+\d+", text) and "uav0 joined" in text
+            assert term.interrupt(timeout=3.0) == 0, term.text[-2000:]
+            assert "dashboard closed" in term.text and "Traceback" not in term.text
+        finally:
+            term.kill()
+
+
+@pytest.mark.skipif("run" not in registered(), reason="swarm run is not registered yet")
+def test_swarm_run_shows_the_dashboard() -> None:
+    term = Pty([*SWARM, "run", "worlds/nav_planar_5.toml", "--duration", "8"])
+    try:
+        assert term.wait_for(lambda t: "nav_planar_5" in t and " alive" in t, timeout=60), (
+            term.text[-3000:]
+        )
+        assert term.wait_for(lambda t: len(set(sim_times(t))) >= 3, timeout=30)
+        for uav in range(5):
+            assert re.search(rf"^\s*{uav}\s+-?\d+\.\d", term.text, re.M)
+        term.interrupt(timeout=5.0)
+        assert term.proc.poll() is not None
+    finally:
+        term.kill()
