@@ -406,11 +406,12 @@ def draw_map(s: Snapshot, cols: int, rows: int, view: View | None = None) -> Tex
         c, r = i // 2, j // 4
         if not (0 <= c < cols and 0 <= r < rows):
             return
-        # Several UAVs in one cell: the next one goes to a free neighbouring cell, else "*".
-        for dc in (0, 1, -1, 2, -2) if nudge else (0,):
-            cc = c + dc
-            if 0 <= cc < cols and not taken[r][cc]:
-                text[r][cc], styles[r][cc], taken[r][cc] = glyph, style, True
+        # Several UAVs in one cell: the next one goes to the nearest free cell around it,
+        # sideways first (a cell is half as wide as tall), else the cell shows "*".
+        for dc, dr in _NUDGES if nudge else ((0, 0),):
+            cc, rr = c + dc, r + dr
+            if 0 <= cc < cols and 0 <= rr < rows and not taken[rr][cc]:
+                text[rr][cc], styles[rr][cc], taken[rr][cc] = glyph, style, True
                 return
         text[r][c], styles[r][c] = "*", "bold"
 
@@ -434,6 +435,11 @@ def draw_map(s: Snapshot, cols: int, rows: int, view: View | None = None) -> Tex
 
 
 _Inside = Callable[[float, float], bool]
+_NUDGES: Final = (
+    (0, 0), (1, 0), (-1, 0), (0, -1), (0, 1), (2, 0), (-2, 0),
+    (1, -1), (-1, -1), (1, 1), (-1, 1), (2, -1), (-2, 1), (2, 1), (-2, -1),
+)  # fmt: skip
+"""(column, row) offsets tried in turn for a UAV whose cell is taken."""
 
 
 def _draw_obstacle(
@@ -442,7 +448,7 @@ def _draw_obstacle(
     fill: Callable[[tuple[float, float], tuple[float, float], _Inside, int], None],
 ) -> None:
     if isinstance(o, Cylinder):
-        r = o.radius + pad / 2
+        r = max(o.radius + pad / 2, pad)  # at least the centre dot and its four neighbours
         fill(
             (o.x - r, o.y - r),
             (o.x + r, o.y + r),
