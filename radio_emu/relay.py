@@ -15,6 +15,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import threading
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 from radio_emu.model import RadioChannel
@@ -42,6 +43,9 @@ class RadioRelay:
     _due: dict[int, list[tuple[float, int, Odometry]]] = field(default_factory=dict)
     _batch_seq: dict[int, int] = field(default_factory=dict)
     _order: itertools.count[int] = field(default_factory=itertools.count)
+    on_frame: Callable[[TxFrame], None] | None = field(default=None, kw_only=True)
+    """Called (on the bus's thread, after the frame is queued) for every accepted frame; the
+    lockstep radio uses it to know when all frames of a tick are in. Must not block."""
     _sub: Subscription | None = None
     _lock: threading.Lock = field(default_factory=threading.Lock)
 
@@ -59,14 +63,20 @@ class RadioRelay:
         if frame is not None:
             with self._lock:
                 self._pending.append(frame)
+            if self.on_frame is not None:
+                self.on_frame(frame)
 
     def forget(self, uav_id: int) -> None:
         """Stop delivering to and from a UAV that left (its liveliness token went away)."""
         self.positions.pop(uav_id, None)
         self._due.pop(uav_id, None)
 
-    def tick(self, now: float) -> int:
-        """Decide the queued frames, then deliver what is due by ``now``; returns puts made."""
+    def tick(self, now: float, *, always_deliver: Iterable[int] = ()) -> int:
+        """Decide the queued frames, then deliver what is due by ``now``; returns puts made.
+
+        Receivers in ``always_deliver`` get a batch even when nothing is due (an empty one):
+        in lockstep the batch is each UAV's cue that tick ``now`` is decided.
+        """
         with self._lock:
             pending, self._pending = self._pending, []
         pending.sort(key=lambda f: (f.stamp, f.uav_id, f.seq))
@@ -89,12 +99,13 @@ class RadioRelay:
                 for at in decision.deliver_at:
                     heapq.heappush(queue, (at, next(self._order), frame.odometry))
         puts = 0
-        for receiver in sorted(self._due):
-            queue = self._due[receiver]
+        always = set(always_deliver)
+        for receiver in sorted(always.union(self._due)):
+            queue = self._due.get(receiver, [])
             batch: list[Odometry] = []
             while queue and queue[0][0] <= now + _DUE_SLACK_S:
                 batch.append(heapq.heappop(queue)[2])
-            if not batch:
+            if not batch and receiver not in always:
                 continue
             seq = self._batch_seq.get(receiver, 0)
             self._batch_seq[receiver] = seq + 1

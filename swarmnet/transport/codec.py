@@ -33,12 +33,16 @@ from swarmnet.transport.messages import (
     CLOCK_ID,
     MAX_UAV_ID,
     RADIO_ID,
+    SUPERVISOR_ID,
     ClockAck,
     ClockTick,
     Message,
+    RadioStats,
+    RunEvent,
     RxBatch,
     TruthState,
     TxFrame,
+    UavStats,
 )
 
 SCHEMA_VERSION: Final = 1
@@ -54,6 +58,11 @@ MAX_STAMP_S: Final = 1.0e10
 MAX_SEQ: Final = 2**63 - 1
 MAX_HEALTH_LEN: Final = 64
 MAX_NEIGHBOURS: Final = MAX_BATCH
+MAX_HISTOGRAM_BINS: Final = 256
+MAX_COUNT: Final = 2**63 - 1
+MAX_PID: Final = 2**31 - 1
+MAX_NAME_LEN: Final = 64
+MAX_DETAIL_LEN: Final = 1024
 
 _SPEED2: Final = MAX_SPEED_MPS * MAX_SPEED_MPS
 
@@ -79,7 +88,10 @@ class Rejected(CodecError):
         self.detail = detail
 
 
-M = TypeVar("M", Odometry, TxFrame, RxBatch, TruthState, ClockTick, ClockAck)
+M = TypeVar(
+    "M", Odometry, TxFrame, RxBatch, TruthState, ClockTick, ClockAck, UavStats, RadioStats,
+    RunEvent,
+)  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- validation
@@ -256,7 +268,54 @@ def _enc_truth(m: TruthState) -> dict[str, Any]:
         d["age"] = _num(m.neighbour_age_s, "neighbour_age_s", 0.0, MAX_STAMP_S)
     if m.health is not None:
         d["h"] = _health(m.health)
+    if m.odom_position is not None:
+        d["op"] = _position(m.odom_position, "odom_position")
+    if m.neighbour_ids is not None:
+        d["ni"] = _id_list(m.neighbour_ids, "neighbour_ids")
     return d
+
+
+def _id_list(ids: object, name: str) -> tuple[int, ...]:
+    """A tuple of UAV ids (at most ``MAX_NEIGHBOURS``)."""
+    if type(ids) is not tuple and type(ids) is not list:
+        raise Rejected(TYPE, f"{name}: expected an array of ids, got {type(ids).__name__}")
+    if len(ids) > MAX_NEIGHBOURS:
+        raise Rejected(OVERSIZE, f"{name}: {len(ids)} ids > {MAX_NEIGHBOURS}")
+    return tuple(_uav_id(x, f"{name}[{i}]") for i, x in enumerate(ids))
+
+
+def _text(x: object, name: str, max_len: int) -> str:
+    if type(x) is not str:
+        raise Rejected(TYPE, f"{name}: expected a str, got {type(x).__name__}")
+    if len(x) > max_len:
+        raise Rejected(OVERSIZE, f"{name}: {len(x)} characters > {max_len}")
+    return x
+
+
+def _flag(x: object, name: str) -> bool:
+    if type(x) is not bool:
+        raise Rejected(TYPE, f"{name}: expected a bool, got {type(x).__name__}")
+    return x
+
+
+def _counts(x: object, name: str, max_len: int) -> tuple[int, ...]:
+    if type(x) is not tuple and type(x) is not list:
+        raise Rejected(TYPE, f"{name}: expected an array of counts, got {type(x).__name__}")
+    if len(x) > max_len:
+        raise Rejected(OVERSIZE, f"{name}: {len(x)} entries > {max_len}")
+    return tuple(_int(c, f"{name}[{i}]", 0, MAX_COUNT) for i, c in enumerate(x))
+
+
+def _named_counts(x: object, name: str) -> tuple[tuple[str, int], ...]:
+    """A ``{name: count}`` map as sorted pairs (the map size is bounded by the unpacker)."""
+    if type(x) is not dict:
+        raise Rejected(TYPE, f"{name}: expected a map, got {type(x).__name__}")
+    return tuple(
+        sorted(
+            (_text(k, f"{name} key", MAX_NAME_LEN), _int(v, f"{name}[{k}]", 0, MAX_COUNT))
+            for k, v in x.items()
+        )
+    )
 
 
 def _health(h: object) -> str:
@@ -268,11 +327,43 @@ def _health(h: object) -> str:
 
 
 def _enc_tick(m: ClockTick) -> dict[str, Any]:
-    return _header("tick", CLOCK_ID, _seq(m.tick, "tick"), _stamp(m.t, "t"))
+    d = _header("tick", CLOCK_ID, _seq(m.tick, "tick"), _stamp(m.t, "t"))
+    if m.live is not None:
+        d["live"] = _id_list(m.live, "live")
+    if m.epoch is not None:
+        d["ep"] = _stamp(m.epoch, "epoch")
+    return d
 
 
 def _enc_ack(m: ClockAck) -> dict[str, Any]:
     return _header("ack", _uav_id(m.uav_id, "uav_id"), _seq(m.tick, "tick"), _stamp(m.t, "t"))
+
+
+def _enc_uav_stats(m: UavStats) -> dict[str, Any]:
+    d = _header("stats", _uav_id(m.uav_id, "uav_id"), _seq(m.seq), _stamp(m.stamp))
+    d["pid"] = _int(m.pid, "pid", 0, MAX_PID)
+    d["n"] = _int(m.loops, "loops", 0, MAX_COUNT)
+    d["ovr"] = _int(m.overruns, "overruns", 0, MAX_COUNT)
+    d["hist"] = _counts(m.age_hist, "age_hist", MAX_HISTOGRAM_BINS)
+    d["rej"] = _int(m.rejected, "rejected", 0, MAX_COUNT)
+    d["fin"] = _flag(m.final, "final")
+    return d
+
+
+def _enc_radio_stats(m: RadioStats) -> dict[str, Any]:
+    d = _header("rstats", RADIO_ID, _seq(m.seq), _stamp(m.stamp))
+    d["c"] = dict(_named_counts(dict(m.counters), "counters"))
+    d["r"] = dict(_named_counts(dict(m.rejects), "rejects"))
+    d["fin"] = _flag(m.final, "final")
+    return d
+
+
+def _enc_event(m: RunEvent) -> dict[str, Any]:
+    d = _header("event", SUPERVISOR_ID, _seq(m.seq), _stamp(m.stamp))
+    d["kind"] = _text(m.kind, "kind", MAX_NAME_LEN)
+    d["subj"] = None if m.subject is None else _uav_id(m.subject, "subject")
+    d["d"] = _text(m.detail, "detail", MAX_DETAIL_LEN)
+    return d
 
 
 _ENCODERS: dict[type, Callable[[Any], dict[str, Any]]] = {
@@ -282,6 +373,9 @@ _ENCODERS: dict[type, Callable[[Any], dict[str, Any]]] = {
     TruthState: _enc_truth,
     ClockTick: _enc_tick,
     ClockAck: _enc_ack,
+    UavStats: _enc_uav_stats,
+    RadioStats: _enc_radio_stats,
+    RunEvent: _enc_event,
 }
 
 
@@ -357,17 +451,67 @@ def _dec_truth(d: dict[str, Any], src: int, seq: int, t: float) -> TruthState:
         nearest_obstacle_m=_opt_num(d.get("do"), "do", MAX_DISTANCE_M),
         neighbour_age_s=_opt_num(d.get("age"), "age", MAX_STAMP_S),
         health=None if d.get("h") is None else _health(d["h"]),
+        odom_position=None if d.get("op") is None else _position(d["op"], "op"),
+        neighbour_ids=None if d.get("ni") is None else _id_list(d["ni"], "ni"),
     )
 
 
 def _dec_tick(d: dict[str, Any], src: int, seq: int, t: float) -> ClockTick:
     if src != CLOCK_ID:
         raise Rejected(SENDER, f"clock tick from {src}, only the clock ({CLOCK_ID}) may send it")
-    return ClockTick(seq, t)
+    live = d.get("live")
+    epoch = d.get("ep")
+    return ClockTick(
+        seq,
+        t,
+        live=None if live is None else _id_list(live, "live"),
+        epoch=None if epoch is None else _stamp(epoch, "ep"),
+    )
 
 
 def _dec_ack(d: dict[str, Any], src: int, seq: int, t: float) -> ClockAck:
     return ClockAck(src, seq, t)
+
+
+def _dec_uav_stats(d: dict[str, Any], src: int, seq: int, t: float) -> UavStats:
+    return UavStats(
+        src,
+        seq,
+        t,
+        pid=_int(_get(d, "pid"), "pid", 0, MAX_PID),
+        loops=_int(_get(d, "n"), "n", 0, MAX_COUNT),
+        overruns=_int(_get(d, "ovr"), "ovr", 0, MAX_COUNT),
+        age_hist=_counts(_get(d, "hist"), "hist", MAX_HISTOGRAM_BINS),
+        rejected=_int(_get(d, "rej"), "rej", 0, MAX_COUNT),
+        final=_flag(_get(d, "fin"), "fin"),
+    )
+
+
+def _dec_radio_stats(d: dict[str, Any], src: int, seq: int, t: float) -> RadioStats:
+    if src != RADIO_ID:
+        raise Rejected(SENDER, f"radio stats from {src}, only the radio ({RADIO_ID}) may send it")
+    return RadioStats(
+        seq,
+        t,
+        counters=_named_counts(_get(d, "c"), "c"),
+        rejects=_named_counts(_get(d, "r"), "r"),
+        final=_flag(_get(d, "fin"), "fin"),
+    )
+
+
+def _dec_event(d: dict[str, Any], src: int, seq: int, t: float) -> RunEvent:
+    if src != SUPERVISOR_ID:
+        raise Rejected(
+            SENDER, f"run event from {src}, only the supervisor ({SUPERVISOR_ID}) may send it"
+        )
+    subject = d.get("subj")
+    return RunEvent(
+        seq,
+        t,
+        kind=_text(_get(d, "kind"), "kind", MAX_NAME_LEN),
+        subject=None if subject is None else _uav_id(subject, "subj"),
+        detail=_text(_get(d, "d"), "d", MAX_DETAIL_LEN),
+    )
 
 
 _Decoder = Callable[[dict[str, Any], int, int, float], Any]
@@ -380,6 +524,9 @@ _DECODERS: dict[str, tuple[type, _Decoder, bool]] = {
     "truth": (TruthState, _dec_truth, True),
     "tick": (ClockTick, _dec_tick, False),
     "ack": (ClockAck, _dec_ack, True),
+    "stats": (UavStats, _dec_uav_stats, True),
+    "rstats": (RadioStats, _dec_radio_stats, False),
+    "event": (RunEvent, _dec_event, False),
 }
 KINDS: Final = tuple(_DECODERS)
 _KIND_OF: dict[type, str] = {cls: kind for kind, (cls, _, _) in _DECODERS.items()}
@@ -466,9 +613,10 @@ def check_sender(key: str, msg: Message) -> None:
     the key itself is authenticated, which makes this check the whole story.
     """
     key_uav = parse_uav(key)
-    if isinstance(msg, ClockTick):
+    if isinstance(msg, ClockTick | RadioStats | RunEvent):
+        # Infrastructure messages: they belong on run-wide keys, never on a UAV's own key.
         if key_uav is not None:
-            raise Rejected(SENDER, f"clock tick on uav key {key!r}")
+            raise Rejected(SENDER, f"{kind_of(msg)} message on uav key {key!r}")
         return
     if key_uav is None:
         raise Rejected(SENDER, f"{kind_of(msg)} message on key {key!r} without a uav chunk")

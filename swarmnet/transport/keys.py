@@ -13,8 +13,15 @@ chunks at the same depth (``radio``, ``clock``)::
     swarm/<run>/clock              lockstep ticks (ClockTick)
     @swarm/<run>/<uav>/alive       liveliness token of a UAV process
 
+Added by the distributed runtime (``docs/runtime.md``)::
+
+    swarm/<run>/<uav>/stats        a UAV process's timing report (UavStats)
+    swarm/<run>/events             launcher events: UAV lost, dropped (RunEvent)
+    @swarm/<run>/svc/<name>/alive  liveliness token of an infrastructure process (radio, record)
+
 ``clock/ack`` is our addition to the DESIGN list: acknowledgements need a per-UAV key so that
-``check_sender`` can hold each UAV to its own id.
+``check_sender`` can hold each UAV to its own id. Service tokens sit one chunk deeper than UAV
+tokens, so ``all_alive`` (``@swarm/<run>/*/alive``) never matches them.
 """
 
 from __future__ import annotations
@@ -78,6 +85,24 @@ def alive(run: str, uav: int) -> str:
     return f"{ALIVE_ROOT}/{check_run(run)}/{uav_chunk(uav)}/alive"
 
 
+def uav_stats(run: str, uav: int) -> str:
+    return f"{ROOT}/{check_run(run)}/{uav_chunk(uav)}/stats"
+
+
+def events(run: str) -> str:
+    return f"{ROOT}/{check_run(run)}/events"
+
+
+_SERVICE_RE = re.compile(r"[a-z][a-z0-9_\-]*")
+
+
+def service_alive(run: str, name: str) -> str:
+    """Liveliness key of an infrastructure process (``radio``, ``record``)."""
+    if not _SERVICE_RE.fullmatch(name):
+        raise ValueError(f"service name must match [a-z][a-z0-9_-]*, got {name!r}")
+    return f"{ALIVE_ROOT}/{check_run(run)}/svc/{name}/alive"
+
+
 # Subscription patterns (wildcards) for the many-to-one consumers.
 
 
@@ -97,6 +122,22 @@ def all_clock_acks(run: str) -> str:
 
 def all_alive(run: str) -> str:
     return f"{ALIVE_ROOT}/{check_run(run)}/*/alive"
+
+
+def all_uav_stats(run: str) -> str:
+    return f"{ROOT}/{check_run(run)}/*/stats"
+
+
+def all_service_alive(run: str) -> str:
+    return f"{ALIVE_ROOT}/{check_run(run)}/svc/*/alive"
+
+
+def parse_service(key: str) -> str | None:
+    """The service name of a ``service_alive`` key, ``None`` for any other key."""
+    chunks = key.split("/")
+    if len(chunks) != 5 or chunks[0] != ALIVE_ROOT or chunks[2] != "svc" or chunks[4] != "alive":
+        return None
+    return chunks[3] if _SERVICE_RE.fullmatch(chunks[3]) else None
 
 
 def parse_uav(key: str) -> int | None:

@@ -24,6 +24,9 @@ RADIO_ID = 10_000
 CLOCK_ID = 10_001
 """Sender id of the lockstep clock authority (the only sender of ``ClockTick``)."""
 
+SUPERVISOR_ID = 10_002
+"""Sender id of the launcher (``swarm run``) when it publishes a ``RunEvent``."""
+
 
 @dataclass(frozen=True, slots=True)
 class TxFrame:
@@ -90,14 +93,27 @@ class TruthState:
     """Age of the newest neighbour odometry the UAV holds, in seconds."""
     health: str | None = None
     """Short free-form process state, e.g. ``"ok"``, ``"overrun"``, ``"mpc-fallback"``."""
+    odom_position: Vec3 | None = None
+    """The odometry position the UAV broadcast this loop (what it believed), for recordings."""
+    neighbour_ids: tuple[int, ...] | None = None
+    """Ids in the UAV's neighbour table after the loop, sorted."""
 
 
 @dataclass(frozen=True, slots=True)
 class ClockTick:
-    """Lockstep clock authority on ``swarm/<run>/clock``: advance simulated time to ``t``."""
+    """Lockstep clock authority on ``swarm/<run>/clock``: advance simulated time to ``t``.
+
+    ``live`` (lockstep) lists the UAVs the authority expects this tick, sorted: the radio
+    waits for a frame from each of them before it decides the tick, and a UAV that is not
+    listed has been declared dead. A tick may be re-sent with a shorter ``live`` when a UAV
+    was dropped mid-tick. ``epoch`` (realtime start) is the wall time (Unix seconds) of
+    simulated time 0, so every process of a realtime run shares one time base.
+    """
 
     tick: int
     t: float
+    live: tuple[int, ...] | None = None
+    epoch: float | None = None
 
     @property
     def uav_id(self) -> int:
@@ -113,18 +129,82 @@ class ClockAck:
     t: float = 0.0
 
 
-Message = Odometry | TxFrame | RxBatch | TruthState | ClockTick | ClockAck
+@dataclass(frozen=True, slots=True)
+class UavStats:
+    """A UAV process's timing report on ``swarm/<run>/<uav>/stats`` (~1 Hz and at its end).
+
+    ``age_hist`` counts the odometry ages (sender's stamp to arrival in this process) in the
+    bins of ``swarmnet.runtime.timing.AGE_BIN_EDGES_MS``; ``final`` marks the last report.
+    """
+
+    uav_id: int
+    seq: int
+    stamp: float
+    pid: int
+    loops: int
+    overruns: int
+    age_hist: tuple[int, ...] = ()
+    rejected: int = 0
+    final: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class RadioStats:
+    """The radio's counters on ``swarm/<run>/radio/stats`` (~1 Hz and at its end).
+
+    ``counters`` are ``RadioChannel.counters`` and ``rejects`` the reject counts by reason,
+    both as sorted ``(name, count)`` pairs (immutable, so the message stays hashable).
+    """
+
+    seq: int
+    stamp: float
+    counters: tuple[tuple[str, int], ...]
+    rejects: tuple[tuple[str, int], ...] = ()
+    final: bool = False
+
+    @property
+    def uav_id(self) -> int:
+        return RADIO_ID
+
+
+@dataclass(frozen=True, slots=True)
+class RunEvent:
+    """Something the launcher saw (``lost``, ``dropped``, ``exited``) on ``swarm/<run>/events``.
+
+    ``subject`` is the UAV the event is about (``None`` for the run as a whole); the sender
+    is always the supervisor.
+    """
+
+    seq: int
+    stamp: float
+    kind: str
+    subject: int | None
+    detail: str = ""
+
+    @property
+    def uav_id(self) -> int:
+        return SUPERVISOR_ID
+
+
+Message = (
+    Odometry | TxFrame | RxBatch | TruthState | ClockTick | ClockAck | UavStats | RadioStats
+    | RunEvent
+)  # fmt: skip
 """Every type the codec encodes."""
 
 __all__ = [
     "CLOCK_ID",
     "MAX_UAV_ID",
     "RADIO_ID",
+    "SUPERVISOR_ID",
     "ClockAck",
     "ClockTick",
     "Message",
     "Odometry",
+    "RadioStats",
+    "RunEvent",
     "RxBatch",
     "TruthState",
     "TxFrame",
+    "UavStats",
 ]
