@@ -1,16 +1,366 @@
-"""``swarm`` sub-commands of the distributed runtime: run, router, radio, uav, record."""
+"""``swarm`` sub-commands of the distributed runtime: run, router, radio, uav, record.
+
+``swarm run`` is what users type; it starts the other four as processes of their own (see
+``swarmnet.runtime.launcher`` and ``docs/runtime.md``). The single-process commands are also
+what docker compose runs, one container each.
+"""
 
 from __future__ import annotations
 
 import argparse
+import logging
+import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 Handler = Callable[[argparse.Namespace], int]
+
+DEFAULT_LISTEN = "tcp/127.0.0.1:7447"
+_CLOCKS = ("realtime", "lockstep")
 
 
 def register(
     sub: Any, scenario_options: Callable[[argparse.ArgumentParser], None]
 ) -> dict[str, Handler]:
     """Add this module's sub-parsers to ``sub``; return their handlers by command name."""
-    return {}
+    run = sub.add_parser(
+        "run",
+        help="run a scenario with one OS process per UAV (over Zenoh)",
+        description=(
+            "Start a Zenoh router, the radio emulator, a recorder (with --out) and one "
+            "process per UAV on a free loopback port; supervise them and stop them all at the "
+            "end or on Ctrl-C. Writes DIR/metrics.json (the keys of `swarm sim` plus timing), "
+            "DIR/run.mcap, DIR/runtime.json (pids, events) and DIR/logs/."
+        ),
+        epilog="Exit codes: 0 ok, 1 collision or penetration, 2 bad input, 130 interrupted.",
+    )
+    scenario_options(run)
+    _clock_option(run)
+    run.add_argument(
+        "--headless", action="store_true", help="no dashboard or status line (events only)"
+    )
+    run.add_argument("--run-id", metavar="RUN", help="key-space id of the run (default: unique)")
+    run.add_argument(
+        "--lockstep-timeout",
+        type=_positive,
+        default=2.0,
+        metavar="S",
+        help="lockstep: a UAV silent this long on one tick is declared dead (default 2)",
+    )
+    run.add_argument(
+        "--radio-rate",
+        type=_positive,
+        default=100.0,
+        metavar="HZ",
+        help="realtime radio emulator tick rate (default 100)",
+    )
+
+    router = sub.add_parser(
+        "router",
+        help="a Zenoh router (the hub every swarm process connects to)",
+        description="Run a Zenoh session in router mode until SIGTERM/SIGINT.",
+    )
+    router.add_argument(
+        "--listen",
+        default=DEFAULT_LISTEN,
+        metavar="ENDPOINT",
+        help=f"endpoint to listen on, tcp/HOST:PORT (default {DEFAULT_LISTEN})",
+    )
+    _watch_option(router)
+
+    radio = sub.add_parser(
+        "radio",
+        help="the radio emulator process (range, loss, delay between UAVs)",
+        description=(
+            "Relay every UAV broadcast through the scenario's radio channel model: one batch "
+            "per receiver per emulator tick. Realtime: it also starts the run (the epoch) "
+            "once all UAVs are up. Publishes counters on swarm/<run>/radio/stats ~1 Hz."
+        ),
+    )
+    _process_scenario_options(radio, scenario_options)
+    _link_options(radio)
+    _clock_option(radio)
+    radio.add_argument(
+        "--rate", type=_positive, default=100.0, metavar="HZ", help="realtime tick rate"
+    )
+    radio.add_argument(
+        "--await-service",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="realtime: also wait for this service's token before starting (e.g. record)",
+    )
+    radio.add_argument(
+        "--start-timeout",
+        type=_positive,
+        default=60.0,
+        metavar="S",
+        help="realtime: start without missing UAVs after S seconds (default 60)",
+    )
+
+    uav = sub.add_parser(
+        "uav",
+        help="one UAV process (dynamics + MPC + Algorithm 1)",
+        description=(
+            "Fly UAV K of SCENARIO: broadcast odometry to the radio, take in what the radio "
+            "delivers, run Algorithm 1 and the vehicle, publish ground truth and timing stats. "
+            "Exit codes: 0 done or stopped, 2 bad input, 3 dropped by the lockstep clock, "
+            "4 the launcher/clock/radio went away."
+        ),
+    )
+    _process_scenario_options(uav, scenario_options)
+    uav.add_argument("--id", type=int, required=True, metavar="K", help="the UAV's id")
+    _link_options(uav)
+    _clock_option(uav)
+    uav.add_argument(
+        "--rx-window",
+        type=_positive,
+        default=0.03,
+        metavar="S",
+        help="realtime: collect the radio's deliveries this long after broadcasting, then "
+        "step (default 0.03; at most half the loop period)",
+    )
+
+    record = sub.add_parser(
+        "record",
+        help="the recorder process (truth messages -> run.mcap)",
+        description=(
+            "Write DIR/run.mcap (the schema of `swarm sim`) from the UAVs' truth messages; "
+            "readable up to the last flushed chunk even if the process is killed."
+        ),
+    )
+    _process_scenario_options(record, scenario_options, out_required=True)
+    _link_options(record)
+
+    return {"run": cmd_run, "router": cmd_router, "radio": cmd_radio, "uav": cmd_uav,
+            "record": cmd_record}  # fmt: skip
+
+
+# ----------------------------------------------------------------------------- options
+
+
+def _positive(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def _clock_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--clock",
+        choices=_CLOCKS,
+        default="realtime",
+        help="realtime: wall time; lockstep: ticked by a clock authority, same result as sim",
+    )
+
+
+def _watch_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--watch-pid",
+        type=int,
+        metavar="PID",
+        help="exit when process PID is gone (swarm run passes its own pid)",
+    )
+
+
+def _link_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--connect", required=True, metavar="ENDPOINT", help="router endpoint, tcp/HOST:PORT"
+    )
+    p.add_argument("--run", required=True, metavar="RUN", help="run id (key space swarm/RUN/**)")
+    _watch_option(p)
+
+
+def _process_scenario_options(
+    p: argparse.ArgumentParser,
+    scenario_options: Callable[[argparse.ArgumentParser], None],
+    *,
+    out_required: bool = False,
+) -> None:
+    """The shared scenario options; ``--out`` only where it means something (the recorder)."""
+    scenario_options(p)
+    for action in p._actions:
+        if "--out" in action.option_strings:
+            if out_required:
+                action.required = True
+                action.help = "write DIR/run.mcap"
+            else:
+                action.help = argparse.SUPPRESS
+
+
+def _setup_logging(name: str) -> None:
+    logging.basicConfig(
+        level=logging.WARNING,
+        format=f"%(asctime)s {name}[{os.getpid()}] %(levelname)s %(name)s: %(message)s",
+    )
+
+
+def _load(args: argparse.Namespace) -> Any:
+    from cli.main import _load as load
+
+    return load(args)
+
+
+# ----------------------------------------------------------------------------- commands
+
+
+def cmd_router(args: argparse.Namespace) -> int:
+    from swarmnet.errors import ConfigError
+    from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, install_stop_signals
+    from swarmnet.transport.zenoh import open_router
+
+    _setup_logging("router")
+    host, port = _parse_tcp(args.listen)
+    if port is None:
+        raise ConfigError(f"--listen: expected tcp/HOST:PORT, got {args.listen!r}")
+    inbox = Inbox()
+    install_stop_signals(inbox)
+    watch = ParentWatch(args.watch_pid)
+    with open_router(port, host=host):
+        while not isinstance(inbox.get(0.5), Stop):
+            if watch.gone():
+                break
+    return 0
+
+
+def _parse_tcp(endpoint: str) -> tuple[str, int | None]:
+    if not endpoint.startswith("tcp/"):
+        return "", None
+    host, _, port = endpoint[4:].rpartition(":")
+    return (host, int(port)) if host and port.isdigit() else (host, None)
+
+
+def _bus(args: argparse.Namespace, *, congestion: str) -> Any:
+    from swarmnet.transport.zenoh import ZenohBus
+
+    return ZenohBus(
+        mode="client",
+        connect=[args.connect],
+        congestion=congestion,  # type: ignore[arg-type]
+        open_timeout_s=10.0,
+    )
+
+
+def cmd_radio(args: argparse.Namespace) -> int:
+    from swarmnet.runtime.proc import Inbox, install_stop_signals
+    from swarmnet.runtime.radio import RadioConfig, RadioProcess
+
+    _setup_logging("radio")
+    inbox = Inbox()
+    install_stop_signals(inbox)
+    scenario = _load(args)
+    lockstep = args.clock == "lockstep"
+    config = RadioConfig(
+        run=args.run,
+        lockstep=lockstep,
+        rate_hz=args.rate,
+        start_timeout_s=args.start_timeout,
+        await_services=tuple(args.await_service),
+        watch_pid=args.watch_pid,
+    )
+    # Lockstep batches must not be dropped (a lost one stalls a UAV until the timeout);
+    # realtime ones may, rather than hold up the whole swarm behind one slow receiver.
+    bus = _bus(args, congestion="block" if lockstep else "drop")
+    try:
+        return RadioProcess(scenario, bus, config, inbox=inbox).run()
+    finally:
+        bus.close()
+
+
+def cmd_uav(args: argparse.Namespace) -> int:
+    from swarmnet.runtime.proc import Inbox, install_stop_signals
+    from swarmnet.runtime.uav import UavConfig, UavProcess
+
+    _setup_logging(f"uav{args.id}")
+    inbox = Inbox()
+    install_stop_signals(inbox)
+    scenario = _load(args)
+    config = UavConfig(
+        run=args.run,
+        lockstep=args.clock == "lockstep",
+        watch_pid=args.watch_pid,
+        rx_window_s=args.rx_window,
+    )
+    # "block": a truth or ack message lost to congestion would leave a hole in the record
+    # (or stall lockstep); on loopback a put only waits if the router falls behind.
+    bus = _bus(args, congestion="block")
+    try:
+        return UavProcess(scenario, args.id, bus, config, inbox=inbox).run()
+    finally:
+        bus.close()
+
+
+def cmd_record(args: argparse.Namespace) -> int:
+    from swarmnet.runtime.proc import Inbox, install_stop_signals
+    from swarmnet.runtime.recorder import RecordConfig, RecorderProcess
+
+    _setup_logging("record")
+    inbox = Inbox()
+    install_stop_signals(inbox)
+    scenario = _load(args)
+    config = RecordConfig(run=args.run, out=Path(args.out), watch_pid=args.watch_pid)
+    bus = _bus(args, congestion="block")
+    try:
+        return RecorderProcess(scenario, bus, config, inbox=inbox).run()
+    finally:
+        bus.close()
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from cli.main import EXIT_BAD_INPUT, err, out, resolve_scenario_path, summary_table
+    from swarmnet.runtime.launcher import Launcher, LaunchOptions
+
+    _setup_logging("run")
+    scenario = _load(args)
+    path = resolve_scenario_path(args.scenario).resolve()
+    # Every child loads the same scenario: same file, the launcher's resolved seed and
+    # fidelity, and the same overrides.
+    child_args = [str(path), "--seed", str(scenario.seed), "--fidelity", scenario.fidelity]
+    if args.uavs is not None:
+        child_args += ["--uavs", str(args.uavs)]
+    if args.duration is not None:
+        child_args += ["--duration", repr(float(args.duration))]
+    for item in args.overrides:
+        child_args += ["--set", item]
+    if args.run_id is not None:
+        from swarmnet.transport.keys import check_run
+
+        try:
+            check_run(args.run_id)
+        except ValueError as e:
+            err.print(f"[bold red]error:[/] --run-id: {e}")
+            return EXIT_BAD_INPUT
+    options = LaunchOptions(
+        scenario_args=tuple(child_args),
+        clock=args.clock,
+        out=args.out,
+        headless=args.headless,
+        run_id=args.run_id,
+        lockstep_timeout_s=args.lockstep_timeout,
+        radio_rate_hz=args.radio_rate,
+    )
+    result = Launcher(scenario, options).run()
+    if result.interrupted:
+        err.print("interrupted: every process of the run stopped")
+        return result.code
+    assert result.metrics is not None
+    if not args.headless:
+        out.print(summary_table(result.metrics))
+    timing = result.metrics["timing"]
+    ratio = timing["loop_overrun_ratio"]
+    p99 = timing["odom_age_p99_ms"]
+    err.print(
+        f"{len(result.runtime['uav_pids'])} UAV processes, lost {result.runtime['lost'] or 'none'}"
+        f"; loop overrun ratio {ratio if ratio is None else f'{ratio:.4f}'}, odometry age p99 "
+        f"{p99 if p99 is None else f'{p99:.1f}'} ms"
+    )
+    if args.out is not None:
+        err.print(f"wrote {args.out / 'metrics.json'} and {args.out / 'run.mcap'}")
+    if result.code == 1:
+        err.print(
+            f"[bold red]safety:[/] {result.metrics['collisions']} collision(s), "
+            f"{result.metrics['obstacle_penetrations']} obstacle penetration(s)"
+        )
+    return result.code

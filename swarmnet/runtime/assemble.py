@@ -1,0 +1,109 @@
+"""A multi-process run's true states, put back together from ``TruthState`` messages.
+
+Each UAV process publishes its true state after loop k as ``TruthState(seq=k)``; the launcher
+files them into the same (T, N, 3) arrays ``swarm sim`` builds, with NaN where a sample never
+came (a UAV that died, a message lost under load), and computes ``metrics.json`` with the
+simulator's own functions, so both runners report the same keys the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+
+from swarmnet.core import metrics as m
+from swarmnet.core.geometry import ObstacleField
+from swarmnet.runtime.timing import run_timing
+from swarmnet.scenario import Scenario
+from swarmnet.sim import compute_metrics, reach_graphs
+from swarmnet.transport.messages import RadioStats, TruthState, UavStats
+
+
+class TrajectoryAssembler:
+    """Files truth messages into (loops, N) arrays; UAVs in ``scenario.uav_ids`` order."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.column = {uid: i for i, uid in enumerate(scenario.uav_ids)}
+        loops, n = scenario.loops, len(scenario.uav_ids)
+        self.positions = np.full((loops, n, 3), np.nan)
+        self.velocities = np.full((loops, n, 3), np.nan)
+        self.neighbour_counts = np.zeros((loops, n), dtype=np.int32)
+        self.seen = np.zeros((loops, n), dtype=bool)
+        self.latest: dict[int, TruthState] = {}
+        """The newest truth of every UAV (for status lines and the dashboard)."""
+
+    def add(self, truth: TruthState) -> bool:
+        """File one message; False if it is outside the run (unknown UAV, loop out of range)."""
+        col = self.column.get(truth.uav_id)
+        k = truth.seq
+        if col is None or not 0 <= k < self.scenario.loops:
+            return False
+        self.positions[k, col] = truth.position
+        self.velocities[k, col] = truth.velocity
+        self.neighbour_counts[k, col] = truth.neighbours or 0
+        self.seen[k, col] = True
+        prev = self.latest.get(truth.uav_id)
+        if prev is None or prev.seq < k:
+            self.latest[truth.uav_id] = truth
+        return True
+
+    def loops_done(self) -> int:
+        """Loops for which at least one UAV has reported (the run's progress)."""
+        rows = np.flatnonzero(self.seen.any(axis=1))
+        return int(rows[-1]) + 1 if rows.size else 0
+
+    def missing(self) -> int:
+        """Samples never received (UAV x loop)."""
+        return int((~self.seen).sum())
+
+
+def obstacle_distances(
+    scenario: Scenario, positions: np.ndarray
+) -> tuple[np.ndarray, set[tuple[int, int]]]:
+    """(T, N) nearest obstacle distance (inf without obstacles or sample) and the penetrating
+    (uav column, obstacle index) pairs, as ``swarm sim`` computes them."""
+    loops, n = positions.shape[:2]
+    distance = np.full((loops, n), math.inf)
+    penetrating: set[tuple[int, int]] = set()
+    field = ObstacleField(scenario.obstacles)
+    if not len(field):
+        return distance, penetrating
+    radius = scenario.uav_radius_m
+    rows = positions.tolist()
+    for k in range(loops):
+        for i in range(n):
+            p = rows[k][i]
+            if math.isnan(p[0]):
+                continue
+            distance[k, i] = d = field.nearest_distance((p[0], p[1], p[2]))
+            if d < radius:
+                for hit in field.within((p[0], p[1], p[2]), radius):
+                    penetrating.add((i, hit.index))
+    return distance, penetrating
+
+
+def run_metrics(
+    scenario: Scenario,
+    assembled: TrajectoryAssembler,
+    *,
+    clock: str,
+    radio: RadioStats | None,
+    uav_stats: Iterable[UavStats],
+) -> dict[str, Any]:
+    """``metrics.json`` of a multi-process run: ``swarm sim``'s keys, ``timing`` and ``clock``."""
+    positions, velocities = assembled.positions, assembled.velocities
+    distance, penetrating = obstacle_distances(scenario, positions)
+    reach = reach_graphs(scenario, positions)
+    trajectory = m.Trajectory(positions, velocities, distance, reach, assembled.neighbour_counts)
+    out = compute_metrics(scenario, trajectory, len(penetrating))
+    out["clock"] = clock
+    if radio is not None:
+        counters = dict(radio.counters)
+        counters["rejected"] = sum(c for _, c in radio.rejects)
+        out["radio"] = counters
+    out["timing"] = run_timing(uav_stats)
+    return out

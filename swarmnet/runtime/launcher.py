@@ -1,0 +1,542 @@
+"""``swarm run``: start router, radio, recorder and one process per UAV; supervise; shut down.
+
+Order of business (``docs/runtime.md`` has the full story):
+
+1. pick a free loopback port; spawn ``swarm router``, ``swarm radio``, ``swarm record`` (with
+   ``--out``) and ``swarm uav --id K`` for every UAV, each ``python -m cli`` in its own
+   session. Only then open the launcher's own Zenoh session (never fork after one is open).
+2. wait (bounded) for every liveliness token: UAVs, radio, recorder.
+3. realtime: the radio publishes the start tick (the epoch) once everyone is up; the launcher
+   only listens. lockstep: the launcher is the clock authority (``TickAuthority``): it issues
+   tick k, collects acks, drops a UAV silent past ``lockstep_timeout_s`` (and SIGKILLs it: a
+   frozen process has no role left), and re-issues the tick so the radio stops waiting.
+4. supervise: a UAV whose process exits early or whose token vanishes is *lost*: reported on
+   stderr and as a ``RunEvent`` (recorded in ``run.mcap``), and the run goes on without it.
+5. end when the scenario's duration is flown (or on SIGINT/SIGTERM), stop every child with
+   bounded waits (SIGTERM, then SIGKILL), and write ``metrics.json`` (``swarm sim``'s keys,
+   plus ``timing`` and ``clock``) and ``runtime.json`` (pids, exit codes, events, CPU time).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import logging
+import os
+import resource
+import signal
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager, nullcontext
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from swarmnet.errors import TransportError
+from swarmnet.runtime.assemble import TrajectoryAssembler, run_metrics
+from swarmnet.runtime.children import Child, describe_exit, spawn, stop_all, wait_all
+from swarmnet.runtime.clock import RealtimeClock, TickAuthority
+from swarmnet.runtime.proc import Inbox, Stop, install_stop_signals
+from swarmnet.scenario import Scenario
+from swarmnet.transport import codec, keys
+from swarmnet.transport.codec import RejectCounter
+from swarmnet.transport.messages import (
+    ClockAck,
+    ClockTick,
+    RadioStats,
+    RunEvent,
+    TruthState,
+    UavStats,
+)
+from swarmnet.transport.zenoh import ZenohBus, free_tcp_port, loopback_endpoint
+
+_log = logging.getLogger(__name__)
+
+ClockMode = Literal["realtime", "lockstep"]
+EXIT_OK, EXIT_SAFETY, EXIT_INTERRUPTED = 0, 1, 130
+
+
+@dataclass(frozen=True)
+class LaunchOptions:
+    scenario_args: tuple[str, ...]
+    """``SCENARIO [--seed N ...]``: handed unchanged to every child, so all load one scenario."""
+    clock: ClockMode = "realtime"
+    out: Path | None = None
+    headless: bool = True
+    run_id: str | None = None
+    lockstep_timeout_s: float = 2.0
+    """Lockstep: a UAV silent this long on one tick is declared dead."""
+    startup_timeout_s: float | None = None
+    """Bound on waiting for every process to come up (default 20 s + 0.3 s per UAV)."""
+    end_grace_s: float = 5.0
+    """Realtime: how long past the scenario's end to wait for the UAVs' final reports."""
+    radio_rate_hz: float = 100.0
+    status_period_s: float = 1.0
+
+
+@dataclass
+class LaunchResult:
+    code: int
+    metrics: dict[str, Any] | None
+    runtime: dict[str, Any]
+    interrupted: bool = False
+
+
+@dataclass
+class _UavState:
+    child: Child
+    token: bool = False
+    gone_at: float | None = None
+    final: UavStats | None = None
+    stats: UavStats | None = None
+    lost: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class _Token:
+    name: str
+    up: bool
+
+
+@dataclass
+class Launcher:
+    scenario: Scenario
+    options: LaunchOptions
+    clock: RealtimeClock = field(default_factory=RealtimeClock)
+    inbox: Inbox = field(default_factory=Inbox)
+    rejects: RejectCounter = field(default_factory=RejectCounter)
+    events: list[dict[str, Any]] = field(default_factory=list)
+    children: list[Child] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.run_id = keys.check_run(self.options.run_id or _default_run_id(self.scenario))
+        self.assembled = TrajectoryAssembler(self.scenario)
+        self.uavs: dict[int, _UavState] = {}
+        self.services: dict[str, Child] = {}
+        self.tokens: set[str] = set()
+        self.radio_stats: RadioStats | None = None
+        self.epoch: float | None = None
+        self._event_seq = 0
+        self._bus: ZenohBus | None = None
+        self._authority: TickAuthority | None = None
+        self._reported_services: set[str] = set()
+        self._started_at = self.clock.elapsed()
+        self.endpoint: str | None = None
+
+    # ------------------------------------------------------------------ entry point
+
+    def run(self) -> LaunchResult:
+        install_stop_signals(self.inbox)
+        interrupted = False
+        try:
+            self._spawn_all()
+            assert self.endpoint is not None
+            self._bus = ZenohBus(
+                mode="client",
+                connect=[self.endpoint],
+                congestion="block",
+                open_timeout_s=10.0,
+            )
+            self._subscribe(self._bus)
+            with self._display(self._bus):
+                interrupted = not self._startup()
+                if not interrupted:
+                    interrupted = not (
+                        self._lockstep(self._bus)
+                        if self.options.clock == "lockstep"
+                        else self._realtime()
+                    )
+            self._shutdown(fast=interrupted)
+        except BaseException:
+            self._shutdown(fast=True)
+            raise
+        finally:
+            if self._bus is not None:
+                self._bus.close()
+        self._drain(0.0)
+        runtime = self._runtime_report()
+        metrics = None
+        code = EXIT_INTERRUPTED if interrupted else EXIT_OK
+        if not interrupted:
+            metrics = run_metrics(
+                self.scenario,
+                self.assembled,
+                clock=self.options.clock,
+                radio=self.radio_stats,
+                uav_stats=self._latest_stats(),
+            )
+            if metrics["collisions"] or metrics["obstacle_penetrations"]:
+                code = EXIT_SAFETY
+        if self.options.out is not None:
+            self.options.out.mkdir(parents=True, exist_ok=True)
+            if metrics is not None:
+                (self.options.out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+            (self.options.out / "runtime.json").write_text(json.dumps(runtime, indent=2) + "\n")
+        return LaunchResult(code, metrics, runtime, interrupted)
+
+    # ------------------------------------------------------------------ spawning
+
+    def _spawn_all(self) -> None:
+        port = free_tcp_port()
+        self.endpoint = endpoint = loopback_endpoint(port)
+        opts = self.options
+        log_dir = opts.out / "logs" if opts.out is not None else None
+        link = ["--connect", endpoint, "--run", self.run_id, "--watch-pid", str(os.getpid())]
+        clock = ["--clock", opts.clock]
+        scen = list(opts.scenario_args)
+        router = spawn("router", ["router", "--listen", endpoint], log_dir=log_dir)
+        self.children.append(router)
+        self.services["router"] = router
+        radio_args = ["radio", *scen, *link, *clock, "--rate", f"{opts.radio_rate_hz:g}"]
+        if opts.out is not None:
+            radio_args += ["--await-service", "record"]
+        self.services["radio"] = spawn("radio", radio_args, log_dir=log_dir)
+        self.children.append(self.services["radio"])
+        if opts.out is not None:
+            rec = spawn("record", ["record", *scen, *link, "--out", str(opts.out)], log_dir=log_dir)
+            self.services["record"] = rec
+            self.children.append(rec)
+        for uid in self.scenario.uav_ids:
+            child = spawn(
+                f"uav{uid}",
+                ["uav", *scen, "--id", str(uid), *link, *clock],
+                uav_id=uid,
+                log_dir=log_dir,
+            )
+            self.children.append(child)
+            self.uavs[uid] = _UavState(child)
+
+    # ------------------------------------------------------------------ handlers (Zenoh threads)
+
+    def _subscribe(self, bus: ZenohBus) -> None:
+        run = self.run_id
+        rj = self.rejects
+
+        def put_decoded(kind: type[Any]) -> Any:
+            def handler(key: str, payload: bytes) -> None:
+                msg = rj.decode(key, payload, kind)
+                if msg is not None:
+                    self.inbox.put(msg)
+
+            return handler
+
+        bus.subscribe(keys.all_truth(run), put_decoded(TruthState))
+        bus.subscribe(keys.all_uav_stats(run), put_decoded(UavStats))
+        bus.subscribe(keys.radio_stats(run), put_decoded(RadioStats))
+        bus.subscribe(keys.clock(run), put_decoded(ClockTick))
+        if self.options.clock == "lockstep":
+            bus.subscribe(keys.all_clock_acks(run), put_decoded(ClockAck))
+
+        def token(up: bool) -> Any:
+            def handler(key: str) -> None:
+                uav = keys.parse_uav(key)
+                name = keys.uav_chunk(uav) if uav is not None else keys.parse_service(key)
+                if name is not None:
+                    self.inbox.put(_Token(name, up))
+
+            return handler
+
+        bus.subscribe_alive(keys.all_alive(run), token(True), token(False))
+        bus.subscribe_alive(keys.all_service_alive(run), token(True), token(False))
+
+    # ------------------------------------------------------------------ phases
+
+    def _startup(self) -> bool:
+        """Wait for every token; False if interrupted. Missing UAVs are reported lost."""
+        want = {keys.uav_chunk(u) for u in self.uavs} | {"radio"}
+        if "record" in self.services:
+            want.add("record")
+        timeout = self.options.startup_timeout_s or 20.0 + 0.3 * len(self.uavs)
+        deadline = self.clock.elapsed() + timeout
+        while not want <= self.tokens:
+            if self.clock.elapsed() > deadline:
+                break
+            if not self._step(0.05):
+                return False
+            for name, child in self.services.items():
+                if child.poll() is not None:
+                    raise TransportError(
+                        f"{name} process ended during start-up ({describe_exit(child.poll())});"
+                        f" see its log"
+                    )
+        for uid, st in self.uavs.items():
+            if keys.uav_chunk(uid) not in self.tokens:
+                self._lose(
+                    uid, f"did not come up in {timeout:g} s ({describe_exit(st.child.poll())})"
+                )
+        missing = sorted(
+            n for n in ("radio", "record") if n in self.services and n not in self.tokens
+        )
+        if missing:
+            raise TransportError(f"{', '.join(missing)} did not come up in {timeout:g} s")
+        return True
+
+    def _realtime(self) -> bool:
+        """Supervise until every UAV is done or lost, or the scenario is long over."""
+        deadline: float | None = None
+        start_limit = self.clock.elapsed() + 10.0
+        while True:
+            if not self._step(0.05):
+                return False
+            if self.epoch is not None and deadline is None:
+                # Epoch in Unix time -> a deadline on our monotonic clock.
+                until_end = self.epoch - self.clock.wall() + self.scenario.duration_s
+                deadline = self.clock.elapsed() + until_end + self.options.end_grace_s
+            if deadline is None and self.clock.elapsed() > start_limit:
+                raise TransportError("the radio never sent the start tick")
+            if all(st.final is not None or st.lost for st in self.uavs.values()):
+                return True
+            if deadline is not None and self.clock.elapsed() > deadline:
+                late = [u for u, st in self.uavs.items() if st.final is None and not st.lost]
+                _log.warning("UAVs %s did not finish in time", late)
+                return True
+
+    def _lockstep(self, bus: ZenohBus) -> bool:
+        """Be the clock authority until the last tick is acknowledged."""
+        live = tuple(u for u, st in self.uavs.items() if not st.lost)
+        authority = TickAuthority(
+            live,
+            self.scenario.loops,
+            self.scenario.swarm.loop_period_s,
+            self.options.lockstep_timeout_s,
+        )
+        self._authority = authority
+        self._publish_ticks(bus, authority.start(self.clock.elapsed()).publish)
+        while not authority.done:
+            if not self._step(0.02):
+                return False
+            now = self.clock.elapsed()
+            step = authority.poll(now)
+            for uid in step.dead:
+                self._drop(uid, now)
+            self._publish_ticks(bus, step.publish)
+        # The UAVs end by themselves after the last tick; wait for their final reports.
+        limit = self.clock.elapsed() + 3.0
+        while self.clock.elapsed() < limit:
+            if all(st.final is not None or st.lost for st in self.uavs.values()):
+                break
+            if not self._step(0.05):
+                return False
+        return True
+
+    def _publish_ticks(self, bus: ZenohBus, ticks: list[ClockTick]) -> None:
+        for tick in ticks:
+            bus.put(keys.clock(self.run_id), codec.encode(tick))
+
+    def _drop(self, uid: int, now: float) -> None:
+        """The authority declared ``uid`` dead: report it and end its process for good."""
+        st = self.uavs[uid]
+        timeout = self.options.lockstep_timeout_s
+        tick = self._authority.tick if self._authority else -1
+        self._lose(uid, f"silent for {timeout:g} s on tick {tick}; dropped", "dropped")
+        st.child.signal(signal.SIGKILL)
+
+    # ------------------------------------------------------------------ the supervision step
+
+    def _step(self, wait_s: float) -> bool:
+        """Handle what arrived within ``wait_s``, check the children; False on a stop signal."""
+        item = self.inbox.get(wait_s)
+        while item is not None:
+            if isinstance(item, Stop):
+                _log.info("launcher: %s, stopping the run", item.reason)
+                return False
+            self._handle(item)
+            item = self.inbox.get(0)
+        self._check_children()
+        self._status()
+        return True
+
+    def _handle(self, item: object) -> None:
+        if isinstance(item, TruthState):
+            self.assembled.add(item)
+        elif isinstance(item, UavStats):
+            st = self.uavs.get(item.uav_id)
+            if st is not None:
+                st.stats = item
+                if item.final:
+                    st.final = item
+        elif isinstance(item, RadioStats):
+            if self.radio_stats is None or item.seq >= self.radio_stats.seq:
+                self.radio_stats = item
+        elif isinstance(item, ClockAck):
+            authority = self._authority
+            if authority is not None and self._bus is not None:
+                step = authority.on_ack(item.uav_id, item.tick, self.clock.elapsed())
+                self._publish_ticks(self._bus, step.publish)
+        elif isinstance(item, ClockTick):
+            if item.epoch is not None and self.epoch is None:
+                self.epoch = item.epoch
+        elif isinstance(item, _Token):
+            self._on_token(item)
+
+    def _on_token(self, token: _Token) -> None:
+        if token.up:
+            self.tokens.add(token.name)
+        else:
+            self.tokens.discard(token.name)
+        uid = _uav_of(token.name)
+        if uid is None or uid not in self.uavs:
+            return
+        st = self.uavs[uid]
+        if token.up:
+            st.token, st.gone_at = True, None
+        else:
+            st.gone_at = self.clock.elapsed()
+            authority = self._authority
+            if authority is not None and st.final is None and self._bus is not None:
+                step = authority.drop(uid, self.clock.elapsed())
+                self._publish_ticks(self._bus, step.publish)
+
+    def _check_children(self) -> None:
+        now = self.clock.elapsed()
+        for uid, st in self.uavs.items():
+            if st.lost:
+                continue
+            code = st.child.poll()
+            if code is not None and (code != 0 or st.final is None):
+                done = st.final is not None and st.final.loops >= self.scenario.loops
+                if not done:
+                    self._lose(uid, f"process {describe_exit(code)}")
+            elif (
+                code is None
+                and st.gone_at is not None
+                and now - st.gone_at > 0.5
+                and st.final is None
+            ):
+                self._lose(uid, "liveliness token gone")
+        for name, child in self.services.items():
+            if child.poll() not in (None, 0) and name not in self._reported_services:
+                self._reported_services.add(name)
+                self._event("exited", None, f"{name} {describe_exit(child.poll())}")
+
+    def _lose(self, uid: int, why: str, kind: str = "lost") -> None:
+        st = self.uavs[uid]
+        if st.lost:
+            return
+        st.lost = True
+        self._event(kind, uid, why)
+        authority = self._authority
+        if authority is not None and self._bus is not None and kind == "lost":
+            step = authority.drop(uid, self.clock.elapsed())
+            self._publish_ticks(self._bus, step.publish)
+
+    def _event(self, kind: str, uid: int | None, detail: str) -> None:
+        t = self._sim_time()
+        self.events.append({"t": t, "kind": kind, "uav_id": uid, "detail": detail})
+        who = f"UAV {uid}" if uid is not None else "run"
+        print(f"[{kind}] {who}: {detail} (t={t:.1f} s)", file=sys.stderr, flush=True)
+        if self._bus is not None:
+            msg = RunEvent(self._event_seq, t, kind, uid, detail[: codec.MAX_DETAIL_LEN])
+            self._event_seq += 1
+            self._bus.put(keys.events(self.run_id), codec.encode(msg))
+
+    def _sim_time(self) -> float:
+        done = self.assembled.loops_done()
+        return done * self.scenario.swarm.loop_period_s
+
+    # ------------------------------------------------------------------ display
+
+    @contextmanager
+    def _display(self, bus: ZenohBus) -> Iterator[None]:
+        """The rich dashboard when available and wanted, else a periodic status line."""
+        self._last_status = self.clock.elapsed()
+        self._dashboard = False
+        if self.options.headless or importlib.util.find_spec("cli.dashboard") is None:
+            with nullcontext():
+                yield
+            return
+        from cli.dashboard import DashboardLive
+
+        self._dashboard = True
+        with DashboardLive(bus, self.run_id, self.scenario):
+            yield
+
+    def _status(self) -> None:
+        if self.options.headless or self._dashboard:
+            return
+        now = self.clock.elapsed()
+        if now - self._last_status < self.options.status_period_s:
+            return
+        self._last_status = now
+        alive = sum(1 for st in self.uavs.values() if st.token and not st.lost)
+        radio = dict(self.radio_stats.counters) if self.radio_stats else {}
+        print(
+            f"{self.scenario.name} [{self.options.clock}] t={self._sim_time():.1f}/"
+            f"{self.scenario.duration_s:g} s  UAVs {alive}/{len(self.uavs)} up  "
+            f"radio sent {radio.get('sent', 0)} delivered {radio.get('delivered', 0)}",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    # ------------------------------------------------------------------ shutdown
+
+    def _shutdown(self, *, fast: bool) -> None:
+        """Every child gone, with bounded waits: ~2.5 s worst case when ``fast``."""
+        if not self.children:
+            return
+        router = [c for c in self.children if c.name == "router"]
+        others = [c for c in self.children if c.name != "router"]
+        if fast:
+            stop_all(others, self.clock, term_s=1.5, kill_s=0.5)
+            stop_all(router, self.clock, term_s=0.3, kill_s=0.2)
+            return
+        uavs = [st.child for st in self.uavs.values()]
+        wait_all(uavs, 2.0, self.clock)
+        stop_all(uavs, self.clock)
+        radio = self.services.get("radio")
+        if radio is not None:
+            if self.options.clock == "realtime":
+                radio.signal(signal.SIGTERM)
+            wait_all([radio], 2.0, self.clock)
+            stop_all([radio], self.clock)
+        self._drain(0.2)  # the radio's final stats
+        record = self.services.get("record")
+        if record is not None:
+            wait_all([record], 3.0, self.clock)
+            stop_all([record], self.clock)
+        stop_all(router, self.clock, term_s=0.5, kill_s=0.5)
+
+    def _drain(self, wait_s: float) -> None:
+        item = self.inbox.get(wait_s)
+        while item is not None:
+            if not isinstance(item, Stop):
+                self._handle(item)
+            item = self.inbox.get(0)
+
+    # ------------------------------------------------------------------ reports
+
+    def _latest_stats(self) -> list[UavStats]:
+        out = []
+        for st in self.uavs.values():
+            stats = st.final or st.stats
+            if stats is not None:
+                out.append(stats)
+        return out
+
+    def _runtime_report(self) -> dict[str, Any]:
+        usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return {
+            "run": self.run_id,
+            "clock": self.options.clock,
+            "endpoint": self.endpoint,
+            "wall_s": self.clock.elapsed() - self._started_at,
+            "children_cpu_s": usage.ru_utime + usage.ru_stime,
+            "processes": {
+                c.name: {"pid": c.popen.pid if c.popen else None, "exit": c.poll()}
+                for c in self.children
+            },
+            "uav_pids": {str(s.uav_id): s.pid for s in self._latest_stats()},
+            "lost": sorted(uid for uid, st in self.uavs.items() if st.lost),
+            "missing_samples": self.assembled.missing(),
+            "events": self.events,
+            "rejected": self.rejects.snapshot(),
+        }
+
+
+def _uav_of(name: str) -> int | None:
+    return int(name[3:]) if name.startswith("uav") and name[3:].isdigit() else None
+
+
+def _default_run_id(scenario: Scenario) -> str:
+    safe = "".join(ch if ch.isalnum() or ch in "_.-" else "_" for ch in scenario.name) or "run"
+    return f"{safe}-{os.getpid()}"

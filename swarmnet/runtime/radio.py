@@ -1,0 +1,272 @@
+"""``swarm radio``: the radio emulator process, a ``RadioRelay`` on a ``ZenohBus``.
+
+The relay and its seeded ``RadioChannel`` are the ones ``swarm sim`` uses; this module only
+decides *when* the relay ticks:
+
+realtime
+    the radio is the run's *start authority*: once every UAV of the scenario (and every
+    service named in ``await_services``, e.g. the recorder) has its liveliness token up, or
+    ``start_timeout_s`` has passed, it publishes ``ClockTick(0, 0.0, epoch=E)`` on
+    ``keys.clock`` with E a moment ahead, and repeats it every second for late joiners. That
+    works the same under ``swarm run`` and under docker compose, where no launcher exists.
+    Then ``relay.tick(now)`` at ``rate_hz`` (100 Hz by default) of the shared simulated time:
+    one put per receiver per tick. The ticks sit half a period *off* the UAVs' loop times
+    (``(n + 1/2) / rate``): UAVs broadcast at multiples of their loop period, so a tick at the
+    same instant would race their frames and hand half of them a whole extra period of delay.
+    Ticks missed under load are skipped, not bunched. A UAV whose liveliness token vanishes is
+    forgotten.
+lockstep
+    a ``FrameGate`` holds tick k until a frame stamped ``t_k`` has come from every UAV the
+    clock's tick lists; then ``relay.tick(t_k, always_deliver=live)``: every live UAV gets its
+    batch, empty or not, which is its cue to step.
+
+Stats (``RadioStats``: channel counters + reject counts) go out on ``keys.radio_stats`` about
+once a second of simulated time and once more, marked final, when the process ends.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+from radio_emu.model import RadioChannel
+from radio_emu.relay import RadioRelay
+from swarmnet.runtime.clock import FrameGate, RealtimeClock
+from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
+from swarmnet.scenario import Scenario
+from swarmnet.transport import codec, keys
+from swarmnet.transport.codec import RejectCounter
+from swarmnet.transport.messages import ClockTick, RadioStats, TxFrame
+from swarmnet.transport.zenoh import ZenohBus
+
+_log = logging.getLogger(__name__)
+
+EXIT_OK = 0
+EXIT_ORPHANED = 4
+
+
+@dataclass(frozen=True)
+class RadioConfig:
+    run: str
+    lockstep: bool = False
+    rate_hz: float = 100.0
+    """Realtime emulator tick rate."""
+    stats_period_s: float = 1.0
+    linger_s: float = 1.0
+    """Realtime: keep relaying this long past the scenario's end (late frames)."""
+    start_timeout_s: float = 60.0
+    """Realtime: start without the missing processes after this long; lockstep: give up."""
+    start_delay_s: float = 0.5
+    """Realtime: the epoch lies this far after the start decision (the tick must arrive)."""
+    await_services: tuple[str, ...] = ()
+    """Realtime: service tokens (``keys.service_alive``) to wait for besides the UAVs."""
+    silence_timeout_s: float = 30.0
+    """Lockstep: no tick and no frame for this long means the run is gone."""
+    watch_pid: int | None = None
+
+    def __post_init__(self) -> None:
+        if not 0 < self.rate_hz <= 10_000:
+            raise ValueError(f"rate_hz: must be in (0, 10000], got {self.rate_hz}")
+
+
+@dataclass(frozen=True, slots=True)
+class _Frame:
+    uav_id: int
+    stamp: float
+
+
+@dataclass(frozen=True, slots=True)
+class _Gone:
+    uav_id: int
+
+
+@dataclass(frozen=True, slots=True)
+class _Alive:
+    name: str
+    """``uav<id>`` or a service name."""
+
+
+class _Stopped(Exception):
+    def __init__(self, code: int, reason: str) -> None:
+        super().__init__(reason)
+        self.code = code
+
+
+@dataclass
+class RadioProcess:
+    scenario: Scenario
+    bus: ZenohBus
+    config: RadioConfig
+    clock: RealtimeClock = field(default_factory=RealtimeClock)
+    inbox: Inbox = field(default_factory=Inbox)
+    channel: RadioChannel = field(init=False)
+    relay: RadioRelay = field(init=False)
+    ticks: int = 0
+    _stats_seq: int = 0
+    _last_sim_t: float = 0.0
+    _tick_rejects: RejectCounter = field(default_factory=RejectCounter)
+
+    def __post_init__(self) -> None:
+        self.channel = RadioChannel(self.scenario.radio, self.scenario.seed)
+        hook = self._on_frame if self.config.lockstep else None
+        self.relay = RadioRelay(self.bus, self.channel, self.config.run, on_frame=hook)
+        self._watch = ParentWatch(self.config.watch_pid)
+
+    # ------------------------------------------------------------------ handlers (Zenoh threads)
+
+    def _on_frame(self, frame: TxFrame) -> None:
+        self.inbox.put(_Frame(frame.uav_id, frame.stamp))
+
+    def _on_tick(self, key: str, payload: bytes) -> None:
+        tick = self._tick_rejects.decode(key, payload, ClockTick)
+        if tick is not None:
+            self.inbox.put(tick)
+
+    def _on_gone(self, key: str) -> None:
+        uav = keys.parse_uav(key)
+        if uav is not None:
+            self.inbox.put(_Gone(uav))
+
+    def _on_alive(self, key: str) -> None:
+        uav = keys.parse_uav(key)
+        name = keys.uav_chunk(uav) if uav is not None else keys.parse_service(key)
+        if name is not None:
+            self.inbox.put(_Alive(name))
+
+    # ------------------------------------------------------------------ main
+
+    def run(self) -> int:
+        run = self.config.run
+        self.relay.start()
+        self.bus.subscribe(keys.clock(run), self._on_tick)
+        self.bus.subscribe_alive(keys.all_alive(run), self._on_alive, self._on_gone)
+        if not self.config.lockstep and self.config.await_services:
+            self.bus.subscribe_alive(keys.all_service_alive(run), self._on_alive, lambda _k: None)
+        self.bus.declare_alive(keys.service_alive(run, "radio"))
+        code = EXIT_OK
+        try:
+            if self.config.lockstep:
+                self._lockstep()
+            else:
+                self._realtime()
+        except _Stopped as stop:
+            code = stop.code
+            _log.info("radio stopping: %s", stop)
+        finally:
+            self.relay.close()
+        self._publish_stats(final=True)
+        return code
+
+    def _realtime(self) -> None:
+        start = self._wait_start()
+        assert start.epoch is not None
+        self.clock.start(start.epoch)
+        start_payload = codec.encode(start)
+        period = 1.0 / self.config.rate_hz
+        end = self.scenario.duration_s + self.config.linger_s
+        next_stats = self.config.stats_period_s
+        next_start = -math.inf  # at once: the epoch is only start_delay_s ahead
+        n = 0
+        while True:
+            if self.clock.now() >= next_start:
+                # Repeated so a process that subscribed late (or restarted) still gets it.
+                self.bus.put(keys.clock(self.config.run), start_payload)
+                next_start = self.clock.now() + 1.0
+            while (item := self.inbox.get_until(self.clock, (n + 0.5) * period)) is not None:
+                self._handle(item)
+            now = self.clock.now()
+            if now > end:
+                return
+            self.relay.tick(now)
+            self._last_sim_t = now
+            self.ticks += 1
+            # Skip ticks missed under load instead of firing them back to back.
+            n = max(n + 1, math.floor(now / period - 0.5) + 1)
+            if now >= next_stats:
+                next_stats = now + self.config.stats_period_s
+                self._publish_stats()
+                self._check_parent()
+
+    def _lockstep(self) -> None:
+        gate = FrameGate()
+        last = self.scenario.loops - 1
+        stats_every = max(1, round(self.config.stats_period_s * self.scenario.swarm.loop_rate_hz))
+        live: set[int] = set(self.scenario.uav_ids)
+        silent = 0.0
+        timeout = self.config.start_timeout_s
+        while gate.decided < last:
+            item = self.inbox.get(0.25)
+            if item is None:
+                silent += 0.25
+                if silent > timeout:
+                    raise _Stopped(EXIT_ORPHANED, f"no tick or frame for {timeout:g} s")
+                self._check_parent()
+                continue
+            silent = 0.0
+            timeout = self.config.silence_timeout_s
+            if isinstance(item, ClockTick):
+                gate.on_tick(item)
+                for gone in live - set(item.live or ()):
+                    self.relay.forget(gone)
+                live = set(item.live or ())
+            elif isinstance(item, _Frame):
+                gate.on_frame(item.uav_id, item.stamp)
+            else:
+                self._handle(item)
+            while (ready := gate.ready()) is not None:
+                self.relay.tick(ready.t, always_deliver=ready.live or ())
+                gate.mark_decided(ready)
+                self._last_sim_t = ready.t
+                self.ticks += 1
+                if self.ticks % stats_every == 0:
+                    self._publish_stats()
+
+    def _wait_start(self) -> ClockTick:
+        """Wait for every UAV and awaited service to be up, then decide the epoch.
+
+        A start tick from someone else (an external clock authority) is taken as is.
+        """
+        want = {keys.uav_chunk(u) for u in self.scenario.uav_ids} | set(self.config.await_services)
+        up: set[str] = set()
+        deadline = self.clock.elapsed() + self.config.start_timeout_s
+        while not want <= up:
+            left = deadline - self.clock.elapsed()
+            if left <= 0:
+                _log.warning("radio: starting without %s", ", ".join(sorted(want - up)))
+                break
+            item = self.inbox.get(min(0.25, left))
+            if item is None:
+                self._check_parent()
+            elif isinstance(item, ClockTick) and item.epoch is not None:
+                return item
+            elif isinstance(item, _Alive):
+                up.add(item.name)
+            else:
+                self._handle(item)
+        return ClockTick(0, 0.0, epoch=self.clock.wall() + self.config.start_delay_s)
+
+    def _handle(self, item: object) -> None:
+        if isinstance(item, Stop):
+            raise _Stopped(EXIT_OK, f"signal {item.reason}")
+        if isinstance(item, _Gone):
+            self.relay.forget(item.uav_id)
+        # _Alive after the start, frames and ticks in realtime: nothing to do.
+
+    def _check_parent(self) -> None:
+        if self._watch.gone():
+            raise _Stopped(EXIT_ORPHANED, "launcher gone")
+
+    def _publish_stats(self, *, final: bool = False) -> None:
+        rejects = self.relay.rejects.snapshot()
+        for reason, count in self._tick_rejects.snapshot().items():
+            rejects[reason] = rejects.get(reason, 0) + count
+        stats = RadioStats(
+            self._stats_seq,
+            max(0.0, self._last_sim_t),
+            counters=tuple(sorted(self.channel.counters.items())),
+            rejects=tuple(sorted(rejects.items())),
+            final=final,
+        )
+        self._stats_seq += 1
+        self.bus.put(keys.radio_stats(self.config.run), codec.encode(stats))

@@ -1,0 +1,212 @@
+"""``swarm record``: writes a multi-process run to ``run.mcap`` from the UAVs' truth messages.
+
+The file has the schema of ``swarm sim``'s (``swarmnet.record``): the recorder gathers the
+``TruthState`` of every UAV for loop k and writes the loop once all UAVs still flying have
+reported it, or, so that a dead UAV cannot stall it, once any UAV is ``lag_loops`` ahead.
+Events: the launcher's ``RunEvent``s, neighbour joins/losses (from the neighbour ids in the
+truth), collisions and obstacle penetrations (from the true positions, like ``swarm sim``).
+
+Crash safety is ``RunRecorder``'s: chunks are closed and flushed at least every simulated
+second, so a SIGKILLed recorder leaves a file readable up to its last chunk; on SIGTERM/SIGINT
+it writes what it holds and closes the file properly.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from swarmnet.core import metrics as m
+from swarmnet.core.geometry import ObstacleField
+from swarmnet.record import RunRecorder, UavSample
+from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
+from swarmnet.scenario import Scenario
+from swarmnet.transport import keys
+from swarmnet.transport.codec import RejectCounter
+from swarmnet.transport.messages import RunEvent, TruthState
+from swarmnet.transport.zenoh import ZenohBus
+
+_log = logging.getLogger(__name__)
+
+EXIT_OK = 0
+EXIT_ORPHANED = 4
+
+
+@dataclass(frozen=True)
+class RecordConfig:
+    run: str
+    out: Path
+    lag_s: float = 1.0
+    """Write a loop without a missing UAV once another UAV is this far ahead."""
+    start_timeout_s: float = 60.0
+    silence_timeout_s: float = 30.0
+    watch_pid: int | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class _Gone:
+    uav_id: int
+
+
+@dataclass
+class RecorderProcess:
+    scenario: Scenario
+    bus: ZenohBus
+    config: RecordConfig
+    inbox: Inbox = field(default_factory=Inbox)
+    rejects: RejectCounter = field(default_factory=RejectCounter)
+    next_loop: int = 0
+    written: int = 0
+    _buffer: dict[int, dict[int, TruthState]] = field(default_factory=dict)
+    _last_seq: dict[int, int] = field(default_factory=dict)
+    _gone: set[int] = field(default_factory=set)
+    _max_seen: int = -1
+    _neighbours: dict[int, frozenset[int]] = field(default_factory=dict)
+    _collided: set[tuple[int, int]] = field(default_factory=set)
+    _penetrating: set[tuple[int, int]] = field(default_factory=set)
+
+    def __post_init__(self) -> None:
+        self.field = ObstacleField(self.scenario.obstacles)
+        rate = self.scenario.swarm.loop_rate_hz
+        self.lag_loops = max(1, round(self.config.lag_s * rate))
+        self._watch = ParentWatch(self.config.watch_pid)
+
+    # ------------------------------------------------------------------ handlers (Zenoh threads)
+
+    def _on_truth(self, key: str, payload: bytes) -> None:
+        truth = self.rejects.decode(key, payload, TruthState)
+        if truth is not None:
+            self.inbox.put(truth)
+
+    def _on_event(self, key: str, payload: bytes) -> None:
+        event = self.rejects.decode(key, payload, RunEvent)
+        if event is not None:
+            self.inbox.put(event)
+
+    def _on_gone(self, key: str) -> None:
+        uav = keys.parse_uav(key)
+        if uav is not None:
+            self.inbox.put(_Gone(uav))
+
+    # ------------------------------------------------------------------ main
+
+    def run(self) -> int:
+        run = self.config.run
+        path = self.config.out / "run.mcap"
+        recorder = RunRecorder(path, self.scenario.meta())
+        code = EXIT_OK
+        try:
+            self.bus.subscribe(keys.all_truth(run), self._on_truth)
+            self.bus.subscribe(keys.events(run), self._on_event)
+            self.bus.subscribe_alive(keys.all_alive(run), lambda _k: None, self._on_gone)
+            self.bus.declare_alive(keys.service_alive(run, "record"))
+            code = self._loop(recorder)
+            self._flush(recorder, everything=True)
+        finally:
+            recorder.close()
+        _log.info("recorder wrote %d loops to %s", self.written, path)
+        return code
+
+    def _loop(self, recorder: RunRecorder) -> int:
+        silent, timeout = 0.0, self.config.start_timeout_s
+        while self.next_loop < self.scenario.loops:
+            item = self.inbox.get(0.25)
+            if item is None:
+                silent += 0.25
+                if silent > timeout:
+                    _log.warning("recorder: no truth for %g s, closing", timeout)
+                    return EXIT_ORPHANED
+                if self._watch.gone():
+                    return EXIT_ORPHANED
+                if self._all_gone():
+                    return EXIT_OK
+                continue
+            if isinstance(item, Stop):
+                return EXIT_OK
+            if isinstance(item, TruthState):
+                silent, timeout = 0.0, self.config.silence_timeout_s
+                self._take(item)
+            elif isinstance(item, RunEvent):
+                recorder.event(item.stamp, item.kind, item.subject, item.detail)
+            elif isinstance(item, _Gone):
+                self._gone.add(item.uav_id)
+            self._flush(recorder)
+        return EXIT_OK
+
+    def _all_gone(self) -> bool:
+        return set(self.scenario.uav_ids) <= self._gone
+
+    def _take(self, truth: TruthState) -> None:
+        k = truth.seq
+        if k < self.next_loop or k >= self.scenario.loops:
+            return  # too late: that loop is on disk already
+        self._buffer.setdefault(k, {})[truth.uav_id] = truth
+        self._last_seq[truth.uav_id] = max(self._last_seq.get(truth.uav_id, -1), k)
+        self._max_seen = max(self._max_seen, k)
+
+    def _complete(self, k: int) -> bool:
+        have = self._buffer.get(k, {})
+        for uid in self.scenario.uav_ids:
+            if uid in have:
+                continue
+            if uid in self._gone and self._last_seq.get(uid, -1) < k:
+                continue  # it left before this loop: nothing more will come
+            return False
+        return True
+
+    def _flush(self, recorder: RunRecorder, *, everything: bool = False) -> None:
+        while self.next_loop < self.scenario.loops:
+            k = self.next_loop
+            ready = self._complete(k) or self._max_seen >= k + self.lag_loops
+            if not ready and not (everything and self._max_seen >= k):
+                return
+            samples = self._buffer.pop(k, {})
+            if samples:
+                self._write(recorder, k, samples)
+            self.next_loop += 1
+
+    def _write(self, recorder: RunRecorder, k: int, truths: dict[int, TruthState]) -> None:
+        dt = self.scenario.swarm.loop_period_s
+        t_loop, t_end = k * dt, (k + 1) * dt
+        ordered = [truths[uid] for uid in sorted(truths)]
+        samples = [
+            UavSample(
+                s.uav_id,
+                s.position,
+                s.velocity,
+                s.odom_position if s.odom_position is not None else s.position,
+            )
+            for s in ordered
+        ]
+        neighbours = {s.uav_id: tuple(s.neighbour_ids or ()) for s in ordered}
+        for uid, ids in neighbours.items():
+            before = self._neighbours.get(uid, frozenset())
+            now = frozenset(ids)
+            for nid in sorted(now - before):
+                recorder.event(t_loop, "joined", uid, f"neighbour {nid}")
+            for nid in sorted(before - now):
+                recorder.event(t_loop, "lost", uid, f"neighbour {nid}")
+            self._neighbours[uid] = now
+        self._safety_events(recorder, t_end, ordered)
+        recorder.loop(k, t_end, samples, neighbours)
+        self.written += 1
+
+    def _safety_events(self, recorder: RunRecorder, t: float, truths: list[TruthState]) -> None:
+        radius = self.scenario.uav_radius_m
+        positions = np.array([s.position for s in truths], dtype=float).reshape(-1, 3)
+        for i, j in m.close_pairs(positions, 2 * radius):
+            pair = (truths[i].uav_id, truths[j].uav_id)
+            if pair not in self._collided:
+                self._collided.add(pair)
+                recorder.event(t, "collision", pair[0], f"with UAV {pair[1]}")
+        if not len(self.field):
+            return
+        for s in truths:
+            if self.field.nearest_distance(s.position) < radius:
+                for hit in self.field.within(s.position, radius):
+                    if (s.uav_id, hit.index) not in self._penetrating:
+                        self._penetrating.add((s.uav_id, hit.index))
+                        recorder.event(t, "penetration", s.uav_id, f"obstacle {hit.index}")

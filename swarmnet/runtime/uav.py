@@ -1,0 +1,366 @@
+"""``swarm uav``: one UAV as its own OS process, a thin loop around ``UavNode``.
+
+The node is exactly the one ``swarm sim`` steps (``UavNode.create(scenario, K, field)``), so
+the dynamics, MPC and Algorithm 1 are the same code; this module only moves messages:
+
+- odometry out: ``TxFrame`` on ``keys.tx_odom`` (to the radio, never directly to other UAVs);
+- odometry in: ``RxBatch`` on ``keys.rx``, decoded through a ``RejectCounter`` on Zenoh's
+  thread and handed to the loop through the ``Inbox`` (handlers never block);
+- ground truth: ``TruthState`` on ``keys.truth`` every loop (for recorder, launcher, dashboard);
+- timing: ``UavStats`` on ``keys.uav_stats`` about once a second and a final one at exit;
+- presence: a liveliness token on ``keys.alive``.
+
+Two loops, chosen by the clock:
+
+realtime
+    waits for the start tick (``ClockTick.epoch``, from the radio), then runs loop k at
+    simulated time ``t_k = k * dt`` of the shared epoch, in ``swarm sim``'s phases spread over
+    wall time: broadcast at ``t_k``; collect what the radio delivers until
+    ``t_k + rx_window_s``; take it in and step. The window matters: Algorithm 1 is sensitive
+    to stale neighbour data (with the neighbours' odometry one loop old, ``nav_planar_5`` needs
+    twice as long to gather round the goal), so each loop waits for its own loop's frames,
+    which the radio relays within a few ms. A frame later than the window counts in the next
+    loop. A loop that ends after the next one should have started is an *overrun*.
+    A process that starts late joins at the current loop; one that falls more than
+    ``MAX_BEHIND_LOOPS`` behind (it was suspended, say) skips ahead instead of racing
+    through the missed loops, and counts them as overruns.
+lockstep
+    per tick k (``docs/runtime.md``): wait for ``ClockTick`` k, broadcast the frame of ``t_k``,
+    wait for this tick's batch from the radio (sent even when empty: it is the step trigger),
+    take it in, step, publish truth, acknowledge. The phases are ``swarm sim``'s, so the
+    trajectory is bit-identical.
+
+Either loop ends after ``scenario.loops`` loops, on SIGTERM/SIGINT (within one loop, well under
+a second), when the launcher disappears, or (lockstep) when the authority drops this UAV.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from swarmnet.core.geometry import ObstacleField
+from swarmnet.errors import ConfigError
+from swarmnet.node import UavNode
+from swarmnet.runtime.clock import Clock, LockstepClock, RealtimeClock
+from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
+from swarmnet.runtime.timing import LoopTiming
+from swarmnet.scenario import Scenario
+from swarmnet.transport import codec, keys
+from swarmnet.transport.codec import RejectCounter
+from swarmnet.transport.messages import (
+    ClockAck,
+    ClockTick,
+    RxBatch,
+    TruthState,
+    TxFrame,
+    UavStats,
+)
+from swarmnet.transport.zenoh import ZenohBus
+
+_log = logging.getLogger(__name__)
+
+EXIT_OK = 0
+EXIT_DROPPED = 3
+"""The lockstep authority declared this UAV dead (it was too slow, or frozen)."""
+EXIT_ORPHANED = 4
+"""The launcher, the clock or the radio went silent; nobody is left to fly with."""
+
+MAX_BEHIND_LOOPS = 5
+
+
+@dataclass(frozen=True)
+class UavConfig:
+    run: str
+    lockstep: bool = False
+    start_timeout_s: float = 60.0
+    """How long to wait for the start tick (realtime) or tick 0 (lockstep)."""
+    silence_timeout_s: float = 30.0
+    """Lockstep: no tick or batch for this long means the authority or the radio is gone."""
+    watch_pid: int | None = None
+    """Stop when this process (the launcher) is gone."""
+    rx_window_s: float = 0.03
+    """Realtime: how long after its broadcast a loop collects deliveries before it steps
+    (capped at half the loop period)."""
+
+
+@dataclass(frozen=True, slots=True)
+class _Rx:
+    batch: RxBatch
+    ages_ms: tuple[float, ...]
+
+
+def _has_epoch(tick: ClockTick) -> bool:
+    return tick.epoch is not None
+
+
+@dataclass(frozen=True)
+class _TickAtLeast:
+    k: int
+
+    def __call__(self, tick: ClockTick) -> bool:
+        return tick.tick >= self.k
+
+
+class _Stopped(Exception):
+    """Raised inside the loops to unwind on a stop; ``code`` is the exit code."""
+
+    def __init__(self, code: int, reason: str) -> None:
+        super().__init__(reason)
+        self.code = code
+        self.reason = reason
+
+
+@dataclass
+class UavProcess:
+    scenario: Scenario
+    uav_id: int
+    bus: ZenohBus
+    config: UavConfig
+    clock: Clock = field(default_factory=RealtimeClock)
+    inbox: Inbox = field(default_factory=Inbox)
+    node: UavNode = field(init=False)
+    obstacles: ObstacleField = field(init=False)
+    rejects: RejectCounter = field(default_factory=RejectCounter)
+    timing: LoopTiming = field(default_factory=LoopTiming)
+    health: str = "starting"
+    backlog: list[_Rx] = field(default_factory=list)
+    """Batches that arrived while waiting for a tick (lockstep: this tick's may come early)."""
+    _stats_seq: int = 0
+    _watch: ParentWatch = field(init=False)
+
+    def __post_init__(self) -> None:
+        if self.uav_id not in self.scenario.uav_ids:
+            ids = list(self.scenario.uav_ids)
+            raise ConfigError(f"--id: UAV {self.uav_id} is not in the scenario (ids {ids})")
+        # Build the node (and its MPC solvers) before announcing ourselves, so start-up work
+        # never lands inside a timed loop.
+        self.obstacles = ObstacleField(self.scenario.obstacles)
+        self.node = UavNode.create(self.scenario, self.uav_id, self.obstacles)
+        self._watch = ParentWatch(self.config.watch_pid)
+        if self.config.lockstep and not isinstance(self.clock, LockstepClock):
+            self.clock = LockstepClock()
+
+    # ------------------------------------------------------------------ handlers (Zenoh threads)
+
+    def _on_rx(self, key: str, payload: bytes) -> None:
+        batch = self.rejects.decode(key, payload, RxBatch)
+        if batch is None:
+            return
+        now = self.clock.now()
+        self.inbox.put(_Rx(batch, tuple((now - o.stamp) * 1e3 for o in batch.odometry)))
+
+    def _on_tick(self, key: str, payload: bytes) -> None:
+        tick = self.rejects.decode(key, payload, ClockTick)
+        if tick is not None:
+            self.inbox.put(tick)
+
+    # ------------------------------------------------------------------ main
+
+    def run(self) -> int:
+        """Fly the scenario; returns the process exit code. The caller closes the bus."""
+        run, uid = self.config.run, self.uav_id
+        self.bus.subscribe(keys.rx(run, uid), self._on_rx)
+        self.bus.subscribe(keys.clock(run), self._on_tick)
+        # Token last: whoever sees it may rely on our subscriptions being in place.
+        self.bus.declare_alive(keys.alive(run, uid))
+        try:
+            if self.config.lockstep:
+                self._lockstep()
+            else:
+                self._realtime()
+            code = EXIT_OK
+            self.health = "done"
+        except _Stopped as stop:
+            code = stop.code
+            self.health = stop.reason or "stopped"
+            _log.info("uav %d stopping: %s", uid, self.health)
+        self._publish_stats(final=True)
+        return code
+
+    def _realtime(self) -> None:
+        assert isinstance(self.clock, RealtimeClock)
+        start = self._wait_tick(_has_epoch, self.config.start_timeout_s)
+        assert start.epoch is not None
+        self.clock.start(start.epoch)
+        self.health = "ok"
+        dt, loops = self.scenario.swarm.loop_period_s, self.scenario.loops
+        stats_every = max(1, round(1.0 / dt))
+        heard: list[_Rx] = []
+        window = min(self.config.rx_window_s, dt / 2)
+        k = max(0, math.ceil(self.clock.now() / dt - 1e-9))
+        while k < loops:
+            behind = math.floor(self.clock.now() / dt) - k
+            if behind > MAX_BEHIND_LOOPS:
+                self.timing.overruns += behind
+                self.timing.loops += behind
+                k += behind
+                continue
+            t = k * dt
+            while (item := self.inbox.get_until(self.clock, t)) is not None:
+                self._handle_idle(item, heard)
+            self._send_frame(self.node.broadcast(t))
+            while (item := self.inbox.get_until(self.clock, t + window)) is not None:
+                self._handle_idle(item, heard)
+            for rx in heard:
+                self.node.receive(rx.batch, t)
+                self.timing.heard(rx.ages_ms)
+            heard.clear()
+            self.node.step(t)
+            late = self.clock.now() > t + dt
+            self.health = "late" if late else "ok"
+            self.timing.loop_done(late)
+            self._publish_truth(k)
+            k += 1
+            if k % stats_every == 0:
+                self._publish_stats()
+                self._check_parent()
+
+    def _lockstep(self) -> None:
+        assert isinstance(self.clock, LockstepClock)
+        loops = self.scenario.loops
+        stats_every = max(1, round(self.scenario.swarm.loop_rate_hz))
+        timeout = self.config.start_timeout_s
+        for k in range(loops):
+            tick = self._wait_tick(_TickAtLeast(k), timeout)
+            timeout = self.config.silence_timeout_s
+            if tick.tick != k:
+                raise _Stopped(EXIT_ORPHANED, f"clock jumped from tick {k} to {tick.tick}")
+            self.health = "ok"
+            self.clock.advance(tick.t)
+            self._send_frame(self.node.broadcast(tick.t))
+            rx = self._wait_batch(tick.t)
+            self.node.receive(rx.batch, tick.t)
+            self.timing.heard(rx.ages_ms)
+            self.node.step(tick.t)
+            self.timing.loop_done(False)
+            self._publish_truth(k)
+            self.bus.put(
+                keys.clock_ack(self.config.run, self.uav_id),
+                codec.encode(ClockAck(self.uav_id, k, tick.t)),
+            )
+            if (k + 1) % stats_every == 0:
+                self._publish_stats()
+                self._check_parent()
+
+    # ------------------------------------------------------------------ waiting
+
+    def _wait_tick(self, accept: Callable[[ClockTick], bool], timeout_s: float) -> ClockTick:
+        """The next tick ``accept`` takes; batches that arrive meanwhile are kept for later."""
+        waited = 0.0
+        while waited < timeout_s:
+            item = self.inbox.get(min(0.25, timeout_s - waited))
+            if item is None:
+                waited += 0.25
+                self._check_parent()
+                continue
+            if isinstance(item, Stop):
+                raise _Stopped(EXIT_OK, f"signal {item.reason}")
+            if isinstance(item, ClockTick):
+                self._check_dropped(item)
+                if accept(item):
+                    return item
+            elif isinstance(item, _Rx):
+                self.backlog.append(item)
+        raise _Stopped(EXIT_ORPHANED, f"no clock tick for {timeout_s:g} s")
+
+    def _wait_batch(self, t: float) -> _Rx:
+        """Lockstep: this tick's batch (stamp ``t``); re-sent ticks are checked for a drop."""
+        for i, rx in enumerate(self.backlog):
+            if rx.batch.stamp == t:
+                del self.backlog[: i + 1]
+                return rx
+        waited, timeout_s = 0.0, self.config.silence_timeout_s
+        while waited < timeout_s:
+            item = self.inbox.get(min(0.25, timeout_s - waited))
+            if item is None:
+                waited += 0.25
+                self._check_parent()
+                continue
+            if isinstance(item, Stop):
+                raise _Stopped(EXIT_OK, f"signal {item.reason}")
+            if isinstance(item, ClockTick):
+                self._check_dropped(item)
+            elif isinstance(item, _Rx) and item.batch.stamp == t:
+                return item
+            # A batch of an earlier tick cannot come after that tick's own (one publisher,
+            # in order); anything else is stale and dropped.
+        raise _Stopped(EXIT_ORPHANED, f"no radio batch for t={t:g} in {timeout_s:g} s")
+
+    def _handle_idle(self, item: object, heard: list[_Rx]) -> None:
+        if isinstance(item, _Rx):
+            heard.append(item)
+        elif isinstance(item, Stop):
+            raise _Stopped(EXIT_OK, f"signal {item.reason}")
+        # Realtime: later start ticks (the launcher repeats them) change nothing.
+
+    def _check_dropped(self, tick: ClockTick) -> None:
+        if tick.live is not None and self.uav_id not in tick.live:
+            raise _Stopped(EXIT_DROPPED, f"dropped by the clock at tick {tick.tick}")
+
+    def _check_parent(self) -> None:
+        if self._watch.gone():
+            raise _Stopped(EXIT_ORPHANED, "launcher gone")
+
+    # ------------------------------------------------------------------ publishing
+
+    def _send_frame(self, frame: TxFrame) -> None:
+        self.bus.put(keys.tx_odom(self.config.run, self.uav_id), codec.encode(frame))
+
+    def _publish_truth(self, k: int) -> None:
+        node = self.node
+        own = node.odometry
+        assert own is not None
+        table = node.agent.table
+        nearest_nb: float | None = None
+        newest = -math.inf
+        for o in table.values():
+            dx = o.position[0] - own.position[0]
+            dy = o.position[1] - own.position[1]
+            dz = o.position[2] - own.position[2]
+            d = math.sqrt(dx * dx + dy * dy + dz * dz)
+            nearest_nb = d if nearest_nb is None else min(nearest_nb, d)
+            newest = max(newest, o.stamp)
+        position = node.vehicle.position
+        nearest_ob = (
+            max(0.0, self.obstacles.nearest_distance(position)) if len(self.obstacles) else None
+        )
+        dt = self.scenario.swarm.loop_period_s
+        truth = TruthState(
+            self.uav_id,
+            k,
+            (k + 1) * dt,
+            position,
+            node.vehicle.velocity,
+            neighbours=len(table),
+            nearest_neighbour_m=nearest_nb,
+            nearest_obstacle_m=nearest_ob,
+            neighbour_age_s=max(0.0, k * dt - newest) if table else None,
+            health=self.health,
+            odom_position=own.position,
+            neighbour_ids=tuple(sorted(table)),
+        )
+        try:
+            payload = codec.encode(truth)
+        except codec.Rejected as e:  # a diverged state (NaN): say so, keep the process up
+            _log.warning("uav %d: truth of loop %d not sent: %s", self.uav_id, k, e)
+            return
+        self.bus.put(keys.truth(self.config.run, self.uav_id), payload)
+
+    def _publish_stats(self, *, final: bool = False) -> None:
+        stats = UavStats(
+            self.uav_id,
+            self._stats_seq,
+            max(0.0, self.clock.now()),
+            pid=os.getpid(),
+            loops=self.timing.loops,
+            overruns=self.timing.overruns,
+            age_hist=tuple(self.timing.ages.counts),
+            rejected=self.rejects.total,
+            final=final,
+        )
+        self._stats_seq += 1
+        self.bus.put(keys.uav_stats(self.config.run, self.uav_id), codec.encode(stats))
