@@ -1,0 +1,129 @@
+"""Shared fixtures for tests that start real processes.
+
+Every process is started in a new session, killed and waited for in ``finally`` (its whole
+tree: ``swarm run`` starts its children in sessions of their own, so a process-group kill
+would miss them), and every wait has a timeout.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def descendants(pid: int) -> list[int]:
+    """Every live descendant of ``pid`` (Linux ``/proc``), children first."""
+    out: list[int] = []
+    stack = [pid]
+    while stack:
+        parent = stack.pop()
+        for task in Path(f"/proc/{parent}/task").glob("*"):
+            try:
+                text = (task / "children").read_text()
+            except OSError:
+                continue
+            for child in text.split():
+                out.append(int(child))
+                stack.append(int(child))
+    return out
+
+
+def pid_alive(pid: int) -> bool:
+    """True if ``pid`` exists and is not a zombie."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return False
+    return stat.rsplit(")", 1)[1].split()[0] != "Z"
+
+
+def wait_gone(pids: Sequence[int], timeout_s: float) -> list[int]:
+    """Wait up to ``timeout_s`` for every pid to end; returns those still alive."""
+    deadline = time.monotonic() + timeout_s
+    alive = [p for p in pids if pid_alive(p)]
+    while alive and time.monotonic() < deadline:
+        time.sleep(0.02)
+        alive = [p for p in alive if pid_alive(p)]
+    return alive
+
+
+def cmdline(pid: int) -> list[str]:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().decode().split("\0")
+    except OSError:
+        return []
+
+
+@dataclass
+class SwarmProcess:
+    """A ``python -m cli ...`` process under test; output goes to files in the test's dir."""
+
+    popen: subprocess.Popen[bytes]
+    stdout_path: Path
+    stderr_path: Path
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def wait(self, timeout: float) -> int:
+        return self.popen.wait(timeout=timeout)
+
+    def stderr(self) -> str:
+        return self.stderr_path.read_text(errors="replace")
+
+    def stdout(self) -> str:
+        return self.stdout_path.read_text(errors="replace")
+
+    def signal(self, signum: int) -> None:
+        if self.popen.poll() is None:
+            self.popen.send_signal(signum)
+
+
+def _kill_tree(proc: SwarmProcess) -> None:
+    tree = descendants(proc.pid)
+    for pid in [proc.pid, *tree]:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.kill(pid, signal.SIGKILL)
+    with contextlib.suppress(subprocess.TimeoutExpired):  # nothing more we could do
+        proc.popen.wait(timeout=5)
+    wait_gone(tree, 5)
+
+
+@pytest.fixture
+def swarm_cli(tmp_path: Path) -> Iterator[Callable[..., SwarmProcess]]:
+    """Start ``python -m cli ARGS`` (new session); everything it started is killed at teardown."""
+    started: list[SwarmProcess] = []
+
+    def start(*args: str, name: str | None = None) -> SwarmProcess:
+        label = name or f"p{len(started)}"
+        out, err = tmp_path / f"{label}.out", tmp_path / f"{label}.err"
+        with out.open("wb") as fo, err.open("wb") as fe:
+            popen = subprocess.Popen(
+                [sys.executable, "-m", "cli", *args],
+                cwd=ROOT,
+                stdin=subprocess.DEVNULL,
+                stdout=fo,
+                stderr=fe,
+                start_new_session=True,
+            )
+        proc = SwarmProcess(popen, out, err)
+        started.append(proc)
+        return proc
+
+    try:
+        yield start
+    finally:
+        for proc in started:
+            _kill_tree(proc)

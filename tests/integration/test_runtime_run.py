@@ -1,0 +1,139 @@
+"""``swarm run`` and its processes for real: one OS process per UAV over Zenoh on loopback."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, SwarmProcess, pid_alive, wait_gone
+
+from swarmnet.transport import keys
+from swarmnet.transport.zenoh import ZenohBus, free_tcp_port, loopback_endpoint
+
+pytestmark = pytest.mark.multiprocess
+
+SwarmCli = Callable[..., SwarmProcess]
+
+
+def _metrics(out: Path) -> dict:  # type: ignore[type-arg]
+    return json.loads((out / "metrics.json").read_text())
+
+
+def _runtime(out: Path) -> dict:  # type: ignore[type-arg]
+    return json.loads((out / "runtime.json").read_text())
+
+
+@pytest.mark.parametrize("command", ["run", "router", "radio", "uav", "record"])
+def test_every_process_command_has_help(command: str) -> None:
+    proc = subprocess.run(
+        [sys.executable, "-m", "cli", command, "--help"],
+        cwd=ROOT, capture_output=True, text=True, timeout=30, start_new_session=True,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "usage: swarm " + command in proc.stdout
+    if command != "router":
+        assert "--connect" in proc.stdout or command == "run"
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_uav_process_exits_within_a_second_on_a_stop_signal(
+    swarm_cli: SwarmCli, signum: int
+) -> None:
+    endpoint = loopback_endpoint(free_tcp_port())
+    run = f"sig{signum}"
+    swarm_cli("router", "--listen", endpoint, name="router")
+    uav = swarm_cli(
+        "uav", "nav_planar_5", "--id", "1", "--connect", endpoint, "--run", run, name="uav"
+    )
+    # Our own session only after every spawn (never fork after a session is open).
+    up, gone = threading.Event(), threading.Event()
+    with ZenohBus(connect=[endpoint], open_timeout_s=10.0) as bus:
+        bus.subscribe_alive(keys.alive(run, 1), lambda _k: up.set(), lambda _k: gone.set())
+        assert up.wait(30), uav.stderr()
+        t0 = time.monotonic()
+        uav.signal(signum)
+        code = uav.wait(timeout=5)
+        elapsed = time.monotonic() - t0
+        assert gone.wait(2), "the UAV's session (and token) must be closed on exit"
+    assert code == 0, uav.stderr()
+    assert elapsed < 1.0, f"took {elapsed:.2f} s"
+
+
+@pytest.mark.slow
+def test_realtime_nav_planar_5_reaches_the_goal_one_process_per_uav(
+    swarm_cli: SwarmCli, tmp_path: Path
+) -> None:
+    out = tmp_path / "run"
+    launcher = swarm_cli(
+        "run", "worlds/nav_planar_5.toml", "--clock", "realtime", "--headless",
+        "--duration", "45", "--out", str(out), name="launcher",
+    )  # fmt: skip
+    code = launcher.wait(timeout=150)
+    assert code == 0, launcher.stderr()
+    metrics, runtime = _metrics(out), _runtime(out)
+    assert metrics["clock"] == "realtime"
+    assert metrics["collisions"] == 0
+    assert metrics["goal"]["reached"] == 5
+    assert metrics["goal"]["distance_spread_m"] < 1.0
+    assert metrics["timing"]["loop_overrun_ratio"] < 0.01
+    assert metrics["timing"]["odom_age_p99_ms"] is not None
+    # Every UAV reported its own pid: five distinct processes, none of them the launcher.
+    uav_pids = {int(uid): pid for uid, pid in runtime["uav_pids"].items()}
+    assert sorted(uav_pids) == [0, 1, 2, 3, 4]
+    assert len(set(uav_pids.values())) == 5
+    assert launcher.pid not in uav_pids.values()
+    for uid, pid in uav_pids.items():
+        assert runtime["processes"][f"uav{uid}"]["pid"] == pid
+    assert runtime["lost"] == []
+    # Afterwards nothing of the run remains.
+    all_pids = [p["pid"] for p in runtime["processes"].values()]
+    assert wait_gone(all_pids, 3.0) == []
+    assert not pid_alive(launcher.pid)
+    # The recording has every loop of every UAV.
+    from swarmnet.record import read_run
+
+    recorded = read_run(out / "run.mcap")
+    assert recorded.positions.shape == (450, 5, 3)
+
+
+def _sim(scenario: str, duration: str, out: Path) -> dict:  # type: ignore[type-arg]
+    proc = subprocess.run(
+        [sys.executable, "-m", "cli", "sim", scenario, "--fidelity", "multirotor",
+         "--duration", duration, "--quiet", "--out", str(out)],
+        cwd=ROOT, capture_output=True, text=True, timeout=120, start_new_session=True,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    return _metrics(out)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("scenario", "duration"), [("nav_3d_5", "60"), ("forest_goal_planar", "60")]
+)
+def test_lockstep_run_is_bit_identical_to_sim(
+    swarm_cli: SwarmCli, tmp_path: Path, scenario: str, duration: str
+) -> None:
+    out = tmp_path / "run"
+    launcher = swarm_cli(
+        "run", scenario, "--clock", "lockstep", "--fidelity", "multirotor", "--headless",
+        "--duration", duration, "--out", str(out), name="launcher",
+    )  # fmt: skip
+    code = launcher.wait(timeout=200)
+    sim = _sim(scenario, duration, tmp_path / "sim")
+    assert code == (1 if sim["collisions"] or sim["obstacle_penetrations"] else 0), (
+        launcher.stderr()
+    )
+    run = _metrics(out)
+    assert run["clock"] == "lockstep" and run["fidelity"] == "multirotor"
+    assert run["loops"] == sim["loops"]
+    assert run["trajectory_sha256"] == sim["trajectory_sha256"]
+    assert run["radio"] == sim["radio"]
+    assert run["collisions"] == sim["collisions"]
+    assert _runtime(out)["missing_samples"] == 0
