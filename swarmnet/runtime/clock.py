@@ -18,7 +18,9 @@ be tested without processes:
 - ``TickAuthority``: the clock authority (in the launcher). Issues tick k with the list of
   live UAVs, collects their ``ClockAck``s, advances when all are in, and drops a UAV that stays
   silent past ``timeout_s`` (or whose liveliness token vanished), re-issuing tick k with the
-  shorter list if others still wait for their batch.
+  shorter list if others still wait for their batch. It also sees every UAV's frame: when one
+  UAV froze before broadcasting, *every* UAV is without an ack (all wait for the radio, which
+  waits for the frame), and the frames tell the frozen one from those merely waiting.
 - ``FrameGate``: the radio's side. Tick k may be decided once a frame stamped ``t_k`` has come
   from every UAV the tick lists, so that ``RadioRelay.tick(t_k)`` sees exactly the frames that
   ``swarm sim`` would (Zenoh does not order messages across sessions).
@@ -166,6 +168,8 @@ class TickAuthority:
     tick: int = field(default=-1, init=False)
     """The tick being worked on (-1 before ``start``; ``loops`` when finished)."""
     acked: set[int] = field(default_factory=set, init=False)
+    framed: set[int] = field(default_factory=set, init=False)
+    """UAVs whose frame for the current tick was seen."""
     issued_at: float = field(default=0.0, init=False)
     dead: list[int] = field(default_factory=list, init=False)
     """Every UAV dropped so far, in order."""
@@ -199,6 +203,11 @@ class TickAuthority:
         self.acked.add(uav_id)
         return self._advance(now) if self.live <= self.acked else AuthorityStep()
 
+    def on_frame(self, uav_id: int, stamp: float) -> None:
+        """A UAV broadcast its frame stamped ``stamp`` (a sign of life within the tick)."""
+        if not self.done and self.tick >= 0 and stamp == self.time_of(self.tick):
+            self.framed.add(uav_id)
+
     def drop(self, uav_id: int, now: float) -> AuthorityStep:
         """Drop a UAV known to be gone (its liveliness token vanished, its process exited)."""
         if self.done or uav_id not in self.live:
@@ -206,10 +215,16 @@ class TickAuthority:
         return self._remove({uav_id}, now)
 
     def poll(self, now: float) -> AuthorityStep:
-        """Declare dead every UAV silent on the current tick for longer than ``timeout_s``."""
+        """Declare dead the UAVs silent on the current tick for longer than ``timeout_s``.
+
+        Silent first means "sent no frame": those hold up the radio and so everyone else.
+        Only when every live UAV has broadcast are the ones without an ack the silent ones
+        (the radio has decided the tick, so their batch was sent).
+        """
         if self.done or self.tick < 0 or now - self.issued_at <= self.timeout_s:
             return AuthorityStep()
-        return self._remove(self.live - self.acked, now)
+        no_frame = self.live - self.framed - self.acked
+        return self._remove(no_frame or self.live - self.acked, now)
 
     def _remove(self, gone: set[int], now: float) -> AuthorityStep:
         gone = gone & self.live
@@ -230,6 +245,7 @@ class TickAuthority:
     def _advance(self, now: float) -> AuthorityStep:
         self.tick += 1
         self.acked = set()
+        self.framed = set()
         self.issued_at = now
         if self.done:
             return AuthorityStep()

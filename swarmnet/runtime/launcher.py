@@ -46,6 +46,7 @@ from swarmnet.transport.messages import (
     RadioStats,
     RunEvent,
     TruthState,
+    TxFrame,
     UavStats,
 )
 from swarmnet.transport.zenoh import ZenohBus, free_tcp_port, loopback_endpoint
@@ -54,6 +55,7 @@ _log = logging.getLogger(__name__)
 
 ClockMode = Literal["realtime", "lockstep"]
 EXIT_OK, EXIT_SAFETY, EXIT_INTERRUPTED = 0, 1, 130
+_SETTLE_S = 0.5
 
 
 @dataclass(frozen=True)
@@ -90,6 +92,9 @@ class _UavState:
     final: UavStats | None = None
     stats: UavStats | None = None
     lost: bool = False
+    done: bool = False
+    """It flew the last loop and sent its final report."""
+    exited_at: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -226,6 +231,8 @@ class Launcher:
         bus.subscribe(keys.clock(run), put_decoded(ClockTick))
         if self.options.clock == "lockstep":
             bus.subscribe(keys.all_clock_acks(run), put_decoded(ClockAck))
+            # Frames too: they tell a UAV frozen before its broadcast from those waiting.
+            bus.subscribe(keys.all_tx_odom(run), put_decoded(TxFrame))
 
         def token(up: bool) -> Any:
             def handler(key: str) -> None:
@@ -284,10 +291,10 @@ class Launcher:
                 deadline = self.clock.elapsed() + until_end + self.options.end_grace_s
             if deadline is None and self.clock.elapsed() > start_limit:
                 raise TransportError("the radio never sent the start tick")
-            if all(st.final is not None or st.lost for st in self.uavs.values()):
+            if all(st.done or st.lost for st in self.uavs.values()):
                 return True
             if deadline is not None and self.clock.elapsed() > deadline:
-                late = [u for u, st in self.uavs.items() if st.final is None and not st.lost]
+                late = [u for u, st in self.uavs.items() if not (st.done or st.lost)]
                 _log.warning("UAVs %s did not finish in time", late)
                 return True
 
@@ -313,7 +320,7 @@ class Launcher:
         # The UAVs end by themselves after the last tick; wait for their final reports.
         limit = self.clock.elapsed() + 3.0
         while self.clock.elapsed() < limit:
-            if all(st.final is not None or st.lost for st in self.uavs.values()):
+            if all(st.done or st.lost for st in self.uavs.values()):
                 break
             if not self._step(0.05):
                 return False
@@ -363,6 +370,9 @@ class Launcher:
             if authority is not None and self._bus is not None:
                 step = authority.on_ack(item.uav_id, item.tick, self.clock.elapsed())
                 self._publish_ticks(self._bus, step.publish)
+        elif isinstance(item, TxFrame):
+            if self._authority is not None:
+                self._authority.on_frame(item.uav_id, item.stamp)
         elif isinstance(item, ClockTick):
             if item.epoch is not None and self.epoch is None:
                 self.epoch = item.epoch
@@ -388,21 +398,26 @@ class Launcher:
                 self._publish_ticks(self._bus, step.publish)
 
     def _check_children(self) -> None:
+        # Messages, tokens and exit codes travel different paths and race each other (a
+        # finished UAV's token may vanish, or its process be reaped, before its last truth
+        # and report arrive), so a quiet end gets ``_SETTLE_S`` before it counts as a loss.
         now = self.clock.elapsed()
+        last = self.scenario.loops - 1
         for uid, st in self.uavs.items():
-            if st.lost:
+            if st.lost or st.done:
+                continue
+            latest = self.assembled.latest.get(uid)
+            if st.final is not None and latest is not None and latest.seq >= last:
+                st.done = True
                 continue
             code = st.child.poll()
-            if code is not None and (code != 0 or st.final is None):
-                done = st.final is not None and st.final.loops >= self.scenario.loops
-                if not done:
+            if code is not None:
+                st.exited_at = st.exited_at if st.exited_at is not None else now
+                if code != 0:
                     self._lose(uid, f"process {describe_exit(code)}")
-            elif (
-                code is None
-                and st.gone_at is not None
-                and now - st.gone_at > 0.5
-                and st.final is None
-            ):
+                elif now - st.exited_at > _SETTLE_S:
+                    self._lose(uid, "process ended before the last loop (exit 0)")
+            elif st.gone_at is not None and now - st.gone_at > _SETTLE_S:
                 self._lose(uid, "liveliness token gone")
         for name, child in self.services.items():
             if child.poll() not in (None, 0) and name not in self._reported_services:

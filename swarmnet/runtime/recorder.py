@@ -1,10 +1,10 @@
 """``swarm record``: writes a multi-process run to ``run.mcap`` from the UAVs' truth messages.
 
 The file has the schema of ``swarm sim``'s (``swarmnet.record``): the recorder gathers the
-``TruthState`` of every UAV for loop k and writes the loop once all UAVs still flying have
-reported it, or, so that a dead UAV cannot stall it, once any UAV is ``lag_loops`` ahead.
-Events: the launcher's ``RunEvent``s, neighbour joins/losses (from the neighbour ids in the
-truth), collisions and obstacle penetrations (from the true positions, like ``swarm sim``).
+``TruthState`` of every UAV for loop k and writes the loop once all UAVs have reported it,
+or, so that a dead UAV cannot stall it, once any UAV is ``lag_loops`` ahead (or the run is
+over). Events: the launcher's ``RunEvent``s, neighbour joins/losses (from the neighbour ids in
+the truth), collisions and obstacle penetrations (from the true positions, like ``swarm sim``).
 
 Crash safety is ``RunRecorder``'s: chunks are closed and flushed at least every simulated
 second, so a SIGKILLed recorder leaves a file readable up to its last chunk; on SIGTERM/SIGINT
@@ -148,14 +148,11 @@ class RecorderProcess:
         self._max_seen = max(self._max_seen, k)
 
     def _complete(self, k: int) -> bool:
+        # Every UAV is waited for, also one whose token is gone: a finished UAV's token can
+        # vanish before its last truth message arrives. A dead one holds a loop back only
+        # until another UAV is ``lag_loops`` ahead, or until the run is over.
         have = self._buffer.get(k, {})
-        for uid in self.scenario.uav_ids:
-            if uid in have:
-                continue
-            if uid in self._gone and self._last_seq.get(uid, -1) < k:
-                continue  # it left before this loop: nothing more will come
-            return False
-        return True
+        return all(uid in have for uid in self.scenario.uav_ids)
 
     def _flush(self, recorder: RunRecorder, *, everything: bool = False) -> None:
         while self.next_loop < self.scenario.loops:

@@ -96,6 +96,23 @@ def test_a_silent_uav_is_dropped_after_the_timeout_and_the_tick_reissued() -> No
     assert step.publish == [ClockTick(1, 0.1, live=(1,))]
 
 
+def test_a_uav_frozen_before_its_broadcast_is_told_from_those_waiting_for_the_radio() -> None:
+    auth = TickAuthority((1, 2, 3), loops=5, dt=0.1, timeout_s=2.0)
+    auth.start(0.0)
+    auth.on_frame(1, 0.0)
+    auth.on_frame(2, 0.0)
+    auth.on_frame(3, 0.7)  # not this tick's frame
+    # Nobody acked: 1 and 2 wait for their batch, the radio waits for 3's frame.
+    step = auth.poll(2.5)
+    assert step.dead == [3]
+    assert step.publish == [ClockTick(0, 0.0, live=(1, 2))]
+    # Frozen after its broadcast: dropped at the next timeout, as the radio has ticked.
+    auth.on_ack(1, 0, 2.6)
+    step = auth.poll(4.6)
+    assert step.dead == [2]
+    assert step.publish == [ClockTick(1, 0.1, live=(1,))]
+
+
 def test_drop_mid_tick_reissues_the_same_tick_for_the_radio() -> None:
     auth = TickAuthority((1, 2, 3), loops=5, dt=0.1, timeout_s=2.0)
     auth.start(0.0)
