@@ -32,6 +32,7 @@ from typing import Any, TypeVar
 from radio_emu.model import RadioParams
 from swarmnet.core.flight import FlightParams
 from swarmnet.core.geometry import contains
+from swarmnet.core.mpc import PRESETS
 from swarmnet.core.odometry import stream_seed
 from swarmnet.core.params import OdometryParams, SwarmParams
 from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
@@ -172,6 +173,10 @@ def build_scenario(
     radio = build_params(RadioParams, table.get("radio", {}), "radio")
     flight = build_params(FlightParams, table.get("flight", {}), "flight")
 
+    if fidelity == "multirotor" and "braking_mps2" not in table.get("swarm", {}):
+        # A real multirotor cannot stop at once: look ahead by what its tracker allows.
+        horizontal, _vertical = PRESETS[flight.preset]
+        swarm = dataclasses.replace(swarm, braking_mps2=horizontal.a_max)
     altitude = _altitude(table.get("altitude", {}), mode)
     obstacles = tuple(_obstacles(table.get("obstacles", []))) + tuple(
         _forest(table["forest"], table, seed) if "forest" in table else ()

@@ -71,13 +71,22 @@ class UavNode:
         """Algorithm 1 from the last odometry, then fly one loop toward its target.
 
         The target is in the odometry frame; the vehicle flies in the true one, so the
-        odometry's current error is taken off (the tracker believes its odometry).
+        odometry's current error is taken off (the tracker believes its odometry). The new
+        velocity goes along as feed-forward: the reference starts where the UAV is and moves
+        at ``v_new``, so it passes ``p_new`` one loop later, as Algorithm 1 means, and the MPC
+        tracks a moving setpoint instead of planning to stop at every loop's target.
         """
         assert self.odometry is not None, "broadcast() before step()"
         result = self.agent.decide(self.odometry, t)
         bias = self.sensor.bias
         target = result.target
-        self.vehicle.fly_to((target[0] - bias[0], target[1] - bias[1], target[2] - bias[2]))
+        rate = 1.0 / self.loop_period_s
+        v = result.velocity
+        # Start of the moving reference: p_new one loop earlier, i.e. where the UAV is.
+        self.vehicle.fly_to(
+            (target[0] - v[0] - bias[0], target[1] - v[1] - bias[1], target[2] - v[2] - bias[2]),
+            velocity=(v[0] * rate, v[1] * rate, v[2] * rate),
+        )
         self.vehicle.advance(self.loop_period_s)
         self.last_step = result
         return result

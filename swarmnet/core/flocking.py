@@ -71,10 +71,22 @@ class StepResult:
     """Steer-around side per blocking obstacle, to pass to the next step."""
 
 
-def separation_force(neighbours: Sequence[Neighbour], params: SeparationParams) -> Vec3:
-    """Sum over neighbours closer than ``d`` of a push away from each (linear ramp + safety)."""
+def separation_force(
+    neighbours: Sequence[Neighbour],
+    params: SeparationParams,
+    velocity: Vec3 = ZERO3,
+    braking: float = 0.0,
+) -> Vec3:
+    """Sum over neighbours closer than ``d`` of a push away from each (linear ramp + safety).
+
+    The safety term looks ahead: it acts on the distance left after braking, ``r -
+    braking * closing**2`` (``closing`` the speed at which the pair approaches, m/loop;
+    ``braking`` = 1 / (2 * deceleration) in loop units), so a UAV that cannot stop at once
+    (a real multirotor) reacts in time. The ramp, which sets the lattice, sees ``r`` itself.
+    """
     d, s = params.distance_m, params.safety_distance_m
     fx = fy = fz = 0.0
+    vx, vy, vz = velocity
     for nb in neighbours:
         ox, oy, oz = nb.offset
         r = math.sqrt(ox * ox + oy * oy + oz * oz)
@@ -89,8 +101,13 @@ def separation_force(neighbours: Sequence[Neighbour], params: SeparationParams) 
         else:
             ux, uy, uz = -ox / r, -oy / r, -oz / r
         magnitude = params.gain * (d - r) / d
-        if r < s:
-            magnitude += params.safety_gain * (s - r) / s
+        # Closing speed: the neighbour's velocity relative to mine along u (it -> me).
+        closing = (
+            (nb.velocity[0] - vx) * ux + (nb.velocity[1] - vy) * uy + (nb.velocity[2] - vz) * uz
+        )
+        left = r - braking * closing * closing if closing > 0 else r
+        if left < s:
+            magnitude += params.safety_gain * (s - max(left, 0.0)) / s
         fx += magnitude * ux
         fy += magnitude * uy
         fz += magnitude * uz
@@ -158,6 +175,8 @@ def obstacle_force(
     field: ObstacleField,
     params: ObstacleParams,
     sides: Mapping[int, int],
+    velocity: Vec3 = ZERO3,
+    braking: float = 0.0,
 ) -> tuple[Vec3, dict[int, int]]:
     """Repulsion from each obstacle within range, plus a steer-around term when blocked.
 
@@ -174,19 +193,22 @@ def obstacle_force(
     relative to the swarm. ``sides`` holds the side (+1 left / -1 right of the attraction)
     chosen earlier for each still-blocking obstacle: once chosen, a side is kept until the
     obstacle no longer blocks, so a UAV dead behind a tree does not dither between sides.
-    Returns the force and the updated side choices.
+    As for separation, the safety barrier acts on the distance left after braking from the
+    UAV's ``velocity`` toward the surface. Returns the force and the updated side choices.
     """
     fx = fy = fz = 0.0
     r, s = params.range_m, params.safety_distance_m
     h = _horizontal_unit(heading) if heading is not None else None
     chosen: dict[int, int] = {}
     for hit in hits:
+        nx, ny, nz = hit.normal
         if hit.distance < r:
             ramp = min((r - hit.distance) / r, 1.5)
             push = params.gain * ramp * ramp
-            if hit.distance < s:
-                push += params.safety_gain * (s - hit.distance) / s
-            nx, ny, nz = hit.normal
+            approach = -(velocity[0] * nx + velocity[1] * ny + velocity[2] * nz)
+            left = hit.distance - braking * approach * approach if approach > 0 else hit.distance
+            if left < s:
+                push += params.safety_gain * (s - max(left, 0.0)) / s
             fx += push * nx
             fy += push * ny
             fz += push * nz
@@ -203,14 +225,14 @@ def obstacle_force(
         if side is None:
             g = _horizontal_unit(group.heading) or h
             group_across = (-g[1], g[0], 0.0)
-            if horizontal_half_width(obstacle, group_across) > group.radius:
-                drift = group.velocity[0] * g[1] * -1.0 + group.velocity[1] * g[0]
+            if group.size > 1 and horizontal_half_width(obstacle, group_across) > group.radius:
+                drift = group.velocity[0] * group_across[0] + group.velocity[1] * group_across[1]
                 if abs(drift) > params.follow_speed_m:
                     side = 1 if drift > 0 else -1
                 else:
-                    side = _choose_side(group.centroid, position, centre, group_across)
+                    side = _group_side(group.centroid, centre, group_across, params.tie_band_m)
             else:
-                side = _choose_side(position, position, centre, across)
+                side = _choose_side(position, centre, across)
         chosen[hit.index] = side
         tangent = _tangent(hit, across, side)
         look = params.lookahead_m
@@ -220,17 +242,21 @@ def obstacle_force(
     return (fx, fy, fz), chosen
 
 
-def _choose_side(reference: Vec3, position: Vec3, centre: Vec3, across: Vec3) -> int:
-    """+1 to pass on the ``across`` side of the obstacle's centre line, -1 for the other.
+def _choose_side(position: Vec3, centre: Vec3, across: Vec3) -> int:
+    """A UAV's own nearer side round a narrow obstacle: +1 left of the centre line, else -1."""
+    offset = (position[0] - centre[0]) * across[0] + (position[1] - centre[1]) * across[1]
+    return 1 if offset >= 0 else -1
 
-    Decided by ``reference`` (the group centroid or the UAV), then by the UAV itself when
-    the reference is on the centre line, then a fixed choice.
+
+def _group_side(centroid: Vec3, centre: Vec3, across: Vec3, tie_band: float) -> int:
+    """The side a group takes round a wide obstacle: the one its centroid is on.
+
+    Every member sees nearly the same centroid, so they agree, except when it lies almost on
+    the centre line, where odometry noise would split them; within ``tie_band`` of the line
+    all take the same fixed side (+1) instead.
     """
-    for point in (reference, position):
-        offset = (point[0] - centre[0]) * across[0] + (point[1] - centre[1]) * across[1]
-        if abs(offset) > 0.05:
-            return 1 if offset > 0 else -1
-    return 1
+    offset = (centroid[0] - centre[0]) * across[0] + (centroid[1] - centre[1]) * across[1]
+    return -1 if offset < -tie_band else 1
 
 
 def _tangent(hit: SurfaceHit, across: Vec3, side: int) -> Vec3:
@@ -253,6 +279,8 @@ class Group:
     """Neighbours' mean velocity, m/loop (zero without neighbours)."""
     heading: Vec3
     """Where the group means to go: centroid to goal, else its mean velocity."""
+    size: int
+    """Members, the UAV included."""
 
 
 def group_of(position: Vec3, neighbours: Sequence[Neighbour], goal: Vec3 | None) -> Group:
@@ -267,7 +295,7 @@ def group_of(position: Vec3, neighbours: Sequence[Neighbour], goal: Vec3 | None)
         )
     velocity = alignment_force(neighbours, 1.0)
     heading = (goal[0] - cx, goal[1] - cy, 0.0) if goal is not None else velocity
-    return Group((cx, cy, position[2]), radius, velocity, heading)
+    return Group((cx, cy, position[2]), radius, velocity, heading, n)
 
 
 def swarm_step(
@@ -286,7 +314,9 @@ def swarm_step(
     from the odometry others broadcast. ``neighbours`` should be in a fixed order (by id) so
     float sums, and hence trajectories, are reproducible.
     """
-    separation = separation_force(neighbours, params.separation)
+    # Braking distance per (m/loop)^2 of closing speed: v^2 / (2 a), in loop units.
+    braking = params.loop_rate_hz**2 / (2.0 * params.braking_mps2)  # 0 when inf
+    separation = separation_force(neighbours, params.separation, velocity, braking)
     cohesion = cohesion_force(neighbours, params.cohesion)
     alignment = alignment_force(neighbours, params.alignment.gain)
     navigation = navigation_force(position, velocity, goal, params.navigation)
@@ -310,6 +340,8 @@ def swarm_step(
                 field,
                 params.obstacle,
                 sides or {},
+                velocity,
+                braking,
             )
     # v + (forces - v): the current velocity cancels, as in the thesis.
     steering = sub(

@@ -164,7 +164,7 @@ def passing_sides(
     "Passing" is crossing the line through the obstacle's centre, across the travel
     direction (start centroid to goal); near means within its half-width + ``window_m``.
     """
-    travel = np.array([goal[0] - start[0], goal[1] - start[1]])
+    travel = np.array([goal[0] - start[0], goal[1] - start[1]], dtype=float)
     norm = float(np.hypot(*travel))
     if norm < 1e-9:
         return []

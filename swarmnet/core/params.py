@@ -2,7 +2,7 @@
 
 Units: Algorithm 1 works in *loop units*: a velocity is the displacement per loop (m/loop),
 and every force is a velocity contribution in m/loop. ``loop_distance_m`` bounds the speed:
-at 10 Hz, 0.3 m/loop is 3 m/s.
+at 10 Hz, 0.2 m/loop is 2 m/s.
 
 Every dataclass validates in ``__post_init__`` and raises ``ValueError("field: must ..., got x")``;
 the scenario loader prefixes the key path (``swarm.separation.distance_m: ...``).
@@ -114,6 +114,7 @@ class ObstacleParams:
     tangential_gain: float = 1.5
     lookahead_m: float = 8.0
     follow_speed_m: float = 0.02
+    tie_band_m: float = 0.5
 
     def __post_init__(self) -> None:
         require_positive("range_m", self.range_m)
@@ -123,6 +124,7 @@ class ObstacleParams:
         require_non_negative("tangential_gain", self.tangential_gain)
         require_positive("lookahead_m", self.lookahead_m)
         require_non_negative("follow_speed_m", self.follow_speed_m)
+        require_non_negative("tie_band_m", self.tie_band_m)
 
 
 @dataclass(frozen=True)
@@ -130,8 +132,13 @@ class SwarmParams:
     """Everything Algorithm 1 needs besides the world."""
 
     loop_rate_hz: float = 10.0
-    loop_distance_m: float = 0.3
+    loop_distance_m: float = 0.2
     neighbour_timeout_s: float = 1.0
+    braking_mps2: float = math.inf
+    """Deceleration the vehicle can brake with: the safety barriers act on the distance left
+    after braking, not the distance now. ``inf`` (the ideal kinematic tracker) disables the
+    look-ahead; for ``--fidelity multirotor`` the scenario loader sets it to the MPC preset's
+    horizontal acceleration limit unless the scenario gives one."""
     separation: SeparationParams = field(default_factory=SeparationParams)
     cohesion: CohesionParams = field(default_factory=CohesionParams)
     alignment: AlignmentParams = field(default_factory=AlignmentParams)
@@ -142,6 +149,8 @@ class SwarmParams:
         require_positive("loop_rate_hz", self.loop_rate_hz)
         require_positive("loop_distance_m", self.loop_distance_m)
         require_positive("neighbour_timeout_s", self.neighbour_timeout_s)
+        if not (isinstance(self.braking_mps2, int | float) and self.braking_mps2 > 0):
+            raise ValueError(f"braking_mps2: must be > 0 (inf allowed), got {self.braking_mps2!r}")
         if self.loop_rate_hz > 1000:
             raise ValueError(f"loop_rate_hz: must be <= 1000, got {self.loop_rate_hz}")
 

@@ -21,8 +21,11 @@ class Vehicle(Protocol):
     def velocity(self) -> Vec3:
         """True velocity, m/s."""
 
-    def fly_to(self, target: Vec3) -> None:
-        """New position reference (in the world frame)."""
+    def fly_to(self, target: Vec3, velocity: Vec3 | None = None) -> None:
+        """New position reference (world frame).
+
+        With ``velocity`` (m/s) the reference moves: ``target + velocity * tau`` from now.
+        """
 
     def advance(self, duration: float) -> None:
         """Fly for ``duration`` seconds of simulated time."""
@@ -35,6 +38,7 @@ class KinematicVehicle:
         self._position = position
         self._velocity = ZERO3
         self._target = position
+        self._pending_velocity: Vec3 | None = None
 
     @property
     def position(self) -> Vec3:
@@ -44,11 +48,16 @@ class KinematicVehicle:
     def velocity(self) -> Vec3:
         return self._velocity
 
-    def fly_to(self, target: Vec3) -> None:
+    def fly_to(self, target: Vec3, velocity: Vec3 | None = None) -> None:
+        # The ideal tracker is where the reference is after one loop.
         self._target = target
+        self._pending_velocity = velocity
 
     def advance(self, duration: float) -> None:
         p, q = self._position, self._target
+        v = self._pending_velocity
+        if v is not None:
+            q = (q[0] + v[0] * duration, q[1] + v[1] * duration, q[2] + v[2] * duration)
         self._velocity = (
             (q[0] - p[0]) / duration,
             (q[1] - p[1]) / duration,

@@ -21,7 +21,7 @@ SCENARIOS = sorted(p.stem for p in WORLDS.glob("*.toml"))
 SEEDS = {"kinematic": (1, 2, 3, 4, 5), "multirotor": (1, 2, 3)}
 # (edge mean low, high, edge std max) per fidelity.
 LATTICE = {"kinematic": (2.65, 2.95, 0.15), "multirotor": (2.55, 3.05, 0.30)}
-FIDELITIES = ("kinematic",)
+FIDELITIES = ("kinematic", "multirotor")
 
 
 @functools.lru_cache(maxsize=8)
@@ -122,12 +122,9 @@ def test_scenario_reproduces_section4(name: str, seed: int, fidelity: str) -> No
         pytest.fail(f"worlds/{name}.toml has no Section-4 expectation in this test")
 
 
-@pytest.mark.parametrize("fidelity", FIDELITIES)
-@pytest.mark.parametrize("seed", SEEDS["kinematic"])
+@pytest.mark.parametrize(("seed", "fidelity"), [(s, f) for f in FIDELITIES for s in SEEDS[f]])
 def test_bigger_swarm_settles_wider(seed: int, fidelity: str) -> None:
     """Fig. 33/34: with 7 UAVs the separation sums over more neighbours, edges grow."""
-    if seed not in SEEDS[fidelity]:
-        pytest.fail("seed outside the fidelity's seed set")
     four = run("boids_3d_4", seed, fidelity).metrics["lattice"]["edge_mean_m"]
     seven = run("boids_3d_7", seed, fidelity).metrics["lattice"]["edge_mean_m"]
     assert seven > four

@@ -105,6 +105,20 @@ def test_blocked_uav_steers_round_a_tree_on_its_own_side() -> None:
     assert left.sides == {0: 1} and right.sides == {0: -1}
 
 
+def test_a_group_dead_centre_on_a_wall_agrees_on_one_side() -> None:
+    field = ObstacleField((Box((6.0, 0.0, 5.0), (1.0, 20.0, 10.0)),))
+    goal = (30.0, 0.0, 5.0)
+    # Three UAVs almost symmetric about the wall's centre line: all take the same side.
+    members = [(0.0, 0.3, 5.0), (0.0, -0.35, 5.0), (0.5, 0.0, 5.0)]
+    sides = set()
+    for i, p in enumerate(members):
+        others = [
+            nb(j, tuple(q[k] - p[k] for k in range(3))) for j, q in enumerate(members) if j != i
+        ]
+        sides.add(swarm_step(p, (0.1, 0, 0), others, field, goal, (5, 5), SwarmParams()).sides[0])
+    assert len(sides) == 1
+
+
 def test_a_wall_is_passed_on_the_groups_side_and_the_choice_is_kept() -> None:
     field = ObstacleField((Box((6.0, 0.0, 5.0), (1.0, 20.0, 10.0)),))
     goal = (30.0, 0.0, 5.0)
@@ -127,6 +141,6 @@ def test_no_steer_when_the_way_is_clear() -> None:
 
 
 def test_loop_units_match_loop_rate() -> None:
-    p = SwarmParams(loop_rate_hz=20.0)
+    p = SwarmParams(loop_rate_hz=20.0, loop_distance_m=0.1)
     assert p.loop_period_s == pytest.approx(0.05)
-    assert math.isclose(p.loop_distance_m * p.loop_rate_hz, 6.0)
+    assert math.isclose(p.loop_distance_m * p.loop_rate_hz, 2.0)  # the speed cap, m/s
