@@ -31,7 +31,7 @@ def test_sim_out_writes_metrics_and_recording(tmp_path: Path) -> None:
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     metrics = json.loads((out / "metrics.json").read_text())
-    assert KEYS <= set(metrics)
+    assert set(metrics) >= KEYS
     assert set(metrics["lattice"]) == {"edge_mean_m", "edge_std_m"}
     assert {"reached", "distance_spread_m"} <= set(metrics["goal"])
     assert {"sent", "delivered", "dropped_range", "dropped_loss"} <= set(metrics["radio"])
