@@ -9,7 +9,6 @@ Every process gets its own session and is killed in ``finally``; every wait is b
 
 from __future__ import annotations
 
-import argparse
 import fcntl
 import os
 import re
@@ -27,7 +26,6 @@ from pathlib import Path
 
 import pytest
 
-from cli.main import build_parser
 from swarmnet.transport.zenoh import free_tcp_port
 
 pytestmark = pytest.mark.multiprocess
@@ -154,11 +152,6 @@ def sim_times(text: str) -> list[float]:
     return [float(t) for t in re.findall(r"· t (\d+\.\d) s ·", text)]
 
 
-def registered() -> set[str]:
-    (sub,) = [a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction)]
-    return set(sub.choices)
-
-
 def test_swarm_dash_attaches_updates_and_exits_on_ctrl_c() -> None:
     with feeder("ptyrun") as port:
         term = Pty(
@@ -187,7 +180,6 @@ def test_swarm_dash_attaches_updates_and_exits_on_ctrl_c() -> None:
             term.kill()
 
 
-@pytest.mark.skipif("run" not in registered(), reason="swarm run is not registered yet")
 def test_swarm_run_shows_the_dashboard() -> None:
     term = Pty([*SWARM, "run", "worlds/nav_planar_5.toml", "--duration", "8"])
     try:

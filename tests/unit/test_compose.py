@@ -23,21 +23,6 @@ from cli.main import build_parser, main
 
 FOREST = PROJECT_ROOT / "worlds" / "forest9_3d.toml"
 
-# The CLI the runtime processes implement (issue 4): sub-command -> (positional arguments,
-# options that take a value, required options). Used to check a command structurally while a
-# sub-command is not registered in the parser yet; once it is, the parser itself decides.
-RUNTIME_CLI: dict[str, tuple[int, set[str], set[str]]] = {
-    "router": (0, {"--listen"}, {"--listen"}),
-    "radio": (1, {"--connect", "--run", "--seed"}, {"--connect", "--run"}),
-    "record": (1, {"--connect", "--run", "--out"}, {"--connect", "--run", "--out"}),
-    "uav": (
-        1,
-        {"--id", "--connect", "--run", "--seed", "--fidelity"},
-        {"--id", "--connect", "--run"},
-    ),
-}
-
-
 # ----------------------------------------------------------------------------- a strict reader
 
 
@@ -91,23 +76,6 @@ def subcommands() -> dict[str, argparse.ArgumentParser]:
     return dict(sub.choices)
 
 
-def check_structure(argv: list[str]) -> None:
-    """``argv`` obeys ``RUNTIME_CLI``: known options with a value each, required ones present."""
-    positionals, valued, required = RUNTIME_CLI[argv[0]]
-    rest, seen, loose = argv[1:], set(), []
-    while rest:
-        token = rest.pop(0)
-        if token.startswith("--"):
-            assert token in valued, f"{argv[0]}: unknown option {token}"
-            assert rest and not rest[0].startswith("--"), f"{token} needs a value"
-            seen.add(token)
-            rest.pop(0)
-        else:
-            loose.append(token)
-    assert len(loose) == positionals, f"{argv}: expected {positionals} positional argument(s)"
-    assert required <= seen, f"{argv}: missing {required - seen}"
-
-
 # ----------------------------------------------------------------------------- tests
 
 
@@ -152,25 +120,21 @@ def test_services_of_forest9(committed: dict[str, Any]) -> None:
 
 def test_every_command_is_a_valid_swarm_invocation(committed: dict[str, Any]) -> None:
     parsers = subcommands()
-    assert {"dash", "compose"} <= set(parsers)  # this module's own commands
     parser = build_parser()
-    checked_by_parser = set()
+    checked = set()
     for name, svc in committed["services"].items():
         argv = svc["command"]
         assert all(isinstance(a, str) for a in argv)
         command = argv[0]
-        assert command in parsers or command in RUNTIME_CLI, f"{name}: unknown {command!r}"
-        if command in parsers:
-            args = parser.parse_args(argv)  # exits (code 2) on any invalid argument
-            assert args.command == command
-            if hasattr(args, "connect") and command != "router":
-                assert args.connect == "tcp/router:7447"
-            if hasattr(args, "run"):
-                assert args.run == "forest9_3d"
-            checked_by_parser.add(command)
-        else:
-            check_structure(argv)
-    assert "dash" in checked_by_parser
+        assert command in parsers, f"{name}: {command!r} is not a swarm sub-command"
+        args = parser.parse_args(argv)  # exits (code 2) on any invalid argument
+        assert args.command == command
+        if hasattr(args, "connect") and command != "router":
+            assert args.connect == "tcp/router:7447"
+        if hasattr(args, "run"):
+            assert args.run == "forest9_3d"
+        checked.add(command)
+    assert checked == {"router", "radio", "record", "uav", "dash"}
 
 
 def test_dash_command_parses_into_its_options(committed: dict[str, Any]) -> None:

@@ -63,11 +63,6 @@ def assert_png(path: Path) -> None:
     assert path.read_bytes()[:8] == PNG_MAGIC
 
 
-@pytest.fixture(autouse=True)
-def _needs_matplotlib() -> None:
-    pytest.importorskip("matplotlib")
-
-
 def test_3d_run_with_goal_and_obstacles_writes_every_figure(tmp_path: Path) -> None:
     write_run(tmp_path, "3d")
     written = plot_run(tmp_path, at_loops=[0, 15, 39])
