@@ -1,5 +1,8 @@
 """``swarm`` sub-commands of the distributed runtime: run, router, radio, uav, record.
 
+``swarm radio ctl ...`` (live radio control) shares the ``radio`` command word: the radio
+parser hands an argument list starting with ``ctl`` to its own parser (``_ctl_parser``).
+
 ``swarm run`` is what users type; it starts the other four as processes of their own (see
 ``swarmnet.runtime.launcher`` and ``docs/runtime.md``). The single-process commands are also
 what docker compose runs, one container each.
@@ -10,7 +13,8 @@ from __future__ import annotations
 import argparse
 import logging
 import os
-from collections.abc import Callable
+import tomllib
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -98,6 +102,17 @@ def register(
         metavar="S",
         help="realtime: start without missing UAVs after S seconds (default 60)",
     )
+    radio.add_argument(
+        "--decision-log",
+        type=Path,
+        metavar="FILE",
+        help="measurement: write every channel decision to FILE (CSV) at exit",
+    )
+    radio.epilog = (
+        "Live control of a running radio: swarm radio ctl --connect E --run R "
+        "{partition G1 G2 ... | blackout K | heal | set KEY=VALUE ...} (see swarm radio ctl -h)"
+    )
+    _route_ctl(radio, _ctl_parser(type(radio)))
 
     uav = sub.add_parser(
         "uav",
@@ -113,6 +128,12 @@ def register(
     uav.add_argument("--id", type=int, required=True, metavar="K", help="the UAV's id")
     _link_options(uav)
     _clock_option(uav)
+    uav.add_argument(
+        "--probe-log",
+        type=Path,
+        metavar="FILE",
+        help="measurement: write every odometry received (sender, seq, stamp, arrival) to FILE",
+    )
     uav.add_argument(
         "--rx-window",
         type=_positive,
@@ -135,6 +156,160 @@ def register(
 
     return {"run": cmd_run, "router": cmd_router, "radio": cmd_radio, "uav": cmd_uav,
             "record": cmd_record}  # fmt: skip
+
+
+# ----------------------------------------------------------------------------- radio ctl
+
+
+def _ctl_parser(parser_class: type[argparse.ArgumentParser]) -> argparse.ArgumentParser:
+    ctl = parser_class(
+        prog="swarm radio ctl",
+        description=(
+            "Change the radio channel of a running swarm: sent as a RadioControl message on "
+            "swarm/RUN/radio/ctl; the radio applies it at its next tick and answers with a "
+            "radio event (also in the dashboard's event log and the recording)."
+        ),
+        epilog="Exit codes: 0 applied, 1 no answer from the radio, 2 bad input or refused.",
+    )
+    _link_options(ctl)
+    ctl.add_argument(
+        "--timeout", type=_positive, default=5.0, metavar="S", help="wait S s for the answer"
+    )
+    actions = ctl.add_subparsers(dest="ctl_action", metavar="ACTION", required=True)
+    part = actions.add_parser("partition", help="cut the links between groups of UAVs")
+    part.add_argument(
+        "groups", nargs="+", metavar="IDS", help="a group as comma-separated ids, e.g. 0,1,2"
+    )
+    black = actions.add_parser("blackout", help="switch one UAV's radio off")
+    black.add_argument("uav", type=int, metavar="K", help="the UAV id")
+    actions.add_parser("heal", help="remove every partition and blackout")
+    set_ = actions.add_parser("set", help="change [radio] parameters, e.g. loss.iid_p=0.3")
+    set_.add_argument("changes", nargs="+", metavar="KEY=VALUE", help="dotted [radio] keys")
+    return ctl
+
+
+def _route_ctl(radio: argparse.ArgumentParser, ctl: argparse.ArgumentParser) -> None:
+    """Let ``swarm radio ctl ...`` reach ``ctl``; any other ``swarm radio ...`` is unchanged."""
+    parse = radio.parse_known_args
+
+    def parse_known_args(
+        args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
+        if args and list(args)[0] == "ctl":
+            parsed = ctl.parse_args(list(args)[1:], namespace)
+            parsed.radio_ctl = True
+            return parsed, []
+        return parse(args, namespace)
+
+    setattr(radio, "parse_known_args", parse_known_args)  # noqa: B010 (an instance override)
+
+
+def _ctl_message(args: argparse.Namespace) -> Any:
+    """The ``RadioControl`` of the command line; ``ConfigError`` with one clear line if bad."""
+    import secrets
+
+    from radio_emu.model import RadioParams
+    from swarmnet.errors import ConfigError
+    from swarmnet.schedule import RadioEvent
+    from swarmnet.transport.messages import MAX_UAV_ID, RadioControl
+
+    groups: tuple[tuple[int, ...], ...] = ()
+    uav: int | None = None
+    changes: dict[str, Any] = {}
+    action = args.ctl_action
+    if action == "partition":
+        parsed = []
+        for text in args.groups:
+            try:
+                ids = tuple(int(x) for x in text.split(","))
+            except ValueError:
+                raise ConfigError(
+                    f"partition: a group is comma-separated UAV ids like 0,1,2, got {text!r}"
+                ) from None
+            parsed.append(ids)
+        groups = tuple(parsed)
+    elif action == "blackout":
+        uav = args.uav
+    elif action == "set":
+        for item in args.changes:
+            key, sep, text = item.partition("=")
+            if not sep or not key.strip():
+                raise ConfigError(f"set: expected KEY=VALUE, got {item!r}")
+            try:
+                value = tomllib.loads(f"v = {text}")["v"]
+            except tomllib.TOMLDecodeError:
+                value = text  # a bare word is a string (model=ramp)
+            changes[key.strip()] = value
+        try:  # unknown keys and wrong types are caught here; the radio checks the rest
+            RadioParams().with_changes(changes)
+        except ValueError as e:
+            raise ConfigError(f"set: {e}") from None
+    for g in groups:
+        for x in g:
+            if not 0 <= x <= MAX_UAV_ID:
+                raise ConfigError(f"partition: UAV ids are 0..{MAX_UAV_ID}, got {x}")
+    if uav is not None and not 0 <= uav <= MAX_UAV_ID:
+        raise ConfigError(f"blackout: UAV ids are 0..{MAX_UAV_ID}, got {uav}")
+    normalised = tuple(
+        sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in changes.items())
+    )
+    try:
+        RadioEvent(0.0, action, groups, uav, normalised)
+    except ValueError as e:
+        raise ConfigError(f"{action}: {e}") from None
+    return RadioControl(secrets.randbelow(2**62), 0.0, action, groups, uav, normalised)
+
+
+def cmd_radio_ctl(args: argparse.Namespace) -> int:
+    import queue
+
+    from cli.main import EXIT_BAD_INPUT, err, out
+    from swarmnet.runtime.clock import RealtimeClock
+    from swarmnet.transport import codec, keys
+    from swarmnet.transport.messages import RunEvent
+
+    try:
+        keys.check_run(args.run)
+    except ValueError as e:
+        err.print(f"[bold red]error:[/] --run: {e}")
+        return EXIT_BAD_INPUT
+    msg = _ctl_message(args)
+    answers: queue.SimpleQueue[str] = queue.SimpleQueue()
+    radio_up: queue.SimpleQueue[bool] = queue.SimpleQueue()
+    prefix = f"ctl {msg.seq}:"
+    rejects = codec.RejectCounter()
+
+    def on_event(key: str, payload: bytes) -> None:
+        event = rejects.decode(key, payload, RunEvent)
+        if event is not None and event.kind == "radio" and event.detail.startswith(prefix):
+            answers.put(event.detail[len(prefix) :].strip())
+
+    clock = RealtimeClock()
+    bus = _bus(args, congestion="block")
+    try:
+        bus.subscribe(keys.events(args.run), on_event)
+        bus.subscribe_alive(
+            keys.service_alive(args.run, "radio"), lambda _k: radio_up.put(True), lambda _k: None
+        )
+        deadline = clock.elapsed() + args.timeout
+        try:
+            radio_up.get(timeout=max(0.0, deadline - clock.elapsed()))
+        except queue.Empty:
+            err.print(f"error: no radio of run {args.run!r} at {args.connect} ({args.timeout:g} s)")
+            return 1
+        bus.put(keys.radio_ctl(args.run), codec.encode(msg))
+        try:
+            answer = answers.get(timeout=max(0.1, deadline - clock.elapsed()))
+        except queue.Empty:
+            err.print(f"error: the radio did not answer within {args.timeout:g} s")
+            return 1
+    finally:
+        bus.close()
+    if answer.startswith("refused"):
+        err.print(f"[bold red]error:[/] radio {answer}")
+        return EXIT_BAD_INPUT
+    out.print(f"radio {answer}")
+    return 0
 
 
 # ----------------------------------------------------------------------------- options
@@ -244,6 +419,9 @@ def _bus(args: argparse.Namespace, *, congestion: str) -> Any:
 
 
 def cmd_radio(args: argparse.Namespace) -> int:
+    if getattr(args, "radio_ctl", False):
+        _setup_logging("radio-ctl")
+        return cmd_radio_ctl(args)
     from swarmnet.runtime.proc import Inbox, install_stop_signals
     from swarmnet.runtime.radio import RadioConfig, RadioProcess
 
@@ -259,6 +437,7 @@ def cmd_radio(args: argparse.Namespace) -> int:
         start_timeout_s=args.start_timeout,
         await_services=tuple(args.await_service),
         watch_pid=args.watch_pid,
+        decision_log=args.decision_log,
     )
     # Lockstep batches must not be dropped (a lost one stalls a UAV until the timeout);
     # realtime ones may, rather than hold up the whole swarm behind one slow receiver.
@@ -282,6 +461,7 @@ def cmd_uav(args: argparse.Namespace) -> int:
         lockstep=args.clock == "lockstep",
         watch_pid=args.watch_pid,
         rx_window_s=args.rx_window,
+        probe_log=args.probe_log,
     )
     # "block": a truth or ack message lost to congestion would leave a hole in the record
     # (or stall lockstep); on loopback a put only waits if the router falls behind.

@@ -8,6 +8,15 @@ them all, in (stamp, sender) order against the newest true position of every rec
 delivers everything due by ``now``: one put per receiver per tick. Deciding at the tick, not on
 arrival, makes the outcome independent of the order in which frames reached the relay, which
 differs between an in-process loop and a set of processes.
+
+Scheduled radio events (``swarmnet.schedule``) are applied here too, so every runner applies
+them the same way: an event at ``t_s`` takes effect before the first frame stamped
+``>= t_s`` is decided (and, with no frame, at the first tick at or after ``t_s``). Live
+control (``apply``) takes effect at the next tick.
+
+Per-link counters (``links``): for every directed link (sender, receiver) the relay counts
+``sent``, ``delivered`` and each drop reason, the same keys as ``RadioChannel.counters``; their
+sums are the channel's totals when the relay is the channel's only user.
 """
 
 from __future__ import annotations
@@ -18,8 +27,9 @@ import threading
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
-from radio_emu.model import RadioChannel
+from radio_emu.model import COUNTER_KEYS, Delivery, RadioChannel
 from swarmnet.core.types import Odometry, Vec3
+from swarmnet.schedule import RadioEvent, ScheduleCursor, apply_event
 from swarmnet.transport import codec, keys
 from swarmnet.transport.base import Bus, Subscription
 from swarmnet.transport.messages import RxBatch, TxFrame
@@ -27,6 +37,14 @@ from swarmnet.transport.messages import RxBatch, TxFrame
 # Deliveries due up to this much after the tick time still go out with it: float rounding
 # of ``k * dt`` must not push a zero-delay message to the next tick.
 _DUE_SLACK_S = 1e-9
+
+LINK_KEYS = tuple(k for k in COUNTER_KEYS if k != "duplicated")
+"""Per-link counters, in this order: sent, delivered, dropped_<reason> for every reason."""
+_LINK_INDEX = {k: i for i, k in enumerate(LINK_KEYS)}
+
+RadioEventHook = Callable[[float, RadioEvent, str | None, str], None]
+"""Called as ``hook(t, event, error, source)`` after an event was applied (``error`` None) or
+refused; ``source`` is ``"schedule"`` or the tag given to ``apply``."""
 
 
 @dataclass
@@ -46,8 +64,21 @@ class RadioRelay:
     on_frame: Callable[[TxFrame], None] | None = field(default=None, kw_only=True)
     """Called (on the bus's thread, after the frame is queued) for every accepted frame; the
     lockstep radio uses it to know when all frames of a tick are in. Must not block."""
+    schedule: tuple[RadioEvent, ...] = field(default=(), kw_only=True)
+    """Scheduled radio events (``Scenario.schedule``), applied by frame stamp."""
+    on_event: RadioEventHook | None = field(default=None, kw_only=True)
+    """Called on the tick's thread for every scheduled or live event applied (or refused)."""
+    on_decision: Callable[[TxFrame, int, Delivery], None] | None = field(default=None, kw_only=True)
+    """Called as ``on_decision(frame, receiver, delivery)`` for every decision (measurements)."""
+    links: dict[tuple[int, int], list[int]] = field(default_factory=dict)
+    """Per directed link (sender, receiver): counts in ``LINK_KEYS`` order."""
     _sub: Subscription | None = None
     _lock: threading.Lock = field(default_factory=threading.Lock)
+    _live: list[tuple[RadioEvent, str]] = field(default_factory=list)
+    _cursor: ScheduleCursor = field(init=False)
+
+    def __post_init__(self) -> None:
+        self._cursor = ScheduleCursor(self.schedule)
 
     def start(self) -> None:
         self._sub = self.bus.subscribe(keys.all_tx_odom(self.run), self._on_frame)
@@ -66,6 +97,42 @@ class RadioRelay:
             if self.on_frame is not None:
                 self.on_frame(frame)
 
+    def apply(self, event: RadioEvent, source: str = "live") -> None:
+        """Queue a live change (``swarm radio ctl``); it takes effect at the next ``tick``.
+
+        Thread-safe. ``event.t_s`` is ignored: live changes happen when they happen.
+        ``source`` is handed to ``on_event`` (the radio passes ``ctl <seq>``).
+        """
+        with self._lock:
+            self._live.append((event, source))
+
+    def _apply(self, t: float, event: RadioEvent, source: str) -> None:
+        try:
+            apply_event(self.channel, event)
+        except ValueError as err:
+            if self.on_event is not None:
+                self.on_event(t, event, str(err), source)
+            return
+        if self.on_event is not None:
+            self.on_event(t, event, None, source)
+
+    def _apply_due(self, t: float) -> None:
+        for event in self._cursor.due(t):
+            self._apply(max(t, event.t_s), event, "schedule")
+
+    def next_due(self) -> float | None:
+        """The earliest time a queued delivery is due (``None`` if nothing is queued).
+
+        A realtime radio wakes up at this time rather than at its next grid tick, so a
+        delivery goes out when the channel scheduled it, not up to a tick period later.
+        """
+        due = [q[0][0] for q in self._due.values() if q]
+        return min(due) if due else None
+
+    def link_rows(self) -> list[tuple[int, int, tuple[int, ...]]]:
+        """Per-link counters as sorted ``(sender, receiver, counts in LINK_KEYS order)``."""
+        return [(s, r, tuple(c)) for (s, r), c in sorted(self.links.items())]
+
     def forget(self, uav_id: int) -> None:
         """Stop delivering to and from a UAV that left (its liveliness token went away)."""
         self.positions.pop(uav_id, None)
@@ -79,11 +146,17 @@ class RadioRelay:
         """
         with self._lock:
             pending, self._pending = self._pending, []
+            live, self._live = self._live, []
+        for event, source in live:
+            self._apply(now, event, source)
         pending.sort(key=lambda f: (f.stamp, f.uav_id, f.seq))
         for frame in pending:
             self.positions[frame.uav_id] = frame.true_position
+        links = self.links
         for frame in pending:
             sender = frame.uav_id
+            if self._cursor.pending:
+                self._apply_due(frame.stamp)
             for receiver in sorted(self.positions):
                 if receiver == sender:
                     continue
@@ -95,9 +168,21 @@ class RadioRelay:
                     self.positions[receiver],
                     seq=frame.seq,
                 )
+                counts = links.get((sender, receiver))
+                if counts is None:
+                    counts = links[(sender, receiver)] = [0] * len(LINK_KEYS)
+                counts[0] += 1
+                if decision.reason is None:
+                    counts[1] += 1
+                else:
+                    counts[_LINK_INDEX["dropped_" + decision.reason]] += 1
+                if self.on_decision is not None:
+                    self.on_decision(frame, receiver, decision)
                 queue = self._due.setdefault(receiver, [])
                 for at in decision.deliver_at:
                     heapq.heappush(queue, (at, next(self._order), frame.odometry))
+        if self._cursor.pending:
+            self._apply_due(now)
         puts = 0
         always = set(always_deliver)
         for receiver in sorted(always.union(self._due)):

@@ -38,6 +38,7 @@ from swarmnet.core.params import OdometryParams, SwarmParams
 from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
 from swarmnet.errors import ConfigError
 from swarmnet.scenario import FIDELITIES, MODES, Goal, Scenario
+from swarmnet.schedule import parse_schedule
 
 T = TypeVar("T")
 
@@ -66,6 +67,7 @@ _TOP_KEYS = {
     "odometry",
     "radio",
     "flight",
+    "radio_schedule",
 }
 
 
@@ -183,6 +185,7 @@ def build_scenario(
     )
     goal = _goal(table["goal"], obstacles, altitude, uav_radius) if "goal" in table else None
     ids, positions, groups = _groups(table.get("groups"), seed, altitude, obstacles, uav_radius)
+    schedule = parse_schedule(table.get("radio_schedule", []), radio, ids)
     return Scenario(
         name=name,
         mode=mode,
@@ -203,6 +206,7 @@ def build_scenario(
         description=_str(table, "description", ""),
         figure=str(table.get("figure", "")),
         source=source,
+        schedule=schedule,
         raw=dict(table),
     )
 

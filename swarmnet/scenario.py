@@ -16,6 +16,7 @@ from swarmnet.core.flight import FlightParams
 from swarmnet.core.params import OdometryParams, SwarmParams
 from swarmnet.core.types import Obstacle, Vec3
 from swarmnet.record import obstacle_to_meta
+from swarmnet.schedule import RadioEvent
 
 MODES = ("planar", "3d")
 FIDELITIES = ("kinematic", "multirotor")
@@ -50,6 +51,8 @@ class Scenario:
     description: str = ""
     figure: str = ""
     source: Path | None = None
+    schedule: tuple[RadioEvent, ...] = ()
+    """Scheduled radio events (``[[radio_schedule]]``, ``swarmnet.schedule``), in time order."""
     raw: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
     """The TOML table after overrides, kept so processes can be handed the same input."""
 

@@ -12,6 +12,7 @@ function of the scenario (and its seed).
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -26,6 +27,7 @@ from swarmnet.core.geometry import ObstacleField
 from swarmnet.node import UavNode
 from swarmnet.record import RunRecorder, UavSample
 from swarmnet.scenario import Scenario
+from swarmnet.schedule import RadioEvent, ScheduleCursor, apply_event
 from swarmnet.transport import codec, keys
 from swarmnet.transport.memory import MemoryBus
 from swarmnet.transport.messages import RxBatch
@@ -67,7 +69,13 @@ def simulate(
     field_ = ObstacleField(scenario.obstacles)
     bus = MemoryBus()
     channel = RadioChannel(scenario.radio, scenario.seed)
-    relay = RadioRelay(bus, channel, RUN_ID)
+    events: list[dict[str, Any]] = []
+
+    def radio_event(t: float, event: RadioEvent, error: str | None, _source: str) -> None:
+        detail = event.describe() + ("" if error is None else f" refused: {error}")
+        events.append(_event(t, "radio", None, detail))
+
+    relay = RadioRelay(bus, channel, RUN_ID, schedule=scenario.schedule, on_event=radio_event)
     relay.start()
     nodes = [UavNode.create(scenario, uid, field_) for uid in scenario.uav_ids]
     now = [0.0]
@@ -81,7 +89,6 @@ def simulate(
     neighbour_counts = np.zeros((loops, n), dtype=np.int32)
     penetrating: set[tuple[int, int]] = set()
     collided: set[tuple[int, int]] = set()
-    events: list[dict[str, Any]] = []
     for k in range(loops):
         t = k * dt
         now[0] = t
@@ -126,7 +133,7 @@ def simulate(
     relay.close()
     bus.close()
 
-    reach = reach_graphs(scenario, positions, channel)
+    reach = reach_graphs(scenario, positions)
     trajectory = m.Trajectory(positions, velocities, obstacle_distance, reach, neighbour_counts)
     result_metrics = compute_metrics(scenario, trajectory, len(penetrating))
     result_metrics["radio"] = radio_counters(channel, relay.rejects.total)
@@ -141,12 +148,26 @@ def t_axis(scenario: Scenario) -> np.ndarray:
 def reach_graphs(
     scenario: Scenario, positions: np.ndarray, channel: RadioChannel | None = None
 ) -> np.ndarray:
-    """(T, N, N) radio-reach graph of every loop from true positions (NaN: not reachable)."""
-    channel = channel or RadioChannel(scenario.radio, scenario.seed)
+    """(T, N, N) radio-reach graph of every loop from true positions (NaN: not reachable).
+
+    The scenario's radio schedule is replayed on a fresh channel (``channel`` is used only
+    for a scenario without a schedule), so loop k's graph reflects the partitions, blackouts
+    and parameters in force at loop k (events with ``t_s <= k * dt``): what the relay applied
+    to that loop's frames.
+    """
+    if channel is None or scenario.schedule:
+        channel = RadioChannel(scenario.radio, scenario.seed)
+    cursor = ScheduleCursor(scenario.schedule)
+    dt = scenario.swarm.loop_period_s
     loops, n = positions.shape[:2]
     reach = np.zeros((loops, n, n), dtype=bool)
     ids = scenario.uav_ids
     for k in range(loops):
+        if cursor.pending:
+            for event in cursor.due(k * dt):
+                # An event the relay refused is refused here too, and changes nothing.
+                with contextlib.suppress(ValueError):
+                    apply_event(channel, event)
         rows = [tuple(p) for p in positions[k].tolist()]
         for i in range(n):
             for j in range(i + 1, n):

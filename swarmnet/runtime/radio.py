@@ -20,24 +20,49 @@ lockstep
     clock's tick lists; then ``relay.tick(t_k, always_deliver=live)``: every live UAV gets its
     batch, empty or not, which is its cue to step.
 
-Stats (``RadioStats``: channel counters + reject counts) go out on ``keys.radio_stats`` about
-once a second of simulated time and once more, marked final, when the process ends.
+In realtime the radio also wakes up whenever a queued delivery falls due
+(``RadioRelay.next_due``), so a delayed message goes out at its scheduled time, not up to a
+tick period later; frames are still decided at the grid ticks.
+
+Radio events: the scenario's ``radio_schedule`` is applied by the relay (by frame stamp, as in
+``swarm sim``); live ``RadioControl`` messages on ``keys.radio_ctl`` (``swarm radio ctl``) are
+applied at the next tick (realtime: within one tick period of receipt; lockstep: the next
+decided tick). Every event applied or refused is published as a ``RunEvent`` (kind ``radio``)
+on ``keys.events``, the recorder and the dashboard's event log show it; the answer to a control
+message starts with ``ctl <seq>:``.
+
+Stats (``RadioStats``: channel counters, reject counts and per-link counters) go out on
+``keys.radio_stats`` about once a second of simulated time and once more, marked final, when
+the process ends.
+
+Measurements: with ``decision_log`` the radio writes every decision (sender, receiver, seq,
+stamp, scheduled delivery time or drop reason) to a CSV file at exit; tests join it with the
+UAVs' ``probe_log`` to measure delay excess and to prove Zenoh lost nothing.
 """
 
 from __future__ import annotations
 
+import csv
 import logging
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
-from radio_emu.model import RadioChannel
+from radio_emu.model import Delivery, RadioChannel
 from radio_emu.relay import RadioRelay
 from swarmnet.runtime.clock import FrameGate, RealtimeClock
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.scenario import Scenario
+from swarmnet.schedule import RadioEvent
 from swarmnet.transport import codec, keys
 from swarmnet.transport.codec import RejectCounter
-from swarmnet.transport.messages import ClockTick, RadioStats, TxFrame
+from swarmnet.transport.messages import (
+    ClockTick,
+    RadioControl,
+    RadioStats,
+    RunEvent,
+    TxFrame,
+)
 from swarmnet.transport.zenoh import ZenohBus
 
 _log = logging.getLogger(__name__)
@@ -64,6 +89,8 @@ class RadioConfig:
     silence_timeout_s: float = 30.0
     """Lockstep: no tick and no frame for this long means the run is gone."""
     watch_pid: int | None = None
+    decision_log: Path | None = None
+    """Write every channel decision to this CSV file at exit (measurement mode)."""
 
     def __post_init__(self) -> None:
         if not 0 < self.rate_hz <= 10_000:
@@ -106,11 +133,21 @@ class RadioProcess:
     _stats_seq: int = 0
     _last_sim_t: float = 0.0
     _tick_rejects: RejectCounter = field(default_factory=RejectCounter)
+    _event_seq: int = 0
+    _decisions: list[tuple[int, int, int, float, str]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.channel = RadioChannel(self.scenario.radio, self.scenario.seed)
         hook = self._on_frame if self.config.lockstep else None
-        self.relay = RadioRelay(self.bus, self.channel, self.config.run, on_frame=hook)
+        self.relay = RadioRelay(
+            self.bus,
+            self.channel,
+            self.config.run,
+            on_frame=hook,
+            schedule=self.scenario.schedule,
+            on_event=self._on_radio_event,
+            on_decision=self._on_decision if self.config.decision_log else None,
+        )
         self._watch = ParentWatch(self.config.watch_pid)
 
     # ------------------------------------------------------------------ handlers (Zenoh threads)
@@ -128,6 +165,51 @@ class RadioProcess:
         if uav is not None:
             self.inbox.put(_Gone(uav))
 
+    def _on_ctl(self, key: str, payload: bytes) -> None:
+        msg = self._tick_rejects.decode(key, payload, RadioControl)
+        if msg is not None:
+            self.inbox.put(msg)
+
+    # ------------------------------------------------------------------ radio events (main loop)
+
+    def _control(self, msg: RadioControl) -> None:
+        """Turn a control message into a live event, or refuse it with a reason."""
+        try:
+            event = RadioEvent(0.0, msg.action, msg.groups, msg.uav, msg.changes)
+        except ValueError as err:
+            self._publish_event(self._last_sim_t, f"ctl {msg.seq}: refused: {err}", None)
+            return
+        self.relay.apply(event, f"ctl {msg.seq}")
+
+    def _on_radio_event(self, t: float, event: RadioEvent, error: str | None, source: str) -> None:
+        what = event.describe()
+        if source.startswith("ctl "):
+            detail = f"{source}: " + (f"refused: {what}: {error}" if error else f"applied {what}")
+        else:
+            detail = f"{source} t={event.t_s:g} s: {what}" + (f" refused: {error}" if error else "")
+        _log.info("radio event at t=%.3f: %s", t, detail)
+        self._publish_event(t, detail, event.uav)
+
+    def _publish_event(self, t: float, detail: str, subject: int | None) -> None:
+        msg = RunEvent(
+            self._event_seq, max(0.0, t), "radio", subject, detail[: codec.MAX_DETAIL_LEN]
+        )
+        self._event_seq += 1
+        self.bus.put(keys.events(self.config.run), codec.encode(msg))
+
+    def _on_decision(self, frame: TxFrame, receiver: int, d: Delivery) -> None:
+        outcome = " ".join(repr(at) for at in d.deliver_at) if d.reason is None else d.reason
+        self._decisions.append((frame.uav_id, receiver, frame.seq, frame.stamp, outcome))
+
+    def _write_decisions(self) -> None:
+        path = self.config.decision_log
+        if path is None:
+            return
+        with path.open("w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(["sender", "receiver", "seq", "stamp", "deliver_at_or_reason"])
+            writer.writerows(self._decisions)
+
     def _on_alive(self, key: str) -> None:
         uav = keys.parse_uav(key)
         name = keys.uav_chunk(uav) if uav is not None else keys.parse_service(key)
@@ -140,6 +222,7 @@ class RadioProcess:
         run = self.config.run
         self.relay.start()
         self.bus.subscribe(keys.clock(run), self._on_tick)
+        self.bus.subscribe(keys.radio_ctl(run), self._on_ctl)
         self.bus.subscribe_alive(keys.all_alive(run), self._on_alive, self._on_gone)
         if not self.config.lockstep and self.config.await_services:
             self.bus.subscribe_alive(keys.all_service_alive(run), self._on_alive, lambda _k: None)
@@ -155,6 +238,7 @@ class RadioProcess:
             _log.info("radio stopping: %s", stop)
         finally:
             self.relay.close()
+            self._write_decisions()
         self._publish_stats(final=True)
         return code
 
@@ -173,13 +257,19 @@ class RadioProcess:
                 # Repeated so a process that subscribed late (or restarted) still gets it.
                 self.bus.put(keys.clock(self.config.run), start_payload)
                 next_start = self.clock.now() + 1.0
-            while (item := self.inbox.get_until(self.clock, (n + 0.5) * period)) is not None:
+            grid = (n + 0.5) * period
+            # Wake for the grid tick, or earlier when a queued delivery falls due.
+            due = self.relay.next_due()
+            wake = grid if due is None else min(grid, due)
+            while (item := self.inbox.get_until(self.clock, wake)) is not None:
                 self._handle(item)
             now = self.clock.now()
             if now > end:
                 return
             self.relay.tick(now)
             self._last_sim_t = now
+            if now < grid:
+                continue  # a delivery wake-up, not a grid tick
             self.ticks += 1
             # Skip ticks missed under load instead of firing them back to back.
             n = max(n + 1, math.floor(now / period - 0.5) + 1)
@@ -251,6 +341,8 @@ class RadioProcess:
             raise _Stopped(EXIT_OK, f"signal {item.reason}")
         if isinstance(item, _Gone):
             self.relay.forget(item.uav_id)
+        elif isinstance(item, RadioControl):
+            self._control(item)
         # _Alive after the start, frames and ticks in realtime: nothing to do.
 
     def _check_parent(self) -> None:
@@ -267,6 +359,8 @@ class RadioProcess:
             counters=tuple(sorted(self.channel.counters.items())),
             rejects=tuple(sorted(rejects.items())),
             final=final,
+            # Bounded by what one message may carry (a full mesh of 32 UAVs).
+            links=tuple(self.relay.link_rows()[: codec.MAX_BATCH]),
         )
         self._stats_seq += 1
         self.bus.put(keys.radio_stats(self.config.run), codec.encode(stats))

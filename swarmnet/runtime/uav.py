@@ -36,11 +36,13 @@ a second), when the launcher disappears, or (lockstep) when the authority drops 
 
 from __future__ import annotations
 
+import csv
 import logging
 import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.errors import ConfigError
@@ -85,6 +87,9 @@ class UavConfig:
     rx_window_s: float = 0.03
     """Realtime: how long after its broadcast a loop collects deliveries before it steps
     (capped at half the loop period)."""
+    probe_log: Path | None = None
+    """Measurement: write every odometry received (sender, seq, stamp, batch seq, arrival in
+    simulated time, taken in the Zenoh handler) to this CSV file at exit."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -131,6 +136,7 @@ class UavProcess:
     """Batches that arrived while waiting for a tick (lockstep: this tick's may come early)."""
     _stats_seq: int = 0
     _watch: ParentWatch = field(init=False)
+    _probe: list[tuple[int, int, float, int, float]] | None = None
 
     def __post_init__(self) -> None:
         if self.uav_id not in self.scenario.uav_ids:
@@ -143,6 +149,8 @@ class UavProcess:
         self._watch = ParentWatch(self.config.watch_pid)
         if self.config.lockstep and not isinstance(self.clock, LockstepClock):
             self.clock = LockstepClock()
+        if self.config.probe_log is not None:
+            self._probe = []
 
     # ------------------------------------------------------------------ handlers (Zenoh threads)
 
@@ -152,6 +160,8 @@ class UavProcess:
             return
         now = self.clock.now()
         self.inbox.put(_Rx(batch, tuple((now - o.stamp) * 1e3 for o in batch.odometry)))
+        if self._probe is not None:  # list.append is atomic: safe from Zenoh's thread
+            self._probe.extend((o.uav_id, o.seq, o.stamp, batch.seq, now) for o in batch.odometry)
 
     def _on_tick(self, key: str, payload: bytes) -> None:
         tick = self.rejects.decode(key, payload, ClockTick)
@@ -179,7 +189,16 @@ class UavProcess:
             self.health = stop.reason or "stopped"
             _log.info("uav %d stopping: %s", uid, self.health)
         self._publish_stats(final=True)
+        self._write_probe()
         return code
+
+    def _write_probe(self) -> None:
+        if self._probe is None or self.config.probe_log is None:
+            return
+        with self.config.probe_log.open("w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(["sender", "seq", "stamp", "batch_seq", "arrival"])
+            writer.writerows(list(self._probe))
 
     def _realtime(self) -> None:
         assert isinstance(self.clock, RealtimeClock)

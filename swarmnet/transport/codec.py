@@ -31,12 +31,16 @@ from swarmnet.errors import CodecError
 from swarmnet.transport.keys import parse_uav
 from swarmnet.transport.messages import (
     CLOCK_ID,
+    CONTROL_ID,
     MAX_UAV_ID,
+    RADIO_ACTIONS,
     RADIO_ID,
     SUPERVISOR_ID,
     ClockAck,
     ClockTick,
+    ControlValue,
     Message,
+    RadioControl,
     RadioStats,
     RunEvent,
     RxBatch,
@@ -63,6 +67,9 @@ MAX_COUNT: Final = 2**63 - 1
 MAX_PID: Final = 2**31 - 1
 MAX_NAME_LEN: Final = 64
 MAX_DETAIL_LEN: Final = 1024
+MAX_LINK_COUNTS: Final = 16
+"""Most counts in one per-link row of ``RadioStats.links``."""
+MAX_GROUPS: Final = 64
 
 _SPEED2: Final = MAX_SPEED_MPS * MAX_SPEED_MPS
 
@@ -90,7 +97,7 @@ class Rejected(CodecError):
 
 M = TypeVar(
     "M", Odometry, TxFrame, RxBatch, TruthState, ClockTick, ClockAck, UavStats, RadioStats,
-    RunEvent,
+    RunEvent, RadioControl,
 )  # fmt: skip
 
 
@@ -355,7 +362,81 @@ def _enc_radio_stats(m: RadioStats) -> dict[str, Any]:
     d["c"] = dict(_named_counts(dict(m.counters), "counters"))
     d["r"] = dict(_named_counts(dict(m.rejects), "rejects"))
     d["fin"] = _flag(m.final, "final")
+    if m.links:
+        d["lk"] = [list(row) for row in _links(m.links, "links")]
     return d
+
+
+def _links(rows: object, name: str) -> tuple[tuple[int, int, tuple[int, ...]], ...]:
+    """Per-link rows ``(sender, receiver, counts)``; on the wire each is a flat array."""
+    if type(rows) is not tuple and type(rows) is not list:
+        raise Rejected(TYPE, f"{name}: expected an array of links, got {type(rows).__name__}")
+    if len(rows) > MAX_BATCH:
+        raise Rejected(OVERSIZE, f"{name}: {len(rows)} links > {MAX_BATCH}")
+    out = []
+    for i, row in enumerate(rows):
+        if type(row) is not tuple and type(row) is not list:
+            raise Rejected(TYPE, f"{name}[{i}]: expected an array")
+        if len(row) == 3 and type(row[2]) in (tuple, list):  # the message form
+            s, r, counts = row[0], row[1], row[2]
+        else:  # the wire form: [sender, receiver, count, ...]
+            s, r, counts = (row[0], row[1], row[2:]) if len(row) >= 2 else (None, None, ())
+        out.append(
+            (
+                _uav_id(s, f"{name}[{i}].sender"),
+                _uav_id(r, f"{name}[{i}].receiver"),
+                _counts(counts, f"{name}[{i}].counts", MAX_LINK_COUNTS),
+            )
+        )
+    return tuple(out)
+
+
+def _enc_control(m: RadioControl) -> dict[str, Any]:
+    d = _header("rctl", CONTROL_ID, _seq(m.seq), _stamp(m.stamp))
+    d["a"] = _action(m.action)
+    if m.groups:
+        d["g"] = [list(g) for g in _groups(m.groups)]
+    if m.uav is not None:
+        d["u"] = _uav_id(m.uav, "uav")
+    if m.changes:
+        d["ch"] = {
+            _text(k, "changes key", MAX_NAME_LEN): _control_value(v, f"changes[{k}]")
+            for k, v in m.changes
+        }
+    return d
+
+
+def _action(x: object) -> str:
+    if type(x) is not str:
+        raise Rejected(TYPE, f"action: expected a str, got {type(x).__name__}")
+    if x not in RADIO_ACTIONS:
+        raise Rejected(RANGE, f"action: {x!r} is not one of {', '.join(RADIO_ACTIONS)}")
+    return x
+
+
+def _groups(x: object) -> tuple[tuple[int, ...], ...]:
+    if type(x) is not tuple and type(x) is not list:
+        raise Rejected(TYPE, f"groups: expected an array, got {type(x).__name__}")
+    if len(x) > MAX_GROUPS:
+        raise Rejected(OVERSIZE, f"groups: {len(x)} groups > {MAX_GROUPS}")
+    return tuple(_id_list(g, f"groups[{i}]") for i, g in enumerate(x))
+
+
+def _control_value(v: object, name: str) -> ControlValue:
+    """A ``[radio]`` value: bool, int, float (not NaN; inf is a valid range), str, numbers."""
+    if type(v) is bool or type(v) is int:
+        return v
+    if type(v) is float:
+        if math.isnan(v):
+            raise Rejected(NONFINITE, f"{name}: NaN")
+        return v
+    if type(v) is str:
+        return _text(v, name, MAX_NAME_LEN)
+    if type(v) is tuple or type(v) is list:
+        if len(v) > MAX_HISTOGRAM_BINS:
+            raise Rejected(OVERSIZE, f"{name}: {len(v)} entries > {MAX_HISTOGRAM_BINS}")
+        return tuple(_num(x, f"{name}[{i}]", -MAX_STAMP_S, MAX_STAMP_S) for i, x in enumerate(v))
+    raise Rejected(TYPE, f"{name}: expected a number, bool, str or numbers, got {type(v).__name__}")
 
 
 def _enc_event(m: RunEvent) -> dict[str, Any]:
@@ -376,6 +457,7 @@ _ENCODERS: dict[type, Callable[[Any], dict[str, Any]]] = {
     UavStats: _enc_uav_stats,
     RadioStats: _enc_radio_stats,
     RunEvent: _enc_event,
+    RadioControl: _enc_control,
 }
 
 
@@ -496,6 +578,29 @@ def _dec_radio_stats(d: dict[str, Any], src: int, seq: int, t: float) -> RadioSt
         counters=_named_counts(_get(d, "c"), "c"),
         rejects=_named_counts(_get(d, "r"), "r"),
         final=_flag(_get(d, "fin"), "fin"),
+        links=_links(d.get("lk", ()), "lk"),
+    )
+
+
+def _dec_control(d: dict[str, Any], src: int, seq: int, t: float) -> RadioControl:
+    if src != CONTROL_ID:
+        raise Rejected(SENDER, f"radio control from {src}, only a controller ({CONTROL_ID})")
+    changes = d.get("ch")
+    if changes is not None and type(changes) is not dict:
+        raise Rejected(TYPE, f"ch: expected a map, got {type(changes).__name__}")
+    uav = d.get("u")
+    return RadioControl(
+        seq,
+        t,
+        _action(_get(d, "a")),
+        groups=_groups(d.get("g", ())),
+        uav=None if uav is None else _uav_id(uav, "u"),
+        changes=tuple(
+            sorted(
+                (_text(k, "ch key", MAX_NAME_LEN), _control_value(v, f"ch[{k}]"))
+                for k, v in (changes or {}).items()
+            )
+        ),
     )
 
 
@@ -527,6 +632,7 @@ _DECODERS: dict[str, tuple[type, _Decoder, bool]] = {
     "stats": (UavStats, _dec_uav_stats, True),
     "rstats": (RadioStats, _dec_radio_stats, False),
     "event": (RunEvent, _dec_event, False),
+    "rctl": (RadioControl, _dec_control, False),
 }
 KINDS: Final = tuple(_DECODERS)
 _KIND_OF: dict[type, str] = {cls: kind for kind, (cls, _, _) in _DECODERS.items()}
@@ -613,7 +719,7 @@ def check_sender(key: str, msg: Message) -> None:
     the key itself is authenticated, which makes this check the whole story.
     """
     key_uav = parse_uav(key)
-    if isinstance(msg, ClockTick | RadioStats | RunEvent):
+    if isinstance(msg, ClockTick | RadioStats | RunEvent | RadioControl):
         # Infrastructure messages: they belong on run-wide keys, never on a UAV's own key.
         if key_uav is not None:
             raise Rejected(SENDER, f"{kind_of(msg)} message on uav key {key!r}")

@@ -27,6 +27,12 @@ CLOCK_ID = 10_001
 SUPERVISOR_ID = 10_002
 """Sender id of the launcher (``swarm run``) when it publishes a ``RunEvent``."""
 
+CONTROL_ID = 10_003
+"""Sender id of a radio controller (``swarm radio ctl``) on ``swarm/<run>/radio/ctl``."""
+
+RADIO_ACTIONS = ("partition", "blackout", "heal", "set")
+"""``RadioControl.action`` values (the actions of ``swarmnet.schedule``)."""
+
 
 @dataclass(frozen=True, slots=True)
 class TxFrame:
@@ -161,10 +167,39 @@ class RadioStats:
     counters: tuple[tuple[str, int], ...]
     rejects: tuple[tuple[str, int], ...] = ()
     final: bool = False
+    links: tuple[tuple[int, int, tuple[int, ...]], ...] = ()
+    """Per-link counters ``(sender, receiver, counts)``, counts in ``radio_emu.relay.LINK_KEYS``
+    order (sent, delivered, dropped_<reason>...); at most ``codec.MAX_BATCH`` links."""
 
     @property
     def uav_id(self) -> int:
         return RADIO_ID
+
+
+ControlValue = bool | int | float | str | tuple[float, ...]
+"""A ``RadioControl.changes`` value: what a ``[radio]`` key takes."""
+
+
+@dataclass(frozen=True, slots=True)
+class RadioControl:
+    """A live change of the radio channel on ``swarm/<run>/radio/ctl`` (``swarm radio ctl``).
+
+    ``action`` is one of ``RADIO_ACTIONS``; ``groups`` is used by ``partition``, ``uav`` by
+    ``blackout`` and ``changes`` (dotted ``[radio]`` keys, e.g. ``("loss.iid_p", 0.3)``) by
+    ``set``. The radio answers with a ``RunEvent`` (kind ``radio``) on ``swarm/<run>/events``
+    whose detail starts with ``ctl <seq>:``, saying what it applied or why it refused.
+    """
+
+    seq: int
+    stamp: float
+    action: str
+    groups: tuple[tuple[int, ...], ...] = ()
+    uav: int | None = None
+    changes: tuple[tuple[str, ControlValue], ...] = ()
+
+    @property
+    def uav_id(self) -> int:
+        return CONTROL_ID
 
 
 @dataclass(frozen=True, slots=True)
@@ -188,19 +223,23 @@ class RunEvent:
 
 Message = (
     Odometry | TxFrame | RxBatch | TruthState | ClockTick | ClockAck | UavStats | RadioStats
-    | RunEvent
+    | RunEvent | RadioControl
 )  # fmt: skip
 """Every type the codec encodes."""
 
 __all__ = [
     "CLOCK_ID",
+    "CONTROL_ID",
     "MAX_UAV_ID",
+    "RADIO_ACTIONS",
     "RADIO_ID",
     "SUPERVISOR_ID",
     "ClockAck",
     "ClockTick",
+    "ControlValue",
     "Message",
     "Odometry",
+    "RadioControl",
     "RadioStats",
     "RunEvent",
     "RxBatch",

@@ -54,6 +54,23 @@ def check_two_swarms(r: SimResult) -> None:
     assert set(per_loop) == {2}, "the swarms never hear each other"
 
 
+def check_split_merge(r: SimResult) -> None:
+    """A scheduled partition: two components while it lasts, one swarm after the heal."""
+    sc = r.scenario
+    (cut, heal) = (e.t_s for e in sc.schedule)
+    dt = sc.swarm.loop_period_s
+    per_loop = [components(reach) for reach in r.trajectory.reach]
+    during = per_loop[round(cut / dt) : round(heal / dt)]
+    after = per_loop[round((heal + 5.0) / dt) :]
+    assert set(during) == {2}, "the partition cuts the swarm in two although all are in range"
+    assert set(after) == {1}, "after the heal the radio-reach graph is connected again"
+    a, b = (np.array([sc.uav_ids.index(u) for u in g]) for g in sc.groups)
+    gap = np.linalg.norm(r.positions[:, a].mean(axis=1) - r.positions[:, b].mean(axis=1), axis=1)
+    assert gap[round(cut / dt) : round(heal / dt)].min() > 8.0, "cut off, the groups stay apart"
+    assert gap[round((heal + 10.0) / dt) :].max() < 5.0, "healed, they merge into one swarm"
+    assert r.metrics["goal"]["reached_all"]
+
+
 def check_nav(r: SimResult) -> None:
     goal = r.metrics["goal"]
     assert goal["reached_all"]
@@ -106,6 +123,8 @@ def test_scenario_reproduces_section4(name: str, seed: int, fidelity: str) -> No
         check_boids(r, fidelity)
     elif name == "two_swarms":
         check_two_swarms(r)
+    elif name == "split_merge":
+        check_split_merge(r)
     elif name.startswith("nav_"):
         check_nav(r)
     elif name.startswith("cylinder_"):
