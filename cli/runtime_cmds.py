@@ -407,13 +407,14 @@ def _parse_tcp(endpoint: str) -> tuple[str, int | None]:
     return (host, int(port)) if host and port.isdigit() else (host, None)
 
 
-def _bus(args: argparse.Namespace, *, congestion: str) -> Any:
+def _bus(args: argparse.Namespace, *, congestion: str, express: bool = False) -> Any:
     from swarmnet.transport.zenoh import ZenohBus
 
     return ZenohBus(
         mode="client",
         connect=[args.connect],
         congestion=congestion,  # type: ignore[arg-type]
+        express=express,
         open_timeout_s=10.0,
     )
 
@@ -441,6 +442,8 @@ def cmd_radio(args: argparse.Namespace) -> int:
     )
     # Lockstep batches must not be dropped (a lost one stalls a UAV until the timeout);
     # realtime ones may, rather than hold up the whole swarm behind one slow receiver.
+    # Not express: measured, sending every batch on its own (no Zenoh batching) cost more
+    # CPU on 2 loaded cores than it saved in latency (tests/integration/test_radio_runtime).
     bus = _bus(args, congestion="block" if lockstep else "drop")
     try:
         return RadioProcess(scenario, bus, config, inbox=inbox).run()

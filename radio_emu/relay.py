@@ -70,6 +70,8 @@ class RadioRelay:
     """Called on the tick's thread for every scheduled or live event applied (or refused)."""
     on_decision: Callable[[TxFrame, int, Delivery], None] | None = field(default=None, kw_only=True)
     """Called as ``on_decision(frame, receiver, delivery)`` for every decision (measurements)."""
+    on_put: Callable[[RxBatch], None] | None = field(default=None, kw_only=True)
+    """Called after every batch put (measurements)."""
     links: dict[tuple[int, int], list[int]] = field(default_factory=dict)
     """Per directed link (sender, receiver): counts in ``LINK_KEYS`` order."""
     _sub: Subscription | None = None
@@ -183,6 +185,14 @@ class RadioRelay:
                     heapq.heappush(queue, (at, next(self._order), frame.odometry))
         if self._cursor.pending:
             self._apply_due(now)
+        return self.deliver(now, always_deliver=always_deliver)
+
+    def deliver(self, now: float, *, always_deliver: Iterable[int] = ()) -> int:
+        """Put what is due by ``now`` without deciding queued frames; returns puts made.
+
+        ``tick`` ends with this. A realtime radio also calls it *before* ``tick`` so that
+        deliveries already due do not wait while the tick decides a loop's worth of frames.
+        """
         puts = 0
         always = set(always_deliver)
         for receiver in sorted(always.union(self._due)):
@@ -197,4 +207,6 @@ class RadioRelay:
             message = RxBatch(receiver=receiver, seq=seq, stamp=now, odometry=tuple(batch))
             self.bus.put(keys.rx(self.run, receiver), codec.encode(message))
             puts += 1
+            if self.on_put is not None:
+                self.on_put(message)
         return puts

@@ -5,6 +5,9 @@
 - ``keys.all_truth(run)``: every UAV's ``TruthState`` (decoded and sender-checked through a
   ``RejectCounter``; a rejected payload is counted and logged as an event, never raised);
 - ``keys.radio_stats(run)``: the radio's counters (format below);
+- ``keys.events(run)``: ``RunEvent``s (the launcher's ``lost``/``dropped``, the radio's
+  ``radio`` events: scheduled and live partitions, blackouts, heals, parameter changes), shown
+  in the event log as they come;
 - liveliness ``keys.all_alive(run)``, when the bus offers ``subscribe_alive`` (``ZenohBus``
   does, ``MemoryBus`` does not: there, health comes from message age alone).
 
@@ -48,7 +51,7 @@ from swarmnet.errors import CodecError
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys
 from swarmnet.transport.base import Bus, Subscription
-from swarmnet.transport.messages import TruthState
+from swarmnet.transport.messages import RunEvent, TruthState
 
 WAITING: Final = "waiting"
 ALIVE: Final = "alive"
@@ -191,6 +194,7 @@ class SwarmMonitor:
         try:
             self._subs.append(bus.subscribe(keys.all_truth(run), self._on_truth))
             self._subs.append(bus.subscribe(keys.radio_stats(run), self._on_radio))
+            self._subs.append(bus.subscribe(keys.events(run), self._on_event))
             # Duck-typed so any bus with liveliness works (ZenohBus; a test double).
             subscribe_alive = getattr(bus, "subscribe_alive", None)
             if subscribe_alive is not None:
@@ -245,6 +249,17 @@ class SwarmMonitor:
         with self._lock:
             self._radio = counters
             self._radio_at = now
+
+    def _on_event(self, key: str, payload: bytes) -> None:
+        now = self._clock()
+        try:
+            msg = codec.decode(payload, RunEvent)
+            codec.check_sender(key, msg)
+        except CodecError as e:
+            self._reject(now, key, e)
+            return
+        with self._lock:
+            self._log(now, msg.kind, msg.subject, msg.detail)
 
     def _on_alive(self, key: str) -> None:
         uid = keys.parse_uav(key)

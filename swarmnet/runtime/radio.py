@@ -61,6 +61,7 @@ from swarmnet.transport.messages import (
     RadioControl,
     RadioStats,
     RunEvent,
+    RxBatch,
     TxFrame,
 )
 from swarmnet.transport.zenoh import ZenohBus
@@ -134,11 +135,14 @@ class RadioProcess:
     _last_sim_t: float = 0.0
     _tick_rejects: RejectCounter = field(default_factory=RejectCounter)
     _event_seq: int = 0
-    _decisions: list[tuple[int, int, int, float, str]] = field(default_factory=list)
+    _decisions: list[tuple[int, int, int, float, float, float, str]] = field(default_factory=list)
+    _arrived: dict[tuple[int, int], float] = field(default_factory=dict)
+    _puts: list[tuple[int, int, float, float]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.channel = RadioChannel(self.scenario.radio, self.scenario.seed)
-        hook = self._on_frame if self.config.lockstep else None
+        measuring = self.config.decision_log is not None
+        hook = self._on_frame if self.config.lockstep or measuring else None
         self.relay = RadioRelay(
             self.bus,
             self.channel,
@@ -146,14 +150,19 @@ class RadioProcess:
             on_frame=hook,
             schedule=self.scenario.schedule,
             on_event=self._on_radio_event,
-            on_decision=self._on_decision if self.config.decision_log else None,
+            on_decision=self._on_decision if measuring else None,
+            on_put=self._on_put if measuring else None,
         )
         self._watch = ParentWatch(self.config.watch_pid)
 
     # ------------------------------------------------------------------ handlers (Zenoh threads)
 
     def _on_frame(self, frame: TxFrame) -> None:
-        self.inbox.put(_Frame(frame.uav_id, frame.stamp))
+        if self.config.decision_log is not None:
+            # Measurement: when the frame reached the radio (handler time, simulated clock).
+            self._arrived[(frame.uav_id, frame.seq)] = self.clock.now()
+        if self.config.lockstep:
+            self.inbox.put(_Frame(frame.uav_id, frame.stamp))
 
     def _on_tick(self, key: str, payload: bytes) -> None:
         tick = self._tick_rejects.decode(key, payload, ClockTick)
@@ -199,7 +208,14 @@ class RadioProcess:
 
     def _on_decision(self, frame: TxFrame, receiver: int, d: Delivery) -> None:
         outcome = " ".join(repr(at) for at in d.deliver_at) if d.reason is None else d.reason
-        self._decisions.append((frame.uav_id, receiver, frame.seq, frame.stamp, outcome))
+        arrived = self._arrived.get((frame.uav_id, frame.seq), math.nan)
+        now = self.clock.now()
+        self._decisions.append(
+            (frame.uav_id, receiver, frame.seq, frame.stamp, arrived, now, outcome)
+        )
+
+    def _on_put(self, batch: RxBatch) -> None:
+        self._puts.append((batch.receiver, batch.seq, batch.stamp, self.clock.now()))
 
     def _write_decisions(self) -> None:
         path = self.config.decision_log
@@ -207,8 +223,14 @@ class RadioProcess:
             return
         with path.open("w", newline="") as f:
             writer = csv.writer(f)
-            writer.writerow(["sender", "receiver", "seq", "stamp", "deliver_at_or_reason"])
+            writer.writerow(
+                ["sender", "receiver", "seq", "stamp", "arrived", "decided", "deliver_at_or_reason"]
+            )
             writer.writerows(self._decisions)
+        with path.with_suffix(".puts.csv").open("w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(["receiver", "batch_seq", "tick", "put_done"])
+            writer.writerows(self._puts)
 
     def _on_alive(self, key: str) -> None:
         uav = keys.parse_uav(key)
@@ -266,6 +288,7 @@ class RadioProcess:
             now = self.clock.now()
             if now > end:
                 return
+            self.relay.deliver(now)  # what is due first, then decide the new frames
             self.relay.tick(now)
             self._last_sim_t = now
             if now < grid:
