@@ -176,9 +176,10 @@ def build_scenario(
     flight = build_params(FlightParams, table.get("flight", {}), "flight")
 
     if fidelity == "multirotor" and "braking_mps2" not in table.get("swarm", {}):
-        # A real multirotor cannot stop at once: look ahead by what its tracker allows.
+        # A real multirotor cannot stop at once: look ahead by the braking its tracker
+        # allows, with half the preset's acceleration limit to leave margin for its lag.
         horizontal, _vertical = PRESETS[flight.preset]
-        swarm = dataclasses.replace(swarm, braking_mps2=horizontal.a_max)
+        swarm = dataclasses.replace(swarm, braking_mps2=horizontal.a_max / 2)
     altitude = _altitude(table.get("altitude", {}), mode)
     obstacles = tuple(_obstacles(table.get("obstacles", []))) + tuple(
         _forest(table["forest"], table, seed) if "forest" in table else ()

@@ -63,17 +63,30 @@ class SwarmAgent:
             self.events.append(NeighbourEvent(now, "lost", self.uav_id, nid))
 
     def neighbours(self, own: Odometry) -> list[Neighbour]:
-        """Relative localization: their odometry minus mine, velocities in m/loop, by id."""
+        """Relative localization: their odometry minus mine, velocities in m/loop, by id.
+
+        A neighbour's odometry is as old as the radio made it (delay, lost updates), so its
+        position is carried forward to my odometry's time at its own velocity. Without that,
+        a radio delay of one loop makes everyone see the others a loop behind, cohesion pulls
+        backward, and a swarm needs three times as long to reach its goal.
+        """
         per_loop = self.params.loop_period_s
         p = own.position
-        return [
-            Neighbour(
-                nid,
-                (o.position[0] - p[0], o.position[1] - p[1], o.position[2] - p[2]),
-                (o.velocity[0] * per_loop, o.velocity[1] * per_loop, o.velocity[2] * per_loop),
+        out = []
+        for nid, o in sorted(self.table.items()):
+            q = o.position
+            age = own.stamp - o.stamp
+            if age > 0.0:
+                v = o.velocity
+                q = (q[0] + v[0] * age, q[1] + v[1] * age, q[2] + v[2] * age)
+            out.append(
+                Neighbour(
+                    nid,
+                    (q[0] - p[0], q[1] - p[1], q[2] - p[2]),
+                    (o.velocity[0] * per_loop, o.velocity[1] * per_loop, o.velocity[2] * per_loop),
+                )
             )
-            for nid, o in sorted(self.table.items())
-        ]
+        return out
 
     def decide(self, own: Odometry, now: float) -> StepResult:
         """Prune stale neighbours, then run one Algorithm-1 step from ``own`` odometry."""

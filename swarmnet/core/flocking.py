@@ -65,7 +65,7 @@ class StepResult:
 
     target: Vec3
     velocity: Vec3
-    """The limited new velocity, m/loop."""
+    """The limited new velocity, m/loop (no z when the altitude was saturated)."""
     forces: Forces
     sides: dict[int, int]
     """Steer-around side per blocking obstacle, to pass to the next step."""
@@ -140,7 +140,13 @@ def alignment_force(neighbours: Sequence[Neighbour], gain: float) -> Vec3:
 def navigation_force(
     position: Vec3, velocity: Vec3, goal: Vec3 | None, params: NavigationParams
 ) -> Vec3:
-    """Capped pull toward the goal, damped by the UAV's own velocity (zero without a goal).
+    """Capped pull toward the goal, minus damping of ``velocity`` (zero without a goal).
+
+    ``velocity`` is what the damping acts on: the neighbours' mean velocity (what alignment
+    carries forward), or the UAV's own when it has none. Damping the neighbours' mean keeps
+    the swarm's common velocity contracting even when that mean is a loop or more old (radio
+    delay): own velocity against delayed alignment makes a two-loop oscillation grow (the
+    roots of z^2 + c z - a have product -a, so with a >= 1 one lies outside the unit circle).
 
     The pull is ``gain * (dist - standoff)`` along the goal direction: inside the standoff
     it pushes out, so the goal is a point to gather around rather than to occupy. A plain
@@ -319,7 +325,8 @@ def swarm_step(
     separation = separation_force(neighbours, params.separation, velocity, braking)
     cohesion = cohesion_force(neighbours, params.cohesion)
     alignment = alignment_force(neighbours, params.alignment.gain)
-    navigation = navigation_force(position, velocity, goal, params.navigation)
+    damped = alignment_force(neighbours, 1.0) if neighbours else velocity
+    navigation = navigation_force(position, damped, goal, params.navigation)
     obstacle = ZERO3
     chosen: dict[int, int] = {}
     if field is not None and len(field):
@@ -350,6 +357,12 @@ def swarm_step(
     new_velocity = limit(add(velocity, steering), params.loop_distance_m)
     target = add(position, new_velocity)
     lo, hi = altitude_limits
-    target = (target[0], target[1], min(max(target[2], lo), hi))
+    z = min(max(target[2], lo), hi)
+    if z != target[2]:
+        # Saturated: no vertical velocity goes on to the tracker's feed-forward. Otherwise a
+        # planar multirotor's small vertical tracking errors, fed back through alignment
+        # (gain > 1), grow into a climb-and-sink oscillation against the clamp.
+        target = (target[0], target[1], z)
+        new_velocity = (new_velocity[0], new_velocity[1], 0.0)
     forces = Forces(separation, alignment, cohesion, obstacle, navigation)
     return StepResult(target, new_velocity, forces, chosen)

@@ -137,8 +137,9 @@ class SwarmParams:
     braking_mps2: float = math.inf
     """Deceleration the vehicle can brake with: the safety barriers act on the distance left
     after braking, not the distance now. ``inf`` (the ideal kinematic tracker) disables the
-    look-ahead; for ``--fidelity multirotor`` the scenario loader sets it to the MPC preset's
-    horizontal acceleration limit unless the scenario gives one."""
+    look-ahead; for ``--fidelity multirotor`` the scenario loader sets it to half the MPC
+    preset's horizontal acceleration limit (margin for the tracker's lag) unless the scenario
+    gives one."""
     separation: SeparationParams = field(default_factory=SeparationParams)
     cohesion: CohesionParams = field(default_factory=CohesionParams)
     alignment: AlignmentParams = field(default_factory=AlignmentParams)

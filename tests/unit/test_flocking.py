@@ -84,10 +84,15 @@ def test_step_cancels_own_velocity_limits_speed_and_saturates_altitude() -> None
     alone = swarm_step((0, 0, 5), (0.3, 0, 0), [], None, None, (5.0, 5.0), params)
     assert alone.velocity == (0.0, 0.0, 0.0)
     # A neighbour very close below: the push is limited to the loop distance...
-    pushed = swarm_step((0, 0, 5), (0, 0, 0), [nb(1, (0, 0, -0.2))], None, None, (2, 5.1), params)
+    below = [nb(1, (0, 0, -0.2))]
+    pushed = swarm_step((0, 0, 5), (0, 0, 0), below, None, None, (2, 10), params)
     assert norm(pushed.velocity) == pytest.approx(params.loop_distance_m)
-    # ... and the target's altitude is saturated at the upper limit.
-    assert pushed.target[2] == 5.1
+    assert pushed.target[2] == pytest.approx(5 + params.loop_distance_m)
+    # ... the target's altitude is saturated at the upper limit, and no vertical velocity
+    # goes on to the tracker then.
+    held = swarm_step((0, 0, 5), (0, 0, 0), below, None, None, (2, 5.1), params)
+    assert held.target[2] == 5.1
+    assert held.velocity[2] == 0.0
 
 
 def test_obstacle_repels_along_outward_normal() -> None:
