@@ -26,6 +26,7 @@ import itertools
 import threading
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from typing import Any
 
 from radio_emu.model import COUNTER_KEYS, Delivery, RadioChannel
 from swarmnet.core.types import Odometry, Vec3
@@ -58,7 +59,8 @@ class RadioRelay:
     positions: dict[int, Vec3] = field(default_factory=dict)
     """Newest true position of every UAV heard so far (the PHY header)."""
     _pending: list[TxFrame] = field(default_factory=list)
-    _due: dict[int, list[tuple[float, int, Odometry]]] = field(default_factory=dict)
+    _due: dict[int, list[tuple[float, int, Odometry, list[Any]]]] = field(default_factory=dict)
+    """Per receiver: (deliver at, arrival order, odometry, its wire row), a heap."""
     _batch_seq: dict[int, int] = field(default_factory=dict)
     _order: itertools.count[int] = field(default_factory=itertools.count)
     on_frame: Callable[[TxFrame], None] | None = field(default=None, kw_only=True)
@@ -157,6 +159,7 @@ class RadioRelay:
         links = self.links
         for frame in pending:
             sender = frame.uav_id
+            row: list[Any] | None = None  # the frame's wire row, built at its first delivery
             if self._cursor.pending:
                 self._apply_due(frame.stamp)
             for receiver in sorted(self.positions):
@@ -182,7 +185,9 @@ class RadioRelay:
                     self.on_decision(frame, receiver, decision)
                 queue = self._due.setdefault(receiver, [])
                 for at in decision.deliver_at:
-                    heapq.heappush(queue, (at, next(self._order), frame.odometry))
+                    if row is None:
+                        row = codec.odometry_row(frame.odometry)
+                    heapq.heappush(queue, (at, next(self._order), frame.odometry, row))
         if self._cursor.pending:
             self._apply_due(now)
         return self.deliver(now, always_deliver=always_deliver)
@@ -198,15 +203,19 @@ class RadioRelay:
         for receiver in sorted(always.union(self._due)):
             queue = self._due.get(receiver, [])
             batch: list[Odometry] = []
+            rows: list[list[Any]] = []
             while queue and queue[0][0] <= now + _DUE_SLACK_S:
-                batch.append(heapq.heappop(queue)[2])
+                _at, _order, odometry, row = heapq.heappop(queue)
+                batch.append(odometry)
+                rows.append(row)
             if not batch and receiver not in always:
                 continue
             seq = self._batch_seq.get(receiver, 0)
             self._batch_seq[receiver] = seq + 1
-            message = RxBatch(receiver=receiver, seq=seq, stamp=now, odometry=tuple(batch))
-            self.bus.put(keys.rx(self.run, receiver), codec.encode(message))
+            self.bus.put(
+                keys.rx(self.run, receiver), codec.encode_rx_rows(receiver, seq, now, rows)
+            )
             puts += 1
             if self.on_put is not None:
-                self.on_put(message)
+                self.on_put(RxBatch(receiver=receiver, seq=seq, stamp=now, odometry=tuple(batch)))
         return puts

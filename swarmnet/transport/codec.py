@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, Final, TypeVar, overload
 
 import msgpack
@@ -467,6 +467,29 @@ def encode(msg: Message) -> bytes:
     if enc is None:
         raise Rejected(KIND, f"cannot encode {type(msg).__name__}")
     payload = _pack(enc(msg))
+    if len(payload) > MAX_PAYLOAD_BYTES:
+        raise Rejected(OVERSIZE, f"payload {len(payload)} bytes > {MAX_PAYLOAD_BYTES}")
+    return payload
+
+
+def odometry_row(o: Odometry) -> list[Any]:
+    """The validated wire row of ``o`` inside an ``RxBatch``.
+
+    A relay puts one frame's odometry into every receiver's batch: building (and checking)
+    its row once and passing it to ``encode_rx_rows`` saves that work N - 1 times a frame.
+    """
+    return _odom_row(_check_odometry(o))
+
+
+def encode_rx_rows(receiver: int, seq: int, stamp: float, rows: Sequence[list[Any]]) -> bytes:
+    """The same bytes as ``encode(RxBatch(receiver, seq, stamp, odometry))``, from the rows
+    ``odometry_row`` made of that odometry."""
+    if len(rows) > MAX_BATCH:
+        raise Rejected(OVERSIZE, f"odometry: {len(rows)} entries > {MAX_BATCH}")
+    d = _header("rx", RADIO_ID, _seq(seq), _stamp(stamp))
+    d["dst"] = _uav_id(receiver, "receiver")
+    d["o"] = list(rows)
+    payload = _pack(d)
     if len(payload) > MAX_PAYLOAD_BYTES:
         raise Rejected(OVERSIZE, f"payload {len(payload)} bytes > {MAX_PAYLOAD_BYTES}")
     return payload

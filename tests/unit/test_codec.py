@@ -324,3 +324,14 @@ def test_keys() -> None:
     for bad_uav in [-1, MAX_UAV_ID + 1, True, 1.0]:
         with pytest.raises(ValueError):
             keys.rx("r", bad_uav)  # type: ignore[arg-type]
+
+
+def test_rx_from_prebuilt_rows_is_byte_identical() -> None:
+    from swarmnet.transport.codec import encode_rx_rows, odometry_row
+
+    odoms = tuple(Odometry(i, 7 + i, 1.5, (1.0 * i, -2.0, 5.0), (0.5, 0.0, -0.1)) for i in range(3))
+    expected = encode(RxBatch(receiver=4, seq=9, stamp=1.6, odometry=odoms))
+    assert encode_rx_rows(4, 9, 1.6, [odometry_row(o) for o in odoms]) == expected
+    bad = Odometry(1, 0, 1.0, (math.nan, 0.0, 0.0), (0.0, 0.0, 0.0))
+    with pytest.raises(CodecError):
+        odometry_row(bad)
