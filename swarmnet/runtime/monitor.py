@@ -42,7 +42,7 @@ import time
 from collections import deque
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, replace
-from typing import Any, Final
+from typing import Any, Final, TypeVar
 
 import msgpack
 
@@ -52,6 +52,8 @@ from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys
 from swarmnet.transport.base import Bus, Subscription
 from swarmnet.transport.messages import RunEvent, TruthState
+
+M = TypeVar("M", TruthState, RunEvent)
 
 WAITING: Final = "waiting"
 ALIVE: Final = "alive"
@@ -222,13 +224,20 @@ class SwarmMonitor:
 
     # ------------------------------------------------------------------ handlers (store only)
 
-    def _on_truth(self, key: str, payload: bytes) -> None:
-        now = self._clock()
+    def _decode(self, now: float, key: str, payload: bytes, kind: type[M]) -> M | None:
+        """Decode and check the sender; a reject is counted and logged, never raised."""
         try:
-            msg = codec.decode(payload, TruthState)
+            msg = codec.decode(payload, kind)
             codec.check_sender(key, msg)
         except CodecError as e:
             self._reject(now, key, e)
+            return None
+        return msg
+
+    def _on_truth(self, key: str, payload: bytes) -> None:
+        now = self._clock()
+        msg = self._decode(now, key, payload, TruthState)
+        if msg is None:
             return
         with self._lock:
             uav = self._uavs.setdefault(msg.uav_id, _Uav())
@@ -252,11 +261,8 @@ class SwarmMonitor:
 
     def _on_event(self, key: str, payload: bytes) -> None:
         now = self._clock()
-        try:
-            msg = codec.decode(payload, RunEvent)
-            codec.check_sender(key, msg)
-        except CodecError as e:
-            self._reject(now, key, e)
+        msg = self._decode(now, key, payload, RunEvent)
+        if msg is None:
             return
         with self._lock:
             self._log(now, msg.kind, msg.subject, msg.detail)
