@@ -56,6 +56,8 @@ _log = logging.getLogger(__name__)
 ClockMode = Literal["realtime", "lockstep"]
 EXIT_OK, EXIT_SAFETY, EXIT_INTERRUPTED = 0, 1, 130
 _SETTLE_S = 0.5
+ROUTER_START_TIMEOUT_S = 60.0
+"""How long the launcher waits for the router it started to listen."""
 
 
 @dataclass(frozen=True)
@@ -134,23 +136,15 @@ class Launcher:
         install_stop_signals(self.inbox)
         interrupted = False
         try:
-            self._spawn_all()
-            assert self.endpoint is not None
-            self._bus = ZenohBus(
-                mode="client",
-                connect=[self.endpoint],
-                congestion="block",
-                open_timeout_s=10.0,
-            )
-            self._subscribe(self._bus)
-            with self._display(self._bus):
-                interrupted = not self._startup()
-                if not interrupted:
-                    interrupted = not (
-                        self._lockstep(self._bus)
-                        if self.options.clock == "lockstep"
-                        else self._realtime()
-                    )
+            self._spawn_router()
+            self._bus = self._connect()
+            if self._bus is None:
+                interrupted = True
+            else:
+                # Subscribed before anyone else starts: no token or stats can be missed.
+                self._subscribe(self._bus)
+                self._spawn_processes()
+                interrupted = not self._fly(self._bus)
             self._shutdown(fast=interrupted)
         except BaseException:
             self._shutdown(fast=True)
@@ -179,19 +173,57 @@ class Launcher:
             (self.options.out / "runtime.json").write_text(json.dumps(runtime, indent=2) + "\n")
         return LaunchResult(code, metrics, runtime, interrupted)
 
+    def _fly(self, bus: ZenohBus) -> bool:
+        """Start-up, then supervise the run to its end; False if interrupted."""
+        with self._display(bus):
+            if not self._startup():
+                return False
+            return self._lockstep(bus) if self.options.clock == "lockstep" else self._realtime()
+
     # ------------------------------------------------------------------ spawning
 
-    def _spawn_all(self) -> None:
-        port = free_tcp_port()
-        self.endpoint = endpoint = loopback_endpoint(port)
+    def _log_dir(self) -> Path | None:
+        return self.options.out / "logs" if self.options.out is not None else None
+
+    def _spawn_router(self) -> None:
+        self.endpoint = loopback_endpoint(free_tcp_port())
+        router = spawn("router", ["router", "--listen", self.endpoint], log_dir=self._log_dir())
+        self.children.append(router)
+        self.services["router"] = router
+
+    def _connect(self) -> ZenohBus | None:
+        """The launcher's own session, once the router listens; ``None`` if interrupted.
+
+        Everything else starts only then: 50 processes importing at once on 2 cores can keep a
+        router from listening for over 10 s, longer than a client waits to connect.
+        """
+        assert self.endpoint is not None
+        router = self.services["router"]
+        deadline = self.clock.elapsed() + ROUTER_START_TIMEOUT_S
+        while True:
+            try:
+                return ZenohBus(
+                    mode="client", connect=[self.endpoint], congestion="block", open_timeout_s=0.5
+                )
+            except TransportError:
+                if router.poll() is not None:
+                    raise TransportError(
+                        f"router process ended during start-up ({describe_exit(router.poll())});"
+                        " see its log"
+                    ) from None
+                if self.clock.elapsed() > deadline:
+                    raise
+            if isinstance(self.inbox.get(0.0), Stop):
+                return None
+
+    def _spawn_processes(self) -> None:
+        assert self.endpoint is not None
+        endpoint = self.endpoint
         opts = self.options
-        log_dir = opts.out / "logs" if opts.out is not None else None
+        log_dir = self._log_dir()
         link = ["--connect", endpoint, "--run", self.run_id, "--watch-pid", str(os.getpid())]
         clock = ["--clock", opts.clock]
         scen = list(opts.scenario_args)
-        router = spawn("router", ["router", "--listen", endpoint], log_dir=log_dir)
-        self.children.append(router)
-        self.services["router"] = router
         radio_args = ["radio", *scen, *link, *clock, "--rate", f"{opts.radio_rate_hz:g}"]
         if opts.out is not None:
             radio_args += ["--await-service", "record"]
