@@ -103,6 +103,16 @@ def register(
         help="realtime: start without missing UAVs after S seconds (default 60)",
     )
     radio.add_argument(
+        "--release-at",
+        choices=("receiver", "radio"),
+        default="receiver",
+        help=(
+            "realtime: where the delay is applied. receiver (default): each tick sends what "
+            "was decided with its delivery times and the UAV holds it until then; radio: the "
+            "radio puts each delivery when it falls due, so the transport adds to the delay"
+        ),
+    )
+    radio.add_argument(
         "--decision-log",
         type=Path,
         metavar="FILE",
@@ -415,7 +425,7 @@ def _bus(args: argparse.Namespace, *, congestion: str, express: bool = False) ->
         connect=[args.connect],
         congestion=congestion,  # type: ignore[arg-type]
         express=express,
-        open_timeout_s=10.0,
+        open_timeout_s=30.0,  # a router on a loaded machine may take a while
     )
 
 
@@ -439,6 +449,7 @@ def cmd_radio(args: argparse.Namespace) -> int:
         await_services=tuple(args.await_service),
         watch_pid=args.watch_pid,
         decision_log=args.decision_log,
+        release_at=args.release_at,
     )
     # Lockstep batches must not be dropped (a lost one stalls a UAV until the timeout);
     # realtime ones may, rather than hold up the whole swarm behind one slow receiver.

@@ -9,6 +9,17 @@ delivers everything due by ``now``: one put per receiver per tick. Deciding at t
 arrival, makes the outcome independent of the order in which frames reached the relay, which
 differs between an in-process loop and a set of processes.
 
+Two ways to hand deliveries over (``send_ahead``):
+
+at the radio (default; ``swarm sim``, lockstep)
+    deliveries wait in per-receiver queues and go out in the first ``tick``/``deliver`` at or
+    after their time, each batch stamped with that time;
+ahead (realtime ``swarm radio``)
+    each tick puts every receiver's newly decided deliveries at once, with their delivery
+    times in ``RxBatch.due``; the receiver's ``radio_emu.release.ReleaseQueue`` holds them
+    until then. Same decisions, same times, one put per receiver per tick, and the transport
+    no longer adds to the delay.
+
 Scheduled radio events (``swarmnet.schedule``) are applied here too, so every runner applies
 them the same way: an event at ``t_s`` takes effect before the first frame stamped
 ``>= t_s`` is decided (and, with no frame, at the first tick at or after ``t_s``). Live
@@ -74,6 +85,9 @@ class RadioRelay:
     """Called as ``on_decision(frame, receiver, delivery)`` for every decision (measurements)."""
     on_put: Callable[[RxBatch], None] | None = field(default=None, kw_only=True)
     """Called after every batch put (measurements)."""
+    send_ahead: bool = field(default=False, kw_only=True)
+    """Put deliveries as soon as they are decided, with their times in ``RxBatch.due``, for the
+    receiver to hold (see the module docstring); ``False``: put them when they fall due."""
     links: dict[tuple[int, int], list[int]] = field(default_factory=dict)
     """Per directed link (sender, receiver): counts in ``LINK_KEYS`` order."""
     _sub: Subscription | None = None
@@ -157,6 +171,8 @@ class RadioRelay:
         for frame in pending:
             self.positions[frame.uav_id] = frame.true_position
         links = self.links
+        # Send-ahead: this tick's deliveries per receiver, put below in one batch each.
+        fresh: dict[int, list[tuple[float, int, Odometry, list[Any]]]] = {}
         for frame in pending:
             sender = frame.uav_id
             row: list[Any] | None = None  # the frame's wire row, built at its first delivery
@@ -183,14 +199,61 @@ class RadioRelay:
                     counts[_LINK_INDEX["dropped_" + decision.reason]] += 1
                 if self.on_decision is not None:
                     self.on_decision(frame, receiver, decision)
-                queue = self._due.setdefault(receiver, [])
-                for at in decision.deliver_at:
-                    if row is None:
-                        row = codec.odometry_row(frame.odometry)
-                    heapq.heappush(queue, (at, next(self._order), frame.odometry, row))
+                if not decision.deliver_at:
+                    continue
+                if row is None:
+                    row = codec.odometry_row(frame.odometry)
+                if self.send_ahead:
+                    ahead = fresh.setdefault(receiver, [])
+                    for at in decision.deliver_at:
+                        ahead.append((at, next(self._order), frame.odometry, row))
+                else:
+                    queue = self._due.setdefault(receiver, [])
+                    for at in decision.deliver_at:
+                        heapq.heappush(queue, (at, next(self._order), frame.odometry, row))
         if self._cursor.pending:
             self._apply_due(now)
+        if self.send_ahead:
+            return self._send_ahead(now, fresh, always_deliver)
         return self.deliver(now, always_deliver=always_deliver)
+
+    def _send_ahead(
+        self,
+        now: float,
+        fresh: dict[int, list[tuple[float, int, Odometry, list[Any]]]],
+        always_deliver: Iterable[int],
+    ) -> int:
+        puts = 0
+        for receiver in sorted(set(always_deliver).union(fresh)):
+            entries = sorted(fresh.get(receiver, ()))
+            # A receiver holds at most what a batch may carry per tick; the rest goes out in
+            # further batches of the same tick (only a flood of frames gets here).
+            for start in range(0, max(1, len(entries)), codec.MAX_BATCH):
+                chunk = entries[start : start + codec.MAX_BATCH]
+                self._put(
+                    receiver,
+                    now,
+                    [odometry for _at, _o, odometry, _row in chunk],
+                    [row for _at, _o, _odometry, row in chunk],
+                    tuple(at for at, _o, _odometry, _row in chunk),
+                )
+                puts += 1
+        return puts
+
+    def _put(
+        self,
+        receiver: int,
+        now: float,
+        batch: list[Odometry],
+        rows: list[list[Any]],
+        due: tuple[float, ...] = (),
+    ) -> None:
+        seq = self._batch_seq.get(receiver, 0)
+        self._batch_seq[receiver] = seq + 1
+        payload = codec.encode_rx_rows(receiver, seq, now, rows, due)
+        self.bus.put(keys.rx(self.run, receiver), payload)
+        if self.on_put is not None:
+            self.on_put(RxBatch(receiver, seq, now, tuple(batch), due))
 
     def deliver(self, now: float, *, always_deliver: Iterable[int] = ()) -> int:
         """Put what is due by ``now`` without deciding queued frames; returns puts made.
@@ -210,12 +273,6 @@ class RadioRelay:
                 rows.append(row)
             if not batch and receiver not in always:
                 continue
-            seq = self._batch_seq.get(receiver, 0)
-            self._batch_seq[receiver] = seq + 1
-            self.bus.put(
-                keys.rx(self.run, receiver), codec.encode_rx_rows(receiver, seq, now, rows)
-            )
+            self._put(receiver, now, batch, rows)
             puts += 1
-            if self.on_put is not None:
-                self.on_put(RxBatch(receiver=receiver, seq=seq, stamp=now, odometry=tuple(batch)))
         return puts

@@ -8,6 +8,7 @@ frames between the node and the bus.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 from swarmnet.core.agent import SwarmAgent
@@ -64,7 +65,11 @@ class UavNode:
         return TxFrame(odometry=self.odometry, true_position=self.vehicle.position)
 
     def receive(self, batch: RxBatch, now: float) -> None:
-        for odom in batch.odometry:
+        self.hear(batch.odometry, now)
+
+    def hear(self, odometry: Iterable[Odometry], now: float) -> None:
+        """Take in neighbours' odometry delivered by ``now``."""
+        for odom in odometry:
             self.agent.hear(odom, now)
 
     def step(self, t: float) -> StepResult:

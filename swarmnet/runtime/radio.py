@@ -20,9 +20,13 @@ lockstep
     clock's tick lists; then ``relay.tick(t_k, always_deliver=live)``: every live UAV gets its
     batch, empty or not, which is its cue to step.
 
-In realtime the radio also wakes up whenever a queued delivery falls due
-(``RadioRelay.next_due``), so a delayed message goes out at its scheduled time, not up to a
-tick period later; frames are still decided at the grid ticks.
+Where the delay is applied (``release_at``, realtime only): by default (``"receiver"``) every
+tick sends each receiver what was just decided, with the delivery times, and the UAV process
+holds each entry until its time (``radio_emu.release``): one put per receiver per tick, and
+the two Zenoh hops and the scheduling of the processes in between no longer add to the
+configured delay. With ``"radio"`` the radio keeps the deliveries and wakes up whenever one
+falls due (``RadioRelay.next_due``), putting it then, so the transport adds to the delay
+(what a receiver that cannot hold messages needs). Lockstep always delivers at the tick.
 
 Radio events: the scenario's ``radio_schedule`` is applied by the relay (by frame stamp, as in
 ``swarm sim``); live ``RadioControl`` messages on ``keys.radio_ctl`` (``swarm radio ctl``) are
@@ -71,6 +75,8 @@ _log = logging.getLogger(__name__)
 EXIT_OK = 0
 EXIT_ORPHANED = 4
 
+RELEASE_AT = ("receiver", "radio")
+
 
 @dataclass(frozen=True)
 class RadioConfig:
@@ -92,10 +98,15 @@ class RadioConfig:
     watch_pid: int | None = None
     decision_log: Path | None = None
     """Write every channel decision to this CSV file at exit (measurement mode)."""
+    release_at: str = "receiver"
+    """Realtime: ``"receiver"`` sends deliveries ahead with their times for the UAV to hold;
+    ``"radio"`` puts each when it falls due (see the module docstring)."""
 
     def __post_init__(self) -> None:
         if not 0 < self.rate_hz <= 10_000:
             raise ValueError(f"rate_hz: must be in (0, 10000], got {self.rate_hz}")
+        if self.release_at not in RELEASE_AT:
+            raise ValueError(f"release_at: must be receiver or radio, got {self.release_at!r}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -152,6 +163,7 @@ class RadioProcess:
             on_event=self._on_radio_event,
             on_decision=self._on_decision if measuring else None,
             on_put=self._on_put if measuring else None,
+            send_ahead=not self.config.lockstep and self.config.release_at == "receiver",
         )
         self._watch = ParentWatch(self.config.watch_pid)
 

@@ -1,7 +1,7 @@
 """Timing figures of a multi-process run: loop overruns and odometry ages.
 
 Each UAV process counts its loops and overruns and bins the age of every neighbour odometry it
-receives (sender's stamp to arrival in the receiving process, in the run's simulated time, so
+receives (sender's stamp to delivery in the receiving process, in the run's simulated time, so
 in lockstep the age is the radio's simulated delay and in realtime it is the real latency of
 radio tick + transport + scheduling). The bins are fixed and shared, so the launcher sums the
 histograms of all UAVs and reads run-wide percentiles from the sum, which per-UAV percentiles

@@ -5,7 +5,9 @@ the dynamics, MPC and Algorithm 1 are the same code; this module only moves mess
 
 - odometry out: ``TxFrame`` on ``keys.tx_odom`` (to the radio, never directly to other UAVs);
 - odometry in: ``RxBatch`` on ``keys.rx``, decoded through a ``RejectCounter`` on Zenoh's
-  thread and handed to the loop through the ``Inbox`` (handlers never block);
+  thread and handed to the loop through the ``Inbox`` (handlers never block); a realtime
+  radio sends each entry ahead with its delivery time, and the loop holds it in a
+  ``ReleaseQueue`` (``radio_emu.release``) until then;
 - ground truth: ``TruthState`` on ``keys.truth`` every loop (for recorder, launcher, dashboard);
 - timing: ``UavStats`` on ``keys.uav_stats`` about once a second and a final one at exit;
 - presence: a liveliness token on ``keys.alive``.
@@ -16,11 +18,13 @@ realtime
     waits for the start tick (``ClockTick.epoch``, from the radio), then runs loop k at
     simulated time ``t_k = k * dt`` of the shared epoch, in ``swarm sim``'s phases spread over
     wall time: broadcast at ``t_k``; collect what the radio delivers until
-    ``t_k + rx_window_s``; take it in and step. The window matters: Algorithm 1 is sensitive
-    to stale neighbour data (with the neighbours' odometry one loop old, ``nav_planar_5`` needs
-    twice as long to gather round the goal), so each loop waits for its own loop's frames,
-    which the radio relays within a few ms. A frame later than the window counts in the next
-    loop. A loop that ends after the next one should have started is an *overrun*.
+    ``t_k + rx_window_s`` (waking up at every held entry's delivery time, so each is
+    delivered when the radio said, not when the loop next looks); take it in and step. The
+    window matters: Algorithm 1 is sensitive to stale neighbour data (with the neighbours'
+    odometry one loop old, ``nav_planar_5`` needs twice as long to gather round the goal), so
+    each loop waits for its own loop's frames, which the radio relays within a few ms. A
+    frame later than the window counts in the next loop. A loop that ends after the next one
+    should have started is an *overrun*.
     A process that starts late joins at the current loop; one that falls more than
     ``MAX_BEHIND_LOOPS`` behind (it was suspended, say) skips ahead instead of racing
     through the missed loops, and counts them as overruns.
@@ -44,6 +48,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from radio_emu.release import Released, ReleaseQueue
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.errors import ConfigError
 from swarmnet.node import UavNode
@@ -88,14 +93,21 @@ class UavConfig:
     """Realtime: how long after its broadcast a loop collects deliveries before it steps
     (capped at half the loop period)."""
     probe_log: Path | None = None
-    """Measurement: write every odometry received (sender, seq, stamp, batch seq, arrival in
-    simulated time, taken in the Zenoh handler) to this CSV file at exit."""
+    """Measurement: write every odometry delivered to this CSV file at exit (``PROBE_COLUMNS``,
+    times in simulated seconds)."""
+
+
+PROBE_COLUMNS = ("sender", "seq", "stamp", "batch_seq", "due", "received", "delivered")
+"""``due``: the delivery time the radio decided (``received`` for a batch delivered on
+arrival); ``received``: the batch reached the Zenoh handler; ``delivered``: handed to the node's
+inbox of odometry (the held entry was released)."""
 
 
 @dataclass(frozen=True, slots=True)
 class _Rx:
     batch: RxBatch
-    ages_ms: tuple[float, ...]
+    received: float
+    """Simulated time the batch reached the Zenoh handler."""
 
 
 def _has_epoch(tick: ClockTick) -> bool:
@@ -134,9 +146,11 @@ class UavProcess:
     health: str = "starting"
     backlog: list[_Rx] = field(default_factory=list)
     """Batches that arrived while waiting for a tick (lockstep: this tick's may come early)."""
+    held: ReleaseQueue = field(default_factory=ReleaseQueue)
+    """Realtime: odometry the radio sent ahead, until its delivery time."""
     _stats_seq: int = 0
     _watch: ParentWatch = field(init=False)
-    _probe: list[tuple[int, int, float, int, float]] | None = None
+    _probe: list[tuple[int, int, float, int, float, float, float]] | None = None
 
     def __post_init__(self) -> None:
         if self.uav_id not in self.scenario.uav_ids:
@@ -156,12 +170,8 @@ class UavProcess:
 
     def _on_rx(self, key: str, payload: bytes) -> None:
         batch = self.rejects.decode(key, payload, RxBatch)
-        if batch is None:
-            return
-        now = self.clock.now()
-        self.inbox.put(_Rx(batch, tuple((now - o.stamp) * 1e3 for o in batch.odometry)))
-        if self._probe is not None:  # list.append is atomic: safe from Zenoh's thread
-            self._probe.extend((o.uav_id, o.seq, o.stamp, batch.seq, now) for o in batch.odometry)
+        if batch is not None:
+            self.inbox.put(_Rx(batch, self.clock.now()))
 
     def _on_tick(self, key: str, payload: bytes) -> None:
         tick = self.rejects.decode(key, payload, ClockTick)
@@ -190,6 +200,10 @@ class UavProcess:
             _log.info("uav %d stopping: %s", uid, self.health)
         self._publish_stats(final=True)
         self._write_probe()
+        if self.held.late:
+            _log.info("uav %d: %d entries came after their delivery time", uid, self.held.late)
+        if self.held.overflow:
+            _log.warning("uav %d: %d entries dropped, the hold was full", uid, self.held.overflow)
         return code
 
     def _write_probe(self) -> None:
@@ -197,8 +211,8 @@ class UavProcess:
             return
         with self.config.probe_log.open("w", newline="") as f:
             writer = csv.writer(f)
-            writer.writerow(["sender", "seq", "stamp", "batch_seq", "arrival"])
-            writer.writerows(list(self._probe))
+            writer.writerow(PROBE_COLUMNS)
+            writer.writerows(self._probe)
 
     def _realtime(self) -> None:
         assert isinstance(self.clock, RealtimeClock)
@@ -208,7 +222,7 @@ class UavProcess:
         self.health = "ok"
         dt, loops = self.scenario.swarm.loop_period_s, self.scenario.loops
         stats_every = max(1, round(1.0 / dt))
-        heard: list[_Rx] = []
+        heard: list[Released] = []
         window = min(self.config.rx_window_s, dt / 2)
         k = max(0, math.ceil(self.clock.now() / dt - 1e-9))
         while k < loops:
@@ -219,14 +233,10 @@ class UavProcess:
                 k += behind
                 continue
             t = k * dt
-            while (item := self.inbox.get_until(self.clock, t)) is not None:
-                self._handle_idle(item, heard)
+            self._collect_until(t, heard)
             self._send_frame(self.node.broadcast(t))
-            while (item := self.inbox.get_until(self.clock, t + window)) is not None:
-                self._handle_idle(item, heard)
-            for rx in heard:
-                self.node.receive(rx.batch, t)
-                self.timing.heard(rx.ages_ms)
+            self._collect_until(t + window, heard)
+            self.node.hear((r.odometry for r in heard), t)
             heard.clear()
             self.node.step(t)
             late = self.clock.now() > t + dt
@@ -253,7 +263,11 @@ class UavProcess:
             self._send_frame(self.node.broadcast(tick.t))
             rx = self._wait_batch(tick.t)
             self.node.receive(rx.batch, tick.t)
-            self.timing.heard(rx.ages_ms)
+            self.timing.heard(tuple((rx.received - o.stamp) * 1e3 for o in rx.batch.odometry))
+            if self._probe is not None:
+                for o in rx.batch.odometry:
+                    row = (o.uav_id, o.seq, o.stamp, rx.batch.seq, rx.received, rx.received)
+                    self._probe.append((*row, rx.received))
             self.node.step(tick.t)
             self.timing.loop_done(False)
             self._publish_truth(k)
@@ -309,12 +323,35 @@ class UavProcess:
             # in order); anything else is stale and dropped.
         raise _Stopped(EXIT_ORPHANED, f"no radio batch for t={t:g} in {timeout_s:g} s")
 
-    def _handle_idle(self, item: object, heard: list[_Rx]) -> None:
-        if isinstance(item, _Rx):
-            heard.append(item)
-        elif isinstance(item, Stop):
-            raise _Stopped(EXIT_OK, f"signal {item.reason}")
-        # Realtime: later start ticks (the launcher repeats them) change nothing.
+    def _collect_until(self, deadline: float, heard: list[Released]) -> None:
+        """Realtime: take in batches and deliver held odometry at its time, until ``deadline``.
+
+        The wait ends early at every held entry's delivery time, so the entry reaches
+        ``heard`` then (its ``delivered`` time in the probe) and not at the deadline.
+        """
+        while True:
+            due = self.held.next_due()
+            wake = deadline if due is None else min(deadline, due)
+            item = self.inbox.get_until(self.clock, wake)
+            if isinstance(item, _Rx):
+                batch = item.batch
+                self.held.push(batch.odometry, batch.due, batch.seq, item.received)
+            elif isinstance(item, Stop):
+                raise _Stopped(EXIT_OK, f"signal {item.reason}")
+            # Realtime: later start ticks (the launcher repeats them) change nothing.
+            now = self.clock.now()
+            released = self.held.pop_due(now)
+            if released:
+                heard.extend(released)
+                self.timing.heard((now - r.odometry.stamp) * 1e3 for r in released)
+                if self._probe is not None:
+                    self._probe.extend(
+                        (r.odometry.uav_id, r.odometry.seq, r.odometry.stamp, r.batch_seq,
+                         r.due, r.received, now)
+                        for r in released
+                    )  # fmt: skip
+            if item is None and now >= deadline:
+                return
 
     def _check_dropped(self, tick: ClockTick) -> None:
         if tick.live is not None and self.uav_id not in tick.live:

@@ -257,7 +257,18 @@ def _enc_rx(m: RxBatch) -> dict[str, Any]:
     d = _header("rx", RADIO_ID, _seq(m.seq), _stamp(m.stamp))
     d["dst"] = _uav_id(m.receiver, "receiver")
     d["o"] = [_odom_row(_check_odometry(o, f"odometry[{i}]")) for i, o in enumerate(m.odometry)]
+    if m.due:
+        d["due"] = _due_times(m.due, len(m.odometry), "due")
     return d
+
+
+def _due_times(due: object, entries: int, name: str) -> list[float]:
+    """Release times of a sent-ahead batch: one stamp per entry."""
+    if type(due) is not tuple and type(due) is not list:
+        raise Rejected(TYPE, f"{name}: expected an array of times, got {type(due).__name__}")
+    if len(due) != entries:
+        raise Rejected(RANGE, f"{name}: {len(due)} times for {entries} entries")
+    return [_stamp(t, f"{name}[{i}]") for i, t in enumerate(due)]
 
 
 def _enc_truth(m: TruthState) -> dict[str, Any]:
@@ -481,14 +492,22 @@ def odometry_row(o: Odometry) -> list[Any]:
     return _odom_row(_check_odometry(o))
 
 
-def encode_rx_rows(receiver: int, seq: int, stamp: float, rows: Sequence[list[Any]]) -> bytes:
-    """The same bytes as ``encode(RxBatch(receiver, seq, stamp, odometry))``, from the rows
-    ``odometry_row`` made of that odometry."""
+def encode_rx_rows(
+    receiver: int,
+    seq: int,
+    stamp: float,
+    rows: Sequence[list[Any]],
+    due: Sequence[float] = (),
+) -> bytes:
+    """The same bytes as ``encode(RxBatch(receiver, seq, stamp, odometry, due))``, from the
+    rows ``odometry_row`` made of that odometry."""
     if len(rows) > MAX_BATCH:
         raise Rejected(OVERSIZE, f"odometry: {len(rows)} entries > {MAX_BATCH}")
     d = _header("rx", RADIO_ID, _seq(seq), _stamp(stamp))
     d["dst"] = _uav_id(receiver, "receiver")
     d["o"] = list(rows)
+    if due:
+        d["due"] = _due_times(list(due), len(rows), "due")
     payload = _pack(d)
     if len(payload) > MAX_PAYLOAD_BYTES:
         raise Rejected(OVERSIZE, f"payload {len(payload)} bytes > {MAX_PAYLOAD_BYTES}")
@@ -540,7 +559,9 @@ def _dec_rx(d: dict[str, Any], src: int, seq: int, t: float) -> RxBatch:
     if len(rows) > MAX_BATCH:
         raise Rejected(OVERSIZE, f"o: {len(rows)} entries > {MAX_BATCH}")
     odometry = tuple(_dec_row(row, i) for i, row in enumerate(rows))
-    return RxBatch(_uav_id(_get(d, "dst"), "dst"), seq, t, odometry)
+    due = d.get("due")
+    due_times = () if due is None else tuple(_due_times(due, len(odometry), "due"))
+    return RxBatch(_uav_id(_get(d, "dst"), "dst"), seq, t, odometry, due_times)
 
 
 def _dec_truth(d: dict[str, Any], src: int, seq: int, t: float) -> TruthState:

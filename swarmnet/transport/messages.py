@@ -64,14 +64,20 @@ class RxBatch:
     """What the radio delivers to one receiver on ``swarm/<run>/<uav>/rx`` per emulator tick.
 
     ``receiver`` is the UAV the batch is addressed to (the key's uav segment); the sender is
-    always the radio (``RADIO_ID``). ``seq`` counts batches per receiver; ``stamp`` is the
-    delivery time.
+    always the radio (``RADIO_ID``). ``seq`` counts batches per receiver; ``stamp`` is when the
+    radio sent it.
+
+    ``due`` is empty when the batch is delivered on arrival (``swarm sim``, lockstep: the
+    radio put it at its delivery time). A realtime radio sends each entry *ahead*, as soon as
+    it is decided, with its delivery time in ``due`` (one per entry, simulated seconds); the
+    receiver's ``radio_emu.release.ReleaseQueue`` holds it until then (docs/radio.md).
     """
 
     receiver: int
     seq: int
     stamp: float
     odometry: tuple[Odometry, ...]
+    due: tuple[float, ...] = ()
 
     @property
     def uav_id(self) -> int:

@@ -2,20 +2,23 @@
 
 Measurement design of the end-to-end test (docs/radio.md, "Measuring the relay"): the radio
 writes every channel decision (sender, receiver, seq, stamp, scheduled delivery time or drop
-reason) and every UAV process writes every odometry it received with its arrival time, taken
-in its Zenoh handler on the run's shared simulated clock (wall time since the common epoch).
-Joining the two on (sender, receiver, seq):
+reason) and every UAV process writes every odometry it got: when its batch reached the Zenoh
+handler and when it was delivered to the node (released from the hold at its time), on the
+run's shared simulated clock (wall time since the common epoch). Joining the two on (sender,
+receiver, seq):
 
-- *delay excess* = arrival - scheduled delivery time: what the relay and two Zenoh hops add
-  to the delay the channel model asked for; split (the radio also logs when it put each batch)
-  into the radio's own lateness (put - scheduled) and the hop to the receiver (arrival - put);
+- *delay excess* = delivered - scheduled delivery time: what the relay, two Zenoh hops and the
+  receiving process add to the delay the channel model asked for;
+- *lead* = scheduled - received: how far ahead of its time the entry reached the UAV;
 - every frame the relay decided to deliver arrived, and nothing else did: Zenoh lost nothing;
 - the share of frames the channel dropped for ``loss`` is inside the binomial interval.
+
+Marked ``timing``: scripts/test.sh runs it alone, after the parallel part of the suite, because
+the other test worker competing for the 2 cores would be measured with it (docs/radio.md).
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import subprocess
 import sys
@@ -33,6 +36,7 @@ from scipy import stats
 from swarmnet.config import load_scenario
 from swarmnet.core.metrics import components
 from swarmnet.record import read_run
+from swarmnet.runtime.probe import join_logs
 from swarmnet.sim import reach_graphs
 from swarmnet.transport import codec, keys
 from swarmnet.transport.messages import RadioStats
@@ -47,17 +51,13 @@ DURATION_S = 20.0
 BASE_S, JITTER_S, LOSS_P = 0.05, 0.02, 0.1
 
 
-def _rows(path: Path) -> list[list[str]]:
-    with path.open(newline="") as f:
-        return list(csv.reader(f))[1:]
-
-
 def _json(path: Path) -> dict[str, Any]:
     data: dict[str, Any] = json.loads(path.read_text())
     return data
 
 
 @pytest.mark.slow
+@pytest.mark.timing
 def test_end_to_end_delay_excess_loss_and_nothing_lost_with_20_uav_processes(
     swarm_cli: SwarmCli, tmp_path: Path
 ) -> None:
@@ -92,55 +92,27 @@ def test_end_to_end_delay_excess_loss_and_nothing_lost_with_20_uav_processes(
 
     # Frames stamped in the last second may be due after their receiver finished: left out.
     horizon = DURATION_S - 1.0
-    scheduled: dict[tuple[int, int, int], float] = {}
-    sent = lost = 0
-    for s, r, seq, stamp, _arrived, _decided, outcome in _rows(tmp_path / "decisions.csv"):
-        if float(stamp) > horizon:
-            continue
-        sent += 1
-        if outcome == "loss":
-            lost += 1
-        elif outcome[0].isdigit():
-            scheduled[(int(s), int(r), int(seq))] = float(outcome)
-        else:
-            raise AssertionError(f"unexpected drop reason {outcome!r} (all UAVs are in range)")
-    arrived: dict[tuple[int, int, int], float] = {}
-    for k in range(UAVS):
-        for s, seq, stamp, _batch, arrival in _rows(tmp_path / f"probe{k}.csv"):
-            if float(stamp) <= horizon:
-                key = (int(s), k, int(seq))
-                assert key not in arrived, f"{key} arrived twice (no duplication configured)"
-                arrived[key] = float(arrival)
+    probes = {k: tmp_path / f"probe{k}.csv" for k in range(UAVS)}
+    join = join_logs(tmp_path / "decisions.csv", probes, horizon)
+    assert set(join.dropped) <= {"loss"}, f"unexpected drops {join.dropped} (all are in range)"
+    sent, lost = join.decided, join.dropped.get("loss", 0)
     assert sent > 50_000
+    assert not join.twice, f"{join.twice[:5]} arrived twice (no duplication configured)"
     # Zenoh lost nothing, and nothing arrived that the relay did not decide to deliver.
-    missing = set(scheduled) - set(arrived)
+    missing = join.missing
     assert not missing, f"{len(missing)} delivered frames never arrived, e.g. {sorted(missing)[:5]}"
-    assert set(arrived) <= set(scheduled)
-    batch_of = {}
-    for k in range(UAVS):
-        for s, seq, _stamp, batch, _arrival in _rows(tmp_path / f"probe{k}.csv"):
-            batch_of[(int(s), k, int(seq))] = (k, int(batch))
-    put_at = {
-        (int(r), int(b)): float(done)
-        for r, b, _tick, done in _rows(tmp_path / "decisions.puts.csv")
-    }
-    excess_ms = np.array([arrived[k] - scheduled[k] for k in scheduled]) * 1e3
-    radio_ms = np.array([put_at[batch_of[k]] - scheduled[k] for k in scheduled]) * 1e3
+    assert not join.unexpected
+    excess_ms, lead_ms = join.excess_ms(), join.lead_ms()
     median, p99 = np.median(excess_ms), np.percentile(excess_ms, 99)
-    r50, r99 = np.median(radio_ms), np.percentile(radio_ms, 99)
     print(
-        f"delay excess over {excess_ms.size} frames: median {median:.3f} ms, p99 {p99:.3f} ms; "
-        f"radio's own lateness median {r50:.3f} ms, p99 {r99:.3f} ms"
+        f"delay excess over {excess_ms.size} frames: median {median:.3f} ms, p99 {p99:.3f} ms, "
+        f"max {excess_ms.max():.3f} ms; reached the UAV ahead of its time by median "
+        f"{np.median(lead_ms):.1f} ms, 1st percentile {np.percentile(lead_ms, 1):.1f} ms"
     )
-    assert excess_ms.min() > -0.5, "a frame arrived before its scheduled time"
-    # The emulator itself keeps the schedule (median well under the issue's 1 ms). Its tail,
-    # and the hop to 20 receiver processes, depend on the CPU left on 2 shared cores: measured
-    # end to end median 2-3 ms, p99 ~35 ms with another job using one core (docs/radio.md),
-    # so those are bounded loosely here: the issue's 1 ms / 5 ms end to end is NOT met there.
-    assert r50 <= 1.0
-    assert r99 <= 60.0
-    assert median <= 10.0
-    assert p99 <= 100.0
+    assert excess_ms.min() >= -0.01, "a frame was delivered before its scheduled time"
+    # The issue's bounds, end to end through Zenoh.
+    assert median <= 1.0
+    assert p99 <= 5.0
     # The configured loss, within the binomial interval.
     test = stats.binomtest(lost, sent, LOSS_P)
     lo, hi = stats.binom.interval(0.99, sent, LOSS_P)

@@ -8,7 +8,10 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-PURE = sorted((ROOT / "swarmnet" / "core").glob("*.py")) + [ROOT / "radio_emu" / "model.py"]
+PURE = sorted((ROOT / "swarmnet" / "core").glob("*.py")) + [
+    ROOT / "radio_emu" / "model.py",
+    ROOT / "radio_emu" / "release.py",
+]
 
 FORBIDDEN_MODULES = {
     "time", "datetime", "os", "sys", "io", "socket", "select", "selectors", "threading",

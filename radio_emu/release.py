@@ -1,0 +1,90 @@
+"""The receiver's half of the radio: hold sent-ahead odometry until its delivery time.
+
+A realtime radio decides every frame at its next emulator tick and sends each receiver *one*
+batch per tick with the delivery time of every entry (``RxBatch.due``), instead of waking up
+for every single delivery and putting it the moment it falls due. The receiving process keeps
+the entries here and releases each at its time. That is how EMANE splits the work (the
+emulator instance at each node applies the delay), and it takes the transport out of the
+delay: a message configured for 50 ms reaches the application at 50 ms plus the receiver's
+own wake-up lateness, not plus two Zenoh hops through a router and the scheduling of two more
+processes on a busy machine (docs/radio.md, "Where the delay is applied").
+
+An entry whose time has already passed on arrival (a delay shorter than the radio's tick plus
+the transport) is released at once; ``late`` counts those. A batch without ``due`` (lockstep,
+``swarm sim``, or a radio run with ``--release-at radio``) is released on arrival.
+
+Pure: no clock, no I/O. The owner passes ``now`` and decides when to wake up
+(``next_due``); ties are released in arrival order, so a FIFO link stays FIFO.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from swarmnet.core.types import Odometry
+
+MAX_HELD = 65_536
+"""Most entries held at once; entries beyond it are dropped and counted in ``overflow`` (a
+radio sending far ahead must not grow a receiver without bound)."""
+
+RELEASE_SLACK_S = 1e-9
+"""Entries due this little after ``now`` go out with it: float rounding of a tick time must not
+hold an entry to the next one (the relay's own slack, so both hand over at the same ticks)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Released:
+    """One odometry handed to the application, with when it was due and when it came."""
+
+    odometry: Odometry
+    due: float
+    """The delivery time the radio decided (the arrival time for a batch without ``due``)."""
+    received: float
+    """When its batch reached this process."""
+    batch_seq: int
+
+
+@dataclass
+class ReleaseQueue:
+    """Sent-ahead entries, released in (due, arrival) order."""
+
+    _heap: list[tuple[float, int, Released]] = field(default_factory=list)
+    _order: itertools.count[int] = field(default_factory=itertools.count)
+    late: int = 0
+    """Entries that arrived after their delivery time (released at once)."""
+    overflow: int = 0
+    """Entries dropped on arrival because ``MAX_HELD`` were already held."""
+
+    def __len__(self) -> int:
+        return len(self._heap)
+
+    def push(
+        self, odometry: Sequence[Odometry], due: Sequence[float], batch_seq: int, received: float
+    ) -> None:
+        """Hold a batch's entries (``RxBatch.odometry``, ``.due``, ``.seq``), which reached this
+        process at ``received``; an empty ``due`` means "deliver on arrival"."""
+        due = due or (received,) * len(odometry)
+        for entry_odometry, at in zip(odometry, due, strict=True):
+            if len(self._heap) >= MAX_HELD:
+                self.overflow += 1
+                continue
+            if at < received:
+                self.late += 1
+            entry = Released(entry_odometry, at, received, batch_seq)
+            heapq.heappush(self._heap, (at, next(self._order), entry))
+
+    def next_due(self) -> float | None:
+        """The earliest delivery time held, or ``None`` when nothing is held."""
+        return self._heap[0][0] if self._heap else None
+
+    def pop_due(self, now: float) -> list[Released]:
+        """Every entry due by ``now``, earliest first."""
+        out: list[Released] = []
+        heap = self._heap
+        limit = now + RELEASE_SLACK_S
+        while heap and heap[0][0] <= limit:
+            out.append(heapq.heappop(heap)[2])
+        return out
