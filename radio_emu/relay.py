@@ -50,6 +50,9 @@ from swarmnet.transport.messages import RxBatch, TxFrame
 # of ``k * dt`` must not push a zero-delay message to the next tick.
 _DUE_SLACK_S = 1e-9
 
+_NO_ROW: list[Any] = []
+"""The wire row of a frame handed over in process (never encoded)."""
+
 LINK_KEYS = tuple(k for k in COUNTER_KEYS if k != "duplicated")
 """Per-link counters, in this order: sent, delivered, dropped_<reason> for every reason."""
 _LINK_INDEX = {k: i for i, k in enumerate(LINK_KEYS)}
@@ -85,6 +88,13 @@ class RadioRelay:
     """Called as ``on_decision(frame, receiver, delivery)`` for every decision (measurements)."""
     on_put: Callable[[RxBatch], None] | None = field(default=None, kw_only=True)
     """Called after every batch put (measurements)."""
+    hand_over: Callable[[RxBatch], None] | None = field(default=None, kw_only=True)
+    """In-process receivers (``swarm sim``): called with each batch instead of putting its
+    encoded bytes on the bus. Saves encoding and decoding every delivered row (a fifth of a
+    9-UAV simulation); the receivers get what the bytes would have said, since every
+    odometry was validated when its frame was decoded and the codec is lossless
+    (tests/property/test_codec_fuzz.py; lockstep runs, which do go through the bytes, give
+    the simulator's trajectory hash)."""
     send_ahead: bool = field(default=False, kw_only=True)
     """Put deliveries as soon as they are decided, with their times in ``RxBatch.due``, for the
     receiver to hold (see the module docstring); ``False``: put them when they fall due."""
@@ -202,7 +212,7 @@ class RadioRelay:
                 if not decision.deliver_at:
                     continue
                 if row is None:
-                    row = codec.odometry_row(frame.odometry)
+                    row = _NO_ROW if self.hand_over else codec.odometry_row(frame.odometry)
                 if self.send_ahead:
                     ahead = fresh.setdefault(receiver, [])
                     for at in decision.deliver_at:
@@ -250,8 +260,11 @@ class RadioRelay:
     ) -> None:
         seq = self._batch_seq.get(receiver, 0)
         self._batch_seq[receiver] = seq + 1
-        payload = codec.encode_rx_rows(receiver, seq, now, rows, due)
-        self.bus.put(keys.rx(self.run, receiver), payload)
+        if self.hand_over is not None:
+            self.hand_over(RxBatch(receiver, seq, now, tuple(batch), due))
+        else:
+            payload = codec.encode_rx_rows(receiver, seq, now, rows, due)
+            self.bus.put(keys.rx(self.run, receiver), payload)
         if self.on_put is not None:
             self.on_put(RxBatch(receiver, seq, now, tuple(batch), due))
 

@@ -3,7 +3,9 @@
 Each loop k at t = k * dt runs the phases a lockstep multi-process run also runs:
 
 1. every UAV measures its odometry and broadcasts a ``TxFrame`` (bus -> radio relay);
-2. the radio relay decides every (sender, receiver) pair and delivers due ``RxBatch``es;
+2. the radio relay decides every (sender, receiver) pair and delivers due ``RxBatch``es,
+   handed to the receiving nodes as objects (``RadioRelay.hand_over``: the bytes would say
+   the same, and skipping them saves a fifth of the run);
 3. every UAV runs Algorithm 1 on what it has heard and flies one loop.
 
 The true state after phase 3 is recorded. Nothing here reads a clock: the run is a pure
@@ -75,12 +77,17 @@ def simulate(
         detail = event.describe() + ("" if error is None else f" refused: {error}")
         events.append(_event(t, "radio", None, detail))
 
-    relay = RadioRelay(bus, channel, RUN_ID, schedule=scenario.schedule, on_event=radio_event)
-    relay.start()
     nodes = [UavNode.create(scenario, uid, field_) for uid in scenario.uav_ids]
+    by_id = {node.uav_id: node for node in nodes}
     now = [0.0]
-    for node in nodes:
-        bus.subscribe(keys.rx(RUN_ID, node.uav_id), _receiver(node, now))
+
+    def hand_over(batch: RxBatch) -> None:
+        by_id[batch.receiver].receive(batch, now[0])
+
+    relay = RadioRelay(
+        bus, channel, RUN_ID, schedule=scenario.schedule, on_event=radio_event, hand_over=hand_over
+    )
+    relay.start()
 
     n, loops, dt = len(nodes), scenario.loops, scenario.swarm.loop_period_s
     positions = np.empty((loops, n, 3))
@@ -182,13 +189,6 @@ def radio_counters(channel: RadioChannel, rejected: int) -> dict[str, int]:
     counters = dict(sorted(channel.counters.items()))
     counters["rejected"] = rejected
     return counters
-
-
-def _receiver(node: UavNode, now: list[float]) -> Callable[[str, bytes], None]:
-    def on_rx(key: str, payload: bytes) -> None:
-        node.receive(codec.decode(payload, RxBatch), now[0])
-
-    return on_rx
 
 
 def _event(t: float, kind: str, uav_id: int | None, detail: str) -> dict[str, Any]:

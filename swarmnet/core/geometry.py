@@ -106,16 +106,18 @@ class ObstacleField:
     def _candidates(self, p: Vec3, radius: float) -> list[int]:
         """Obstacles whose AABB is closer than ``radius`` to ``p``, in index order."""
         found: set[int] = set()
-        grid = self._grid
-        for ix in range(self._ix(p[0] - radius), self._ix(p[0] + radius) + 1):
-            for iy in range(self._ix(p[1] - radius), self._ix(p[1] + radius) + 1):
+        grid, size, floor = self._grid, self._cell, math.floor  # the hot path of every loop
+        y_cells = range(floor((p[1] - radius) / size), floor((p[1] + radius) / size) + 1)
+        for ix in range(floor((p[0] - radius) / size), floor((p[0] + radius) / size) + 1):
+            for iy in y_cells:
                 cell = grid.get((ix, iy))
                 if cell:
                     found.update(cell)
         out = []
         r2 = radius * radius
+        boxes = self._boxes
         for i in sorted(found):
-            lo, hi = self._boxes[i]
+            lo, hi = boxes[i]
             # Distance to the AABB is a lower bound on the distance to the shape.
             dx = max(lo[0] - p[0], 0.0, p[0] - hi[0])
             dy = max(lo[1] - p[1], 0.0, p[1] - hi[1])
