@@ -538,6 +538,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     result = Launcher(scenario, options).run()
     if result.interrupted:
         err.print("interrupted: every process of the run stopped")
+        if result.metrics is not None and args.out is not None:
+            err.print(
+                f"wrote {args.out / 'metrics.json'} (the {result.metrics['loops']} loops flown) "
+                f"and {args.out / 'run.mcap'}"
+            )
         return result.code
     assert result.metrics is not None
     if not args.headless:

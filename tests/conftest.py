@@ -8,6 +8,7 @@ would miss them), and every wait has a timeout.
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import signal
 import subprocess
@@ -16,6 +17,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -37,6 +39,12 @@ def descendants(pid: int) -> list[int]:
                 out.append(int(child))
                 stack.append(int(child))
     return out
+
+
+def read_json(path: Path) -> dict[str, Any]:
+    """A JSON object file (``metrics.json``, ``runtime.json``) as a dict."""
+    data: dict[str, Any] = json.loads(path.read_text())
+    return data
 
 
 def pid_alive(pid: int) -> bool:

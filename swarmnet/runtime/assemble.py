@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -93,13 +94,26 @@ def run_metrics(
     clock: str,
     radio: RadioStats | None,
     uav_stats: Iterable[UavStats],
+    loops: int | None = None,
 ) -> dict[str, Any]:
-    """``metrics.json`` of a multi-process run: ``swarm sim``'s keys, ``timing`` and ``clock``."""
+    """``metrics.json`` of a multi-process run: ``swarm sim``'s keys, ``timing`` and ``clock``.
+
+    ``loops``: only the first ``loops`` loops (an interrupted run): the metrics then describe
+    what was flown, as if the scenario had lasted that long (``duration_s`` and ``loops`` say
+    so), and ``interrupted`` is true.
+    """
     positions, velocities = assembled.positions, assembled.velocities
+    counts = assembled.neighbour_counts
+    if loops is not None:
+        scenario = replace(scenario, duration_s=loops * scenario.swarm.loop_period_s)
+        positions, velocities = positions[:loops], velocities[:loops]
+        counts = counts[:loops]
     distance, penetrating = obstacle_distances(scenario, positions)
     reach = reach_graphs(scenario, positions)
-    trajectory = m.Trajectory(positions, velocities, distance, reach, assembled.neighbour_counts)
+    trajectory = m.Trajectory(positions, velocities, distance, reach, counts)
     out = compute_metrics(scenario, trajectory, len(penetrating))
+    if loops is not None:
+        out["interrupted"] = True
     out["clock"] = clock
     if radio is not None:
         counters = dict(radio.counters)

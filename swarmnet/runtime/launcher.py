@@ -156,15 +156,18 @@ class Launcher:
         runtime = self._runtime_report()
         metrics = None
         code = EXIT_INTERRUPTED if interrupted else EXIT_OK
-        if not interrupted:
+        flown = self.assembled.loops_done()
+        if not interrupted or flown:
+            # Interrupted: the metrics of what was flown, so a stopped run loses nothing.
             metrics = run_metrics(
                 self.scenario,
                 self.assembled,
                 clock=self.options.clock,
                 radio=self.radio_stats,
                 uav_stats=self._latest_stats(),
+                loops=flown if interrupted else None,
             )
-            if metrics["collisions"] or metrics["obstacle_penetrations"]:
+            if not interrupted and (metrics["collisions"] or metrics["obstacle_penetrations"]):
                 code = EXIT_SAFETY
         if self.options.out is not None:
             self.options.out.mkdir(parents=True, exist_ok=True)

@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import pytest
-from conftest import SwarmProcess, cmdline, descendants, pid_alive, wait_gone
+from conftest import SwarmProcess, cmdline, descendants, pid_alive, read_json, wait_gone
 
 from swarmnet.errors import ConfigError
 from swarmnet.record import RunData, read_run
@@ -45,11 +43,6 @@ def _uav_pid(launcher: SwarmProcess, uav_id: int) -> int:
     raise AssertionError(f"no process for UAV {uav_id} under {launcher.pid}")
 
 
-def _json(path: Path) -> dict[str, Any]:
-    data: dict[str, Any] = json.loads(path.read_text())
-    return data
-
-
 @pytest.mark.slow
 def test_sigkill_of_one_uav_others_finish_and_forget_it(
     swarm_cli: SwarmCli, tmp_path: Path
@@ -66,7 +59,7 @@ def test_sigkill_of_one_uav_others_finish_and_forget_it(
     code = launcher.wait(timeout=90)
     assert code == 0, launcher.stderr()
     assert "[lost] UAV 2" in launcher.stderr()
-    metrics, runtime = _json(out / "metrics.json"), _json(out / "runtime.json")
+    metrics, runtime = read_json(out / "metrics.json"), read_json(out / "runtime.json")
     assert metrics["collisions"] == 0
     assert runtime["lost"] == [2]
     lost = [e for e in runtime["events"] if e["kind"] == "lost"]
@@ -111,12 +104,12 @@ def test_sigstop_of_one_uav_in_lockstep_is_declared_dead_and_the_run_completes(
             os.kill(frozen, signal.SIGKILL)
     assert code == 0, launcher.stderr()
     assert "[dropped] UAV 3" in launcher.stderr()
-    runtime = _json(out / "runtime.json")
+    runtime = read_json(out / "runtime.json")
     assert runtime["lost"] == [3], launcher.stderr()
     dropped = [e for e in runtime["events"] if e["kind"] == "dropped"]
     assert [e["uav_id"] for e in dropped] == [3]
     assert runtime["processes"]["uav3"]["exit"] == -signal.SIGKILL  # ended by the launcher
-    metrics = _json(out / "metrics.json")
+    metrics = read_json(out / "metrics.json")
     assert metrics["loops"] == 300 and metrics["collisions"] == 0
     data = read_run(out / "run.mcap")
     assert len(data.loops) == 300
@@ -148,3 +141,10 @@ def test_sigint_stops_every_process_within_3_s_and_the_recording_is_readable(
     assert len(data.loops) >= 30
     assert data.positions.shape[1:] == (5, 3)
     assert list(data.loops) == list(range(data.loops[0], data.loops[0] + len(data.loops)))
+    # Nothing lost: metrics.json describes the loops flown before the interrupt.
+    metrics = read_json(out / "metrics.json")
+    assert metrics["interrupted"] is True
+    assert 30 <= metrics["loops"] < 600
+    assert metrics["duration_s"] == pytest.approx(metrics["loops"] * 0.1)
+    assert metrics["collisions"] == 0 and metrics["uavs"] == 5
+    assert metrics["timing"]["loops"] > 0 and "interrupted" in launcher.stderr()

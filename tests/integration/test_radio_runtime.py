@@ -19,18 +19,16 @@ the other test worker competing for the 2 cores would be measured with it (docs/
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
-from conftest import ROOT, SwarmProcess, cmdline, descendants
+from conftest import ROOT, SwarmProcess, cmdline, descendants, read_json
 from scipy import stats
 
 from swarmnet.config import load_scenario
@@ -49,11 +47,6 @@ SwarmCli = Callable[..., SwarmProcess]
 UAVS = 20
 DURATION_S = 20.0
 BASE_S, JITTER_S, LOSS_P = 0.05, 0.02, 0.1
-
-
-def _json(path: Path) -> dict[str, Any]:
-    data: dict[str, Any] = json.loads(path.read_text())
-    return data
 
 
 @pytest.mark.slow
@@ -121,10 +114,6 @@ def test_end_to_end_delay_excess_loss_and_nothing_lost_with_20_uav_processes(
     assert test.pvalue > 0.01
 
 
-def _metrics(out: Path) -> dict[str, Any]:
-    return _json(out / "metrics.json")
-
-
 @pytest.mark.slow
 def test_two_swarms_through_swarm_run_never_hear_each_other(
     swarm_cli: SwarmCli, tmp_path: Path
@@ -135,7 +124,7 @@ def test_two_swarms_through_swarm_run_never_hear_each_other(
         "--out", str(out), name="launcher",
     )  # fmt: skip
     assert launcher.wait(timeout=150) == 0, launcher.stderr()
-    metrics = _metrics(out)
+    metrics = read_json(out / "metrics.json")
     assert metrics["components"] == 2
     assert metrics["collisions"] == 0
     radio = metrics["radio"]
@@ -170,7 +159,7 @@ def test_split_merge_lockstep_run_equals_sim_and_logs_the_radio_events(
     )  # fmt: skip
     assert sim.returncode == 0, sim.stderr
     assert code == 0, launcher.stderr()
-    run, expected = _metrics(out), _metrics(tmp_path / "sim")
+    run, expected = read_json(out / "metrics.json"), read_json(tmp_path / "sim" / "metrics.json")
     assert run["trajectory_sha256"] == expected["trajectory_sha256"]
     assert run["radio"] == expected["radio"]
     assert run["radio"]["dropped_partition"] > 0
@@ -268,7 +257,7 @@ def test_radio_ctl_changes_loss_live_in_a_realtime_run(swarm_cli: SwarmCli, tmp_
         healed = _ctl(endpoint, run, "set", "loss.iid_p=0")
         assert healed.returncode == 0, healed.stderr
     assert launcher.wait(timeout=120) == 0, launcher.stderr()
-    metrics = _metrics(out)
+    metrics = read_json(out / "metrics.json")
     assert metrics["radio"]["dropped_loss"] >= b["dropped_loss"] > 0
     events = [e["detail"] for e in read_run(out / "run.mcap").events if e["kind"] == "radio"]
     assert any("applied set loss.iid_p=0.5" in d for d in events), events

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import signal
 import subprocess
 import sys
@@ -12,7 +11,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, SwarmProcess, pid_alive, wait_gone
+from conftest import ROOT, SwarmProcess, pid_alive, read_json, wait_gone
 
 from swarmnet.transport import keys
 from swarmnet.transport.zenoh import ZenohBus, free_tcp_port, loopback_endpoint
@@ -20,14 +19,6 @@ from swarmnet.transport.zenoh import ZenohBus, free_tcp_port, loopback_endpoint
 pytestmark = pytest.mark.multiprocess
 
 SwarmCli = Callable[..., SwarmProcess]
-
-
-def _metrics(out: Path) -> dict:  # type: ignore[type-arg]
-    return json.loads((out / "metrics.json").read_text())
-
-
-def _runtime(out: Path) -> dict:  # type: ignore[type-arg]
-    return json.loads((out / "runtime.json").read_text())
 
 
 @pytest.mark.parametrize("command", ["run", "router", "radio", "uav", "record"])
@@ -77,7 +68,7 @@ def test_realtime_nav_planar_5_reaches_the_goal_one_process_per_uav(
     )  # fmt: skip
     code = launcher.wait(timeout=150)
     assert code == 0, launcher.stderr()
-    metrics, runtime = _metrics(out), _runtime(out)
+    metrics, runtime = read_json(out / "metrics.json"), read_json(out / "runtime.json")
     assert metrics["clock"] == "realtime"
     assert metrics["collisions"] == 0
     assert metrics["goal"]["reached"] == 5
@@ -110,7 +101,7 @@ def _sim(scenario: str, duration: str, out: Path) -> dict:  # type: ignore[type-
         cwd=ROOT, capture_output=True, text=True, timeout=120, start_new_session=True,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    return _metrics(out)
+    return read_json(out / "metrics.json")
 
 
 @pytest.mark.slow
@@ -130,10 +121,10 @@ def test_lockstep_run_is_bit_identical_to_sim(
     assert code == (1 if sim["collisions"] or sim["obstacle_penetrations"] else 0), (
         launcher.stderr()
     )
-    run = _metrics(out)
+    run = read_json(out / "metrics.json")
     assert run["clock"] == "lockstep" and run["fidelity"] == "multirotor"
     assert run["loops"] == sim["loops"]
     assert run["trajectory_sha256"] == sim["trajectory_sha256"]
     assert run["radio"] == sim["radio"]
     assert run["collisions"] == sim["collisions"]
-    assert _runtime(out)["missing_samples"] == 0
+    assert read_json(out / "runtime.json")["missing_samples"] == 0
