@@ -11,6 +11,10 @@ every process of the swarm, each service one ``swarm`` invocation (entrypoint ``
     dash       swarm dash --connect tcp/router:7447 --run RUN --scenario SCENARIO
                (profile ``dashboard``: only with ``--profile dashboard`` or ``compose run``)
 
+With ``clock="lockstep"`` the radio and every UAV get ``--clock lockstep`` and a ``clock``
+service (``swarm clock``, the lockstep authority the launcher is under ``swarm run``) waits for
+the UAVs, the radio and the recorder, then ticks the run: the recording equals ``swarm sim``'s.
+
 SCENARIO is ``/app/worlds/<file name>`` inside the image (the Dockerfile copies ``worlds/``); a
 scenario file from elsewhere is bind-mounted read-only onto that path. Recordings go to the named
 volume ``recordings`` (``/data``). The build context is the project root, wherever ``--out``
@@ -56,6 +60,8 @@ class ComposeSpec:
     run: str
     seed: int | None = None
     fidelity: str | None = None
+    clock: str = "realtime"
+    """``realtime`` or ``lockstep`` (adds the ``clock`` service)."""
 
     @property
     def container_scenario(self) -> str:
@@ -68,13 +74,18 @@ def commands(spec: ComposeSpec) -> dict[str, list[str]]:
     seed = [] if spec.seed is None else ["--seed", str(spec.seed)]
     fidelity = [] if spec.fidelity is None else ["--fidelity", spec.fidelity]
     link = ["--connect", ROUTER_ENDPOINT, "--run", run]
+    lockstep = spec.clock == "lockstep"
+    clock = ["--clock", "lockstep"] if lockstep else []
     out: dict[str, list[str]] = {
         "router": ["router", "--listen", f"tcp/0.0.0.0:{ROUTER_PORT}"],
-        "radio": ["radio", scenario, *link, *seed],
+        "radio": ["radio", scenario, *link, *seed, *clock],
         "recorder": ["record", scenario, *link, "--out", DATA_DIR],
     }
     for uid in spec.uav_ids:
-        out[f"uav{uid}"] = ["uav", scenario, "--id", str(uid), *link, *seed, *fidelity]
+        out[f"uav{uid}"] = ["uav", scenario, "--id", str(uid), *link, *seed, *fidelity, *clock]
+    if lockstep:
+        out["clock"] = ["clock", scenario, *link, *seed,
+                        "--await-service", "radio", "--await-service", "record"]  # fmt: skip
     out["dash"] = ["dash", *link, "--scenario", scenario]
     return out
 
@@ -99,7 +110,8 @@ def compose_document(spec: ComposeSpec, out_dir: Path) -> dict[str, object]:
             svc["ports"] = [f"{ROUTER_PORT}:{ROUTER_PORT}"]
         else:
             # UAVs start after the radio so their first broadcasts have somewhere to go.
-            svc["depends_on"] = ["router", "radio"] if name.startswith("uav") else ["router"]
+            later = name.startswith("uav") or name == "clock"
+            svc["depends_on"] = ["router", "radio"] if later else ["router"]
         if name == "recorder":
             volumes.append(f"{RECORDINGS_VOLUME}:{DATA_DIR}")
         if name == "dash":
@@ -162,6 +174,7 @@ def compose_files(
     run: str | None = None,
     seed: int | None = None,
     fidelity: str | None = None,
+    clock: str = "realtime",
 ) -> dict[str, str]:
     """File name -> text of what ``swarm compose`` writes into ``out_dir`` (nothing written).
 
@@ -178,6 +191,7 @@ def compose_files(
         run=check_run(run or scenario.name),
         seed=seed,
         fidelity=fidelity,
+        clock=clock,
     )
     return {COMPOSE_FILE: compose_text(spec, out_dir), DOCKERFILE: dockerfile_text()}
 
@@ -189,9 +203,12 @@ def write_compose(
     run: str | None = None,
     seed: int | None = None,
     fidelity: str | None = None,
+    clock: str = "realtime",
 ) -> list[Path]:
     """Write ``compose_files`` into ``out_dir`` (created if missing); the paths written."""
-    files = compose_files(scenario_file, out_dir, run=run, seed=seed, fidelity=fidelity)
+    files = compose_files(
+        scenario_file, out_dir, run=run, seed=seed, fidelity=fidelity, clock=clock
+    )
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for name, text in files.items():

@@ -164,8 +164,45 @@ def register(
     _process_scenario_options(record, scenario_options, out_required=True)
     _link_options(record)
 
+    clock = sub.add_parser(
+        "clock",
+        help="the lockstep clock authority as its own process (docker compose, hand-started)",
+        description=(
+            "Be the lockstep clock of a run whose processes nobody else supervises: wait for "
+            "every UAV and the awaited services, issue tick 0, advance once every live UAV "
+            "acknowledged the tick, drop UAVs silent for --lockstep-timeout, exit after the "
+            "last tick. Start the radio and the UAVs with --clock lockstep. "
+            "(`swarm run --clock lockstep` does this inside the launcher.)"
+        ),
+        epilog="Exit codes: 0 the run ended (or SIGTERM/SIGINT), 2 bad input, 4 no UAV came up.",
+    )
+    _process_scenario_options(clock, scenario_options)
+    _link_options(clock)
+    clock.add_argument(
+        "--lockstep-timeout",
+        type=_positive,
+        default=2.0,
+        metavar="S",
+        help="a UAV silent this long on one tick is dropped (default 2)",
+    )
+    clock.add_argument(
+        "--start-timeout",
+        type=_positive,
+        default=60.0,
+        metavar="S",
+        help="start without the UAVs still missing after S seconds (default 60)",
+    )
+    clock.add_argument(
+        "--await-service",
+        action="append",
+        default=None,
+        metavar="NAME",
+        help="wait for this service's token before tick 0 (default: radio; repeat, e.g. "
+        "--await-service radio --await-service record)",
+    )
+
     return {"run": cmd_run, "router": cmd_router, "radio": cmd_radio, "uav": cmd_uav,
-            "record": cmd_record}  # fmt: skip
+            "record": cmd_record, "clock": cmd_clock}  # fmt: skip
 
 
 # ----------------------------------------------------------------------------- radio ctl
@@ -482,6 +519,29 @@ def cmd_uav(args: argparse.Namespace) -> int:
     bus = _bus(args, congestion="block")
     try:
         return UavProcess(scenario, args.id, bus, config, inbox=inbox).run()
+    finally:
+        bus.close()
+
+
+def cmd_clock(args: argparse.Namespace) -> int:
+    from swarmnet.runtime.clock_service import ClockService, ClockServiceConfig
+    from swarmnet.runtime.proc import Inbox, install_stop_signals
+
+    _setup_logging("clock")
+    inbox = Inbox()
+    install_stop_signals(inbox)
+    scenario = _load(args)
+    config = ClockServiceConfig(
+        run=args.run,
+        lockstep_timeout_s=args.lockstep_timeout,
+        start_timeout_s=args.start_timeout,
+        await_services=tuple(args.await_service or ("radio",)),
+        watch_pid=args.watch_pid,
+    )
+    # "block": a lost tick would stall the swarm until the UAVs time out.
+    bus = _bus(args, congestion="block")
+    try:
+        return ClockService(scenario, bus, config, inbox=inbox).run()
     finally:
         bus.close()
 

@@ -38,6 +38,13 @@ def register(
         "--fidelity", choices=("kinematic", "multirotor"), help="passed to every UAV"
     )
     compose.add_argument("--run", help="run id (key prefix); default: the scenario's name")
+    compose.add_argument(
+        "--clock",
+        choices=("realtime", "lockstep"),
+        default="realtime",
+        help="lockstep: radio and UAVs ticked by a `swarm clock` service, the recording "
+        "equals `swarm sim`'s (default realtime)",
+    )
     return {"dash": _cmd_dash, "compose": _cmd_compose}
 
 
@@ -58,6 +65,7 @@ def _cmd_compose(args: argparse.Namespace) -> int:
             run=args.run,
             seed=args.seed,
             fidelity=args.fidelity,
+            clock=args.clock,
         )
     except ValueError as e:  # a bad --run id (a ConfigError is reported by cli.main)
         err.print(f"[bold red]error:[/] --run: {e}")

@@ -21,7 +21,7 @@ pytestmark = pytest.mark.multiprocess
 SwarmCli = Callable[..., SwarmProcess]
 
 
-@pytest.mark.parametrize("command", ["run", "router", "radio", "uav", "record"])
+@pytest.mark.parametrize("command", ["run", "router", "radio", "uav", "record", "clock"])
 def test_every_process_command_has_help(command: str) -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "cli", command, "--help"],

@@ -217,3 +217,20 @@ def test_yaml_emitter_quotes_what_would_change_type() -> None:
     text = to_yaml(data)
     assert parse_yaml(text) == data
     assert '"7447:7447"' in text and '"no"' in text and '"12"' in text and "ok: x/y.z" in text
+
+
+def test_lockstep_compose_adds_the_clock_service(tmp_path: Path) -> None:
+    assert main(["compose", "nav_planar_5", "--out", str(tmp_path), "--clock", "lockstep"]) == 0
+    services = parse_yaml((tmp_path / COMPOSE_FILE).read_text())["services"]
+    assert list(services) == ["router", "radio", "recorder", *(f"uav{k}" for k in range(5)),
+                              "clock", "dash"]  # fmt: skip
+    parser = build_parser()
+    for name in ("radio", "uav0", "uav4"):
+        assert parser.parse_args(services[name]["command"]).clock == "lockstep"
+    clock = parser.parse_args(services["clock"]["command"])
+    assert clock.command == "clock" and clock.await_service == ["radio", "record"]
+    assert services["clock"]["depends_on"] == ["router", "radio"]
+    # The recorder and the dashboard follow whichever clock runs; realtime has no clock service.
+    assert "--clock" not in services["recorder"]["command"]
+    assert main(["compose", "nav_planar_5", "--out", str(tmp_path / "rt")]) == 0
+    assert "clock" not in parse_yaml((tmp_path / "rt" / COMPOSE_FILE).read_text())["services"]
