@@ -454,7 +454,13 @@ def _parse_tcp(endpoint: str) -> tuple[str, int | None]:
     return (host, int(port)) if host and port.isdigit() else (host, None)
 
 
-def _bus(args: argparse.Namespace, *, congestion: str, express: bool = False) -> Any:
+def _bus(
+    args: argparse.Namespace,
+    *,
+    congestion: str,
+    express: bool = False,
+    extra: dict[str, str] | None = None,
+) -> Any:
     from swarmnet.transport.zenoh import ZenohBus
 
     return ZenohBus(
@@ -463,6 +469,7 @@ def _bus(args: argparse.Namespace, *, congestion: str, express: bool = False) ->
         congestion=congestion,  # type: ignore[arg-type]
         express=express,
         open_timeout_s=30.0,  # a router on a loaded machine may take a while
+        extra=extra,
     )
 
 
@@ -492,7 +499,14 @@ def cmd_radio(args: argparse.Namespace) -> int:
     # realtime ones may, rather than hold up the whole swarm behind one slow receiver.
     # Not express: measured, sending every batch on its own (no Zenoh batching) cost more
     # CPU on 2 loaded cores than it saved in latency (tests/integration/test_radio_runtime).
-    bus = _bus(args, congestion="block" if lockstep else "drop")
+    # A tick puts one batch per receiver at once: 50 UAVs make a burst of ~200 KB, more than
+    # Zenoh's default 2-batch data queue holds while its sending thread waits for a core
+    # (68 of 420,000 deliveries were dropped so at 50 UAVs); 16 batches (1 MiB) absorb it.
+    bus = _bus(
+        args,
+        congestion="block" if lockstep else "drop",
+        extra={"transport/link/tx/queue/size/data": "16"},
+    )
     try:
         return RadioProcess(scenario, bus, config, inbox=inbox).run()
     finally:
