@@ -236,8 +236,8 @@ class RadioRelay:
         puts = 0
         for receiver in sorted(set(always_deliver).union(fresh)):
             entries = sorted(fresh.get(receiver, ()))
-            # A receiver holds at most what a batch may carry per tick; the rest goes out in
-            # further batches of the same tick (only a flood of frames gets here).
+            # A batch carries at most MAX_BATCH entries; more go out in further batches of
+            # the same tick (only a flood of frames gets here).
             for start in range(0, max(1, len(entries)), codec.MAX_BATCH):
                 chunk = entries[start : start + codec.MAX_BATCH]
                 self._put(
