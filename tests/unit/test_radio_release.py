@@ -181,3 +181,18 @@ def test_send_ahead_plus_release_delivers_what_the_radio_would_at_the_same_times
     assert delivered > 450  # 5 x 4 links x 30 frames x (1 - 0.2 loss) = 480, plus duplicates
     # One put per receiver per tick that decided something: 30 frame ticks x 5 receivers.
     assert puts_ahead <= 30 * 5 < puts_at_radio
+
+
+def test_a_tick_with_more_than_a_batch_splits_it() -> None:
+    bus = MemoryBus()
+    relay = RadioRelay(bus, RadioChannel(RadioParams(), seed=1), RUN, send_ahead=True)
+    relay.start()
+    got: list[RxBatch] = []
+    bus.subscribe(keys.rx(RUN, 2), lambda _k, p: got.append(decode(p, RxBatch)))
+    frames = [_odom(1, s, 0.0) for s in range(codec.MAX_BATCH + 76)] + [_odom(2, 0, 0.0)]
+    for odom in frames:
+        bus.put(keys.tx_odom(RUN, odom.uav_id), encode(TxFrame(odom, odom.position)))
+    relay.tick(0.005)
+    assert [len(b.odometry) for b in got] == [codec.MAX_BATCH, 76]
+    assert [o.seq for b in got for o in b.odometry] == list(range(codec.MAX_BATCH + 76))
+    assert all(len(b.due) == len(b.odometry) for b in got)
