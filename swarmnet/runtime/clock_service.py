@@ -97,10 +97,9 @@ class ClockService:
 
     def _token(self, up: bool) -> LivelinessHandler:
         def handler(key: str) -> None:
-            uav = keys.parse_uav(key)
-            name = keys.uav_chunk(uav) if uav is not None else keys.parse_service(key)
+            name = keys.token_name(key)
             if name is not None:
-                self.inbox.put(_Token(name, up, uav))
+                self.inbox.put(_Token(name, up, keys.parse_uav(key)))
 
         return handler
 

@@ -271,8 +271,7 @@ class Launcher:
 
         def token(up: bool) -> Any:
             def handler(key: str) -> None:
-                uav = keys.parse_uav(key)
-                name = keys.uav_chunk(uav) if uav is not None else keys.parse_service(key)
+                name = keys.token_name(key)
                 if name is not None:
                     self.inbox.put(_Token(name, up))
 

@@ -245,8 +245,7 @@ class RadioProcess:
             writer.writerows(self._puts)
 
     def _on_alive(self, key: str) -> None:
-        uav = keys.parse_uav(key)
-        name = keys.uav_chunk(uav) if uav is not None else keys.parse_service(key)
+        name = keys.token_name(key)
         if name is not None:
             self.inbox.put(_Alive(name))
 

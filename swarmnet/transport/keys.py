@@ -156,6 +156,13 @@ def parse_uav(key: str) -> int | None:
     return uav if uav <= MAX_UAV_ID else None
 
 
+def token_name(key: str) -> str | None:
+    """Who a liveliness token belongs to: ``uav<id>`` for a UAV's, the service name for a
+    service's, ``None`` for any other key."""
+    uav = parse_uav(key)
+    return uav_chunk(uav) if uav is not None else parse_service(key)
+
+
 def parse_run(key: str) -> str | None:
     """The run id of a swarm key, ``None`` if ``key`` is not under ``swarm/`` or ``@swarm/``."""
     chunks = key.split("/")

@@ -252,6 +252,9 @@ def test_service_tokens_stay_out_of_the_uav_pattern() -> None:
     key = keys.service_alive("r1", "radio")
     assert keys.parse_service(key) == "radio"
     assert keys.parse_uav(key) is None
+    assert keys.token_name(key) == "radio"
+    assert keys.token_name(keys.alive("r1", 7)) == "uav7"
+    assert keys.token_name(keys.clock("r1")) is None
     assert not key_matches(keys.all_alive("r1"), key)
     assert key_matches(keys.all_service_alive("r1"), key)
     assert key_matches(keys.all_uav_stats("r1"), keys.uav_stats("r1", 12))
