@@ -44,7 +44,7 @@ import csv
 import logging
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -147,7 +147,8 @@ class UavProcess:
     backlog: list[_Rx] = field(default_factory=list)
     """Batches that arrived while waiting for a tick (lockstep: this tick's may come early)."""
     held: ReleaseQueue = field(default_factory=ReleaseQueue)
-    """Realtime: odometry the radio sent ahead, until its delivery time."""
+    """Odometry received, not yet delivered: what a realtime radio sent ahead waits here for its
+    time; a lockstep batch (no delivery times) passes straight through."""
     _stats_seq: int = 0
     _watch: ParentWatch = field(init=False)
     _probe: list[tuple[int, int, float, int, float, float, float]] | None = None
@@ -262,12 +263,9 @@ class UavProcess:
             self.clock.advance(tick.t)
             self._send_frame(self.node.broadcast(tick.t))
             rx = self._wait_batch(tick.t)
-            self.node.receive(rx.batch, tick.t)
-            self.timing.heard(tuple((rx.received - o.stamp) * 1e3 for o in rx.batch.odometry))
-            if self._probe is not None:
-                for o in rx.batch.odometry:
-                    row = (o.uav_id, o.seq, o.stamp, rx.batch.seq, rx.received, rx.received)
-                    self._probe.append((*row, rx.received))
+            # No delivery times in lockstep: the batch is delivered as it came, in its order.
+            self._take_in(rx)
+            self.node.hear((r.odometry for r in self._deliver(rx.received)), tick.t)
             self.node.step(tick.t)
             self.timing.loop_done(False)
             self._publish_truth(k)
@@ -281,17 +279,25 @@ class UavProcess:
 
     # ------------------------------------------------------------------ waiting
 
-    def _wait_tick(self, accept: Callable[[ClockTick], bool], timeout_s: float) -> ClockTick:
-        """The next tick ``accept`` takes; batches that arrive meanwhile are kept for later."""
+    def _inbox_items(self, timeout_s: float) -> Iterator[object]:
+        """What arrives, until ``timeout_s`` of waiting in vain in all; a stop signal raises.
+
+        The launcher is checked every 0.25 s of quiet.
+        """
         waited = 0.0
         while waited < timeout_s:
             item = self.inbox.get(min(0.25, timeout_s - waited))
             if item is None:
                 waited += 0.25
                 self._check_parent()
-                continue
-            if isinstance(item, Stop):
+            elif isinstance(item, Stop):
                 raise _Stopped(EXIT_OK, f"signal {item.reason}")
+            else:
+                yield item
+
+    def _wait_tick(self, accept: Callable[[ClockTick], bool], timeout_s: float) -> ClockTick:
+        """The next tick ``accept`` takes; batches that arrive meanwhile are kept for later."""
+        for item in self._inbox_items(timeout_s):
             if isinstance(item, ClockTick):
                 self._check_dropped(item)
                 if accept(item):
@@ -306,15 +312,8 @@ class UavProcess:
             if rx.batch.stamp == t:
                 del self.backlog[: i + 1]
                 return rx
-        waited, timeout_s = 0.0, self.config.silence_timeout_s
-        while waited < timeout_s:
-            item = self.inbox.get(min(0.25, timeout_s - waited))
-            if item is None:
-                waited += 0.25
-                self._check_parent()
-                continue
-            if isinstance(item, Stop):
-                raise _Stopped(EXIT_OK, f"signal {item.reason}")
+        timeout_s = self.config.silence_timeout_s
+        for item in self._inbox_items(timeout_s):
             if isinstance(item, ClockTick):
                 self._check_dropped(item)
             elif isinstance(item, _Rx) and item.batch.stamp == t:
@@ -334,24 +333,30 @@ class UavProcess:
             wake = deadline if due is None else min(deadline, due)
             item = self.inbox.get_until(self.clock, wake)
             if isinstance(item, _Rx):
-                batch = item.batch
-                self.held.push(batch.odometry, batch.due, batch.seq, item.received)
+                self._take_in(item)
             elif isinstance(item, Stop):
                 raise _Stopped(EXIT_OK, f"signal {item.reason}")
             # Realtime: later start ticks (the launcher repeats them) change nothing.
             now = self.clock.now()
-            released = self.held.pop_due(now)
-            if released:
-                heard.extend(released)
-                self.timing.heard((now - r.odometry.stamp) * 1e3 for r in released)
-                if self._probe is not None:
-                    self._probe.extend(
-                        (r.odometry.uav_id, r.odometry.seq, r.odometry.stamp, r.batch_seq,
-                         r.due, r.received, now)
-                        for r in released
-                    )  # fmt: skip
+            heard.extend(self._deliver(now))
             if item is None and now >= deadline:
                 return
+
+    def _take_in(self, rx: _Rx) -> None:
+        self.held.push(rx.batch.odometry, rx.batch.due, rx.batch.seq, rx.received)
+
+    def _deliver(self, now: float) -> list[Released]:
+        """The held odometry due by ``now``, counted in the ages (and the probe) as delivered."""
+        released = self.held.pop_due(now)
+        if released:
+            self.timing.heard((now - r.odometry.stamp) * 1e3 for r in released)
+            if self._probe is not None:
+                self._probe.extend(
+                    (r.odometry.uav_id, r.odometry.seq, r.odometry.stamp, r.batch_seq,
+                     r.due, r.received, now)
+                    for r in released
+                )  # fmt: skip
+        return released
 
     def _check_dropped(self, tick: ClockTick) -> None:
         if tick.live is not None and self.uav_id not in tick.live:
