@@ -268,6 +268,10 @@ def _due_times(due: object, entries: int, name: str) -> list[float]:
         raise Rejected(TYPE, f"{name}: expected an array of times, got {type(due).__name__}")
     if len(due) != entries:
         raise Rejected(RANGE, f"{name}: {len(due)} times for {entries} entries")
+    # Every batch of a realtime radio carries these: plainly valid ones skip the per-value
+    # checks (a NaN fails the comparison and goes the slow way, which names it).
+    if all(type(t) is float and 0.0 <= t <= MAX_STAMP_S for t in due):
+        return list(due)
     return [_stamp(t, f"{name}[{i}]") for i, t in enumerate(due)]
 
 
