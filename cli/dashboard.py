@@ -552,8 +552,9 @@ def _stopped(stop: threading.Event | Callable[[], bool] | None) -> bool:
 
 def cmd_dash(args: argparse.Namespace) -> int:
     """``swarm dash --connect ENDPOINT --run RUN [--scenario FILE]``: attach until Ctrl-C."""
-    from cli.main import EXIT_OK, err, resolve_scenario_path
+    from cli.main import err, resolve_scenario_path
     from swarmnet.config import load_scenario
+    from swarmnet.exit_codes import EXIT_OK
     from swarmnet.transport.zenoh import ZenohBus
 
     scenario = None

@@ -1,7 +1,9 @@
 """The ``swarm`` command: one entry point, one sub-command per job.
 
-Exit codes (DESIGN §6): 0 success, 1 the run failed its own safety checks (a collision or an
-obstacle penetration), 2 bad input (the message names the key and the value; no traceback).
+Exit codes (``swarmnet.exit_codes``): 0 success, 1 the run failed its own safety checks (a
+collision or an obstacle penetration), 2 bad input (the message names the key and the value; no
+traceback), 3 an infrastructure failure (the bus, a service: the run aborted or lost data it
+should have had), 130 interrupted.
 """
 
 from __future__ import annotations
@@ -15,9 +17,14 @@ from typing import Any
 
 from rich.console import Console
 
-from swarmnet.errors import ConfigError, SwarmError
-
-EXIT_OK, EXIT_SAFETY, EXIT_BAD_INPUT = 0, 1, 2
+from swarmnet.errors import ConfigError, SafetyError, SwarmError
+from swarmnet.exit_codes import (
+    EXIT_BAD_INPUT,
+    EXIT_INFRASTRUCTURE,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    EXIT_SAFETY,
+)
 
 err = Console(stderr=True, highlight=False, soft_wrap=True)
 out = Console(highlight=False, soft_wrap=True)
@@ -61,7 +68,10 @@ def build_parser() -> argparse.ArgumentParser:
             "swarmnet: a decentralized UAV swarm (Boids + navigation + obstacle avoidance, "
             "Algorithm 1 of the source thesis), run in one process or one process per UAV."
         ),
-        epilog="Exit codes: 0 ok, 1 collision or penetration, 2 bad input.",
+        epilog=(
+            "Exit codes: 0 ok, 1 collision or penetration, 2 bad input, "
+            "3 infrastructure failure, 130 interrupted."
+        ),
     )
     sub = parser.add_subparsers(
         dest="command", required=True, metavar="COMMAND", parser_class=_Parser
@@ -250,12 +260,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ConfigError as exc:
         err.print(f"[bold red]error:[/] {exc}")
         return EXIT_BAD_INPUT
-    except SwarmError as exc:
-        err.print(f"[bold red]error:[/] {type(exc).__name__}: {exc}")
+    except SafetyError as exc:
+        err.print(f"[bold red]safety:[/] {exc}")
         return EXIT_SAFETY
+    except SwarmError as exc:
+        # TransportError, CodecError, NumericalError: the run could not be carried out, which
+        # says nothing about the swarm's safety.
+        err.print(f"[bold red]error:[/] {type(exc).__name__}: {exc}")
+        return EXIT_INFRASTRUCTURE
     except KeyboardInterrupt:
         err.print("interrupted")
-        return 130
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

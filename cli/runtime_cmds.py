@@ -310,7 +310,8 @@ def _ctl_message(args: argparse.Namespace) -> Any:
 def cmd_radio_ctl(args: argparse.Namespace) -> int:
     import queue
 
-    from cli.main import EXIT_BAD_INPUT, err, out
+    from cli.main import err, out
+    from swarmnet.exit_codes import EXIT_BAD_INPUT
     from swarmnet.runtime.clock import RealtimeClock
     from swarmnet.transport import codec, keys
     from swarmnet.transport.messages import RunEvent
@@ -577,7 +578,8 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from cli.main import EXIT_BAD_INPUT, err, out, resolve_scenario_path, summary_table
+    from cli.main import err, out, resolve_scenario_path, summary_table
+    from swarmnet.exit_codes import EXIT_BAD_INPUT, EXIT_SAFETY
     from swarmnet.runtime.launcher import Launcher, LaunchOptions
 
     _setup_logging("run")
@@ -631,7 +633,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     )
     if args.out is not None:
         err.print(f"wrote {args.out / 'metrics.json'} and {args.out / 'run.mcap'}")
-    if result.code == 1:
+    if result.code == EXIT_SAFETY:
         err.print(
             f"[bold red]safety:[/] {result.metrics['collisions']} collision(s), "
             f"{result.metrics['obstacle_penetrations']} obstacle penetration(s)"

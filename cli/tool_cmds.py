@@ -56,7 +56,8 @@ def _cmd_dash(args: argparse.Namespace) -> int:
 
 def _cmd_compose(args: argparse.Namespace) -> int:
     from cli.compose import write_compose
-    from cli.main import EXIT_BAD_INPUT, EXIT_OK, err, resolve_scenario_path
+    from cli.main import err, resolve_scenario_path
+    from swarmnet.exit_codes import EXIT_BAD_INPUT, EXIT_OK
 
     try:
         written = write_compose(

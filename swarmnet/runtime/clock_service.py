@@ -23,6 +23,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 
+from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED, Stopped
 from swarmnet.runtime.clock import RealtimeClock, TickAuthority
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.scenario import Scenario
@@ -33,8 +34,6 @@ from swarmnet.transport.zenoh import LivelinessHandler, ZenohBus
 
 _log = logging.getLogger(__name__)
 
-EXIT_OK = 0
-EXIT_ORPHANED = 4
 SERVICE = "clock"
 
 
@@ -60,12 +59,6 @@ class _Token:
     """``uav<id>`` or a service name."""
     up: bool
     uav: int | None
-
-
-class _Stopped(Exception):
-    def __init__(self, code: int, reason: str) -> None:
-        super().__init__(reason)
-        self.code = code
 
 
 @dataclass
@@ -115,7 +108,7 @@ class ClockService:
         try:
             live = self._wait_start()
             self._serve(live)
-        except _Stopped as stop:
+        except Stopped as stop:
             _log.info("clock stopping: %s", stop)
             return stop.code
         return EXIT_OK
@@ -132,7 +125,7 @@ class ClockService:
             self._take(self.inbox.get(min(0.25, left)))
         live = tuple(u for name, u in want_uavs.items() if name in self.up)
         if not live:
-            raise _Stopped(EXIT_ORPHANED, f"no UAV came up in {self.config.start_timeout_s:g} s")
+            raise Stopped(EXIT_ORPHANED, f"no UAV came up in {self.config.start_timeout_s:g} s")
         return live
 
     def _serve(self, live: tuple[int, ...]) -> None:
@@ -156,9 +149,9 @@ class ClockService:
         now = self.clock.elapsed()
         if item is None:
             if self._watch.gone():
-                raise _Stopped(EXIT_ORPHANED, "parent gone")
+                raise Stopped(EXIT_ORPHANED, "parent gone")
         elif isinstance(item, Stop):
-            raise _Stopped(EXIT_OK, f"signal {item.reason}")
+            raise Stopped(EXIT_OK, f"signal {item.reason}")
         elif isinstance(item, _Token):
             if item.up:
                 self.up.add(item.name)

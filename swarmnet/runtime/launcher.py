@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from swarmnet.errors import TransportError
+from swarmnet.exit_codes import EXIT_INTERRUPTED, EXIT_OK, EXIT_SAFETY
 from swarmnet.runtime.assemble import TrajectoryAssembler, run_metrics
 from swarmnet.runtime.children import Child, describe_exit, spawn, stop_all, wait_all
 from swarmnet.runtime.clock import RealtimeClock, TickAuthority
@@ -54,7 +55,6 @@ from swarmnet.transport.zenoh import ZenohBus, free_tcp_port, loopback_endpoint
 _log = logging.getLogger(__name__)
 
 ClockMode = Literal["realtime", "lockstep"]
-EXIT_OK, EXIT_SAFETY, EXIT_INTERRUPTED = 0, 1, 130
 _SETTLE_S = 0.5
 ROUTER_START_TIMEOUT_S = 60.0
 """How long the launcher waits for the router it started to listen."""

@@ -54,6 +54,7 @@ from pathlib import Path
 
 from radio_emu.model import Delivery, RadioChannel
 from radio_emu.relay import RadioRelay
+from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED, Stopped
 from swarmnet.runtime.clock import FrameGate, RealtimeClock
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.scenario import Scenario
@@ -72,8 +73,6 @@ from swarmnet.transport.zenoh import ZenohBus
 
 _log = logging.getLogger(__name__)
 
-EXIT_OK = 0
-EXIT_ORPHANED = 4
 
 RELEASE_AT = ("receiver", "radio")
 
@@ -124,12 +123,6 @@ class _Gone:
 class _Alive:
     name: str
     """``uav<id>`` or a service name."""
-
-
-class _Stopped(Exception):
-    def __init__(self, code: int, reason: str) -> None:
-        super().__init__(reason)
-        self.code = code
 
 
 @dataclass
@@ -266,7 +259,7 @@ class RadioProcess:
                 self._lockstep()
             else:
                 self._realtime()
-        except _Stopped as stop:
+        except Stopped as stop:
             code = stop.code
             _log.info("radio stopping: %s", stop)
         finally:
@@ -324,7 +317,7 @@ class RadioProcess:
             if item is None:
                 silent += 0.25
                 if silent > timeout:
-                    raise _Stopped(EXIT_ORPHANED, f"no tick or frame for {timeout:g} s")
+                    raise Stopped(EXIT_ORPHANED, f"no tick or frame for {timeout:g} s")
                 self._check_parent()
                 continue
             silent = 0.0
@@ -372,7 +365,7 @@ class RadioProcess:
 
     def _handle(self, item: object) -> None:
         if isinstance(item, Stop):
-            raise _Stopped(EXIT_OK, f"signal {item.reason}")
+            raise Stopped(EXIT_OK, f"signal {item.reason}")
         if isinstance(item, _Gone):
             self.relay.forget(item.uav_id)
         elif isinstance(item, RadioControl):
@@ -381,7 +374,7 @@ class RadioProcess:
 
     def _check_parent(self) -> None:
         if self._watch.gone():
-            raise _Stopped(EXIT_ORPHANED, "launcher gone")
+            raise Stopped(EXIT_ORPHANED, "launcher gone")
 
     def _publish_stats(self, *, final: bool = False) -> None:
         rejects = self.relay.rejects.snapshot()

@@ -21,6 +21,7 @@ import numpy as np
 
 from swarmnet.core import metrics as m
 from swarmnet.core.geometry import ObstacleField
+from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED
 from swarmnet.record import RunRecorder, UavSample
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.scenario import Scenario
@@ -30,9 +31,6 @@ from swarmnet.transport.messages import RunEvent, TruthState
 from swarmnet.transport.zenoh import ZenohBus
 
 _log = logging.getLogger(__name__)
-
-EXIT_OK = 0
-EXIT_ORPHANED = 4
 
 
 @dataclass(frozen=True)

@@ -51,6 +51,7 @@ from pathlib import Path
 from radio_emu.release import Released, ReleaseQueue
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.errors import ConfigError
+from swarmnet.exit_codes import EXIT_INFRASTRUCTURE, EXIT_OK, EXIT_ORPHANED, Stopped
 from swarmnet.node import UavNode
 from swarmnet.runtime.clock import Clock, LockstepClock, RealtimeClock
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
@@ -69,12 +70,6 @@ from swarmnet.transport.messages import (
 from swarmnet.transport.zenoh import ZenohBus
 
 _log = logging.getLogger(__name__)
-
-EXIT_OK = 0
-EXIT_DROPPED = 3
-"""The lockstep authority declared this UAV dead (it was too slow, or frozen)."""
-EXIT_ORPHANED = 4
-"""The launcher, the clock or the radio went silent; nobody is left to fly with."""
 
 MAX_BEHIND_LOOPS = 5
 
@@ -120,15 +115,6 @@ class _TickAtLeast:
 
     def __call__(self, tick: ClockTick) -> bool:
         return tick.tick >= self.k
-
-
-class _Stopped(Exception):
-    """Raised inside the loops to unwind on a stop; ``code`` is the exit code."""
-
-    def __init__(self, code: int, reason: str) -> None:
-        super().__init__(reason)
-        self.code = code
-        self.reason = reason
 
 
 @dataclass
@@ -195,7 +181,7 @@ class UavProcess:
                 self._realtime()
             code = EXIT_OK
             self.health = "done"
-        except _Stopped as stop:
+        except Stopped as stop:
             code = stop.code
             self.health = stop.reason or "stopped"
             _log.info("uav %d stopping: %s", uid, self.health)
@@ -258,7 +244,7 @@ class UavProcess:
             tick = self._wait_tick(_TickAtLeast(k), timeout)
             timeout = self.config.silence_timeout_s
             if tick.tick != k:
-                raise _Stopped(EXIT_ORPHANED, f"clock jumped from tick {k} to {tick.tick}")
+                raise Stopped(EXIT_ORPHANED, f"clock jumped from tick {k} to {tick.tick}")
             self.health = "ok"
             self.clock.advance(tick.t)
             self._send_frame(self.node.broadcast(tick.t))
@@ -291,7 +277,7 @@ class UavProcess:
                 waited += 0.25
                 self._check_parent()
             elif isinstance(item, Stop):
-                raise _Stopped(EXIT_OK, f"signal {item.reason}")
+                raise Stopped(EXIT_OK, f"signal {item.reason}")
             else:
                 yield item
 
@@ -304,7 +290,7 @@ class UavProcess:
                     return item
             elif isinstance(item, _Rx):
                 self.backlog.append(item)
-        raise _Stopped(EXIT_ORPHANED, f"no clock tick for {timeout_s:g} s")
+        raise Stopped(EXIT_ORPHANED, f"no clock tick for {timeout_s:g} s")
 
     def _wait_batch(self, t: float) -> _Rx:
         """Lockstep: this tick's batch (stamp ``t``); re-sent ticks are checked for a drop."""
@@ -320,7 +306,7 @@ class UavProcess:
                 return item
             # A batch of an earlier tick cannot come after that tick's own (one publisher,
             # in order); anything else is stale and dropped.
-        raise _Stopped(EXIT_ORPHANED, f"no radio batch for t={t:g} in {timeout_s:g} s")
+        raise Stopped(EXIT_ORPHANED, f"no radio batch for t={t:g} in {timeout_s:g} s")
 
     def _collect_until(self, deadline: float, heard: list[Released]) -> None:
         """Realtime: take in batches and deliver held odometry at its time, until ``deadline``.
@@ -335,7 +321,7 @@ class UavProcess:
             if isinstance(item, _Rx):
                 self._take_in(item)
             elif isinstance(item, Stop):
-                raise _Stopped(EXIT_OK, f"signal {item.reason}")
+                raise Stopped(EXIT_OK, f"signal {item.reason}")
             # Realtime: later start ticks (the launcher repeats them) change nothing.
             now = self.clock.now()
             heard.extend(self._deliver(now))
@@ -360,11 +346,11 @@ class UavProcess:
 
     def _check_dropped(self, tick: ClockTick) -> None:
         if tick.live is not None and self.uav_id not in tick.live:
-            raise _Stopped(EXIT_DROPPED, f"dropped by the clock at tick {tick.tick}")
+            raise Stopped(EXIT_INFRASTRUCTURE, f"dropped by the clock at tick {tick.tick}")
 
     def _check_parent(self) -> None:
         if self._watch.gone():
-            raise _Stopped(EXIT_ORPHANED, "launcher gone")
+            raise Stopped(EXIT_ORPHANED, "launcher gone")
 
     # ------------------------------------------------------------------ publishing
 
