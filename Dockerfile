@@ -11,7 +11,6 @@ WORKDIR /app
 # Sources first and scenarios last: editing a world does not reinstall the dependencies.
 COPY pyproject.toml README.md ./
 COPY swarmnet ./swarmnet
-COPY radio_emu ./radio_emu
 COPY cli ./cli
 RUN pip install . && swarm --help > /dev/null
 COPY worlds ./worlds

@@ -13,13 +13,13 @@ import math
 import time
 from collections.abc import Callable
 
-from radio_emu.model import (
+from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.params import (
     BurstParams,
     DelayParams,
     LossParams,
     PathLossParams,
     QueueParams,
-    RadioChannel,
     RadioParams,
 )
 

@@ -23,9 +23,10 @@ import time
 
 import numpy as np
 
-from radio_emu.model import RadioChannel, RadioParams
-from radio_emu.relay import RadioRelay
 from swarmnet.core.types import Odometry
+from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.params import RadioParams
+from swarmnet.radio.relay import RadioRelay
 from swarmnet.transport import codec, keys
 from swarmnet.transport.base import Bus
 from swarmnet.transport.memory import MemoryBus

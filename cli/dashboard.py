@@ -42,8 +42,8 @@ from rich.panel import Panel
 from rich.table import Table
 from rich.text import Text
 
-from radio_emu.model import COUNTER_KEYS
 from swarmnet.core.types import Box, Cylinder, Obstacle
+from swarmnet.radio.channel import COUNTER_KEYS
 from swarmnet.runtime.monitor import (
     ALIVE,
     BACK,
@@ -87,7 +87,7 @@ _RADIO_LABELS: Final = {
     "dropped_blackout": "blackout",
     "rejected": "rejected",
 }
-"""Short names of the radio's counters (``radio_emu.model.COUNTER_KEYS``); the dropped ones
+"""Short names of the radio's counters (``swarmnet.radio.channel.COUNTER_KEYS``); the dropped ones
 are the drop reasons. Unknown names are shown as sent."""
 _UAV_GLYPHS = "0123456789abcdefghijklmnopqrstuvwxyz"
 

@@ -255,9 +255,9 @@ def _ctl_message(args: argparse.Namespace) -> Any:
     """The ``RadioControl`` of the command line; ``ConfigError`` with one clear line if bad."""
     import secrets
 
-    from radio_emu.model import RadioParams
     from swarmnet.errors import ConfigError
-    from swarmnet.schedule import RadioEvent
+    from swarmnet.radio.params import RadioParams
+    from swarmnet.radio.schedule import RadioEvent
     from swarmnet.transport.messages import MAX_UAV_ID, RadioControl
 
     groups: tuple[tuple[int, ...], ...] = ()

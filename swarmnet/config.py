@@ -29,7 +29,6 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, TypeVar
 
-from radio_emu.model import RadioParams
 from swarmnet.core.flight import FlightParams
 from swarmnet.core.geometry import contains
 from swarmnet.core.mpc import PRESETS
@@ -37,8 +36,9 @@ from swarmnet.core.odometry import stream_seed
 from swarmnet.core.params import OdometryParams, SwarmParams
 from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
 from swarmnet.errors import ConfigError
+from swarmnet.radio.params import RadioParams
+from swarmnet.radio.schedule import parse_schedule
 from swarmnet.scenario import FIDELITIES, MODES, Goal, Scenario
-from swarmnet.schedule import parse_schedule
 
 T = TypeVar("T")
 

@@ -11,12 +11,12 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from radio_emu.model import RadioParams
 from swarmnet.core.flight import FlightParams
 from swarmnet.core.params import OdometryParams, SwarmParams
 from swarmnet.core.types import Obstacle, Vec3
+from swarmnet.radio.params import RadioParams
+from swarmnet.radio.schedule import RadioEvent
 from swarmnet.record import obstacle_to_meta
-from swarmnet.schedule import RadioEvent
 
 MODES = ("planar", "3d")
 FIDELITIES = ("kinematic", "multirotor")
@@ -52,7 +52,8 @@ class Scenario:
     figure: str = ""
     source: Path | None = None
     schedule: tuple[RadioEvent, ...] = ()
-    """Scheduled radio events (``[[radio_schedule]]``, ``swarmnet.schedule``), in time order."""
+    """Scheduled radio events (``[[radio_schedule]]``, ``swarmnet.radio.schedule``), in time
+    order."""
     raw: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
     """The TOML table after overrides, kept so processes can be handed the same input."""
 

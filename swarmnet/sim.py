@@ -22,14 +22,14 @@ from typing import Any
 
 import numpy as np
 
-from radio_emu.model import RadioChannel
-from radio_emu.relay import RadioRelay
 from swarmnet.core import metrics as m
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.node import UavNode
+from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.relay import RadioRelay
+from swarmnet.radio.schedule import RadioEvent, ScheduleCursor, apply_event
 from swarmnet.record import RunRecorder, UavSample
 from swarmnet.scenario import Scenario
-from swarmnet.schedule import RadioEvent, ScheduleCursor, apply_event
 from swarmnet.transport import codec, keys
 from swarmnet.transport.memory import MemoryBus
 from swarmnet.transport.messages import RxBatch

@@ -29,7 +29,7 @@ Radio stats payload: a msgpack map (JSON object accepted too) of counter name ->
 at the top level or under a ``"counters"`` or ``"c"`` map (the runtime's ``RadioStats``
 message, kind ``rstats``, uses ``c`` and puts reject counts by reason under ``r``);
 header keys (``v``, ``k``, ``src``, ``seq``, ``t``), flags and non-numeric values are ignored.
-The names are the radio's (``radio_emu.model.COUNTER_KEYS`` plus ``rejected``), shown in the
+The names are the radio's (``swarmnet.radio.channel.COUNTER_KEYS`` plus ``rejected``), shown in the
 order they come. A payload that is not a map is counted as rejected (reason ``malformed``).
 """
 

@@ -22,7 +22,7 @@ lockstep
 
 Where the delay is applied (``release_at``, realtime only): by default (``"receiver"``) every
 tick sends each receiver what was just decided, with the delivery times, and the UAV process
-holds each entry until its time (``radio_emu.release``): one put per receiver per tick, and
+holds each entry until its time (``swarmnet.radio.release``): one put per receiver per tick, and
 the two Zenoh hops and the scheduling of the processes in between no longer add to the
 configured delay. With ``"radio"`` the radio keeps the deliveries and wakes up whenever one
 falls due (``RadioRelay.next_due``), putting it then, so the transport adds to the delay
@@ -52,13 +52,13 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from radio_emu.model import Delivery, RadioChannel
-from radio_emu.relay import RadioRelay
 from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED, Stopped
+from swarmnet.radio.channel import Delivery, RadioChannel
+from swarmnet.radio.relay import RadioRelay
+from swarmnet.radio.schedule import RadioEvent
 from swarmnet.runtime.clock import FrameGate, RealtimeClock
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.scenario import Scenario
-from swarmnet.schedule import RadioEvent
 from swarmnet.transport import codec, keys
 from swarmnet.transport.codec import RejectCounter
 from swarmnet.transport.messages import (

@@ -7,7 +7,7 @@ the dynamics, MPC and Algorithm 1 are the same code; this module only moves mess
 - odometry in: ``RxBatch`` on ``keys.rx``, decoded through a ``RejectCounter`` on Zenoh's
   thread and handed to the loop through the ``Inbox`` (handlers never block); a realtime
   radio sends each entry ahead with its delivery time, and the loop holds it in a
-  ``ReleaseQueue`` (``radio_emu.release``) until then;
+  ``ReleaseQueue`` (``swarmnet.radio.release``) until then;
 - ground truth: ``TruthState`` on ``keys.truth`` every loop (for recorder, launcher, dashboard);
 - timing: ``UavStats`` on ``keys.uav_stats`` about once a second and a final one at exit;
 - presence: a liveliness token on ``keys.alive``.
@@ -48,11 +48,11 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from radio_emu.release import Released, ReleaseQueue
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.errors import ConfigError
 from swarmnet.exit_codes import EXIT_INFRASTRUCTURE, EXIT_OK, EXIT_ORPHANED, Stopped
 from swarmnet.node import UavNode
+from swarmnet.radio.release import Released, ReleaseQueue
 from swarmnet.runtime.clock import Clock, LockstepClock, RealtimeClock
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.runtime.timing import LoopTiming

@@ -31,7 +31,7 @@ CONTROL_ID = 10_003
 """Sender id of a radio controller (``swarm radio ctl``) on ``swarm/<run>/radio/ctl``."""
 
 RADIO_ACTIONS = ("partition", "blackout", "heal", "set")
-"""``RadioControl.action`` values (the actions of ``swarmnet.schedule``)."""
+"""``RadioControl.action`` values (the actions of ``swarmnet.radio.schedule``)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -70,7 +70,7 @@ class RxBatch:
     ``due`` is empty when the batch is delivered on arrival (``swarm sim``, lockstep: the
     radio put it at its delivery time). A realtime radio sends each entry *ahead*, as soon as
     it is decided, with its delivery time in ``due`` (one per entry, simulated seconds); the
-    receiver's ``radio_emu.release.ReleaseQueue`` holds it until then (docs/radio.md).
+    receiver's ``swarmnet.radio.release.ReleaseQueue`` holds it until then (docs/radio.md).
     """
 
     receiver: int
@@ -174,8 +174,9 @@ class RadioStats:
     rejects: tuple[tuple[str, int], ...] = ()
     final: bool = False
     links: tuple[tuple[int, int, tuple[int, ...]], ...] = ()
-    """Per-link counters ``(sender, receiver, counts)``, counts in ``radio_emu.relay.LINK_KEYS``
-    order (sent, delivered, dropped_<reason>...); at most ``codec.MAX_BATCH`` links."""
+    """Per-link counters ``(sender, receiver, counts)``, counts in
+    ``swarmnet.radio.relay.LINK_KEYS`` order (sent, delivered, dropped_<reason>...); at most
+    ``codec.MAX_BATCH`` links."""
 
     @property
     def uav_id(self) -> int:

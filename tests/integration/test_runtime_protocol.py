@@ -7,9 +7,10 @@ import math
 
 import pytest
 
-from radio_emu.model import RadioChannel, RadioParams
-from radio_emu.relay import RadioRelay
 from swarmnet.core.types import Odometry
+from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.params import RadioParams
+from swarmnet.radio.relay import RadioRelay
 from swarmnet.runtime.clock import FrameGate, LockstepClock, MockClock, RealtimeClock, TickAuthority
 from swarmnet.runtime.timing import AGE_BIN_EDGES_MS, AgeHistogram, age_bin, run_timing
 from swarmnet.transport import codec, keys

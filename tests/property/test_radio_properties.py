@@ -11,16 +11,14 @@ from dataclasses import replace
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from radio_emu.model import (
+from swarmnet.radio.channel import RadioChannel, distance_loss, packet_error_rate
+from swarmnet.radio.params import (
     BurstParams,
     DelayParams,
     LossParams,
     PathLossParams,
     QueueParams,
-    RadioChannel,
     RadioParams,
-    distance_loss,
-    packet_error_rate,
 )
 
 unit = st.floats(0.0, 1.0)

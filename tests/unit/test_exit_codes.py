@@ -68,7 +68,7 @@ def test_exit_codes_are_defined_in_one_module_only() -> None:
     home = ROOT / "swarmnet" / "exit_codes.py"
     elsewhere = {
         str(p.relative_to(ROOT)): names
-        for package in ("swarmnet", "radio_emu", "cli")
+        for package in ("swarmnet", "cli")
         for p in sorted((ROOT / package).rglob("*.py"))
         if p != home and (names := _exit_constants_defined_in(p))
     }

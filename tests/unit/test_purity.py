@@ -9,15 +9,16 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 PURE = sorted((ROOT / "swarmnet" / "core").glob("*.py")) + [
-    ROOT / "radio_emu" / "model.py",
-    ROOT / "radio_emu" / "release.py",
+    ROOT / "swarmnet" / "radio" / "params.py",
+    ROOT / "swarmnet" / "radio" / "channel.py",
+    ROOT / "swarmnet" / "radio" / "release.py",
 ]
 
 FORBIDDEN_MODULES = {
     "time", "datetime", "os", "sys", "io", "socket", "select", "selectors", "threading",
     "multiprocessing", "subprocess", "asyncio", "logging", "signal", "shutil", "tempfile",
     "pathlib", "zenoh", "msgpack", "mcap", "rich", "swarmnet.transport", "swarmnet.runtime",
-    "swarmnet.record", "swarmnet.sim", "swarmnet.config", "radio_emu.relay", "cli",
+    "swarmnet.record", "swarmnet.sim", "swarmnet.config", "swarmnet.radio.relay", "cli",
 }  # fmt: skip
 FORBIDDEN_CALLS = {"open", "print", "input", "exec", "eval", "__import__"}
 

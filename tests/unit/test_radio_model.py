@@ -1,4 +1,4 @@
-"""Unit and statistical tests of the pure radio channel models (radio_emu/model.py).
+"""Unit and statistical tests of the pure radio channel models (``swarmnet/radio/``).
 
 Every statistical test runs on fixed seeds with an explicit (fake) clock, so it is deterministic;
 each also checks that the same statistic *rejects* a wrong configuration, to show it can fail.
@@ -21,21 +21,24 @@ import numpy as np
 import pytest
 from scipy import integrate, stats
 
-from radio_emu import model
-from radio_emu.model import (
+from swarmnet.radio import channel as model
+from swarmnet.radio import params as radio_params
+from swarmnet.radio.channel import (
     COUNTER_KEYS,
+    Delivery,
+    RadioChannel,
+    distance_loss,
+    packet_error_rate,
+    path_loss_db,
+)
+from swarmnet.radio.params import (
     BurstParams,
     DelayParams,
-    Delivery,
     LossParams,
     PathLossParams,
     QueueParams,
-    RadioChannel,
     RadioParams,
-    distance_loss,
-    packet_error_rate,
     params_from_mapping,
-    path_loss_db,
 )
 
 ALPHA = 0.01
@@ -411,7 +414,8 @@ def test_link_decisions_do_not_depend_on_other_links_or_evaluation_order() -> No
 
 _DIGEST_SCRIPT = """
 import hashlib
-from radio_emu.model import RadioChannel, RadioParams, LossParams, DelayParams
+from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.params import RadioParams, LossParams, DelayParams
 p = RadioParams(loss=LossParams(iid_p=0.3), delay=DelayParams(jitter="uniform", jitter_s=0.1))
 c = RadioChannel(p, seed=7)
 out = [c.transmit(0.1 * k, k % 3, 3, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0)) for k in range(300)]
@@ -420,7 +424,7 @@ print(hashlib.sha256(repr(out).encode()).hexdigest())
 
 
 def test_decisions_are_identical_across_processes_and_hash_seeds() -> None:
-    root = Path(model.__file__).resolve().parents[1]
+    root = Path(model.__file__).resolve().parents[2]
     digests = set()
     for hash_seed in ("0", "12345"):
         env = {**os.environ, "PYTHONHASHSEED": hash_seed, "PYTHONPATH": str(root)}
@@ -576,18 +580,21 @@ def test_parameter_fields_are_plain_types_only() -> None:
     check(RadioParams())
 
 
-def test_model_module_is_pure() -> None:
-    tree = ast.parse(Path(model.__file__).read_text())
+@pytest.mark.parametrize("module", [model, radio_params], ids=lambda m: m.__name__)
+def test_model_module_is_pure(module: object) -> None:
+    path = Path(module.__file__)  # type: ignore[attr-defined]
+    tree = ast.parse(path.read_text())
     imported = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            imported |= {alias.name.split(".")[0] for alias in node.names}
+            imported |= {alias.name for alias in node.names}
         elif isinstance(node, ast.ImportFrom):
-            imported.add((node.module or "").split(".")[0])
+            imported.add(node.module or "")
+    top = {name.split(".")[0] for name in imported - {"swarmnet.radio.params"}}
     allowed = {"__future__", "bisect", "collections", "dataclasses", "hashlib", "math", "random"}
     allowed |= {"typing"}
-    assert imported <= allowed, imported - allowed
-    assert "print(" not in Path(model.__file__).read_text()
+    assert top <= allowed, top - allowed
+    assert "print(" not in path.read_text()
 
 
 def test_counters_add_up_over_every_drop_reason() -> None:

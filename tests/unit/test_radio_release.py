@@ -12,11 +12,12 @@ from typing import Any
 import msgpack
 import pytest
 
-from radio_emu import release
-from radio_emu.model import DelayParams, LossParams, QueueParams, RadioChannel, RadioParams
-from radio_emu.relay import RadioRelay
-from radio_emu.release import ReleaseQueue
 from swarmnet.core.types import Odometry
+from swarmnet.radio import release
+from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.params import DelayParams, LossParams, QueueParams, RadioParams
+from swarmnet.radio.relay import RadioRelay
+from swarmnet.radio.release import ReleaseQueue
 from swarmnet.transport import codec, keys
 from swarmnet.transport.codec import Rejected, decode, encode
 from swarmnet.transport.memory import MemoryBus

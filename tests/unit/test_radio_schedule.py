@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import pytest
 
-from radio_emu.model import RadioChannel, RadioParams
-from radio_emu.relay import LINK_KEYS, RadioRelay
 from swarmnet.core.types import Odometry
 from swarmnet.errors import ConfigError
-from swarmnet.schedule import RadioEvent, ScheduleCursor, parse_schedule
+from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.params import RadioParams
+from swarmnet.radio.relay import LINK_KEYS, RadioRelay
+from swarmnet.radio.schedule import RadioEvent, ScheduleCursor, parse_schedule
 from swarmnet.transport import codec, keys
 from swarmnet.transport.memory import MemoryBus
 from swarmnet.transport.messages import RadioControl, RxBatch, TxFrame

@@ -38,8 +38,9 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from radio_emu.model import RadioChannel, RadioParams
 from swarmnet.errors import ConfigError
+from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.params import RadioParams
 
 ACTIONS = ("partition", "blackout", "heal", "set")
 

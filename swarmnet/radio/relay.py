@@ -16,11 +16,11 @@ at the radio (default; ``swarm sim``, lockstep)
     after their time, each batch stamped with that time;
 ahead (realtime ``swarm radio``)
     each tick puts every receiver's newly decided deliveries at once, with their delivery
-    times in ``RxBatch.due``; the receiver's ``radio_emu.release.ReleaseQueue`` holds them
+    times in ``RxBatch.due``; the receiver's ``swarmnet.radio.release.ReleaseQueue`` holds them
     until then. Same decisions, same times, one put per receiver per tick, and the transport
     no longer adds to the delay.
 
-Scheduled radio events (``swarmnet.schedule``) are applied here too, so every runner applies
+Scheduled radio events (``swarmnet.radio.schedule``) are applied here too, so every runner applies
 them the same way: an event at ``t_s`` takes effect before the first frame stamped
 ``>= t_s`` is decided (and, with no frame, at the first tick at or after ``t_s``). Live
 control (``apply``) takes effect at the next tick.
@@ -39,9 +39,9 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
-from radio_emu.model import COUNTER_KEYS, Delivery, RadioChannel
 from swarmnet.core.types import Odometry, Vec3
-from swarmnet.schedule import RadioEvent, ScheduleCursor, apply_event
+from swarmnet.radio.channel import COUNTER_KEYS, Delivery, RadioChannel
+from swarmnet.radio.schedule import RadioEvent, ScheduleCursor, apply_event
 from swarmnet.transport import codec, keys
 from swarmnet.transport.base import Bus, Subscription
 from swarmnet.transport.messages import RxBatch, TxFrame
