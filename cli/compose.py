@@ -79,7 +79,7 @@ def commands(spec: ComposeSpec) -> dict[str, list[str]]:
     out: dict[str, list[str]] = {
         "router": ["router", "--listen", f"tcp/0.0.0.0:{ROUTER_PORT}"],
         "radio": ["radio", scenario, *link, *seed, *clock],
-        "recorder": ["record", scenario, *link, "--out", DATA_DIR],
+        "recorder": ["record", scenario, *link, *clock, "--out", DATA_DIR],
     }
     for uid in spec.uav_ids:
         out[f"uav{uid}"] = ["uav", scenario, "--id", str(uid), *link, *seed, *fidelity, *clock]

@@ -163,6 +163,7 @@ def register(
     )
     _process_scenario_options(record, scenario_options, out_required=True)
     _link_options(record)
+    _clock_option(record)
 
     clock = sub.add_parser(
         "clock",
@@ -569,7 +570,9 @@ def cmd_record(args: argparse.Namespace) -> int:
     inbox = Inbox()
     install_stop_signals(inbox)
     scenario = _load(args)
-    config = RecordConfig(run=args.run, out=Path(args.out), watch_pid=args.watch_pid)
+    config = RecordConfig(
+        run=args.run, out=Path(args.out), watch_pid=args.watch_pid, clock=args.clock
+    )
     bus = _bus(args, congestion="block")
     try:
         return RecorderProcess(scenario, bus, config, inbox=inbox).run()

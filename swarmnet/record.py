@@ -2,8 +2,10 @@
 
 One run is one ``run.mcap``. Every message is JSON with a JSON-schema (``message_encoding="json"``,
 schema encoding ``"jsonschema"``) because that is what Foxglove decodes and plots without plugins
-(DESIGN §5). Log and publish times are the *simulated* time in nanoseconds, never the wall clock,
-so the same run gives a byte-identical file.
+(DESIGN §5). Log and publish times are ``epoch_ns`` plus the simulated time in nanoseconds: a
+realtime ``swarm run`` passes the Unix time of its start, so the recording lines up with logs;
+``swarm sim`` and lockstep runs use the fixed ``SIM_EPOCH_NS`` (2000-01-01T00:00:00Z), so the
+same run still gives a byte-identical file.
 
 Topics (full schemas in ``docs/formats.md``, "Recording (MCAP)"):
 
@@ -12,6 +14,7 @@ Topics (full schemas in ``docs/formats.md``, "Recording (MCAP)"):
 ``/swarm/neighbours``  one message per loop: each UAV's neighbour set
 ``/swarm/events``      collisions, joins, losses, rejected messages, ...
 ``/swarm/scene``       one ``foxglove.SceneUpdate`` at t = 0: obstacles and goal for the 3D panel
+``/swarm/radio``       ``foxglove.SceneUpdate`` per loop: the radio graph (``swarmnet.radio_graph``)
 ``/uav/<id>/pose``     ``foxglove.PoseInFrame`` per UAV and loop, heading along the velocity
 
 Crash safety: messages go into zstd chunks and the recorder closes a chunk and flushes the file
@@ -37,9 +40,16 @@ from mcap.writer import CompressionType, Writer
 
 from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
 from swarmnet.errors import CodecError, ConfigError
+from swarmnet.radio_graph import TOPIC_RADIO, RadioGraph
 
-RECORD_FORMAT = "1"
-"""Bumped when a topic or a field changes meaning; stored in the ``swarmnet`` metadata record."""
+RECORD_FORMAT = "2"
+"""Bumped when a topic or a field changes meaning; stored in the ``swarmnet`` metadata record.
+2: log/publish times are ``epoch_ns`` + simulated time (1: simulated time from 0)."""
+
+SIM_EPOCH_NS = 946_684_800 * 1_000_000_000
+"""Time zero of a run without a wall-clock start (``swarm sim``, lockstep): 2000-01-01T00:00:00Z.
+A fixed epoch keeps such recordings byte-identical while viewers show a sensible date."""
+TIME_BASES = ("sim", "lockstep", "realtime")
 
 TOPIC_SCENARIO = "/swarm/scenario"
 TOPIC_STATES = "/swarm/states"
@@ -270,7 +280,7 @@ def _heading_quaternion(velocity: Vec3) -> dict[str, float]:
     return {"x": 0.0, "y": 0.0, "z": math.sin(half), "w": math.cos(half)}
 
 
-def _scene_update(meta: Mapping[str, Any]) -> dict[str, Any]:
+def _scene_update(meta: Mapping[str, Any], stamp_ns: int) -> dict[str, Any]:
     """Obstacles (grey) and goal (green) as one Foxglove scene entity that never expires."""
     identity = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
     grey = {"r": 0.45, "g": 0.45, "b": 0.45, "a": 0.6}
@@ -311,7 +321,7 @@ def _scene_update(meta: Mapping[str, Any]) -> dict[str, Any]:
             }
         )
     entity = {
-        "timestamp": _stamp(0),
+        "timestamp": _stamp(stamp_ns),
         "frame_id": FRAME_ID,
         "id": "world",
         "lifetime": {"sec": 0, "nsec": 0},
@@ -390,6 +400,8 @@ class RunRecorder:
 
     ``meta`` is the JSON-serialisable scenario description (keys in ``docs/formats.md``).
     ``uav_poses`` adds the per-UAV ``/uav/<id>/pose`` topics for Foxglove's 3D and plot panels.
+    ``epoch_ns`` is the Unix time (ns) of simulated time 0 and ``time_base`` how it was
+    chosen (``TIME_BASES``): both go into the ``swarmnet`` metadata record.
     """
 
     def __init__(
@@ -400,9 +412,15 @@ class RunRecorder:
         flush_interval_s: float = 1.0,
         flush_messages: int = 1000,
         uav_poses: bool = True,
+        epoch_ns: int = SIM_EPOCH_NS,
+        time_base: str = "sim",
     ) -> None:
         if not flush_interval_s > 0 or flush_messages < 1:
             raise ValueError("flush_interval_s must be > 0 and flush_messages >= 1")
+        if epoch_ns < 0 or time_base not in TIME_BASES:
+            raise ValueError(f"need epoch_ns >= 0 and time_base in {TIME_BASES}")
+        self._epoch_ns = int(epoch_ns)
+        self._time_base = time_base
         try:
             meta_json = json.dumps(dict(meta), sort_keys=True, allow_nan=False)
         except (TypeError, ValueError) as exc:
@@ -433,9 +451,13 @@ class RunRecorder:
             self._ch_neighbours = self._channel(TOPIC_NEIGHBOURS, "swarmnet.Neighbours")
             self._ch_events = self._channel(TOPIC_EVENTS, "swarmnet.Event")
             self._ch_scene = self._channel(TOPIC_SCENE, "foxglove.SceneUpdate")
+            self._ch_radio = self._channel(TOPIC_RADIO, "foxglove.SceneUpdate")
+            self._graph = RadioGraph()
             self._ch_poses: dict[int, int] = {}
-            self._writer.add_message(self._ch_scenario, 0, meta_json.encode(), 0)
-            self._writer.add_message(self._ch_scene, 0, _dumps(_scene_update(self._meta)), 0)
+            t0 = self._epoch_ns
+            self._writer.add_message(self._ch_scenario, t0, meta_json.encode(), t0)
+            scene = _dumps(_scene_update(self._meta, t0))
+            self._writer.add_message(self._ch_scene, t0, scene, t0)
             # First flush at once: schemas, channels and scenario survive even an early crash.
             self._writer.flush()
         except BaseException:
@@ -445,7 +467,14 @@ class RunRecorder:
         self._pending = 0
 
     def _write_metadata(self, meta_json: str) -> None:
-        self._writer.add_metadata("swarmnet", {"record_format": RECORD_FORMAT, "time": "sim"})
+        self._writer.add_metadata(
+            "swarmnet",
+            {
+                "record_format": RECORD_FORMAT,
+                "time": self._time_base,
+                "epoch_ns": str(self._epoch_ns),
+            },
+        )
         # Foxglove shows metadata as flat strings: the full JSON plus the scalar keys, readable.
         flat = {"json": meta_json}
         for key, value in self._meta.items():
@@ -469,7 +498,7 @@ class RunRecorder:
     ) -> None:
         """Record one swarming loop: every UAV's sample and every neighbour set."""
         self._check_open()
-        ns = _time_ns(t)
+        ns = self._epoch_ns + _time_ns(t)
         add = self._writer.add_message
         add(self._ch_states, ns, _states_json(loop, t, samples), ns, loop)
         nbrs = {
@@ -481,7 +510,9 @@ class RunRecorder:
             ],
         }
         add(self._ch_neighbours, ns, _dumps(nbrs), ns, loop)
-        self._pending += 2
+        known = {s.uav_id: s.position for s in samples if all(map(math.isfinite, s.position))}
+        add(self._ch_radio, ns, self._graph.loop(ns, known, neighbours), ns, loop)
+        self._pending += 3
         if self._uav_poses:
             sec, nsec = divmod(ns, 1_000_000_000)
             for s in samples:
@@ -504,10 +535,12 @@ class RunRecorder:
     def event(self, t: float, kind: str, uav_id: int | None, detail: str) -> None:
         """Record an event (``collision``, ``joined``, ``lost``, ``rejected``, ...)."""
         self._check_open()
-        ns = _time_ns(t)
+        ns = self._epoch_ns + _time_ns(t)
         data = _dumps({"t": t, "kind": kind, "uav_id": uav_id, "detail": detail})
         self._writer.add_message(self._ch_events, ns, data, ns)
         self._pending += 1
+        if kind == "radio":
+            self._graph.event(detail)
 
     def close(self) -> None:
         """Write the last chunk, summary and footer, and close the file; idempotent."""

@@ -233,7 +233,8 @@ class Launcher:
         self.services["radio"] = spawn("radio", radio_args, log_dir=log_dir)
         self.children.append(self.services["radio"])
         if opts.out is not None:
-            rec = spawn("record", ["record", *scen, *link, "--out", str(opts.out)], log_dir=log_dir)
+            rec_args = ["record", *scen, *link, *clock, "--out", str(opts.out)]
+            rec = spawn("record", rec_args, log_dir=log_dir)
             self.services["record"] = rec
             self.children.append(rec)
         for uid in self.scenario.uav_ids:

@@ -6,6 +6,11 @@ or, so that a dead UAV cannot stall it, once any UAV is ``lag_loops`` ahead (or 
 over). Events: the launcher's ``RunEvent``s, neighbour joins/losses (from the neighbour ids in
 the truth), collisions and obstacle penetrations (from the true positions, like ``swarm sim``).
 
+Time: a realtime run is recorded in Unix time. The file is opened at the radio's start tick
+(``ClockTick.epoch``, the Unix time of simulated time 0), or, if a truth message or event comes
+first (a recorder started late), with the epoch estimated as now minus that message's stamp.
+A lockstep run uses ``swarmnet.record.SIM_EPOCH_NS`` like ``swarm sim``.
+
 Crash safety is ``RunRecorder``'s: chunks are closed and flushed at least every simulated
 second, so a SIGKILLed recorder leaves a file readable up to its last chunk; on SIGTERM/SIGINT
 it writes what it holds and closes the file properly.
@@ -14,6 +19,7 @@ it writes what it holds and closes the file properly.
 from __future__ import annotations
 
 import logging
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,12 +28,12 @@ import numpy as np
 from swarmnet.core import metrics as m
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED
-from swarmnet.record import RunRecorder, UavSample
+from swarmnet.record import SIM_EPOCH_NS, RunRecorder, UavSample
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.scenario import Scenario
 from swarmnet.transport import keys
 from swarmnet.transport.codec import RejectCounter
-from swarmnet.transport.messages import RunEvent, TruthState
+from swarmnet.transport.messages import ClockTick, RunEvent, TruthState
 from swarmnet.transport.zenoh import ZenohBus
 
 _log = logging.getLogger(__name__)
@@ -42,6 +48,8 @@ class RecordConfig:
     start_timeout_s: float = 60.0
     silence_timeout_s: float = 30.0
     watch_pid: int | None = None
+    clock: str = "realtime"
+    """``realtime`` (Unix times in the file) or ``lockstep`` (the fixed ``SIM_EPOCH_NS``)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -65,6 +73,8 @@ class RecorderProcess:
     _neighbours: dict[int, frozenset[int]] = field(default_factory=dict)
     _collided: set[tuple[int, int]] = field(default_factory=set)
     _penetrating: set[tuple[int, int]] = field(default_factory=set)
+    _recorder: RunRecorder | None = None
+    _early_events: list[RunEvent] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.field = ObstacleField(self.scenario.obstacles)
@@ -84,6 +94,11 @@ class RecorderProcess:
         if event is not None:
             self.inbox.put(event)
 
+    def _on_clock(self, key: str, payload: bytes) -> None:
+        tick = self.rejects.decode(key, payload, ClockTick)
+        if tick is not None and tick.epoch is not None:
+            self.inbox.put(tick)
+
     def _on_gone(self, key: str) -> None:
         uav = keys.parse_uav(key)
         if uav is not None:
@@ -93,25 +108,46 @@ class RecorderProcess:
 
     def run(self) -> int:
         run = self.config.run
-        path = self.config.out / "run.mcap"
-        recorder = RunRecorder(path, self.scenario.meta())
         code = EXIT_OK
         try:
             self.bus.subscribe(keys.all_truth(run), self._on_truth)
             self.bus.subscribe(keys.events(run), self._on_event)
+            if self.config.clock == "realtime":
+                self.bus.subscribe(keys.clock(run), self._on_clock)
             self.bus.subscribe_alive(keys.all_alive(run), lambda _k: None, self._on_gone)
             self.bus.declare_alive(keys.service_alive(run, "record"))
-            code = self._loop(recorder)
-            self._flush(recorder, everything=True)
+            code = self._loop()
+            self._flush(self._open(None), everything=True)
         finally:
-            recorder.close()
-        _log.info("recorder wrote %d loops to %s", self.written, path)
+            if self._recorder is not None:
+                self._recorder.close()
+        _log.info("recorder wrote %d loops to %s", self.written, self.config.out / "run.mcap")
         return code
 
-    def _loop(self, recorder: RunRecorder) -> int:
+    def _open(self, item: object) -> RunRecorder:
+        """The recorder, opened on first use with the run's epoch (see the module docstring)."""
+        if self._recorder is not None:
+            return self._recorder
+        if self.config.clock != "realtime":
+            epoch_ns, base = SIM_EPOCH_NS, "lockstep"
+        elif isinstance(item, ClockTick) and item.epoch is not None:
+            epoch_ns, base = round(item.epoch * 1e9), "realtime"
+        else:
+            stamp = item.stamp if isinstance(item, TruthState) else 0.0
+            epoch_ns, base = round((time.time() - max(0.0, stamp)) * 1e9), "realtime"
+        path = self.config.out / "run.mcap"
+        self._recorder = RunRecorder(path, self.scenario.meta(), epoch_ns=epoch_ns, time_base=base)
+        for event in self._early_events:
+            self._recorder.event(max(0.0, event.stamp), event.kind, event.subject, event.detail)
+        self._early_events.clear()
+        return self._recorder
+
+    def _loop(self) -> int:
         silent, timeout = 0.0, self.config.start_timeout_s
         while self.next_loop < self.scenario.loops:
             item = self.inbox.get(0.25)
+            if isinstance(item, ClockTick | TruthState):
+                self._open(item)
             if item is None:
                 silent += 0.25
                 if silent > timeout:
@@ -128,10 +164,14 @@ class RecorderProcess:
                 silent, timeout = 0.0, self.config.silence_timeout_s
                 self._take(item)
             elif isinstance(item, RunEvent):
-                recorder.event(item.stamp, item.kind, item.subject, item.detail)
+                if self._recorder is None:
+                    self._early_events.append(item)  # before the start tick: kept until then
+                else:
+                    self._recorder.event(item.stamp, item.kind, item.subject, item.detail)
             elif isinstance(item, _Gone):
                 self._gone.add(item.uav_id)
-            self._flush(recorder)
+            if self._recorder is not None:
+                self._flush(self._recorder)
         return EXIT_OK
 
     def _all_gone(self) -> bool:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import signal
 import subprocess
 import sys
@@ -62,6 +63,7 @@ def test_realtime_nav_planar_5_reaches_the_goal_one_process_per_uav(
     swarm_cli: SwarmCli, tmp_path: Path
 ) -> None:
     out = tmp_path / "run"
+    started = time.time()
     launcher = swarm_cli(
         "run", "worlds/nav_planar_5.toml", "--clock", "realtime", "--headless",
         "--duration", "45", "--out", str(out), name="launcher",
@@ -92,6 +94,26 @@ def test_realtime_nav_planar_5_reaches_the_goal_one_process_per_uav(
 
     recorded = read_run(out / "run.mcap")
     assert recorded.positions.shape == (450, 5, 3)
+    # ... in Unix time: t = 0 is the radio's start tick, between launch and the end.
+    base, epoch_ns, log_minus_t = _recorded_times(out / "run.mcap")
+    assert base == "realtime"
+    assert started * 1e9 < epoch_ns < time.time() * 1e9 - 45e9
+    assert log_minus_t == {epoch_ns}
+
+
+def _recorded_times(path: Path) -> tuple[str, int, set[int]]:
+    """(time base, epoch_ns, {log_time - t} over every /swarm/states message) of a recording."""
+    from mcap.reader import make_reader
+
+    with path.open("rb") as f:
+        reader = make_reader(f)
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}["swarmnet"]
+        offsets = set()
+        for _, _, message in reader.iter_messages(topics=["/swarm/states"]):
+            t = json.loads(message.data)["t"]
+            assert message.publish_time == message.log_time
+            offsets.add(message.log_time - round(t * 1e9))
+    return meta["time"], int(meta["epoch_ns"]), offsets
 
 
 def _sim(scenario: str, duration: str, out: Path) -> dict:  # type: ignore[type-arg]
@@ -128,3 +150,6 @@ def test_lockstep_run_is_bit_identical_to_sim(
     assert run["radio"] == sim["radio"]
     assert run["collisions"] == sim["collisions"]
     assert read_json(out / "runtime.json")["missing_samples"] == 0
+    from swarmnet.record import SIM_EPOCH_NS
+
+    assert _recorded_times(out / "run.mcap") == ("lockstep", SIM_EPOCH_NS, {SIM_EPOCH_NS})

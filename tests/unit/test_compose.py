@@ -225,12 +225,12 @@ def test_lockstep_compose_adds_the_clock_service(tmp_path: Path) -> None:
     assert list(services) == ["router", "radio", "recorder", *(f"uav{k}" for k in range(5)),
                               "clock", "dash"]  # fmt: skip
     parser = build_parser()
-    for name in ("radio", "uav0", "uav4"):
+    # The recorder too: it picks the recording's time base by the clock.
+    for name in ("radio", "recorder", "uav0", "uav4"):
         assert parser.parse_args(services[name]["command"]).clock == "lockstep"
     clock = parser.parse_args(services["clock"]["command"])
     assert clock.command == "clock" and clock.await_service == ["radio", "record"]
     assert services["clock"]["depends_on"] == ["router", "radio"]
-    # The recorder and the dashboard follow whichever clock runs; realtime has no clock service.
-    assert "--clock" not in services["recorder"]["command"]
+    # The dashboard follows whichever clock runs; realtime has no clock service.
     assert main(["compose", "nav_planar_5", "--out", str(tmp_path / "rt")]) == 0
     assert "clock" not in parse_yaml((tmp_path / "rt" / COMPOSE_FILE).read_text())["services"]

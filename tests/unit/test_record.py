@@ -19,6 +19,7 @@ from mcap.reader import make_reader
 from swarmnet.core.types import Box, Cylinder, Obstacle
 from swarmnet.errors import ConfigError
 from swarmnet.record import (
+    SIM_EPOCH_NS,
     RunRecorder,
     UavSample,
     obstacle_to_meta,
@@ -193,13 +194,21 @@ def test_plain_mcap_reader_sees_json_schema_topics(tmp_path: Path) -> None:
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             json.loads(message.data)  # every payload is valid JSON
             if channel.topic == "/swarm/states":
-                assert message.log_time == message.publish_time == round(message.sequence * 1e8)
+                assert (
+                    message.log_time
+                    == message.publish_time
+                    == SIM_EPOCH_NS + round(message.sequence * 1e8)
+                )
         assert counts["/swarm/states"] == 40 and counts["/uav/2/pose"] == 20
         assert counts["/swarm/scenario"] == 1 and counts["/swarm/events"] == 2
         metadata = {m.name: m.metadata for m in reader.iter_metadata()}
     assert json.loads(metadata["scenario"]["json"]) == META
     assert metadata["scenario"]["name"] == "synthetic"
-    assert metadata["swarmnet"]["record_format"] == "1"
+    assert metadata["swarmnet"] == {
+        "record_format": "2",
+        "time": "sim",
+        "epoch_ns": str(SIM_EPOCH_NS),
+    }
 
 
 def test_recorder_contract(tmp_path: Path) -> None:
