@@ -326,7 +326,9 @@ def cmd_radio_ctl(args: argparse.Namespace) -> int:
     answers: queue.SimpleQueue[str] = queue.SimpleQueue()
     radio_up: queue.SimpleQueue[bool] = queue.SimpleQueue()
     prefix = f"ctl {msg.seq}:"
-    rejects = codec.RejectCounter()
+    from swarmnet.transport.rejects import RejectCounter
+
+    rejects = RejectCounter()
 
     def on_event(key: str, payload: bytes) -> None:
         event = rejects.decode(key, payload, RunEvent)

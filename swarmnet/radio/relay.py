@@ -42,9 +42,10 @@ from typing import Any
 from swarmnet.core.types import Odometry, Vec3
 from swarmnet.radio.channel import COUNTER_KEYS, Delivery, RadioChannel
 from swarmnet.radio.schedule import RadioEvent, ScheduleCursor, apply_event
-from swarmnet.transport import codec, keys
+from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.base import Bus, Subscription
 from swarmnet.transport.messages import RxBatch, TxFrame
+from swarmnet.transport.rejects import RejectCounter
 
 # Deliveries due up to this much after the tick time still go out with it: float rounding
 # of ``k * dt`` must not push a zero-delay message to the next tick.
@@ -69,7 +70,7 @@ class RadioRelay:
     bus: Bus
     channel: RadioChannel
     run: str
-    rejects: codec.RejectCounter = field(default_factory=codec.RejectCounter)
+    rejects: RejectCounter = field(default_factory=RejectCounter)
     positions: dict[int, Vec3] = field(default_factory=dict)
     """Newest true position of every UAV heard so far (the PHY header)."""
     _pending: list[TxFrame] = field(default_factory=list)
@@ -238,8 +239,8 @@ class RadioRelay:
             entries = sorted(fresh.get(receiver, ()))
             # A batch carries at most MAX_BATCH entries; more go out in further batches of
             # the same tick (only a flood of frames gets here).
-            for start in range(0, max(1, len(entries)), codec.MAX_BATCH):
-                chunk = entries[start : start + codec.MAX_BATCH]
+            for start in range(0, max(1, len(entries)), validate.MAX_BATCH):
+                chunk = entries[start : start + validate.MAX_BATCH]
                 self._put(
                     receiver,
                     now,

@@ -27,9 +27,9 @@ from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED, Stopped
 from swarmnet.runtime.clock import RealtimeClock, TickAuthority
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.scenario import Scenario
-from swarmnet.transport import codec, keys
-from swarmnet.transport.codec import RejectCounter
+from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.messages import ClockAck, ClockTick, RunEvent, TxFrame
+from swarmnet.transport.rejects import RejectCounter
 from swarmnet.transport.zenoh import LivelinessHandler, ZenohBus
 
 _log = logging.getLogger(__name__)
@@ -179,7 +179,7 @@ class ClockService:
             detail = why or f"silent for {self.config.lockstep_timeout_s:g} s on tick {tick}"
             _log.warning("clock: UAV %d dropped: %s", uid, detail)
             t = max(0.0, tick * self.scenario.swarm.loop_period_s)
-            text = f"{detail}; dropped"[: codec.MAX_DETAIL_LEN]
+            text = f"{detail}; dropped"[: validate.MAX_DETAIL_LEN]
             event = RunEvent(self._event_seq, t, "dropped", uid, text)
             self._event_seq += 1
             self.bus.put(keys.events(self.config.run), codec.encode(event))

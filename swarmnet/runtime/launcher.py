@@ -39,8 +39,7 @@ from swarmnet.runtime.children import Child, describe_exit, spawn, stop_all, wai
 from swarmnet.runtime.clock import RealtimeClock, TickAuthority
 from swarmnet.runtime.proc import Inbox, Stop, install_stop_signals
 from swarmnet.scenario import Scenario
-from swarmnet.transport import codec, keys
-from swarmnet.transport.codec import RejectCounter
+from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.messages import (
     ClockAck,
     ClockTick,
@@ -50,6 +49,7 @@ from swarmnet.transport.messages import (
     TxFrame,
     UavStats,
 )
+from swarmnet.transport.rejects import RejectCounter
 from swarmnet.transport.zenoh import ZenohBus, free_tcp_port, loopback_endpoint
 
 _log = logging.getLogger(__name__)
@@ -476,7 +476,7 @@ class Launcher:
         who = f"UAV {uid}" if uid is not None else "run"
         print(f"[{kind}] {who}: {detail} (t={t:.1f} s)", file=sys.stderr, flush=True)
         if self._bus is not None:
-            msg = RunEvent(self._event_seq, t, kind, uid, detail[: codec.MAX_DETAIL_LEN])
+            msg = RunEvent(self._event_seq, t, kind, uid, detail[: validate.MAX_DETAIL_LEN])
             self._event_seq += 1
             self._bus.put(keys.events(self.run_id), codec.encode(msg))
 

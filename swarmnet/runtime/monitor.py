@@ -49,9 +49,10 @@ import msgpack
 from swarmnet.core.types import Obstacle, Vec3
 from swarmnet.errors import CodecError
 from swarmnet.scenario import Scenario
-from swarmnet.transport import codec, keys
+from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.base import Bus, Subscription
 from swarmnet.transport.messages import RunEvent, TruthState
+from swarmnet.transport.rejects import RejectCounter
 
 M = TypeVar("M", TruthState, RunEvent)
 
@@ -187,7 +188,7 @@ class SwarmMonitor:
                 self._uavs[uid] = _Uav()
         self._radio: dict[str, float] = {}
         self._radio_at: float | None = None
-        self.rejects = codec.RejectCounter()
+        self.rejects = RejectCounter()
         self._events: deque[Event] = deque(maxlen=max_events)
         self._last_reject: Event | None = None
         self._last_reject_key: tuple[int | None, str] | None = None
@@ -253,7 +254,7 @@ class SwarmMonitor:
         now = self._clock()
         counters = parse_radio_stats(payload)
         if counters is None:
-            self._reject(now, key, codec.Rejected(codec.MALFORMED, "radio stats: not a map"))
+            self._reject(now, key, validate.Rejected(validate.MALFORMED, "radio stats: not a map"))
             return
         with self._lock:
             self._radio = counters
@@ -295,7 +296,7 @@ class SwarmMonitor:
 
     def _reject(self, now: float, key: str, error: CodecError) -> None:
         self.rejects.record(error, key)
-        reason = error.reason if isinstance(error, codec.Rejected) else codec.MALFORMED
+        reason = error.reason if isinstance(error, validate.Rejected) else validate.MALFORMED
         uid = keys.parse_uav(key)
         with self._lock:
             # A flood of identical rejects must not push every other event out of the log:

@@ -59,8 +59,7 @@ from swarmnet.radio.schedule import RadioEvent
 from swarmnet.runtime.clock import FrameGate, RealtimeClock
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.scenario import Scenario
-from swarmnet.transport import codec, keys
-from swarmnet.transport.codec import RejectCounter
+from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.messages import (
     ClockTick,
     RadioControl,
@@ -69,6 +68,7 @@ from swarmnet.transport.messages import (
     RxBatch,
     TxFrame,
 )
+from swarmnet.transport.rejects import RejectCounter
 from swarmnet.transport.zenoh import ZenohBus
 
 _log = logging.getLogger(__name__)
@@ -206,7 +206,7 @@ class RadioProcess:
 
     def _publish_event(self, t: float, detail: str, subject: int | None) -> None:
         msg = RunEvent(
-            self._event_seq, max(0.0, t), "radio", subject, detail[: codec.MAX_DETAIL_LEN]
+            self._event_seq, max(0.0, t), "radio", subject, detail[: validate.MAX_DETAIL_LEN]
         )
         self._event_seq += 1
         self.bus.put(keys.events(self.config.run), codec.encode(msg))
@@ -387,7 +387,7 @@ class RadioProcess:
             rejects=tuple(sorted(rejects.items())),
             final=final,
             # Bounded by what one message may carry (a full mesh of 32 UAVs).
-            links=tuple(self.relay.link_rows()[: codec.MAX_BATCH]),
+            links=tuple(self.relay.link_rows()[: validate.MAX_BATCH]),
         )
         self._stats_seq += 1
         self.bus.put(keys.radio_stats(self.config.run), codec.encode(stats))

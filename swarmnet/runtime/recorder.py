@@ -32,8 +32,8 @@ from swarmnet.record import SIM_EPOCH_NS, RunRecorder, UavSample
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.scenario import Scenario
 from swarmnet.transport import keys
-from swarmnet.transport.codec import RejectCounter
 from swarmnet.transport.messages import ClockTick, RunEvent, TruthState
+from swarmnet.transport.rejects import RejectCounter
 from swarmnet.transport.zenoh import ZenohBus
 
 _log = logging.getLogger(__name__)

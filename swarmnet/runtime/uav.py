@@ -57,8 +57,7 @@ from swarmnet.runtime.clock import Clock, LockstepClock, RealtimeClock
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.runtime.timing import LoopTiming
 from swarmnet.scenario import Scenario
-from swarmnet.transport import codec, keys
-from swarmnet.transport.codec import RejectCounter
+from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.messages import (
     ClockAck,
     ClockTick,
@@ -67,6 +66,7 @@ from swarmnet.transport.messages import (
     TxFrame,
     UavStats,
 )
+from swarmnet.transport.rejects import RejectCounter
 from swarmnet.transport.zenoh import ZenohBus
 
 _log = logging.getLogger(__name__)
@@ -392,7 +392,7 @@ class UavProcess:
         )
         try:
             payload = codec.encode(truth)
-        except codec.Rejected as e:  # a diverged state (NaN): say so, keep the process up
+        except validate.Rejected as e:  # a diverged state (NaN): say so, keep the process up
             _log.warning("uav %d: truth of loop %d not sent: %s", self.uav_id, k, e)
             return
         self.bus.put(keys.truth(self.config.run, self.uav_id), payload)

@@ -176,7 +176,7 @@ class RadioStats:
     links: tuple[tuple[int, int, tuple[int, ...]], ...] = ()
     """Per-link counters ``(sender, receiver, counts)``, counts in
     ``swarmnet.radio.relay.LINK_KEYS`` order (sent, delivered, dropped_<reason>...); at most
-    ``codec.MAX_BATCH`` links."""
+    ``validate.MAX_BATCH`` links."""
 
     @property
     def uav_id(self) -> int:

@@ -36,8 +36,9 @@ from swarmnet.core.metrics import components
 from swarmnet.record import read_run
 from swarmnet.runtime.probe import join_logs
 from swarmnet.sim import reach_graphs
-from swarmnet.transport import codec, keys
+from swarmnet.transport import keys
 from swarmnet.transport.messages import RadioStats
+from swarmnet.transport.rejects import RejectCounter
 from swarmnet.transport.zenoh import ZenohBus, free_tcp_port, loopback_endpoint
 
 pytestmark = pytest.mark.multiprocess
@@ -201,7 +202,7 @@ class _Stats:
     def __init__(self) -> None:
         self.latest: RadioStats | None = None
         self.changed = threading.Event()
-        self.rejects = codec.RejectCounter()
+        self.rejects = RejectCounter()
 
     def __call__(self, key: str, payload: bytes) -> None:
         msg = self.rejects.decode(key, payload, RadioStats)

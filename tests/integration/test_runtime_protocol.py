@@ -13,9 +13,9 @@ from swarmnet.radio.params import RadioParams
 from swarmnet.radio.relay import RadioRelay
 from swarmnet.runtime.clock import FrameGate, LockstepClock, MockClock, RealtimeClock, TickAuthority
 from swarmnet.runtime.timing import AGE_BIN_EDGES_MS, AgeHistogram, age_bin, run_timing
-from swarmnet.transport import codec, keys
+from swarmnet.transport import keys, validate
 from swarmnet.transport.base import key_matches
-from swarmnet.transport.codec import RejectCounter, Rejected, check_sender, decode, encode
+from swarmnet.transport.codec import Rejected, check_sender, decode, encode
 from swarmnet.transport.memory import MemoryBus
 from swarmnet.transport.messages import (
     ClockTick,
@@ -26,6 +26,7 @@ from swarmnet.transport.messages import (
     TxFrame,
     UavStats,
 )
+from swarmnet.transport.rejects import RejectCounter
 
 # ----------------------------------------------------------------------------- clocks
 
@@ -228,12 +229,12 @@ def test_new_messages_round_trip(msg: object) -> None:
 def test_new_messages_validate() -> None:
     with pytest.raises(Rejected) as info:
         encode(ClockTick(0, 0.0, live=(1, 10_000)))
-    assert info.value.reason == codec.SENDER
+    assert info.value.reason == validate.SENDER
     with pytest.raises(Rejected):
         encode(UavStats(3, 0, 0.0, pid=-1, loops=0, overruns=0))
     with pytest.raises(Rejected) as info:
         encode(RunEvent(0, 0.0, "x" * 65, None))
-    assert info.value.reason == codec.OVERSIZE
+    assert info.value.reason == validate.OVERSIZE
 
 
 def test_infrastructure_messages_only_on_run_wide_keys() -> None:
@@ -246,7 +247,7 @@ def test_infrastructure_messages_only_on_run_wide_keys() -> None:
     assert rejects.decode(keys.uav_stats(run, 3), spoof, UavStats) is None
     event = encode(RunEvent(0, 0.0, "lost", 1))
     assert rejects.decode(keys.truth(run, 1), event) is None
-    assert rejects.snapshot() == {codec.SENDER: 2}
+    assert rejects.snapshot() == {validate.SENDER: 2}
 
 
 def test_service_tokens_stay_out_of_the_uav_pattern() -> None:

@@ -9,8 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from swarmnet.errors import CodecError
-from swarmnet.transport import codec
-from swarmnet.transport.codec import RejectCounter, decode, encode
+from swarmnet.transport import validate
+from swarmnet.transport.codec import decode, encode
 from swarmnet.transport.messages import (
     MAX_UAV_ID,
     ClockAck,
@@ -21,17 +21,18 @@ from swarmnet.transport.messages import (
     TruthState,
     TxFrame,
 )
+from swarmnet.transport.rejects import RejectCounter
 
 uav_ids = st.integers(0, MAX_UAV_ID)
-seqs = st.integers(0, codec.MAX_SEQ)
-stamps = st.floats(0.0, codec.MAX_STAMP_S, allow_nan=False)
-coords = st.floats(-codec.MAX_ABS_POSITION_M, codec.MAX_ABS_POSITION_M, allow_nan=False)
+seqs = st.integers(0, validate.MAX_SEQ)
+stamps = st.floats(0.0, validate.MAX_STAMP_S, allow_nan=False)
+coords = st.floats(-validate.MAX_ABS_POSITION_M, validate.MAX_ABS_POSITION_M, allow_nan=False)
 positions = st.tuples(coords, coords, coords)
 # Components up to 100/sqrt(3) keep every speed within the 100 m/s limit.
 components = st.floats(-57.7, 57.7, allow_nan=False)
 velocities = st.tuples(components, components, components)
 odometries = st.builds(Odometry, uav_ids, seqs, stamps, positions, velocities)
-distances = st.none() | st.floats(0.0, codec.MAX_DISTANCE_M, allow_nan=False)
+distances = st.none() | st.floats(0.0, validate.MAX_DISTANCE_M, allow_nan=False)
 
 messages: st.SearchStrategy[Message] = st.one_of(
     odometries,
@@ -44,11 +45,11 @@ messages: st.SearchStrategy[Message] = st.one_of(
         stamps,
         positions,
         velocities,
-        st.none() | st.integers(0, codec.MAX_NEIGHBOURS),
+        st.none() | st.integers(0, validate.MAX_NEIGHBOURS),
         distances,
         distances,
         distances,
-        st.none() | st.text(max_size=codec.MAX_HEALTH_LEN),
+        st.none() | st.text(max_size=validate.MAX_HEALTH_LEN),
     ),
     st.builds(ClockTick, seqs, stamps),
     st.builds(ClockAck, uav_ids, seqs, stamps),

@@ -9,8 +9,8 @@ import msgpack
 import pytest
 
 from swarmnet.errors import CodecError
-from swarmnet.transport import codec, keys
-from swarmnet.transport.codec import RejectCounter, Rejected, check_sender, decode, encode
+from swarmnet.transport import codec, keys, validate
+from swarmnet.transport.codec import Rejected, check_sender, decode, encode
 from swarmnet.transport.messages import (
     CLOCK_ID,
     MAX_UAV_ID,
@@ -23,6 +23,7 @@ from swarmnet.transport.messages import (
     TruthState,
     TxFrame,
 )
+from swarmnet.transport.rejects import RejectCounter
 
 ODOM = Odometry(3, 41, 12.5, (1.0, -2.0, 3.5), (0.5, 0.0, -0.25))
 
@@ -84,7 +85,7 @@ def test_unknown_fields_are_ignored() -> None:
 
 
 def test_full_batch_fits_the_payload_limit() -> None:
-    big = RxBatch(1, 1, 1.0, (ODOM,) * codec.MAX_BATCH)
+    big = RxBatch(1, 1, 1.0, (ODOM,) * validate.MAX_BATCH)
     assert decode(encode(big), RxBatch) == big
 
 
@@ -97,27 +98,27 @@ def test_full_batch_fits_the_payload_limit() -> None:
     ids=["empty", "reserved-byte", "ff", "text", "truncated", "trailing"],
 )
 def test_garbage_bytes(payload: bytes) -> None:
-    assert reason_of(payload) == codec.MALFORMED
+    assert reason_of(payload) == validate.MALFORMED
 
 
 def test_not_a_map() -> None:
-    assert reason_of(msgpack.packb([1, 2, 3])) == codec.MALFORMED
-    assert reason_of(msgpack.packb({1: 2})) == codec.MALFORMED  # non-str map key
+    assert reason_of(msgpack.packb([1, 2, 3])) == validate.MALFORMED
+    assert reason_of(msgpack.packb({1: 2})) == validate.MALFORMED  # non-str map key
 
 
 def test_not_bytes() -> None:
-    assert reason_of("a string") == codec.TYPE  # type: ignore[arg-type]
+    assert reason_of("a string") == validate.TYPE  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("version", [2, 0, "1", True, 1.0, None])
 def test_wrong_version(version: object) -> None:
-    assert reason_of(raw(v=version)) == codec.VERSION  # None: the field is missing
+    assert reason_of(raw(v=version)) == validate.VERSION  # None: the field is missing
 
 
 def test_unknown_and_unexpected_kind() -> None:
-    assert reason_of(raw(k="teleport")) == codec.KIND
-    assert reason_of(raw(k=7)) == codec.KIND
-    assert reason_of(encode(ODOM), RxBatch) == codec.KIND
+    assert reason_of(raw(k="teleport")) == validate.KIND
+    assert reason_of(raw(k=7)) == validate.KIND
+    assert reason_of(encode(ODOM), RxBatch) == validate.KIND
 
 
 @pytest.mark.parametrize(
@@ -131,16 +132,16 @@ def test_unknown_and_unexpected_kind() -> None:
     ],
 )
 def test_non_finite(changes: dict[str, Any]) -> None:
-    assert reason_of(raw(**changes)) == codec.NONFINITE
+    assert reason_of(raw(**changes)) == validate.NONFINITE
 
 
 def test_non_finite_in_batch_entry_and_true_position() -> None:
     d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM, ODOM))))
     d["o"][1][4] = math.nan
-    assert reason_of(msgpack.packb(d)) == codec.NONFINITE
+    assert reason_of(msgpack.packb(d)) == validate.NONFINITE
     d = msgpack.unpackb(encode(TxFrame(ODOM, (0.0, 0.0, 0.0))))
     d["tp"] = [0.0, 0.0, math.nan]
-    assert reason_of(msgpack.packb(d)) == codec.NONFINITE
+    assert reason_of(msgpack.packb(d)) == validate.NONFINITE
 
 
 @pytest.mark.parametrize(
@@ -157,12 +158,12 @@ def test_non_finite_in_batch_entry_and_true_position() -> None:
     ],
 )
 def test_out_of_range(changes: dict[str, Any]) -> None:
-    assert reason_of(raw(**changes)) == codec.RANGE
+    assert reason_of(raw(**changes)) == validate.RANGE
 
 
 @pytest.mark.parametrize("src", [-1, MAX_UAV_ID + 1, RADIO_ID, CLOCK_ID])
 def test_uav_id_out_of_range(src: int) -> None:
-    assert reason_of(raw(src=src)) == codec.SENDER
+    assert reason_of(raw(src=src)) == validate.SENDER
 
 
 @pytest.mark.parametrize(
@@ -184,41 +185,41 @@ def test_uav_id_out_of_range(src: int) -> None:
     ],
 )
 def test_wrong_types_and_missing_fields(changes: dict[str, Any]) -> None:
-    assert reason_of(raw(**changes)) == codec.TYPE
+    assert reason_of(raw(**changes)) == validate.TYPE
 
 
 def test_wrong_types_in_batch() -> None:
     d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM,))))
     d["o"][0] = d["o"][0][:8]
-    assert reason_of(msgpack.packb(d)) == codec.TYPE
+    assert reason_of(msgpack.packb(d)) == validate.TYPE
     d["o"] = "none"
-    assert reason_of(msgpack.packb(d)) == codec.TYPE
+    assert reason_of(msgpack.packb(d)) == validate.TYPE
 
 
 def test_huge_arrays() -> None:
     row = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM,))))["o"][0]
     d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, ())))
-    d["o"] = [row] * (codec.MAX_BATCH + 1)
-    assert reason_of(msgpack.packb(d)) == codec.OVERSIZE
+    d["o"] = [row] * (validate.MAX_BATCH + 1)
+    assert reason_of(msgpack.packb(d)) == validate.OVERSIZE
     # A 5-byte header claiming 4 billion entries must fail before anything is allocated.
-    assert reason_of(b"\xdd\xff\xff\xff\xff") == codec.OVERSIZE
-    assert reason_of(b"\xdf\xff\xff\xff\xff") == codec.OVERSIZE  # map32 of 4G pairs
-    assert reason_of(raw(pad="x" * (codec.MAX_PAYLOAD_BYTES + 1))) == codec.OVERSIZE
-    assert reason_of(raw(blob=b"\x00" * 16)) == codec.OVERSIZE  # bin is never legitimate
+    assert reason_of(b"\xdd\xff\xff\xff\xff") == validate.OVERSIZE
+    assert reason_of(b"\xdf\xff\xff\xff\xff") == validate.OVERSIZE  # map32 of 4G pairs
+    assert reason_of(raw(pad="x" * (validate.MAX_PAYLOAD_BYTES + 1))) == validate.OVERSIZE
+    assert reason_of(raw(blob=b"\x00" * 16)) == validate.OVERSIZE  # bin is never legitimate
     with pytest.raises(Rejected) as info:
-        encode(RxBatch(3, 1, 1.0, (ODOM,) * (codec.MAX_BATCH + 1)))
-    assert info.value.reason == codec.OVERSIZE
+        encode(RxBatch(3, 1, 1.0, (ODOM,) * (validate.MAX_BATCH + 1)))
+    assert info.value.reason == validate.OVERSIZE
 
 
 def test_truth_optional_fields_validated() -> None:
     base = msgpack.unpackb(encode(TruthState(3, 1, 1.0, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0))))
     for field, value, reason in [
-        ("nn", -1, codec.RANGE),
-        ("nn", 2.0, codec.TYPE),
-        ("dn", math.nan, codec.NONFINITE),
-        ("do", -1.0, codec.RANGE),
-        ("h", 5, codec.TYPE),
-        ("h", "x" * 1000, codec.OVERSIZE),
+        ("nn", -1, validate.RANGE),
+        ("nn", 2.0, validate.TYPE),
+        ("dn", math.nan, validate.NONFINITE),
+        ("do", -1.0, validate.RANGE),
+        ("h", 5, validate.TYPE),
+        ("h", "x" * 1000, validate.OVERSIZE),
     ]:
         assert reason_of(msgpack.packb({**base, field: value})) == reason, field
     assert decode(msgpack.packb({**base, "nn": None})) == decode(msgpack.packb(base))
@@ -227,7 +228,7 @@ def test_truth_optional_fields_validated() -> None:
 def test_encode_validates_too() -> None:
     with pytest.raises(Rejected) as info:
         encode(Odometry(1, 1, 1.0, (math.nan, 0.0, 0.0), (0.0, 0.0, 0.0)))
-    assert info.value.reason == codec.NONFINITE
+    assert info.value.reason == validate.NONFINITE
     with pytest.raises(Rejected):
         encode(ClockAck(MAX_UAV_ID + 1, 1))
     with pytest.raises(Rejected):
@@ -239,9 +240,9 @@ def test_encode_validates_too() -> None:
 
 def test_reserved_senders() -> None:
     d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM,))))
-    assert reason_of(msgpack.packb({**d, "src": 5})) == codec.SENDER  # a UAV posing as radio
+    assert reason_of(msgpack.packb({**d, "src": 5})) == validate.SENDER  # a UAV posing as radio
     d = msgpack.unpackb(encode(ClockTick(1, 0.1)))
-    assert reason_of(msgpack.packb({**d, "src": 3})) == codec.SENDER  # a UAV posing as clock
+    assert reason_of(msgpack.packb({**d, "src": 3})) == validate.SENDER  # a UAV posing as clock
 
 
 def test_check_sender() -> None:
@@ -262,7 +263,7 @@ def test_check_sender() -> None:
     for key, msg in spoofed:
         with pytest.raises(Rejected) as info:
             check_sender(key, msg)
-        assert info.value.reason == codec.SENDER, key
+        assert info.value.reason == validate.SENDER, key
 
 
 # ----------------------------------------------------------------------------- counting
@@ -284,11 +285,11 @@ def test_reject_counter_counts_and_never_raises() -> None:
     results = [rejects.decode(keys.tx_odom("r", 4) if p is good else key, p) for p in bad]
     assert results == [None] * len(bad)
     assert rejects.snapshot() == {
-        codec.MALFORMED: 1,
-        codec.VERSION: 1,
-        codec.NONFINITE: 2,
-        codec.OVERSIZE: 1,
-        codec.SENDER: 1,
+        validate.MALFORMED: 1,
+        validate.VERSION: 1,
+        validate.NONFINITE: 2,
+        validate.OVERSIZE: 1,
+        validate.SENDER: 1,
     }
     assert rejects.total == 6
     assert rejects.last is not None and "uav4" in rejects.last and "sender" in rejects.last

@@ -25,7 +25,7 @@ from swarmnet.runtime.monitor import (
     UavRow,
     parse_radio_stats,
 )
-from swarmnet.transport import codec, keys
+from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.base import Handler
 from swarmnet.transport.memory import MemoryBus
 from swarmnet.transport.messages import TruthState
@@ -131,13 +131,13 @@ def test_garbage_and_spoofed_truth_are_counted_and_logged(bus: MemoryBus, clock:
     bus.put(key3, codec.encode(truth(4)))  # uav 4 speaking on uav 3's key
     bus.put(key3, codec.encode(TruthState(3, 0, 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))))
     snap = mon.snapshot(clock())
-    assert dict(snap.rejected) == {codec.MALFORMED: 2, codec.SENDER: 1}
+    assert dict(snap.rejected) == {validate.MALFORMED: 2, validate.SENDER: 1}
     assert snap.rejected_total == 3
     rejected = [e for e in snap.events if e.kind == REJECTED]
     # Identical rejects coalesce into one line with a count; another reason gets its own.
     assert [(e.uav_id, e.count) for e in rejected] == [(3, 2), (3, 1)]
-    assert codec.MALFORMED in rejected[0].detail and key3 in rejected[0].detail
-    assert codec.SENDER in rejected[1].detail
+    assert validate.MALFORMED in rejected[0].detail and key3 in rejected[0].detail
+    assert validate.SENDER in rejected[1].detail
     # The bad payloads never became rows; the good one for uav 3 did, and uav 4 is unknown.
     assert [r.uav_id for r in snap.uavs] == [1, 3]
 
@@ -179,7 +179,7 @@ def test_radio_stats_payloads(bus: MemoryBus, clock: FakeClock) -> None:
     bus.put(keys.radio_stats(RUN), b"\xff not a map")
     snap = mon.snapshot(clock())
     assert dict(snap.radio) == {"sent": 121}  # the last good counters stay
-    assert dict(snap.rejected) == {codec.MALFORMED: 1}
+    assert dict(snap.rejected) == {validate.MALFORMED: 1}
     assert snap.events[-1].kind == REJECTED and snap.events[-1].uav_id is None
 
 

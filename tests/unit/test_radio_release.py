@@ -18,7 +18,7 @@ from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.params import DelayParams, LossParams, QueueParams, RadioParams
 from swarmnet.radio.relay import RadioRelay
 from swarmnet.radio.release import ReleaseQueue
-from swarmnet.transport import codec, keys
+from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.codec import Rejected, decode, encode
 from swarmnet.transport.memory import MemoryBus
 from swarmnet.transport.messages import RADIO_ID, RxBatch, TxFrame
@@ -103,11 +103,11 @@ def _raw_rx(due: object) -> bytes:
 @pytest.mark.parametrize(
     ("due", "reason"),
     [
-        ([0.1, 0.2], codec.RANGE),  # two times for one entry
-        ([float("nan")], codec.NONFINITE),
-        ([-1.0], codec.RANGE),
-        ("soon", codec.TYPE),
-        (["0.1"], codec.TYPE),
+        ([0.1, 0.2], validate.RANGE),  # two times for one entry
+        ([float("nan")], validate.NONFINITE),
+        ([-1.0], validate.RANGE),
+        ("soon", validate.TYPE),
+        (["0.1"], validate.TYPE),
     ],
 )
 def test_bad_due_times_are_rejected_with_a_reason(due: object, reason: str) -> None:
@@ -190,10 +190,10 @@ def test_a_tick_with_more_than_a_batch_splits_it() -> None:
     relay.start()
     got: list[RxBatch] = []
     bus.subscribe(keys.rx(RUN, 2), lambda _k, p: got.append(decode(p, RxBatch)))
-    frames = [_odom(1, s, 0.0) for s in range(codec.MAX_BATCH + 76)] + [_odom(2, 0, 0.0)]
+    frames = [_odom(1, s, 0.0) for s in range(validate.MAX_BATCH + 76)] + [_odom(2, 0, 0.0)]
     for odom in frames:
         bus.put(keys.tx_odom(RUN, odom.uav_id), encode(TxFrame(odom, odom.position)))
     relay.tick(0.005)
-    assert [len(b.odometry) for b in got] == [codec.MAX_BATCH, 76]
-    assert [o.seq for b in got for o in b.odometry] == list(range(codec.MAX_BATCH + 76))
+    assert [len(b.odometry) for b in got] == [validate.MAX_BATCH, 76]
+    assert [o.seq for b in got for o in b.odometry] == list(range(validate.MAX_BATCH + 76))
     assert all(len(b.due) == len(b.odometry) for b in got)

@@ -10,9 +10,10 @@ from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.params import RadioParams
 from swarmnet.radio.relay import LINK_KEYS, RadioRelay
 from swarmnet.radio.schedule import RadioEvent, ScheduleCursor, parse_schedule
-from swarmnet.transport import codec, keys
+from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.memory import MemoryBus
 from swarmnet.transport.messages import RadioControl, RxBatch, TxFrame
+from swarmnet.transport.rejects import RejectCounter
 
 RADIO = RadioParams()
 
@@ -116,8 +117,8 @@ def test_live_control_applies_at_the_next_tick_and_refusals_change_nothing() -> 
 def test_radio_control_round_trips_and_is_held_to_the_ctl_key() -> None:
     msg = RadioControl(5, 0.0, "set", changes=(("delay.base_s", 0.2), ("model", "ramp")))
     assert codec.decode(codec.encode(msg)) == msg
-    with pytest.raises(codec.Rejected):
+    with pytest.raises(validate.Rejected):
         codec.encode(RadioControl(1, 0.0, "nap"))
-    rejects = codec.RejectCounter()
+    rejects = RejectCounter()
     assert rejects.decode(keys.tx_odom("t", 1), codec.encode(msg)) is None
     assert rejects.decode(keys.radio_ctl("t"), codec.encode(msg)) == msg

@@ -1,0 +1,61 @@
+"""Counting rejected payloads: receivers decode through a ``RejectCounter`` and keep flying."""
+
+from __future__ import annotations
+
+import threading
+from typing import overload
+
+from swarmnet.errors import CodecError
+from swarmnet.transport.codec import M, check_sender, decode
+from swarmnet.transport.messages import Message
+from swarmnet.transport.validate import MALFORMED, Rejected
+
+
+class RejectCounter:
+    """Counts rejected payloads by reason; thread-safe (Zenoh callbacks run on its threads).
+
+    Receivers decode through ``decode`` here so a bad message is counted and dropped, never
+    raised into their loop::
+
+        odom_batch = rejects.decode(key, payload, RxBatch)
+        if odom_batch is None:
+            return          # counted; rejects.last says why
+    """
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._counts: dict[str, int] = {}
+        self.last: str | None = None
+        """The latest rejection as ``"<key>: <reason>: <detail>"``, for the event log."""
+
+    def record(self, error: CodecError, key: str = "") -> None:
+        reason = error.reason if isinstance(error, Rejected) else MALFORMED
+        with self._lock:
+            self._counts[reason] = self._counts.get(reason, 0) + 1
+            self.last = f"{key}: {error}" if key else str(error)
+
+    @overload
+    def decode(self, key: str, payload: bytes, expected_kind: type[M]) -> M | None: ...
+    @overload
+    def decode(self, key: str, payload: bytes, expected_kind: None = None) -> Message | None: ...
+    def decode(
+        self, key: str, payload: bytes, expected_kind: type[M] | None = None
+    ) -> Message | None:
+        """``decode`` plus ``check_sender``; ``None`` (and counted) if either rejects."""
+        try:
+            msg = decode(payload, expected_kind)
+            check_sender(key, msg)
+        except CodecError as e:
+            self.record(e, key)
+            return None
+        return msg
+
+    @property
+    def total(self) -> int:
+        with self._lock:
+            return sum(self._counts.values())
+
+    def snapshot(self) -> dict[str, int]:
+        """A copy of the counts by reason (reasons never seen are absent)."""
+        with self._lock:
+            return dict(self._counts)
