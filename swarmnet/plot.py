@@ -26,7 +26,8 @@ import numpy as np
 
 from swarmnet.core.types import Box, Cylinder, Obstacle
 from swarmnet.errors import ConfigError
-from swarmnet.record import RunData, obstacles_from_meta, read_run
+from swarmnet.record import RunData, read_run
+from swarmnet.scenario import obstacles_from_meta
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

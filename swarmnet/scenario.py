@@ -7,16 +7,17 @@ Built by ``swarmnet.config.load_scenario`` from a TOML file; everything random a
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from swarmnet.core.flight import FlightParams
 from swarmnet.core.params import OdometryParams, SwarmParams
-from swarmnet.core.types import Obstacle, Vec3
+from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
+from swarmnet.errors import ConfigError
 from swarmnet.radio.params import RadioParams
 from swarmnet.radio.schedule import RadioEvent
-from swarmnet.record import obstacle_to_meta
 
 MODES = ("planar", "3d")
 FIDELITIES = ("kinematic", "multirotor")
@@ -96,3 +97,51 @@ class Scenario:
             "obstacles": [obstacle_to_meta(o) for o in self.obstacles],
             "radio_range": self.radio.range_m,
         }
+
+
+def obstacle_to_meta(obstacle: Obstacle) -> dict[str, Any]:
+    """The scenario-metadata form of an obstacle (what ``obstacles_from_meta`` reads back)."""
+    if isinstance(obstacle, Cylinder):
+        return {
+            "type": "cylinder",
+            "x": obstacle.x,
+            "y": obstacle.y,
+            "radius": obstacle.radius,
+            "z_min": obstacle.z_min,
+            "z_max": obstacle.z_max,
+        }
+    return {"type": "box", "center": list(obstacle.center), "size": list(obstacle.size)}
+
+
+def obstacles_from_meta(meta: Mapping[str, Any]) -> list[Obstacle]:
+    """The obstacles of a recorded scenario; ``ConfigError`` names the bad entry."""
+    raw = meta.get("obstacles") or []
+    if not isinstance(raw, list):
+        raise ConfigError(f"scenario.obstacles: must be a list, got {raw!r}")
+    obstacles: list[Obstacle] = []
+    for i, item in enumerate(raw):
+        try:
+            kind = item["type"]
+            if kind == "cylinder":
+                obstacles.append(
+                    Cylinder(
+                        x=float(item["x"]),
+                        y=float(item["y"]),
+                        radius=float(item["radius"]),
+                        z_min=float(item.get("z_min", 0.0)),
+                        z_max=float(item.get("z_max", 30.0)),
+                    )
+                )
+            elif kind == "box":
+                c, s = item["center"], item["size"]
+                obstacles.append(
+                    Box(
+                        center=(float(c[0]), float(c[1]), float(c[2])),
+                        size=(float(s[0]), float(s[1]), float(s[2])),
+                    )
+                )
+            else:
+                raise ConfigError(f"scenario.obstacles[{i}].type: unknown obstacle {kind!r}")
+        except (KeyError, IndexError, TypeError, ValueError) as exc:
+            raise ConfigError(f"scenario.obstacles[{i}]: malformed {item!r} ({exc})") from exc
+    return obstacles

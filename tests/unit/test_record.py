@@ -18,14 +18,8 @@ from mcap.reader import make_reader
 
 from swarmnet.core.types import Box, Cylinder, Obstacle
 from swarmnet.errors import ConfigError
-from swarmnet.record import (
-    SIM_EPOCH_NS,
-    RunRecorder,
-    UavSample,
-    obstacle_to_meta,
-    obstacles_from_meta,
-    read_run,
-)
+from swarmnet.record import SIM_EPOCH_NS, RunRecorder, UavSample, read_run
+from swarmnet.scenario import obstacle_to_meta, obstacles_from_meta
 
 REPO = Path(__file__).resolve().parents[2]
 DT = 0.1

@@ -1,0 +1,55 @@
+"""MCAP recording of a run: its format (``schema``), ``writer`` and ``reader``.
+
+One run is one ``run.mcap``. Every message is JSON with a JSON-schema (``message_encoding="json"``,
+schema encoding ``"jsonschema"``) because that is what Foxglove decodes and plots without plugins
+(DESIGN §5). Log and publish times are ``epoch_ns`` plus the simulated time in nanoseconds: a
+realtime ``swarm run`` passes the Unix time of its start, so the recording lines up with logs;
+``swarm sim`` and lockstep runs use the fixed ``SIM_EPOCH_NS`` (2000-01-01T00:00:00Z), so the
+same run still gives a byte-identical file.
+
+Topics (full schemas in ``docs/formats.md``, "Recording (MCAP)"):
+
+``/swarm/scenario``    one message at t = 0: the scenario description (also stored as metadata)
+``/swarm/states``      one message per loop: true position, velocity and odometry of every UAV
+``/swarm/neighbours``  one message per loop: each UAV's neighbour set
+``/swarm/events``      collisions, joins, losses, rejected messages, ...
+``/swarm/scene``       one ``foxglove.SceneUpdate`` at t = 0: obstacles and goal for the 3D panel
+``/swarm/radio``       ``foxglove.SceneUpdate`` per loop: the radio graph (``swarmnet.radio_graph``)
+``/uav/<id>/pose``     ``foxglove.PoseInFrame`` per UAV and loop, heading along the velocity
+
+A killed process leaves a file without summary or footer; ``read_run`` reads every chunk whose
+CRC checks and stops there (``swarmnet.record.writer`` says how often the writer flushes).
+"""
+
+from swarmnet.record.reader import RunData, read_run
+from swarmnet.record.schema import (
+    FRAME_ID,
+    RECORD_FORMAT,
+    SCHEMAS,
+    SIM_EPOCH_NS,
+    TIME_BASES,
+    TOPIC_EVENTS,
+    TOPIC_NEIGHBOURS,
+    TOPIC_SCENARIO,
+    TOPIC_SCENE,
+    TOPIC_STATES,
+    UavSample,
+)
+from swarmnet.record.writer import RunRecorder
+
+__all__ = [
+    "FRAME_ID",
+    "RECORD_FORMAT",
+    "RunData",
+    "RunRecorder",
+    "SCHEMAS",
+    "SIM_EPOCH_NS",
+    "TIME_BASES",
+    "TOPIC_EVENTS",
+    "TOPIC_NEIGHBOURS",
+    "TOPIC_SCENARIO",
+    "TOPIC_SCENE",
+    "TOPIC_STATES",
+    "UavSample",
+    "read_run",
+]
