@@ -1,4 +1,4 @@
-"""``swarm`` sub-commands of tools around a run: dash, compose.
+"""``swarm`` sub-commands of tools around a run: dash, replay, compose.
 
 The handlers import their modules lazily so that ``swarm --help`` and the other commands do
 not pay for rich.live or Zenoh.
@@ -19,8 +19,10 @@ def register(
 ) -> dict[str, Handler]:
     """Add this module's sub-parsers to ``sub``; return their handlers by command name."""
     from cli.dashboard import add_dash_parser
+    from cli.replay_cmd import add_replay_parser
 
     add_dash_parser(sub)
+    add_replay_parser(sub)
 
     compose = sub.add_parser(
         "compose",
@@ -45,13 +47,19 @@ def register(
         help="lockstep: radio and UAVs ticked by a `swarm clock` service, the recording "
         "equals `swarm sim`'s (default realtime)",
     )
-    return {"dash": _cmd_dash, "compose": _cmd_compose}
+    return {"dash": _cmd_dash, "replay": _cmd_replay, "compose": _cmd_compose}
 
 
 def _cmd_dash(args: argparse.Namespace) -> int:
     from cli.dashboard import cmd_dash
 
     return cmd_dash(args)
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from cli.replay_cmd import cmd_replay
+
+    return cmd_replay(args)
 
 
 def _cmd_compose(args: argparse.Namespace) -> int:
