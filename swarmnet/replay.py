@@ -28,8 +28,9 @@ import numpy as np
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.types import Vec3
 from swarmnet.errors import ConfigError
-from swarmnet.record import RunData, obstacles_from_meta, read_run
+from swarmnet.record import RunData, read_run
 from swarmnet.runtime.monitor import ALIVE, LOST, WAITING, Event, Snapshot, UavRow
+from swarmnet.scenario import obstacles_from_meta
 
 OBSTACLE_RANGE_M: Final = 10.0
 """Obstacle distances are shown up to this far (as ``swarm sim`` tracks them)."""
