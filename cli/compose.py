@@ -3,13 +3,22 @@
 One image (``swarmnet:latest``, built from the project by the generated ``Dockerfile``) runs
 every process of the swarm, each service one ``swarm`` invocation (entrypoint ``swarm``)::
 
-    router     swarm router --listen tcp/0.0.0.0:7447          (port 7447 published on the host)
-    radio      swarm radio SCENARIO --connect tcp/router:7447 --run RUN [--seed N]
-    recorder   swarm record SCENARIO --connect tcp/router:7447 --run RUN --out /data
+    router     swarm router --listen tcp/0.0.0.0:7447 --credentials /run/secrets
+    radio      swarm radio SCENARIO --connect tcp/router:7447 --run RUN [--seed N] --credentials F
+    recorder   swarm record SCENARIO --connect tcp/router:7447 --run RUN --out /data --credentials F
     uav<K>     swarm uav SCENARIO --id K --connect tcp/router:7447 --run RUN [--seed N]
-               [--fidelity F]                                   (one service per UAV id)
-    dash       swarm dash --connect tcp/router:7447 --run RUN --scenario SCENARIO
+               [--fidelity F] --credentials /run/secrets/uav<K>.json  (one service per UAV id)
+    dash       swarm dash --connect tcp/router:7447 --run RUN --scenario SCENARIO --credentials F
                (profile ``dashboard``: only with ``--profile dashboard`` or ``compose run``)
+
+Security (``docs/security.md``): ``write_compose`` also writes ``DIR/secrets/``, a fresh
+credentials directory of the run (``swarmnet.runtime.credentials``), and every service gets
+only its own files as compose ``secrets`` (``/run/secrets/<user>.json``; the router its
+dictionary and policy). The router's port is published on the host only with
+``publish_router`` (``swarm compose --publish-router``); then the owner reaches the run with
+``swarm radio ctl --connect tcp/127.0.0.1:7447 --credentials DIR/secrets/controller.json``.
+The secrets are not part of the generated text (which stays reproducible) and ``secrets`` is in
+``.gitignore`` and ``.dockerignore``, so they reach neither the repository nor the image.
 
 With ``clock="lockstep"`` the radio and every UAV get ``--clock lockstep`` and a ``clock``
 service (``swarm clock``, the lockstep authority the launcher is under ``swarm run``) waits for
@@ -36,6 +45,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
 
+from swarmnet.runtime.credentials import ACL_FILE, USERS_FILE, identity_file
+
 IMAGE: Final = "swarmnet:latest"
 ROUTER_PORT: Final = 7447
 ROUTER_ENDPOINT: Final = f"tcp/router:{ROUTER_PORT}"
@@ -45,6 +56,8 @@ RECORDINGS_VOLUME: Final = "recordings"
 DASHBOARD_PROFILE: Final = "dashboard"
 COMPOSE_FILE: Final = "docker-compose.yml"
 DOCKERFILE: Final = "Dockerfile"
+SECRETS_DIR: Final = "secrets"
+CONTAINER_SECRETS: Final = "/run/secrets"
 
 PROJECT_ROOT: Final = Path(__file__).resolve().parent.parent
 """The checkout this module lives in: the image's build context."""
@@ -62,6 +75,8 @@ class ComposeSpec:
     fidelity: str | None = None
     clock: str = "realtime"
     """``realtime`` or ``lockstep`` (adds the ``clock`` service)."""
+    publish_router: bool = False
+    """Publish the router's port on the host (for ``swarm dash``/``radio ctl`` from outside)."""
 
     @property
     def container_scenario(self) -> str:
@@ -77,7 +92,13 @@ def commands(spec: ComposeSpec) -> dict[str, list[str]]:
     lockstep = spec.clock == "lockstep"
     clock = ["--clock", "lockstep"] if lockstep else []
     out: dict[str, list[str]] = {
-        "router": ["router", "--listen", f"tcp/0.0.0.0:{ROUTER_PORT}"],
+        "router": [
+            "router",
+            "--listen",
+            f"tcp/0.0.0.0:{ROUTER_PORT}",
+            "--credentials",
+            CONTAINER_SECRETS,
+        ],  # fmt: skip
         "radio": ["radio", scenario, *link, *seed, *clock],
         "recorder": ["record", scenario, *link, *clock, "--out", DATA_DIR],
     }
@@ -87,7 +108,22 @@ def commands(spec: ComposeSpec) -> dict[str, list[str]]:
         out["clock"] = ["clock", scenario, *link, *seed,
                         "--await-service", "radio", "--await-service", "record"]  # fmt: skip
     out["dash"] = ["dash", *link, "--scenario", scenario]
+    for name, argv in out.items():
+        if name != "router":
+            argv += ["--credentials", f"{CONTAINER_SECRETS}/{identity_file(service_user(name))}"]
     return out
+
+
+def service_user(service: str) -> str:
+    """The user a service connects as (``uav3`` -> ``uav3``, ``dash`` -> ``monitor``)."""
+    return {"dash": "monitor"}.get(service, service)
+
+
+def service_secrets(service: str) -> list[str]:
+    """The secrets (file names in ``DIR/secrets``) mounted into ``service``."""
+    if service == "router":
+        return [USERS_FILE, ACL_FILE]
+    return [identity_file(service_user(service))]
 
 
 def compose_document(spec: ComposeSpec, out_dir: Path) -> dict[str, object]:
@@ -105,9 +141,11 @@ def compose_document(spec: ComposeSpec, out_dir: Path) -> dict[str, object]:
     for name, argv in commands(spec).items():
         svc: dict[str, object] = {"image": IMAGE, "build": build, "command": argv, "init": True}
         volumes = list(mounts)
+        svc["secrets"] = service_secrets(name)
         if name == "router":
-            # Published so that `swarm dash --connect tcp/127.0.0.1:7447` works from the host.
-            svc["ports"] = [f"{ROUTER_PORT}:{ROUTER_PORT}"]
+            if spec.publish_router:
+                # Only when asked: `swarm dash`/`swarm radio ctl` from the host, with credentials.
+                svc["ports"] = [f"{ROUTER_PORT}:{ROUTER_PORT}"]
         else:
             # UAVs start after the radio so their first broadcasts have somewhere to go.
             later = name.startswith("uav") or name == "clock"
@@ -121,7 +159,11 @@ def compose_document(spec: ComposeSpec, out_dir: Path) -> dict[str, object]:
         if volumes:
             svc["volumes"] = volumes
         services[name] = svc
-    return {"services": services, "volumes": {RECORDINGS_VOLUME: {}}}
+    secrets = {
+        f: {"file": f"./{SECRETS_DIR}/{f}"}
+        for f in dict.fromkeys(f for name in services for f in service_secrets(name))
+    }
+    return {"services": services, "volumes": {RECORDINGS_VOLUME: {}}, "secrets": secrets}
 
 
 def compose_text(spec: ComposeSpec, out_dir: Path) -> str:
@@ -130,6 +172,7 @@ def compose_text(spec: ComposeSpec, out_dir: Path) -> str:
         f"# Generated by `swarm compose` for {spec.scenario_file.name} (run {spec.run}); "
         "regenerate, do not edit.\n"
         "# Up: docker compose up --build    Dashboard: docker compose run --rm dash\n"
+        "# Secrets: ./secrets/ (written with this file by swarm compose; docs/security.md)\n"
         "# Docs: docs/dashboard.md\n"
     )
     return header + to_yaml(compose_document(spec, out_dir))
@@ -174,25 +217,43 @@ def compose_files(
     seed: int | None = None,
     fidelity: str | None = None,
     clock: str = "realtime",
+    publish_router: bool = False,
 ) -> dict[str, str]:
     """File name -> text of what ``swarm compose`` writes into ``out_dir`` (nothing written).
 
     Loads the scenario to validate it (``ConfigError``) and to learn its UAV ids; ``run``
     defaults to the scenario's name (``ValueError`` if it is not a valid run id).
     """
+    spec = compose_spec(
+        scenario_file, run=run, seed=seed, fidelity=fidelity, clock=clock,
+        publish_router=publish_router,
+    )  # fmt: skip
+    return {COMPOSE_FILE: compose_text(spec, out_dir), DOCKERFILE: dockerfile_text()}
+
+
+def compose_spec(
+    scenario_file: Path,
+    *,
+    run: str | None = None,
+    seed: int | None = None,
+    fidelity: str | None = None,
+    clock: str = "realtime",
+    publish_router: bool = False,
+) -> ComposeSpec:
+    """The spec of a scenario file; loads it to validate it and learn its UAV ids."""
     from swarmnet.config import load_scenario
     from swarmnet.transport.keys import check_run
 
     scenario = load_scenario(scenario_file, seed=seed, fidelity=fidelity)
-    spec = ComposeSpec(
+    return ComposeSpec(
         scenario_file=Path(scenario_file).resolve(),
         uav_ids=scenario.uav_ids,
         run=check_run(run or scenario.name),
         seed=seed,
         fidelity=fidelity,
         clock=clock,
+        publish_router=publish_router,
     )
-    return {COMPOSE_FILE: compose_text(spec, out_dir), DOCKERFILE: dockerfile_text()}
 
 
 def write_compose(
@@ -203,17 +264,25 @@ def write_compose(
     seed: int | None = None,
     fidelity: str | None = None,
     clock: str = "realtime",
+    publish_router: bool = False,
 ) -> list[Path]:
-    """Write ``compose_files`` into ``out_dir`` (created if missing); the paths written."""
-    files = compose_files(
-        scenario_file, out_dir, run=run, seed=seed, fidelity=fidelity, clock=clock
-    )
+    """Write ``compose_files`` into ``out_dir`` (created if missing), and a fresh credentials
+    directory ``out_dir/secrets`` for the run; the paths written (the secrets folder last)."""
+    from swarmnet.runtime.credentials import create_run_credentials
+
+    spec = compose_spec(
+        scenario_file, run=run, seed=seed, fidelity=fidelity, clock=clock,
+        publish_router=publish_router,
+    )  # fmt: skip
+    files = {COMPOSE_FILE: compose_text(spec, out_dir), DOCKERFILE: dockerfile_text()}
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for name, text in files.items():
         path = out_dir / name
         path.write_text(text, encoding="utf-8")
         written.append(path)
+    secrets = create_run_credentials(out_dir / SECRETS_DIR, spec.run, spec.uav_ids)
+    written.append(secrets.directory)
     return written
 
 

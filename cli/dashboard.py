@@ -560,7 +560,10 @@ def cmd_dash(args: argparse.Namespace) -> int:
     scenario = None
     if args.scenario is not None:
         scenario = load_scenario(resolve_scenario_path(args.scenario))
-    bus = ZenohBus(mode="client", connect=[args.connect], open_timeout_s=args.wait)
+    from cli.security_opts import client_config
+
+    security = client_config(args, "monitor")  # read-only: it may put nothing
+    bus = ZenohBus(mode="client", connect=[args.connect], open_timeout_s=args.wait, extra=security)
     try:
         run_dashboard(bus, args.run, scenario, refresh_hz=args.refresh)
     except KeyboardInterrupt:
@@ -592,6 +595,9 @@ def add_dash_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         metavar="S",
         help="keep trying to reach the router this long (default 10)",
     )
+    from cli import security_opts
+
+    security_opts.add_options(p)
 
 
 def _positive(text: str) -> float:

@@ -28,6 +28,8 @@ def register(
     sub: Any, scenario_options: Callable[[argparse.ArgumentParser], None]
 ) -> dict[str, Handler]:
     """Add this module's sub-parsers to ``sub``; return their handlers by command name."""
+    from cli import security_opts
+
     run = sub.add_parser(
         "run",
         help="run a scenario with one OS process per UAV (over Zenoh)",
@@ -45,6 +47,11 @@ def register(
         "--headless", action="store_true", help="no dashboard or status line (events only)"
     )
     run.add_argument("--run-id", metavar="RUN", help="key-space id of the run (default: unique)")
+    run.add_argument(
+        "--insecure",
+        action="store_true",
+        help="no credentials, no router access control (debugging only; printed as a warning)",
+    )
     run.add_argument(
         "--lockstep-timeout",
         type=_positive,
@@ -72,6 +79,7 @@ def register(
         help=f"endpoint to listen on, tcp/HOST:PORT (default {DEFAULT_LISTEN})",
     )
     _watch_option(router)
+    security_opts.add_options(router, router=True)
 
     radio = sub.add_parser(
         "radio",
@@ -336,7 +344,7 @@ def cmd_radio_ctl(args: argparse.Namespace) -> int:
             answers.put(event.detail[len(prefix) :].strip())
 
     clock = RealtimeClock()
-    bus = _bus(args, congestion="block")
+    bus = _bus(args, user="controller", congestion="block")
     try:
         bus.subscribe(keys.events(args.run), on_event)
         bus.subscribe_alive(
@@ -392,11 +400,14 @@ def _watch_option(p: argparse.ArgumentParser) -> None:
 
 
 def _link_options(p: argparse.ArgumentParser) -> None:
+    from cli import security_opts
+
     p.add_argument(
         "--connect", required=True, metavar="ENDPOINT", help="router endpoint, tcp/HOST:PORT"
     )
     p.add_argument("--run", required=True, metavar="RUN", help="run id (key space swarm/RUN/**)")
     _watch_option(p)
+    security_opts.add_options(p)
 
 
 def _process_scenario_options(
@@ -433,18 +444,20 @@ def _load(args: argparse.Namespace) -> Any:
 
 
 def cmd_router(args: argparse.Namespace) -> int:
+    from cli.security_opts import router_config
     from swarmnet.errors import ConfigError
     from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, install_stop_signals
-    from swarmnet.transport.zenoh import open_router
+    from swarmnet.transport.zenoh import ZenohBus
 
     _setup_logging("router")
-    host, port = _parse_tcp(args.listen)
+    _host, port = _parse_tcp(args.listen)
     if port is None:
-        raise ConfigError(f"--listen: expected tcp/HOST:PORT, got {args.listen!r}")
+        raise ConfigError(f"--listen: expected tcp/HOST:PORT or tls/HOST:PORT, got {args.listen!r}")
+    security = router_config(args)
     inbox = Inbox()
     install_stop_signals(inbox)
     watch = ParentWatch(args.watch_pid)
-    with open_router(port, host=host):
+    with ZenohBus(mode="router", listen=[args.listen], extra=security):
         while not isinstance(inbox.get(0.5), Stop):
             if watch.gone():
                 break
@@ -452,7 +465,7 @@ def cmd_router(args: argparse.Namespace) -> int:
 
 
 def _parse_tcp(endpoint: str) -> tuple[str, int | None]:
-    if not endpoint.startswith("tcp/"):
+    if not endpoint.startswith(("tcp/", "tls/")):
         return "", None
     host, _, port = endpoint[4:].rpartition(":")
     return (host, int(port)) if host and port.isdigit() else (host, None)
@@ -461,10 +474,13 @@ def _parse_tcp(endpoint: str) -> tuple[str, int | None]:
 def _bus(
     args: argparse.Namespace,
     *,
+    user: str,
     congestion: str,
     express: bool = False,
     extra: dict[str, str] | None = None,
 ) -> Any:
+    """A client session of ``args.connect`` presenting ``user``'s identity (see security_opts)."""
+    from cli.security_opts import client_config
     from swarmnet.transport.zenoh import ZenohBus
 
     return ZenohBus(
@@ -473,7 +489,7 @@ def _bus(
         congestion=congestion,  # type: ignore[arg-type]
         express=express,
         open_timeout_s=30.0,  # a router on a loaded machine may take a while
-        extra=extra,
+        extra={**(extra or {}), **client_config(args, user)},
     )
 
 
@@ -508,6 +524,7 @@ def cmd_radio(args: argparse.Namespace) -> int:
     # (68 of 420,000 deliveries were dropped so at 50 UAVs); 16 batches (1 MiB) absorb it.
     bus = _bus(
         args,
+        user="radio",
         congestion="block" if lockstep else "drop",
         extra={"transport/link/tx/queue/size/data": "16"},
     )
@@ -534,7 +551,7 @@ def cmd_uav(args: argparse.Namespace) -> int:
     )
     # "block": a truth or ack message lost to congestion would leave a hole in the record
     # (or stall lockstep); on loopback a put only waits if the router falls behind.
-    bus = _bus(args, congestion="block")
+    bus = _bus(args, user=f"uav{args.id}", congestion="block")
     try:
         return UavProcess(scenario, args.id, bus, config, inbox=inbox).run()
     finally:
@@ -557,7 +574,7 @@ def cmd_clock(args: argparse.Namespace) -> int:
         watch_pid=args.watch_pid,
     )
     # "block": a lost tick would stall the swarm until the UAVs time out.
-    bus = _bus(args, congestion="block")
+    bus = _bus(args, user="clock", congestion="block")
     try:
         return ClockService(scenario, bus, config, inbox=inbox).run()
     finally:
@@ -575,7 +592,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     config = RecordConfig(
         run=args.run, out=Path(args.out), watch_pid=args.watch_pid, clock=args.clock
     )
-    bus = _bus(args, congestion="block")
+    bus = _bus(args, user="recorder", congestion="block")
     try:
         return RecorderProcess(scenario, bus, config, inbox=inbox).run()
     finally:
@@ -615,7 +632,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         run_id=args.run_id,
         lockstep_timeout_s=args.lockstep_timeout,
         radio_rate_hz=args.radio_rate,
+        secure=not args.insecure,
     )
+    if args.insecure:
+        from cli.security_opts import warn_insecure
+
+        warn_insecure()
     result = Launcher(scenario, options).run()
     if result.interrupted:
         err.print("interrupted: every process of the run stopped")

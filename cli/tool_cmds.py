@@ -47,6 +47,12 @@ def register(
         help="lockstep: radio and UAVs ticked by a `swarm clock` service, the recording "
         "equals `swarm sim`'s (default realtime)",
     )
+    compose.add_argument(
+        "--publish-router",
+        action="store_true",
+        help="publish the router's port 7447 on the host (off by default: only the services "
+        "reach it; credentials are still required)",
+    )
     return {"dash": _cmd_dash, "replay": _cmd_replay, "compose": _cmd_compose}
 
 
@@ -75,11 +81,13 @@ def _cmd_compose(args: argparse.Namespace) -> int:
             seed=args.seed,
             fidelity=args.fidelity,
             clock=args.clock,
+            publish_router=args.publish_router,
         )
     except ValueError as e:  # a bad --run id (a ConfigError is reported by cli.main)
         err.print(f"[bold red]error:[/] --run: {e}")
         return EXIT_BAD_INPUT
     for path in written:
-        err.print(f"wrote {path}")
+        private = "/ (the run's credentials, mode 0600: keep them private)"
+        err.print(f"wrote {path}{private if path.is_dir() else ''}")
     err.print(f"up: docker compose -f {written[0]} up --build")
     return EXIT_OK

@@ -41,6 +41,15 @@ def descendants(pid: int) -> list[int]:
     return out
 
 
+def run_credentials(directory: Path, run: str, uav_ids: Sequence[int]) -> Any:
+    """A fresh credentials directory for processes a test starts by hand (``RunCredentials``):
+    the router gets ``--credentials <dir>``, every other command ``--credentials <dir>`` too
+    (it takes its own ``<user>.json`` from it)."""
+    from swarmnet.runtime.credentials import create_run_credentials
+
+    return create_run_credentials(directory, run, uav_ids)
+
+
 def read_json(path: Path) -> dict[str, Any]:
     """A JSON object file (``metrics.json``, ``runtime.json``) as a dict."""
     data: dict[str, Any] = json.loads(path.read_text())

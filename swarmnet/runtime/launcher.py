@@ -37,6 +37,7 @@ from swarmnet.exit_codes import EXIT_INTERRUPTED, EXIT_OK, EXIT_SAFETY
 from swarmnet.runtime.assemble import TrajectoryAssembler, run_metrics
 from swarmnet.runtime.children import Child, describe_exit, spawn, stop_all, wait_all
 from swarmnet.runtime.clock import RealtimeClock, TickAuthority
+from swarmnet.runtime.credentials import RunSecurity
 from swarmnet.runtime.proc import Inbox, Stop, install_stop_signals
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
@@ -76,6 +77,9 @@ class LaunchOptions:
     """Realtime: how long past the scenario's end to wait for the UAVs' final reports."""
     radio_rate_hz: float = 100.0
     status_period_s: float = 1.0
+    secure: bool = True
+    """Per-process credentials and router access control (``docs/security.md``); False is
+    ``swarm run --insecure``."""
 
 
 @dataclass
@@ -129,6 +133,7 @@ class Launcher:
         self._reported_services: set[str] = set()
         self._started_at = self.clock.elapsed()
         self.endpoint: str | None = None
+        self.security = RunSecurity(None)
 
     # ------------------------------------------------------------------ entry point
 
@@ -136,6 +141,9 @@ class Launcher:
         install_stop_signals(self.inbox)
         interrupted = False
         try:
+            self.security = RunSecurity.create(
+                self.run_id, self.scenario.uav_ids, secure=self.options.secure
+            )
             self._spawn_router()
             self._bus = self._connect()
             if self._bus is None:
@@ -152,6 +160,7 @@ class Launcher:
         finally:
             if self._bus is not None:
                 self._bus.close()
+            self.security.remove()
         self._drain(0.0)
         runtime = self._runtime_report()
         metrics = None
@@ -167,6 +176,8 @@ class Launcher:
                 uav_stats=self._latest_stats(),
                 loops=flown if interrupted else None,
             )
+            # Whether the truth behind the verdict is guaranteed to come from its UAV.
+            metrics["security"] = self.security.report()
             if not interrupted and (metrics["collisions"] or metrics["obstacle_penetrations"]):
                 code = EXIT_SAFETY
         if self.options.out is not None:
@@ -190,7 +201,8 @@ class Launcher:
 
     def _spawn_router(self) -> None:
         self.endpoint = loopback_endpoint(free_tcp_port())
-        router = spawn("router", ["router", "--listen", self.endpoint], log_dir=self._log_dir())
+        argv = ["router", "--listen", self.endpoint, *self.security.router_args()]
+        router = spawn("router", argv, log_dir=self._log_dir())
         self.children.append(router)
         self.services["router"] = router
 
@@ -206,7 +218,11 @@ class Launcher:
         while True:
             try:
                 return ZenohBus(
-                    mode="client", connect=[self.endpoint], congestion="block", open_timeout_s=0.5
+                    mode="client",
+                    connect=[self.endpoint],
+                    congestion="block",
+                    open_timeout_s=0.5,
+                    extra=self.security.client_config("clock"),
                 )
             except TransportError:
                 if router.poll() is not None:
@@ -227,20 +243,22 @@ class Launcher:
         link = ["--connect", endpoint, "--run", self.run_id, "--watch-pid", str(os.getpid())]
         clock = ["--clock", opts.clock]
         scen = list(opts.scenario_args)
-        radio_args = ["radio", *scen, *link, *clock, "--rate", f"{opts.radio_rate_hz:g}"]
+        who = self.security.child_args
+        radio_args = ["radio", *scen, *link, *who("radio"), *clock]
+        radio_args += ["--rate", f"{opts.radio_rate_hz:g}"]
         if opts.out is not None:
             radio_args += ["--await-service", "record"]
         self.services["radio"] = spawn("radio", radio_args, log_dir=log_dir)
         self.children.append(self.services["radio"])
         if opts.out is not None:
-            rec_args = ["record", *scen, *link, *clock, "--out", str(opts.out)]
+            rec_args = ["record", *scen, *link, *who("recorder"), *clock, "--out", str(opts.out)]
             rec = spawn("record", rec_args, log_dir=log_dir)
             self.services["record"] = rec
             self.children.append(rec)
         for uid in self.scenario.uav_ids:
             child = spawn(
                 f"uav{uid}",
-                ["uav", *scen, "--id", str(uid), *link, *clock],
+                ["uav", *scen, "--id", str(uid), *link, *who(f"uav{uid}"), *clock],
                 uav_id=uid,
                 log_dir=log_dir,
             )
@@ -580,6 +598,7 @@ class Launcher:
             "missing_samples": self.assembled.missing(),
             "events": self.events,
             "rejected": self.rejects.snapshot(),
+            "security": self.security.report(),
         }
 
 

@@ -6,8 +6,10 @@ the same contract test suite, so code above the bus cannot tell them apart.
 
 Key expressions follow Zenoh: ``/``-separated chunks, ``*`` matches exactly one chunk, ``**``
 matches zero or more chunks, and a *verbatim* chunk (one starting with ``@``, as in
-``@swarm/...``) is matched only by the same chunk, never by a wildcard. Zenoh's sub-chunk
-wildcard ``$*`` is not supported by ``key_matches``.
+``@swarm/...``) is matched only by the same chunk, never by a wildcard. The sub-chunk wildcard
+``$*`` matches any run of characters inside one chunk (``uav$*`` matches ``uav0``, ``uav12``
+and ``uav``, not ``radio``); the keys module uses it so that UAV patterns miss the
+infrastructure chunks.
 
 Contract details both buses honour (tests/integration/test_bus_contract.py):
 - samples from one publisher arrive in the order they were put, payload bytes unchanged;
@@ -23,6 +25,7 @@ them later on Zenoh's threads (and logs and counts their exceptions).
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from typing import Protocol
 
@@ -77,4 +80,12 @@ def _match(pattern: list[str], chunks: list[str]) -> bool:
         return False
     if head == chunks[0] or (head == "*" and not chunks[0].startswith("@")):
         return _match(rest, chunks[1:])
+    if "$*" in head and not chunks[0].startswith("@") and _chunk_matches(head, chunks[0]):
+        return _match(rest, chunks[1:])
     return False
+
+
+def _chunk_matches(pattern: str, chunk: str) -> bool:
+    """One chunk against a pattern with ``$*`` (any run of characters, possibly none)."""
+    regex = ".*".join(re.escape(part) for part in pattern.split("$*"))
+    return re.fullmatch(regex, chunk) is not None

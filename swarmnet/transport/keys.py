@@ -21,7 +21,7 @@ Added by the distributed runtime (``docs/runtime.md``)::
 
 ``clock/ack`` is our addition to the DESIGN list: acknowledgements need a per-UAV key so that
 ``check_sender`` can hold each UAV to its own id. Service tokens sit one chunk deeper than UAV
-tokens, so ``all_alive`` (``@swarm/<run>/*/alive``) never matches them.
+tokens, so ``all_alive`` (``@swarm/<run>/uav$*/alive``) never matches them.
 """
 
 from __future__ import annotations
@@ -103,29 +103,33 @@ def service_alive(run: str, name: str) -> str:
     return f"{ALIVE_ROOT}/{check_run(run)}/svc/{name}/alive"
 
 
-# Subscription patterns (wildcards) for the many-to-one consumers.
+# Subscription patterns (wildcards) for the many-to-one consumers. ``uav$*`` (a chunk that
+# starts with ``uav``) and not ``*``: ``*/stats`` also matched ``radio/stats``, ~40 kind rejects
+# in every clean run, and a router's access control admits a subscription only if the rule's
+# key expression includes it (zenoh 1.10.2: ``*/tx/odom`` is refused under ``uav$*/tx/odom``).
+UAV_CHUNKS = "uav$*"
 
 
 def all_tx_odom(run: str) -> str:
     """What the radio subscribes to: every UAV's broadcast."""
-    return f"{ROOT}/{check_run(run)}/*/tx/odom"
+    return f"{ROOT}/{check_run(run)}/{UAV_CHUNKS}/tx/odom"
 
 
 def all_truth(run: str) -> str:
     """What the dashboard and the recorder subscribe to."""
-    return f"{ROOT}/{check_run(run)}/*/truth"
+    return f"{ROOT}/{check_run(run)}/{UAV_CHUNKS}/truth"
 
 
 def all_clock_acks(run: str) -> str:
-    return f"{ROOT}/{check_run(run)}/*/clock/ack"
+    return f"{ROOT}/{check_run(run)}/{UAV_CHUNKS}/clock/ack"
 
 
 def all_alive(run: str) -> str:
-    return f"{ALIVE_ROOT}/{check_run(run)}/*/alive"
+    return f"{ALIVE_ROOT}/{check_run(run)}/{UAV_CHUNKS}/alive"
 
 
 def all_uav_stats(run: str) -> str:
-    return f"{ROOT}/{check_run(run)}/*/stats"
+    return f"{ROOT}/{check_run(run)}/{UAV_CHUNKS}/stats"
 
 
 def all_service_alive(run: str) -> str:

@@ -221,8 +221,8 @@ def test_put_needs_a_concrete_key(pair: Pair) -> None:
 
 # ----------------------------------------------------------------------------- matcher vs zenoh
 
-chunk = st.sampled_from(["a", "b", "@v"])
-pattern_chunk = st.sampled_from(["a", "b", "@v", "*", "**"])
+chunk = st.sampled_from(["a", "b", "@v", "uav0", "uav12", "uav", "radio"])
+pattern_chunk = st.sampled_from(["a", "b", "@v", "*", "**", "uav$*", "$*0", "u$*v$*"])
 
 
 @settings(max_examples=300, deadline=None)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT, SwarmProcess
+from conftest import ROOT, SwarmProcess, run_credentials
 
 from cli import compose
 from cli.compose import ComposeSpec
@@ -46,14 +46,22 @@ def _start(swarm_cli: SwarmCli, out: Path, run: str) -> tuple[list[SwarmProcess]
         compose.DATA_DIR: str(out),
     }
     procs: dict[str, SwarmProcess] = {}
+    # The run's credentials as `swarm compose` writes them; /run/secrets is this folder here.
+    secrets = run_credentials(out.parent / "secrets", run, spec.uav_ids).directory
     for name, argv in compose.commands(spec).items():
         if name == "dash":
             continue
-        args = [local.get(a, a) for a in argv]
+        args = [_local_secret(local.get(a, a), secrets) for a in argv]
         if name != "router":
             args += ["--duration", DURATION]
         procs[name] = swarm_cli(*args, name=name)
     return [procs[f"uav{k}"] for k in range(5)], procs["clock"]
+
+
+def _local_secret(arg: str, secrets: Path) -> str:
+    if arg == compose.CONTAINER_SECRETS or arg.startswith(compose.CONTAINER_SECRETS + "/"):
+        return str(secrets) + arg[len(compose.CONTAINER_SECRETS) :]
+    return arg
 
 
 def _sim(tmp_path: Path) -> Path:

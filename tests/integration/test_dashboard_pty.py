@@ -164,6 +164,7 @@ def test_swarm_dash_attaches_updates_and_exits_on_ctrl_c() -> None:
                 "ptyrun",
                 "--scenario",
                 "worlds/nav_planar_5.toml",
+                "--insecure",  # the feeder poses as three UAVs from one session
             ]
         )
         try:

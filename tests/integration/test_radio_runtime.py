@@ -28,12 +28,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT, SwarmProcess, cmdline, descendants, read_json
+from conftest import ROOT, SwarmProcess, cmdline, descendants, read_json, run_credentials
 from scipy import stats
 
 from swarmnet.config import load_scenario
 from swarmnet.core.metrics import components
 from swarmnet.record import read_run
+from swarmnet.runtime.credentials import find_identity
 from swarmnet.runtime.probe import join_logs
 from swarmnet.sim import reach_graphs
 from swarmnet.transport import keys
@@ -62,8 +63,10 @@ def test_end_to_end_delay_excess_loss_and_nothing_lost_with_20_uav_processes(
         "--set", f"radio.delay.base_s={BASE_S}", "--set", 'radio.delay.jitter="uniform"',
         "--set", f"radio.delay.jitter_s={JITTER_S}", "--set", f"radio.loss.iid_p={LOSS_P}",
     ]  # fmt: skip
-    link = ["--connect", endpoint, "--run", run]
-    swarm_cli("router", "--listen", endpoint, name="router")
+    creds = run_credentials(tmp_path / "credentials", run, range(UAVS))
+    secure = ["--credentials", str(creds.directory)]
+    link = ["--connect", endpoint, "--run", run, *secure]
+    swarm_cli("router", "--listen", endpoint, *secure, name="router")
     radio = swarm_cli(
         "radio", *scen, *link, "--decision-log", str(tmp_path / "decisions.csv"), name="radio"
     )
@@ -230,7 +233,10 @@ def test_radio_ctl_changes_loss_live_in_a_realtime_run(swarm_cli: SwarmCli, tmp_
     )  # fmt: skip
     endpoint = _endpoint_of(launcher)
     stats = _Stats()
-    with ZenohBus(connect=[endpoint], open_timeout_s=10.0) as bus:
+    # The test watches as the run's monitor, with the credentials `swarm run` wrote (and
+    # `swarm radio ctl` below finds the controller's there by itself).
+    monitor = find_identity(run, "monitor", None).client_config()
+    with ZenohBus(connect=[endpoint], open_timeout_s=10.0, extra=monitor) as bus:
         bus.subscribe(keys.radio_stats(run), stats)
         before = stats.wait_newer(None, timeout_s=90.0)
         while dict(before.counters)["sent"] < 400:  # a few seconds of flight

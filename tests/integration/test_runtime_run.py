@@ -12,7 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, SwarmProcess, pid_alive, read_json, wait_gone
+from conftest import ROOT, SwarmProcess, pid_alive, read_json, run_credentials, wait_gone
 
 from swarmnet.transport import keys
 from swarmnet.transport.zenoh import ZenohBus, free_tcp_port, loopback_endpoint
@@ -36,17 +36,21 @@ def test_every_process_command_has_help(command: str) -> None:
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
 def test_uav_process_exits_within_a_second_on_a_stop_signal(
-    swarm_cli: SwarmCli, signum: int
+    swarm_cli: SwarmCli, signum: int, tmp_path: Path
 ) -> None:
     endpoint = loopback_endpoint(free_tcp_port())
     run = f"sig{signum}"
-    swarm_cli("router", "--listen", endpoint, name="router")
+    creds = run_credentials(tmp_path / "credentials", run, range(5))
+    secure = ["--credentials", str(creds.directory)]
+    swarm_cli("router", "--listen", endpoint, *secure, name="router")
     uav = swarm_cli(
-        "uav", "nav_planar_5", "--id", "1", "--connect", endpoint, "--run", run, name="uav"
-    )
+        "uav", "nav_planar_5", "--id", "1", "--connect", endpoint, "--run", run, *secure,
+        name="uav",
+    )  # fmt: skip
     # Our own session only after every spawn (never fork after a session is open).
     up, gone = threading.Event(), threading.Event()
-    with ZenohBus(connect=[endpoint], open_timeout_s=10.0) as bus:
+    monitor = creds.identity("monitor").client_config()
+    with ZenohBus(connect=[endpoint], open_timeout_s=10.0, extra=monitor) as bus:
         bus.subscribe_alive(keys.alive(run, 1), lambda _k: up.set(), lambda _k: gone.set())
         assert up.wait(30), uav.stderr()
         t0 = time.monotonic()

@@ -17,9 +17,11 @@ from cli.compose import (
     IMAGE,
     PROJECT_ROOT,
     compose_files,
+    service_user,
     to_yaml,
 )
 from cli.main import build_parser, main
+from swarmnet.runtime.credentials import load_identity
 
 FOREST = PROJECT_ROOT / "worlds" / "forest9_3d.toml"
 
@@ -55,7 +57,7 @@ def parse_yaml(text: str) -> dict[str, Any]:
             if depth != indent:
                 raise ValueError(f"bad indentation: {line!r}")
             key, sep, rest = line.strip().partition(":")
-            if not sep or not re.fullmatch(r"[A-Za-z0-9_-]+", key) or key in out:
+            if not sep or not re.fullmatch(r"[A-Za-z0-9_.-]+", key) or key in out:
                 raise ValueError(f"bad or repeated key: {line!r}")
             rest = rest.strip()
             if rest:
@@ -106,7 +108,13 @@ def test_services_of_forest9(committed: dict[str, Any]) -> None:
         assert svc["init"] is True  # signals reach `swarm` (not PID 1) and children are reaped
         if name != "router":
             assert "router" in svc["depends_on"]
-    assert services["router"]["ports"] == ["7447:7447"]
+    assert "ports" not in services["router"], "published only with --publish-router"
+    # Each service gets only its own secret; the router the dictionary and the policy.
+    assert services["router"]["secrets"] == ["users.txt", "acl.json"]
+    assert services["uav3"]["secrets"] == ["uav3.json"]
+    assert services["dash"]["secrets"] == ["monitor.json"]
+    assert committed["secrets"]["uav3.json"] == {"file": "./secrets/uav3.json"}
+    assert "controller.json" not in committed["secrets"], "no service commands the radio"
     assert services["recorder"]["volumes"] == ["recordings:/data"]
     assert committed["volumes"] == {"recordings": {}}
     dash = services["dash"]
@@ -182,7 +190,8 @@ def test_swarm_compose_writes_to_out(tmp_path: Path) -> None:
     assert [n for n in services if n.startswith("uav")] == [f"uav{k}" for k in range(5)]
     uav = services["uav2"]["command"]
     assert uav[uav.index("--seed") + 1] == "3" and uav[uav.index("--fidelity") + 1] == "multirotor"
-    assert services["radio"]["command"][-2:] == ["--seed", "3"]
+    radio = services["radio"]["command"]
+    assert radio[radio.index("--seed") + 1] == "3"
     assert "--seed" not in services["recorder"]["command"]
     assert services["radio"]["command"][services["radio"]["command"].index("--run") + 1] == (
         "nav_planar_5"
@@ -192,6 +201,23 @@ def test_swarm_compose_writes_to_out(tmp_path: Path) -> None:
     assert (out / build["context"]).resolve() == PROJECT_ROOT
     assert (PROJECT_ROOT / build["dockerfile"]).resolve() == (out / DOCKERFILE).resolve()
     assert all("volumes" not in s for n, s in services.items() if n != "recorder")
+    # The run's credentials: private, one identity per service, the controller's for the owner.
+    secrets = out / "secrets"
+    assert secrets.stat().st_mode & 0o777 == 0o700
+    for name in ("users.txt", "acl.json", "uav2.json", "radio.json", "controller.json"):
+        assert (secrets / name).stat().st_mode & 0o777 == 0o600, name
+    parser = build_parser()
+    for name, svc in services.items():
+        args = parser.parse_args(svc["command"])
+        if name != "router":
+            ident = load_identity(secrets / Path(args.credentials).name)
+            assert ident.run == "nav_planar_5" and ident.user == service_user(name)
+    # A second compose writes new passwords: nothing is shared between deployments.
+    before = (secrets / "uav2.json").read_text()
+    assert main(["compose", "nav_planar_5", "--out", str(out), "--publish-router"]) == 0
+    assert (secrets / "uav2.json").read_text() != before
+    router = parse_yaml((out / COMPOSE_FILE).read_text())["services"]["router"]
+    assert router["ports"] == ["7447:7447"]
 
 
 def test_scenario_from_elsewhere_is_mounted(tmp_path: Path) -> None:
