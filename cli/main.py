@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from rich.console import Console
+from rich.markup import escape
 
 from swarmnet.errors import ConfigError, SafetyError, SwarmError
 from swarmnet.exit_codes import (
@@ -85,6 +86,9 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_options(sim)
     sim.add_argument("--plot", action="store_true", help="also draw the figures into --out DIR")
     sim.add_argument("--quiet", action="store_true", help="no progress bar, no summary table")
+    from cli.live_opts import add_foxglove_option
+
+    add_foxglove_option(sim, sim=True)
 
     check = sub.add_parser(
         "check",
@@ -142,17 +146,24 @@ def _load(args: argparse.Namespace) -> Any:
 def cmd_sim(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+    from cli.live_opts import Pacer, open_foxglove
     from swarmnet.record import RunRecorder
     from swarmnet.sim import simulate
 
     scenario = _load(args)
+    live = open_foxglove(args, err.print)
     recorder = None
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
-        recorder = RunRecorder(args.out / "run.mcap", scenario.meta())
+    if args.out is not None or live is not None:
+        path = None if args.out is None else args.out / "run.mcap"
+        recorder = RunRecorder(path, scenario.meta(), live=live)
+    # The live view is paced at --speed x real time; a plain simulation runs flat out.
+    pace = None if live is None else Pacer(scenario.swarm.loop_period_s, args.speed or 1.0)
     try:
         if args.quiet or not err.is_terminal:
-            result = simulate(scenario, recorder=recorder)
+            paced = None if pace is None else _paced(pace)
+            result = simulate(scenario, recorder=recorder, progress=paced)
         else:
             with Progress(
                 TextColumn(f"[bold]{scenario.name}[/] seed {scenario.seed}"),
@@ -163,14 +174,18 @@ def cmd_sim(args: argparse.Namespace) -> int:
                 transient=True,
             ) as bar:
                 task = bar.add_task("sim", total=scenario.loops)
-                result = simulate(
-                    scenario,
-                    recorder=recorder,
-                    progress=lambda k, _n: bar.update(task, completed=k),
-                )
+
+                def progress(k: int, _n: int) -> None:
+                    bar.update(task, completed=k)
+                    if pace is not None:
+                        pace.wait(k)
+
+                result = simulate(scenario, recorder=recorder, progress=progress)
     finally:
         if recorder is not None:
             recorder.close()
+        if live is not None:
+            live.close()
     if args.out is not None:
         (args.out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
         if args.plot:
@@ -189,6 +204,11 @@ def cmd_sim(args: argparse.Namespace) -> int:
         )
         return EXIT_SAFETY
     return EXIT_OK
+
+
+def _paced(pace: Any) -> Callable[[int, int], None]:
+    """``simulate``'s progress callback that holds each loop back to the live view's pace."""
+    return lambda k, _n: pace.wait(k)
 
 
 def summary_table(metrics: dict[str, Any]) -> Any:
@@ -258,7 +278,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return COMMANDS[args.command](args)
     except ConfigError as exc:
-        err.print(f"[bold red]error:[/] {exc}")
+        err.print(f"[bold red]error:[/] {escape(str(exc))}")
         return EXIT_BAD_INPUT
     except SafetyError as exc:
         err.print(f"[bold red]safety:[/] {exc}")
@@ -266,7 +286,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SwarmError as exc:
         # TransportError, CodecError, NumericalError: the run could not be carried out, which
         # says nothing about the swarm's safety.
-        err.print(f"[bold red]error:[/] {type(exc).__name__}: {exc}")
+        err.print(f"[bold red]error:[/] {type(exc).__name__}: {escape(str(exc))}")
         return EXIT_INFRASTRUCTURE
     except KeyboardInterrupt:
         err.print("interrupted")

@@ -46,6 +46,7 @@ def register(
     run.add_argument(
         "--headless", action="store_true", help="no dashboard or status line (events only)"
     )
+    _foxglove_option(run)
     run.add_argument("--run-id", metavar="RUN", help="key-space id of the run (default: unique)")
     run.add_argument(
         "--insecure",
@@ -172,6 +173,11 @@ def register(
     _process_scenario_options(record, scenario_options, out_required=True)
     _link_options(record)
     _clock_option(record)
+    _foxglove_option(record)
+    for action in record._actions:  # --out or --foxglove (or both): checked in cmd_record
+        if "--out" in action.option_strings:
+            action.required = False
+            action.help = "write DIR/run.mcap (needed unless --foxglove is given)"
 
     clock = sub.add_parser(
         "clock",
@@ -379,6 +385,12 @@ def _positive(text: str) -> float:
     if not value > 0:
         raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
     return value
+
+
+def _foxglove_option(p: argparse.ArgumentParser) -> None:
+    from cli.live_opts import add_foxglove_option
+
+    add_foxglove_option(p)
 
 
 def _clock_option(p: argparse.ArgumentParser) -> None:
@@ -589,8 +601,16 @@ def cmd_record(args: argparse.Namespace) -> int:
     inbox = Inbox()
     install_stop_signals(inbox)
     scenario = _load(args)
+    if args.out is None and args.foxglove is None:
+        from swarmnet.errors import ConfigError
+
+        raise ConfigError("--out: required (or --foxglove for a live view without a file)")
     config = RecordConfig(
-        run=args.run, out=Path(args.out), watch_pid=args.watch_pid, clock=args.clock
+        run=args.run,
+        out=None if args.out is None else Path(args.out),
+        watch_pid=args.watch_pid,
+        clock=args.clock,
+        foxglove=args.foxglove,
     )
     bus = _bus(args, user="recorder", congestion="block")
     try:
@@ -624,8 +644,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         except ValueError as e:
             err.print(f"[bold red]error:[/] --run-id: {e}")
             return EXIT_BAD_INPUT
+    from cli.live_opts import foxglove_for_children
+
+    foxglove = foxglove_for_children(args, err.print)
     options = LaunchOptions(
         scenario_args=tuple(child_args),
+        foxglove=foxglove,
         clock=args.clock,
         out=args.out,
         headless=args.headless,

@@ -19,6 +19,7 @@ from typing import IO, Any
 from mcap.writer import CompressionType, Writer
 
 from swarmnet.core.types import Cylinder, Vec3
+from swarmnet.live.tee import LiveSink, NullFile, TeeWriter
 from swarmnet.radio_graph import TOPIC_RADIO, RadioGraph
 from swarmnet.record.schema import (
     FRAME_ID,
@@ -200,12 +201,14 @@ class RunRecorder:
     ``meta`` is the JSON-serialisable scenario description (keys in ``docs/formats.md``).
     ``uav_poses`` adds the per-UAV ``/uav/<id>/pose`` topics for Foxglove's 3D and plot panels.
     ``epoch_ns`` is the Unix time (ns) of simulated time 0 and ``time_base`` how it was
-    chosen (``TIME_BASES``): both go into the ``swarmnet`` metadata record.
+    chosen (``TIME_BASES``): both go into the ``swarmnet`` metadata record. ``live`` streams
+    every channel and message to a live view as well (``swarmnet.live``); with ``path=None``
+    nothing is written to disk and only ``live`` sees the run.
     """
 
     def __init__(
         self,
-        path: Path,
+        path: Path | None,
         meta: Mapping[str, Any],
         *,
         flush_interval_s: float = 1.0,
@@ -213,6 +216,7 @@ class RunRecorder:
         uav_poses: bool = True,
         epoch_ns: int = SIM_EPOCH_NS,
         time_base: str = "sim",
+        live: LiveSink | None = None,
     ) -> None:
         if not flush_interval_s > 0 or flush_messages < 1:
             raise ValueError("flush_interval_s must be > 0 and flush_messages >= 1")
@@ -230,13 +234,17 @@ class RunRecorder:
         self._uav_poses = uav_poses
         self._closed = False
 
-        path.parent.mkdir(parents=True, exist_ok=True)
-        self._file: IO[bytes] = path.open("wb")
+        if path is None:
+            self._file: IO[bytes] = NullFile()  # type: ignore[assignment]
+        else:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = path.open("wb")
         try:
             # Chunks are closed by our own flush policy; the size cap only guards huge swarms.
-            self._writer = Writer(
+            writer = Writer(
                 self._file, chunk_size=4 * 1024 * 1024, compression=CompressionType.ZSTD
             )
+            self._writer: Writer | TeeWriter = writer if live is None else TeeWriter(writer, live)
             self._writer.start(profile="", library=f"swarmnet record format {RECORD_FORMAT}")
             self._write_metadata(meta_json)
             self._schema_ids = {

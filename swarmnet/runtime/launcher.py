@@ -80,6 +80,8 @@ class LaunchOptions:
     secure: bool = True
     """Per-process credentials and router access control (``docs/security.md``); False is
     ``swarm run --insecure``."""
+    foxglove: str | None = None
+    """``HOST:PORT`` of the live Foxglove view, served by the recorder process."""
 
 
 @dataclass
@@ -246,12 +248,15 @@ class Launcher:
         who = self.security.child_args
         radio_args = ["radio", *scen, *link, *who("radio"), *clock]
         radio_args += ["--rate", f"{opts.radio_rate_hz:g}"]
-        if opts.out is not None:
+        recording = opts.out is not None or opts.foxglove is not None
+        if recording:
             radio_args += ["--await-service", "record"]
         self.services["radio"] = spawn("radio", radio_args, log_dir=log_dir)
         self.children.append(self.services["radio"])
-        if opts.out is not None:
-            rec_args = ["record", *scen, *link, *who("recorder"), *clock, "--out", str(opts.out)]
+        if recording:
+            rec_args = ["record", *scen, *link, *who("recorder"), *clock]
+            rec_args += [] if opts.out is None else ["--out", str(opts.out)]
+            rec_args += [] if opts.foxglove is None else ["--foxglove", opts.foxglove]
             rec = spawn("record", rec_args, log_dir=log_dir)
             self.services["record"] = rec
             self.children.append(rec)

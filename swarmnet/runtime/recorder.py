@@ -28,6 +28,7 @@ import numpy as np
 from swarmnet.core import metrics as m
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED
+from swarmnet.live.tee import LiveSink
 from swarmnet.record import SIM_EPOCH_NS, RunRecorder, UavSample
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.scenario import Scenario
@@ -42,7 +43,8 @@ _log = logging.getLogger(__name__)
 @dataclass(frozen=True)
 class RecordConfig:
     run: str
-    out: Path
+    out: Path | None
+    """Where run.mcap goes; None: no file, only the live view (``foxglove``)."""
     lag_s: float = 1.0
     """Write a loop without a missing UAV once another UAV is this far ahead."""
     start_timeout_s: float = 60.0
@@ -50,6 +52,8 @@ class RecordConfig:
     watch_pid: int | None = None
     clock: str = "realtime"
     """``realtime`` (Unix times in the file) or ``lockstep`` (the fixed ``SIM_EPOCH_NS``)."""
+    foxglove: str | None = None
+    """``HOST:PORT``: also serve the recording's channels live to Foxglove (``swarmnet.live``)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,6 +78,7 @@ class RecorderProcess:
     _collided: set[tuple[int, int]] = field(default_factory=set)
     _penetrating: set[tuple[int, int]] = field(default_factory=set)
     _recorder: RunRecorder | None = None
+    _live: LiveSink | None = None
     _early_events: list[RunEvent] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -109,6 +114,11 @@ class RecorderProcess:
     def run(self) -> int:
         run = self.config.run
         code = EXIT_OK
+        if self.config.foxglove is not None:
+            from swarmnet.live.foxglove import FoxgloveSink, parse_address
+
+            self._live = FoxgloveSink(*parse_address(self.config.foxglove))
+            _log.warning("recorder: foxglove live view on %s", self._live.url)
         try:
             self.bus.subscribe(keys.all_truth(run), self._on_truth)
             self.bus.subscribe(keys.events(run), self._on_event)
@@ -121,8 +131,13 @@ class RecorderProcess:
         finally:
             if self._recorder is not None:
                 self._recorder.close()
-        _log.info("recorder wrote %d loops to %s", self.written, self.config.out / "run.mcap")
+            if self._live is not None:
+                self._live.close()
+        _log.info("recorder wrote %d loops to %s", self.written, self._path())
         return code
+
+    def _path(self) -> Path | None:
+        return None if self.config.out is None else self.config.out / "run.mcap"
 
     def _open(self, item: object) -> RunRecorder:
         """The recorder, opened on first use with the run's epoch (see the module docstring)."""
@@ -135,8 +150,9 @@ class RecorderProcess:
         else:
             stamp = item.stamp if isinstance(item, TruthState) else 0.0
             epoch_ns, base = round((time.time() - max(0.0, stamp)) * 1e9), "realtime"
-        path = self.config.out / "run.mcap"
-        self._recorder = RunRecorder(path, self.scenario.meta(), epoch_ns=epoch_ns, time_base=base)
+        self._recorder = RunRecorder(
+            self._path(), self.scenario.meta(), epoch_ns=epoch_ns, time_base=base, live=self._live
+        )
         for event in self._early_events:
             self._recorder.event(max(0.0, event.stamp), event.kind, event.subject, event.detail)
         self._early_events.clear()
