@@ -2,6 +2,18 @@
 
 The agent sees only odometry: its own, and what the radio delivered of the others'. It is the
 same object in ``swarm sim`` and in a ``swarm uav`` process.
+
+What a neighbour claims is checked against what the receiver knows, because a sender with
+valid credentials (a compromised UAV, a faulty radio) can still write anything into its own
+frames (docs/security.md). An entry is taken only with a stamp within
+``[now - neighbour_timeout_s, now + FUTURE_TOLERANCE_S]`` and a ``seq`` that grows by at most
+one per loop of stamp time (plus ``SEQ_SLACK``); it expires ``neighbour_timeout_s`` after its
+stamp *or* after it was received, whichever comes first, so a claimed stamp cannot keep it
+alive. Refusals are counted by reason in ``rejected``. None of this changes an honest run:
+honest stamps are never in the future, ``seq`` counts broadcasts (one per loop), an entry
+older than the timeout was pruned before anyone used it, and an entry is received no earlier
+than it was stamped, so the stamp always expires it first (``swarm sim`` hashes are
+unchanged, ``tests/security/test_receivers.py``).
 """
 
 from __future__ import annotations
@@ -12,6 +24,13 @@ from swarmnet.core.flocking import Neighbour, StepResult, swarm_step
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Odometry, Vec3
+
+FUTURE_TOLERANCE_S = 0.25
+"""How far past the receiver's ``now`` a stamp may be: realtime processes run the same epoch,
+but a receiver can be a loop or two behind its neighbours (a late loop)."""
+SEQ_SLACK = 2
+"""Extra ``seq`` steps allowed beyond one per loop of stamp time (rounding of stamps)."""
+REJECT_REASONS = ("stale", "future", "seq_jump")
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,12 +60,21 @@ class SwarmAgent:
         self.goal = goal
         self.altitude_limits = altitude_limits
         self.table: dict[int, Odometry] = {}
+        self.received: dict[int, float] = {}
+        """When each table entry was taken in (the receiver's ``now``)."""
         self.events: list[NeighbourEvent] = []
         self.sides: dict[int, int] = {}
+        self.rejected: dict[str, int] = dict.fromkeys(REJECT_REASONS, 0)
+        """Entries refused by the checks of the module docstring, by reason."""
 
     def hear(self, odom: Odometry, now: float) -> None:
-        """Take in one neighbour's odometry (older or duplicate messages are ignored)."""
+        """Take in one neighbour's odometry (older or duplicate messages are ignored, entries
+        that fail the checks of the module docstring are refused and counted)."""
         if odom.uav_id == self.uav_id:
+            return
+        reason = self._refusal(odom, now)
+        if reason is not None:
+            self.rejected[reason] += 1
             return
         known = self.table.get(odom.uav_id)
         if known is not None and odom.seq <= known.seq:
@@ -54,12 +82,33 @@ class SwarmAgent:
         if known is None:
             self.events.append(NeighbourEvent(now, "joined", self.uav_id, odom.uav_id))
         self.table[odom.uav_id] = odom
+        self.received[odom.uav_id] = now
+
+    def _refusal(self, odom: Odometry, now: float) -> str | None:
+        if odom.stamp > now + FUTURE_TOLERANCE_S:
+            return "future"
+        if now - odom.stamp > self.params.neighbour_timeout_s:  # the bound ``prune`` applies
+            return "stale"
+        known = self.table.get(odom.uav_id)
+        if known is not None and odom.seq > known.seq:
+            loops = round((odom.stamp - known.stamp) / self.params.loop_period_s)
+            if odom.seq - known.seq > max(0, loops) + SEQ_SLACK:
+                return "seq_jump"
+        return None
 
     def prune(self, now: float) -> None:
-        """Forget neighbours whose newest odometry is older than the timeout."""
+        """Forget neighbours whose newest odometry is older than the timeout, by its stamp or
+        by when it was received."""
         timeout = self.params.neighbour_timeout_s
-        for nid in [n for n, o in self.table.items() if now - o.stamp > timeout]:
+        received = self.received
+        stale = [
+            n
+            for n, o in self.table.items()
+            if now - o.stamp > timeout or now - received[n] > timeout
+        ]
+        for nid in stale:
             del self.table[nid]
+            del received[nid]
             self.events.append(NeighbourEvent(now, "lost", self.uav_id, nid))
 
     def neighbours(self, own: Odometry) -> list[Neighbour]:

@@ -15,12 +15,18 @@ the transport) is released at once; ``late`` counts those. A batch without ``due
 
 Pure: no clock, no I/O. The owner passes ``now`` and decides when to wake up
 (``next_due``); ties are released in arrival order, so a FIFO link stays FIFO.
+
+Bounded against a sender that lies (docs/security.md): an entry due more than ``max_ahead_s``
+after it arrived, from a sender outside ``senders``, or beyond ``per_sender`` entries held for
+its sender, is refused and counted in ``rejected`` by reason; one sender can no longer fill the
+hold and starve the others (64 batches of 1024 entries due at 1e10 used to blind a UAV).
 """
 
 from __future__ import annotations
 
 import heapq
 import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -29,6 +35,8 @@ from swarmnet.core.types import Odometry
 MAX_HELD = 65_536
 """Most entries held at once; entries beyond it are dropped and counted in ``overflow`` (a
 radio sending far ahead must not grow a receiver without bound)."""
+
+REJECT_REASONS = ("due_far", "unknown_sender", "sender_full", "overflow")
 
 RELEASE_SLACK_S = 1e-9
 """Entries due this little after ``now`` go out with it: float rounding of a tick time must not
@@ -51,15 +59,26 @@ class Released:
 class ReleaseQueue:
     """Sent-ahead entries, released in (due, arrival) order."""
 
+    max_ahead_s: float = math.inf
+    """Refuse entries due later than this after their arrival."""
+    per_sender: int = MAX_HELD
+    """Most entries held at once for one sender (``Odometry.uav_id``)."""
+    senders: frozenset[int] | None = None
+    """The senders that exist (the scenario's UAVs); ``None`` takes any."""
     _heap: list[tuple[float, int, Released]] = field(default_factory=list)
     _order: itertools.count[int] = field(default_factory=itertools.count)
+    _held_by: dict[int, int] = field(default_factory=dict)
     late: int = 0
     """Entries that arrived after their delivery time (released at once)."""
-    overflow: int = 0
-    """Entries dropped on arrival because ``MAX_HELD`` were already held."""
+    rejected: dict[str, int] = field(default_factory=lambda: dict.fromkeys(REJECT_REASONS, 0))
+    """Entries refused on arrival, by reason (``overflow``: ``MAX_HELD`` were already held)."""
 
     def __len__(self) -> int:
         return len(self._heap)
+
+    @property
+    def overflow(self) -> int:
+        return self.rejected["overflow"]
 
     def push(
         self, odometry: Sequence[Odometry], due: Sequence[float], batch_seq: int, received: float
@@ -67,14 +86,25 @@ class ReleaseQueue:
         """Hold a batch's entries (``RxBatch.odometry``, ``.due``, ``.seq``), which reached this
         process at ``received``; an empty ``due`` means "deliver on arrival"."""
         due = due or (received,) * len(odometry)
+        held_by, rejected = self._held_by, self.rejected
+        latest = received + self.max_ahead_s
         for entry_odometry, at in zip(odometry, due, strict=True):
-            if len(self._heap) >= MAX_HELD:
-                self.overflow += 1
-                continue
-            if at < received:
-                self.late += 1
-            entry = Released(entry_odometry, at, received, batch_seq)
-            heapq.heappush(self._heap, (at, next(self._order), entry))
+            sender = entry_odometry.uav_id
+            held = held_by.get(sender, 0)
+            if at > latest:
+                rejected["due_far"] += 1
+            elif self.senders is not None and sender not in self.senders:
+                rejected["unknown_sender"] += 1
+            elif held >= self.per_sender:
+                rejected["sender_full"] += 1
+            elif len(self._heap) >= MAX_HELD:
+                rejected["overflow"] += 1
+            else:
+                if at < received:
+                    self.late += 1
+                held_by[sender] = held + 1
+                entry = Released(entry_odometry, at, received, batch_seq)
+                heapq.heappush(self._heap, (at, next(self._order), entry))
 
     def next_due(self) -> float | None:
         """The earliest delivery time held, or ``None`` when nothing is held."""
@@ -85,6 +115,9 @@ class ReleaseQueue:
         out: list[Released] = []
         heap = self._heap
         limit = now + RELEASE_SLACK_S
+        held_by = self._held_by
         while heap and heap[0][0] <= limit:
-            out.append(heapq.heappop(heap)[2])
+            entry = heapq.heappop(heap)[2]
+            held_by[entry.odometry.uav_id] -= 1
+            out.append(entry)
         return out

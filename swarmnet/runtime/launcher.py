@@ -599,6 +599,8 @@ class Launcher:
                 for c in self.children
             },
             "uav_pids": {str(s.uav_id): s.pid for s in self._latest_stats()},
+            # What each UAV's inbox refused (codec, hold, neighbour checks): 0 in a clean run.
+            "uav_rejected": {str(s.uav_id): s.rejected for s in self._latest_stats()},
             "lost": sorted(uid for uid, st in self.uavs.items() if st.lost),
             "missing_samples": self.assembled.missing(),
             "events": self.events,

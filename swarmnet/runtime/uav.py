@@ -44,6 +44,7 @@ import csv
 import logging
 import math
 import os
+from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,6 +55,7 @@ from swarmnet.exit_codes import EXIT_INFRASTRUCTURE, EXIT_OK, EXIT_ORPHANED, Sto
 from swarmnet.node import UavNode
 from swarmnet.radio.release import Released, ReleaseQueue
 from swarmnet.runtime.clock import Clock, LockstepClock, RealtimeClock
+from swarmnet.runtime.inbox_guard import InboxHealth, bounded_hold, inbox_rejects
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.runtime.timing import LoopTiming
 from swarmnet.scenario import Scenario
@@ -132,9 +134,11 @@ class UavProcess:
     health: str = "starting"
     backlog: list[_Rx] = field(default_factory=list)
     """Batches that arrived while waiting for a tick (lockstep: this tick's may come early)."""
-    held: ReleaseQueue = field(default_factory=ReleaseQueue)
+    held: ReleaseQueue = field(init=False)
     """Odometry received, not yet delivered: what a realtime radio sent ahead waits here for its
-    time; a lockstep batch (no delivery times) passes straight through."""
+    time; a lockstep batch (no delivery times) passes straight through. Bounded
+    (``inbox_guard.bounded_hold``)."""
+    inbox_health: InboxHealth = field(default_factory=InboxHealth)
     _stats_seq: int = 0
     _watch: ParentWatch = field(init=False)
     _probe: list[tuple[int, int, float, int, float, float, float]] | None = None
@@ -147,6 +151,7 @@ class UavProcess:
         # never lands inside a timed loop.
         self.obstacles = ObstacleField(self.scenario.obstacles)
         self.node = UavNode.create(self.scenario, self.uav_id, self.obstacles)
+        self.held = bounded_hold(self.scenario)
         self._watch = ParentWatch(self.config.watch_pid)
         if self.config.lockstep and not isinstance(self.clock, LockstepClock):
             self.clock = LockstepClock()
@@ -189,8 +194,9 @@ class UavProcess:
         self._write_probe()
         if self.held.late:
             _log.info("uav %d: %d entries came after their delivery time", uid, self.held.late)
-        if self.held.overflow:
-            _log.warning("uav %d: %d entries dropped, the hold was full", uid, self.held.overflow)
+        refused = self._inbox_rejects()
+        if refused:
+            _log.warning("uav %d: inbox refused %s", uid, dict(sorted(refused.items())))
         return code
 
     def _write_probe(self) -> None:
@@ -386,7 +392,7 @@ class UavProcess:
             nearest_neighbour_m=nearest_nb,
             nearest_obstacle_m=nearest_ob,
             neighbour_age_s=max(0.0, k * dt - newest) if table else None,
-            health=self.health,
+            health=self.inbox_health.update(self._inbox_rejects().total(), k * dt) or self.health,
             odom_position=own.position,
             neighbour_ids=tuple(sorted(table)),
         )
@@ -397,6 +403,9 @@ class UavProcess:
             return
         self.bus.put(keys.truth(self.config.run, self.uav_id), payload)
 
+    def _inbox_rejects(self) -> Counter[str]:
+        return inbox_rejects(self.rejects, self.held, self.node.agent)
+
     def _publish_stats(self, *, final: bool = False) -> None:
         stats = UavStats(
             self.uav_id,
@@ -406,7 +415,7 @@ class UavProcess:
             loops=self.timing.loops,
             overruns=self.timing.overruns,
             age_hist=tuple(self.timing.ages.counts),
-            rejected=self.rejects.total,
+            rejected=self._inbox_rejects().total(),
             final=final,
         )
         self._stats_seq += 1
