@@ -112,9 +112,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     # Sub-commands of the distributed runtime and of the tools live in their own modules,
     # each adding its sub-parsers and handlers.
-    from cli import runtime_cmds, tool_cmds
+    from cli import fault_cmd, runtime_cmds, tool_cmds
 
     COMMANDS.update(runtime_cmds.register(sub, _scenario_options))
+    COMMANDS.update(fault_cmd.register(sub))
     COMMANDS.update(tool_cmds.register(sub, _scenario_options))
     return parser
 
@@ -251,9 +252,10 @@ def cmd_check(args: argparse.Namespace) -> int:
     for name in args.scenario:
         s = load_scenario(resolve_scenario_path(name))
         goal = f", goal {list(s.goal.position)}" if s.goal else ""
+        faults = f", {len(s.faults)} fault(s)" if s.faults else ""
         out.print(
             f"[green]ok[/] {name}: {s.name}, {len(s.uav_ids)} UAVs in {len(s.groups)} group(s), "
-            f"{s.mode}, {len(s.obstacles)} obstacle(s){goal}, {s.duration_s:g} s"
+            f"{s.mode}, {len(s.obstacles)} obstacle(s){goal}, {s.duration_s:g} s{faults}"
         )
     return EXIT_OK
 

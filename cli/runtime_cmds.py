@@ -39,7 +39,10 @@ def register(
             "end or on Ctrl-C. Writes DIR/metrics.json (the keys of `swarm sim` plus timing), "
             "DIR/run.mcap, DIR/runtime.json (pids, events) and DIR/logs/."
         ),
-        epilog="Exit codes: 0 ok, 1 collision or penetration, 2 bad input, 130 interrupted.",
+        epilog=(
+            "Exit codes: 0 ok, 1 collision or penetration, 2 bad input, 3 infrastructure "
+            "failure (the run aborted, a service stayed dead, or data was lost), 130 interrupted."
+        ),
     )
     scenario_options(run)
     _clock_option(run)
@@ -120,6 +123,12 @@ def register(
             "was decided with its delivery times and the UAV holds it until then; radio: the "
             "radio puts each delivery when it falls due, so the transport adds to the delay"
         ),
+    )
+    radio.add_argument(
+        "--epoch",
+        type=float,
+        metavar="UNIX_S",
+        help="realtime: the run's epoch is known (a restarted radio): tick on it at once",
     )
     radio.add_argument(
         "--decision-log",
@@ -526,6 +535,7 @@ def cmd_radio(args: argparse.Namespace) -> int:
         watch_pid=args.watch_pid,
         decision_log=args.decision_log,
         release_at=args.release_at,
+        epoch=args.epoch,
     )
     # Lockstep batches must not be dropped (a lost one stalls a UAV until the timeout);
     # realtime ones may, rather than hold up the whole swarm behind one slow receiver.
@@ -671,7 +681,9 @@ def cmd_run(args: argparse.Namespace) -> int:
                 f"and {args.out / 'run.mcap'}"
             )
         return result.code
-    assert result.metrics is not None
+    _print_faults(result.metrics, result.runtime)
+    if result.metrics is None:
+        return result.code
     if not args.headless:
         out.print(summary_table(result.metrics))
     timing = result.metrics["timing"]
@@ -690,3 +702,14 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"{result.metrics['obstacle_penetrations']} obstacle penetration(s)"
         )
     return result.code
+
+
+def _print_faults(metrics: dict[str, Any] | None, runtime: dict[str, Any]) -> None:
+    """The fault summary at the end of ``swarm run``: each fault's outcome, each failure."""
+    from cli.main import err
+
+    for f in (metrics or {}).get("faults", []):
+        extra = f" ({f['detail']})" if f.get("detail") else ""
+        err.print(f"fault t={f['t_s']:.1f} s {f['action']} {f['target']}: {f['outcome']}{extra}")
+    for reason in runtime.get("infrastructure", []):
+        err.print(f"[bold red]infrastructure:[/] {reason}")

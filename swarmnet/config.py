@@ -36,6 +36,7 @@ from swarmnet.core.odometry import stream_seed
 from swarmnet.core.params import OdometryParams, SwarmParams
 from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
 from swarmnet.errors import ConfigError
+from swarmnet.faults import parse_faults, parse_supervision
 from swarmnet.radio.params import RadioParams
 from swarmnet.radio.schedule import parse_schedule
 from swarmnet.scenario import FIDELITIES, MODES, Goal, Scenario
@@ -68,6 +69,8 @@ _TOP_KEYS = {
     "radio",
     "flight",
     "radio_schedule",
+    "faults",
+    "supervision",
 }
 
 
@@ -187,6 +190,8 @@ def build_scenario(
     goal = _goal(table["goal"], obstacles, altitude, uav_radius) if "goal" in table else None
     ids, positions, groups = _groups(table.get("groups"), seed, altitude, obstacles, uav_radius)
     schedule = parse_schedule(table.get("radio_schedule", []), radio, ids)
+    faults = parse_faults(table.get("faults", []), ids)
+    supervision = parse_supervision(table.get("supervision", {}))
     return Scenario(
         name=name,
         mode=mode,
@@ -208,6 +213,8 @@ def build_scenario(
         figure=str(table.get("figure", "")),
         source=source,
         schedule=schedule,
+        faults=faults,
+        supervision=supervision,
         raw=dict(table),
     )
 

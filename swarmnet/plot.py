@@ -26,8 +26,9 @@ import numpy as np
 
 from swarmnet.core.types import Box, Cylinder, Obstacle
 from swarmnet.errors import ConfigError
-from swarmnet.record import RunData, read_run
+from swarmnet.record import RunData
 from swarmnet.scenario import obstacles_from_meta
+from swarmnet.segments import read_run_folder
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -515,7 +516,7 @@ def plot_run(
     mcap_path = run_dir / "run.mcap"
     if not mcap_path.is_file():
         raise ConfigError(f"{mcap_path}: no run recording here (write one with --out {run_dir})")
-    run = read_run(mcap_path)
+    run = read_run_folder(run_dir)  # every segment, if a restarted recorder wrote more
     if len(run.loops) == 0:
         raise ConfigError(f"{mcap_path}: the recording holds no loops")
     metrics = _read_metrics(run_dir / "metrics.json")

@@ -16,6 +16,7 @@ from swarmnet.core.flight import FlightParams
 from swarmnet.core.params import OdometryParams, SwarmParams
 from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
 from swarmnet.errors import ConfigError
+from swarmnet.faults import FaultSpec, SupervisionParams
 from swarmnet.radio.params import RadioParams
 from swarmnet.radio.schedule import RadioEvent
 
@@ -55,6 +56,10 @@ class Scenario:
     schedule: tuple[RadioEvent, ...] = ()
     """Scheduled radio events (``[[radio_schedule]]``, ``swarmnet.radio.schedule``), in time
     order."""
+    faults: tuple[FaultSpec, ...] = ()
+    """Scheduled process faults (``[[faults]]``, ``swarmnet.faults``), in time order."""
+    supervision: SupervisionParams = field(default_factory=SupervisionParams)
+    """How dead services are restarted (``[supervision]``)."""
     raw: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
     """The TOML table after overrides, kept so processes can be handed the same input."""
 

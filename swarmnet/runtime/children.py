@@ -65,14 +65,16 @@ def spawn(
     uav_id: int | None = None,
     log_dir: Path | None = None,
     env: dict[str, str] | None = None,
+    log_name: str | None = None,
 ) -> Child:
-    """Start ``python -m cli <args>`` in its own session; stderr to ``log_dir/<name>.log``."""
+    """Start ``python -m cli <args>`` in its own session; stderr to ``log_dir/<log_name>.log``
+    (``log_name`` defaults to ``name``)."""
     argv = [sys.executable, "-m", "cli", *args]
     child = Child(name, argv, uav_id)
     stderr: IO[bytes] | int = subprocess.DEVNULL
     if log_dir is not None:
         log_dir.mkdir(parents=True, exist_ok=True)
-        child.log = (log_dir / f"{name}.log").open("wb")
+        child.log = (log_dir / f"{log_name or name}.log").open("wb")
         stderr = child.log
     child.popen = subprocess.Popen(
         argv,

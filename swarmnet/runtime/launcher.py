@@ -12,6 +12,10 @@ Order of business (``docs/runtime.md`` has the full story):
    frozen process has no role left), and re-issues the tick so the radio stops waiting.
 4. supervise: a UAV whose process exits early or whose token vanishes is *lost*: reported on
    stderr and as a ``RunEvent`` (recorded in ``run.mcap``), and the run goes on without it.
+   A dead radio, recorder or router is started again (``swarmnet.runtime.supervisor``); the
+   scenario's ``[[faults]]`` and live ``swarm fault`` requests are applied
+   (``swarmnet.runtime.faults``). While the router is down every token vanishes: that is
+   not a loss of every UAV, so token losses count only once the router has been back a while.
 5. end when the scenario's duration is flown (or on SIGINT/SIGTERM), stop every child with
    bounded waits (SIGTERM, then SIGKILL), and write ``metrics.json`` (``swarm sim``'s keys,
    plus ``timing`` and ``clock``) and ``runtime.json`` (pids, exit codes, events, CPU time).
@@ -33,12 +37,21 @@ from pathlib import Path
 from typing import Any, Literal
 
 from swarmnet.errors import TransportError
-from swarmnet.exit_codes import EXIT_INTERRUPTED, EXIT_OK, EXIT_SAFETY
 from swarmnet.runtime.assemble import TrajectoryAssembler, run_metrics
 from swarmnet.runtime.children import Child, describe_exit, spawn, stop_all, wait_all
 from swarmnet.runtime.clock import RealtimeClock, TickAuthority
 from swarmnet.runtime.credentials import RunSecurity
+from swarmnet.runtime.fault_ctl import decode_request, fault_ctl_key, source_tag
+from swarmnet.runtime.faults import SERVICE_CHILD, FaultInjector
 from swarmnet.runtime.proc import Inbox, Stop, install_stop_signals
+from swarmnet.runtime.supervisor import ServiceSupervisor
+from swarmnet.runtime.verdict import (
+    coverage,
+    data_gaps,
+    exit_code,
+    fault_windows,
+    infrastructure_failures,
+)
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.messages import (
@@ -57,6 +70,9 @@ _log = logging.getLogger(__name__)
 
 ClockMode = Literal["realtime", "lockstep"]
 _SETTLE_S = 0.5
+ROUTER_RECONNECT_S = 8.0
+"""After a router restart, token losses are not UAV losses for this long: clients need
+~3.5-4 s to reconnect and re-declare their tokens (DESIGN §8), twice that on a loaded host."""
 ROUTER_START_TIMEOUT_S = 60.0
 """How long the launcher waits for the router it started to listen."""
 
@@ -136,6 +152,18 @@ class Launcher:
         self._started_at = self.clock.elapsed()
         self.endpoint: str | None = None
         self.security = RunSecurity(None)
+        self.aborted: str | None = None
+        self._flying = False
+        self._router_back_at: float | None = None
+        self._awaiting: dict[str, str] = {}
+        """Token name -> fault target: a restarted service is back once its token is."""
+        self._radio_past: dict[str, int] = {}
+        self.supervisor = ServiceSupervisor(
+            self.scenario.supervision, self._respawn, lambda k, d: self._event(k, None, d)
+        )
+        self.injector = FaultInjector(
+            self.scenario.faults, self, lambda k, d: self._event(k, None, d)
+        )
 
     # ------------------------------------------------------------------ entry point
 
@@ -153,9 +181,15 @@ class Launcher:
             else:
                 # Subscribed before anyone else starts: no token or stats can be missed.
                 self._subscribe(self._bus)
+                print(
+                    f"[run] {self.run_id} on {self.endpoint} (swarm fault --connect "
+                    f"{self.endpoint} --run {self.run_id} ACTION TARGET)",
+                    file=sys.stderr,
+                    flush=True,
+                )
                 self._spawn_processes()
                 interrupted = not self._fly(self._bus)
-            self._shutdown(fast=interrupted)
+            self._shutdown(fast=interrupted or self.aborted is not None)
         except BaseException:
             self._shutdown(fast=True)
             raise
@@ -166,22 +200,25 @@ class Launcher:
         self._drain(0.0)
         runtime = self._runtime_report()
         metrics = None
-        code = EXIT_INTERRUPTED if interrupted else EXIT_OK
         flown = self.assembled.loops_done()
-        if not interrupted or flown:
-            # Interrupted: the metrics of what was flown, so a stopped run loses nothing.
+        short = interrupted or self.aborted is not None
+        if not short or flown:
+            # Interrupted or aborted: the metrics of what was flown, so nothing is lost.
             metrics = run_metrics(
                 self.scenario,
                 self.assembled,
                 clock=self.options.clock,
                 radio=self.radio_stats,
                 uav_stats=self._latest_stats(),
-                loops=flown if interrupted else None,
+                loops=flown if short else None,
             )
             # Whether the truth behind the verdict is guaranteed to come from its UAV.
             metrics["security"] = self.security.report()
-            if not interrupted and (metrics["collisions"] or metrics["obstacle_penetrations"]):
-                code = EXIT_SAFETY
+            if not interrupted:
+                metrics.pop("interrupted", None)  # aborted: ``aborted`` says why it is short
+        failures = self._verdict(metrics, flown if short else self.scenario.loops)
+        runtime["infrastructure"] = failures
+        code = exit_code(interrupted=interrupted, metrics=metrics, failures=failures)
         if self.options.out is not None:
             self.options.out.mkdir(parents=True, exist_ok=True)
             if metrics is not None:
@@ -189,11 +226,36 @@ class Launcher:
             (self.options.out / "runtime.json").write_text(json.dumps(runtime, indent=2) + "\n")
         return LaunchResult(code, metrics, runtime, interrupted)
 
+    def _verdict(self, metrics: dict[str, Any] | None, loops: int) -> list[str]:
+        """Add ``faults``, ``coverage``, ``aborted`` to ``metrics``; the infrastructure failures."""
+        seen = self.assembled.seen[:loops]
+        lost = [self.assembled.column[u] for u, st in self.uavs.items() if st.lost]
+        dead = sorted(self.supervisor.given_up)
+        frozen = [
+            (self.assembled.column[uid], r.t_s, r.duration_s)
+            for r in self.injector.records
+            if r.action == "stop" and (uid := _uav_of(r.target)) in self.assembled.column
+        ]
+        excused = fault_windows(seen.shape, self.scenario.swarm.loop_period_s, frozen)
+        failures = infrastructure_failures(
+            aborted=self.aborted, gaps=data_gaps(seen, lost, excused), dead_services=dead
+        )
+        if metrics is not None:
+            metrics["coverage"] = round(coverage(seen), 6)
+            metrics["aborted"] = self.aborted
+            metrics["faults"] = [r.as_json() for r in self.injector.records]
+            metrics["infrastructure"] = failures
+            if self._radio_past and isinstance(metrics.get("radio"), dict):
+                for k, v in self._radio_past.items():
+                    metrics["radio"][k] = metrics["radio"].get(k, 0) + v
+        return failures
+
     def _fly(self, bus: ZenohBus) -> bool:
         """Start-up, then supervise the run to its end; False if interrupted."""
         with self._display(bus):
             if not self._startup():
                 return False
+            self._flying = True
             return self._lockstep(bus) if self.options.clock == "lockstep" else self._realtime()
 
     # ------------------------------------------------------------------ spawning
@@ -203,10 +265,88 @@ class Launcher:
 
     def _spawn_router(self) -> None:
         self.endpoint = loopback_endpoint(free_tcp_port())
-        argv = ["router", "--listen", self.endpoint, *self.security.router_args()]
-        router = spawn("router", argv, log_dir=self._log_dir())
-        self.children.append(router)
-        self.services["router"] = router
+        self._start_service("router")
+
+    def _service_args(self, name: str, *, restart: bool = False) -> list[str]:
+        """The command line of service ``name``; a restarted radio keeps the run's epoch."""
+        assert self.endpoint is not None
+        opts = self.options
+        watch = ["--watch-pid", str(os.getpid())]
+        if name == "router":
+            return ["router", "--listen", self.endpoint, *watch, *self.security.router_args()]
+        link = ["--connect", self.endpoint, "--run", self.run_id, *watch]
+        scen = list(opts.scenario_args)
+        if name == "record":
+            args = ["record", *scen, *link, *self.security.child_args("recorder")]
+            args += ["--clock", opts.clock]
+            args += [] if opts.out is None else ["--out", str(opts.out)]
+            return args + ([] if opts.foxglove is None else ["--foxglove", opts.foxglove])
+        args = ["radio", *scen, *link, *self.security.child_args("radio"), "--clock", opts.clock]
+        args += ["--rate", f"{opts.radio_rate_hz:g}"]
+        if restart and self.epoch is not None:
+            args += ["--epoch", repr(self.epoch)]
+        elif opts.out is not None or opts.foxglove is not None:
+            args += ["--await-service", "record"]
+        return args
+
+    def _start_service(self, name: str, *, restart: bool = False) -> Child:
+        # A restarted service logs to a file of its own: the dead one's log says why it died.
+        n = sum(1 for c in self.children if c.name == name)
+        log_name = f"{name}.{n}" if restart else name
+        child = spawn(
+            name,
+            self._service_args(name, restart=restart),
+            log_dir=self._log_dir(),
+            log_name=log_name,
+        )
+        self.children.append(child)
+        self.services[name] = child
+        return child
+
+    def _respawn(self, name: str) -> Child:
+        """The supervisor's hook: start ``name`` again and wait for its token."""
+        if name == "radio" and self.radio_stats is not None:
+            # Counters restart at 0 in the new radio: keep the old one's.
+            for k, v in self.radio_stats.counters:
+                self._radio_past[k] = self._radio_past.get(k, 0) + v
+            self.radio_stats = None
+        child = self._start_service(name, restart=True)
+        target = {v: k for k, v in SERVICE_CHILD.items()}[name]
+        if name == "router":
+            self._router_back_at = self.clock.elapsed()
+            self._awaiting["radio"] = target
+        else:
+            self._awaiting[name] = target
+        return child
+
+    # ------------------------------------------------------------------ fault targets
+
+    def pid_of(self, target: str) -> int | None:
+        """``Targets``: the running process of a fault target."""
+        uid = _uav_of(target)
+        if uid is not None:
+            st = self.uavs.get(uid)
+            child = st.child if st is not None else None
+        else:
+            child = self.services.get(SERVICE_CHILD.get(target, ""))
+        return child.pid if child is not None and child.running else None
+
+    def restart(self, target: str) -> bool:
+        """``Targets``: SIGTERM service ``target``; the supervisor starts it again at once."""
+        name = SERVICE_CHILD.get(target)
+        child = self.services.get(name or "")
+        if name is None or child is None or not child.running:
+            return False
+        self.supervisor.request_restart(name)
+        child.signal(signal.SIGTERM)
+        return True
+
+    def _sim_now(self) -> float | None:
+        """The run's simulated time now (``None`` before the start)."""
+        if self.options.clock == "lockstep":
+            authority = self._authority
+            return authority.tick * self.scenario.swarm.loop_period_s if authority else None
+        return None if self.epoch is None else self.clock.wall() - self.epoch
 
     def _connect(self) -> ZenohBus | None:
         """The launcher's own session, once the router listens; ``None`` if interrupted.
@@ -245,25 +385,21 @@ class Launcher:
         link = ["--connect", endpoint, "--run", self.run_id, "--watch-pid", str(os.getpid())]
         clock = ["--clock", opts.clock]
         scen = list(opts.scenario_args)
-        who = self.security.child_args
-        radio_args = ["radio", *scen, *link, *who("radio"), *clock]
-        radio_args += ["--rate", f"{opts.radio_rate_hz:g}"]
-        recording = opts.out is not None or opts.foxglove is not None
-        if recording:
-            radio_args += ["--await-service", "record"]
-        self.services["radio"] = spawn("radio", radio_args, log_dir=log_dir)
-        self.children.append(self.services["radio"])
-        if recording:
-            rec_args = ["record", *scen, *link, *who("recorder"), *clock]
-            rec_args += [] if opts.out is None else ["--out", str(opts.out)]
-            rec_args += [] if opts.foxglove is None else ["--foxglove", opts.foxglove]
-            rec = spawn("record", rec_args, log_dir=log_dir)
-            self.services["record"] = rec
-            self.children.append(rec)
+        self._start_service("radio")
+        if opts.out is not None or opts.foxglove is not None:
+            self._start_service("record")
         for uid in self.scenario.uav_ids:
             child = spawn(
                 f"uav{uid}",
-                ["uav", *scen, "--id", str(uid), *link, *who(f"uav{uid}"), *clock],
+                [
+                    "uav",
+                    *scen,
+                    "--id",
+                    str(uid),
+                    *link,
+                    *self.security.child_args(f"uav{uid}"),
+                    *clock,
+                ],
                 uav_id=uid,
                 log_dir=log_dir,
             )
@@ -303,6 +439,7 @@ class Launcher:
 
         bus.subscribe_alive(keys.all_alive(run), token(True), token(False))
         bus.subscribe_alive(keys.all_service_alive(run), token(True), token(False))
+        bus.subscribe(fault_ctl_key(run), put_decoded(RunEvent))
 
     # ------------------------------------------------------------------ phases
 
@@ -349,7 +486,7 @@ class Launcher:
                 deadline = self.clock.elapsed() + until_end + self.options.end_grace_s
             if deadline is None and self.clock.elapsed() > start_limit:
                 raise TransportError("the radio never sent the start tick")
-            if all(st.done or st.lost for st in self.uavs.values()):
+            if self.aborted is not None or all(st.done or st.lost for st in self.uavs.values()):
                 return True
             if deadline is not None and self.clock.elapsed() > deadline:
                 late = [u for u, st in self.uavs.items() if not (st.done or st.lost)]
@@ -370,6 +507,8 @@ class Launcher:
         while not authority.done:
             if not self._step(0.02):
                 return False
+            if self.aborted is not None:
+                return True
             now = self.clock.elapsed()
             step = authority.poll(now)
             for uid in step.dead:
@@ -408,6 +547,7 @@ class Launcher:
             self._handle(item)
             item = self.inbox.get(0)
         self._check_children()
+        self._supervise()
         self._status()
         return True
 
@@ -436,10 +576,34 @@ class Launcher:
                 self.epoch = item.epoch
         elif isinstance(item, _Token):
             self._on_token(item)
+        elif isinstance(item, RunEvent):
+            self._on_fault_request(item)
+
+    def _on_fault_request(self, request: RunEvent) -> None:
+        """A live ``swarm fault``: applied now, answered with a ``fault`` event."""
+        tag = source_tag(request.seq)
+        try:
+            spec = decode_request(request)
+        except ValueError as e:
+            self._event("fault", None, f"refused ({tag}): {e}")
+            return
+        now = self._sim_now()
+        if now is None or not self._flying:
+            self._event("fault", None, f"refused ({tag}): the run is not flying")
+            return
+        uid = _uav_of(spec.target)
+        if uid is not None and uid not in self.uavs:
+            self._event("fault", None, f"refused ({tag}): no UAV {uid} in this run")
+            return
+        self.injector.apply(spec, max(0.0, now), tag)
 
     def _on_token(self, token: _Token) -> None:
         if token.up:
             self.tokens.add(token.name)
+            target = self._awaiting.pop(token.name, None)
+            if target is not None:
+                self.injector.target_recovered(target)
+                self._event("recovered", None, f"{target} is back")
         else:
             self.tokens.discard(token.name)
         uid = _uav_of(token.name)
@@ -475,12 +639,58 @@ class Launcher:
                     self._lose(uid, f"process {describe_exit(code)}")
                 elif now - st.exited_at > _SETTLE_S:
                     self._lose(uid, "process ended before the last loop (exit 0)")
-            elif st.gone_at is not None and now - st.gone_at > _SETTLE_S:
+            elif st.gone_at is not None and now - st.gone_at > _SETTLE_S and self._router_up(now):
                 self._lose(uid, "liveliness token gone")
+        if self._flying:
+            return  # the supervisor watches the services
         for name, child in self.services.items():
             if child.poll() not in (None, 0) and name not in self._reported_services:
                 self._reported_services.add(name)
                 self._event("exited", None, f"{name} {describe_exit(child.poll())}")
+
+    def _router_up(self, now: float) -> bool:
+        """Token losses mean UAV losses: the router runs and has been back long enough."""
+        router = self.services.get("router")
+        if router is None or not router.running or self.supervisor.down("router"):
+            return False
+        back = self._router_back_at
+        return back is None or now - back > ROUTER_RECONNECT_S
+
+    def _supervise(self) -> None:
+        """Restart dead services, fire due faults; abort when the run cannot go on."""
+        if not self._flying:
+            return
+        t = self._sim_now()
+        if t is not None and t >= self.scenario.duration_s:
+            # The radio and the recorder end by themselves at the end of the run.
+            self._flying = False
+            return
+        self.injector.poll(t if t is not None else -1.0)
+        if self.options.clock == "lockstep":
+            # A lockstep run cannot replace its radio or router mid-tick: such a death ends it.
+            for name in ("radio", "router"):
+                child = self.services.get(name)
+                if child is not None and child.poll() is not None and self.aborted is None:
+                    self._abort(f"{name} {describe_exit(child.poll())} (lockstep: not restarted)")
+                    self.supervisor.given_up.add(name)
+        watched = {
+            n: c
+            for n, c in self.services.items()
+            if n == "record" or self.options.clock == "realtime"
+        }
+        before = set(self.supervisor.given_up)
+        self.supervisor.poll(watched, self.clock.elapsed())
+        self.services.update(watched)
+        for name in sorted(self.supervisor.given_up - before):
+            target = {v: k for k, v in SERVICE_CHILD.items()}[name]
+            self.injector.target_lost(target, "died and stayed dead")
+            if name == "router" and self.aborted is None:
+                self._abort("the router died and was not restarted")
+
+    def _abort(self, why: str) -> None:
+        self.aborted = why
+        self.injector.run_aborted(why)
+        self._event("aborted", None, why)
 
     def _lose(self, uid: int, why: str, kind: str = "lost") -> None:
         st = self.uavs[uid]
@@ -545,6 +755,8 @@ class Launcher:
 
     def _shutdown(self, *, fast: bool) -> None:
         """Every child gone, with bounded waits: ~2.5 s worst case when ``fast``."""
+        self._flying = False
+        self.injector.close()  # a stopped process must be able to end, hogs end now
         if not self.children:
             return
         router = [c for c in self.children if c.name == "router"]
@@ -598,6 +810,12 @@ class Launcher:
                 c.name: {"pid": c.popen.pid if c.popen else None, "exit": c.poll()}
                 for c in self.children
             },
+            "restarted": [
+                {"name": c.name, "pid": c.popen.pid if c.popen else None, "exit": c.poll()}
+                for c in self.children
+                if c is not self.services.get(c.name) and c.uav_id is None
+            ],
+            "restarts": dict(self.supervisor.restarts),
             "uav_pids": {str(s.uav_id): s.pid for s in self._latest_stats()},
             # What each UAV's inbox refused (codec, hold, neighbour checks): 0 in a clean run.
             "uav_rejected": {str(s.uav_id): s.rejected for s in self._latest_stats()},

@@ -97,6 +97,9 @@ class RadioConfig:
     watch_pid: int | None = None
     decision_log: Path | None = None
     """Write every channel decision to this CSV file at exit (measurement mode)."""
+    epoch: float | None = None
+    """Realtime: the run's epoch, known already (a radio restarted by the supervisor): tick on
+    that timeline at once instead of waiting for the UAVs and starting a run."""
     release_at: str = "receiver"
     """Realtime: ``"receiver"`` sends deliveries ahead with their times for the UAV to hold;
     ``"radio"`` puts each when it falls due (see the module docstring)."""
@@ -344,6 +347,8 @@ class RadioProcess:
 
         A start tick from someone else (an external clock authority) is taken as is.
         """
+        if self.config.epoch is not None:
+            return ClockTick(0, 0.0, epoch=self.config.epoch)
         want = {keys.uav_chunk(u) for u in self.scenario.uav_ids} | set(self.config.await_services)
         up: set[str] = set()
         deadline = self.clock.elapsed() + self.config.start_timeout_s

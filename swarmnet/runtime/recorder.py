@@ -32,6 +32,7 @@ from swarmnet.live.tee import LiveSink
 from swarmnet.record import SIM_EPOCH_NS, RunRecorder, UavSample
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.scenario import Scenario
+from swarmnet.segments import next_segment
 from swarmnet.transport import keys
 from swarmnet.transport.messages import ClockTick, RunEvent, TruthState
 from swarmnet.transport.rejects import RejectCounter
@@ -49,6 +50,9 @@ class RecordConfig:
     """Write a loop without a missing UAV once another UAV is this far ahead."""
     start_timeout_s: float = 60.0
     silence_timeout_s: float = 30.0
+    all_gone_s: float = 10.0
+    """End once every UAV's token has been gone this long. Not at once: while a router
+    restarts every token vanishes for a few seconds (DESIGN §8) and the run goes on."""
     watch_pid: int | None = None
     clock: str = "realtime"
     """``realtime`` (Unix times in the file) or ``lockstep`` (the fixed ``SIM_EPOCH_NS``)."""
@@ -58,6 +62,11 @@ class RecordConfig:
 
 @dataclass(frozen=True, slots=True)
 class _Gone:
+    uav_id: int
+
+
+@dataclass(frozen=True, slots=True)
+class _Back:
     uav_id: int
 
 
@@ -80,6 +89,7 @@ class RecorderProcess:
     _recorder: RunRecorder | None = None
     _live: LiveSink | None = None
     _early_events: list[RunEvent] = field(default_factory=list)
+    _segment: Path | None = None
 
     def __post_init__(self) -> None:
         self.field = ObstacleField(self.scenario.obstacles)
@@ -109,6 +119,11 @@ class RecorderProcess:
         if uav is not None:
             self.inbox.put(_Gone(uav))
 
+    def _on_back(self, key: str) -> None:
+        uav = keys.parse_uav(key)
+        if uav is not None:
+            self.inbox.put(_Back(uav))
+
     # ------------------------------------------------------------------ main
 
     def run(self) -> int:
@@ -124,7 +139,7 @@ class RecorderProcess:
             self.bus.subscribe(keys.events(run), self._on_event)
             if self.config.clock == "realtime":
                 self.bus.subscribe(keys.clock(run), self._on_clock)
-            self.bus.subscribe_alive(keys.all_alive(run), lambda _k: None, self._on_gone)
+            self.bus.subscribe_alive(keys.all_alive(run), self._on_back, self._on_gone)
             self.bus.declare_alive(keys.service_alive(run, "record"))
             code = self._loop()
             self._flush(self._open(None), everything=True)
@@ -137,7 +152,12 @@ class RecorderProcess:
         return code
 
     def _path(self) -> Path | None:
-        return None if self.config.out is None else self.config.out / "run.mcap"
+        if self.config.out is None:
+            return None
+        if self._segment is None:
+            # A restarted recorder continues into the next segment, never over the last one.
+            self._segment = next_segment(self.config.out)
+        return self._segment
 
     def _open(self, item: object) -> RunRecorder:
         """The recorder, opened on first use with the run's epoch (see the module docstring)."""
@@ -171,7 +191,7 @@ class RecorderProcess:
                     return EXIT_ORPHANED
                 if self._watch.gone():
                     return EXIT_ORPHANED
-                if self._all_gone():
+                if self._all_gone(silent):
                     return EXIT_OK
                 continue
             if isinstance(item, Stop):
@@ -186,12 +206,15 @@ class RecorderProcess:
                     self._recorder.event(item.stamp, item.kind, item.subject, item.detail)
             elif isinstance(item, _Gone):
                 self._gone.add(item.uav_id)
+            elif isinstance(item, _Back):
+                self._gone.discard(item.uav_id)
             if self._recorder is not None:
                 self._flush(self._recorder)
         return EXIT_OK
 
-    def _all_gone(self) -> bool:
-        return set(self.scenario.uav_ids) <= self._gone
+    def _all_gone(self, silent_s: float) -> bool:
+        """Every UAV's token gone, and nothing heard for ``all_gone_s``."""
+        return set(self.scenario.uav_ids) <= self._gone and silent_s >= self.config.all_gone_s
 
     def _take(self, truth: TruthState) -> None:
         k = truth.seq

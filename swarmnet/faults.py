@@ -1,0 +1,169 @@
+"""The fault schedule of a scenario (``[[faults]]``) and how infrastructure is supervised.
+
+A scenario can ask the supervisor of its processes (the launcher of ``swarm run``) to inject
+faults at set simulated times, so a robustness experiment is a file, not a hand at a terminal::
+
+    [[faults]]
+    t_s = 10.0
+    action = "kill"        # kill | stop (SIGSTOP for duration_s, then SIGCONT) | restart | cpu_hog
+    target = "radio"       # "uav<K>" | "radio" | "router" | "recorder" | "host" (cpu_hog only)
+    duration_s = 3.0       # stop, cpu_hog
+
+    [supervision]
+    max_restarts = 3       # per service (radio, recorder, router); 0: a dead service stays dead
+    backoff_s = 0.5        # wait before the first restart, doubled for each further one
+
+``restart`` is a SIGTERM followed by a new process (services only: a UAV that dies stays
+dead, it is a lost UAV). ``cpu_hog`` runs one busy process per core for ``duration_s``.
+``swarm fault`` applies the same actions live (the launcher takes ``FaultRequest``s on
+``swarm/<run>/fault/ctl``). This module is plain data and validation; the launcher's
+``swarmnet.runtime.faults`` applies it.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from swarmnet.errors import ConfigError
+
+ACTIONS = ("kill", "stop", "restart", "cpu_hog")
+SERVICES = ("radio", "router", "recorder")
+"""Targets that are infrastructure: supervised, restarted after they die."""
+OUTCOMES = ("survived", "recovered", "lost", "aborted")
+"""``survived``: the target went on by itself; ``recovered``: it died and its restart is up;
+``lost``: it is gone for good (a killed UAV, a service out of restarts); ``aborted``: the run
+could not go on (a dead router)."""
+MAX_DURATION_S = 3600.0
+_UAV_RE = re.compile(r"uav(\d+)")
+_KEYS = {"t_s", "action", "target", "duration_s"}
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """One fault to inject at simulated time ``t_s``."""
+
+    t_s: float
+    action: str
+    target: str
+    duration_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.t_s < math.inf:
+            raise ValueError(f"t_s: must be >= 0, got {self.t_s}")
+        if self.action not in ACTIONS:
+            raise ValueError(f"action: must be one of {', '.join(ACTIONS)}, got {self.action!r}")
+        if self.action == "cpu_hog":
+            if self.target != "host":
+                raise ValueError(f"target: cpu_hog takes target 'host', got {self.target!r}")
+        elif self.target not in SERVICES and uav_of_target(self.target) is None:
+            raise ValueError(
+                f"target: must be uav<K>, {', '.join(SERVICES)} (or host for cpu_hog), "
+                f"got {self.target!r}"
+            )
+        if self.action == "restart" and self.target not in SERVICES:
+            raise ValueError(
+                f"target: restart takes {', '.join(SERVICES)} (a dead UAV stays dead), "
+                f"got {self.target!r}"
+            )
+        timed = self.action in ("stop", "cpu_hog")
+        if timed and not 0.0 < self.duration_s <= MAX_DURATION_S:
+            raise ValueError(
+                f"duration_s: {self.action} needs a duration in (0, {MAX_DURATION_S:g}] s, "
+                f"got {self.duration_s}"
+            )
+        if not timed and self.duration_s != 0.0:
+            raise ValueError(f"duration_s: only stop and cpu_hog take one, got {self.duration_s}")
+
+    def describe(self) -> str:
+        extra = f" for {self.duration_s:g} s" if self.duration_s else ""
+        return f"{self.action} {self.target}{extra}"
+
+
+@dataclass(frozen=True)
+class SupervisionParams:
+    """How the supervisor restarts a dead service (``[supervision]``)."""
+
+    max_restarts: int = 3
+    backoff_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.max_restarts <= 100:
+            raise ValueError(f"max_restarts: must be in [0, 100], got {self.max_restarts}")
+        if not 0.0 <= self.backoff_s <= 60.0:
+            raise ValueError(f"backoff_s: must be in [0, 60], got {self.backoff_s}")
+
+    def delay_s(self, attempt: int) -> float:
+        """The wait before restart number ``attempt`` (1, 2, ...): doubling backoff."""
+        return float(self.backoff_s * 2 ** (attempt - 1))
+
+
+def uav_of_target(target: str) -> int | None:
+    """``"uav3"`` -> 3; anything else -> ``None``."""
+    match = _UAV_RE.fullmatch(target)
+    return int(match.group(1)) if match else None
+
+
+def parse_faults(value: object, uav_ids: Sequence[int]) -> tuple[FaultSpec, ...]:
+    """The ``[[faults]]`` array of tables, checked and sorted by time (file order on ties)."""
+    if not isinstance(value, list):
+        raise ConfigError(f"faults: must be an array of tables [[faults]], got {value!r}")
+    out = []
+    for i, item in enumerate(value):
+        path = f"faults.{i}"
+        if not isinstance(item, Mapping):
+            raise ConfigError(f"{path}: must be a table, got {item!r}")
+        unknown = sorted(set(item) - _KEYS)
+        if unknown:
+            known = ", ".join(sorted(_KEYS))
+            raise ConfigError(f"{path}.{unknown[0]}: unknown key (known: {known})")
+        for key in ("t_s", "action", "target"):
+            if key not in item:
+                raise ConfigError(f"{path}.{key}: required")
+        spec = _build(item, path)
+        uav = uav_of_target(spec.target)
+        if uav is not None and uav not in uav_ids:
+            raise ConfigError(f"{path}.target: no UAV {uav} in this scenario, got {spec.target!r}")
+        out.append(spec)
+    return tuple(sorted(out, key=lambda f: f.t_s))
+
+
+def parse_supervision(value: object) -> SupervisionParams:
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"supervision: must be a table, got {value!r}")
+    known = {"max_restarts", "backoff_s"}
+    unknown = sorted(set(value) - known)
+    if unknown:
+        raise ConfigError(
+            f"supervision.{unknown[0]}: unknown key (known: {', '.join(sorted(known))})"
+        )
+    restarts = value.get("max_restarts", 3)
+    if isinstance(restarts, bool) or not isinstance(restarts, int):
+        raise ConfigError(f"supervision.max_restarts: must be an integer, got {restarts!r}")
+    backoff = _number(value.get("backoff_s", 0.5), "supervision.backoff_s")
+    try:
+        return SupervisionParams(restarts, backoff)
+    except ValueError as e:
+        raise ConfigError(f"supervision.{e}") from None
+
+
+def _number(value: object, path: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"{path}: must be a number, got {value!r}")
+    return float(value)
+
+
+def _build(item: Mapping[str, Any], path: str) -> FaultSpec:
+    action, target = item["action"], item["target"]
+    for key, v in (("action", action), ("target", target)):
+        if not isinstance(v, str):
+            raise ConfigError(f"{path}.{key}: must be a string, got {v!r}")
+    t_s = _number(item["t_s"], f"{path}.t_s")
+    duration = _number(item.get("duration_s", 0.0), f"{path}.duration_s")
+    try:
+        return FaultSpec(t_s, action, target, duration)
+    except ValueError as e:
+        raise ConfigError(f"{path}.{e}") from None

@@ -1,0 +1,115 @@
+"""The fault schedule and the verdict on real runs: 5-UAV worlds, short, one fault each.
+
+Each test runs ``swarm run`` with ``[[faults]]`` given by ``--set`` (as a user would in a
+scenario file) and checks the exit code, ``metrics.json`` (``faults``, ``coverage``,
+``aborted``), ``runtime.json`` and the recording against what happened.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, SwarmProcess, read_json
+
+from swarmnet.segments import read_run_folder
+
+pytestmark = pytest.mark.multiprocess
+
+SwarmCli = Callable[..., SwarmProcess]
+
+
+def _run(swarm_cli: SwarmCli, out: Path, *sets: str, duration: float = 15.0) -> SwarmProcess:
+    args = ["run", "nav_3d_5", "--headless", "--duration", f"{duration:g}", "--out", str(out)]
+    for item in sets:
+        args += ["--set", item]
+    return swarm_cli(*args, name="launcher")
+
+
+def test_a_run_whose_router_stays_dead_exits_3_not_0(swarm_cli: SwarmCli, tmp_path: Path) -> None:
+    """The verdict check can fail: the same world without the fault exits 0 (the next test)."""
+    out = tmp_path / "run"
+    launcher = _run(
+        swarm_cli,
+        out,
+        'faults=[{t_s=4.0, action="kill", target="router"}]',
+        "supervision.max_restarts=0",
+    )
+    code = launcher.wait(timeout=90)
+    assert code == 3, launcher.stderr()
+    metrics = read_json(out / "metrics.json")
+    assert metrics["aborted"] == "the router died and was not restarted"
+    assert [(f["action"], f["target"], f["outcome"]) for f in metrics["faults"]] == [
+        ("kill", "router", "aborted")
+    ]
+    assert 40 <= metrics["loops"] < 150  # what was flown, not the 150 planned
+    assert "interrupted" not in metrics
+    assert "infrastructure: aborted" in launcher.stderr()
+    runtime = read_json(out / "runtime.json")
+    assert runtime["lost"] == []  # the UAVs did not die: the router did
+    assert "router died and stayed dead" in runtime["infrastructure"]
+
+
+def test_a_killed_radio_is_restarted_and_the_run_succeeds(
+    swarm_cli: SwarmCli, tmp_path: Path
+) -> None:
+    out = tmp_path / "run"
+    launcher = _run(swarm_cli, out, 'faults=[{t_s=4.0, action="kill", target="radio"}]')
+    code = launcher.wait(timeout=90)
+    assert code == 0, launcher.stderr()
+    metrics = read_json(out / "metrics.json")
+    assert metrics["aborted"] is None and metrics["coverage"] == 1.0
+    assert metrics["collisions"] == 0
+    [fault] = metrics["faults"]
+    assert (fault["action"], fault["target"], fault["outcome"]) == ("kill", "radio", "recovered")
+    assert fault["t_s"] == pytest.approx(4.0, abs=0.3)
+    runtime = read_json(out / "runtime.json")
+    assert runtime["restarts"] == {"radio": 1}
+    assert [p["name"] for p in runtime["restarted"]] == ["radio"]
+    assert runtime["restarted"][0]["exit"] == -9
+    # The new radio relays again: every UAV hears neighbours at the end.
+    data = read_run_folder(out)
+    assert all(len(ids) > 0 for ids in data.neighbours[-1].values())
+    kinds = [(e["kind"], e["detail"]) for e in data.events]
+    assert any(k == "fault" and "kill radio" in d for k, d in kinds), kinds
+    assert any(k == "restarted" and d.startswith("radio") for k, d in kinds), kinds
+    # The channel counters cover both radios: ~15 s of 5 UAVs x 4 receivers at 10 Hz.
+    assert metrics["radio"]["sent"] > 0.8 * 15 * 10 * 5 * 4
+
+
+def test_swarm_fault_applies_a_live_fault(swarm_cli: SwarmCli, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    launcher = _run(swarm_cli, out, duration=20.0)
+    deadline = time.monotonic() + 60
+    line = ""
+    while time.monotonic() < deadline and "[run]" not in line:
+        line = launcher.stderr()
+        time.sleep(0.2)
+    words = line.split("[run] ", 1)[1].split()
+    run_id, endpoint = words[0], words[2]
+    time.sleep(5.0)  # flying
+    answer = subprocess.run(
+        [sys.executable, "-m", "cli", "fault", "--connect", endpoint, "--run", run_id,
+         "stop", "uav1", "--duration", "2"],
+        cwd=ROOT, capture_output=True, text=True, timeout=30, start_new_session=True,
+    )  # fmt: skip
+    assert answer.returncode == 0, answer.stderr
+    assert "stop uav1" in answer.stdout and "SIGSTOP" in answer.stdout
+    bad = subprocess.run(
+        [sys.executable, "-m", "cli", "fault", "--connect", endpoint, "--run", run_id,
+         "kill", "uav7"],
+        cwd=ROOT, capture_output=True, text=True, timeout=30, start_new_session=True,
+    )  # fmt: skip
+    assert bad.returncode == 2, bad.stderr
+    code = launcher.wait(timeout=90)
+    assert code == 0, launcher.stderr()
+    metrics = read_json(out / "metrics.json")
+    faults = [(f["action"], f["target"], f["outcome"], f["source"]) for f in metrics["faults"]]
+    assert faults[0][:3] == ("stop", "uav1", "survived") and faults[0][3].startswith("live")
+    # The frozen UAV flew no loops for ~2 s: missing, but excused by its fault (exit 0).
+    assert 0.9 < metrics["coverage"] < 1.0 and metrics["collisions"] == 0
+    assert len(faults) == 1  # the refused request (no UAV 7) is not a fault
