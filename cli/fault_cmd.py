@@ -46,9 +46,10 @@ def register(sub: Any) -> dict[str, Handler]:
 
 
 def cmd_fault(args: argparse.Namespace) -> int:
-    from cli.main import EXIT_BAD_INPUT, err, out
+    from cli.common import err, out
     from cli.security_opts import client_config
     from swarmnet.errors import ConfigError
+    from swarmnet.exit_codes import EXIT_BAD_INPUT, EXIT_INFRASTRUCTURE, EXIT_OK
     from swarmnet.faults import FaultSpec
     from swarmnet.runtime.fault_ctl import encode_request, fault_ctl_key, source_tag
     from swarmnet.transport import codec, keys
@@ -92,11 +93,11 @@ def cmd_fault(args: argparse.Namespace) -> int:
             answer = answers.get(timeout=args.timeout)
         except queue.Empty:
             err.print(f"error: no answer from the run {args.run!r} in {args.timeout:g} s")
-            return 1
+            return EXIT_INFRASTRUCTURE
     finally:
         bus.close()
     if "refused" in answer or "not applied" in answer:
         err.print(f"[bold red]error:[/] {answer}")
         return EXIT_BAD_INPUT
     out.print(answer)
-    return 0
+    return EXIT_OK

@@ -15,9 +15,15 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from rich.console import Console
-from rich.markup import escape
-
+from cli.common import (
+    err,
+    escape,
+    load_scenario_args,
+    out,
+    resolve_scenario_path,
+    scenario_options,
+    summary_table,
+)
 from swarmnet.errors import ConfigError, SafetyError, SwarmError
 from swarmnet.exit_codes import (
     EXIT_BAD_INPUT,
@@ -27,9 +33,6 @@ from swarmnet.exit_codes import (
     EXIT_SAFETY,
 )
 
-err = Console(stderr=True, highlight=False, soft_wrap=True)
-out = Console(highlight=False, soft_wrap=True)
-
 
 class _Parser(argparse.ArgumentParser):
     """argparse that exits with code 2 and one clear line (its default is 2 as well)."""
@@ -37,29 +40,6 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
         err.print(f"[bold red]error:[/] {message}  (see: {self.prog} --help)")
         raise SystemExit(EXIT_BAD_INPUT)
-
-
-def _scenario_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", help="scenario file, e.g. worlds/forest9_3d.toml (or its name)")
-    p.add_argument("--seed", type=int, help="scenario seed (spawn positions, noise, radio)")
-    p.add_argument("--uavs", type=int, help="number of UAVs (single-group scenarios)")
-    p.add_argument("--duration", type=float, metavar="S", help="simulated seconds")
-    p.add_argument(
-        "--fidelity",
-        choices=("kinematic", "multirotor"),
-        help="kinematic: ideal tracker; multirotor: dynamics + SE(3) + MPC per UAV",
-    )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario key, e.g. --set swarm.separation.distance_m=5 (repeatable)",
-    )
-    p.add_argument(
-        "--out", type=Path, metavar="DIR", help="write DIR/metrics.json and DIR/run.mcap"
-    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -83,7 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="simulate a scenario in this process",
         description="Run every UAV of SCENARIO in this process over an in-memory bus.",
     )
-    _scenario_options(sim)
+    scenario_options(sim)
     sim.add_argument("--plot", action="store_true", help="also draw the figures into --out DIR")
     sim.add_argument("--quiet", action="store_true", help="no progress bar, no summary table")
     from cli.live_opts import add_foxglove_option
@@ -114,34 +94,10 @@ def build_parser() -> argparse.ArgumentParser:
     # each adding its sub-parsers and handlers.
     from cli import fault_cmd, runtime_cmds, tool_cmds
 
-    COMMANDS.update(runtime_cmds.register(sub, _scenario_options))
+    COMMANDS.update(runtime_cmds.register(sub, scenario_options))
     COMMANDS.update(fault_cmd.register(sub))
-    COMMANDS.update(tool_cmds.register(sub, _scenario_options))
+    COMMANDS.update(tool_cmds.register(sub, scenario_options))
     return parser
-
-
-def resolve_scenario_path(name: str) -> Path:
-    """A path as given, or a bare name looked up in ``worlds/`` (``forest9_3d``)."""
-    path = Path(name)
-    if path.exists() or path.suffix:
-        return path
-    candidate = Path(__file__).resolve().parent.parent / "worlds" / f"{name}.toml"
-    return candidate if candidate.exists() else path
-
-
-def _load(args: argparse.Namespace) -> Any:
-    from swarmnet.config import load_scenario
-
-    if args.uavs is not None and args.uavs < 1:
-        raise ConfigError(f"--uavs: must be at least 1, got {args.uavs}")
-    return load_scenario(
-        resolve_scenario_path(args.scenario),
-        seed=args.seed,
-        uavs=args.uavs,
-        duration_s=args.duration,
-        fidelity=args.fidelity,
-        overrides=args.overrides,
-    )
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
@@ -151,7 +107,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from swarmnet.record import RunRecorder
     from swarmnet.sim import simulate
 
-    scenario = _load(args)
+    scenario = load_scenario_args(args)
     live = open_foxglove(args, err.print)
     recorder = None
     if args.out is not None:
@@ -171,7 +127,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
                 BarColumn(),
                 TextColumn("loop {task.completed}/{task.total}"),
                 TimeRemainingColumn(),
-                console=err,
+                console=err.console(),
                 transient=True,
             ) as bar:
                 task = bar.add_task("sim", total=scenario.loops)
@@ -210,40 +166,6 @@ def cmd_sim(args: argparse.Namespace) -> int:
 def _paced(pace: Any) -> Callable[[int, int], None]:
     """``simulate``'s progress callback that holds each loop back to the live view's pace."""
     return lambda k, _n: pace.wait(k)
-
-
-def summary_table(metrics: dict[str, Any]) -> Any:
-    from rich.table import Table
-
-    def fmt(v: Any) -> str:
-        if v is None:
-            return "–"
-        if isinstance(v, float):
-            return f"{v:.3f}"
-        return str(v)
-
-    table = Table(title=f"{metrics['scenario']} · seed {metrics['seed']} · {metrics['uavs']} UAVs")
-    table.add_column("metric")
-    table.add_column("value", justify="right")
-    rows = [
-        ("min pair distance (m)", metrics["min_pair_distance_m"]),
-        ("collisions", metrics["collisions"]),
-        ("min obstacle distance (m)", metrics["min_obstacle_distance_m"]),
-        ("obstacle penetrations", metrics["obstacle_penetrations"]),
-        ("lattice edge mean (m)", metrics["lattice"]["edge_mean_m"]),
-        ("lattice edge std (m)", metrics["lattice"]["edge_std_m"]),
-        ("order", metrics["order"]),
-        ("components", metrics["components"]),
-        ("side split", metrics["side_split"]),
-    ]
-    if metrics.get("goal"):
-        rows += [
-            ("goal reached", f"{metrics['goal']['reached']}/{metrics['uavs']}"),
-            ("goal distance spread (m)", metrics["goal"]["distance_spread_m"]),
-        ]
-    for name, value in rows:
-        table.add_row(name, fmt(value))
-    return table
 
 
 def cmd_check(args: argparse.Namespace) -> int:

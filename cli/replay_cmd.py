@@ -1,7 +1,7 @@
 """``swarm replay DIR [--speed X]``: the terminal dashboard, driven by a recording.
 
-The frame is ``cli.dashboard.render`` of ``swarmnet.replay.Recording.snapshot`` (the loop at
-the player's time) with the player's status line under it. Keys (``swarmnet.replay.KEYS``)
+The frame is ``swarmnet.dashboard.view.render`` of ``swarmnet.replay.Recording.snapshot`` (the
+loop at the player's time) with the player's status line under it. Keys (``swarmnet.replay.KEYS``)
 are read from the terminal in cbreak mode, without echo, and the terminal is restored on
 every way out; without a terminal on stdin the replay just plays. It ends at the last loop
 (``--hold`` keeps the last frame until ``q``).
@@ -19,13 +19,12 @@ import tty
 from collections.abc import Iterator
 from contextlib import contextmanager, suppress
 from pathlib import Path
-from typing import Final
-
-from rich.console import Console, Group, RenderableType
-from rich.live import Live
-from rich.text import Text
+from typing import TYPE_CHECKING, Final
 
 from swarmnet.replay import KEYS, Player, Recording
+
+if TYPE_CHECKING:  # rich is loaded by the command, not by `swarm` itself (the UAV process)
+    from rich.console import Console, RenderableType
 
 _ESCAPES: Final = {
     "\x1b[C": "right",
@@ -67,7 +66,10 @@ def parse_keys(data: str) -> list[str]:
 
 def frame(recording: Recording, player: Player) -> RenderableType:
     """The dashboard of the loop at the player's time, with the player's status line."""
-    from cli.dashboard import render
+    from rich.console import Group
+    from rich.text import Text
+
+    from swarmnet.dashboard.view import render
 
     snapshot = recording.snapshot(recording.index_at(player.t))
     style = "bold yellow" if player.paused else "bold cyan"
@@ -114,6 +116,8 @@ def play(
     hold: bool = False,
 ) -> Player:
     """Show the replay until the end (or ``q``); returns the player as it stopped."""
+    from rich.live import Live
+
     period = 1.0 / fps
     with (
         _keyboard(fd),
@@ -142,7 +146,9 @@ def play(
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from cli.main import err
+    from rich.console import Console
+
+    from cli.common import err
     from swarmnet.exit_codes import EXIT_OK
 
     recording = Recording.load(args.dir)

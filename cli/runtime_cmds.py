@@ -1,7 +1,7 @@
 """``swarm`` sub-commands of the distributed runtime: run, router, radio, uav, record.
 
-``swarm radio ctl ...`` (live radio control) shares the ``radio`` command word: the radio
-parser hands an argument list starting with ``ctl`` to its own parser (``_ctl_parser``).
+``swarm radio ctl ...`` (live radio control, ``cli.radio_ctl``) shares the ``radio`` command
+word: the radio parser hands an argument list starting with ``ctl`` to its own parser.
 
 ``swarm run`` is what users type; it starts the other four as processes of their own (see
 ``swarmnet.runtime.launcher`` and ``docs/runtime.md``). The single-process commands are also
@@ -11,12 +11,20 @@ what docker compose runs, one container each.
 from __future__ import annotations
 
 import argparse
-import logging
-import os
-import tomllib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from cli.common import (
+    client_bus,
+    link_options,
+    load_scenario_args,
+    parse_tcp,
+    positive,
+    setup_logging,
+    watch_option,
+)
+from cli.radio_ctl import ctl_parser, route_ctl
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -58,14 +66,14 @@ def register(
     )
     run.add_argument(
         "--lockstep-timeout",
-        type=_positive,
+        type=positive,
         default=2.0,
         metavar="S",
         help="lockstep: a UAV silent this long on one tick is declared dead (default 2)",
     )
     run.add_argument(
         "--radio-rate",
-        type=_positive,
+        type=positive,
         default=100.0,
         metavar="HZ",
         help="realtime radio emulator tick rate (default 100)",
@@ -82,7 +90,7 @@ def register(
         metavar="ENDPOINT",
         help=f"endpoint to listen on, tcp/HOST:PORT (default {DEFAULT_LISTEN})",
     )
-    _watch_option(router)
+    watch_option(router)
     security_opts.add_options(router, router=True)
 
     radio = sub.add_parser(
@@ -95,10 +103,10 @@ def register(
         ),
     )
     _process_scenario_options(radio, scenario_options)
-    _link_options(radio)
+    link_options(radio)
     _clock_option(radio)
     radio.add_argument(
-        "--rate", type=_positive, default=100.0, metavar="HZ", help="realtime tick rate"
+        "--rate", type=positive, default=100.0, metavar="HZ", help="realtime tick rate"
     )
     radio.add_argument(
         "--await-service",
@@ -109,7 +117,7 @@ def register(
     )
     radio.add_argument(
         "--start-timeout",
-        type=_positive,
+        type=positive,
         default=60.0,
         metavar="S",
         help="realtime: start without missing UAVs after S seconds (default 60)",
@@ -140,7 +148,7 @@ def register(
         "Live control of a running radio: swarm radio ctl --connect E --run R "
         "{partition G1 G2 ... | blackout K | heal | set KEY=VALUE ...} (see swarm radio ctl -h)"
     )
-    _route_ctl(radio, _ctl_parser(type(radio)))
+    route_ctl(radio, ctl_parser(type(radio)))
 
     uav = sub.add_parser(
         "uav",
@@ -154,7 +162,7 @@ def register(
     )
     _process_scenario_options(uav, scenario_options)
     uav.add_argument("--id", type=int, required=True, metavar="K", help="the UAV's id")
-    _link_options(uav)
+    link_options(uav)
     _clock_option(uav)
     uav.add_argument(
         "--probe-log",
@@ -164,7 +172,7 @@ def register(
     )
     uav.add_argument(
         "--rx-window",
-        type=_positive,
+        type=positive,
         default=0.03,
         metavar="S",
         help="realtime: collect the radio's deliveries this long after broadcasting, then "
@@ -180,7 +188,7 @@ def register(
         ),
     )
     _process_scenario_options(record, scenario_options, out_required=True)
-    _link_options(record)
+    link_options(record)
     _clock_option(record)
     _foxglove_option(record)
     for action in record._actions:  # --out or --foxglove (or both): checked in cmd_record
@@ -201,17 +209,17 @@ def register(
         epilog="Exit codes: 0 the run ended (or SIGTERM/SIGINT), 2 bad input, 4 no UAV came up.",
     )
     _process_scenario_options(clock, scenario_options)
-    _link_options(clock)
+    link_options(clock)
     clock.add_argument(
         "--lockstep-timeout",
-        type=_positive,
+        type=positive,
         default=2.0,
         metavar="S",
         help="a UAV silent this long on one tick is dropped (default 2)",
     )
     clock.add_argument(
         "--start-timeout",
-        type=_positive,
+        type=positive,
         default=60.0,
         metavar="S",
         help="start without the UAVs still missing after S seconds (default 60)",
@@ -229,171 +237,7 @@ def register(
             "record": cmd_record, "clock": cmd_clock}  # fmt: skip
 
 
-# ----------------------------------------------------------------------------- radio ctl
-
-
-def _ctl_parser(parser_class: type[argparse.ArgumentParser]) -> argparse.ArgumentParser:
-    ctl = parser_class(
-        prog="swarm radio ctl",
-        description=(
-            "Change the radio channel of a running swarm: sent as a RadioControl message on "
-            "swarm/RUN/radio/ctl; the radio applies it at its next tick and answers with a "
-            "radio event (also in the dashboard's event log and the recording)."
-        ),
-        epilog="Exit codes: 0 applied, 1 no answer from the radio, 2 bad input or refused.",
-    )
-    _link_options(ctl)
-    ctl.add_argument(
-        "--timeout", type=_positive, default=5.0, metavar="S", help="wait S s for the answer"
-    )
-    actions = ctl.add_subparsers(dest="ctl_action", metavar="ACTION", required=True)
-    part = actions.add_parser("partition", help="cut the links between groups of UAVs")
-    part.add_argument(
-        "groups", nargs="+", metavar="IDS", help="a group as comma-separated ids, e.g. 0,1,2"
-    )
-    black = actions.add_parser("blackout", help="switch one UAV's radio off")
-    black.add_argument("uav", type=int, metavar="K", help="the UAV id")
-    actions.add_parser("heal", help="remove every partition and blackout")
-    set_ = actions.add_parser("set", help="change [radio] parameters, e.g. loss.iid_p=0.3")
-    set_.add_argument("changes", nargs="+", metavar="KEY=VALUE", help="dotted [radio] keys")
-    return ctl
-
-
-def _route_ctl(radio: argparse.ArgumentParser, ctl: argparse.ArgumentParser) -> None:
-    """Let ``swarm radio ctl ...`` reach ``ctl``; any other ``swarm radio ...`` is unchanged."""
-    parse = radio.parse_known_args
-
-    def parse_known_args(
-        args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
-    ) -> tuple[argparse.Namespace, list[str]]:
-        if args and list(args)[0] == "ctl":
-            parsed = ctl.parse_args(list(args)[1:], namespace)
-            parsed.radio_ctl = True
-            return parsed, []
-        return parse(args, namespace)
-
-    setattr(radio, "parse_known_args", parse_known_args)  # noqa: B010 (an instance override)
-
-
-def _ctl_message(args: argparse.Namespace) -> Any:
-    """The ``RadioControl`` of the command line; ``ConfigError`` with one clear line if bad."""
-    import secrets
-
-    from swarmnet.errors import ConfigError
-    from swarmnet.radio.params import RadioParams
-    from swarmnet.radio.schedule import RadioEvent
-    from swarmnet.transport.messages import MAX_UAV_ID, RadioControl
-
-    groups: tuple[tuple[int, ...], ...] = ()
-    uav: int | None = None
-    changes: dict[str, Any] = {}
-    action = args.ctl_action
-    if action == "partition":
-        parsed = []
-        for text in args.groups:
-            try:
-                ids = tuple(int(x) for x in text.split(","))
-            except ValueError:
-                raise ConfigError(
-                    f"partition: a group is comma-separated UAV ids like 0,1,2, got {text!r}"
-                ) from None
-            parsed.append(ids)
-        groups = tuple(parsed)
-    elif action == "blackout":
-        uav = args.uav
-    elif action == "set":
-        for item in args.changes:
-            key, sep, text = item.partition("=")
-            if not sep or not key.strip():
-                raise ConfigError(f"set: expected KEY=VALUE, got {item!r}")
-            try:
-                value = tomllib.loads(f"v = {text}")["v"]
-            except tomllib.TOMLDecodeError:
-                value = text  # a bare word is a string (model=ramp)
-            changes[key.strip()] = value
-        try:  # unknown keys and wrong types are caught here; the radio checks the rest
-            RadioParams().with_changes(changes)
-        except ValueError as e:
-            raise ConfigError(f"set: {e}") from None
-    for g in groups:
-        for x in g:
-            if not 0 <= x <= MAX_UAV_ID:
-                raise ConfigError(f"partition: UAV ids are 0..{MAX_UAV_ID}, got {x}")
-    if uav is not None and not 0 <= uav <= MAX_UAV_ID:
-        raise ConfigError(f"blackout: UAV ids are 0..{MAX_UAV_ID}, got {uav}")
-    normalised = tuple(
-        sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in changes.items())
-    )
-    try:
-        RadioEvent(0.0, action, groups, uav, normalised)
-    except ValueError as e:
-        raise ConfigError(f"{action}: {e}") from None
-    return RadioControl(secrets.randbelow(2**62), 0.0, action, groups, uav, normalised)
-
-
-def cmd_radio_ctl(args: argparse.Namespace) -> int:
-    import queue
-
-    from cli.main import err, out
-    from swarmnet.exit_codes import EXIT_BAD_INPUT
-    from swarmnet.runtime.clock import RealtimeClock
-    from swarmnet.transport import codec, keys
-    from swarmnet.transport.messages import RunEvent
-
-    try:
-        keys.check_run(args.run)
-    except ValueError as e:
-        err.print(f"[bold red]error:[/] --run: {e}")
-        return EXIT_BAD_INPUT
-    msg = _ctl_message(args)
-    answers: queue.SimpleQueue[str] = queue.SimpleQueue()
-    radio_up: queue.SimpleQueue[bool] = queue.SimpleQueue()
-    prefix = f"ctl {msg.seq}:"
-    from swarmnet.transport.rejects import RejectCounter
-
-    rejects = RejectCounter()
-
-    def on_event(key: str, payload: bytes) -> None:
-        event = rejects.decode(key, payload, RunEvent)
-        if event is not None and event.kind == "radio" and event.detail.startswith(prefix):
-            answers.put(event.detail[len(prefix) :].strip())
-
-    clock = RealtimeClock()
-    bus = _bus(args, user="controller", congestion="block")
-    try:
-        bus.subscribe(keys.events(args.run), on_event)
-        bus.subscribe_alive(
-            keys.service_alive(args.run, "radio"), lambda _k: radio_up.put(True), lambda _k: None
-        )
-        deadline = clock.elapsed() + args.timeout
-        try:
-            radio_up.get(timeout=max(0.0, deadline - clock.elapsed()))
-        except queue.Empty:
-            err.print(f"error: no radio of run {args.run!r} at {args.connect} ({args.timeout:g} s)")
-            return 1
-        bus.put(keys.radio_ctl(args.run), codec.encode(msg))
-        try:
-            answer = answers.get(timeout=max(0.1, deadline - clock.elapsed()))
-        except queue.Empty:
-            err.print(f"error: the radio did not answer within {args.timeout:g} s")
-            return 1
-    finally:
-        bus.close()
-    if answer.startswith("refused"):
-        err.print(f"[bold red]error:[/] radio {answer}")
-        return EXIT_BAD_INPUT
-    out.print(f"radio {answer}")
-    return 0
-
-
 # ----------------------------------------------------------------------------- options
-
-
-def _positive(text: str) -> float:
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-    return value
 
 
 def _foxglove_option(p: argparse.ArgumentParser) -> None:
@@ -409,26 +253,6 @@ def _clock_option(p: argparse.ArgumentParser) -> None:
         default="realtime",
         help="realtime: wall time; lockstep: ticked by a clock authority, same result as sim",
     )
-
-
-def _watch_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--watch-pid",
-        type=int,
-        metavar="PID",
-        help="exit when process PID is gone (swarm run passes its own pid)",
-    )
-
-
-def _link_options(p: argparse.ArgumentParser) -> None:
-    from cli import security_opts
-
-    p.add_argument(
-        "--connect", required=True, metavar="ENDPOINT", help="router endpoint, tcp/HOST:PORT"
-    )
-    p.add_argument("--run", required=True, metavar="RUN", help="run id (key space swarm/RUN/**)")
-    _watch_option(p)
-    security_opts.add_options(p)
 
 
 def _process_scenario_options(
@@ -448,19 +272,6 @@ def _process_scenario_options(
                 action.help = argparse.SUPPRESS
 
 
-def _setup_logging(name: str) -> None:
-    logging.basicConfig(
-        level=logging.WARNING,
-        format=f"%(asctime)s {name}[{os.getpid()}] %(levelname)s %(name)s: %(message)s",
-    )
-
-
-def _load(args: argparse.Namespace) -> Any:
-    from cli.main import _load as load
-
-    return load(args)
-
-
 # ----------------------------------------------------------------------------- commands
 
 
@@ -470,8 +281,8 @@ def cmd_router(args: argparse.Namespace) -> int:
     from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, install_stop_signals
     from swarmnet.transport.zenoh import ZenohBus
 
-    _setup_logging("router")
-    _host, port = _parse_tcp(args.listen)
+    setup_logging("router")
+    _host, port = parse_tcp(args.listen)
     if port is None:
         raise ConfigError(f"--listen: expected tcp/HOST:PORT or tls/HOST:PORT, got {args.listen!r}")
     security = router_config(args)
@@ -485,46 +296,19 @@ def cmd_router(args: argparse.Namespace) -> int:
     return 0
 
 
-def _parse_tcp(endpoint: str) -> tuple[str, int | None]:
-    if not endpoint.startswith(("tcp/", "tls/")):
-        return "", None
-    host, _, port = endpoint[4:].rpartition(":")
-    return (host, int(port)) if host and port.isdigit() else (host, None)
-
-
-def _bus(
-    args: argparse.Namespace,
-    *,
-    user: str,
-    congestion: str,
-    express: bool = False,
-    extra: dict[str, str] | None = None,
-) -> Any:
-    """A client session of ``args.connect`` presenting ``user``'s identity (see security_opts)."""
-    from cli.security_opts import client_config
-    from swarmnet.transport.zenoh import ZenohBus
-
-    return ZenohBus(
-        mode="client",
-        connect=[args.connect],
-        congestion=congestion,  # type: ignore[arg-type]
-        express=express,
-        open_timeout_s=30.0,  # a router on a loaded machine may take a while
-        extra={**(extra or {}), **client_config(args, user)},
-    )
-
-
 def cmd_radio(args: argparse.Namespace) -> int:
     if getattr(args, "radio_ctl", False):
-        _setup_logging("radio-ctl")
+        setup_logging("radio-ctl")
+        from cli.radio_ctl import cmd_radio_ctl
+
         return cmd_radio_ctl(args)
     from swarmnet.runtime.proc import Inbox, install_stop_signals
     from swarmnet.runtime.radio import RadioConfig, RadioProcess
 
-    _setup_logging("radio")
+    setup_logging("radio")
     inbox = Inbox()
     install_stop_signals(inbox)
-    scenario = _load(args)
+    scenario = load_scenario_args(args)
     lockstep = args.clock == "lockstep"
     config = RadioConfig(
         run=args.run,
@@ -544,7 +328,7 @@ def cmd_radio(args: argparse.Namespace) -> int:
     # A tick puts one batch per receiver at once: 50 UAVs make a burst of ~200 KB, more than
     # Zenoh's default 2-batch data queue holds while its sending thread waits for a core
     # (68 of 420,000 deliveries were dropped so at 50 UAVs); 16 batches (1 MiB) absorb it.
-    bus = _bus(
+    bus = client_bus(
         args,
         user="radio",
         congestion="block" if lockstep else "drop",
@@ -560,10 +344,10 @@ def cmd_uav(args: argparse.Namespace) -> int:
     from swarmnet.runtime.proc import Inbox, install_stop_signals
     from swarmnet.runtime.uav import UavConfig, UavProcess
 
-    _setup_logging(f"uav{args.id}")
+    setup_logging(f"uav{args.id}")
     inbox = Inbox()
     install_stop_signals(inbox)
-    scenario = _load(args)
+    scenario = load_scenario_args(args)
     config = UavConfig(
         run=args.run,
         lockstep=args.clock == "lockstep",
@@ -573,7 +357,7 @@ def cmd_uav(args: argparse.Namespace) -> int:
     )
     # "block": a truth or ack message lost to congestion would leave a hole in the record
     # (or stall lockstep); on loopback a put only waits if the router falls behind.
-    bus = _bus(args, user=f"uav{args.id}", congestion="block")
+    bus = client_bus(args, user=f"uav{args.id}", congestion="block")
     try:
         return UavProcess(scenario, args.id, bus, config, inbox=inbox).run()
     finally:
@@ -584,10 +368,10 @@ def cmd_clock(args: argparse.Namespace) -> int:
     from swarmnet.runtime.clock_service import ClockService, ClockServiceConfig
     from swarmnet.runtime.proc import Inbox, install_stop_signals
 
-    _setup_logging("clock")
+    setup_logging("clock")
     inbox = Inbox()
     install_stop_signals(inbox)
-    scenario = _load(args)
+    scenario = load_scenario_args(args)
     config = ClockServiceConfig(
         run=args.run,
         lockstep_timeout_s=args.lockstep_timeout,
@@ -596,7 +380,7 @@ def cmd_clock(args: argparse.Namespace) -> int:
         watch_pid=args.watch_pid,
     )
     # "block": a lost tick would stall the swarm until the UAVs time out.
-    bus = _bus(args, user="clock", congestion="block")
+    bus = client_bus(args, user="clock", congestion="block")
     try:
         return ClockService(scenario, bus, config, inbox=inbox).run()
     finally:
@@ -607,10 +391,10 @@ def cmd_record(args: argparse.Namespace) -> int:
     from swarmnet.runtime.proc import Inbox, install_stop_signals
     from swarmnet.runtime.recorder import RecordConfig, RecorderProcess
 
-    _setup_logging("record")
+    setup_logging("record")
     inbox = Inbox()
     install_stop_signals(inbox)
-    scenario = _load(args)
+    scenario = load_scenario_args(args)
     if args.out is None and args.foxglove is None:
         from swarmnet.errors import ConfigError
 
@@ -622,7 +406,7 @@ def cmd_record(args: argparse.Namespace) -> int:
         clock=args.clock,
         foxglove=args.foxglove,
     )
-    bus = _bus(args, user="recorder", congestion="block")
+    bus = client_bus(args, user="recorder", congestion="block")
     try:
         return RecorderProcess(scenario, bus, config, inbox=inbox).run()
     finally:
@@ -630,12 +414,12 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from cli.main import err, out, resolve_scenario_path, summary_table
+    from cli.common import err, out, resolve_scenario_path, summary_table
     from swarmnet.exit_codes import EXIT_BAD_INPUT, EXIT_SAFETY
     from swarmnet.runtime.launcher import Launcher, LaunchOptions
 
-    _setup_logging("run")
-    scenario = _load(args)
+    setup_logging("run")
+    scenario = load_scenario_args(args)
     path = resolve_scenario_path(args.scenario).resolve()
     # Every child loads the same scenario: same file, the launcher's resolved seed and
     # fidelity, and the same overrides.
@@ -706,7 +490,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def _print_faults(metrics: dict[str, Any] | None, runtime: dict[str, Any]) -> None:
     """The fault summary at the end of ``swarm run``: each fault's outcome, each failure."""
-    from cli.main import err
+    from cli.common import err
 
     for f in (metrics or {}).get("faults", []):
         extra = f" ({f['detail']})" if f.get("detail") else ""

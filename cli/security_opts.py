@@ -33,7 +33,7 @@ def add_options(p: argparse.ArgumentParser, *, router: bool = False) -> None:
 
 
 def warn_insecure() -> None:
-    from cli.main import err
+    from cli.common import err
 
     err.print(INSECURE_WARNING)
 

@@ -69,8 +69,8 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _cmd_compose(args: argparse.Namespace) -> int:
+    from cli.common import err, resolve_scenario_path
     from cli.compose import write_compose
-    from cli.main import err, resolve_scenario_path
     from swarmnet.exit_codes import EXIT_BAD_INPUT, EXIT_OK
 
     try:

@@ -21,16 +21,18 @@ import bisect
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Final
+from typing import TYPE_CHECKING, Final
 
 import numpy as np
 
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.types import Vec3
+from swarmnet.dashboard.monitor import ALIVE, LOST, WAITING, Event, Snapshot, UavRow
 from swarmnet.errors import ConfigError
-from swarmnet.record import RunData, read_run
-from swarmnet.runtime.monitor import ALIVE, LOST, WAITING, Event, Snapshot, UavRow
 from swarmnet.scenario import obstacles_from_meta
+
+if TYPE_CHECKING:  # the reader needs mcap: loaded only when a recording is
+    from swarmnet.record import RunData
 
 OBSTACLE_RANGE_M: Final = 10.0
 """Obstacle distances are shown up to this far (as ``swarm sim`` tracks them)."""
@@ -57,6 +59,8 @@ class Recording:
     @classmethod
     def load(cls, where: Path) -> Recording:
         """Read ``where`` (a run folder or its ``run.mcap``); ``ConfigError`` if unreadable."""
+        from swarmnet.record import read_run
+
         run = read_run(recording_path(where))
         if not len(run.t):
             raise ConfigError(f"{where}: the recording holds no loop")

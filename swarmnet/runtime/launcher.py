@@ -23,7 +23,6 @@ Order of business (``docs/runtime.md`` has the full story):
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import logging
 import os
@@ -92,7 +91,6 @@ class LaunchOptions:
     end_grace_s: float = 5.0
     """Realtime: how long past the scenario's end to wait for the UAVs' final reports."""
     radio_rate_hz: float = 100.0
-    status_period_s: float = 1.0
     secure: bool = True
     """Per-process credentials and router access control (``docs/security.md``); False is
     ``swarm run --insecure``."""
@@ -548,7 +546,6 @@ class Launcher:
             item = self.inbox.get(0)
         self._check_children()
         self._supervise()
-        self._status()
         return True
 
     def _handle(self, item: object) -> None:
@@ -721,35 +718,15 @@ class Launcher:
 
     @contextmanager
     def _display(self, bus: ZenohBus) -> Iterator[None]:
-        """The rich dashboard when available and wanted, else a periodic status line."""
-        self._last_status = self.clock.elapsed()
-        self._dashboard = False
-        if self.options.headless or importlib.util.find_spec("cli.dashboard") is None:
+        """The rich dashboard unless headless (``swarmnet.dashboard.live``)."""
+        if self.options.headless:
             with nullcontext():
                 yield
             return
-        from cli.dashboard import DashboardLive
+        from swarmnet.dashboard.live import DashboardLive
 
-        self._dashboard = True
         with DashboardLive(bus, self.run_id, self.scenario):
             yield
-
-    def _status(self) -> None:
-        if self.options.headless or self._dashboard:
-            return
-        now = self.clock.elapsed()
-        if now - self._last_status < self.options.status_period_s:
-            return
-        self._last_status = now
-        alive = sum(1 for st in self.uavs.values() if st.token and not st.lost)
-        radio = dict(self.radio_stats.counters) if self.radio_stats else {}
-        print(
-            f"{self.scenario.name} [{self.options.clock}] t={self._sim_time():.1f}/"
-            f"{self.scenario.duration_s:g} s  UAVs {alive}/{len(self.uavs)} up  "
-            f"radio sent {radio.get('sent', 0)} delivered {radio.get('delivered', 0)}",
-            file=sys.stderr,
-            flush=True,
-        )
 
     # ------------------------------------------------------------------ shutdown
 

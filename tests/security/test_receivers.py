@@ -11,6 +11,7 @@ import math
 
 import pytest
 from rich.console import Console
+from swarmnet.runtime.monitor import SwarmMonitor
 
 from cli.dashboard import render
 from swarmnet.config import load_scenario
@@ -18,7 +19,6 @@ from swarmnet.core.agent import FUTURE_TOLERANCE_S, SwarmAgent
 from swarmnet.core.types import Odometry
 from swarmnet.radio.release import ReleaseQueue
 from swarmnet.runtime.inbox_guard import REJECTING, InboxHealth, bounded_hold, inbox_rejects
-from swarmnet.runtime.monitor import SwarmMonitor
 from swarmnet.scenario import Scenario
 from swarmnet.sim import simulate
 from swarmnet.transport import codec, keys

@@ -9,10 +9,11 @@ import re
 import pytest
 from rich.console import Console, RenderableType
 
-from cli.dashboard import MAP_HEIGHT, MAP_WIDTH, draw_map, render, run_dashboard
 from swarmnet.config import load_scenario
 from swarmnet.core.types import Box, Cylinder
-from swarmnet.runtime.monitor import (
+from swarmnet.dashboard.live import run_dashboard
+from swarmnet.dashboard.map import MAP_HEIGHT, MAP_WIDTH, draw_map
+from swarmnet.dashboard.monitor import (
     ALIVE,
     JOINED,
     LEFT,
@@ -25,6 +26,7 @@ from swarmnet.runtime.monitor import (
     SwarmMonitor,
     UavRow,
 )
+from swarmnet.dashboard.view import render
 from swarmnet.sim import simulate
 from swarmnet.transport import codec, keys
 from swarmnet.transport.memory import MemoryBus

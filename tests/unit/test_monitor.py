@@ -11,7 +11,7 @@ import msgpack
 import pytest
 
 from swarmnet.config import load_scenario
-from swarmnet.runtime.monitor import (
+from swarmnet.dashboard.monitor import (
     ALIVE,
     BACK,
     JOINED,

@@ -12,13 +12,23 @@ PURE = sorted((ROOT / "swarmnet" / "core").glob("*.py")) + [
     ROOT / "swarmnet" / "radio" / "params.py",
     ROOT / "swarmnet" / "radio" / "channel.py",
     ROOT / "swarmnet" / "radio" / "release.py",
+    ROOT / "swarmnet" / "radio" / "schedule.py",
+    ROOT / "swarmnet" / "node.py",
+    ROOT / "swarmnet" / "scenario.py",
 ]
+ALLOWED: dict[str, set[str]] = {
+    # The node turns the wire messages (frozen dataclasses, no I/O) into the agent's inputs.
+    "node.py": {"swarmnet.transport.messages"},
+    # A scenario remembers the file it came from (a ``Path`` field; it opens nothing).
+    "scenario.py": {"pathlib"},
+}
 
 FORBIDDEN_MODULES = {
     "time", "datetime", "os", "sys", "io", "socket", "select", "selectors", "threading",
     "multiprocessing", "subprocess", "asyncio", "logging", "signal", "shutil", "tempfile",
-    "pathlib", "zenoh", "msgpack", "mcap", "rich", "swarmnet.transport", "swarmnet.runtime",
-    "swarmnet.record", "swarmnet.sim", "swarmnet.config", "swarmnet.radio.relay", "cli",
+    "pathlib", "zenoh", "msgpack", "mcap", "rich", "matplotlib", "swarmnet.transport",
+    "swarmnet.runtime", "swarmnet.record", "swarmnet.sim", "swarmnet.config", "swarmnet.plot",
+    "swarmnet.dashboard", "swarmnet.radio.relay", "cli",
 }  # fmt: skip
 FORBIDDEN_CALLS = {"open", "print", "input", "exec", "eval", "__import__"}
 
@@ -40,7 +50,8 @@ def is_forbidden(module: str) -> bool:
 @pytest.mark.parametrize("path", PURE, ids=lambda p: str(p.relative_to(ROOT)))
 def test_pure_module_imports_no_io(path: Path) -> None:
     tree = ast.parse(path.read_text(), filename=str(path))
-    bad = sorted(m for m in imported_modules(tree) if is_forbidden(m))
+    allowed = ALLOWED.get(path.name, set())
+    bad = sorted(m for m in imported_modules(tree) if is_forbidden(m) and m not in allowed)
     assert not bad, f"{path.name} imports {bad}"
     calls = {
         n.func.id
@@ -60,3 +71,4 @@ def test_the_check_can_fail() -> None:
 
 def test_every_core_module_is_checked() -> None:
     assert len(PURE) >= 10
+    assert {"node.py", "scenario.py"} <= {p.name for p in PURE}

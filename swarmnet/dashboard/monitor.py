@@ -13,7 +13,7 @@
 
 Handlers only decode and store under one lock (they run on Zenoh's threads and must not
 block, DESIGN §4); ``snapshot(now)`` builds the immutable ``Snapshot`` that
-``cli.dashboard.render`` draws. ``now`` is read from the same clock the monitor stamps
+``swarmnet.dashboard.view.render`` draws. ``now`` is read from the same clock the monitor stamps
 arrivals with (``clock``, ``time.monotonic`` by default; tests inject a fake one).
 
 Health of a UAV process (``UavRow.health``):

@@ -1,0 +1,20 @@
+"""The dashboard's colours: what each health and event looks like, and which comes first."""
+
+from __future__ import annotations
+
+from typing import Final
+
+from swarmnet.dashboard.monitor import (
+    ALIVE,
+    BACK,
+    JOINED,
+    LEFT,
+    LOST,
+    REJECTED,
+    STALE,
+    WAITING,
+)
+
+HEALTH_STYLE: Final = {ALIVE: "green", STALE: "bold yellow", LOST: "bold red", WAITING: "dim"}
+EVENT_STYLE: Final = {JOINED: "green", BACK: "cyan", LEFT: "bold red", REJECTED: "yellow"}
+SEVERITY: Final = {LOST: 0, STALE: 1, WAITING: 2, ALIVE: 3}
