@@ -13,10 +13,11 @@ import pytest
 from rich.console import Console
 from swarmnet.runtime.monitor import SwarmMonitor
 
-from cli.dashboard import render
 from swarmnet.config import load_scenario
 from swarmnet.core.agent import FUTURE_TOLERANCE_S, SwarmAgent
 from swarmnet.core.types import Odometry
+from swarmnet.dashboard.monitor import SwarmMonitor
+from swarmnet.dashboard.view import render
 from swarmnet.radio.release import ReleaseQueue
 from swarmnet.runtime.inbox_guard import REJECTING, InboxHealth, bounded_hold, inbox_rejects
 from swarmnet.scenario import Scenario
