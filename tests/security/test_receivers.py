@@ -11,7 +11,6 @@ import math
 
 import pytest
 from rich.console import Console
-from swarmnet.runtime.monitor import SwarmMonitor
 
 from swarmnet.config import load_scenario
 from swarmnet.core.agent import FUTURE_TOLERANCE_S, SwarmAgent
