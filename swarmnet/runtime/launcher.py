@@ -36,7 +36,9 @@ from pathlib import Path
 from typing import Any, Literal
 
 from swarmnet.errors import TransportError
+from swarmnet.record import SIM_EPOCH_NS
 from swarmnet.runtime.assemble import TrajectoryAssembler, run_metrics
+from swarmnet.runtime.backfill import TruthArchive, write_fill
 from swarmnet.runtime.children import Child, describe_exit, spawn, stop_all, wait_all
 from swarmnet.runtime.clock import RealtimeClock, TickAuthority
 from swarmnet.runtime.credentials import RunSecurity
@@ -156,6 +158,7 @@ class Launcher:
         self._awaiting: dict[str, str] = {}
         """Token name -> fault target: a restarted service is back once its token is."""
         self._radio_past: dict[str, int] = {}
+        self.archive = TruthArchive()
         self.supervisor = ServiceSupervisor(
             self.scenario.supervision, self._respawn, lambda k, d: self._event(k, None, d)
         )
@@ -197,6 +200,7 @@ class Launcher:
             self.security.remove()
         self._drain(0.0)
         runtime = self._runtime_report()
+        runtime["backfill"] = self._backfill()
         metrics = None
         flown = self.assembled.loops_done()
         short = interrupted or self.aborted is not None
@@ -223,6 +227,25 @@ class Launcher:
                 (self.options.out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
             (self.options.out / "runtime.json").write_text(json.dumps(runtime, indent=2) + "\n")
         return LaunchResult(code, metrics, runtime, interrupted)
+
+    def _backfill(self) -> dict[str, Any] | None:
+        """After a recorder death: write what no segment holds into one more (``backfill``)."""
+        died = any(c.name == "record" and c.poll() not in (None, 0) for c in self.children)
+        restarted = "record" in self.supervisor.restarts or any(
+            c.name == "record" and c is not self.services.get("record") for c in self.children
+        )
+        if self.options.out is None or not (died or restarted):
+            return None
+        if self.options.clock == "lockstep" or self.epoch is None:
+            epoch_ns, base = SIM_EPOCH_NS, "lockstep"
+        else:
+            epoch_ns, base = round(self.epoch * 1e9), "realtime"
+        path, samples = write_fill(
+            self.options.out, self.scenario, self.archive, epoch_ns=epoch_ns, time_base=base
+        )
+        if path is not None:
+            print(f"[backfill] run: {samples} sample(s) into {path.name}", file=sys.stderr)
+        return {"segment": path.name if path else None, "samples": samples}
 
     def _verdict(self, metrics: dict[str, Any] | None, loops: int) -> list[str]:
         """Add ``faults``, ``coverage``, ``aborted`` to ``metrics``; the infrastructure failures."""
@@ -551,6 +574,7 @@ class Launcher:
     def _handle(self, item: object) -> None:
         if isinstance(item, TruthState):
             self.assembled.add(item)
+            self.archive.add(item)
         elif isinstance(item, UavStats):
             st = self.uavs.get(item.uav_id)
             if st is not None:

@@ -13,9 +13,11 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import ROOT, SwarmProcess, read_json
 
+from swarmnet.record import read_run
 from swarmnet.segments import read_run_folder
 
 pytestmark = pytest.mark.multiprocess
@@ -113,3 +115,25 @@ def test_swarm_fault_applies_a_live_fault(swarm_cli: SwarmCli, tmp_path: Path) -
     # The frozen UAV flew no loops for ~2 s: missing, but excused by its fault (exit 0).
     assert 0.9 < metrics["coverage"] < 1.0 and metrics["collisions"] == 0
     assert len(faults) == 1  # the refused request (no UAV 7) is not a fault
+
+
+def test_a_killed_recorder_loses_at_most_1_s_and_the_folder_holds_the_whole_run(
+    swarm_cli: SwarmCli, tmp_path: Path
+) -> None:
+    out = tmp_path / "run"
+    launcher = _run(swarm_cli, out, 'faults=[{t_s=5.0, action="kill", target="recorder"}]')
+    code = launcher.wait(timeout=90)
+    assert code == 0, launcher.stderr()
+    metrics, runtime = read_json(out / "metrics.json"), read_json(out / "runtime.json")
+    [fault] = metrics["faults"]
+    assert (fault["target"], fault["outcome"]) == ("recorder", "recovered")
+    # The killed recorder's own file: readable, and it lost at most its last second.
+    first = read_run(out / "run.mcap")
+    killed_at = round(fault["t_s"] / 0.1)
+    assert killed_at - 10 <= first.loops[-1] + 1 <= killed_at + 1, first.loops[-1]
+    # The restarted recorder's segment and the launcher's backfill hold the rest.
+    assert (out / "run-1.mcap").is_file()
+    assert runtime["backfill"]["samples"] > 0
+    data = read_run_folder(out)
+    assert list(data.loops) == list(range(150))
+    assert not np.isnan(data.positions).any(), "recording lost"
