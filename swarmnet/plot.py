@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from swarmnet.core import metrics as m
 from swarmnet.core.types import Box, Cylinder, Obstacle
 from swarmnet.errors import ConfigError
 from swarmnet.record import RunData
@@ -92,14 +93,10 @@ def closest_obstacle_distance(positions: np.ndarray, obstacles: Sequence[Obstacl
 
 
 def pair_distances(positions: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int]]]:
-    """(T, P) distances of every unordered UAV pair (column order = returned index pairs)."""
-    n = positions.shape[1]
-    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
-    if not pairs:
-        return np.empty((positions.shape[0], 0)), pairs
-    first = np.array([p[0] for p in pairs])
-    second = np.array([p[1] for p in pairs])
-    return np.linalg.norm(positions[:, first] - positions[:, second], axis=-1), pairs
+    """(T, P) distances of every unordered UAV pair (``core.metrics.pair_distances``) and the
+    (i, j) index pair of each column."""
+    i, j = np.triu_indices(positions.shape[1], k=1)
+    return m.pair_distances(positions), list(zip(i.tolist(), j.tolist(), strict=True))
 
 
 # --- inputs -------------------------------------------------------------------------------------

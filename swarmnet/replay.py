@@ -29,13 +29,12 @@ from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.types import Vec3
 from swarmnet.dashboard.monitor import ALIVE, LOST, WAITING, Event, Snapshot, UavRow
 from swarmnet.errors import ConfigError
+from swarmnet.evaluation import OBSTACLE_RANGE_M
 from swarmnet.scenario import obstacles_from_meta
 
 if TYPE_CHECKING:  # the reader needs mcap: loaded only when a recording is
     from swarmnet.record import RunData
 
-OBSTACLE_RANGE_M: Final = 10.0
-"""Obstacle distances are shown up to this far (as ``swarm sim`` tracks them)."""
 SPEEDS: Final = (0.125, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
 """The speeds ``+`` and ``-`` step through."""
 SEEK_S: Final = 5.0

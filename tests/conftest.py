@@ -144,3 +144,48 @@ def swarm_cli(tmp_path: Path) -> Iterator[Callable[..., SwarmProcess]]:
     finally:
         for proc in started:
             _kill_tree(proc)
+
+
+@dataclass
+class SwarmOutputs:
+    """A ``swarm sim`` or ``swarm run`` started with ``--out DIR``, and what it wrote there."""
+
+    process: SwarmProcess
+    out: Path
+
+    def wait(self, timeout: float) -> int:
+        """The exit code (waits at most ``timeout`` seconds)."""
+        return self.process.wait(timeout=timeout)
+
+    def stderr(self) -> str:
+        return self.process.stderr()
+
+    def metrics(self) -> dict[str, Any]:
+        return read_json(self.out / "metrics.json")
+
+    def runtime(self) -> dict[str, Any]:
+        return read_json(self.out / "runtime.json")
+
+    def recording(self) -> Any:
+        """``RunData`` of ``DIR/run.mcap`` (``swarmnet.record.read_run``)."""
+        from swarmnet.record import read_run
+
+        return read_run(self.out / "run.mcap")
+
+
+SwarmRunner = Callable[..., SwarmOutputs]
+
+
+@pytest.fixture
+def swarm_out(swarm_cli: Callable[..., SwarmProcess], tmp_path: Path) -> SwarmRunner:
+    """Start ``swarm COMMAND ARGS --out <tmp>/NAME`` (``swarm_cli``'s clean-up applies).
+
+    ``swarm_out("run", "nav_3d_5", "--headless", name="run").wait(120)``, then ``.metrics()``,
+    ``.runtime()``, ``.recording()``: the launch-wait-read steps every end-to-end test takes.
+    """
+
+    def start(*args: str, name: str = "launcher") -> SwarmOutputs:
+        out = tmp_path / name
+        return SwarmOutputs(swarm_cli(*args, "--out", str(out), name=name), out)
+
+    return start

@@ -350,6 +350,10 @@ class RadioChannel:
         self._configure(params)
         return params
 
+    def link_faults(self) -> tuple[frozenset[int], dict[int, int]]:
+        """The UAVs blacked out, and each partitioned UAV's group (empty maps when healed)."""
+        return frozenset(self._blackout), dict(self._group)
+
     def reach(self, pos_a: Vec3, pos_b: Vec3, a: int | None = None, b: int | None = None) -> bool:
         """Whether a link a-b is possible: an edge of the radio-reach graph.
 

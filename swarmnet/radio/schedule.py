@@ -24,7 +24,7 @@ A scenario's ``[[radio_schedule]]`` tables make a run with radio faults reproduc
 Every runner applies the events the same way, through ``RadioRelay``: an event with time
 ``t_s`` takes effect before the first frame stamped ``>= t_s`` is decided (``swarm sim`` and
 lockstep: before the relay's tick of the first loop with ``t >= t_s``; realtime: by the frame's
-simulated stamp), and ``swarmnet.sim.reach_graphs`` replays the schedule so the radio-reach
+simulated stamp), and ``swarmnet.evaluation.reach_graphs`` replays the schedule so the radio-reach
 graph of every loop reflects the channel's state at that loop. Events with equal ``t_s`` apply
 in file order.
 

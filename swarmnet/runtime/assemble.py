@@ -3,12 +3,11 @@
 Each UAV process publishes its true state after loop k as ``TruthState(seq=k)``; the launcher
 files them into the same (T, N, 3) arrays ``swarm sim`` builds, with NaN where a sample never
 came (a UAV that died, a message lost under load), and computes ``metrics.json`` with the
-simulator's own functions, so both runners report the same keys the same way.
+one evaluation of ``swarmnet.evaluation``, so both runners report the same keys the same way.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from dataclasses import replace
 from typing import Any
@@ -16,10 +15,9 @@ from typing import Any
 import numpy as np
 
 from swarmnet.core import metrics as m
-from swarmnet.core.geometry import ObstacleField
+from swarmnet.evaluation import compute_metrics, obstacle_distances, reach_graphs
 from swarmnet.runtime.timing import run_timing
 from swarmnet.scenario import Scenario
-from swarmnet.sim import compute_metrics, reach_graphs
 from swarmnet.transport.messages import RadioStats, TruthState, UavStats
 
 
@@ -62,31 +60,6 @@ class TrajectoryAssembler:
         return int((~self.seen).sum())
 
 
-def obstacle_distances(
-    scenario: Scenario, positions: np.ndarray
-) -> tuple[np.ndarray, set[tuple[int, int]]]:
-    """(T, N) nearest obstacle distance (inf without obstacles or sample) and the penetrating
-    (uav column, obstacle index) pairs, as ``swarm sim`` computes them."""
-    loops, n = positions.shape[:2]
-    distance = np.full((loops, n), math.inf)
-    penetrating: set[tuple[int, int]] = set()
-    field = ObstacleField(scenario.obstacles)
-    if not len(field):
-        return distance, penetrating
-    radius = scenario.uav_radius_m
-    rows = positions.tolist()
-    for k in range(loops):
-        for i in range(n):
-            p = rows[k][i]
-            if math.isnan(p[0]):
-                continue
-            distance[k, i] = d = field.nearest_distance((p[0], p[1], p[2]))
-            if d < radius:
-                for hit in field.within((p[0], p[1], p[2]), radius):
-                    penetrating.add((i, hit.index))
-    return distance, penetrating
-
-
 def run_metrics(
     scenario: Scenario,
     assembled: TrajectoryAssembler,
@@ -108,10 +81,10 @@ def run_metrics(
         scenario = replace(scenario, duration_s=loops * scenario.swarm.loop_period_s)
         positions, velocities = positions[:loops], velocities[:loops]
         counts = counts[:loops]
-    distance, penetrating = obstacle_distances(scenario, positions)
+    distance, safety = obstacle_distances(scenario, positions)
     reach = reach_graphs(scenario, positions)
     trajectory = m.Trajectory(positions, velocities, distance, reach, counts)
-    out = compute_metrics(scenario, trajectory, len(penetrating))
+    out = compute_metrics(scenario, trajectory, len(safety.penetrating))
     if loops is not None:
         out["interrupted"] = True
     out["clock"] = clock

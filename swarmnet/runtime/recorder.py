@@ -25,8 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from swarmnet.core import metrics as m
-from swarmnet.core.geometry import ObstacleField
+from swarmnet.evaluation import SafetyCheck
 from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED
 from swarmnet.live.tee import LiveSink
 from swarmnet.record import SIM_EPOCH_NS, RunRecorder, UavSample
@@ -84,15 +83,13 @@ class RecorderProcess:
     _gone: set[int] = field(default_factory=set)
     _max_seen: int = -1
     _neighbours: dict[int, frozenset[int]] = field(default_factory=dict)
-    _collided: set[tuple[int, int]] = field(default_factory=set)
-    _penetrating: set[tuple[int, int]] = field(default_factory=set)
     _recorder: RunRecorder | None = None
     _live: LiveSink | None = None
     _early_events: list[RunEvent] = field(default_factory=list)
     _segment: Path | None = None
 
     def __post_init__(self) -> None:
-        self.field = ObstacleField(self.scenario.obstacles)
+        self._safety = SafetyCheck(self.scenario)
         rate = self.scenario.swarm.loop_rate_hz
         self.lag_loops = max(1, round(self.config.lag_s * rate))
         self._watch = ParentWatch(self.config.watch_pid)
@@ -269,18 +266,9 @@ class RecorderProcess:
         self.written += 1
 
     def _safety_events(self, recorder: RunRecorder, t: float, truths: list[TruthState]) -> None:
-        radius = self.scenario.uav_radius_m
+        """Collisions and penetrations of this loop, each pair once (``swarmnet.evaluation``)."""
         positions = np.array([s.position for s in truths], dtype=float).reshape(-1, 3)
-        for i, j in m.close_pairs(positions, 2 * radius):
-            pair = (truths[i].uav_id, truths[j].uav_id)
-            if pair not in self._collided:
-                self._collided.add(pair)
-                recorder.event(t, "collision", pair[0], f"with UAV {pair[1]}")
-        if not len(self.field):
-            return
-        for s in truths:
-            if self.field.nearest_distance(s.position) < radius:
-                for hit in self.field.within(s.position, radius):
-                    if (s.uav_id, hit.index) not in self._penetrating:
-                        self._penetrating.add((s.uav_id, hit.index))
-                        recorder.event(t, "penetration", s.uav_id, f"obstacle {hit.index}")
+        _, found = self._safety.loop(t, [s.uav_id for s in truths], positions)
+        for e in found:
+            event = e.as_dict()
+            recorder.event(event["t"], event["kind"], event["uav_id"], event["detail"])

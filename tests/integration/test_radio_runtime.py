@@ -33,10 +33,10 @@ from scipy import stats
 
 from swarmnet.config import load_scenario
 from swarmnet.core.metrics import components
+from swarmnet.evaluation import reach_graphs
 from swarmnet.record import read_run
 from swarmnet.runtime.credentials import find_identity
 from swarmnet.runtime.probe import join_logs
-from swarmnet.sim import reach_graphs
 from swarmnet.transport import keys
 from swarmnet.transport.messages import RadioStats
 from swarmnet.transport.rejects import RejectCounter
