@@ -34,12 +34,23 @@ class TrajectoryAssembler:
         self.seen = np.zeros((loops, n), dtype=bool)
         self.latest: dict[int, TruthState] = {}
         """The newest truth of every UAV (for status lines and the dashboard)."""
+        self.conflicts = 0
+        """Second truths of a (UAV, loop) that differ from the first (kept): a UAV sends one per
+        loop, so these mean a second sender on its key (docs/security.md)."""
 
     def add(self, truth: TruthState) -> bool:
-        """File one message; False if it is outside the run (unknown UAV, loop out of range)."""
+        """File one message; False if it is outside the run (unknown UAV, loop out of range) or
+        repeats a (UAV, loop) already filed (the first one stays)."""
         col = self.column.get(truth.uav_id)
         k = truth.seq
         if col is None or not 0 <= k < self.scenario.loops:
+            return False
+        if self.seen[k, col]:
+            if (tuple(self.positions[k, col]), tuple(self.velocities[k, col])) != (
+                truth.position,
+                truth.velocity,
+            ):
+                self.conflicts += 1
             return False
         self.positions[k, col] = truth.position
         self.velocities[k, col] = truth.velocity

@@ -215,7 +215,10 @@ class Launcher:
                 loops=flown if short else None,
             )
             # Whether the truth behind the verdict is guaranteed to come from its UAV.
-            metrics["security"] = self.security.report()
+            metrics["security"] = {
+                **self.security.report(),
+                "truth_conflicts": self.assembled.conflicts,
+            }
             if not interrupted:
                 metrics.pop("interrupted", None)  # aborted: ``aborted`` says why it is short
         failures = self._verdict(metrics, flown if short else self.scenario.loops)

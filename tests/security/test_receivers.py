@@ -18,6 +18,7 @@ from swarmnet.core.types import Odometry
 from swarmnet.dashboard.monitor import SwarmMonitor
 from swarmnet.dashboard.view import render
 from swarmnet.radio.release import ReleaseQueue
+from swarmnet.runtime.assemble import TrajectoryAssembler
 from swarmnet.runtime.inbox_guard import REJECTING, InboxHealth, bounded_hold, inbox_rejects
 from swarmnet.scenario import Scenario
 from swarmnet.sim import simulate
@@ -150,3 +151,16 @@ def test_a_uav_whose_inbox_is_refusing_says_so_and_the_dashboard_shows_it() -> N
     console.print(render(monitor.snapshot(0.0)))
     (line,) = [ln for ln in console.export_text().splitlines() if ln.strip().startswith("0 ")]
     assert "rejecting" in line
+
+
+def test_the_verdict_keeps_the_first_truth_of_a_loop_and_counts_a_differing_second() -> None:
+    """A second sender on a UAV's truth key (only possible without access control, or from the
+    UAV itself) cannot move what the verdict is computed from, and it shows."""
+    assembled = TrajectoryAssembler(NAV)
+    real = TruthState(3, 4, 0.5, (10.0, 0.0, 5.0), (1.0, 0.0, 0.0))
+    forged = TruthState(3, 4, 0.5, (0.0, 0.0, 5.0), (0.0, 0.0, 0.0))
+    assert assembled.add(real)
+    assert not assembled.add(real) and assembled.conflicts == 0  # a repeat is no conflict
+    assert not assembled.add(forged) and assembled.conflicts == 1
+    col = NAV.uav_ids.index(3)
+    assert tuple(assembled.positions[4, col]) == real.position
