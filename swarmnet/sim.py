@@ -26,7 +26,7 @@ from swarmnet.core.geometry import ObstacleField
 from swarmnet.evaluation import SafetyCheck, compute_metrics, reach_graphs
 from swarmnet.node import UavNode
 from swarmnet.radio.channel import RadioChannel
-from swarmnet.radio.relay import RadioRelay
+from swarmnet.radio.relay import MAX_FRAMES_PER_TICK, RadioRelay
 from swarmnet.radio.schedule import RadioEvent
 from swarmnet.record import RunRecorder, UavSample
 from swarmnet.scenario import Scenario
@@ -83,7 +83,14 @@ def simulate(
         by_id[batch.receiver].receive(batch, now[0])
 
     relay = RadioRelay(
-        bus, channel, RUN_ID, schedule=scenario.schedule, on_event=radio_event, hand_over=hand_over
+        bus,
+        channel,
+        RUN_ID,
+        schedule=scenario.schedule,
+        on_event=radio_event,
+        hand_over=hand_over,
+        senders=frozenset(scenario.uav_ids),
+        frames_per_tick=MAX_FRAMES_PER_TICK,
     )
     relay.start()
 

@@ -58,6 +58,13 @@ LINK_KEYS = tuple(k for k in COUNTER_KEYS if k != "duplicated")
 """Per-link counters, in this order: sent, delivered, dropped_<reason> for every reason."""
 _LINK_INDEX = {k: i for i, k in enumerate(LINK_KEYS)}
 
+MAX_FRAMES_PER_TICK = 32
+"""Frames one sender may have decided in one tick, the newest (an honest UAV broadcasts once a
+loop and the radio ticks several times a loop; 32 covers a radio stalled for 32 loops, whose
+older frames are stale by then); the rest are refused as ``flood``. With ``senders`` this
+bounds the work a flood makes; batches beyond ``MAX_BATCH`` entries are split, where 1,062
+entries used to take the radio out of the run (docs/security.md)."""
+
 RadioEventHook = Callable[[float, RadioEvent, str | None, str], None]
 """Called as ``hook(t, event, error, source)`` after an event was applied (``error`` None) or
 refused; ``source`` is ``"schedule"`` or the tag given to ``apply``."""
@@ -101,6 +108,12 @@ class RadioRelay:
     receiver to hold (see the module docstring); ``False``: put them when they fall due."""
     links: dict[tuple[int, int], list[int]] = field(default_factory=dict)
     """Per directed link (sender, receiver): counts in ``LINK_KEYS`` order."""
+    senders: frozenset[int] | None = field(default=None, kw_only=True)
+    """The UAVs of the run (``Scenario.uav_ids``): frames of any other are refused
+    (``unknown_sender``); ``None`` relays every sender."""
+    frames_per_tick: int | None = field(default=None, kw_only=True)
+    """At most this many frames of one sender decided per tick, the newest (the radio and
+    ``swarm sim`` use ``MAX_FRAMES_PER_TICK``); ``None``: no bound."""
     _sub: Subscription | None = None
     _lock: threading.Lock = field(default_factory=threading.Lock)
     _live: list[tuple[RadioEvent, str]] = field(default_factory=list)
@@ -120,6 +133,9 @@ class RadioRelay:
     def _on_frame(self, key: str, payload: bytes) -> None:
         # Runs on the bus's thread for Zenoh: decode, validate and queue only.
         frame = self.rejects.decode(key, payload, TxFrame)
+        if frame is not None and self.senders is not None and frame.uav_id not in self.senders:
+            self.rejects.record(validate.Rejected("unknown_sender", f"UAV {frame.uav_id}"), key)
+            frame = None
         if frame is not None:
             with self._lock:
                 self._pending.append(frame)
@@ -179,6 +195,7 @@ class RadioRelay:
         for event, source in live:
             self._apply(now, event, source)
         pending.sort(key=lambda f: (f.stamp, f.uav_id, f.seq))
+        pending = self._without_floods(pending)
         for frame in pending:
             self.positions[frame.uav_id] = frame.true_position
         links = self.links
@@ -227,6 +244,24 @@ class RadioRelay:
         if self.send_ahead:
             return self._send_ahead(now, fresh, always_deliver)
         return self.deliver(now, always_deliver=always_deliver)
+
+    def _without_floods(self, pending: list[TxFrame]) -> list[TxFrame]:
+        """``pending`` (sorted) with at most ``frames_per_tick`` frames per sender, the
+        newest."""
+        bound = self.frames_per_tick
+        if bound is None or len(pending) <= bound:
+            return pending
+        per_sender: dict[int, int] = {}
+        kept = []
+        for frame in reversed(pending):
+            n = per_sender[frame.uav_id] = per_sender.get(frame.uav_id, 0) + 1
+            if n <= bound:
+                kept.append(frame)
+            else:
+                why = validate.Rejected("flood", f"UAV {frame.uav_id}: {n}+ frames in a tick")
+                self.rejects.record(why)
+        kept.reverse()
+        return kept
 
     def _send_ahead(
         self,
@@ -287,6 +322,9 @@ class RadioRelay:
                 rows.append(row)
             if not batch and receiver not in always:
                 continue
-            self._put(receiver, now, batch, rows)
-            puts += 1
+            # At most MAX_BATCH entries a batch (only a flood of frames needs more than one).
+            for start in range(0, max(1, len(batch)), validate.MAX_BATCH):
+                end = start + validate.MAX_BATCH
+                self._put(receiver, now, batch[start:end], rows[start:end])
+                puts += 1
         return puts

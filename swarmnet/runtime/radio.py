@@ -54,7 +54,7 @@ from pathlib import Path
 
 from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED, Stopped
 from swarmnet.radio.channel import Delivery, RadioChannel
-from swarmnet.radio.relay import RadioRelay
+from swarmnet.radio.relay import MAX_FRAMES_PER_TICK, RadioRelay
 from swarmnet.radio.schedule import RadioEvent
 from swarmnet.runtime.clock import FrameGate, RealtimeClock
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
@@ -160,6 +160,8 @@ class RadioProcess:
             on_decision=self._on_decision if measuring else None,
             on_put=self._on_put if measuring else None,
             send_ahead=not self.config.lockstep and self.config.release_at == "receiver",
+            senders=frozenset(self.scenario.uav_ids),
+            frames_per_tick=MAX_FRAMES_PER_TICK,
         )
         self._watch = ParentWatch(self.config.watch_pid)
 

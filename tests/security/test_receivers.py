@@ -17,6 +17,9 @@ from swarmnet.core.agent import FUTURE_TOLERANCE_S, SwarmAgent
 from swarmnet.core.types import Odometry
 from swarmnet.dashboard.monitor import SwarmMonitor
 from swarmnet.dashboard.view import render
+from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.params import RadioParams
+from swarmnet.radio.relay import MAX_FRAMES_PER_TICK, RadioRelay
 from swarmnet.radio.release import ReleaseQueue
 from swarmnet.runtime.assemble import TrajectoryAssembler
 from swarmnet.runtime.inbox_guard import REJECTING, InboxHealth, bounded_hold, inbox_rejects
@@ -24,7 +27,7 @@ from swarmnet.scenario import Scenario
 from swarmnet.sim import simulate
 from swarmnet.transport import codec, keys
 from swarmnet.transport.memory import MemoryBus
-from swarmnet.transport.messages import TruthState
+from swarmnet.transport.messages import RxBatch, TruthState, TxFrame
 from swarmnet.transport.rejects import RejectCounter
 
 NAV = load_scenario("worlds/nav_3d_5.toml", duration_s=3.0)
@@ -164,3 +167,24 @@ def test_the_verdict_keeps_the_first_truth_of_a_loop_and_counts_a_differing_seco
     assert not assembled.add(forged) and assembled.conflicts == 1
     col = NAV.uav_ids.index(3)
     assert tuple(assembled.positions[4, col]) == real.position
+
+
+def test_the_radio_refuses_unknown_senders_and_floods_and_never_crashes_on_one() -> None:
+    """Issue: 20,000 frames as a UAV 7 that does not exist cost the radio 0.75 s of CPU; in
+    lockstep a tick of 1,062 entries for one receiver made the radio exit (an oversize batch)."""
+    bus = MemoryBus()
+    relay = RadioRelay(
+        bus, RadioChannel(RadioParams(), seed=1), "r", senders=frozenset(NAV.uav_ids),
+        frames_per_tick=MAX_FRAMES_PER_TICK,
+    )  # fmt: skip
+    relay.start()
+    got: list[int] = []
+    bus.subscribe(keys.rx("r", 2), lambda _k, p: got.append(len(codec.decode(p, RxBatch).odometry)))
+    for uid, count in ((7, 2000), (1, 1100), (2, 1)):
+        for s in range(count):
+            odom = _odom(uid, s, 0.0)
+            bus.put(keys.tx_odom("r", uid), codec.encode(TxFrame(odom, odom.position)))
+    relay.tick(0.0)  # lockstep's way: everything due now, in one batch per receiver
+    assert got == [MAX_FRAMES_PER_TICK]
+    assert relay.rejects.snapshot() == {"unknown_sender": 2000, "flood": 1100 - MAX_FRAMES_PER_TICK}
+    assert 7 not in relay.positions, "a sender that does not exist is no receiver either"
