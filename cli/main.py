@@ -104,6 +104,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from cli.live_opts import Pacer, open_foxglove
+    from swarmnet.evaluation import check_safety
     from swarmnet.record import RunRecorder
     from swarmnet.sim import simulate
 
@@ -154,12 +155,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         out.print(summary_table(result.metrics))
         if args.out is not None:
             err.print(f"wrote {args.out / 'metrics.json'} and {args.out / 'run.mcap'}")
-    if result.failed_safety:
-        err.print(
-            f"[bold red]safety:[/] {result.metrics['collisions']} collision(s), "
-            f"{result.metrics['obstacle_penetrations']} obstacle penetration(s)"
-        )
-        return EXIT_SAFETY
+    check_safety(result.metrics)  # SafetyError: exit code 1, after everything is written
     return EXIT_OK
 
 

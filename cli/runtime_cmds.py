@@ -415,6 +415,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from cli.common import err, out, resolve_scenario_path, summary_table
+    from swarmnet.evaluation import check_safety
     from swarmnet.exit_codes import EXIT_BAD_INPUT, EXIT_SAFETY
     from swarmnet.runtime.launcher import Launcher, LaunchOptions
 
@@ -481,10 +482,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.out is not None:
         err.print(f"wrote {args.out / 'metrics.json'} and {args.out / 'run.mcap'}")
     if result.code == EXIT_SAFETY:
-        err.print(
-            f"[bold red]safety:[/] {result.metrics['collisions']} collision(s), "
-            f"{result.metrics['obstacle_penetrations']} obstacle penetration(s)"
-        )
+        check_safety(result.metrics)  # SafetyError: cli.main reports it, exit code 1
     return result.code
 
 

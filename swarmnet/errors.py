@@ -4,7 +4,8 @@ SwarmError                 base of everything swarmnet raises on purpose
 ├── ConfigError            a scenario or parameter is invalid (CLI exit code 2)
 ├── TransportError         the bus below (Zenoh) failed; wraps the library's own error
 ├── CodecError             a payload could not be decoded or failed validation
-├── SafetyError            the run failed its own safety checks (CLI exit code 1)
+├── SafetyError            the run failed its own safety checks (CLI exit code 1;
+│                          raised by ``evaluation.check_safety`` after metrics.json is written)
 └── NumericalError         a simulated state became non-finite
 """
 

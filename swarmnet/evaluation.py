@@ -18,6 +18,7 @@ import numpy as np
 
 from swarmnet.core import metrics as m
 from swarmnet.core.geometry import ObstacleField
+from swarmnet.errors import SafetyError
 from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.reach import reach_matrix
 from swarmnet.radio.schedule import ScheduleCursor, apply_event
@@ -188,3 +189,12 @@ def coverage(positions: np.ndarray) -> float:
     """Fraction of (loop, UAV) cells of (T, N, 3) ``positions`` holding a sample (not NaN)."""
     seen = np.isfinite(positions).all(axis=-1)
     return round(float(seen.mean()), 6) if seen.size else 1.0
+
+
+def check_safety(metrics: dict[str, Any]) -> None:
+    """Raise ``SafetyError`` (exit code 1) if the flight collided or penetrated an obstacle."""
+    if metrics["collisions"] or metrics["obstacle_penetrations"]:
+        raise SafetyError(
+            f"{metrics['collisions']} collision(s), "
+            f"{metrics['obstacle_penetrations']} obstacle penetration(s)"
+        )

@@ -189,3 +189,32 @@ def swarm_out(swarm_cli: Callable[..., SwarmProcess], tmp_path: Path) -> SwarmRu
         return SwarmOutputs(swarm_cli(*args, "--out", str(out), name=name), out)
 
     return start
+
+
+class SolverOutage:
+    """A failing MPC solver, injected through the constructor (``planner=outage.planner``).
+
+    While ``left`` > 0 every tracker solve fails as if OSQP had not converged (the first axis
+    planner asked fails and the tracker gives up that solve), one per solve.
+    """
+
+    def __init__(self) -> None:
+        self.left = 0
+
+    def fail(self, solves: int) -> None:
+        """The next ``solves`` solves fail."""
+        self.left = solves
+
+    def planner(self, params: Any, limits: Any, weights: Any = None) -> Any:
+        from swarmnet.core.mpc import AxisPlanner
+
+        outage = self
+
+        class FlakyPlanner(AxisPlanner):
+            def _solve(self, q: Any, x: Any, box: Any) -> list[float] | None:
+                if outage.left > 0:
+                    outage.left -= 1
+                    return None
+                return super()._solve(q, x, box)
+
+        return FlakyPlanner(params, limits, weights)

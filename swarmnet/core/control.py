@@ -80,10 +80,6 @@ class GeometricController:
         self.integral: Vec3 = (0.0, 0.0, 0.0)  # integral of the position error, m s
         self.last_thrust = vehicle.mass * vehicle.gravity  # N, collective after saturation
 
-    def reset_integral(self) -> None:
-        """Forget the accumulated position error."""
-        self.integral = (0.0, 0.0, 0.0)
-
     def update(
         self,
         body: Multirotor,

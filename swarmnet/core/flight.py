@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 from swarmnet.core.control import ControlParams, GeometricController
 from swarmnet.core.dynamics import Multirotor, MultirotorParams, MultirotorState, WindParams
-from swarmnet.core.mpc import PRESETS, MpcParams, MpcTracker
+from swarmnet.core.mpc import PRESETS, AxisPlanner, MpcParams, MpcTracker, PlannerFactory
 from swarmnet.core.types import Vec3
 
 
@@ -66,7 +66,15 @@ def _finite_vec(name: str, v: Vec3) -> Vec3:
 class MultirotorVehicle:
     """One simulated UAV with its own flight stack. Starts hovering at ``position``."""
 
-    def __init__(self, params: FlightParams, position: Vec3, seed: int) -> None:
+    def __init__(
+        self,
+        params: FlightParams,
+        position: Vec3,
+        seed: int,
+        *,
+        planner: PlannerFactory = AxisPlanner,
+    ) -> None:
+        """``planner`` makes the MPC's axis planners (a test hands in one that fails)."""
         self.params = params
         start = _finite_vec("position", position)
         self.body = Multirotor(params.multirotor, params.wind, seed)
@@ -74,7 +82,7 @@ class MultirotorVehicle:
         self.body.reset(MultirotorState(start, (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0),
                                         (0.0, 0.0, 0.0), (hover,) * 4))  # fmt: skip
         horizontal, vertical = PRESETS[params.preset]
-        self.mpc = MpcTracker(params.mpc, horizontal, vertical, start)
+        self.mpc = MpcTracker(params.mpc, horizontal, vertical, start, planner=planner)
         self.controller = GeometricController(params.control, params.multirotor)
         self.dt = 1.0 / params.physics_rate_hz
         self._steps_per_mpc = round(params.physics_rate_hz / params.mpc_rate_hz)

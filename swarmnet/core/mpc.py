@@ -27,6 +27,7 @@ and when that runs out a stable braking law takes over. The applied jerk is alwa
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -207,6 +208,12 @@ class AxisPlanner:
         return [float(j) for j in sol]
 
 
+PlannerFactory = Callable[
+    [MpcParams, AxisLimits, "tuple[float, float, float, float] | None"], AxisPlanner
+]
+"""Makes an axis planner (``AxisPlanner`` itself; tests hand in one whose solver fails)."""
+
+
 class MpcTracker:
     """Three decoupled axis planners plus the reference state they propagate.
 
@@ -216,11 +223,18 @@ class MpcTracker:
     """
 
     def __init__(
-        self, params: MpcParams, horizontal: AxisLimits, vertical: AxisLimits, start: Vec3
+        self,
+        params: MpcParams,
+        horizontal: AxisLimits,
+        vertical: AxisLimits,
+        start: Vec3,
+        *,
+        planner: PlannerFactory = AxisPlanner,
     ) -> None:
         self.params = params
         self.limits = (horizontal, horizontal, vertical)
-        self._planners = [AxisPlanner(params, lim) for lim in self.limits]
+        self._planner = planner
+        self._planners = [planner(params, lim, None) for lim in self.limits]
         self._track_planners: list[AxisPlanner] = []  # set up on the first velocity command
         self.goal: Vec3 = start
         self.goal_velocity: Vec3 | None = None  # feed-forward in use (clipped), m/s
@@ -229,14 +243,9 @@ class MpcTracker:
         self._state = [[float(start[i]), 0.0, 0.0] for i in range(3)]
         self._plans: list[list[float]] = [[0.0] * params.horizon_steps for _ in range(3)]
         self._plan_age = 0.0  # seconds since the current plan started
-        self._inject = 0
         self.solves = 0
         self.failures = 0
         self.last_ok = True
-
-    def inject_failures(self, count: int) -> None:
-        """Make the next ``count`` solves fail as if OSQP had not converged (for tests)."""
-        self._inject = max(0, int(count))
 
     def set_goal(self, goal: Vec3, velocity: Vec3 | None = None) -> None:
         """The position to reach and hold; used from the next solve on.
@@ -263,7 +272,7 @@ class MpcTracker:
             p = self.params
             weights = (p.track_weight_position, p.track_weight_velocity,
                        p.track_weight_acceleration, p.track_weight_jerk)  # fmt: skip
-            self._track_planners = [AxisPlanner(p, lim, weights) for lim in self.limits]
+            self._track_planners = [self._planner(p, lim, weights) for lim in self.limits]
 
     @property
     def setpoint(self) -> Vec3:
@@ -369,42 +378,37 @@ class MpcTracker:
         """Re-plan all axes from the current reference; keeps the shifted old plan on failure."""
         self.solves += 1
         plans: list[list[float]] = []
-        if self._inject > 0:
-            self._inject -= 1
-        else:
-            bx, by = self._horizontal_boxes()
-            n = self.params.horizon_steps
-            lz = self.limits[2]
-            bz = np.concatenate([np.full(n, lz.v_max), np.full(n, lz.a_max)])
-            feedforward, moving = self.goal_velocity, self._moving()
-            target = self.setpoint  # the goal, or where a stopped/stale setpoint is held
-            for axis in range(3):
-                lim = self.limits[axis]
-                p, v, a = self._state[axis]
-                # Clip the start into the box: inter-sample motion may have left it by a hair,
-                # and an infeasible start would make every later solve fail.
-                v = min(max(v, -lim.v_max), lim.v_max)
-                a = min(max(a, -lim.a_max), lim.a_max)
-                box = (bx, by, bz)[axis]
-                w = 0.0 if feedforward is None or not moving else feedforward[axis]
-                goal = target[axis]
-                if w == 0.0 and abs(p - goal) < 1e-6 and abs(v) < 1e-6 and abs(a) < 1e-6:
-                    # At rest on a goal that does not move, the optimum is exactly zero jerk:
-                    # skip OSQP (the z axis of a planar swarm lives here).
-                    plans.append([0.0] * len(self._plans[axis]))
-                    continue
-                if moving and feedforward is not None:
-                    planner = self._track_planners[axis]
-                    offsets = w * (self._command_age + planner.times)
-                    velocities = np.full(n, w)
-                    plan = planner.solve_tracking(
-                        (p, v, a), self.goal[axis], offsets, velocities, box
-                    )
-                else:
-                    plan = self._planners[axis].solve((p, v, a), goal, box)
-                if plan is None:
-                    break
-                plans.append(plan)
+        bx, by = self._horizontal_boxes()
+        n = self.params.horizon_steps
+        lz = self.limits[2]
+        bz = np.concatenate([np.full(n, lz.v_max), np.full(n, lz.a_max)])
+        feedforward, moving = self.goal_velocity, self._moving()
+        target = self.setpoint  # the goal, or where a stopped/stale setpoint is held
+        for axis in range(3):
+            lim = self.limits[axis]
+            p, v, a = self._state[axis]
+            # Clip the start into the box: inter-sample motion may have left it by a hair,
+            # and an infeasible start would make every later solve fail.
+            v = min(max(v, -lim.v_max), lim.v_max)
+            a = min(max(a, -lim.a_max), lim.a_max)
+            box = (bx, by, bz)[axis]
+            w = 0.0 if feedforward is None or not moving else feedforward[axis]
+            goal = target[axis]
+            if w == 0.0 and abs(p - goal) < 1e-6 and abs(v) < 1e-6 and abs(a) < 1e-6:
+                # At rest on a goal that does not move, the optimum is exactly zero jerk:
+                # skip OSQP (the z axis of a planar swarm lives here).
+                plans.append([0.0] * len(self._plans[axis]))
+                continue
+            if moving and feedforward is not None:
+                planner = self._track_planners[axis]
+                offsets = w * (self._command_age + planner.times)
+                velocities = np.full(n, w)
+                plan = planner.solve_tracking((p, v, a), self.goal[axis], offsets, velocities, box)
+            else:
+                plan = self._planners[axis].solve((p, v, a), goal, box)
+            if plan is None:
+                break
+            plans.append(plan)
         self.last_ok = len(plans) == 3
         if not self.last_ok:
             self.failures += 1

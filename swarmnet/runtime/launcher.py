@@ -74,6 +74,11 @@ _SETTLE_S = 0.5
 ROUTER_RECONNECT_S = 8.0
 """After a router restart, token losses are not UAV losses for this long: clients need
 ~3.5-4 s to reconnect and re-declare their tokens (DESIGN §8), twice that on a loaded host."""
+STARTUP_TIMEOUT_S = 20.0
+STARTUP_TIMEOUT_PER_UAV_S = 0.3
+"""How long the launcher waits for every process to come up: 20 s + 0.3 s per UAV."""
+END_GRACE_S = 5.0
+"""Realtime: how long past the scenario's end to wait for the UAVs' final reports."""
 ROUTER_START_TIMEOUT_S = 60.0
 """How long the launcher waits for the router it started to listen."""
 
@@ -88,10 +93,6 @@ class LaunchOptions:
     run_id: str | None = None
     lockstep_timeout_s: float = 2.0
     """Lockstep: a UAV silent this long on one tick is declared dead."""
-    startup_timeout_s: float | None = None
-    """Bound on waiting for every process to come up (default 20 s + 0.3 s per UAV)."""
-    end_grace_s: float = 5.0
-    """Realtime: how long past the scenario's end to wait for the UAVs' final reports."""
     radio_rate_hz: float = 100.0
     secure: bool = True
     """Per-process credentials and router access control (``docs/security.md``); False is
@@ -472,7 +473,7 @@ class Launcher:
         want = {keys.uav_chunk(u) for u in self.uavs} | {"radio"}
         if "record" in self.services:
             want.add("record")
-        timeout = self.options.startup_timeout_s or 20.0 + 0.3 * len(self.uavs)
+        timeout = STARTUP_TIMEOUT_S + STARTUP_TIMEOUT_PER_UAV_S * len(self.uavs)
         deadline = self.clock.elapsed() + timeout
         while not want <= self.tokens:
             if self.clock.elapsed() > deadline:
@@ -507,7 +508,7 @@ class Launcher:
             if self.epoch is not None and deadline is None:
                 # Epoch in Unix time -> a deadline on our monotonic clock.
                 until_end = self.epoch - self.clock.wall() + self.scenario.duration_s
-                deadline = self.clock.elapsed() + until_end + self.options.end_grace_s
+                deadline = self.clock.elapsed() + until_end + END_GRACE_S
             if deadline is None and self.clock.elapsed() > start_limit:
                 raise TransportError("the radio never sent the start tick")
             if self.aborted is not None or all(st.done or st.lost for st in self.uavs.values()):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import json
 from pathlib import Path
 
 import pytest
@@ -74,3 +75,16 @@ def test_exit_codes_are_defined_in_one_module_only() -> None:
     }
     assert elsewhere == {}
     assert len(set(_exit_constants_defined_in(home))) == 6
+
+
+def test_a_collision_raises_safety_error_after_the_metrics_are_written(tmp_path: Path) -> None:
+    from swarmnet.evaluation import check_safety
+
+    out = tmp_path / "run"
+    args = ["sim", "nav_planar_5", "--duration", "2", "--set", "uav_radius_m=3", "--quiet"]
+    assert cli_main.main([*args, "--out", str(out)]) == exit_codes.EXIT_SAFETY
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["collisions"] > 0
+    with pytest.raises(SafetyError, match="collision"):
+        check_safety(metrics)
+    check_safety({**metrics, "collisions": 0, "obstacle_penetrations": 0})  # no error

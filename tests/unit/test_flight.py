@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from conftest import SolverOutage
 
 from swarmnet.core.dynamics import WindParams
 from swarmnet.core.flight import FlightParams, MultirotorVehicle
@@ -63,10 +64,11 @@ def test_step_of_10m(preset: str, step: Vec3) -> None:
 
 
 def test_injected_solver_failure_uses_fallback_and_flight_continues() -> None:
-    uav = MultirotorVehicle(FlightParams(), HOVER, 1)
+    outage = SolverOutage()
+    uav = MultirotorVehicle(FlightParams(), HOVER, 1, planner=outage.planner)
     uav.fly_to((10.0, 0.0, 5.0))
     uav.advance(1.0)
-    uav.mpc.inject_failures(10)  # one second of failed solves mid-manoeuvre
+    outage.fail(10)  # one second of failed solves mid-manoeuvre
     uav.advance(1.0)
     assert uav.mpc.failures == 10
     assert not uav.mpc.last_ok

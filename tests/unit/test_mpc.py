@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
+from conftest import SolverOutage
 
 from swarmnet.core.mpc import PRESETS, AxisLimits, MpcParams, MpcTracker
 from swarmnet.core.types import Vec3
@@ -14,9 +15,13 @@ STEPS_PER_SOLVE = 20  # 10 Hz solves on a 200 Hz grid, as the flight stack runs 
 START: Vec3 = (0.0, 0.0, 5.0)
 
 
-def tracker(preset: str = "medium", params: MpcParams | None = None) -> MpcTracker:
+def tracker(
+    preset: str = "medium", params: MpcParams | None = None, outage: SolverOutage | None = None
+) -> MpcTracker:
     horizontal, vertical = PRESETS[preset]
-    return MpcTracker(params or MpcParams(), horizontal, vertical, START)
+    if outage is None:
+        return MpcTracker(params or MpcParams(), horizontal, vertical, START)
+    return MpcTracker(params or MpcParams(), horizontal, vertical, START, planner=outage.planner)
 
 
 def run(t: MpcTracker, seconds: float) -> dict[str, float]:
@@ -75,11 +80,12 @@ def test_step_overshoot_is_small() -> None:
 
 
 def test_injected_failures_follow_the_shifted_plan() -> None:
-    healthy, failing = tracker(), tracker()
+    outage = SolverOutage()
+    healthy, failing = tracker(), tracker(outage=outage)
     for t in (healthy, failing):
         t.set_goal((10.0, 0.0, 5.0))
         run(t, 1.0)
-    failing.inject_failures(5)
+    outage.fail(5)
     plan_end = [list(p) for p in failing._plans]
     for k in range(5 * STEPS_PER_SOLVE):
         if k % STEPS_PER_SOLVE == 0:
@@ -97,10 +103,11 @@ def test_injected_failures_follow_the_shifted_plan() -> None:
 
 
 def test_exhausted_plan_brakes_to_a_stop() -> None:
-    t = tracker()
+    outage = SolverOutage()
+    t = tracker(outage=outage)
     t.set_goal((30.0, 0.0, 5.0))
     run(t, 3.0)  # cruising at v_max
-    t.inject_failures(10_000)
+    outage.fail(10_000)
     run(t, 15.0)  # the 8 s plan runs out, then the braking law takes over
     p, v, a, _ = t.reference
     assert all(math.isfinite(c) for c in (*p, *v, *a))
@@ -197,10 +204,11 @@ def test_feedforward_velocity_is_clipped_to_the_preset() -> None:
 
 
 def test_feedforward_solver_failure_keeps_the_plan() -> None:
-    t = tracker()
+    outage = SolverOutage()
+    t = tracker(outage=outage)
     t.set_goal(START, velocity=(2.0, 1.0, 0.0))
     run(t, 2.0)
-    t.inject_failures(3)
+    outage.fail(3)
     run(t, 0.3)
     assert t.failures == 3
     assert t.solve()
