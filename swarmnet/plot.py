@@ -541,4 +541,8 @@ def plot_run(
         written.append(_goal_distance(ctx, out / "goal_distance.png"))
     if ctx.obstacles:
         written.append(_obstacle_distance(ctx, out / "obstacle_distance.png"))
+    if any(any(ids) for ids in (n.values() for n in run.neighbours)):
+        from swarmnet.radio_figure import plot_radio_graph
+
+        written.append(plot_radio_graph(run, out / "radio_graph.png"))
     return written

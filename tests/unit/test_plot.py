@@ -25,7 +25,9 @@ ALL_FIGURES = {
 }
 
 
-def write_run(run_dir: Path, mode: str, goal: bool = True, obstacles: bool = True) -> None:
+def write_run(
+    run_dir: Path, mode: str, goal: bool = True, obstacles: bool = True, linked: bool = False
+) -> None:
     """Four UAVs flying past a tree and a wall toward a goal; UAV 4 stops reporting halfway."""
     meta: dict[str, Any] = {
         "name": f"synthetic_{mode}",
@@ -54,7 +56,13 @@ def write_run(run_dir: Path, mode: str, goal: bool = True, obstacles: bool = Tru
                 z = 5.0 if mode == "planar" else 4.0 + 0.5 * uav
                 pos = (7.0 * t, 3.0 * (uav - 2.5) + math.sin(t), z)
                 samples.append(UavSample(uav, pos, (7.0, math.cos(t), 0.0), pos))
-            rec.loop(k, t, samples, {s.uav_id: () for s in samples})
+            ids = [s.uav_id for s in samples]
+            # linked: everyone hears everyone, but UAV 1 stops hearing UAV 3 at loop 30.
+            heard = {
+                i: tuple(j for j in ids if linked and j != i and not (k >= 30 and (i, j) == (1, 3)))
+                for i in ids
+            }
+            rec.loop(k, t, samples, heard)
     (run_dir / "metrics.json").write_text('{"min_pair_distance_m": 2.0, "collisions": 0}')
 
 
@@ -82,6 +90,19 @@ def test_planar_run_without_goal_or_obstacles_writes_only_what_applies(tmp_path:
     assert not list(run_dir.glob("*.png"))
     for path in written:
         assert_png(path)
+
+
+def test_radio_graph_figure_when_the_recording_has_links(tmp_path: Path) -> None:
+    from swarmnet.radio_figure import default_loops
+
+    write_run(tmp_path, "3d", linked=True)
+    written = plot_run(tmp_path, at_loops=[0, 15, 39])
+    assert {p.name for p in written} == ALL_FIGURES | {"radio_graph.png"}
+    assert_png(tmp_path / "radio_graph.png")
+    # The default panels include the loop where links were lost: 20 (UAV 4 gone), or 30.
+    from swarmnet.record import read_run
+
+    assert {20, 30} & set(default_loops(read_run(tmp_path / "run.mcap")))
 
 
 def test_missing_recording_is_a_config_error_naming_the_path(tmp_path: Path) -> None:
