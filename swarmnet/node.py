@@ -9,7 +9,7 @@ frames between the node and the bus.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from swarmnet.core.agent import SwarmAgent
 from swarmnet.core.flocking import StepResult
@@ -44,6 +44,9 @@ class UavNode:
     odometry: Odometry | None = None
     """The odometry measured at the last broadcast (what the agent decides from)."""
     last_step: StepResult | None = None
+    heard: set[int] = field(default_factory=set)
+    """Neighbours whose new odometry arrived since ``take_heard`` was last called: who this
+    UAV heard through the radio this loop (the radio graph of the recording)."""
 
     @classmethod
     def create(cls, scenario: Scenario, uav_id: int, field: ObstacleField) -> UavNode:
@@ -69,8 +72,17 @@ class UavNode:
 
     def hear(self, odometry: Iterable[Odometry], now: float) -> None:
         """Take in neighbours' odometry delivered by ``now``."""
+        table = self.agent.table
         for odom in odometry:
+            before = table.get(odom.uav_id)
             self.agent.hear(odom, now)
+            if table.get(odom.uav_id) is not before:  # taken in: not a duplicate or older
+                self.heard.add(odom.uav_id)
+
+    def take_heard(self) -> tuple[int, ...]:
+        """Who was heard since the last call (sorted), and start over."""
+        heard, self.heard = tuple(sorted(self.heard)), set()
+        return heard
 
     def step(self, t: float) -> StepResult:
         """Algorithm 1 from the last odometry, then fly one loop toward its target.

@@ -2,8 +2,9 @@
 
 ``plot_radio_graph(run, path)`` draws, for each chosen loop, the UAVs (their ids), the trees
 and the goal direction, and the links of that loop as ``/swarm/radio`` has them
-(``swarmnet.radio_graph.links``): green both ways, orange one way, red dashed the links lost
-since the loop before. ``swarm plot DIR`` writes it as ``radio_graph.png``; it needs the
+(``swarmnet.radio_graph.classify``): green heard both ways that loop, orange one way, grey
+dotted a neighbour held from an earlier loop but not heard in this one, red dashed the links
+lost since the loop before. ``swarm plot DIR`` writes it as ``radio_graph.png``; it needs the
 ``plot`` extra (matplotlib), like the other figures.
 """
 
@@ -15,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from swarmnet.core.types import Cylinder
-from swarmnet.radio_graph import links
+from swarmnet.radio_graph import classify, links
 from swarmnet.record import RunData
 from swarmnet.scenario import obstacles_from_meta
 
@@ -23,7 +24,7 @@ VIEW_HALF_M = 9.0
 """Each panel shows this far round the swarm's centre."""
 MOVING_MPS = 0.5
 """A loop counts as "on the way" while the UAVs' mean speed is above this."""
-_GREEN, _ORANGE, _RED = "#2a9d3f", "#f08c00", "#d62828"
+_GREEN, _ORANGE, _RED, _GREY = "#2a9d3f", "#f08c00", "#d62828", "#8d99ae"
 
 
 def default_loops(run: RunData, panels: int = 3) -> list[int]:
@@ -73,10 +74,12 @@ def plot_radio_graph(run: RunData, path: Path, at_loops: Sequence[int] | None = 
     fig, axes = plt.subplots(1, len(loops), figsize=(4.2 * len(loops), 4.6), squeeze=False)
     for ax, k in zip(axes[0], loops, strict=True):
         pos = _positions(run, k)
-        mutual, one_way = links(run.neighbours[k], pos)
-        lost = sorted(_pairs(run, k - 1) - set(mutual) - set(one_way)) if k > 0 else []
+        heard = None if run.heard is None else run.heard[k]
+        mutual, one_way, held = classify(run.neighbours[k], heard, pos)
+        lost = sorted(_pairs(run, k - 1) - _pairs(run, k)) if k > 0 else []
         lost = [p for p in lost if p[0] in pos and p[1] in pos]
         for pairs, color, style, width in (
+            (held, _GREY, ":", 1.2),
             (mutual, _GREEN, "-", 1.4),
             (one_way, _ORANGE, "-", 1.8),
             (lost, _RED, "--", 2.0),
@@ -98,9 +101,9 @@ def plot_radio_graph(run: RunData, path: Path, at_loops: Sequence[int] | None = 
         ax.set_ylim(cy - VIEW_HALF_M, cy + VIEW_HALF_M)
         ax.set_aspect("equal")
         ax.set_title(
-            f"t = {run.t[k]:.1f} s: {len(mutual)} both ways, {len(one_way)} one way, "
-            f"{len(lost)} lost",
-            fontsize=9,
+            f"t = {run.t[k]:.1f} s: heard {len(mutual)} both ways, {len(one_way)} one way; "
+            f"{len(held)} not heard, {len(lost)} lost",
+            fontsize=8.5,
         )
         ax.set_xlabel("x (m)")
         ax.grid(alpha=0.3)
@@ -109,18 +112,19 @@ def plot_radio_graph(run: RunData, path: Path, at_loops: Sequence[int] | None = 
     fig.suptitle(f"{name}: who hears whom through the radio (top view)", fontsize=11)
     fig.legend(
         handles=[
-            Line2D([], [], color=_GREEN, lw=1.4, label="heard both ways"),
+            Line2D([], [], color=_GREEN, lw=1.4, label="heard both ways this loop"),
             Line2D([], [], color=_ORANGE, lw=1.8, label="heard one way"),
+            Line2D([], [], color=_GREY, lw=1.2, ls=":", label="neighbour not heard this loop"),
             Line2D([], [], color=_RED, lw=2.0, ls="--", label="lost since the loop before"),
             Line2D([], [], marker="o", color="0.45", ls="", ms=8, label="tree"),
         ],
         loc="lower center",
         bbox_to_anchor=(0.5, 0.0),
-        ncol=4,
+        ncol=5,
         fontsize=8,
         frameon=False,
     )
-    fig.tight_layout(rect=(0, 0.08, 1, 0.95))
+    fig.tight_layout(rect=(0, 0.1, 1, 0.95))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

@@ -4,10 +4,10 @@
 ``foxglove.SceneUpdate`` (JSON) for the ``/swarm/radio`` topic, drawn by Foxglove's 3D panel
 over the trees, goal and UAV poses of ``/swarm/scene`` and ``/uav/<id>/pose``:
 
-``links``            one entity, replaced every loop: a line between every two UAVs of which
-                     at least one holds the other's odometry this loop; green when both hear
-                     each other, orange when only one does (an asymmetric link: loss, range
-                     edge, delay);
+``links``            one entity, replaced every loop, three line lists: green, the two UAVs
+                     heard each other this loop (new odometry arrived through the radio);
+                     orange, only one heard the other (loss, range edge, delay); grey, a
+                     neighbour still held from an earlier loop but not heard in this one;
 ``lost/<ns>``        red lines for the links that were there the loop before and are gone now
                      (range, loss, a partition); kept ``lost_lifetime_s`` so they can be seen;
 ``radio_event/<ns>/<n>``  a radio event (``RadioEvent.describe()`` text, e.g. ``partition
@@ -35,6 +35,7 @@ LINE_LIST: Final = 2
 """``foxglove.LinePrimitive.type``: every two points are one segment."""
 MUTUAL: Final = {"r": 0.2, "g": 0.8, "b": 0.3, "a": 0.8}
 ONE_WAY: Final = {"r": 1.0, "g": 0.6, "b": 0.1, "a": 0.9}
+HELD: Final = {"r": 0.6, "g": 0.6, "b": 0.6, "a": 0.5}
 CUT: Final = {"r": 0.9, "g": 0.1, "b": 0.1, "a": 1.0}
 _WHITE: Final = {"r": 1.0, "g": 1.0, "b": 1.0, "a": 1.0}
 _IDENTITY: Final = {
@@ -132,6 +133,21 @@ def links(
     return mutual, one_way
 
 
+def classify(
+    neighbours: Mapping[int, Sequence[int]],
+    heard: Mapping[int, Sequence[int]] | None,
+    positions: Mapping[int, Vec3],
+) -> tuple[list[Pair], list[Pair], list[Pair]]:
+    """(heard both ways, heard one way, held but not heard) links of one loop, sorted."""
+    if heard is None:
+        mutual, one_way = links(neighbours, positions)
+        return mutual, one_way, []
+    mutual, one_way = links(heard, positions)
+    table_mutual, table_one_way = links(neighbours, positions)
+    held = sorted((set(table_mutual) | set(table_one_way)) - set(mutual) - set(one_way))
+    return mutual, one_way, held
+
+
 _GROUP = re.compile(r"\[([0-9,\s]*)\]")
 _BLACKOUT = re.compile(r"^blackout UAV (\d+)$")
 
@@ -170,16 +186,20 @@ _LINKS_HEAD, _LINKS_TAIL = _compact(entity(0, "links", lines=[{}])).split('"line
 _LINKS_HEAD = _LINKS_HEAD.replace('"timestamp":{"sec":0,"nsec":0}', '"timestamp":%s')
 _LINE_HEAD = {
     tuple(c.values()): _compact(line_list((), {}, c, 2.0)).split('"points":[]')
-    for c in (MUTUAL, ONE_WAY)
+    for c in (MUTUAL, ONE_WAY, HELD)
 }
 
 
 def _links_json(
-    ns: int, mutual: Sequence[Pair], one_way: Sequence[Pair], pos: Mapping[int, Vec3]
+    ns: int,
+    mutual: Sequence[Pair],
+    one_way: Sequence[Pair],
+    held: Sequence[Pair],
+    pos: Mapping[int, Vec3],
 ) -> str:
     lines = []
     point = {uav: _POINT_FMT % tuple(map(float, p)) for uav, p in pos.items()}  # once per UAV
-    for pairs, color in ((mutual, MUTUAL), (one_way, ONE_WAY)):
+    for pairs, color in ((mutual, MUTUAL), (one_way, ONE_WAY), (held, HELD)):
         points = ",".join(point[a] + "," + point[b] for a, b in pairs)
         head, tail = _LINE_HEAD[tuple(color.values())]
         lines.append(head + '"points":[' + points + "]" + tail)
@@ -204,10 +224,16 @@ class RadioGraph:
         ns: int,
         positions: Mapping[int, Vec3],
         neighbours: Mapping[int, Sequence[int]],
+        heard: Mapping[int, Sequence[int]] | None = None,
     ) -> bytes:
-        """The ``foxglove.SceneUpdate`` (JSON) of one loop at Unix time ``ns``."""
-        mutual, one_way = links(neighbours, positions)
-        now = set(mutual) | set(one_way)
+        """The ``foxglove.SceneUpdate`` (JSON) of one loop at Unix time ``ns``.
+
+        ``neighbours[i]``: the UAVs in i's neighbour table; ``heard[i]``: those whose new
+        odometry reached i this loop (None: all of the table, as recordings without it).
+        """
+        mutual, one_way, held = classify(neighbours, heard, positions)
+        table_mutual, table_one_way = links(neighbours, positions)
+        now = set(table_mutual) | set(table_one_way)
         entities: list[dict[str, Any]] = []
         lost = sorted(p for p in self._before - now if p[0] in positions and p[1] in positions)
         if lost:
@@ -224,7 +250,7 @@ class RadioGraph:
         self._events.clear()
         self._before = now
         more = "".join("," + _compact(e) for e in entities)
-        text = '{"deletions":[],"entities":[' + _links_json(ns, mutual, one_way, positions)
+        text = '{"deletions":[],"entities":[' + _links_json(ns, mutual, one_way, held, positions)
         return (text + more + "]}").encode()
 
     def _event_entity(

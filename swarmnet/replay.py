@@ -8,8 +8,9 @@ recording instead of a running swarm. This module holds the parts without a term
   per UAV and loop (speed, neighbour count, nearest neighbour, nearest obstacle);
 - ``Recording.snapshot(index)`` is the ``Snapshot`` of one recorded loop. What a recording
   does not hold is shown as not known (message age, neighbour age, the UAV's own status); the
-  radio panel shows the radio graph of the loop (links both ways, one-way, lost since the loop
-  before) in place of the radio's counters, which are not recorded;
+  radio panel shows the radio graph of the loop (links heard both ways, one way, held from an
+  earlier loop but not heard in this one, lost since the loop before) in place of the radio's
+  counters, which are not recorded;
 - ``Player`` is the playback position: replay time advancing at ``speed`` times the wall
   clock, pause, seek by seconds or loops, faster/slower. Pure: the caller hands it the wall
   seconds that passed (``advance``) and the keys pressed (``press``).
@@ -30,6 +31,7 @@ from swarmnet.core.types import Vec3
 from swarmnet.dashboard.monitor import ALIVE, LOST, WAITING, Event, Snapshot, UavRow
 from swarmnet.errors import ConfigError
 from swarmnet.evaluation import OBSTACLE_RANGE_M
+from swarmnet.radio_graph import classify, links
 from swarmnet.scenario import obstacles_from_meta
 
 if TYPE_CHECKING:  # the reader needs mcap: loaded only when a recording is
@@ -153,18 +155,28 @@ class Recording:
         )
 
     def radio_graph(self, index: int) -> tuple[tuple[str, float], ...]:
-        """(links heard both ways, one-way links, links lost since the loop before) of a loop."""
-        now = _links(self.run.neighbours[index])
-        before = _links(self.run.neighbours[index - 1]) if index > 0 else set()
-        both = {p for p in now if (p[1], p[0]) in now and p[0] < p[1]}
-        one_way = {(min(p), max(p)) for p in now if (p[1], p[0]) not in now}
-        undirected_now = {(min(p), max(p)) for p in now}
-        lost = {(min(p), max(p)) for p in before} - undirected_now
-        return (("links", len(both)), ("1-way", len(one_way)), ("lost", len(lost)))
+        """The loop's radio graph as counts: links heard both ways, heard one way, held from
+        an earlier loop but not heard in this one, and lost since the loop before."""
+        run = self.run
+        pos = self._positions(index)
+        heard = None if run.heard is None else run.heard[index]
+        mutual, one_way, held = classify(run.neighbours[index], heard, pos)
+        lost = 0
+        if index > 0:
+            before = self._positions(index - 1)
+            then = set().union(*links(run.neighbours[index - 1], before))
+            now = set().union(*links(run.neighbours[index], pos))
+            lost = len({p for p in then - now if p[0] in pos and p[1] in pos})
+        return (("heard", len(mutual)), ("1-way", len(one_way)), ("held", len(held)),
+                ("lost", lost))  # fmt: skip
 
-
-def _links(neighbours: dict[int, tuple[int, ...]]) -> set[tuple[int, int]]:
-    return {(i, j) for i, ids in neighbours.items() for j in ids if i != j}
+    def _positions(self, index: int) -> dict[int, Vec3]:
+        out: dict[int, Vec3] = {}
+        for col, uid in enumerate(self.run.uav_ids):
+            p = self.run.positions[index, col]
+            if np.all(np.isfinite(p)):
+                out[uid] = (float(p[0]), float(p[1]), float(p[2]))
+        return out
 
 
 def _known(value: float) -> float | None:

@@ -161,7 +161,8 @@ def _record(
             UavSample(node.uav_id, node.vehicle.position, node.vehicle.velocity, odom.position)
         )
     neighbours = {node.uav_id: tuple(sorted(node.agent.table)) for node in nodes}
-    recorder.loop(k, t, samples, neighbours)
+    heard = {node.uav_id: node.take_heard() for node in nodes}
+    recorder.loop(k, t, samples, neighbours, heard)
     for e in events:
         if not e.get("recorded"):
             recorder.event(e["t"], e["kind"], e["uav_id"], e["detail"])

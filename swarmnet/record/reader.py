@@ -32,6 +32,8 @@ class RunData:
     odom_positions: np.ndarray  # (T, N, 3)
     neighbours: list[dict[int, tuple[int, ...]]]  # one per loop
     events: list[dict[str, Any]]
+    heard: list[dict[int, tuple[int, ...]]] | None = None
+    """Per loop, whom each UAV heard that loop; None for a recording without it."""
 
 
 def _good_records(path: Path) -> Iterator[McapRecord]:
@@ -78,6 +80,7 @@ def read_run(path: Path) -> RunData:
     meta_from_topic: dict[str, Any] | None = None
     states: list[dict[str, Any]] = []
     neighbour_msgs: dict[int, dict[int, tuple[int, ...]]] = {}
+    heard_msgs: dict[int, dict[int, tuple[int, ...]]] = {}
     events: list[dict[str, Any]] = []
     for record in _good_records(path):
         if isinstance(record, Channel):
@@ -98,6 +101,11 @@ def read_run(path: Path) -> RunData:
             elif topic == TOPIC_NEIGHBOURS:
                 neighbour_msgs[int(msg["loop"])] = {
                     int(n["id"]): tuple(int(i) for i in n["ids"]) for n in msg["neighbours"]
+                }
+                heard_msgs[int(msg["loop"])] = {
+                    int(n["id"]): tuple(int(i) for i in n["heard"])
+                    for n in msg["neighbours"]
+                    if "heard" in n
                 }
             elif topic == TOPIC_EVENTS:
                 events.append(msg)
@@ -128,4 +136,7 @@ def read_run(path: Path) -> RunData:
         odom_positions=odom,
         neighbours=[neighbour_msgs.get(int(loop), {}) for loop in loops],
         events=events,
+        heard=[heard_msgs.get(int(loop), {}) for loop in loops]
+        if any(heard_msgs.values())
+        else None,
     )

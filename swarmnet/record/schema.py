@@ -93,6 +93,11 @@ SCHEMAS: dict[str, dict[str, Any]] = {
                         "id": {"type": "integer"},
                         "ids": {"type": "array", "items": {"type": "integer"}},
                         "count": {"type": "integer"},
+                        "heard": {
+                            "type": "array",
+                            "items": {"type": "integer"},
+                            "description": "ids whose new odometry arrived this loop",
+                        },
                     },
                     "required": ["id", "ids", "count"],
                 },

@@ -302,23 +302,25 @@ class RunRecorder:
         t: float,
         samples: Sequence[UavSample],
         neighbours: Mapping[int, Sequence[int]],
+        heard: Mapping[int, Sequence[int]] | None = None,
     ) -> None:
-        """Record one swarming loop: every UAV's sample and every neighbour set."""
+        """Record one swarming loop: every UAV's sample and every neighbour set, and (when
+        known) whom each UAV heard this loop, for the radio graph."""
         self._check_open()
         ns = self._epoch_ns + _time_ns(t)
         add = self._writer.add_message
         add(self._ch_states, ns, _states_json(loop, t, samples), ns, loop)
-        nbrs = {
-            "loop": loop,
-            "t": t,
-            "neighbours": [
-                {"id": uav, "ids": list(neighbours[uav]), "count": len(neighbours[uav])}
-                for uav in sorted(neighbours)
-            ],
-        }
+        entries: list[dict[str, Any]] = [
+            {"id": uav, "ids": list(neighbours[uav]), "count": len(neighbours[uav])}
+            for uav in sorted(neighbours)
+        ]
+        if heard is not None:
+            for entry in entries:
+                entry["heard"] = list(heard.get(entry["id"], ()))
+        nbrs = {"loop": loop, "t": t, "neighbours": entries}
         add(self._ch_neighbours, ns, _dumps(nbrs), ns, loop)
         known = {s.uav_id: s.position for s in samples if all(map(math.isfinite, s.position))}
-        add(self._ch_radio, ns, self._graph.loop(ns, known, neighbours), ns, loop)
+        add(self._ch_radio, ns, self._graph.loop(ns, known, neighbours, heard), ns, loop)
         self._pending += 3
         if self._uav_poses:
             sec, nsec = divmod(ns, 1_000_000_000)

@@ -253,6 +253,13 @@ class RecorderProcess:
             for s in ordered
         ]
         neighbours = {s.uav_id: tuple(s.neighbour_ids or ()) for s in ordered}
+        # Whom each UAV heard this loop (the radio graph), if every UAV said so.
+        heard: dict[int, tuple[int, ...]] | None = {}
+        for s in ordered:
+            if s.heard_ids is None or heard is None:
+                heard = None
+            else:
+                heard[s.uav_id] = s.heard_ids
         for uid, ids in neighbours.items():
             before = self._neighbours.get(uid, frozenset())
             now = frozenset(ids)
@@ -262,7 +269,7 @@ class RecorderProcess:
                 recorder.event(t_loop, "lost", uid, f"neighbour {nid}")
             self._neighbours[uid] = now
         self._safety_events(recorder, t_end, ordered)
-        recorder.loop(k, t_end, samples, neighbours)
+        recorder.loop(k, t_end, samples, neighbours, heard)
         self.written += 1
 
     def _safety_events(self, recorder: RunRecorder, t: float, truths: list[TruthState]) -> None:

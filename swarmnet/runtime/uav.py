@@ -395,6 +395,7 @@ class UavProcess:
             health=self.inbox_health.update(self._inbox_rejects().total(), k * dt) or self.health,
             odom_position=own.position,
             neighbour_ids=tuple(sorted(table)),
+            heard_ids=node.take_heard(),
         )
         try:
             payload = codec.encode(truth)

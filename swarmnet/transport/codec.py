@@ -169,6 +169,8 @@ def _enc_truth(m: TruthState) -> dict[str, Any]:
         d["op"] = check_position(m.odom_position, "odom_position")
     if m.neighbour_ids is not None:
         d["ni"] = check_id_list(m.neighbour_ids, "neighbour_ids")
+    if m.heard_ids is not None:
+        d["hi"] = check_id_list(m.heard_ids, "heard_ids")
     return d
 
 
@@ -352,6 +354,7 @@ def _dec_truth(d: dict[str, Any], src: int, seq: int, t: float) -> TruthState:
         health=None if d.get("h") is None else check_health(d["h"]),
         odom_position=None if d.get("op") is None else check_position(d["op"], "op"),
         neighbour_ids=None if d.get("ni") is None else check_id_list(d["ni"], "ni"),
+        heard_ids=None if d.get("hi") is None else check_id_list(d["hi"], "hi"),
     )
 
 

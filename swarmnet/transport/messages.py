@@ -109,6 +109,8 @@ class TruthState:
     """The odometry position the UAV broadcast this loop (what it believed), for recordings."""
     neighbour_ids: tuple[int, ...] | None = None
     """Ids in the UAV's neighbour table after the loop, sorted."""
+    heard_ids: tuple[int, ...] | None = None
+    """Ids whose new odometry arrived during the loop, sorted (the loop's radio graph)."""
 
 
 @dataclass(frozen=True, slots=True)

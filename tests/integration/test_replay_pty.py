@@ -55,7 +55,7 @@ def test_replay_keys_pause_seek_speed_and_quit(recorded: Path) -> None:
     term = KeyPty([*SWARM, "replay", str(recorded)])
     try:
         assert term.wait_for(lambda t: "replay playing · 1x" in t, timeout=30), term.text[-2000:]
-        assert "nav_planar_5 (planar)" in term.text and re.search(r"links\s+\d+", term.text)
+        assert "nav_planar_5 (planar)" in term.text and re.search(r"heard\s+\d+", term.text)
         # It plays: the time shown moves on at about real time.
         assert term.wait_for(lambda t: statuses(t)[-1][2] >= 1.0, timeout=10)
         term.raw = b""

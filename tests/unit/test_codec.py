@@ -34,6 +34,15 @@ MESSAGES: list[Message] = [
     RxBatch(7, 10, 12.7, ()),
     TruthState(3, 41, 12.5, (1.0, 2.0, 3.0), (0.0, 1.0, 0.0)),
     TruthState(3, 42, 12.6, (1.0, 2.0, 3.0), (0.0, 1.0, 0.0), 4, 2.75, 8.5, 0.12, "ok"),
+    TruthState(
+        3,
+        43,
+        12.7,
+        (1.0, 2.0, 3.0),
+        (0.0, 1.0, 0.0),
+        neighbour_ids=(0, 1, 4),
+        heard_ids=(1, 4),
+    ),  # fmt: skip
     ClockTick(17, 1.7),
     ClockAck(3, 17, 1.7),
 ]
@@ -220,6 +229,7 @@ def test_truth_optional_fields_validated() -> None:
         ("do", -1.0, validate.RANGE),
         ("h", 5, validate.TYPE),
         ("h", "x" * 1000, validate.OVERSIZE),
+        ("hi", [1, "a"], validate.TYPE),
     ]:
         assert reason_of(msgpack.packb({**base, field: value})) == reason, field
     assert decode(msgpack.packb({**base, "nn": None})) == decode(msgpack.packb(base))

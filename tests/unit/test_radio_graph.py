@@ -12,9 +12,11 @@ from mcap.reader import make_reader
 from swarmnet.config import load_scenario
 from swarmnet.radio_graph import (
     CUT,
+    HELD,
     MUTUAL,
     ONE_WAY,
     RadioGraph,
+    classify,
     cut_by,
     entity,
     line_list,
@@ -51,7 +53,8 @@ def test_loop_draws_links_then_the_lost_ones() -> None:
     first = update_of(graph, 5_000_000_000, POS, {0: [1, 2], 1: [0], 2: [0]})
     (links_entity,) = first["entities"]
     assert links_entity["id"] == "links" and links_entity["lifetime"] == {"sec": 0, "nsec": 0}
-    mutual, one_way = links_entity["lines"]
+    mutual, one_way, held = links_entity["lines"]
+    assert held["points"] == []
     assert mutual["color"] == MUTUAL and one_way["color"] == ONE_WAY
     assert segments(mutual) == {seg(0, 1), seg(0, 2)} and segments(one_way) == set()
     # Next loop 0 no longer hears 2 and 2 no longer hears 0: that link is lost, 0-1 stays.
@@ -72,10 +75,28 @@ def test_links_entity_text_is_what_json_dumps_would_write() -> None:
     expected = entity(
         1_234_567_890_123,
         "links",
-        lines=[line_list(mutual, POS, MUTUAL, 2.0), line_list(one_way, POS, ONE_WAY, 2.0)],
+        lines=[
+            line_list(mutual, POS, MUTUAL, 2.0),
+            line_list(one_way, POS, ONE_WAY, 2.0),
+            line_list([], POS, HELD, 2.0),
+        ],
     )
     assert json.loads(text) == {"deletions": [], "entities": [expected]}
     assert text == json.dumps(json.loads(text), separators=(",", ":")).encode()
+    # With who was heard this loop: the rest of the table is drawn grey.
+    heard = {0: [1], 1: [], 2: [], 3: [2]}
+    text = RadioGraph().loop(1_234_567_890_123, POS, nbrs, heard)
+    lines = json.loads(text)["entities"][0]["lines"]
+    assert [segments(line) for line in lines] == [set(), {seg(0, 1), seg(2, 3)}, {seg(0, 2)}]
+    assert lines[2]["color"] == HELD
+
+
+def test_classify_heard_against_the_table() -> None:
+    table = {0: [1, 2, 3], 1: [0], 2: [0], 3: [0]}
+    # 0 and 1 heard each other, 2 heard 0 only, 3 and 0 are in each other's table unheard.
+    heard = {0: [1], 1: [0], 2: [0], 3: []}
+    assert classify(table, heard, POS) == ([(0, 1)], [(0, 2)], [(0, 3)])
+    assert classify(table, None, POS) == ([(0, 1), (0, 2), (0, 3)], [], [])
 
 
 def test_radio_events_draw_the_links_they_cut() -> None:
@@ -132,11 +153,13 @@ def test_recorded_radio_graph_matches_neighbours_and_foxglove_schemas(tmp_path: 
             u["id"]: (u["position"]["x"], u["position"]["y"], u["position"]["z"])
             for u in st["uavs"]
         }
-        heard = {n["id"]: n["ids"] for n in nbrs["neighbours"]}
-        mutual, one_way = links(heard, pos)
+        table = {n["id"]: n["ids"] for n in nbrs["neighbours"]}
+        heard = {n["id"]: n["heard"] for n in nbrs["neighbours"]}
         drawn = update["entities"][0]["lines"]
-        assert len(drawn[0]["points"]) == 2 * len(mutual)
-        assert len(drawn[1]["points"]) == 2 * len(one_way)
+        for line, pairs in zip(drawn, classify(table, heard, pos), strict=True):
+            assert len(line["points"]) == 2 * len(pairs)
+        # A UAV hears only neighbours it holds.
+        assert all(set(heard[i]) <= set(table[i]) for i in table)
     # The halves never hear each other before the heal, and do after it.
     halves = lambda pairs: [p for p in pairs if (p[0] < 3) != (p[1] < 3)]  # noqa: E731
     loop_19s, last = round(19.0 * scenario.swarm.loop_rate_hz), len(radio) - 1
@@ -148,3 +171,54 @@ def test_recorded_radio_graph_matches_neighbours_and_foxglove_schemas(tmp_path: 
 
 def _pairs(nbrs: dict[str, Any]) -> set[tuple[int, int]]:
     return {(min(n["id"], j), max(n["id"], j)) for n in nbrs["neighbours"] for j in n["ids"]}
+
+
+class _Tap(RunRecorder):
+    """A recorder (to no file) that also counts the loop's (heard both ways, one way, held)."""
+
+    counts = (0, 0, 0)
+
+    def loop(self, loop, t, samples, neighbours, heard=None):  # type: ignore[no-untyped-def]
+        pos = {s.uav_id: s.position for s in samples}
+        if loop > 0:
+            new = [len(pairs) for pairs in classify(neighbours, heard, pos)]
+            self.counts = tuple(a + b for a, b in zip(self.counts, new, strict=True))
+        super().loop(loop, t, samples, neighbours, heard)
+
+
+def test_heard_shows_the_radio_at_work() -> None:
+    """Ideal channel: after the first loop everyone hears everyone every loop. With 30 % loss
+    some neighbours go unheard in a loop while still in the table (grey), as many as lost."""
+    counts = {}
+    for loss in (0.0, 0.3):
+        scenario = load_scenario(
+            REPO / "worlds" / "nav_planar_5.toml",
+            duration_s=5.0,
+            overrides=[f"radio.loss.iid_p={loss}"],
+        )
+        with _Tap(None, scenario.meta()) as rec:
+            simulate(scenario, recorder=rec)
+        counts[loss] = rec.counts
+    assert counts[0.0] == (10 * (scenario.loops - 1), 0, 0)
+    mutual, one_way, held = counts[0.3]
+    assert one_way > 0 and held > 0
+    # Of 20 directed links a loop, ~30 % unheard: a link is unheard in one direction with
+    # p = 0.3, so mutual ~ 0.49, one-way ~ 0.42, both unheard (held) ~ 0.09 of the pairs.
+    total = 10 * (scenario.loops - 1)
+    assert 0.4 < mutual / total < 0.6 and 0.3 < one_way / total < 0.5 and held / total < 0.2
+
+
+def test_node_takes_heard_once_and_ignores_old_or_duplicate_odometry() -> None:
+    from swarmnet.core.geometry import ObstacleField
+    from swarmnet.node import UavNode
+
+    scenario = load_scenario(REPO / "worlds" / "nav_planar_5.toml")
+    field = ObstacleField(scenario.obstacles)
+    a, b, c = (UavNode.create(scenario, uid, field) for uid in (0, 1, 2))
+    frame_b, frame_c = b.broadcast(0.0), c.broadcast(0.0)
+    a.hear([frame_b.odometry, frame_c.odometry, frame_b.odometry], 0.0)
+    assert a.take_heard() == (1, 2) and a.take_heard() == ()
+    a.hear([frame_b.odometry], 0.05)  # the same message again (a duplicate): not news
+    assert a.take_heard() == ()
+    a.hear([b.broadcast(0.1).odometry], 0.1)
+    assert a.take_heard() == (1,)

@@ -64,7 +64,7 @@ def test_snapshot_is_the_recorded_loop(forest: Path) -> None:
     # Only the events up to the loop's time.
     assert snap.events and all(e.t <= run.t[k] + 1e-9 for e in snap.events)
     assert len(snap.events) < len(run.events)
-    assert dict(snap.radio)["links"] == 28  # 9 UAVs that all hear each other but UAV 4
+    assert dict(snap.radio)["heard"] == 28  # 9 UAVs that all hear each other but UAV 4
     assert any(e.kind == "radio" and e.detail == "blackout UAV 4" for e in snap.events)
     # UAV 4's 8 links go once its neighbours' entries for it expire (1 s after the blackout).
     lost = {k: dict(recording.snapshot(k).radio)["lost"] for k in range(recording.loops)}
@@ -114,7 +114,7 @@ def test_recorded_console_frame(forest: Path) -> None:
     assert len(lines) <= HEIGHT and max(map(len, lines)) <= WIDTH
     assert "forest9_3d (3d)" in lines[0] and "t 5.1 s" in lines[0] and "9 alive" in lines[0]
     assert re.search(r"replay playing · 4x · t 5\.1 / 30\.0 s", lines[-1])
-    assert re.search(r"links\s+\d+", text)
+    assert re.search(r"heard\s+36", text)  # the ideal channel at 5 s: all hear all
     paused = player.press(" ")
     assert paused is not None and "replay paused" in text_of(recording, paused)
     assert text == text_of(recording, player)  # pure
