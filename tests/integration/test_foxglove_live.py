@@ -57,7 +57,7 @@ def test_sim_streams_the_recording_channels_paced(swarm_cli: SwarmCli, tmp_path:
     out = tmp_path / "run"
     sim = swarm_cli(
         "sim", "nav_planar_5", "--duration", "10", "--quiet", "--out", str(out),
-        "--foxglove", "127.0.0.1:0", "--speed", "4", name="sim",
+        "--foxglove", "127.0.0.1:0", "--speed", "2", name="sim",
     )  # fmt: skip
     session = listen(url_of(sim, timeout=30), duration_s=30)
     assert sim.wait(timeout=30) == 0, sim.stderr()
@@ -92,11 +92,13 @@ def test_sim_streams_the_recording_channels_paced(swarm_cli: SwarmCli, tmp_path:
     last_ns = max(t for _, t in file_messages)
     assert_streams_every_loop(session, [*PER_LOOP, *poses], last_ns)
     states = session.on("/swarm/states")
-    assert len(states) > 80  # of 100 loops: the client subscribed within the first 2 s
-    # Paced at 4x real time: the sim seconds streamed took a quarter as many wall seconds.
+    # Of 100 loops (5 s of wall time): the client subscribed within 2.5 s, even on a busy
+    # machine (at 4x with "> 80" it once subscribed too late under a parallel test run).
+    assert len(states) > 50
+    # Paced at 2x real time: the sim seconds streamed took half as many wall seconds.
     sim_s = (states[-1].log_time - states[0].log_time) / 1e9
     wall_s = states[-1].arrived - states[0].arrived
-    assert 0.8 * sim_s / 4 < wall_s < 1.5 * sim_s / 4 + 0.5, (sim_s, wall_s)
+    assert 0.8 * sim_s / 2 < wall_s < 1.5 * sim_s / 2 + 0.5, (sim_s, wall_s)
 
 
 def test_run_streams_every_loop_in_unix_time(swarm_cli: SwarmCli) -> None:
