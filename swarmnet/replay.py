@@ -3,9 +3,10 @@
 ``swarm replay DIR`` (``cli.replay_cmd``) draws the live dashboard's ``render`` from a
 recording instead of a running swarm. This module holds the parts without a terminal:
 
-- ``Recording.load(DIR)`` reads the run through ``swarmnet.record.read_run`` (the project's
-  reader: torn files read up to the last good chunk) and precomputes what the dashboard shows
-  per UAV and loop (speed, neighbour count, nearest neighbour, nearest obstacle);
+- ``Recording.load(DIR)`` reads the run through ``swarmnet.segments.read_run_folder`` (the
+  project's reader: every segment of the folder, torn files up to the last good chunk) and
+  precomputes what the dashboard shows per UAV and loop (speed, neighbour count, nearest
+  neighbour, nearest obstacle);
 - ``Recording.snapshot(index)`` is the ``Snapshot`` of one recorded loop. What a recording
   does not hold is shown as not known (message age, neighbour age, the UAV's own status); the
   radio panel shows the radio graph of the loop (links heard both ways, one way, held from an
@@ -42,11 +43,6 @@ SPEEDS: Final = (0.125, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
 SEEK_S: Final = 5.0
 
 
-def recording_path(where: Path) -> Path:
-    """``DIR/run.mcap`` for a run folder, or the file itself."""
-    return where / "run.mcap" if where.is_dir() else where
-
-
 @dataclass(frozen=True)
 class Recording:
     """A run as the dashboard draws it, loop by loop."""
@@ -61,8 +57,10 @@ class Recording:
     def load(cls, where: Path) -> Recording:
         """Read ``where`` (a run folder or its ``run.mcap``); ``ConfigError`` if unreadable."""
         from swarmnet.record import read_run
+        from swarmnet.segments import read_run_folder
 
-        run = read_run(recording_path(where))
+        # A run folder may hold several segments (a restarted recorder): read as one.
+        run = read_run_folder(where) if where.is_dir() else read_run(where)
         if not len(run.t):
             raise ConfigError(f"{where}: the recording holds no loop")
         return cls.from_run(run, name=where.name)

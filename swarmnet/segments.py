@@ -64,6 +64,7 @@ def merge(parts: list[RunData]) -> RunData:
     odom = np.full((t, n, 3), np.nan)
     times = np.zeros(t)
     neighbours: list[dict[int, tuple[int, ...]]] = [{} for _ in loops]
+    heard: list[dict[int, tuple[int, ...]]] = [{} for _ in loops]
     for part in parts:
         cols = [column[u] for u in part.uav_ids]
         for i, k in enumerate(part.loops):
@@ -76,6 +77,9 @@ def merge(parts: list[RunData]) -> RunData:
                     odom[r, c] = part.odom_positions[i, j]
             for uid, ids in part.neighbours[i].items():
                 neighbours[r].setdefault(uid, ids)
+            if part.heard is not None:
+                for uid, ids in part.heard[i].items():
+                    heard[r].setdefault(uid, ids)
     events = [e for p in parts for e in p.events]
     return RunData(
         meta=parts[0].meta,
@@ -87,4 +91,5 @@ def merge(parts: list[RunData]) -> RunData:
         odom_positions=odom,
         neighbours=neighbours,
         events=events,
+        heard=heard if any(p.heard is not None for p in parts) else None,
     )
