@@ -39,6 +39,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
         "swarmnet.replay",
         "swarmnet.runtime",
         "swarmnet.plot",
+        "swarmnet.radio_figure",
         "swarmnet",
     ),
     ("cli",),
