@@ -8,15 +8,15 @@ services:
     build:
       context: .
       dockerfile: Dockerfile
-    command: ["router", "--listen", "tcp/0.0.0.0:7447", "--credentials", "/run/secrets"]
+    command: ["router", "--listen", "tls/0.0.0.0:7447", "--credentials", "/run/secrets"]
     init: true
-    secrets: ["users.txt", "acl.json"]
+    secrets: ["users.txt", "acl.json", "router-tls.json"]
   radio:
     image: "swarmnet:latest"
     build:
       context: .
       dockerfile: Dockerfile
-    command: ["radio", "/app/worlds/forest9_3d.toml", "--connect", "tcp/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/radio.json"]
+    command: ["radio", "/app/worlds/forest9_3d.toml", "--connect", "tls/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/radio.json"]
     init: true
     secrets: ["radio.json"]
     depends_on: ["router"]
@@ -25,7 +25,7 @@ services:
     build:
       context: .
       dockerfile: Dockerfile
-    command: ["record", "/app/worlds/forest9_3d.toml", "--connect", "tcp/router:7447", "--run", "forest9_3d", "--out", "/data", "--credentials", "/run/secrets/recorder.json"]
+    command: ["record", "/app/worlds/forest9_3d.toml", "--connect", "tls/router:7447", "--run", "forest9_3d", "--out", "/data", "--credentials", "/run/secrets/recorder.json"]
     init: true
     secrets: ["recorder.json"]
     depends_on: ["router"]
@@ -35,7 +35,7 @@ services:
     build:
       context: .
       dockerfile: Dockerfile
-    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "0", "--connect", "tcp/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav0.json"]
+    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "0", "--connect", "tls/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav0.json"]
     init: true
     secrets: ["uav0.json"]
     depends_on: ["router", "radio"]
@@ -44,7 +44,7 @@ services:
     build:
       context: .
       dockerfile: Dockerfile
-    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "1", "--connect", "tcp/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav1.json"]
+    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "1", "--connect", "tls/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav1.json"]
     init: true
     secrets: ["uav1.json"]
     depends_on: ["router", "radio"]
@@ -53,7 +53,7 @@ services:
     build:
       context: .
       dockerfile: Dockerfile
-    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "2", "--connect", "tcp/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav2.json"]
+    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "2", "--connect", "tls/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav2.json"]
     init: true
     secrets: ["uav2.json"]
     depends_on: ["router", "radio"]
@@ -62,7 +62,7 @@ services:
     build:
       context: .
       dockerfile: Dockerfile
-    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "3", "--connect", "tcp/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav3.json"]
+    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "3", "--connect", "tls/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav3.json"]
     init: true
     secrets: ["uav3.json"]
     depends_on: ["router", "radio"]
@@ -71,7 +71,7 @@ services:
     build:
       context: .
       dockerfile: Dockerfile
-    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "4", "--connect", "tcp/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav4.json"]
+    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "4", "--connect", "tls/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav4.json"]
     init: true
     secrets: ["uav4.json"]
     depends_on: ["router", "radio"]
@@ -80,7 +80,7 @@ services:
     build:
       context: .
       dockerfile: Dockerfile
-    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "5", "--connect", "tcp/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav5.json"]
+    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "5", "--connect", "tls/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav5.json"]
     init: true
     secrets: ["uav5.json"]
     depends_on: ["router", "radio"]
@@ -89,7 +89,7 @@ services:
     build:
       context: .
       dockerfile: Dockerfile
-    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "6", "--connect", "tcp/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav6.json"]
+    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "6", "--connect", "tls/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav6.json"]
     init: true
     secrets: ["uav6.json"]
     depends_on: ["router", "radio"]
@@ -98,7 +98,7 @@ services:
     build:
       context: .
       dockerfile: Dockerfile
-    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "7", "--connect", "tcp/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav7.json"]
+    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "7", "--connect", "tls/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav7.json"]
     init: true
     secrets: ["uav7.json"]
     depends_on: ["router", "radio"]
@@ -107,7 +107,7 @@ services:
     build:
       context: .
       dockerfile: Dockerfile
-    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "8", "--connect", "tcp/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav8.json"]
+    command: ["uav", "/app/worlds/forest9_3d.toml", "--id", "8", "--connect", "tls/router:7447", "--run", "forest9_3d", "--credentials", "/run/secrets/uav8.json"]
     init: true
     secrets: ["uav8.json"]
     depends_on: ["router", "radio"]
@@ -116,7 +116,7 @@ services:
     build:
       context: .
       dockerfile: Dockerfile
-    command: ["dash", "--connect", "tcp/router:7447", "--run", "forest9_3d", "--scenario", "/app/worlds/forest9_3d.toml", "--credentials", "/run/secrets/monitor.json"]
+    command: ["dash", "--connect", "tls/router:7447", "--run", "forest9_3d", "--scenario", "/app/worlds/forest9_3d.toml", "--credentials", "/run/secrets/monitor.json"]
     init: true
     secrets: ["monitor.json"]
     depends_on: ["router"]
@@ -130,6 +130,8 @@ secrets:
     file: ./secrets/users.txt
   acl.json:
     file: ./secrets/acl.json
+  router-tls.json:
+    file: ./secrets/router-tls.json
   radio.json:
     file: ./secrets/radio.json
   recorder.json:

@@ -66,12 +66,15 @@ def recorded_loops(mcap: Path) -> int:
         return 0
 
 
-def bench(n: int, duration: float, fidelity: str, out: Path) -> dict[str, float | None]:
+def bench(
+    n: int, duration: float, fidelity: str, out: Path, extra: tuple[str, ...] = ()
+) -> dict[str, float | None]:
+    """One run; ``extra`` is added to its command line (``--insecure``, say)."""
     spread = max(5.0, 2.0 * n ** (1 / 3) * 1.5)
     argv = [
         sys.executable, "-m", "cli", "run", "nav_3d_5", "--uavs", str(n), "--clock", "realtime",
         "--headless", "--fidelity", fidelity, "--duration", f"{duration:g}",
-        "--set", f"groups.0.spread_m={spread:.1f}", "--out", str(out),
+        "--set", f"groups.0.spread_m={spread:.1f}", "--out", str(out), *extra,
     ]  # fmt: skip
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.monotonic()

@@ -3,20 +3,23 @@
 One image (``swarmnet:latest``, built from the project by the generated ``Dockerfile``) runs
 every process of the swarm, each service one ``swarm`` invocation (entrypoint ``swarm``)::
 
-    router     swarm router --listen tcp/0.0.0.0:7447 --credentials /run/secrets
-    radio      swarm radio SCENARIO --connect tcp/router:7447 --run RUN [--seed N] --credentials F
-    recorder   swarm record SCENARIO --connect tcp/router:7447 --run RUN --out /data --credentials F
-    uav<K>     swarm uav SCENARIO --id K --connect tcp/router:7447 --run RUN [--seed N]
+    router     swarm router --listen tls/0.0.0.0:7447 --credentials /run/secrets
+    radio      swarm radio SCENARIO --connect tls/router:7447 --run RUN [--seed N] --credentials F
+    recorder   swarm record SCENARIO --connect tls/router:7447 --run RUN --out /data --credentials F
+    uav<K>     swarm uav SCENARIO --id K --connect tls/router:7447 --run RUN [--seed N]
                [--fidelity F] --credentials /run/secrets/uav<K>.json  (one service per UAV id)
-    dash       swarm dash --connect tcp/router:7447 --run RUN --scenario SCENARIO --credentials F
+    dash       swarm dash --connect tls/router:7447 --run RUN --scenario SCENARIO --credentials F
                (profile ``dashboard``: only with ``--profile dashboard`` or ``compose run``)
 
 Security (``docs/security.md``): ``write_compose`` also writes ``DIR/secrets/``, a fresh
-credentials directory of the run (``swarmnet.runtime.credentials``), and every service gets
-only its own files as compose ``secrets`` (``/run/secrets/<user>.json``; the router its
-dictionary and policy). The router's port is published on the host only with
-``publish_router`` (``swarm compose --publish-router``); then the owner reaches the run with
-``swarm radio ctl --connect tcp/127.0.0.1:7447 --credentials DIR/secrets/controller.json``.
+credentials directory of the run (``swarmnet.runtime.credentials``) with mutual TLS
+certificates (``swarmnet.runtime.certificates``: a new authority, the router's certificate,
+one client certificate per user), and every service gets only its own files as compose
+``secrets`` (``/run/secrets/<user>.json``; the router its dictionary, policy and TLS files).
+Every link is ``tls/``; the policy requires each user's password *and* certificate. The
+router's port is published on the host only with ``publish_router`` (``swarm compose
+--publish-router``); then the owner reaches the run with ``swarm radio ctl --connect
+tls/127.0.0.1:7447 --credentials DIR/secrets/controller.json``.
 The secrets are not part of the generated text (which stays reproducible) and ``secrets`` is in
 ``.gitignore`` and ``.dockerignore``, so they reach neither the repository nor the image.
 
@@ -45,11 +48,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
 
-from swarmnet.runtime.credentials import ACL_FILE, USERS_FILE, identity_file
+from swarmnet.runtime.credentials import (
+    ACL_FILE,
+    ROUTER_TLS_FILE,
+    USERS_FILE,
+    RunCredentials,
+    identity_file,
+)
 
 IMAGE: Final = "swarmnet:latest"
 ROUTER_PORT: Final = 7447
-ROUTER_ENDPOINT: Final = f"tcp/router:{ROUTER_PORT}"
+ROUTER_ENDPOINT: Final = f"tls/router:{ROUTER_PORT}"
+ROUTER_LISTEN: Final = f"tls/0.0.0.0:{ROUTER_PORT}"
 CONTAINER_WORLDS: Final = "/app/worlds"
 DATA_DIR: Final = "/data"
 RECORDINGS_VOLUME: Final = "recordings"
@@ -95,7 +105,7 @@ def commands(spec: ComposeSpec) -> dict[str, list[str]]:
         "router": [
             "router",
             "--listen",
-            f"tcp/0.0.0.0:{ROUTER_PORT}",
+            ROUTER_LISTEN,
             "--credentials",
             CONTAINER_SECRETS,
         ],  # fmt: skip
@@ -122,7 +132,7 @@ def service_user(service: str) -> str:
 def service_secrets(service: str) -> list[str]:
     """The secrets (file names in ``DIR/secrets``) mounted into ``service``."""
     if service == "router":
-        return [USERS_FILE, ACL_FILE]
+        return [USERS_FILE, ACL_FILE, ROUTER_TLS_FILE]
     return [identity_file(service_user(service))]
 
 
@@ -268,8 +278,6 @@ def write_compose(
 ) -> list[Path]:
     """Write ``compose_files`` into ``out_dir`` (created if missing), and a fresh credentials
     directory ``out_dir/secrets`` for the run; the paths written (the secrets folder last)."""
-    from swarmnet.runtime.credentials import create_run_credentials
-
     spec = compose_spec(
         scenario_file, run=run, seed=seed, fidelity=fidelity, clock=clock,
         publish_router=publish_router,
@@ -281,9 +289,19 @@ def write_compose(
         path = out_dir / name
         path.write_text(text, encoding="utf-8")
         written.append(path)
-    secrets = create_run_credentials(out_dir / SECRETS_DIR, spec.run, spec.uav_ids)
+    secrets = write_secrets(out_dir / SECRETS_DIR, spec.run, spec.uav_ids)
     written.append(secrets.directory)
     return written
+
+
+def write_secrets(directory: Path, run: str, uav_ids: tuple[int, ...]) -> RunCredentials:
+    """A fresh credentials directory for a deployment, mutual TLS certificates included."""
+    from swarmnet.runtime.certificates import generate_tls
+    from swarmnet.runtime.credentials import create_run_credentials
+    from swarmnet.transport.security import users_of
+
+    router_tls, user_tls = generate_tls(users_of(uav_ids), authority=f"swarmnet {run} CA")
+    return create_run_credentials(directory, run, uav_ids, tls=user_tls, router_tls=router_tls)
 
 
 def _rel(path: Path, start: Path) -> str:

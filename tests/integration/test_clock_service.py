@@ -17,12 +17,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT, SwarmProcess, run_credentials
+from conftest import ROOT, SwarmProcess
 
 from cli import compose
 from cli.compose import ComposeSpec
 from swarmnet.record import read_run
-from swarmnet.transport.zenoh import free_tcp_port, loopback_endpoint
+from swarmnet.transport.zenoh import free_tcp_port
 
 pytestmark = pytest.mark.multiprocess
 
@@ -38,16 +38,17 @@ def _start(swarm_cli: SwarmCli, out: Path, run: str) -> tuple[list[SwarmProcess]
     paths and the router's address swapped for local ones, plus a shorter ``--duration``.
     """
     spec = ComposeSpec(WORLD, (0, 1, 2, 3, 4), run, clock="lockstep")
-    endpoint = loopback_endpoint(free_tcp_port())
+    # Mutual TLS on loopback, with the certificates `swarm compose` generates.
+    endpoint = f"tls/127.0.0.1:{free_tcp_port()}"
     local = {
         compose.ROUTER_ENDPOINT: endpoint,
-        f"tcp/0.0.0.0:{compose.ROUTER_PORT}": endpoint,
+        compose.ROUTER_LISTEN: endpoint,
         spec.container_scenario: str(WORLD),
         compose.DATA_DIR: str(out),
     }
     procs: dict[str, SwarmProcess] = {}
     # The run's credentials as `swarm compose` writes them; /run/secrets is this folder here.
-    secrets = run_credentials(out.parent / "secrets", run, spec.uav_ids).directory
+    secrets = compose.write_secrets(out.parent / "secrets", run, spec.uav_ids).directory
     for name, argv in compose.commands(spec).items():
         if name == "dash":
             continue

@@ -110,7 +110,7 @@ def test_services_of_forest9(committed: dict[str, Any]) -> None:
             assert "router" in svc["depends_on"]
     assert "ports" not in services["router"], "published only with --publish-router"
     # Each service gets only its own secret; the router the dictionary and the policy.
-    assert services["router"]["secrets"] == ["users.txt", "acl.json"]
+    assert services["router"]["secrets"] == ["users.txt", "acl.json", "router-tls.json"]
     assert services["uav3"]["secrets"] == ["uav3.json"]
     assert services["dash"]["secrets"] == ["monitor.json"]
     assert committed["secrets"]["uav3.json"] == {"file": "./secrets/uav3.json"}
@@ -138,7 +138,7 @@ def test_every_command_is_a_valid_swarm_invocation(committed: dict[str, Any]) ->
         args = parser.parse_args(argv)  # exits (code 2) on any invalid argument
         assert args.command == command
         if hasattr(args, "connect") and command != "router":
-            assert args.connect == "tcp/router:7447"
+            assert args.connect == "tls/router:7447"
         if hasattr(args, "run"):
             assert args.run == "forest9_3d"
         checked.add(command)
@@ -148,7 +148,7 @@ def test_every_command_is_a_valid_swarm_invocation(committed: dict[str, Any]) ->
 def test_dash_command_parses_into_its_options(committed: dict[str, Any]) -> None:
     args = build_parser().parse_args(committed["services"]["dash"]["command"])
     assert (args.connect, args.run, args.scenario) == (
-        "tcp/router:7447",
+        "tls/router:7447",
         "forest9_3d",
         "/app/worlds/forest9_3d.toml",
     )
@@ -204,8 +204,15 @@ def test_swarm_compose_writes_to_out(tmp_path: Path) -> None:
     # The run's credentials: private, one identity per service, the controller's for the owner.
     secrets = out / "secrets"
     assert secrets.stat().st_mode & 0o777 == 0o700
-    for name in ("users.txt", "acl.json", "uav2.json", "radio.json", "controller.json"):
+    for name in ("users.txt", "acl.json", "router-tls.json", "uav2.json", "controller.json"):
         assert (secrets / name).stat().st_mode & 0o777 == 0o600, name
+    # Mutual TLS: every identity carries its certificate; the policy requires it.
+    assert load_identity(secrets / "uav2.json").tls is not None
+    policy = json.loads((secrets / "acl.json").read_text())
+    assert all(s["cert_common_names"] == [s["id"]] for s in policy["subjects"])
+    assert services["radio"]["command"][services["radio"]["command"].index("--connect") + 1] == (
+        "tls/router:7447"
+    )
     parser = build_parser()
     for name, svc in services.items():
         args = parser.parse_args(svc["command"])

@@ -113,3 +113,22 @@ def test_bad_identity_files_are_one_line_errors(tmp_path: Path) -> None:
         load_identity(tmp_path / "missing.json")
     with pytest.raises(ValueError, match="zid"):
         Identity("r", "u", "p", "XYZ")
+
+
+def test_compose_certificates_bind_each_user_to_its_common_name() -> None:
+    from cryptography import x509
+    from cryptography.x509.oid import NameOID
+
+    from swarmnet.runtime.certificates import generate_tls
+
+    router, users = generate_tls(["uav0", "controller"], authority="test CA")
+    ca = x509.load_pem_x509_certificate(router.ca.encode())
+    for name, files in [("router", router), *users.items()]:
+        cert = x509.load_pem_x509_certificate(files.cert.encode())
+        assert cert.subject.get_attributes_for_oid(NameOID.COMMON_NAME)[0].value == name
+        cert.verify_directly_issued_by(ca)  # raises if another authority signed it
+        assert "PRIVATE KEY" in files.key and files.ca == router.ca
+    alt = x509.load_pem_x509_certificate(router.cert.encode()).extensions.get_extension_for_class(
+        x509.SubjectAlternativeName
+    )
+    assert {"router", "localhost"} <= set(alt.value.get_values_for_type(x509.DNSName))
