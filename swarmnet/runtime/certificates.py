@@ -16,6 +16,7 @@ import datetime
 import ipaddress
 from collections.abc import Iterable
 
+from swarmnet.errors import ConfigError
 from swarmnet.transport.security import TlsFiles
 
 ROUTER_NAMES = ("router", "localhost")
@@ -37,6 +38,13 @@ def generate_tls(
     users: Iterable[str], *, authority: str = "swarmnet run CA"
 ) -> tuple[TlsFiles, dict[str, TlsFiles]]:
     """(the router's TLS files, each user's) signed by a new authority named ``authority``."""
+    try:
+        import cryptography  # noqa: F401  (a dependency since mutual TLS came to compose)
+    except ImportError:
+        raise ConfigError(
+            "swarm compose needs the cryptography package for its TLS certificates: "
+            "pip install -e . (in a checkout: source scripts/_venv.sh reinstalls)"
+        ) from None
     from cryptography import x509
     from cryptography.hazmat.primitives import hashes, serialization
     from cryptography.hazmat.primitives.asymmetric import ec
