@@ -130,6 +130,8 @@ def summary_table(metrics: dict[str, Any]) -> Any:
         rows += [
             ("goal reached", f"{metrics['goal']['reached']}/{metrics['uavs']}"),
             ("goal distance spread (m)", metrics["goal"]["distance_spread_m"]),
+            ("all at goal at (s)", metrics["goal"].get("all_reached_at_s")),
+            ("longest stall (s)", (metrics.get("progress") or {}).get("longest_stall_s")),
         ]
     for name, value in rows:
         table.add_row(name, fmt(value))

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from swarmnet.core import liveness
 from swarmnet.core import metrics as m
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.errors import SafetyError
@@ -145,6 +146,14 @@ def compute_metrics(
     finite = trajectory.obstacle_distance[np.isfinite(trajectory.obstacle_distance)]
     start = tuple(np.mean(scenario.initial_positions, axis=0))
     goal = scenario.goal.position if scenario.goal else None
+    goal_keys: dict[str, object] = {}
+    progress = None
+    if scenario.goal is not None:
+        # The states' times, for as many loops as were flown (an interrupted run has fewer).
+        t = np.arange(1, len(positions) + 1) * scenario.swarm.loop_period_s
+        goal_keys, progress = liveness.goal_liveness(
+            positions, t, scenario.uav_ids, scenario.goal.position, scenario.goal.tolerance_m
+        )
     return {
         "scenario": scenario.name,
         "seed": scenario.seed,
@@ -159,10 +168,11 @@ def compute_metrics(
         "obstacle_penetrations": penetrating_pairs,
         "lattice": m.lattice_stats(positions, scenario.swarm.separation.distance_m),
         "goal": (
-            m.goal_metrics(positions, scenario.goal.position, scenario.goal.tolerance_m)
+            m.goal_metrics(positions, scenario.goal.position, scenario.goal.tolerance_m) | goal_keys
             if scenario.goal
             else None
         ),
+        "progress": progress,
         **m.swarm_metrics(trajectory),
         "side_split": m.side_split(
             positions,
