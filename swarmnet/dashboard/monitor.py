@@ -46,6 +46,7 @@ from typing import Any, Final, TypeVar
 
 import msgpack
 
+from swarmnet.core.liveness import GoalWatch
 from swarmnet.core.types import Obstacle, Vec3
 from swarmnet.errors import CodecError
 from swarmnet.scenario import Scenario
@@ -131,6 +132,14 @@ class Snapshot:
     """Oldest first."""
     liveliness: bool = False
     """Whether health uses liveliness tokens (a ZenohBus) or message age only."""
+    arrived: int | None = None
+    """UAVs that have been within the goal's tolerance (None without a goal)."""
+    all_arrived_at_s: float | None = None
+    """Simulated time at which every UAV flying was there at once (``goal.all_reached_at_s``)."""
+    stall_s: float | None = None
+    """How long the swarm has now gone without 1 m of progress (``core.liveness``)."""
+    longest_stall_s: float | None = None
+    """The longest such stall so far (``progress.longest_stall_s`` of the run so far)."""
 
     def count(self, health: str) -> int:
         """How many UAVs are in ``health``."""
@@ -194,6 +203,9 @@ class SwarmMonitor:
         self._last_reject_key: tuple[int | None, str] | None = None
         self._subs: list[Subscription] = []
         self.liveliness = False
+        goal = scenario.goal if scenario is not None else None
+        self._goal = None if goal is None else GoalWatch(goal.position, goal.tolerance_m)
+        self._goal_t = -math.inf
         try:
             self._subs.append(bus.subscribe(keys.all_truth(run), self._on_truth))
             self._subs.append(bus.subscribe(keys.radio_stats(run), self._on_radio))
@@ -249,6 +261,21 @@ class SwarmMonitor:
             uav.lost = False
             uav.truth = msg
             uav.received_at = now
+            if self._goal is not None:
+                self._watch_goal(msg)
+
+    def _watch_goal(self, msg: TruthState) -> None:
+        """Arrivals as they come; the swarm's progress once per new loop (lock held).
+
+        The centroid is of the newest state of every UAV not lost: at a new loop's first
+        message the others' are a loop older, a few centimetres against the metre of progress.
+        """
+        assert self._goal is not None
+        self._goal.arrive(msg.uav_id, msg.stamp, msg.position)
+        if msg.stamp > self._goal_t:
+            self._goal_t = msg.stamp
+            flying = [u.truth.position for u in self._uavs.values() if u.truth and not u.lost]
+            self._goal.swarm(msg.stamp, flying)
 
     def _on_radio(self, key: str, payload: bytes) -> None:
         now = self._clock()
@@ -334,6 +361,11 @@ class SwarmMonitor:
             radio = tuple(self._radio.items())
             radio_age = None if self._radio_at is None else max(0.0, now - self._radio_at)
             events = tuple(self._events)
+            watch = self._goal
+            arrived = None if watch is None else len(watch.reached_at)
+            all_at = None if watch is None else watch.all_reached_at
+            stall = None if watch is None else watch.stall.current_s
+            longest = None if watch is None else watch.stall.longest_s
         stamps = [row.stamp for row in rows if row.stamp is not None]
         s = self.scenario
         return Snapshot(
@@ -352,6 +384,10 @@ class SwarmMonitor:
             rejected=tuple(sorted(self.rejects.snapshot().items())),
             events=events,
             liveliness=self.liveliness,
+            arrived=arrived,
+            all_arrived_at_s=all_at,
+            stall_s=stall,
+            longest_stall_s=longest,
         )
 
     def _row(self, uid: int, uav: _Uav, now: float) -> UavRow:

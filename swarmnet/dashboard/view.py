@@ -38,6 +38,8 @@ MAX_ROWS: Final = 10
 """UAV table rows before the rest is summarised."""
 NEIGHBOUR_AGE_WARN_S: Final = 1.0
 OBSTACLE_WARN_M: Final = 1.0
+STALL_WARN_S: Final = 10.0
+"""A swarm that has gone this long without 1 m of progress to its goal is shown as stalled."""
 
 _DASH = "–"
 _COUNTER_ORDER: Final = (*COUNTER_KEYS, "rejected")
@@ -65,7 +67,10 @@ def render(snapshot: Snapshot, *, max_rows: int = MAX_ROWS) -> RenderableType:
     bottom.add_column(width=MAP_WIDTH)
     bottom.add_column(ratio=1)
     bottom.add_row(map_panel(snapshot), side)
-    return Group(title_line(snapshot), uav_table(snapshot, max_rows=max_rows), bottom)
+    head = [title_line(snapshot)]
+    if snapshot.arrived is not None:
+        head.append(goal_line(snapshot))
+    return Group(*head, uav_table(snapshot, max_rows=max_rows), bottom)
 
 
 def title_line(s: Snapshot) -> Text:
@@ -82,6 +87,27 @@ def title_line(s: Snapshot) -> Text:
         n = s.count(health)
         if n or health == ALIVE:
             t.append(f" {n} {health}", HEALTH_STYLE[health] if n else "dim")
+    return t
+
+
+def goal_line(s: Snapshot) -> Text:
+    """``goal 7/9 arrived · stall 25 s (longest 31 s)``, or ``goal 9/9 at 45.1 s`` once there.
+
+    The stall is shown once it passes ``STALL_WARN_S``; it is the live form of the run's
+    ``progress.longest_stall_s`` (time without 1 m of progress toward the goal).
+    """
+    t = Text(no_wrap=True, overflow="ellipsis")
+    t.append("goal ")
+    if s.all_arrived_at_s is not None:
+        t.append(f"{s.arrived}/{len(s.uavs)} at {s.all_arrived_at_s:.1f} s", "bold green")
+    else:
+        t.append(f"{s.arrived}/{len(s.uavs)}", "bold")
+        t.append(" arrived")
+    stall, longest = s.stall_s or 0.0, s.longest_stall_s or 0.0
+    if stall >= STALL_WARN_S or longest >= STALL_WARN_S:
+        t.append(" · stall ")
+        t.append(f"{stall:.0f} s", "bold yellow" if stall >= STALL_WARN_S else "")
+        t.append(f" (longest {longest:.0f} s)", "dim")
     return t
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import math
 import re
@@ -266,3 +267,17 @@ def test_run_dashboard_draws_live_and_stops() -> None:
     assert "swarmnet · run live" in plain
     assert re.search(r"\b7\s+1\.0\s+2\.0\s+3\.0", plain)
     assert bus._subscriptions == []  # the monitor let go; the bus is still the caller's
+
+
+def test_goal_line_shows_arrivals_and_a_stall(hand_made: Snapshot) -> None:
+    replace = dataclasses.replace
+    stalled = replace(hand_made, arrived=3, stall_s=25.0, longest_stall_s=31.0)
+    lines = text_of(render(stalled)).splitlines()
+    assert lines[1].startswith("goal 3/5 arrived · stall 25 s (longest 31 s)")
+    assert len(lines) <= HEIGHT
+    moving = replace(hand_made, arrived=1, stall_s=0.5, longest_stall_s=2.0)
+    line = text_of(render(moving)).splitlines()[1]
+    assert line.startswith("goal 1/5 arrived") and "stall" not in line
+    there = replace(hand_made, arrived=5, all_arrived_at_s=45.1, stall_s=0.0, longest_stall_s=2.0)
+    assert text_of(render(there)).splitlines()[1].startswith("goal 5/5 at 45.1 s")
+    assert not text_of(render(hand_made)).splitlines()[1].startswith("goal")  # none watched

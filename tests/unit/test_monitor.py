@@ -308,3 +308,31 @@ def test_rejects_bad_thresholds(bus: MemoryBus) -> None:
         SwarmMonitor(bus, RUN, stale_after_s=5.0, lost_after_s=1.0)
     with pytest.raises(ValueError, match="run id"):
         SwarmMonitor(bus, "bad/run")
+
+
+def test_goal_arrivals_and_stall_from_truth(bus: MemoryBus, clock: FakeClock) -> None:
+    """The snapshot's goal line: who has arrived, and how long the swarm has not progressed."""
+    scenario = load_scenario("worlds/nav_planar_5.toml")
+    goal, tol = scenario.goal.position, scenario.goal.tolerance_m  # type: ignore[union-attr]
+    mon = SwarmMonitor(bus, RUN, scenario, clock=clock)
+    far = (goal[0] - 30.0, goal[1], goal[2])
+    # 20 s of every UAV hovering 30 m from the goal, then all but UAV 0 jump to it.
+    for seq in range(1, 201):
+        for uid in scenario.uav_ids:
+            put_truth(bus, truth(uid, seq, position=far))
+    snap = mon.snapshot()
+    assert snap.arrived == 0 and snap.all_arrived_at_s is None
+    assert snap.stall_s == pytest.approx(19.9) and snap.longest_stall_s == pytest.approx(19.9)
+    for seq in range(201, 211):
+        for uid in scenario.uav_ids:
+            at = far if uid == scenario.uav_ids[0] else goal
+            put_truth(bus, truth(uid, seq, position=at))
+    snap = mon.snapshot()
+    assert snap.arrived == len(scenario.uav_ids) - 1 and snap.all_arrived_at_s is None
+    assert snap.stall_s < 1.0  # the centroid moved 24 m closer
+    put_truth(bus, truth(scenario.uav_ids[0], 211, position=(goal[0] - tol / 2, *goal[1:])))
+    snap = mon.snapshot()
+    assert snap.arrived == len(scenario.uav_ids) and snap.all_arrived_at_s == pytest.approx(21.1)
+    # Progress is seen at the loop after the jump: the centroid lags a loop (_watch_goal).
+    assert snap.stall_s == 0.0 and snap.longest_stall_s == pytest.approx(20.0, abs=0.15)
+    mon.close()
