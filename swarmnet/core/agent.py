@@ -18,6 +18,7 @@ unchanged, ``tests/security/test_receivers.py``).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from swarmnet.core.flocking import Neighbour, StepResult, swarm_step
@@ -66,6 +67,8 @@ class SwarmAgent:
         self.sides: dict[int, int] = {}
         self.rejected: dict[str, int] = dict.fromkeys(REJECT_REASONS, 0)
         """Entries refused by the checks of the module docstring, by reason."""
+        self.progress: dict[int, tuple[float, float]] = {}
+        """Per neighbour: its best goal distance so far and when it got 1 m closer last."""
 
     def hear(self, odom: Odometry, now: float) -> None:
         """Take in one neighbour's odometry (older or duplicate messages are ignored, entries
@@ -107,20 +110,27 @@ class SwarmAgent:
             if now - o.stamp > timeout or now - received[n] > timeout
         ]
         for nid in stale:
+            # Its progress record stays: a straggler at the edge of radio range that drops
+            # out and back in must not come back as new, to be waited for all over again.
             del self.table[nid]
             del received[nid]
             self.events.append(NeighbourEvent(now, "lost", self.uav_id, nid))
 
-    def neighbours(self, own: Odometry) -> list[Neighbour]:
+    def neighbours(self, own: Odometry, now: float | None = None) -> list[Neighbour]:
         """Relative localization: their odometry minus mine, velocities in m/loop, by id.
 
         A neighbour's odometry is as old as the radio made it (delay, lost updates), so its
         position is carried forward to my odometry's time at its own velocity. Without that,
         a radio delay of one loop makes everyone see the others a loop behind, cohesion pulls
         backward, and a swarm needs three times as long to reach its goal.
+
+        With ``now`` (and a goal), each neighbour's progress toward the goal is tracked and
+        a straggler is marked ``stalled`` (``_stalled``).
         """
         per_loop = self.params.loop_period_s
         p = own.position
+        goal = self.goal
+        mine = math.dist(p, goal) if goal is not None else 0.0
         out = []
         for nid, o in sorted(self.table.items()):
             q = o.position
@@ -128,14 +138,37 @@ class SwarmAgent:
             if age > 0.0:
                 v = o.velocity
                 q = (q[0] + v[0] * age, q[1] + v[1] * age, q[2] + v[2] * age)
+            stalled = False
+            if goal is not None and now is not None:
+                # Progress is judged on the position it reported, not on the one carried
+                # forward: old odometry of a UAV oscillating at a tree, carried forward at
+                # its velocity of the moment, jumps by metres and would pass for progress.
+                stalled = self._stalled(nid, math.dist(o.position, goal), mine, now)
             out.append(
                 Neighbour(
                     nid,
                     (q[0] - p[0], q[1] - p[1], q[2] - p[2]),
                     (o.velocity[0] * per_loop, o.velocity[1] * per_loop, o.velocity[2] * per_loop),
+                    stalled,
                 )
             )
         return out
+
+    def _stalled(self, nid: int, distance: float, mine: float, now: float) -> bool:
+        """Whether neighbour ``nid`` at goal ``distance`` is a straggler not worth waiting for.
+
+        Its progress is its best goal distance so far, renewed when it gets ``progress_m``
+        closer than that (so oscillating in place is not progress). It is stalled when it
+        has gone ``patience_s`` without progress while more than ``behind_m`` farther from
+        the goal than I am: a swarm gathered round the goal, or sliding along a wall side by
+        side, has nobody that far behind, and waits for each other as before.
+        """
+        c = self.params.cohesion
+        best, since = self.progress.get(nid, (math.inf, now))
+        if distance <= best - c.progress_m or best == math.inf:
+            best, since = distance, now
+            self.progress[nid] = (best, since)
+        return now - since >= c.patience_s and distance - mine > c.behind_m
 
     def decide(self, own: Odometry, now: float) -> StepResult:
         """Prune stale neighbours, then run one Algorithm-1 step from ``own`` odometry."""
@@ -149,7 +182,7 @@ class SwarmAgent:
         result = swarm_step(
             own.position,
             velocity,
-            self.neighbours(own),
+            self.neighbours(own, now),
             self.field,
             self.goal,
             self.altitude_limits,

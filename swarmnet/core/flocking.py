@@ -46,6 +46,9 @@ class Neighbour:
     offset: Vec3
     """Neighbour's position minus mine (both from odometry), m."""
     velocity: Vec3
+    stalled: bool = False
+    """Behind me and without progress toward the goal for ``cohesion.patience_s``: cohesion
+    stops waiting for it (separation still keeps clear of it)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -115,14 +118,21 @@ def separation_force(
 
 
 def cohesion_force(neighbours: Sequence[Neighbour], params: CohesionParams) -> Vec3:
-    """``gain`` times the vector to the neighbours' centroid (zero without neighbours)."""
-    if not neighbours:
+    """``gain`` times the vector to the centroid of the neighbours not ``stalled``, capped at
+    ``max_m`` (zero without such neighbours)."""
+    n = 0
+    cx = cy = cz = 0.0
+    for nb in neighbours:
+        if nb.stalled:
+            continue
+        n += 1
+        cx += nb.offset[0]
+        cy += nb.offset[1]
+        cz += nb.offset[2]
+    if n == 0:
         return ZERO3
-    n = len(neighbours)
-    cx = sum(nb.offset[0] for nb in neighbours) / n
-    cy = sum(nb.offset[1] for nb in neighbours) / n
-    cz = sum(nb.offset[2] for nb in neighbours) / n
-    return (params.gain * cx, params.gain * cy, params.gain * cz)
+    k = params.gain / n
+    return limit((k * cx, k * cy, k * cz), params.max_m)
 
 
 def alignment_force(neighbours: Sequence[Neighbour], gain: float) -> Vec3:
@@ -266,12 +276,23 @@ def _group_side(centroid: Vec3, centre: Vec3, across: Vec3, tie_band: float) -> 
 
 
 def _tangent(hit: SurfaceHit, across: Vec3, side: int) -> Vec3:
-    """Horizontal unit vector along the obstacle's surface toward ``side`` of ``across``."""
+    """Horizontal unit vector along the obstacle's surface, circling it on ``side``.
+
+    Passing on the left (+1) is circling the obstacle clockwise seen from above, on the right
+    (-1) anticlockwise: the surface normal turned by -90 or +90 degrees. That tangent leads
+    forward all the way round the near half of the obstacle, abeam included. Choosing it
+    instead by its sign along ``across`` (the sideways direction of the heading) is the same
+    in front of the obstacle but ill-defined abeam, where the tangent is perpendicular to
+    ``across``, and backward beyond it: a UAV held inside the clearance there (cohesion
+    pressing it against a tree) was sent back and forth past the abeam point at the full
+    loop distance, every loop, for minutes (issue 12).
+    """
+    # A vertical normal (above or below a box) has no horizontal direction: treat it as
+    # head-on, the normal against the heading.
     n = _horizontal_unit(hit.normal) or (-across[1], across[0], 0.0)
-    tangent = (-n[1], n[0], 0.0)
-    if (tangent[0] * across[0] + tangent[1] * across[1]) * side < 0:
-        tangent = (-tangent[0], -tangent[1], 0.0)
-    return tangent
+    if side > 0:
+        return (n[1], -n[0], 0.0)
+    return (-n[1], n[0], 0.0)
 
 
 @dataclass(frozen=True, slots=True)

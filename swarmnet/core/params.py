@@ -53,12 +53,32 @@ class SeparationParams:
 
 @dataclass(frozen=True)
 class CohesionParams:
-    """Pull toward the centroid of the neighbours: ``gain * (centroid - p)``."""
+    """Pull toward the centroid of the neighbours: ``gain * (centroid - p)``.
+
+    Patience: a neighbour more than ``behind_m`` farther from the goal than this UAV, that has
+    not got ``progress_m`` closer to the goal than its best for ``patience_s``, no longer
+    counts for cohesion. The swarm waits that long for a straggler, not forever: one UAV
+    held 12 m back pulls each of 11 others back as hard as the goal pulls them forward
+    (``gain * 12 / 11`` against ``navigation.max_m``), and so kept them all waiting.
+
+    The pull is capped at ``max_m`` (twice the loop distance, so a straggler still catches
+    up at full speed): linear in the distance, it grew to 1-2.5 m/loop for a UAV left 20-50
+    m behind, and pressed it through a wall's safety barrier (at most 2.6, with the
+    steer-around adding along the wall). A swarm's own lattice needs a few tenths at most.
+    """
 
     gain: float = 0.05
+    max_m: float = 0.4
+    patience_s: float = 20.0
+    behind_m: float = 4.0
+    progress_m: float = 1.0
 
     def __post_init__(self) -> None:
         require_non_negative("gain", self.gain)
+        require_positive("max_m", self.max_m)
+        require_positive("patience_s", self.patience_s)
+        require_non_negative("behind_m", self.behind_m)
+        require_positive("progress_m", self.progress_m)
 
 
 @dataclass(frozen=True)

@@ -57,7 +57,7 @@ def test_coincident_neighbours_are_pushed_apart() -> None:
 
 
 def test_cohesion_points_at_centroid() -> None:
-    f = cohesion_force([nb(1, (2, 0, 0)), nb(2, (0, 4, 0))], CohesionParams(gain=0.5))
+    f = cohesion_force([nb(1, (2, 0, 0)), nb(2, (0, 4, 0))], CohesionParams(gain=0.5, max_m=5.0))
     assert f == pytest.approx((0.5, 1.0, 0.0))
     assert cohesion_force([], CohesionParams()) == (0.0, 0.0, 0.0)
 
@@ -149,3 +149,29 @@ def test_loop_units_match_loop_rate() -> None:
     p = SwarmParams(loop_rate_hz=20.0, loop_distance_m=0.1)
     assert p.loop_period_s == pytest.approx(0.05)
     assert math.isclose(p.loop_distance_m * p.loop_rate_hz, 2.0)  # the speed cap, m/s
+
+
+@pytest.mark.parametrize("x", [8.15, 8.45, 8.75])
+def test_a_uav_pressed_against_a_tree_abeam_is_steered_forward(x: float) -> None:
+    """Issue 12: inside the clearance, abeam of the tree and just past it, the way is on.
+
+    The tree is on the UAV's left, its neighbours ahead and to the left pull it into the
+    tree; passing on the right (side -1) must lead forward, not back to the front side.
+    """
+    field = ObstacleField((Cylinder(8.45, -3.80, 0.57),))
+    ahead = [nb(1, (10.0, 2.3, 0.0)), nb(2, (12.0, 1.8, 0.0))]
+    r = swarm_step(
+        (x, -5.45, 5.0), (0.0, 0.0, 0.0), ahead, field, (80.0, 0.0, 5.0), (5, 5),
+        SwarmParams(), {0: -1},
+    )  # fmt: skip
+    assert r.sides == {0: -1}
+    assert r.velocity[0] > 0.1, f"steered back at x = {x}: {r.forces.obstacle}"
+
+
+def test_cohesion_leaves_out_stalled_neighbours_and_is_capped() -> None:
+    params = CohesionParams(gain=0.5, max_m=0.4)
+    waiting = [nb(1, (0.4, 0, 0)), Neighbour(2, (-30.0, 0, 0), (0, 0, 0), stalled=True)]
+    assert cohesion_force(waiting, params) == pytest.approx((0.2, 0.0, 0.0))
+    assert cohesion_force(waiting[1:], params) == (0.0, 0.0, 0.0)
+    far = cohesion_force([nb(1, (30.0, 40.0, 0))], params)
+    assert norm(far) == pytest.approx(0.4) and far[0] / far[1] == pytest.approx(0.75)
