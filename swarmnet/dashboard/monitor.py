@@ -61,13 +61,17 @@ WAITING: Final = "waiting"
 ALIVE: Final = "alive"
 STALE: Final = "stale"
 LOST: Final = "lost"
-HEALTHS: Final = (WAITING, ALIVE, STALE, LOST)
+DONE: Final = "done"
+"""It flew the scenario's last loop: its token going and its silence after that are the end
+of its flight, not a loss (known only when the monitor has the scenario)."""
+HEALTHS: Final = (WAITING, ALIVE, STALE, LOST, DONE)
 
 # Event kinds of the log.
 JOINED: Final = "joined"
 BACK: Final = "back"
 LEFT: Final = "lost"
 REJECTED: Final = "rejected"
+FINISHED: Final = "done"
 
 _HEADER_KEYS: Final = frozenset({"v", "k", "src", "seq", "t"})
 
@@ -159,6 +163,8 @@ class _Uav:
     token: bool | None = None
     """Liveliness: True present, False gone, None never heard of."""
     lost: bool = False
+    done: bool = False
+    """Its newest truth is of the scenario's last loop."""
 
 
 class SwarmMonitor:
@@ -261,6 +267,9 @@ class SwarmMonitor:
             uav.lost = False
             uav.truth = msg
             uav.received_at = now
+            if self.scenario is not None and msg.seq >= self.scenario.loops - 1 and not uav.done:
+                uav.done = True
+                self._log(now, FINISHED, msg.uav_id, "flew the last loop")
             if self._goal is not None:
                 self._watch_goal(msg)
 
@@ -317,7 +326,7 @@ class SwarmMonitor:
         with self._lock:
             uav = self._uavs.setdefault(uid, _Uav())
             uav.token = False
-            if not uav.lost:
+            if not uav.lost and not uav.done:
                 uav.lost = True
                 self._log(now, LEFT, uid, "liveliness token gone")
 
@@ -398,6 +407,7 @@ class SwarmMonitor:
             age is not None
             and age > self.lost_after_s
             and not uav.lost
+            and not uav.done
             and uav.token is not True  # a token that is still there says "frozen", not "dead"
         ):
             uav.lost = True
@@ -423,6 +433,8 @@ class SwarmMonitor:
         )
 
     def _health(self, uav: _Uav, age: float | None) -> str:
+        if uav.done:
+            return DONE
         if uav.lost:
             return LOST
         if age is None:

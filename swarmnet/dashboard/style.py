@@ -7,6 +7,8 @@ from typing import Final
 from swarmnet.dashboard.monitor import (
     ALIVE,
     BACK,
+    DONE,
+    FINISHED,
     JOINED,
     LEFT,
     LOST,
@@ -15,6 +17,18 @@ from swarmnet.dashboard.monitor import (
     WAITING,
 )
 
-HEALTH_STYLE: Final = {ALIVE: "green", STALE: "bold yellow", LOST: "bold red", WAITING: "dim"}
-EVENT_STYLE: Final = {JOINED: "green", BACK: "cyan", LEFT: "bold red", REJECTED: "yellow"}
-SEVERITY: Final = {LOST: 0, STALE: 1, WAITING: 2, ALIVE: 3}
+HEALTH_STYLE: Final = {
+    ALIVE: "green",
+    STALE: "bold yellow",
+    LOST: "bold red",
+    WAITING: "dim",
+    DONE: "cyan",
+}
+EVENT_STYLE: Final = {
+    JOINED: "green",
+    BACK: "cyan",
+    LEFT: "bold red",
+    REJECTED: "yellow",
+    FINISHED: "cyan",
+}
+SEVERITY: Final = {LOST: 0, STALE: 1, WAITING: 2, ALIVE: 3, DONE: 4}

@@ -24,6 +24,7 @@ from rich.text import Text
 from swarmnet.dashboard.map import MAP_HEIGHT, MAP_WIDTH, map_panel
 from swarmnet.dashboard.monitor import (
     ALIVE,
+    DONE,
     LOST,
     STALE,
     WAITING,
@@ -83,7 +84,7 @@ def title_line(s: Snapshot) -> Text:
     t.append(" · t ")
     t.append(_DASH if s.sim_time_s is None else f"{s.sim_time_s:.1f} s", "bold")
     t.append(f" · {len(s.uavs)} UAVs:")
-    for health in (ALIVE, STALE, LOST, WAITING):
+    for health in (ALIVE, STALE, LOST, WAITING, DONE):
         n = s.count(health)
         if n or health == ALIVE:
             t.append(f" {n} {health}", HEALTH_STYLE[health] if n else "dim")
@@ -130,7 +131,7 @@ def uav_table(s: Snapshot, *, max_rows: int = MAX_ROWS) -> Table:
     if hidden:
         counts = ", ".join(
             f"{n} {h}"
-            for h in (LOST, STALE, WAITING, ALIVE)
+            for h in (LOST, STALE, WAITING, ALIVE, DONE)
             if (n := sum(1 for r in hidden if r.health == h))
         )
         # A caption, not a row: a long first cell would widen the id column for every row.

@@ -22,7 +22,19 @@ pytestmark = pytest.mark.multiprocess
 SwarmCli = Callable[..., SwarmProcess]
 
 
-@pytest.mark.parametrize("command", ["run", "router", "radio", "uav", "record", "clock"])
+LINK = ("--connect", "--run", "--watch-pid")
+"""How a process started by ``swarm run`` (or by compose) finds its run."""
+HELP_OPTIONS = {
+    "run": ("--clock", "--headless", "--out"),
+    "router": ("--listen", "--watch-pid"),
+    "radio": (*LINK, "--clock", "--rate"),
+    "uav": (*LINK, "--id", "--clock"),
+    "record": (*LINK, "--out", "--clock"),
+    "clock": LINK,
+}
+
+
+@pytest.mark.parametrize("command", sorted(HELP_OPTIONS))
 def test_every_process_command_has_help(command: str) -> None:
     proc = subprocess.run(
         [sys.executable, "-m", "cli", command, "--help"],
@@ -30,8 +42,10 @@ def test_every_process_command_has_help(command: str) -> None:
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "usage: swarm " + command in proc.stdout
-    if command != "router":
-        assert "--connect" in proc.stdout or command == "run"
+    missing = [o for o in HELP_OPTIONS[command] if o not in proc.stdout]
+    assert missing == []
+    # The launcher starts its own router: it takes no --connect.
+    assert ("--connect" in proc.stdout) == (command not in ("run", "router"))
 
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])

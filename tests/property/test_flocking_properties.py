@@ -46,10 +46,33 @@ def test_separation_between_two_is_antisymmetric(offset) -> None:
         assert all(math.isclose(x, -y, abs_tol=1e-12) for x, y in zip(a, b, strict=True))
 
 
+def close(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
+    """Equal up to the rounding of a sum taken in another order."""
+    return all(math.isclose(x, y, rel_tol=1e-9, abs_tol=1e-9) for x, y in zip(a, b, strict=True))
+
+
 @settings(max_examples=200, deadline=None)
-@given(vec, velocity, neighbours())
-def test_separation_never_pulls_closer(p, v, nbs) -> None:
-    f = separation_force(nbs, PARAMS.separation)
-    for nb in nbs:
-        if len(nbs) == 1 and norm(nb.offset) > 1e-6:
+@given(velocity, neighbours())
+def test_separation_never_pulls_closer(v, nbs) -> None:
+    # Each neighbour's push points away from it, however many neighbours there are ...
+    pushes = [separation_force([nb], PARAMS.separation, v, 0.5) for nb in nbs]
+    for nb, f in zip(nbs, pushes, strict=True):
+        if norm(nb.offset) > 1e-6:
             assert f[0] * nb.offset[0] + f[1] * nb.offset[1] + f[2] * nb.offset[2] <= 1e-12
+    # ... and the force of all of them is the sum of those pushes.
+    total = separation_force(nbs, PARAMS.separation, v, 0.5)
+    summed = tuple(sum(f[i] for f in pushes) for i in range(3))
+    assert close(total, summed)
+
+
+@settings(max_examples=200, deadline=None)
+@given(vec, velocity, neighbours(), st.one_of(st.none(), vec), st.randoms(use_true_random=False))
+def test_step_is_independent_of_the_neighbours_order(p, v, nbs, goal, rng) -> None:
+    shuffled = list(nbs)
+    rng.shuffle(shuffled)
+    # Without obstacles: a side choice at an exact tie may flip with the rounding of a sum.
+    a = swarm_step(p, v, nbs, None, goal, (-60.0, 60.0), PARAMS)
+    b = swarm_step(p, v, shuffled, None, goal, (-60.0, 60.0), PARAMS)
+    assert close(a.target, b.target) and close(a.velocity, b.velocity)
+    for force in ("separation", "cohesion", "alignment", "navigation"):
+        assert close(getattr(a.forces, force), getattr(b.forces, force)), force

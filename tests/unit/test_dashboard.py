@@ -203,7 +203,9 @@ def recorded() -> Snapshot:
     scenario = load_scenario("worlds/forest9_3d.toml", duration_s=30.0)
     result = simulate(scenario)
     bus, now = MemoryBus(), [100.0]
-    monitor = SwarmMonitor(bus, "rec", scenario, clock=lambda: now[0])
+    # Mid-flight: the monitor's scenario lasts longer than the 30 s flown (else all are done).
+    flying = load_scenario("worlds/forest9_3d.toml", duration_s=60.0)
+    monitor = SwarmMonitor(bus, "rec", flying, clock=lambda: now[0])
     pos, vel = result.positions[-1], result.trajectory.velocities[-1]
     for k, uid in enumerate(scenario.uav_ids):
         p = tuple(float(v) for v in pos[k])
@@ -241,9 +243,9 @@ def test_recorded_snapshot(recorded: Snapshot) -> None:
     for uav in range(9):
         assert "alive" in table_line(text, uav)
     body = "".join(map_lines(text))
-    # Every UAV is on the map under its id (or folded into "*" when cells are crowded).
-    assert sum(ch in "012345678*" for ch in body) >= 1
-    assert all(str(u) in body for u in range(9)) or "*" in body
+    # Every UAV is on the map under its own id, once; none had to be folded into "*".
+    assert [body.count(str(u)) for u in range(9)] == [1] * 9
+    assert "*" not in body
     assert len(BRAILLE.findall(body)) > 10  # the trees around them
     assert re.search(r"sent\s+\d+", text) and "G" in body
     assert text == text_of(render(recorded))

@@ -14,6 +14,8 @@ from swarmnet.config import load_scenario
 from swarmnet.dashboard.monitor import (
     ALIVE,
     BACK,
+    DONE,
+    FINISHED,
     JOINED,
     LEFT,
     LOST,
@@ -336,3 +338,26 @@ def test_goal_arrivals_and_stall_from_truth(bus: MemoryBus, clock: FakeClock) ->
     # Progress is seen at the loop after the jump: the centroid lags a loop (_watch_goal).
     assert snap.stall_s == 0.0 and snap.longest_stall_s == pytest.approx(20.0, abs=0.15)
     mon.close()
+
+
+def test_a_uav_that_flew_the_last_loop_is_done_not_lost(clock: FakeClock) -> None:
+    scenario = load_scenario("worlds/nav_planar_5.toml", duration_s=1.0)
+    bus = LivelinessBus()
+    mon = SwarmMonitor(bus, RUN, scenario, clock=clock)  # type: ignore[arg-type]
+    last = scenario.loops - 1
+    finisher, casualty = scenario.uav_ids[0], scenario.uav_ids[1]
+    for uid in (finisher, casualty):
+        bus.token(uid, True)
+    bus.put(keys.truth(RUN, finisher), codec.encode(truth(finisher, last)))
+    bus.put(keys.truth(RUN, casualty), codec.encode(truth(casualty, last - 3)))
+    # The end of the run: every process exits, every token goes, nothing is heard any more.
+    bus.token(finisher, False)
+    bus.token(casualty, False)
+    clock.t += 60.0
+    snap = mon.snapshot(clock())
+    assert row(snap, finisher).health == DONE
+    assert row(snap, casualty).health == LOST  # gone before its last loop: that is a loss
+    kinds = [(e.kind, e.uav_id) for e in snap.events]
+    assert (FINISHED, finisher) in kinds and (LEFT, finisher) not in kinds
+    assert (LEFT, casualty) in kinds
+    assert snap.count(DONE) == 1
