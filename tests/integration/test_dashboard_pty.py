@@ -25,6 +25,7 @@ from contextlib import contextmanager, suppress
 from pathlib import Path
 
 import pytest
+from conftest import SwarmProcess, cmdline, descendants
 
 from swarmnet.transport.zenoh import free_tcp_port
 
@@ -194,3 +195,36 @@ def test_swarm_run_shows_the_dashboard() -> None:
         assert term.proc.poll() is not None
     finally:
         term.kill()
+
+
+def test_swarm_dash_attaches_to_a_secure_swarm_run_by_its_run_id_alone(
+    swarm_cli: Callable[..., SwarmProcess],
+) -> None:
+    """Security on (the default): `swarm dash` needs nothing but --connect and --run; it finds
+    the run's read-only `monitor` credentials, and a run it has none for is one clear line."""
+    run = f"ptysec-{os.getpid()}"
+    launcher = swarm_cli(
+        "run", "worlds/nav_planar_5.toml", "--headless", "--duration", "30", "--run-id", run,
+        name="launcher",
+    )  # fmt: skip
+    endpoint = None
+    deadline = time.monotonic() + 60
+    while endpoint is None and time.monotonic() < deadline:
+        for pid in descendants(launcher.pid):
+            argv = cmdline(pid)
+            if "router" in argv and "--listen" in argv:
+                endpoint = argv[argv.index("--listen") + 1]
+        time.sleep(0.1)
+    assert endpoint is not None, launcher.stderr()
+    term = Pty([*SWARM, "dash", "--connect", endpoint, "--run", run,
+                "--scenario", "worlds/nav_planar_5.toml"])  # fmt: skip
+    try:
+        assert term.wait_for(lambda t: "5 alive" in t, timeout=60), term.text[-3000:]
+        assert term.interrupt(timeout=3.0) == 0, term.text[-2000:]
+    finally:
+        term.kill()
+    other = subprocess.run(
+        [*SWARM, "dash", "--connect", endpoint, "--run", "no-such-run"],
+        cwd=ROOT, capture_output=True, text=True, timeout=60, start_new_session=True,
+    )  # fmt: skip
+    assert other.returncode == 2 and "no credentials of user 'monitor'" in other.stderr
