@@ -9,9 +9,9 @@ recording instead of a running swarm. This module holds the parts without a term
   neighbour, nearest obstacle);
 - ``Recording.snapshot(index)`` is the ``Snapshot`` of one recorded loop. What a recording
   does not hold is shown as not known (message age, neighbour age, the UAV's own status); the
-  radio panel shows the radio graph of the loop (links heard both ways, one way, held from an
-  earlier loop but not heard in this one, lost since the loop before) in place of the radio's
-  counters, which are not recorded;
+  radio panel shows the radio's counters as last recorded (``/swarm/radio_stats``, about once
+  a second) and the radio graph of the loop: links heard both ways, one way, held from an
+  earlier loop but not heard in this one, lost since the loop before;
 - ``Player`` is the playback position: replay time advancing at ``speed`` times the wall
   clock, pause, seek by seconds or loops, faster/slower. Pure: the caller hands it the wall
   seconds that passed (``advance``) and the keys pressed (``press``).
@@ -148,9 +148,24 @@ class Recording:
             goal=goal_vec,
             goal_tolerance_m=_float_or_none(meta.get("goal_tolerance")),
             uav_radius_m=_float_or_none(meta.get("uav_radius")),
-            radio=self.radio_graph(index),
+            radio=self.radio_counters(t) + self.radio_graph(index),
+            radio_age_s=self.radio_age(t),
             events=events,
         )
+
+    def _stats_at(self, t: float) -> tuple[float, dict[str, int]] | None:
+        stats = self.run.radio_stats
+        i = bisect.bisect_right([s[0] for s in stats], t + 1e-9) - 1
+        return stats[i] if i >= 0 else None
+
+    def radio_counters(self, t: float) -> tuple[tuple[str, float], ...]:
+        """The radio's counters as last recorded at or before ``t`` (none before the first)."""
+        found = self._stats_at(t)
+        return () if found is None else tuple(found[1].items())
+
+    def radio_age(self, t: float) -> float | None:
+        found = self._stats_at(t)
+        return None if found is None else t - found[0]
 
     def radio_graph(self, index: int) -> tuple[tuple[str, float], ...]:
         """The loop's radio graph as counts: links heard both ways, heard one way, held from

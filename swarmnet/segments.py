@@ -92,4 +92,5 @@ def merge(parts: list[RunData]) -> RunData:
         neighbours=neighbours,
         events=events,
         heard=heard if any(p.heard is not None for p in parts) else None,
+        radio_stats=sorted((x for p in parts for x in p.radio_stats), key=lambda x: x[0]),
     )

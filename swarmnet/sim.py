@@ -101,6 +101,7 @@ def simulate(
     neighbour_counts = np.zeros((loops, n), dtype=np.int32)
     safety = SafetyCheck(scenario)
     ids = [node.uav_id for node in nodes]
+    stats_every = max(1, round(1.0 / dt))
     for k in range(loops):
         t = k * dt
         now[0] = t
@@ -123,6 +124,9 @@ def simulate(
             node.agent.events.clear()
         if recorder is not None:
             _record(recorder, k, t_end, nodes, events)
+            # The radio's counters about once a second (as the runtime's radio publishes them).
+            if (k + 1) % stats_every == 0 or k + 1 == loops:
+                recorder.radio_stats(t_end, radio_counters(channel, relay.rejects.total))
         if progress is not None:
             progress(k + 1, loops)
     relay.close()

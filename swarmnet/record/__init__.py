@@ -15,6 +15,7 @@ Topics (full schemas in ``docs/formats.md``, "Recording (MCAP)"):
 ``/swarm/events``      collisions, joins, losses, rejected messages, ...
 ``/swarm/scene``       one ``foxglove.SceneUpdate`` at t = 0: obstacles and goal for the 3D panel
 ``/swarm/radio``       ``foxglove.SceneUpdate`` per loop: the radio graph (``swarmnet.radio_graph``)
+``/swarm/radio_stats`` the radio's counters, about once a second
 ``/uav/<id>/pose``     ``foxglove.PoseInFrame`` per UAV and loop, heading along the velocity
 
 A killed process leaves a file without summary or footer; ``read_run`` reads every chunk whose
@@ -30,6 +31,7 @@ from swarmnet.record.schema import (
     TIME_BASES,
     TOPIC_EVENTS,
     TOPIC_NEIGHBOURS,
+    TOPIC_RADIO_STATS,
     TOPIC_SCENARIO,
     TOPIC_SCENE,
     TOPIC_STATES,
@@ -48,6 +50,7 @@ __all__ = [
     "TOPIC_EVENTS",
     "TOPIC_NEIGHBOURS",
     "TOPIC_SCENARIO",
+    "TOPIC_RADIO_STATS",
     "TOPIC_SCENE",
     "TOPIC_STATES",
     "UavSample",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +14,13 @@ from mcap.records import Channel, Chunk, McapRecord, Message, Metadata
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from swarmnet.errors import CodecError, ConfigError
-from swarmnet.record.schema import TOPIC_EVENTS, TOPIC_NEIGHBOURS, TOPIC_SCENARIO, TOPIC_STATES
+from swarmnet.record.schema import (
+    TOPIC_EVENTS,
+    TOPIC_NEIGHBOURS,
+    TOPIC_RADIO_STATS,
+    TOPIC_SCENARIO,
+    TOPIC_STATES,
+)
 
 _MAGIC = b"\x89MCAP0\r\n"
 
@@ -34,6 +40,11 @@ class RunData:
     events: list[dict[str, Any]]
     heard: list[dict[int, tuple[int, ...]]] | None = None
     """Per loop, whom each UAV heard that loop; None for a recording without it."""
+    radio_stats: list[tuple[float, dict[str, int]]] = field(default_factory=list)
+    """(simulated time, the radio's counters so far), in time order; ~1 per second."""
+
+
+_READ = (TOPIC_STATES, TOPIC_NEIGHBOURS, TOPIC_EVENTS, TOPIC_SCENARIO, TOPIC_RADIO_STATS)
 
 
 def _good_records(path: Path) -> Iterator[McapRecord]:
@@ -81,6 +92,7 @@ def read_run(path: Path) -> RunData:
     states: list[dict[str, Any]] = []
     neighbour_msgs: dict[int, dict[int, tuple[int, ...]]] = {}
     heard_msgs: dict[int, dict[int, tuple[int, ...]]] = {}
+    radio_stats: list[tuple[float, dict[str, int]]] = []
     events: list[dict[str, Any]] = []
     for record in _good_records(path):
         if isinstance(record, Channel):
@@ -90,7 +102,7 @@ def read_run(path: Path) -> RunData:
                 meta_from_metadata = json.loads(record.metadata["json"])
         elif isinstance(record, Message):
             topic = topics.get(record.channel_id)
-            if topic not in (TOPIC_STATES, TOPIC_NEIGHBOURS, TOPIC_EVENTS, TOPIC_SCENARIO):
+            if topic not in _READ:
                 continue
             try:
                 msg = json.loads(record.data)
@@ -109,6 +121,10 @@ def read_run(path: Path) -> RunData:
                 }
             elif topic == TOPIC_EVENTS:
                 events.append(msg)
+            elif topic == TOPIC_RADIO_STATS:
+                radio_stats.append(
+                    (float(msg["t"]), {str(k): int(v) for k, v in msg["counters"].items()})
+                )
             else:
                 meta_from_topic = msg
     meta = meta_from_metadata if meta_from_metadata is not None else (meta_from_topic or {})
@@ -139,4 +155,5 @@ def read_run(path: Path) -> RunData:
         heard=[heard_msgs.get(int(loop), {}) for loop in loops]
         if any(heard_msgs.values())
         else None,
+        radio_stats=sorted(radio_stats, key=lambda item: item[0]),
     )

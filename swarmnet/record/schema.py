@@ -27,6 +27,7 @@ TOPIC_STATES = "/swarm/states"
 TOPIC_NEIGHBOURS = "/swarm/neighbours"
 TOPIC_EVENTS = "/swarm/events"
 TOPIC_SCENE = "/swarm/scene"
+TOPIC_RADIO_STATS = "/swarm/radio_stats"
 FRAME_ID = "world"
 
 # --- JSON schemas -------------------------------------------------------------------------------
@@ -116,6 +117,20 @@ SCHEMAS: dict[str, dict[str, Any]] = {
             "detail": {"type": "string"},
         },
         "required": ["t", "kind", "uav_id", "detail"],
+    },
+    "swarmnet.RadioStats": {
+        "title": "swarmnet.RadioStats",
+        "description": "The radio's counters since the start (about once a second).",
+        "type": "object",
+        "properties": {
+            "t": {"type": "number", "description": "simulated time, s"},
+            "counters": {
+                "type": "object",
+                "additionalProperties": {"type": "integer"},
+                "description": "sent, delivered, duplicated, dropped_<reason>, rejected",
+            },
+        },
+        "required": ["t", "counters"],
     },
     # Foxglove recognises these two by schema name; the schemas list the fields we write.
     "foxglove.PoseInFrame": {

@@ -29,6 +29,7 @@ from swarmnet.record.schema import (
     TIME_BASES,
     TOPIC_EVENTS,
     TOPIC_NEIGHBOURS,
+    TOPIC_RADIO_STATS,
     TOPIC_SCENARIO,
     TOPIC_SCENE,
     TOPIC_STATES,
@@ -259,6 +260,7 @@ class RunRecorder:
             self._ch_events = self._channel(TOPIC_EVENTS, "swarmnet.Event")
             self._ch_scene = self._channel(TOPIC_SCENE, "foxglove.SceneUpdate")
             self._ch_radio = self._channel(TOPIC_RADIO, "foxglove.SceneUpdate")
+            self._ch_radio_stats = self._channel(TOPIC_RADIO_STATS, "swarmnet.RadioStats")
             self._graph = RadioGraph()
             self._ch_poses: dict[int, int] = {}
             t0 = self._epoch_ns
@@ -350,6 +352,14 @@ class RunRecorder:
         self._pending += 1
         if kind == "radio":
             self._graph.event(detail)
+
+    def radio_stats(self, t: float, counters: Mapping[str, int]) -> None:
+        """Record the radio's counters (totals since the start) at simulated time ``t``."""
+        self._check_open()
+        ns = self._epoch_ns + _time_ns(t)
+        data = _dumps({"t": t, "counters": {k: int(v) for k, v in sorted(counters.items())}})
+        self._writer.add_message(self._ch_radio_stats, ns, data, ns)
+        self._pending += 1
 
     def close(self) -> None:
         """Write the last chunk, summary and footer, and close the file; idempotent."""

@@ -33,7 +33,7 @@ from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.scenario import Scenario
 from swarmnet.segments import next_segment
 from swarmnet.transport import keys
-from swarmnet.transport.messages import ClockTick, RunEvent, TruthState
+from swarmnet.transport.messages import ClockTick, RadioStats, RunEvent, TruthState
 from swarmnet.transport.rejects import RejectCounter
 from swarmnet.transport.zenoh import ZenohBus
 
@@ -106,6 +106,11 @@ class RecorderProcess:
         if event is not None:
             self.inbox.put(event)
 
+    def _on_radio_stats(self, key: str, payload: bytes) -> None:
+        stats = self.rejects.decode(key, payload, RadioStats)
+        if stats is not None:
+            self.inbox.put(stats)
+
     def _on_clock(self, key: str, payload: bytes) -> None:
         tick = self.rejects.decode(key, payload, ClockTick)
         if tick is not None and tick.epoch is not None:
@@ -134,6 +139,7 @@ class RecorderProcess:
         try:
             self.bus.subscribe(keys.all_truth(run), self._on_truth)
             self.bus.subscribe(keys.events(run), self._on_event)
+            self.bus.subscribe(keys.radio_stats(run), self._on_radio_stats)
             if self.config.clock == "realtime":
                 self.bus.subscribe(keys.clock(run), self._on_clock)
             self.bus.subscribe_alive(keys.all_alive(run), self._on_back, self._on_gone)
@@ -196,6 +202,11 @@ class RecorderProcess:
             if isinstance(item, TruthState):
                 silent, timeout = 0.0, self.config.silence_timeout_s
                 self._take(item)
+            elif isinstance(item, RadioStats):
+                if self._recorder is not None:  # before the start there is nothing to count
+                    counters = dict(item.counters)
+                    counters["rejected"] = sum(n for _, n in item.rejects)
+                    self._recorder.radio_stats(max(0.0, item.stamp), counters)
             elif isinstance(item, RunEvent):
                 if self._recorder is None:
                     self._early_events.append(item)  # before the start tick: kept until then

@@ -231,3 +231,22 @@ def test_obstacle_meta_round_trip() -> None:
     assert obstacles_from_meta(json.loads(json.dumps(meta))) == obstacles
     with pytest.raises(ConfigError, match=r"obstacles\[0\]"):
         obstacles_from_meta({"obstacles": [{"type": "sphere"}]})
+
+
+def test_radio_stats_and_heard_round_trip(tmp_path: Path) -> None:
+    path = tmp_path / "run.mcap"
+    with RunRecorder(path, META) as rec:
+        for k in range(3):
+            rec.loop(k, k * DT, [sample(1, k), sample(2, k)], {1: (2,), 2: (1,)}, {1: (2,), 2: ()})
+        rec.radio_stats(0.2, {"sent": 6, "delivered": 5, "dropped_loss": 1})
+        rec.radio_stats(0.1, {"sent": 4, "delivered": 4})
+    run = read_run(path)
+    assert run.heard == [{1: (2,), 2: ()}] * 3
+    assert run.radio_stats == [
+        (0.1, {"delivered": 4, "sent": 4}),
+        (0.2, {"delivered": 5, "dropped_loss": 1, "sent": 6}),
+    ]
+    # A recording without them reads as None / empty.
+    record(tmp_path / "old.mcap")
+    old = read_run(tmp_path / "old.mcap")
+    assert old.heard is None and old.radio_stats == []

@@ -65,6 +65,11 @@ def test_snapshot_is_the_recorded_loop(forest: Path) -> None:
     assert snap.events and all(e.t <= run.t[k] + 1e-9 for e in snap.events)
     assert len(snap.events) < len(run.events)
     assert dict(snap.radio)["heard"] == 28  # 9 UAVs that all hear each other but UAV 4
+    # The radio's counters as recorded at 12.0 s (once a second): 120 loops of 9 x 8 links.
+    radio = dict(snap.radio)
+    assert radio["sent"] == 120 * 9 * 8 and radio["dropped_blackout"] > 0
+    assert snap.radio_age_s == pytest.approx(run.t[k] - 12.0)
+    assert recording.snapshot(0).radio[0][0] == "heard"  # before the first counters
     assert any(e.kind == "radio" and e.detail == "blackout UAV 4" for e in snap.events)
     # UAV 4's 8 links go once its neighbours' entries for it expire (1 s after the blackout).
     lost = {k: dict(recording.snapshot(k).radio)["lost"] for k in range(recording.loops)}
