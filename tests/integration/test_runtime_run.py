@@ -112,6 +112,11 @@ def test_realtime_nav_planar_5_reaches_the_goal_one_process_per_uav(
 
     recorded = read_run(out / "run.mcap")
     assert recorded.positions.shape == (450, 5, 3)
+    # ... with the radio's counters (about once a second) and whom each UAV heard each loop.
+    assert len(recorded.radio_stats) >= 30 and recorded.radio_stats[-1][1]["sent"] > 0
+    assert recorded.heard is not None
+    heard = sum(len(ids) for loop in recorded.heard for ids in loop.values())
+    assert 0.9 * 450 * 20 < heard <= 450 * 20  # ideal channel: nearly everyone, every loop
     # ... in Unix time: t = 0 is the radio's start tick, between launch and the end.
     base, epoch_ns, log_minus_t = _recorded_times(out / "run.mcap")
     assert base == "realtime"
