@@ -15,12 +15,15 @@ Pipeline of one ``transmit`` call (the first stage that drops decides the reason
     distance model / shadowing / i.i.d.     -> "loss"       (one draw for the combined loss)
     deliver at depart + base + d/c + jitter  (clamped >= t), maybe a duplicate, FIFO clamp
 
-Determinism: every random draw of link (sender, receiver) comes from that directed link's own
-``random.Random`` stream, seeded from a BLAKE2b digest of ``(seed, sender, receiver)`` (never the
-salted built-in ``hash()``), so a link's decisions depend only on the seed and on the calls made
-*on that link*, not on other links or the order links are evaluated within a tick. The sender
-queue is the one piece of shared state, and it is deterministic and receiver-order independent:
-all calls of one broadcast (same sender, ``t`` and ``seq``) share one queue decision.
+Determinism: no random stream is consumed. Every draw is a pure function of (seed, sender,
+receiver, the link's packet number, the draw's purpose), a splitmix64 hash
+(``swarmnet.radio.draws``), and the state a link carries (packet count, burst state, FIFO
+time) lives in per-link arrays (``swarmnet.radio.links``). So a link's decisions depend only on
+the seed and on the calls made *on that link*, and deciding a tick one call at a time, all at
+once (``swarmnet.radio.batch.decide``) or in shards of receivers gives the same results. The
+sender queue is the one piece of shared state, and it is deterministic and receiver-order
+independent: all calls of one broadcast (same sender, ``t`` and ``seq``) share one queue
+decision.
 
 The parameters are ``swarmnet.radio.params.RadioParams`` (the scenario's ``[radio]`` table).
 See ``docs/radio.md``.
@@ -29,13 +32,15 @@ See ``docs/radio.md``.
 from __future__ import annotations
 
 import bisect
-import hashlib
 import math
-import random
 from collections import Counter, deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
+from swarmnet.radio import draws
+from swarmnet.radio.links import LinkState
 from swarmnet.radio.params import JITTERS, PathLossParams, RadioParams
 
 Vec3 = tuple[float, float, float]
@@ -87,12 +92,6 @@ def distance_loss(distance_m: float, params: RadioParams) -> float:
     return packet_error_rate(pl.tx_power_dbm - path_loss_db(distance_m, pl) - pl.noise_dbm, pl)
 
 
-def link_seed(seed: int, sender: int, receiver: int) -> int:
-    """128-bit seed of the directed link's stream; identical in every process and platform."""
-    text = f"swarmnet.radio/v1/{seed}/{sender}/{receiver}".encode()
-    return int.from_bytes(hashlib.blake2b(text, digest_size=16).digest(), "big")
-
-
 # --- the channel -------------------------------------------------------------------------------
 
 
@@ -109,17 +108,6 @@ class Delivery:
 
 
 _DROPPED = {reason: Delivery((), reason) for reason in REASONS}
-
-
-class _Link:
-    """Mutable state of one directed link: its random stream, burst state, last delivery."""
-
-    __slots__ = ("rng", "bad", "last_at")
-
-    def __init__(self, rng: random.Random, bad: bool) -> None:
-        self.rng = rng
-        self.bad = bad
-        self.last_at = -math.inf
 
 
 class _SenderQueue:
@@ -143,7 +131,7 @@ class RadioChannel:
     def __init__(self, params: RadioParams, seed: int) -> None:
         self.seed = seed
         self.counters: Counter[str] = Counter(dict.fromkeys(COUNTER_KEYS, 0))
-        self._links: dict[tuple[int, int], _Link] = {}
+        self.links = LinkState(seed)
         self._queues: dict[int, _SenderQueue] = {}
         self._blackout: set[int] = set()
         self._group: dict[int, int] = {}
@@ -164,6 +152,7 @@ class RadioChannel:
         burst = params.burst
         self._burst = burst.bad_fraction > 0.0
         self._p_gb = burst.p_good_to_bad
+        self._bad_fraction = burst.bad_fraction
         self._stay_bad = 1.0 - burst.p_bad_to_good
         self._loss_bad, self._loss_good = burst.loss_bad, burst.loss_good
         delay = params.delay
@@ -197,13 +186,6 @@ class RadioChannel:
             slope = edge / (params.range_m - start)
             return lambda d: 0.0 if d <= start else min(edge, slope * (d - start))
         return None  # disk: none; logdistance draws shadowing inline
-
-    def _new_link(self, key: tuple[int, int]) -> _Link:
-        rng = random.Random(link_seed(self.seed, key[0], key[1]))
-        # Start each chain in its stationary distribution so statistics hold from packet one.
-        link = _Link(rng, self._burst and rng.random() < self._params.burst.bad_fraction)
-        self._links[key] = link
-        return link
 
     def _enqueue(self, t: float, sender: int, seq: int | None, size: int | None) -> float | None:
         """Departure time of the broadcast (sender, t, seq), or None when the queue is full."""
@@ -260,55 +242,76 @@ class RadioChannel:
                 return self._drop("blackout")
             if self._group.get(sender, -1) != self._group.get(receiver, -1):
                 return self._drop("partition")
-        d = math.dist(sender_pos, receiver_pos)
+        # Written out (not math.dist) so the vectorized path computes the very same bits.
+        dx = sender_pos[0] - receiver_pos[0]
+        dy = sender_pos[1] - receiver_pos[1]
+        dz = sender_pos[2] - receiver_pos[2]
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
         if not d <= self._range:  # negated so a NaN position is out of range, not delivered
             return self._drop("range")
-        link = self._links.get((sender, receiver))
-        if link is None:
-            link = self._new_link((sender, receiver))
-        rand = link.rng.random
+        links = self.links
+        i, j = links.of(sender), links.of(receiver)
+        packet = int(links.count[i, j])
+        links.count[i, j] = packet + 1
+        key = draws.packet_key(int(links.key[i, j]), packet)
         if self._burst:
             # Loss from the current state, then one step of the chain: two draws every packet.
-            bad = link.bad
-            lost = rand() < (self._loss_bad if bad else self._loss_good)
-            link.bad = rand() < (self._stay_bad if bad else self._p_gb)
+            state = int(links.bad[i, j])
+            bad = draws.uniform(key, draws.BURST_START) < self._bad_fraction if state < 0 else state
+            lost = draws.uniform(key, draws.BURST_LOSS) < (
+                self._loss_bad if bad else self._loss_good
+            )
+            stay = draws.uniform(key, draws.BURST_STEP) < (self._stay_bad if bad else self._p_gb)
+            links.bad[i, j] = stay
             if lost:
                 return self._drop("burst")
         p = self._iid
         if self._logdistance:
             # Inline path_loss_db: SNR at d0 minus 10 n log10(d / d0), plus the shadowing draw.
-            snr = self._snr_d0 - self._ten_n * math.log10(max(d, self._d0) / self._d0)
+            snr = self._snr_d0 - self._ten_n * float(np.log10(max(d, self._d0) / self._d0))
             if self._shadow > 0.0:
-                snr += link.rng.gauss(0.0, self._shadow)
-            p = 1.0 - (1.0 - p) * (1.0 - packet_error_rate(snr, self._params.pathloss))
+                snr += self._shadow * draws.normal(key, draws.SHADOW)
+            p = 1.0 - (1.0 - p) * (1.0 - self._per(snr))
         elif self._distance_p is not None:
             p = 1.0 - (1.0 - p) * (1.0 - self._distance_p(d))
-        if p > 0.0 and rand() < p:
+        if p > 0.0 and draws.uniform(key, draws.LOSS) < p:
             return self._drop("loss")
         self.counters["delivered"] += 1
-        at = self._arrival(t, depart, d, link)
+        at = self._arrival(t, depart, d, key, 0)
         times: tuple[float, ...]
-        if self._dup > 0.0 and rand() < self._dup:
+        if self._dup > 0.0 and draws.uniform(key, draws.DUPLICATE) < self._dup:
             self.counters["duplicated"] += 1
-            at2 = self._arrival(t, depart, d, link)
+            at2 = self._arrival(t, depart, d, key, 1)
             times = (at, at2) if at <= at2 else (at2, at)
         else:
             times = (at,)
         if self._fifo:
-            if times[0] < link.last_at:
-                times = tuple(max(x, link.last_at) for x in times)
-            link.last_at = times[-1]
+            last = float(links.last_at[i, j])
+            if times[0] < last:
+                times = tuple(max(x, last) for x in times)
+            links.last_at[i, j] = times[-1]
         return Delivery(times)
 
-    def _arrival(self, t: float, depart: float, d: float, link: _Link) -> float:
+    def _per(self, snr_db: float) -> float:
+        """``packet_error_rate`` with numpy's exp, as ``reach.packet_error_rate_array``."""
+        pl = self._params.pathloss
+        if pl.per_curve == "table":
+            return packet_error_rate(snr_db, pl)
+        z = (snr_db - pl.snr50_db) / pl.slope_db
+        e = float(np.exp(-abs(z)))
+        return e / (1.0 + e) if z >= 0.0 else 1.0 / (1.0 + e)
+
+    def _arrival(self, t: float, depart: float, d: float, key: int, copy: int) -> float:
         delay = self._base + d * self._inv_c
         if self._jitter == 1:
-            delay += self._jitter_s * (2.0 * link.rng.random() - 1.0)
+            u = draws.uniform(key, draws.jitter_purpose(copy, 0))
+            delay += self._jitter_s * (2.0 * u - 1.0)
         elif self._jitter == 2:
-            bound, sigma, gauss = self._jitter_bound, self._jitter_s, link.rng.gauss
-            x = gauss(0.0, sigma)
-            while abs(x) > bound:  # rejection keeps the exact truncated-normal shape
-                x = gauss(0.0, sigma)
+            attempt = 0
+            x = self._jitter_s * draws.normal(key, draws.jitter_purpose(copy, 0))
+            while abs(x) > self._jitter_bound:  # rejection keeps the exact truncated normal
+                attempt += 1
+                x = self._jitter_s * draws.normal(key, draws.jitter_purpose(copy, attempt))
             delay += x
         return max(t, depart + delay)
 

@@ -33,14 +33,17 @@ sums are the channel's totals when the relay is the channel's only user.
 from __future__ import annotations
 
 import heapq
-import itertools
 import threading
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from swarmnet.core.types import Odometry, Vec3
-from swarmnet.radio.channel import COUNTER_KEYS, Delivery, RadioChannel
+from swarmnet.radio.batch import DELIVERED, SELF, Decisions, decide
+from swarmnet.radio.channel import COUNTER_KEYS, REASONS, Delivery, RadioChannel
+from swarmnet.radio.links import LinkCounts
 from swarmnet.radio.schedule import RadioEvent, ScheduleCursor, apply_event
 from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.base import Bus, Subscription
@@ -84,7 +87,8 @@ class RadioRelay:
     _due: dict[int, list[tuple[float, int, Odometry, list[Any]]]] = field(default_factory=dict)
     """Per receiver: (deliver at, arrival order, odometry, its wire row), a heap."""
     _batch_seq: dict[int, int] = field(default_factory=dict)
-    _order: itertools.count[int] = field(default_factory=itertools.count)
+    _order: int = 0
+    """Tie-break of equal delivery times: frame order, then receiver, then copy."""
     on_frame: Callable[[TxFrame], None] | None = field(default=None, kw_only=True)
     """Called (on the bus's thread, after the frame is queued) for every accepted frame; the
     lockstep radio uses it to know when all frames of a tick are in. Must not block."""
@@ -106,8 +110,6 @@ class RadioRelay:
     send_ahead: bool = field(default=False, kw_only=True)
     """Put deliveries as soon as they are decided, with their times in ``RxBatch.due``, for the
     receiver to hold (see the module docstring); ``False``: put them when they fall due."""
-    links: dict[tuple[int, int], list[int]] = field(default_factory=dict)
-    """Per directed link (sender, receiver): counts in ``LINK_KEYS`` order."""
     senders: frozenset[int] | None = field(default=None, kw_only=True)
     """The UAVs of the run (``Scenario.uav_ids``): frames of any other are refused
     (``unknown_sender``); ``None`` relays every sender."""
@@ -119,8 +121,16 @@ class RadioRelay:
     _live: list[tuple[RadioEvent, str]] = field(default_factory=list)
     _cursor: ScheduleCursor = field(init=False)
 
+    _counts: LinkCounts = field(init=False)
+
     def __post_init__(self) -> None:
         self._cursor = ScheduleCursor(self.schedule)
+        self._counts = LinkCounts(self.channel.links, len(LINK_KEYS))
+
+    @property
+    def links(self) -> dict[tuple[int, int], list[int]]:
+        """Per directed link (sender, receiver): counts in ``LINK_KEYS`` order."""
+        return self._counts.as_dict()
 
     def start(self) -> None:
         self._sub = self.bus.subscribe(keys.all_tx_odom(self.run), self._on_frame)
@@ -198,52 +208,105 @@ class RadioRelay:
         pending = self._without_floods(pending)
         for frame in pending:
             self.positions[frame.uav_id] = frame.true_position
-        links = self.links
+        receivers = sorted(self.positions)
+        receiver_pos = np.array([self.positions[r] for r in receivers], np.float64).reshape(-1, 3)
         # Send-ahead: this tick's deliveries per receiver, put below in one batch each.
         fresh: dict[int, list[tuple[float, int, Odometry, list[Any]]]] = {}
-        for frame in pending:
-            sender = frame.uav_id
-            row: list[Any] | None = None  # the frame's wire row, built at its first delivery
+        rows: list[list[Any] | None] = [None] * len(pending)  # wire rows, built when delivered
+        segment: list[int] = []
+        for pos, frame in enumerate(pending):
             if self._cursor.pending:
-                self._apply_due(frame.stamp)
-            for receiver in sorted(self.positions):
-                if receiver == sender:
-                    continue
-                decision = self.channel.transmit(
-                    frame.stamp,
-                    sender,
-                    receiver,
-                    frame.true_position,
-                    self.positions[receiver],
-                    seq=frame.seq,
-                )
-                counts = links.get((sender, receiver))
-                if counts is None:
-                    counts = links[(sender, receiver)] = [0] * len(LINK_KEYS)
-                counts[0] += 1
-                if decision.reason is None:
-                    counts[1] += 1
-                else:
-                    counts[_LINK_INDEX["dropped_" + decision.reason]] += 1
-                if self.on_decision is not None:
-                    self.on_decision(frame, receiver, decision)
-                if not decision.deliver_at:
-                    continue
-                if row is None:
-                    row = _NO_ROW if self.hand_over else codec.odometry_row(frame.odometry)
-                if self.send_ahead:
-                    ahead = fresh.setdefault(receiver, [])
-                    for at in decision.deliver_at:
-                        ahead.append((at, next(self._order), frame.odometry, row))
-                else:
-                    queue = self._due.setdefault(receiver, [])
-                    for at in decision.deliver_at:
-                        heapq.heappush(queue, (at, next(self._order), frame.odometry, row))
+                events = self._cursor.due(frame.stamp)
+                if events:  # the frames before it are decided under the old parameters
+                    self._decide(pending, segment, receivers, receiver_pos, rows, fresh)
+                    segment = []
+                    for event in events:
+                        self._apply(max(frame.stamp, event.t_s), event, "schedule")
+            segment.append(pos)
+        self._decide(pending, segment, receivers, receiver_pos, rows, fresh)
+        self._order += 2 * len(pending) * max(1, len(receivers))
         if self._cursor.pending:
             self._apply_due(now)
         if self.send_ahead:
             return self._send_ahead(now, fresh, always_deliver)
         return self.deliver(now, always_deliver=always_deliver)
+
+    def _decide(
+        self,
+        frames: list[TxFrame],
+        segment: list[int],
+        receivers: list[int],
+        receiver_pos: np.ndarray,
+        rows: list[list[Any] | None],
+        fresh: dict[int, list[tuple[float, int, Odometry, list[Any]]]],
+    ) -> None:
+        """Decide ``frames[segment]`` for every receiver, in rounds of one frame per sender,
+        and queue their deliveries (order numbers as if decided frame by frame)."""
+        rounds: list[list[int]] = []
+        seen: dict[int, int] = {}
+        for pos in segment:
+            n = seen[frames[pos].uav_id] = seen.get(frames[pos].uav_id, -1) + 1
+            if n == len(rounds):
+                rounds.append([])
+            rounds[n].append(pos)
+        stride = max(1, len(receivers))
+        for members in rounds:
+            chosen = [frames[pos] for pos in members]
+            result = decide(
+                self.channel,
+                np.array([f.stamp for f in chosen], np.float64),
+                [f.uav_id for f in chosen],
+                [f.seq for f in chosen],
+                np.array([f.true_position for f in chosen], np.float64).reshape(-1, 3),
+                receivers,
+                receiver_pos,
+            )
+            self._count(chosen, receivers, result)
+            if self.on_decision is not None:
+                self._report(chosen, receivers, result)
+            fis, rjs = np.nonzero(result.code == DELIVERED)
+            firsts = result.first[fis, rjs].tolist()
+            seconds = result.second[fis, rjs].tolist()
+            for f, r, at, again in zip(fis.tolist(), rjs.tolist(), firsts, seconds, strict=True):
+                pos = members[f]
+                odometry = frames[pos].odometry
+                row = rows[pos]
+                if row is None:
+                    row = rows[pos] = _NO_ROW if self.hand_over else codec.odometry_row(odometry)
+                order = self._order + 2 * (pos * stride + r)
+                receiver = receivers[r]
+                entries = [(at, order, odometry, row)]
+                if again == again:  # a duplicate (NaN otherwise)
+                    entries.append((again, order + 1, odometry, row))
+                if self.send_ahead:
+                    fresh.setdefault(receiver, []).extend(entries)
+                else:
+                    queue = self._due.setdefault(receiver, [])
+                    for entry in entries:
+                        heapq.heappush(queue, entry)
+
+    def _count(self, frames: list[TxFrame], receivers: list[int], result: Decisions) -> None:
+        state = self.channel.links
+        code = result.code
+        rows = np.zeros((*code.shape, len(LINK_KEYS)), np.int64)
+        rows[:, :, 0] = code != SELF
+        rows[:, :, 1:] = code[:, :, None] == np.arange(DELIVERED, len(REASONS), dtype=np.int8)
+        li = state.indices(f.uav_id for f in frames)
+        self._counts.add(li, state.indices(receivers), rows)
+
+    def _report(self, frames: list[TxFrame], receivers: list[int], result: Decisions) -> None:
+        assert self.on_decision is not None
+        for f, frame in enumerate(frames):
+            for r, receiver in enumerate(receivers):
+                c = int(result.code[f, r])
+                if c == SELF:
+                    continue
+                if c == DELIVERED:
+                    times = (float(result.first[f, r]), float(result.second[f, r]))
+                    delivery = Delivery(tuple(t for t in times if t == t))
+                else:
+                    delivery = Delivery((), REASONS[c])
+                self.on_decision(frame, receiver, delivery)
 
     def _without_floods(self, pending: list[TxFrame]) -> list[TxFrame]:
         """``pending`` (sorted) with at most ``frames_per_tick`` frames per sender, the

@@ -22,6 +22,8 @@ import pytest
 from scipy import integrate, stats
 
 from swarmnet.radio import channel as model
+from swarmnet.radio import draws as radio_draws
+from swarmnet.radio import links as radio_links
 from swarmnet.radio import params as radio_params
 from swarmnet.radio.channel import (
     COUNTER_KEYS,
@@ -580,7 +582,13 @@ def test_parameter_fields_are_plain_types_only() -> None:
     check(RadioParams())
 
 
-@pytest.mark.parametrize("module", [model, radio_params], ids=lambda m: m.__name__)
+PURE_RADIO = {"swarmnet.radio.params", "swarmnet.radio.draws", "swarmnet.radio.links"}
+"""The channel model's own modules; each is checked here too (numpy computes, it does no I/O)."""
+
+
+@pytest.mark.parametrize(
+    "module", [model, radio_params, radio_draws, radio_links], ids=lambda m: m.__name__
+)
 def test_model_module_is_pure(module: object) -> None:
     path = Path(module.__file__)  # type: ignore[attr-defined]
     tree = ast.parse(path.read_text())
@@ -589,10 +597,12 @@ def test_model_module_is_pure(module: object) -> None:
         if isinstance(node, ast.Import):
             imported |= {alias.name for alias in node.names}
         elif isinstance(node, ast.ImportFrom):
-            imported.add(node.module or "")
-    top = {name.split(".")[0] for name in imported - {"swarmnet.radio.params"}}
+            for alias in node.names:  # ``from swarmnet.radio import draws`` names the module
+                name = f"{node.module}.{alias.name}"
+                imported.add(name if name in PURE_RADIO else node.module or "")
+    top = {name.split(".")[0] for name in imported - PURE_RADIO}
     allowed = {"__future__", "bisect", "collections", "dataclasses", "hashlib", "math", "random"}
-    allowed |= {"typing"}
+    allowed |= {"typing", "numpy"}
     assert top <= allowed, top - allowed
     assert "print(" not in path.read_text()
 

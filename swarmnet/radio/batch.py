@@ -1,0 +1,234 @@
+"""Vectorized link decisions: every (broadcast, receiver) pair of a round at once (pure).
+
+``decide(channel, ...)`` gives, for F broadcasts and R receivers, what F x R calls of
+``RadioChannel.transmit`` would give (same reasons, same delivery times to the bit, same
+counters and link state afterwards), as arrays. A *round* holds at most one broadcast per
+sender, so each directed link appears at most once and its sequential state (packet count,
+Gilbert-Elliott chain, FIFO time) steps once; a caller with several broadcasts of one sender
+in a tick decides them in successive rounds, in time order.
+
+Pairs farther apart than ``range_m`` are culled first with a spatial grid of cells of the range
+size: only receivers in the 27 cells around a sender are measured and drawn for, the rest are
+``range`` drops (``GRID_MIN_PAIRS``). See docs/radio.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarmnet.radio import draws
+from swarmnet.radio.channel import REASONS, RadioChannel
+from swarmnet.radio.reach import packet_error_rate_array
+
+DELIVERED = -1
+"""``code`` of a delivered pair; ``SELF`` marks a sender's own column (no decision)."""
+SELF = -2
+CODE = {reason: i for i, reason in enumerate(REASONS)}
+GRID_MIN_PAIRS = 4096
+"""Below this many pairs measuring all of them is cheaper than building the grid."""
+
+
+@dataclass(frozen=True)
+class Decisions:
+    """Outcome of F x R pairs: ``code[f, r]`` (a ``REASONS`` index, ``DELIVERED`` or ``SELF``),
+    arrival times ``first`` and ``second`` (NaN where there is no such copy), ascending."""
+
+    code: np.ndarray
+    first: np.ndarray
+    second: np.ndarray
+
+
+def grid_pairs(
+    senders: np.ndarray, receivers: np.ndarray, cell_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(f, r) index pairs whose cells (of size ``cell_m``) touch: every pair within ``cell_m``
+    is among them, each once. Non-finite positions pair with nothing."""
+    ok_s = np.isfinite(senders).all(axis=1)
+    ok_r = np.isfinite(receivers).all(axis=1)
+    fs, rs = np.flatnonzero(ok_s), np.flatnonzero(ok_r)
+    if not len(fs) or not len(rs):
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    cs = np.floor(senders[fs] / cell_m).astype(np.int64)
+    cr = np.floor(receivers[rs] / cell_m).astype(np.int64)
+    low = np.minimum(cs.min(axis=0), cr.min(axis=0)) - 1
+    span = np.maximum(cs.max(axis=0), cr.max(axis=0)) - low + 2
+    cs, cr = cs - low, cr - low
+
+    def linear(c: np.ndarray) -> np.ndarray:
+        return (c[:, 0] * span[1] + c[:, 1]) * span[2] + c[:, 2]
+
+    order = np.argsort(linear(cr), kind="stable")
+    sorted_keys = linear(cr)[order]
+    out_f, out_r = [], []
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            for dz in (-1, 0, 1):
+                keys = linear(cs + np.array([dx, dy, dz]))
+                lo = np.searchsorted(sorted_keys, keys, "left")
+                n = np.searchsorted(sorted_keys, keys, "right") - lo
+                total = int(n.sum())
+                if not total:
+                    continue
+                starts = np.repeat(lo - np.cumsum(n) + n, n)
+                out_f.append(np.repeat(fs, n))
+                out_r.append(rs[order[starts + np.arange(total)]])
+    if not out_f:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    return np.concatenate(out_f), np.concatenate(out_r)
+
+
+def decide(
+    channel: RadioChannel,
+    stamps: np.ndarray,
+    senders: list[int],
+    seqs: list[int | None],
+    sender_pos: np.ndarray,
+    receivers: list[int],
+    receiver_pos: np.ndarray,
+    *,
+    grid: bool | None = None,
+) -> Decisions:
+    """Decide F broadcasts (one per sender; ``stamps`` (F,), ``sender_pos`` (F, 3)) for R
+    receivers (``receiver_pos`` (R, 3)), as ``transmit`` would; ``grid`` forces the range grid
+    on or off (``None``: on for ``GRID_MIN_PAIRS`` pairs and more, with a finite range)."""
+    ch = channel
+    f_n, r_n = len(senders), len(receivers)
+    code = np.full((f_n, r_n), CODE["range"], np.int8)
+    first = np.full((f_n, r_n), math.nan)
+    second = np.full((f_n, r_n), math.nan)
+    s_ids, r_ids = np.asarray(senders, np.int64), np.asarray(receivers, np.int64)
+    own = s_ids[:, None] == r_ids[None, :]
+    open_ = ~own
+    depart = stamps.astype(np.float64).copy()
+    blackout, group = ch.link_faults()
+    faults = bool(blackout or group)
+    if faults:
+        off_s = np.array([s in blackout for s in senders], bool)
+        code[off_s, :] = CODE["blackout"]
+        open_ &= ~off_s[:, None]
+    else:
+        off_s = np.zeros(f_n, bool)
+    if ch._queued:
+        for f in range(f_n):  # per broadcast and in order: the sender's queue is sequential
+            if off_s[f]:
+                continue
+            queued = ch._enqueue(float(stamps[f]), senders[f], seqs[f], None)
+            if queued is None:
+                code[f, open_[f]] = CODE["queue"]
+                open_[f] = False
+            else:
+                depart[f] = queued
+    if faults:
+        off_r = np.array([r in blackout for r in receivers], bool)
+        cut = open_ & off_r[None, :]
+        code[cut] = CODE["blackout"]
+        open_ &= ~cut
+        g_s = np.array([group.get(s, -1) for s in senders])
+        g_r = np.array([group.get(r, -1) for r in receivers])
+        cut = open_ & (g_s[:, None] != g_r[None, :])
+        code[cut] = CODE["partition"]
+        open_ &= ~cut
+    if grid is None:
+        grid = f_n * r_n >= GRID_MIN_PAIRS and math.isfinite(ch._range)
+    if grid:
+        fi, rj = grid_pairs(sender_pos, receiver_pos, ch._range)
+        keep = open_[fi, rj]
+        fi, rj = fi[keep], rj[keep]
+    else:
+        fi, rj = np.nonzero(open_)
+    dx = sender_pos[fi, 0] - receiver_pos[rj, 0]
+    dy = sender_pos[fi, 1] - receiver_pos[rj, 1]
+    dz = sender_pos[fi, 2] - receiver_pos[rj, 2]
+    d = np.sqrt(dx * dx + dy * dy + dz * dz)
+    inside = d <= ch._range  # NaN: False, a range drop
+    fi, rj, d = fi[inside], rj[inside], d[inside]
+    links = ch.links
+    li = links.indices(senders)[fi]
+    lj = links.indices(receivers)[rj]
+    packet = links.count[li, lj]
+    links.count[li, lj] = packet + 1
+    key = draws.packet_key_array(links.key[li, lj], packet)
+    live = np.ones(len(fi), bool)
+    if ch._burst:
+        state = links.bad[li, lj]
+        bad = np.where(state < 0, draws.uniform_array(key, draws.BURST_START) < ch._bad_fraction,
+                       state > 0)  # fmt: skip
+        lost = draws.uniform_array(key, draws.BURST_LOSS) < np.where(
+            bad, ch._loss_bad, ch._loss_good
+        )
+        step = np.where(bad, ch._stay_bad, ch._p_gb)
+        links.bad[li, lj] = draws.uniform_array(key, draws.BURST_STEP) < step
+        code[fi[lost], rj[lost]] = CODE["burst"]
+        live &= ~lost
+    p = np.full(len(fi), ch._iid)
+    if ch._logdistance:
+        snr = ch._snr_d0 - ch._ten_n * np.log10(np.maximum(d, ch._d0) / ch._d0)
+        if ch._shadow > 0.0:
+            snr = snr + ch._shadow * draws.normal_array(key, draws.SHADOW)
+        p = 1.0 - (1.0 - p) * (1.0 - packet_error_rate_array(snr, ch.params.pathloss))
+    elif ch.params.model == "quadratic":
+        k = ch.params.loss.edge_p / ch.params.range_m**2
+        p = 1.0 - (1.0 - p) * (1.0 - k * d * d)
+    elif ch.params.model == "ramp":
+        start, edge = ch.params.loss.ramp_start_m, ch.params.loss.edge_p
+        slope = edge / (ch.params.range_m - start)
+        ramp = np.where(d <= start, 0.0, np.minimum(edge, slope * (d - start)))
+        p = 1.0 - (1.0 - p) * (1.0 - ramp)
+    lost = live & (p > 0.0) & (draws.uniform_array(key, draws.LOSS) < p)
+    code[fi[lost], rj[lost]] = CODE["loss"]
+    live &= ~lost
+    fi, rj, d, key, li, lj = fi[live], rj[live], d[live], key[live], li[live], lj[live]
+    code[fi, rj] = DELIVERED
+    t, dep = stamps[fi].astype(np.float64), depart[fi]
+    at = _arrival(ch, t, dep, d, key, 0)
+    if ch._dup > 0.0:
+        dup = draws.uniform_array(key, draws.DUPLICATE) < ch._dup
+        at2 = np.where(dup, _arrival(ch, t, dep, d, key, 1), math.nan)
+        lo = np.where(dup, np.minimum(at, at2), at)  # NaN-free: at2 is only used where dup
+        hi = np.where(dup, np.maximum(at, at2), math.nan)
+        at = lo
+    else:
+        dup = np.zeros(len(fi), bool)
+        hi = np.full(len(fi), math.nan)
+    if ch._fifo:
+        last = links.last_at[li, lj]
+        at = np.maximum(at, last)  # x >= last stays x: the scalar's "if first < last" clamp
+        hi = np.where(dup, np.maximum(hi, last), math.nan)
+        links.last_at[li, lj] = np.where(dup, hi, at)
+    first[fi, rj] = at
+    second[fi, rj] = hi
+    code[own] = SELF
+    counts = np.bincount(code[~own].astype(np.int64) + 1, minlength=len(REASONS) + 1)
+    counters = ch.counters
+    counters["sent"] += f_n * r_n - int(own.sum())
+    counters["delivered"] += int(counts[0])
+    counters["duplicated"] += int(dup.sum())
+    for i, reason in enumerate(REASONS):
+        if counts[i + 1]:
+            counters["dropped_" + reason] += int(counts[i + 1])
+    return Decisions(code, first, second)
+
+
+def _arrival(
+    ch: RadioChannel, t: np.ndarray, depart: np.ndarray, d: np.ndarray, key: np.ndarray, copy: int
+) -> np.ndarray:
+    delay = ch._base + d * ch._inv_c
+    if ch._jitter == 1:
+        delay = delay + ch._jitter_s * (
+            2.0 * draws.uniform_array(key, draws.jitter_purpose(copy, 0)) - 1.0
+        )
+    elif ch._jitter == 2:
+        x = ch._jitter_s * draws.normal_array(key, draws.jitter_purpose(copy, 0))
+        attempt = 0
+        redo = np.abs(x) > ch._jitter_bound
+        while redo.any():  # rejection, per element, as the scalar loop
+            attempt += 1
+            x[redo] = ch._jitter_s * draws.normal_array(
+                key[redo], draws.jitter_purpose(copy, attempt)
+            )
+            redo[redo] = np.abs(x[redo]) > ch._jitter_bound
+        delay = delay + x
+    return np.maximum(t, depart + delay)
