@@ -27,7 +27,7 @@ DELIVERED = -1
 """``code`` of a delivered pair; ``SELF`` marks a sender's own column (no decision)."""
 SELF = -2
 CODE = {reason: i for i, reason in enumerate(REASONS)}
-GRID_MIN_PAIRS = 4096
+GRID_MIN_PAIRS = 20_000
 """Below this many pairs measuring all of them is cheaper than building the grid."""
 
 
