@@ -210,23 +210,55 @@ class RadioRelay:
             self.positions[frame.uav_id] = frame.true_position
         receivers = sorted(self.positions)
         receiver_pos = np.array([self.positions[r] for r in receivers], np.float64).reshape(-1, 3)
-        # Send-ahead: this tick's deliveries per receiver, put below in one batch each.
-        fresh: dict[int, list[tuple[float, int, Odometry, list[Any]]]] = {}
-        rows: list[list[Any] | None] = [None] * len(pending)  # wire rows, built when delivered
+        found: list[tuple[np.ndarray, ...]] = []  # (receiver index, at, order, frame) arrays
         segment: list[int] = []
         for pos, frame in enumerate(pending):
             if self._cursor.pending:
                 events = self._cursor.due(frame.stamp)
                 if events:  # the frames before it are decided under the old parameters
-                    self._decide(pending, segment, receivers, receiver_pos, rows, fresh)
+                    found += self._decide(pending, segment, receivers, receiver_pos)
                     segment = []
                     for event in events:
                         self._apply(max(frame.stamp, event.t_s), event, "schedule")
             segment.append(pos)
-        self._decide(pending, segment, receivers, receiver_pos, rows, fresh)
+        found += self._decide(pending, segment, receivers, receiver_pos)
         self._order += 2 * len(pending) * max(1, len(receivers))
         if self._cursor.pending:
             self._apply_due(now)
+        if found:
+            columns = zip(*found, strict=True)
+            r_idx, at, order, frame_pos = (np.concatenate(column) for column in columns)
+        else:
+            r_idx = at = order = frame_pos = np.zeros(0, np.int64)
+        # Per receiver, in (delivery time, order) order: what a heap of them would give.
+        sort = np.lexsort((order, at, r_idx))
+        r_idx, at, order, frame_pos = r_idx[sort], at[sort], order[sort], frame_pos[sort]
+        odometry = [frame.odometry for frame in pending]
+        rows: list[list[Any]] = [_NO_ROW] * len(pending)  # wire rows of delivered frames only
+        if self.hand_over is None:
+            for pos in np.unique(frame_pos).tolist():
+                rows[pos] = codec.odometry_row(odometry[pos])
+        bounds = np.flatnonzero(np.diff(r_idx)) + 1
+        starts = [0, *bounds.tolist()]
+        ends = [*bounds.tolist(), len(r_idx)]
+        at_list, order_list, pos_list = at.tolist(), order.tolist(), frame_pos.tolist()
+        fresh: dict[int, tuple[list[Odometry], list[list[Any]], tuple[float, ...]]] = {}
+        for start, end in zip(starts, ends, strict=True):
+            if start == end:
+                continue
+            receiver = receivers[int(r_idx[start])]
+            poss = pos_list[start:end]
+            if self.send_ahead:
+                fresh[receiver] = (
+                    [odometry[p] for p in poss],
+                    [rows[p] for p in poss],
+                    tuple(at_list[start:end]),
+                )
+            else:
+                queue = self._due.setdefault(receiver, [])
+                for i in range(start, end):
+                    p = pos_list[i]
+                    heapq.heappush(queue, (at_list[i], order_list[i], odometry[p], rows[p]))
         if self.send_ahead:
             return self._send_ahead(now, fresh, always_deliver)
         return self.deliver(now, always_deliver=always_deliver)
@@ -237,11 +269,10 @@ class RadioRelay:
         segment: list[int],
         receivers: list[int],
         receiver_pos: np.ndarray,
-        rows: list[list[Any] | None],
-        fresh: dict[int, list[tuple[float, int, Odometry, list[Any]]]],
-    ) -> None:
-        """Decide ``frames[segment]`` for every receiver, in rounds of one frame per sender,
-        and queue their deliveries (order numbers as if decided frame by frame)."""
+    ) -> list[tuple[np.ndarray, ...]]:
+        """Decide ``frames[segment]`` for every receiver, in rounds of one frame per sender;
+        returns the deliveries as arrays (receiver index, time, order, frame position), order
+        numbers as if decided frame by frame, receiver by receiver, copy by copy."""
         rounds: list[list[int]] = []
         seen: dict[int, int] = {}
         for pos in segment:
@@ -250,6 +281,7 @@ class RadioRelay:
                 rounds.append([])
             rounds[n].append(pos)
         stride = max(1, len(receivers))
+        out: list[tuple[np.ndarray, ...]] = []
         for members in rounds:
             chosen = [frames[pos] for pos in members]
             result = decide(
@@ -265,25 +297,14 @@ class RadioRelay:
             if self.on_decision is not None:
                 self._report(chosen, receivers, result)
             fis, rjs = np.nonzero(result.code == DELIVERED)
-            firsts = result.first[fis, rjs].tolist()
-            seconds = result.second[fis, rjs].tolist()
-            for f, r, at, again in zip(fis.tolist(), rjs.tolist(), firsts, seconds, strict=True):
-                pos = members[f]
-                odometry = frames[pos].odometry
-                row = rows[pos]
-                if row is None:
-                    row = rows[pos] = _NO_ROW if self.hand_over else codec.odometry_row(odometry)
-                order = self._order + 2 * (pos * stride + r)
-                receiver = receivers[r]
-                entries = [(at, order, odometry, row)]
-                if again == again:  # a duplicate (NaN otherwise)
-                    entries.append((again, order + 1, odometry, row))
-                if self.send_ahead:
-                    fresh.setdefault(receiver, []).extend(entries)
-                else:
-                    queue = self._due.setdefault(receiver, [])
-                    for entry in entries:
-                        heapq.heappush(queue, entry)
+            frame_of = np.asarray(members, np.int64)[fis]
+            order = self._order + 2 * (frame_of * stride + rjs)
+            out.append((rjs, result.first[fis, rjs], order, frame_of))
+            again = result.second[fis, rjs]
+            dup = again == again  # a duplicate (NaN otherwise)
+            if dup.any():
+                out.append((rjs[dup], again[dup], order[dup] + 1, frame_of[dup]))
+        return out
 
     def _count(self, frames: list[TxFrame], receivers: list[int], result: Decisions) -> None:
         state = self.channel.links
@@ -329,23 +350,17 @@ class RadioRelay:
     def _send_ahead(
         self,
         now: float,
-        fresh: dict[int, list[tuple[float, int, Odometry, list[Any]]]],
+        fresh: dict[int, tuple[list[Odometry], list[list[Any]], tuple[float, ...]]],
         always_deliver: Iterable[int],
     ) -> int:
         puts = 0
         for receiver in sorted(set(always_deliver).union(fresh)):
-            entries = sorted(fresh.get(receiver, ()))
+            batch, rows, due = fresh.get(receiver, ([], [], ()))
             # A batch carries at most MAX_BATCH entries; more go out in further batches of
             # the same tick (only a flood of frames gets here).
-            for start in range(0, max(1, len(entries)), validate.MAX_BATCH):
-                chunk = entries[start : start + validate.MAX_BATCH]
-                self._put(
-                    receiver,
-                    now,
-                    [odometry for _at, _o, odometry, _row in chunk],
-                    [row for _at, _o, _odometry, row in chunk],
-                    tuple(at for at, _o, _odometry, _row in chunk),
-                )
+            for start in range(0, max(1, len(batch)), validate.MAX_BATCH):
+                end = start + validate.MAX_BATCH
+                self._put(receiver, now, batch[start:end], rows[start:end], due[start:end])
                 puts += 1
         return puts
 
