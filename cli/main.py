@@ -97,6 +97,9 @@ def build_parser() -> argparse.ArgumentParser:
     COMMANDS.update(runtime_cmds.register(sub, scenario_options))
     COMMANDS.update(fault_cmd.register(sub))
     COMMANDS.update(tool_cmds.register(sub, scenario_options))
+    from cli import sweep_cmd
+
+    COMMANDS.update(sweep_cmd.register(sub))
     return parser
 
 

@@ -40,6 +40,8 @@ LAYERS: tuple[tuple[str, ...], ...] = (
         "swarmnet.runtime",
         "swarmnet.plot",
         "swarmnet.radio_figure",
+        "swarmnet.sweep",
+        "swarmnet.sweep_figure",
         "swarmnet",
     ),
     ("cli",),
