@@ -88,23 +88,26 @@ class ReleaseQueue:
         due = due or (received,) * len(odometry)
         held_by, rejected = self._held_by, self.rejected
         latest = received + self.max_ahead_s
+        senders, per_sender = self.senders, self.per_sender
+        heap, order, push = self._heap, self._order, heapq.heappush
+        late = 0
         for entry_odometry, at in zip(odometry, due, strict=True):
             sender = entry_odometry.uav_id
             held = held_by.get(sender, 0)
             if at > latest:
                 rejected["due_far"] += 1
-            elif self.senders is not None and sender not in self.senders:
+            elif senders is not None and sender not in senders:
                 rejected["unknown_sender"] += 1
-            elif held >= self.per_sender:
+            elif held >= per_sender:
                 rejected["sender_full"] += 1
-            elif len(self._heap) >= MAX_HELD:
+            elif len(heap) >= MAX_HELD:
                 rejected["overflow"] += 1
             else:
                 if at < received:
-                    self.late += 1
+                    late += 1
                 held_by[sender] = held + 1
-                entry = Released(entry_odometry, at, received, batch_seq)
-                heapq.heappush(self._heap, (at, next(self._order), entry))
+                push(heap, (at, next(order), Released(entry_odometry, at, received, batch_seq)))
+        self.late += late
 
     def next_due(self) -> float | None:
         """The earliest delivery time held, or ``None`` when nothing is held."""
