@@ -81,9 +81,11 @@ def truth_of(node: UavNode, k: int, dt: float) -> TruthState:
     )
 
 
-def in_process(n: int, warm: int, loops: int) -> tuple[dict[str, float], float, float, dict]:
+def in_process(
+    n: int, warm: int, loops: int, world: str = "nav_3d_5"
+) -> tuple[dict[str, float], float, float, dict]:
     """µs per UAV-loop by phase, the radio's µs per tick, obstacle share of step, payloads."""
-    scenario = load_scenario(ROOT / "worlds" / "nav_3d_5.toml", uavs=n)
+    scenario = load_scenario(ROOT / "worlds" / f"{world}.toml", uavs=n)
     field = ObstacleField(scenario.obstacles)
     nodes = [UavNode.create(scenario, uid, field) for uid in scenario.uav_ids]
     bus = MemoryBus()
@@ -253,10 +255,11 @@ def main() -> None:
     parser.add_argument("--real", type=int, nargs="*", default=[], metavar="N",
                         help="also run swarm run with N UAVs (part 3): --real 20 40")  # fmt: skip
     parser.add_argument("--duration", type=float, default=20.0, help="part 3 simulated s")
+    parser.add_argument("--world", default="nav_3d_5", help="parts 1-2 (forest9_3d: obstacles)")
     args = parser.parse_args()
-    runs = [in_process(args.uavs, 30, args.loops) for _ in range(args.repeats)]
+    runs = [in_process(args.uavs, 30, args.loops, args.world) for _ in range(args.repeats)]
     zen = [zenoh_loop(args.uavs, 20 * args.loops, runs[0][3]) for _ in range(args.repeats)]
-    print(f"{args.uavs} UAVs, nav_3d_5, kinematic; {args.loops} loops after 30 of warm-up;")
+    print(f"{args.uavs} UAVs, {args.world}, kinematic; {args.loops} loops after 30 of warm-up;")
     print(f"min–max of {args.repeats} repeats, µs of CPU per UAV-loop (shared machine)\n")
     print("| phase | µs per UAV-loop |")
     print("|---|---:|")
