@@ -36,7 +36,7 @@ from swarmnet.core.odometry import stream_seed
 from swarmnet.core.params import OdometryParams, SwarmParams
 from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
 from swarmnet.errors import ConfigError
-from swarmnet.faults import parse_faults, parse_supervision
+from swarmnet.faults import parse_faults, parse_lost_link, parse_supervision
 from swarmnet.radio.params import RadioParams
 from swarmnet.radio.schedule import parse_schedule
 from swarmnet.scenario import FIDELITIES, MODES, Goal, Scenario
@@ -71,6 +71,7 @@ _TOP_KEYS = {
     "radio_schedule",
     "faults",
     "supervision",
+    "lost_link",
 }
 
 
@@ -192,6 +193,7 @@ def build_scenario(
     schedule = parse_schedule(table.get("radio_schedule", []), radio, ids)
     faults = parse_faults(table.get("faults", []), ids)
     supervision = parse_supervision(table.get("supervision", {}))
+    lost_link = parse_lost_link(table.get("lost_link", {}))
     return Scenario(
         name=name,
         mode=mode,
@@ -215,6 +217,7 @@ def build_scenario(
         schedule=schedule,
         faults=faults,
         supervision=supervision,
+        lost_link=lost_link,
         raw=dict(table),
     )
 

@@ -13,6 +13,10 @@ faults at set simulated times, so a robustness experiment is a file, not a hand 
     max_restarts = 3       # per service (radio, recorder, router); 0: a dead service stays dead
     backoff_s = 0.5        # wait before the first restart, doubled for each further one
 
+    [lost_link]            # a UAV that hears no radio batch (realtime runs)
+    timeout_s = 1.5        # ... for this long marks itself deaf
+    action = "hover"       # hover: hold position (obstacle avoidance on) | continue
+
 ``restart`` is a SIGTERM followed by a new process (services only: a UAV that dies stays
 dead, it is a lost UAV). ``cpu_hog`` runs one busy process per core for ``duration_s``.
 ``swarm fault`` applies the same actions live (the launcher takes ``FaultRequest``s on
@@ -99,6 +103,45 @@ class SupervisionParams:
     def delay_s(self, attempt: int) -> float:
         """The wait before restart number ``attempt`` (1, 2, ...): doubling backoff."""
         return float(self.backoff_s * 2 ** (attempt - 1))
+
+
+LOST_LINK_ACTIONS = ("hover", "continue")
+
+
+@dataclass(frozen=True)
+class LostLinkParams:
+    """What a UAV does when the radio goes quiet (``[lost_link]``)."""
+
+    timeout_s: float = 1.5
+    """No radio batch (the radio sends each live UAV one at least every 0.25 s) for this long:
+    the UAV is ``deaf``."""
+    action: str = "hover"
+
+    def __post_init__(self) -> None:
+        if not 0.5 <= self.timeout_s <= 600.0:
+            raise ValueError(f"timeout_s: must be in [0.5, 600], got {self.timeout_s}")
+        if self.action not in LOST_LINK_ACTIONS:
+            raise ValueError(
+                f"action: must be one of {', '.join(LOST_LINK_ACTIONS)}, got {self.action!r}"
+            )
+
+
+def parse_lost_link(value: object) -> LostLinkParams:
+    if not isinstance(value, Mapping):
+        raise ConfigError(f"lost_link: must be a table, got {value!r}")
+    known = {"timeout_s", "action"}
+    unknown = sorted(set(value) - known)
+    if unknown:
+        raise ConfigError(
+            f"lost_link.{unknown[0]}: unknown key (known: {', '.join(sorted(known))})"
+        )
+    action = value.get("action", "hover")
+    if not isinstance(action, str):
+        raise ConfigError(f"lost_link.action: must be a string, got {action!r}")
+    try:
+        return LostLinkParams(_number(value.get("timeout_s", 1.5), "lost_link.timeout_s"), action)
+    except ValueError as e:
+        raise ConfigError(f"lost_link.{e}") from None
 
 
 def uav_of_target(target: str) -> int | None:

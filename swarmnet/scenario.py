@@ -16,7 +16,7 @@ from swarmnet.core.flight import FlightParams
 from swarmnet.core.params import OdometryParams, SwarmParams
 from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
 from swarmnet.errors import ConfigError
-from swarmnet.faults import FaultSpec, SupervisionParams
+from swarmnet.faults import FaultSpec, LostLinkParams, SupervisionParams
 from swarmnet.radio.params import RadioParams
 from swarmnet.radio.schedule import RadioEvent
 
@@ -60,6 +60,8 @@ class Scenario:
     """Scheduled process faults (``[[faults]]``, ``swarmnet.faults``), in time order."""
     supervision: SupervisionParams = field(default_factory=SupervisionParams)
     """How dead services are restarted (``[supervision]``)."""
+    lost_link: LostLinkParams = field(default_factory=LostLinkParams)
+    """What a UAV does when it hears no radio (``[lost_link]``)."""
     raw: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
     """The TOML table after overrides, kept so processes can be handed the same input."""
 

@@ -44,6 +44,7 @@ from swarmnet.runtime.clock import RealtimeClock, TickAuthority
 from swarmnet.runtime.credentials import RunSecurity
 from swarmnet.runtime.fault_ctl import decode_request, fault_ctl_key, source_tag
 from swarmnet.runtime.faults import SERVICE_CHILD, FaultInjector
+from swarmnet.runtime.lost_link import DEAF
 from swarmnet.runtime.proc import Inbox, Stop, install_stop_signals
 from swarmnet.runtime.supervisor import ServiceSupervisor
 from swarmnet.runtime.verdict import (
@@ -234,9 +235,14 @@ class Launcher:
 
     def _backfill(self) -> dict[str, Any] | None:
         """After a recorder death: write what no segment holds into one more (``backfill``)."""
-        died = any(c.name == "record" and c.poll() not in (None, 0) for c in self.children)
-        restarted = "record" in self.supervisor.restarts or any(
-            c.name == "record" and c is not self.services.get("record") for c in self.children
+        # A router outage swallows truth too (the UAVs publish it again when they hear the
+        # radio again, but the recorder may have written those loops by then).
+        died = any(
+            c.name in ("record", "router") and c.poll() not in (None, 0) for c in self.children
+        )
+        restarted = any(
+            c.name in ("record", "router") and c is not self.services.get(c.name)
+            for c in self.children
         )
         if self.options.out is None or not (died or restarted):
             return None
@@ -577,6 +583,18 @@ class Launcher:
 
     def _handle(self, item: object) -> None:
         if isinstance(item, TruthState):
+            prev = self.assembled.latest.get(item.uav_id)
+            if (
+                prev is not None
+                and item.seq > prev.seq
+                and (item.health == DEAF) != (prev.health == DEAF)
+            ):
+                if item.health == DEAF:
+                    how = self.scenario.lost_link
+                    detail = f"no radio batch for {how.timeout_s:g} s: deaf, {how.action}"
+                    self._event("deaf", item.uav_id, detail, item.stamp)
+                else:
+                    self._event("resumed", item.uav_id, "hears the radio again", item.stamp)
             self.assembled.add(item)
             self.archive.add(item)
         elif isinstance(item, UavStats):
@@ -728,8 +746,11 @@ class Launcher:
             step = authority.drop(uid, self.clock.elapsed())
             self._publish_ticks(self._bus, step.publish)
 
-    def _event(self, kind: str, uid: int | None, detail: str) -> None:
-        t = self._sim_time()
+    def _event(self, kind: str, uid: int | None, detail: str, t: float | None = None) -> None:
+        if t is None:
+            # Realtime: the shared clock, which runs on while no truth arrives (a dead router).
+            now = self._sim_now() if self.options.clock == "realtime" else None
+            t = self._sim_time() if now is None else min(max(0.0, now), self.scenario.duration_s)
         self.events.append({"t": t, "kind": kind, "uav_id": uid, "detail": detail})
         who = f"UAV {uid}" if uid is not None else "run"
         print(f"[{kind}] {who}: {detail} (t={t:.1f} s)", file=sys.stderr, flush=True)

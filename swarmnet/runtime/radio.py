@@ -75,6 +75,8 @@ _log = logging.getLogger(__name__)
 
 
 RELEASE_AT = ("receiver", "radio")
+HEARTBEAT_S = 0.25
+"""Realtime: every live UAV gets a batch at least this often (empty if nothing is due)."""
 
 
 @dataclass(frozen=True)
@@ -143,6 +145,8 @@ class RadioProcess:
     _tick_rejects: RejectCounter = field(default_factory=RejectCounter)
     _event_seq: int = 0
     _decisions: list[tuple[int, int, int, float, float, float, str]] = field(default_factory=list)
+    _listeners: set[int] = field(default_factory=set)
+    """Realtime: the UAVs that get a heartbeat batch (every UAV of the run, minus the gone)."""
     _arrived: dict[tuple[int, int], float] = field(default_factory=dict)
     _puts: list[tuple[int, int, float, float]] = field(default_factory=list)
 
@@ -164,6 +168,8 @@ class RadioProcess:
             frames_per_tick=MAX_FRAMES_PER_TICK,
         )
         self._watch = ParentWatch(self.config.watch_pid)
+        self._ids = frozenset(self.scenario.uav_ids)
+        self._listeners = set(self._ids)
 
     # ------------------------------------------------------------------ handlers (Zenoh threads)
 
@@ -282,6 +288,7 @@ class RadioProcess:
         end = self.scenario.duration_s + self.config.linger_s
         next_stats = self.config.stats_period_s
         next_start = -math.inf  # at once: the epoch is only start_delay_s ahead
+        next_heartbeat = 0.0
         n = 0
         while True:
             if self.clock.now() >= next_start:
@@ -298,7 +305,13 @@ class RadioProcess:
             if now > end:
                 return
             self.relay.deliver(now)  # what is due first, then decide the new frames
-            self.relay.tick(now)
+            if now >= next_heartbeat:
+                # An empty batch to every live UAV now and then: a UAV that hears nothing
+                # at all can tell a dead or frozen radio from an empty sky (``lost_link``).
+                next_heartbeat = now + HEARTBEAT_S
+                self.relay.tick(now, always_deliver=sorted(self._listeners))
+            else:
+                self.relay.tick(now)
             self._last_sim_t = now
             if now < grid:
                 continue  # a delivery wake-up, not a grid tick
@@ -375,9 +388,14 @@ class RadioProcess:
             raise Stopped(EXIT_OK, f"signal {item.reason}")
         if isinstance(item, _Gone):
             self.relay.forget(item.uav_id)
+            self._listeners.discard(item.uav_id)
+        elif isinstance(item, _Alive):
+            name = item.name
+            if name.startswith("uav") and name[3:].isdigit() and int(name[3:]) in self._ids:
+                self._listeners.add(int(name[3:]))
         elif isinstance(item, RadioControl):
             self._control(item)
-        # _Alive after the start, frames and ticks in realtime: nothing to do.
+        # Frames and ticks in realtime: nothing to do.
 
     def _check_parent(self) -> None:
         if self._watch.gone():

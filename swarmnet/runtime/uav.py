@@ -56,6 +56,7 @@ from swarmnet.node import UavNode
 from swarmnet.radio.release import Released, ReleaseQueue
 from swarmnet.runtime.clock import Clock, LockstepClock, RealtimeClock
 from swarmnet.runtime.inbox_guard import InboxHealth, bounded_hold, inbox_rejects
+from swarmnet.runtime.lost_link import DEAF, LinkWatch, TruthBuffer
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
 from swarmnet.runtime.timing import LoopTiming
 from swarmnet.scenario import Scenario
@@ -152,6 +153,9 @@ class UavProcess:
         self.obstacles = ObstacleField(self.scenario.obstacles)
         self.node = UavNode.create(self.scenario, self.uav_id, self.obstacles)
         self.held = bounded_hold(self.scenario)
+        self.link = LinkWatch(self.scenario.lost_link)
+        self.truths = TruthBuffer(keep=round(30.0 * self.scenario.swarm.loop_rate_hz))
+        self._goal = self.node.agent.goal
         self._watch = ParentWatch(self.config.watch_pid)
         if self.config.lockstep and not isinstance(self.clock, LockstepClock):
             self.clock = LockstepClock()
@@ -231,9 +235,10 @@ class UavProcess:
             self._collect_until(t + window, heard)
             self.node.hear((r.odometry for r in heard), t)
             heard.clear()
+            self._lost_link(t, k)
             self.node.step(t)
             late = self.clock.now() > t + dt
-            self.health = "late" if late else "ok"
+            self.health = DEAF if self.link.deaf else "late" if late else "ok"
             self.timing.loop_done(late)
             self._publish_truth(k)
             k += 1
@@ -334,14 +339,48 @@ class UavProcess:
             if item is None and now >= deadline:
                 return
 
+    def _lost_link(self, t: float, k: int) -> None:
+        """Realtime: turn deaf (hover or continue) without radio batches, resume with them."""
+        own = self.node.odometry
+        assert own is not None
+        change = self.link.update(t, own.position)
+        if change == "deaf":
+            _log.warning(
+                "uav %d: no radio batch for %g s at t=%.1f: deaf, %s",
+                self.uav_id, self.scenario.lost_link.timeout_s, t, self.scenario.lost_link.action,
+            )  # fmt: skip
+            if self.link.hold is not None:
+                self.node.agent.goal = self.link.hold
+        elif change == "resumed":
+            self.node.agent.goal = self._goal
+            assert self.link.outage_from is not None
+            # A second before the last batch too: what was put as the router died is lost.
+            since = self.link.outage_from - 1.0
+            first = max(0, math.floor(since * self.scenario.swarm.loop_rate_hz))
+            again = self.truths.since(first)
+            _log.warning(
+                "uav %d: radio back at t=%.1f; %d truth(s) again", self.uav_id, t, len(again)
+            )
+            key = keys.truth(self.config.run, self.uav_id)
+            for payload in again:  # what a dead router may have swallowed
+                self.bus.put(key, payload)
+
     def _take_in(self, rx: _Rx) -> None:
+        self.link.heard(rx.received)
         self.held.push(rx.batch.odometry, rx.batch.due, rx.batch.seq, rx.received)
 
     def _deliver(self, now: float) -> list[Released]:
         """The held odometry due by ``now``, counted in the ages (and the probe) as delivered."""
         released = self.held.pop_due(now)
         if released:
-            self.timing.heard((now - r.odometry.stamp) * 1e3 for r in released)
+            # Ages of what the agent takes in: an entry older than the neighbour timeout (a
+            # frozen radio's backlog) is refused as stale by the agent, never flown on.
+            timeout = self.scenario.swarm.neighbour_timeout_s
+            self.timing.heard(
+                (now - r.odometry.stamp) * 1e3
+                for r in released
+                if now - r.odometry.stamp <= timeout
+            )
             if self._probe is not None:
                 self._probe.extend(
                     (r.odometry.uav_id, r.odometry.seq, r.odometry.stamp, r.batch_seq,
@@ -403,6 +442,7 @@ class UavProcess:
             _log.warning("uav %d: truth of loop %d not sent: %s", self.uav_id, k, e)
             return
         self.bus.put(keys.truth(self.config.run, self.uav_id), payload)
+        self.truths.add(k, payload)
 
     def _inbox_rejects(self) -> Counter[str]:
         return inbox_rejects(self.rejects, self.held, self.node.agent)

@@ -137,3 +137,52 @@ def test_a_killed_recorder_loses_at_most_1_s_and_the_folder_holds_the_whole_run(
     data = read_run_folder(out)
     assert list(data.loops) == list(range(150))
     assert not np.isnan(data.positions).any(), "recording lost"
+
+
+def test_a_killed_router_is_restarted_and_the_uavs_catch_up(
+    swarm_cli: SwarmCli, tmp_path: Path
+) -> None:
+    """Clients reconnect by themselves; UAVs deaf meanwhile hover, then send their truth again."""
+    out = tmp_path / "run"
+    launcher = _run(swarm_cli, out, 'faults=[{t_s=4.0, action="kill", target="router"}]')
+    code = launcher.wait(timeout=90)
+    assert code == 0, launcher.stderr()
+    metrics, runtime = read_json(out / "metrics.json"), read_json(out / "runtime.json")
+    [fault] = metrics["faults"]
+    assert (fault["target"], fault["outcome"]) == ("router", "recovered")
+    assert metrics["coverage"] == 1.0 and metrics["collisions"] == 0
+    assert runtime["lost"] == [] and runtime["restarts"] == {"router": 1}
+    assert all(runtime["processes"][f"uav{u}"]["exit"] == 0 for u in range(5))
+    kinds = [e["kind"] for e in runtime["events"]]
+    assert "deaf" in kinds and "resumed" in kinds, kinds
+    data = read_run_folder(out)
+    assert list(data.loops) == list(range(150))
+    assert not np.isnan(data.positions).any(), "recording lost"
+
+
+def test_a_frozen_radio_makes_the_uavs_hover_and_its_backlog_is_not_news(
+    swarm_cli: SwarmCli, tmp_path: Path
+) -> None:
+    out = tmp_path / "run"
+    launcher = _run(
+        swarm_cli, out, 'faults=[{t_s=4.0, action="stop", target="radio", duration_s=3.0}]'
+    )
+    code = launcher.wait(timeout=90)
+    assert code == 0, launcher.stderr()
+    metrics, runtime = read_json(out / "metrics.json"), read_json(out / "runtime.json")
+    [fault] = metrics["faults"]
+    assert (fault["target"], fault["outcome"]) == ("radio", "survived")
+    assert metrics["coverage"] == 1.0 and metrics["collisions"] == 0
+    deaf = [e for e in runtime["events"] if e["kind"] == "deaf"]
+    assert sorted(e["uav_id"] for e in deaf) == [0, 1, 2, 3, 4]
+    assert all(5.0 <= e["t"] <= 6.5 for e in deaf), deaf  # 1.5 s after the last batch
+    # Hovering: while deaf a UAV stays near where it turned deaf.
+    data = read_run_folder(out)
+    row = {int(k): i for i, k in enumerate(data.loops)}
+    for e in deaf:
+        col = data.uav_ids.index(e["uav_id"])
+        k = round(e["t"] / 0.1)
+        drift = np.linalg.norm(data.positions[row[k + 8], col] - data.positions[row[k], col])
+        assert drift < 1.5, f"UAV {e['uav_id']} moved {drift:.2f} m while deaf"
+    # The radio's backlog after SIGCONT is refused as stale, not flown on (issue: p99 2601 ms).
+    assert metrics["timing"]["odom_age_p99_ms"] < 1100

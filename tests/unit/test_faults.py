@@ -17,10 +17,11 @@ from cli.main import main
 from swarmnet.config import load_scenario
 from swarmnet.errors import ConfigError
 from swarmnet.exit_codes import EXIT_INFRASTRUCTURE, EXIT_INTERRUPTED, EXIT_OK, EXIT_SAFETY
-from swarmnet.faults import FaultSpec, SupervisionParams, parse_faults
+from swarmnet.faults import FaultSpec, LostLinkParams, SupervisionParams, parse_faults
 from swarmnet.runtime.children import Child
 from swarmnet.runtime.fault_ctl import decode_request, encode_request
 from swarmnet.runtime.faults import FaultInjector
+from swarmnet.runtime.lost_link import LinkWatch, TruthBuffer
 from swarmnet.runtime.supervisor import ServiceSupervisor
 from swarmnet.runtime.verdict import (
     coverage,
@@ -271,3 +272,40 @@ def test_a_frozen_uavs_loops_are_excused_only_in_its_window() -> None:
     seen[70, 1] = False  # a later hole is lost data again
     assert data_gaps(seen, [], excused) == 1
     assert data_gaps(seen, [], fault_windows(seen.shape, 0.1, [(0, 3.0, 2.0)])) == 23
+
+
+# ----------------------------------------------------------------------------- lost link
+
+
+def test_a_uav_turns_deaf_after_the_timeout_and_resumes() -> None:
+    watch = LinkWatch(LostLinkParams(timeout_s=1.5, action="hover"))
+    assert watch.update(0.0, (0.0, 0.0, 5.0)) is None  # nothing heard yet: not expecting
+    watch.heard(1.0)
+    assert watch.update(2.5, (1.0, 0.0, 5.0)) is None  # exactly the timeout: not yet
+    assert watch.update(2.6, (2.0, 0.0, 5.0)) == "deaf"
+    assert watch.deaf and watch.hold == (2.0, 0.0, 5.0)
+    assert watch.update(2.7, (2.1, 0.0, 5.0)) is None and watch.hold == (2.0, 0.0, 5.0)
+    watch.heard(4.0)
+    assert watch.update(4.0, (2.0, 0.0, 5.0)) == "resumed"
+    assert not watch.deaf and watch.hold is None and watch.outage_from == pytest.approx(1.1)
+    go_on = LinkWatch(LostLinkParams(action="continue"))
+    go_on.heard(0.0)
+    assert go_on.update(2.0, (0.0, 0.0, 5.0)) == "deaf" and go_on.hold is None
+
+
+def test_the_truth_buffer_keeps_the_last_loops() -> None:
+    buf = TruthBuffer(keep=3)
+    for k in range(6):
+        buf.add(k, bytes([k]))
+    assert buf.since(0) == [b"\x03", b"\x04", b"\x05"]
+    assert buf.since(5) == [b"\x05"]
+
+
+def test_lost_link_is_read_and_checked() -> None:
+    s = load_scenario(WORLD, overrides=["lost_link.action=continue", "lost_link.timeout_s=3"])
+    assert s.lost_link == LostLinkParams(3.0, "continue")
+    assert load_scenario(WORLD).lost_link == LostLinkParams(1.5, "hover")
+    with pytest.raises(ConfigError, match="lost_link.action: must be one of hover, continue"):
+        load_scenario(WORLD, overrides=["lost_link.action=land"])
+    with pytest.raises(ConfigError, match=r"lost_link.timeout_s: must be in \[0.5, 600\]"):
+        load_scenario(WORLD, overrides=["lost_link.timeout_s=0"])

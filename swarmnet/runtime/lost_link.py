@@ -1,0 +1,79 @@
+"""A UAV without a radio: noticing it, holding position, and catching up when it comes back.
+
+A realtime radio sends every live UAV a batch at least every ``HEARTBEAT_S`` (empty if nothing
+is due), so a UAV that has heard *no* batch for ``lost_link.timeout_s`` knows its radio is dead,
+frozen, or cut off by a dead router, and is not merely alone. It then marks itself ``deaf``
+(the health its truth messages carry: dashboard, launcher event) and takes the scenario's
+lost-link action: ``hover`` holds the position it had (navigation aims there, obstacle
+avoidance stays on; its neighbour table has emptied by then) or ``continue`` flies on to the
+goal. When batches come back it resumes its goal. What a frozen radio then delivers late is
+not news: entries older than the neighbour timeout are refused on arrival
+(``SwarmAgent.hear``, reason ``stale``).
+
+Catching up: while the router is down the UAV's truth messages reach nobody, so on resuming
+it publishes again those of the loops since it last heard the radio (``TruthBuffer``); the
+launcher and the recorder take each (loop, UAV) once.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+from swarmnet.core.types import Vec3
+from swarmnet.faults import LostLinkParams
+
+DEAF = "deaf"
+
+
+@dataclass
+class LinkWatch:
+    """Tracks the last radio batch; ``update`` says when the UAV turns deaf or resumes."""
+
+    params: LostLinkParams
+    last_heard: float | None = None
+    deaf_since: float | None = None
+    deaf_loops: int = 0
+    hold: Vec3 | None = None
+    """``hover``: the position held while deaf."""
+    outage_from: float | None = None
+    """After a resume: when the radio last came through before the outage."""
+
+    def heard(self, t: float) -> None:
+        self.last_heard = t
+
+    def update(self, t: float, position: Vec3) -> str | None:
+        """``"deaf"`` when the UAV just turned deaf, ``"resumed"`` when it just heard again."""
+        quiet = self.last_heard is not None and t - self.last_heard > self.params.timeout_s
+        if self.deaf_since is None:
+            if quiet:
+                self.deaf_since = t
+                self.hold = position if self.params.action == "hover" else None
+                return "deaf"
+            return None
+        if not quiet:
+            self.outage_from = self.deaf_since - self.params.timeout_s
+            self.deaf_since, self.hold = None, None
+            return "resumed"
+        self.deaf_loops += 1
+        return None
+
+    @property
+    def deaf(self) -> bool:
+        return self.deaf_since is not None
+
+
+@dataclass
+class TruthBuffer:
+    """The encoded truth messages of the last ``keep`` loops, to publish again after an outage."""
+
+    keep: int
+    _items: deque[tuple[int, bytes]] = field(default_factory=deque)
+
+    def add(self, loop: int, payload: bytes) -> None:
+        self._items.append((loop, payload))
+        while len(self._items) > self.keep:
+            self._items.popleft()
+
+    def since(self, loop: int) -> list[bytes]:
+        return [p for k, p in self._items if k >= loop]
