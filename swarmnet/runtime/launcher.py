@@ -792,7 +792,9 @@ class Launcher:
             stop_all(router, self.clock, term_s=0.3, kill_s=0.2)
             return
         uavs = [st.child for st in self.uavs.values()]
-        wait_all(uavs, 2.0, self.clock)
+        # Each UAV ends by itself after its last loop; on 2 loaded cores 50 of them closing
+        # their sessions at once took more than 2 s (they ended with -15).
+        wait_all(uavs, 2.0 + 0.05 * len(uavs), self.clock)
         stop_all(uavs, self.clock)
         radio = self.services.get("radio")
         if radio is not None:
@@ -805,7 +807,7 @@ class Launcher:
         if record is not None:
             wait_all([record], 3.0, self.clock)
             stop_all([record], self.clock)
-        stop_all(router, self.clock, term_s=0.5, kill_s=0.5)
+        stop_all(router, self.clock, term_s=2.0, kill_s=0.5)
 
     def _drain(self, wait_s: float) -> None:
         item = self.inbox.get(wait_s)

@@ -7,6 +7,8 @@ scenario file) and checks the exit code, ``metrics.json`` (``faults``, ``coverag
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 import time
@@ -15,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT, SwarmProcess, read_json
+from conftest import ROOT, SwarmProcess, cmdline, descendants, read_json, wait_gone
 
 from swarmnet.record import read_run
 from swarmnet.segments import read_run_folder
@@ -186,3 +188,24 @@ def test_a_frozen_radio_makes_the_uavs_hover_and_its_backlog_is_not_news(
         assert drift < 1.5, f"UAV {e['uav_id']} moved {drift:.2f} m while deaf"
     # The radio's backlog after SIGCONT is refused as stale, not flown on (issue: p99 2601 ms).
     assert metrics["timing"]["odom_age_p99_ms"] < 1100
+
+
+def test_nothing_outlives_a_sigkilled_launcher_by_more_than_2_s(
+    swarm_cli: SwarmCli, tmp_path: Path
+) -> None:
+    out = tmp_path / "run"
+    launcher = _run(swarm_cli, out, duration=60.0)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (out / "run.mcap").exists():
+        time.sleep(0.2)
+    time.sleep(3.0)  # flying
+    tree = descendants(launcher.pid)
+    names = sorted({cmdline(p)[3] for p in tree if len(cmdline(p)) > 3})
+    assert names == ["radio", "record", "router", "uav"], names
+    os.kill(launcher.pid, signal.SIGKILL)
+    t0 = time.monotonic()
+    left = wait_gone(tree, 5.0)
+    elapsed = time.monotonic() - t0
+    assert left == [], f"still alive after 5 s: {[cmdline(p) for p in left]}"
+    print(f"every child gone {elapsed:.2f} s after the launcher's SIGKILL")
+    assert elapsed <= 2.0, f"the last child took {elapsed:.2f} s"
