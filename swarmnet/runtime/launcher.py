@@ -713,7 +713,7 @@ class Launcher:
             # A lockstep run cannot replace its radio or router mid-tick: such a death ends it.
             for name in ("radio", "router"):
                 child = self.services.get(name)
-                if child is not None and child.poll() is not None and self.aborted is None:
+                if child is not None and child.poll() not in (None, 0) and self.aborted is None:
                     self._abort(f"{name} {describe_exit(child.poll())} (lockstep: not restarted)")
                     self.supervisor.given_up.add(name)
         watched = {

@@ -38,6 +38,8 @@ class ServiceSupervisor:
     on_event: Callable[[str, str], None]
     restarts: dict[str, int] = field(default_factory=dict)
     given_up: set[str] = field(default_factory=set)
+    ended: set[str] = field(default_factory=set)
+    """Services that exited 0 by themselves: done, not dead."""
     _due: dict[str, float] = field(default_factory=dict)
     _requested: set[str] = field(default_factory=set)
 
@@ -52,9 +54,15 @@ class ServiceSupervisor:
     def poll(self, services: dict[str, Child], now: float) -> list[str]:
         """Notice deaths, start due restarts (into ``services``); the names restarted now."""
         for name, child in services.items():
-            if name in self._due or name in self.given_up or child.poll() is None:
+            done = name in self._due or name in self.given_up or name in self.ended
+            if done or child.poll() is None:
                 continue
             how = describe_exit(child.poll())
+            if child.poll() == 0 and name not in self._requested:
+                # Its job is done (a lockstep radio after the last tick, a recorder after
+                # the last loop): an exit 0 is not a death.
+                self.ended.add(name)
+                continue
             if name in self._requested:
                 self._requested.discard(name)
                 self._due[name] = now

@@ -211,6 +211,16 @@ def test_restarts_back_off_and_are_bounded() -> None:
     assert "not restarted" in events[-1][1]
 
 
+def test_an_exit_0_is_a_finished_job_not_a_death() -> None:
+    spawned: list[str] = []
+    sup = ServiceSupervisor(
+        SupervisionParams(), lambda n: spawned.append(n) or _Dead(n, []), lambda *_: None
+    )
+    services: dict[str, Child] = {"radio": _Dead("radio", [], code=0)}
+    assert sup.poll(services, 0.0) == [] and sup.poll(services, 10.0) == []
+    assert spawned == [] and sup.ended == {"radio"} and sup.given_up == set()
+
+
 def test_a_requested_restart_is_immediate_and_uncounted() -> None:
     sup = ServiceSupervisor(
         SupervisionParams(max_restarts=0), lambda n: _Dead(n, []), lambda *_: None
