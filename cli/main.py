@@ -43,6 +43,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The ``swarm`` argument parser with every sub-command."""
     parser = _Parser(
         prog="swarm",
         description=(
@@ -104,6 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
+    """``swarm sim``: simulate in this process; metrics.json and run.mcap with --out."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     from cli.live_opts import Pacer, open_foxglove
@@ -168,6 +170,7 @@ def _paced(pace: Any) -> Callable[[int, int], None]:
 
 
 def cmd_check(args: argparse.Namespace) -> int:
+    """``swarm check``: validate scenario files."""
     from swarmnet.config import load_scenario
 
     for name in args.scenario:
@@ -182,6 +185,7 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
+    """``swarm plot``: draw the figures of a run folder."""
     from swarmnet.plot import plot_run
 
     for png in plot_run(args.dir, at_loops=args.loops):
@@ -197,6 +201,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``swarm`` command; the exit code (``swarmnet.exit_codes``) by kind of failure."""
     args = build_parser().parse_args(argv)
     try:
         return COMMANDS[args.command](args)

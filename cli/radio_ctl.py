@@ -16,6 +16,7 @@ from cli.common import client_bus, err, link_options, out, positive
 
 
 def ctl_parser(parser_class: type[argparse.ArgumentParser]) -> argparse.ArgumentParser:
+    """The parser of ``swarm radio ctl``."""
     ctl = parser_class(
         prog="swarm radio ctl",
         description=(
@@ -115,6 +116,7 @@ def _ctl_message(args: argparse.Namespace) -> Any:
 
 
 def cmd_radio_ctl(args: argparse.Namespace) -> int:
+    """``swarm radio ctl``: send one control, wait for the radio's answer."""
     import queue
 
     from swarmnet.exit_codes import EXIT_BAD_INPUT, EXIT_INFRASTRUCTURE

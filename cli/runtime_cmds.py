@@ -276,6 +276,7 @@ def _process_scenario_options(
 
 
 def cmd_router(args: argparse.Namespace) -> int:
+    """``swarm router``: a Zenoh router until SIGTERM/SIGINT."""
     from cli.security_opts import router_config
     from swarmnet.errors import ConfigError
     from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, install_stop_signals
@@ -297,6 +298,7 @@ def cmd_router(args: argparse.Namespace) -> int:
 
 
 def cmd_radio(args: argparse.Namespace) -> int:
+    """``swarm radio``: the radio emulator process (or ``radio ctl``)."""
     if getattr(args, "radio_ctl", False):
         setup_logging("radio-ctl")
         from cli.radio_ctl import cmd_radio_ctl
@@ -341,6 +343,7 @@ def cmd_radio(args: argparse.Namespace) -> int:
 
 
 def cmd_uav(args: argparse.Namespace) -> int:
+    """``swarm uav``: one UAV process."""
     from swarmnet.runtime.proc import Inbox, install_stop_signals
     from swarmnet.runtime.uav import UavConfig, UavProcess
 
@@ -365,6 +368,7 @@ def cmd_uav(args: argparse.Namespace) -> int:
 
 
 def cmd_clock(args: argparse.Namespace) -> int:
+    """``swarm clock``: the lockstep clock authority as a process."""
     from swarmnet.runtime.clock_service import ClockService, ClockServiceConfig
     from swarmnet.runtime.proc import Inbox, install_stop_signals
 
@@ -388,6 +392,7 @@ def cmd_clock(args: argparse.Namespace) -> int:
 
 
 def cmd_record(args: argparse.Namespace) -> int:
+    """``swarm record``: the recorder process."""
     from swarmnet.runtime.proc import Inbox, install_stop_signals
     from swarmnet.runtime.recorder import RecordConfig, RecorderProcess
 
@@ -414,6 +419,7 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    """``swarm run``: every process of a run, supervised to its end."""
     from cli.common import err, out, resolve_scenario_path, summary_table
     from swarmnet.evaluation import check_safety
     from swarmnet.exit_codes import EXIT_BAD_INPUT, EXIT_SAFETY

@@ -36,6 +36,8 @@ def make_vehicle(scenario: Scenario, uav_id: int, position: Vec3) -> Vehicle:
 
 @dataclass
 class UavNode:
+    """One UAV as both runners fly it: vehicle, odometry sensor and swarming agent."""
+
     uav_id: int
     vehicle: Vehicle
     sensor: OdometrySensor
@@ -50,6 +52,7 @@ class UavNode:
 
     @classmethod
     def create(cls, scenario: Scenario, uav_id: int, field: ObstacleField) -> UavNode:
+        """The node of UAV ``uav_id`` of ``scenario`` at its spawn position."""
         index = scenario.uav_ids.index(uav_id)
         position = scenario.initial_positions[index]
         dt = scenario.swarm.loop_period_s
@@ -68,6 +71,7 @@ class UavNode:
         return TxFrame(odometry=self.odometry, true_position=self.vehicle.position)
 
     def receive(self, batch: RxBatch, now: float) -> None:
+        """Take in one radio batch of neighbour odometry that arrived at ``now``."""
         self.hear(batch.odometry, now)
 
     def hear(self, odometry: Iterable[Odometry], now: float) -> None:

@@ -52,10 +52,12 @@ class SimResult:
 
     @property
     def positions(self) -> np.ndarray:
+        """(T, N, 3) true positions."""
         return self.trajectory.positions
 
     @property
     def failed_safety(self) -> bool:
+        """True if the flight collided or penetrated an obstacle."""
         return bool(self.metrics["collisions"] or self.metrics["obstacle_penetrations"])
 
 
@@ -145,6 +147,7 @@ def t_axis(scenario: Scenario) -> np.ndarray:
 
 
 def radio_counters(channel: RadioChannel, rejected: int) -> dict[str, int]:
+    """The channel's counters plus the relay's rejected frames, for ``metrics.radio``."""
     counters = dict(sorted(channel.counters.items()))
     counters["rejected"] = rejected
     return counters

@@ -35,6 +35,7 @@ class Trajectory:
 
 
 def final_slice(n_loops: int) -> slice:
+    """The loops of the final quarter of a run (what lattice metrics average over)."""
     return slice(int(n_loops * (1.0 - FINAL_FRACTION)), n_loops)
 
 

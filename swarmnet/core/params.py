@@ -15,11 +15,13 @@ from dataclasses import dataclass, field
 
 
 def require_positive(name: str, value: float) -> None:
+    """Raise ``ValueError`` naming ``name`` unless ``value`` is a finite number > 0."""
     if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
         raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
 
 
 def require_non_negative(name: str, value: float) -> None:
+    """Raise ``ValueError`` naming ``name`` unless ``value`` is a finite number >= 0."""
     if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
         raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")
 
@@ -177,6 +179,7 @@ class SwarmParams:
 
     @property
     def loop_period_s(self) -> float:
+        """Seconds per swarming loop (1 / ``loop_rate_hz``)."""
         return 1.0 / self.loop_rate_hz
 
 

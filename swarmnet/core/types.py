@@ -15,22 +15,27 @@ ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 
 def add(a: Vec3, b: Vec3) -> Vec3:
+    """a + b, component-wise."""
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
 def sub(a: Vec3, b: Vec3) -> Vec3:
+    """a - b, component-wise."""
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
 def scale(a: Vec3, k: float) -> Vec3:
+    """``a`` times the scalar ``k``."""
     return (a[0] * k, a[1] * k, a[2] * k)
 
 
 def dot(a: Vec3, b: Vec3) -> float:
+    """The dot product a . b."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def norm(a: Vec3) -> float:
+    """The Euclidean length of ``a``."""
     return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
 

@@ -13,6 +13,8 @@ from swarmnet.core.types import ZERO3, Vec3
 
 
 class Vehicle(Protocol):
+    """What a swarming agent flies: a position, a velocity, ``fly_to`` and ``advance``."""
+
     @property
     def position(self) -> Vec3:
         """True position, m."""
@@ -42,18 +44,22 @@ class KinematicVehicle:
 
     @property
     def position(self) -> Vec3:
+        """True position, m."""
         return self._position
 
     @property
     def velocity(self) -> Vec3:
+        """True velocity, m/s."""
         return self._velocity
 
     def fly_to(self, target: Vec3, velocity: Vec3 | None = None) -> None:
         # The ideal tracker is where the reference is after one loop.
+        """Aim for ``target`` (with ``velocity`` as the velocity to fly)."""
         self._target = target
         self._pending_velocity = velocity
 
     def advance(self, duration: float) -> None:
+        """Move for ``dt`` seconds (ideal tracker: exactly to the target)."""
         p, q = self._position, self._target
         v = self._pending_velocity
         if v is not None:

@@ -34,11 +34,15 @@ Handler = Callable[[str, bytes], None]
 
 
 class Subscription(Protocol):
+    """A handle on a subscription; ``close()`` ends it."""
+
     def close(self) -> None:
         """Stop delivering to the handler; idempotent."""
 
 
 class Bus(Protocol):
+    """The transport contract both runners use: put, subscribe, close (docs/formats.md)."""
+
     def put(self, key: str, payload: bytes) -> None:
         """Publish ``payload`` on ``key`` (a concrete key, no wildcards)."""
 

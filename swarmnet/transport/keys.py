@@ -54,42 +54,52 @@ def uav_chunk(uav: int) -> str:
 
 
 def tx_odom(run: str, uav: int) -> str:
+    """Key of UAV ``uav``'s broadcasts (to the radio)."""
     return f"{ROOT}/{check_run(run)}/{uav_chunk(uav)}/tx/odom"
 
 
 def rx(run: str, uav: int) -> str:
+    """Key of the radio's batches for UAV ``uav``."""
     return f"{ROOT}/{check_run(run)}/{uav_chunk(uav)}/rx"
 
 
 def truth(run: str, uav: int) -> str:
+    """Key of UAV ``uav``'s true state (to the recorder, the launcher, the dashboard)."""
     return f"{ROOT}/{check_run(run)}/{uav_chunk(uav)}/truth"
 
 
 def clock_ack(run: str, uav: int) -> str:
+    """Key of UAV ``uav``'s lockstep acks."""
     return f"{ROOT}/{check_run(run)}/{uav_chunk(uav)}/clock/ack"
 
 
 def radio_stats(run: str) -> str:
+    """Key of the radio's counters."""
     return f"{ROOT}/{check_run(run)}/radio/stats"
 
 
 def radio_ctl(run: str) -> str:
+    """Key of live radio control messages (``swarm radio ctl``)."""
     return f"{ROOT}/{check_run(run)}/radio/ctl"
 
 
 def clock(run: str) -> str:
+    """Key of the clock ticks."""
     return f"{ROOT}/{check_run(run)}/clock"
 
 
 def alive(run: str, uav: int) -> str:
+    """Liveliness key of UAV ``uav``."""
     return f"{ALIVE_ROOT}/{check_run(run)}/{uav_chunk(uav)}/alive"
 
 
 def uav_stats(run: str, uav: int) -> str:
+    """Key of UAV ``uav``'s loop statistics."""
     return f"{ROOT}/{check_run(run)}/{uav_chunk(uav)}/stats"
 
 
 def events(run: str) -> str:
+    """Key of the run's events."""
     return f"{ROOT}/{check_run(run)}/events"
 
 
@@ -121,18 +131,22 @@ def all_truth(run: str) -> str:
 
 
 def all_clock_acks(run: str) -> str:
+    """Key expression of every UAV's acks."""
     return f"{ROOT}/{check_run(run)}/{UAV_CHUNKS}/clock/ack"
 
 
 def all_alive(run: str) -> str:
+    """Key expression of every UAV's liveliness token."""
     return f"{ALIVE_ROOT}/{check_run(run)}/{UAV_CHUNKS}/alive"
 
 
 def all_uav_stats(run: str) -> str:
+    """Key expression of every UAV's statistics."""
     return f"{ROOT}/{check_run(run)}/{UAV_CHUNKS}/stats"
 
 
 def all_service_alive(run: str) -> str:
+    """Key expression of every service's liveliness token."""
     return f"{ALIVE_ROOT}/{check_run(run)}/svc/*/alive"
 
 

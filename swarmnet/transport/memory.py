@@ -33,6 +33,7 @@ class MemoryBus:
     ``swarm sim`` puts on the same few keys every loop, so matching is done once per key."""
 
     def put(self, key: str, payload: bytes) -> None:
+        """Deliver ``payload`` to every matching subscriber, at once, in this thread."""
         if self._closed:
             return
         route = self._routes.get(key)
@@ -46,6 +47,7 @@ class MemoryBus:
                 sub.handler(key, payload)
 
     def subscribe(self, key_expr: str, handler: Handler) -> _MemorySubscription:
+        """Call ``handler(key, payload)`` for every put matching ``key_expr``."""
         if self._closed:
             raise TransportError(f"subscribe({key_expr!r}) on a closed MemoryBus")
         sub = _MemorySubscription(self, key_expr, handler)
@@ -54,6 +56,7 @@ class MemoryBus:
         return sub
 
     def close(self) -> None:
+        """Drop every subscription."""
         for sub in list(self._subscriptions):
             sub.close()
         self._closed = True

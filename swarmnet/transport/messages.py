@@ -48,14 +48,17 @@ class TxFrame:
 
     @property
     def uav_id(self) -> int:
+        """The sender (the odometry's UAV)."""
         return self.odometry.uav_id
 
     @property
     def seq(self) -> int:
+        """The odometry's sequence number."""
         return self.odometry.seq
 
     @property
     def stamp(self) -> float:
+        """The odometry's stamp, s."""
         return self.odometry.stamp
 
 
@@ -131,6 +134,7 @@ class ClockTick:
 
     @property
     def uav_id(self) -> int:
+        """The sender: the clock authority."""
         return CLOCK_ID
 
 
@@ -182,6 +186,7 @@ class RadioStats:
 
     @property
     def uav_id(self) -> int:
+        """The sender: the radio."""
         return RADIO_ID
 
 
@@ -208,6 +213,7 @@ class RadioControl:
 
     @property
     def uav_id(self) -> int:
+        """The sender: a controller."""
         return CONTROL_ID
 
 
@@ -227,6 +233,7 @@ class RunEvent:
 
     @property
     def uav_id(self) -> int:
+        """The sender: the supervisor."""
         return SUPERVISOR_ID
 
 

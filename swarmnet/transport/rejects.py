@@ -29,6 +29,7 @@ class RejectCounter:
         """The latest rejection as ``"<key>: <reason>: <detail>"``, for the event log."""
 
     def record(self, error: CodecError, key: str = "") -> None:
+        """Count ``error`` by its reason; ``last`` names it with ``key``."""
         reason = error.reason if isinstance(error, Rejected) else MALFORMED
         with self._lock:
             self._counts[reason] = self._counts.get(reason, 0) + 1
@@ -52,6 +53,7 @@ class RejectCounter:
 
     @property
     def total(self) -> int:
+        """Rejected payloads of every reason."""
         with self._lock:
             return sum(self._counts.values())
 

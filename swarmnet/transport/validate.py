@@ -75,6 +75,7 @@ def check_number(x: object, name: str, lo: float, hi: float) -> float:
 
 
 def check_int(x: object, name: str, lo: int, hi: int) -> int:
+    """``x`` as an int within ``[lo, hi]``."""
     if type(x) is not int:
         raise Rejected(TYPE, f"{name}: expected an int, got {type(x).__name__}")
     if not lo <= x <= hi:
@@ -83,6 +84,7 @@ def check_int(x: object, name: str, lo: int, hi: int) -> int:
 
 
 def check_uav_id(x: object, name: str) -> int:
+    """``x`` as a UAV id (0 .. ``MAX_UAV_ID``)."""
     if type(x) is not int:
         raise Rejected(TYPE, f"{name}: expected an int, got {type(x).__name__}")
     if not 0 <= x <= MAX_UAV_ID:
@@ -91,6 +93,7 @@ def check_uav_id(x: object, name: str) -> int:
 
 
 def check_vec3(v: object, name: str) -> tuple[object, object, object]:
+    """The three elements of a 3-array ``v``."""
     if type(v) is not tuple and type(v) is not list:
         raise Rejected(TYPE, f"{name}: expected 3 numbers, got {type(v).__name__}")
     if len(v) != 3:
@@ -99,6 +102,7 @@ def check_vec3(v: object, name: str) -> tuple[object, object, object]:
 
 
 def check_position(v: object, name: str) -> Vec3:
+    """``v`` as a position within ``MAX_ABS_POSITION_M``."""
     x, y, z = check_vec3(v, name)
     lim = MAX_ABS_POSITION_M
     return (check_number(x, f"{name}[0]", -lim, lim), check_number(y, f"{name}[1]", -lim, lim),
@@ -106,6 +110,7 @@ def check_position(v: object, name: str) -> Vec3:
 
 
 def check_velocity(v: object, name: str) -> Vec3:
+    """``v`` as a velocity, each component and the speed within ``MAX_SPEED_MPS``."""
     x, y, z = check_vec3(v, name)
     lim = MAX_SPEED_MPS
     out = (check_number(x, f"{name}[0]", -lim, lim), check_number(y, f"{name}[1]", -lim, lim),
@@ -116,14 +121,17 @@ def check_velocity(v: object, name: str) -> Vec3:
 
 
 def check_seq(x: object, name: str = "seq") -> int:
+    """``x`` as a sequence number."""
     return check_int(x, name, 0, MAX_SEQ)
 
 
 def check_stamp(x: object, name: str = "stamp") -> float:
+    """``x`` as a stamp in seconds."""
     return check_number(x, name, 0.0, MAX_STAMP_S)
 
 
 def check_opt_number(x: object, name: str, hi: float) -> float | None:
+    """``None``, or ``x`` as a number within ``[0, hi]``."""
     return None if x is None else check_number(x, name, 0.0, hi)
 
 
@@ -186,6 +194,7 @@ def check_id_list(ids: object, name: str) -> tuple[int, ...]:
 
 
 def check_text(x: object, name: str, max_len: int) -> str:
+    """``x`` as a str of at most ``max_len`` characters."""
     if type(x) is not str:
         raise Rejected(TYPE, f"{name}: expected a str, got {type(x).__name__}")
     if len(x) > max_len:
@@ -194,12 +203,14 @@ def check_text(x: object, name: str, max_len: int) -> str:
 
 
 def check_flag(x: object, name: str) -> bool:
+    """``x`` as a bool."""
     if type(x) is not bool:
         raise Rejected(TYPE, f"{name}: expected a bool, got {type(x).__name__}")
     return x
 
 
 def check_counts(x: object, name: str, max_len: int) -> tuple[int, ...]:
+    """``x`` as at most ``max_len`` counts."""
     if type(x) is not tuple and type(x) is not list:
         raise Rejected(TYPE, f"{name}: expected an array of counts, got {type(x).__name__}")
     if len(x) > max_len:
@@ -220,6 +231,7 @@ def check_named_counts(x: object, name: str) -> tuple[tuple[str, int], ...]:
 
 
 def check_health(h: object) -> str:
+    """``h`` as a UAV's short status string."""
     if type(h) is not str:
         raise Rejected(TYPE, f"health: expected a str, got {type(h).__name__}")
     if len(h) > MAX_HEALTH_LEN:
@@ -252,6 +264,7 @@ def check_links(rows: object, name: str) -> tuple[tuple[int, int, tuple[int, ...
 
 
 def check_action(x: object) -> str:
+    """``x`` as a radio control action (``RADIO_ACTIONS``)."""
     if type(x) is not str:
         raise Rejected(TYPE, f"action: expected a str, got {type(x).__name__}")
     if x not in RADIO_ACTIONS:
@@ -260,6 +273,7 @@ def check_action(x: object) -> str:
 
 
 def check_groups(x: object) -> tuple[tuple[int, ...], ...]:
+    """``x`` as partition groups of UAV ids."""
     if type(x) is not tuple and type(x) is not list:
         raise Rejected(TYPE, f"groups: expected an array, got {type(x).__name__}")
     if len(x) > MAX_GROUPS:

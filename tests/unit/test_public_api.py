@@ -1,0 +1,89 @@
+"""The public API: what ``swarmnet`` exports, that it works, and that it stays light."""
+
+from __future__ import annotations
+
+import ast
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import swarmnet
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_every_exported_name_resolves_and_a_script_can_simulate() -> None:
+    assert sorted(dir(swarmnet)) == sorted(swarmnet.__all__)
+    for name in swarmnet.__all__:
+        assert getattr(swarmnet, name) is not None, name
+    scenario = swarmnet.load_scenario(ROOT / "worlds" / "nav_planar_5.toml", duration_s=1.0)
+    result = swarmnet.simulate(scenario)
+    assert isinstance(result, swarmnet.SimResult)
+    assert result.metrics["loops"] == scenario.loops
+    assert issubclass(swarmnet.ConfigError, swarmnet.SwarmError)
+
+
+def test_importing_the_core_does_not_load_the_runners() -> None:
+    script = (
+        "import json, sys, swarmnet.core.flocking\n"
+        "print(json.dumps(sorted(m for m in sys.modules"
+        " if m.split('.')[0] == 'mcap' or m in ('swarmnet.sim', 'swarmnet.record'))))"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout) == []
+
+
+def test_py_typed_is_shipped() -> None:
+    assert (ROOT / "swarmnet" / "py.typed").is_file()
+    assert 'swarmnet = ["py.typed"]' in (ROOT / "pyproject.toml").read_text()
+
+
+def undocumented(path: Path) -> list[str]:
+    """Public classes and functions (module level, and methods of public classes) without a
+    docstring."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    missing: list[str] = []
+
+    def visit(body: list[ast.stmt], prefix: str) -> None:
+        for node in body:
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+                overload = any(
+                    isinstance(d, ast.Name) and d.id == "overload" for d in node.decorator_list
+                )
+                public = not node.name.startswith("_") and not overload
+                if public and ast.get_docstring(node) is None:
+                    missing.append(f"{path.relative_to(ROOT)}:{node.lineno} {prefix}{node.name}")
+                if public and isinstance(node, ast.ClassDef):
+                    visit(node.body, f"{node.name}.")
+
+    visit(tree.body, "")
+    return missing
+
+
+MAX_UNDOCUMENTED = 91
+"""A ratchet: public definitions still without a docstring (170 in issue 9, 91 after it). It
+may only go down; a new public class or function comes with its one-line docstring."""
+
+
+def test_public_definitions_have_docstrings() -> None:
+    missing = [m for pkg in ("swarmnet", "cli") for p in sorted((ROOT / pkg).rglob("*.py"))
+               for m in undocumented(p)]  # fmt: skip
+    assert len(missing) <= MAX_UNDOCUMENTED, "\n".join(missing)
+
+
+def test_the_docstring_check_finds_a_missing_one(tmp_path: Path) -> None:
+    global ROOT
+    module = tmp_path / "m.py"
+    module.write_text(
+        'def shown(): pass\n\ndef _hidden(): pass\n\nclass K:\n    """K."""\n'
+        "    def method(self): pass\n"
+    )
+    root, ROOT = ROOT, tmp_path
+    try:
+        assert undocumented(module) == ["m.py:1 shown", "m.py:7 K.method"]
+    finally:
+        ROOT = root
