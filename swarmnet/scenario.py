@@ -34,6 +34,8 @@ class Goal:
 
 @dataclass(frozen=True)
 class Scenario:
+    """A fully resolved scenario: world, swarm and every parameter (plain data)."""
+
     name: str
     mode: str
     seed: int

@@ -151,6 +151,7 @@ class Snapshot:
 
     @property
     def rejected_total(self) -> int:
+        """Payloads rejected, every reason."""
         return sum(n for _, n in self.rejected)
 
 

@@ -133,9 +133,11 @@ class RadioRelay:
         return self._counts.as_dict()
 
     def start(self) -> None:
+        """Subscribe to every UAV's broadcasts."""
         self._sub = self.bus.subscribe(keys.all_tx_odom(self.run), self._on_frame)
 
     def close(self) -> None:
+        """End the subscription (idempotent)."""
         if self._sub is not None:
             self._sub.close()
             self._sub = None

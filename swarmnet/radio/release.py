@@ -78,6 +78,7 @@ class ReleaseQueue:
 
     @property
     def overflow(self) -> int:
+        """Entries refused because the queue was full."""
         return self.rejected["overflow"]
 
     def push(

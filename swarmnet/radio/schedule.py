@@ -126,6 +126,7 @@ class ScheduleCursor:
 
     @property
     def pending(self) -> bool:
+        """True while events are left to hand out."""
         return self._next < len(self._events)
 
 
