@@ -20,7 +20,7 @@ from typing import Any
 
 import pytest
 import zenoh
-from attacker import jumping_frames, open_raw, pin_uav3, run_all
+from attacker import ATTACKS, jumping_frames, open_raw, pin_uav3, run_all
 from conftest import ROOT, SwarmProcess, cmdline, descendants, read_json
 
 from swarmnet.runtime.credentials import find_identity, run_dir
@@ -80,11 +80,16 @@ def _monitor(run: str, endpoint: str, watch: Watch, secure: bool) -> ZenohBus:
 
 
 def _attack_until_done(session: Any, run: str, watch: Watch, launcher: SwarmProcess) -> int:
-    rounds = 0
+    """Every attack once, then the light ones again and again until the run is over (the two
+    floods, megabytes each, once: they load the router of a shared machine, not the test)."""
+    run_all(session, run, watch.t, watch.near)
+    rounds = 1
+    light = [a for name, a in ATTACKS.items() if name not in ("blind_uav2", "flood_uav7")]
     while launcher.popen.poll() is None:
-        run_all(session, run, watch.t, watch.near)
+        for attack in light:
+            attack(session, run, watch.t, watch.near)
         rounds += 1
-        time.sleep(0.05)
+        time.sleep(0.1)
     return rounds
 
 
