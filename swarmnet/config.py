@@ -23,7 +23,6 @@ import dataclasses
 import math
 import random
 import tomllib
-import types
 import typing
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -35,6 +34,7 @@ from swarmnet.core.mpc import PRESETS
 from swarmnet.core.odometry import stream_seed
 from swarmnet.core.params import OdometryParams, SwarmParams
 from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
+from swarmnet.core.validate import coerce
 from swarmnet.errors import ConfigError
 from swarmnet.faults import parse_faults, parse_lost_link, parse_supervision
 from swarmnet.radio.params import RadioParams
@@ -253,48 +253,18 @@ def build_params(cls: type[T], table: object, path: str) -> T:
 
 
 def _convert(value: object, hint: Any, path: str) -> Any:
-    origin = typing.get_origin(hint)
-    if dataclasses.is_dataclass(hint) and isinstance(hint, type):
-        return build_params(hint, value, path)
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{path}: must be true or false, got {value!r}")
-        return value
-    if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{path}: must be an integer, got {value!r}")
-        return value
-    if hint is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{path}: must be a number, got {value!r}")
-        return float(value)
-    if hint is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{path}: must be a string, got {value!r}")
-        return value
-    if origin is tuple:
-        args = typing.get_args(hint)
-        if not isinstance(value, list):
-            raise ConfigError(f"{path}: must be an array, got {value!r}")
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_convert(v, args[0], f"{path}[{i}]") for i, v in enumerate(value))
-        if len(value) != len(args):
-            raise ConfigError(f"{path}: must have {len(args)} entries, got {value!r}")
-        return tuple(
-            _convert(v, a, f"{path}[{i}]") for i, (v, a) in enumerate(zip(value, args, strict=True))
-        )
-    if origin in (types.UnionType, typing.Union):
-        options = [a for a in typing.get_args(hint) if a is not type(None)]
-        if value is None and len(options) < len(typing.get_args(hint)):
-            return None
-        errors = []
-        for option in options:
-            try:
-                return _convert(value, option, path)
-            except ConfigError as exc:
-                errors.append(str(exc))
-        raise ConfigError(errors[0])
-    return value
+    try:
+        return coerce(value, hint, path, build=_build_section)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+
+
+def _build_section(cls: type, value: object, path: str) -> Any:
+    # ``coerce`` speaks ValueError (it is core); turned back into ConfigError by ``_convert``.
+    try:
+        return build_params(cls, value, path)
+    except ConfigError as exc:
+        raise ValueError(str(exc)) from None
 
 
 # --- scalar helpers ------------------------------------------------------------------------

@@ -21,6 +21,7 @@ import random
 from dataclasses import dataclass
 
 from swarmnet.core.types import Vec3
+from swarmnet.core.validate import finite, non_negative, positive
 from swarmnet.errors import NumericalError
 
 # (x, y, spin) per motor in the body frame, unit arm; spin +1 = CW seen from above, whose
@@ -31,11 +32,6 @@ MOTOR_LAYOUT: tuple[tuple[float, float, float], ...] = (
     (math.sqrt(0.5), math.sqrt(0.5), 1.0),
     (-math.sqrt(0.5), -math.sqrt(0.5), 1.0),
 )
-
-
-def _positive(name: str, value: float) -> None:
-    if not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f"{name}: must be > 0, got {value}")
 
 
 @dataclass(frozen=True)
@@ -64,13 +60,11 @@ class MultirotorParams:
             "motor_speed_max",
             "gravity",
         ):
-            _positive(name, getattr(self, name))
+            positive(name, getattr(self, name))
         for axis, value in zip("xyz", self.inertia, strict=True):
-            _positive(f"inertia.{axis}", value)
+            positive(f"inertia.{axis}", value)
         for name in ("motor_speed_min", "drag_xy", "drag_z"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{name}: must be >= 0, got {value}")
+            non_negative(name, getattr(self, name))
         if self.motor_speed_min >= self.motor_speed_max:
             raise ValueError(
                 f"motor_speed_min: must be < motor_speed_max ({self.motor_speed_max}), "
@@ -108,11 +102,9 @@ class WindParams:
 
     def __post_init__(self) -> None:
         for axis, value in zip("xyz", self.steady, strict=True):
-            if not math.isfinite(value):
-                raise ValueError(f"steady.{axis}: must be finite, got {value}")
-        if not (math.isfinite(self.gust_std) and self.gust_std >= 0.0):
-            raise ValueError(f"gust_std: must be >= 0, got {self.gust_std}")
-        _positive("gust_time_constant", self.gust_time_constant)
+            finite(f"steady.{axis}", value)
+        non_negative("gust_std", self.gust_std)
+        positive("gust_time_constant", self.gust_time_constant)
 
 
 @dataclass(frozen=True, slots=True)

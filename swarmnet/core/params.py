@@ -13,17 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-
-def require_positive(name: str, value: float) -> None:
-    """Raise ``ValueError`` naming ``name`` unless ``value`` is a finite number > 0."""
-    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{name}: must be a finite number > 0, got {value!r}")
-
-
-def require_non_negative(name: str, value: float) -> None:
-    """Raise ``ValueError`` naming ``name`` unless ``value`` is a finite number >= 0."""
-    if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-        raise ValueError(f"{name}: must be a finite number >= 0, got {value!r}")
+from swarmnet.core.validate import non_negative, positive
 
 
 @dataclass(frozen=True)
@@ -42,10 +32,10 @@ class SeparationParams:
     safety_gain: float = 0.5
 
     def __post_init__(self) -> None:
-        require_positive("distance_m", self.distance_m)
-        require_non_negative("gain", self.gain)
-        require_positive("safety_distance_m", self.safety_distance_m)
-        require_non_negative("safety_gain", self.safety_gain)
+        positive("distance_m", self.distance_m)
+        non_negative("gain", self.gain)
+        positive("safety_distance_m", self.safety_distance_m)
+        non_negative("safety_gain", self.safety_gain)
         if self.safety_distance_m >= self.distance_m:
             raise ValueError(
                 f"safety_distance_m: must be < distance_m ({self.distance_m}), "
@@ -76,11 +66,11 @@ class CohesionParams:
     progress_m: float = 1.0
 
     def __post_init__(self) -> None:
-        require_non_negative("gain", self.gain)
-        require_positive("max_m", self.max_m)
-        require_positive("patience_s", self.patience_s)
-        require_non_negative("behind_m", self.behind_m)
-        require_positive("progress_m", self.progress_m)
+        non_negative("gain", self.gain)
+        positive("max_m", self.max_m)
+        positive("patience_s", self.patience_s)
+        non_negative("behind_m", self.behind_m)
+        positive("progress_m", self.progress_m)
 
 
 @dataclass(frozen=True)
@@ -95,7 +85,7 @@ class AlignmentParams:
     gain: float = 1.02
 
     def __post_init__(self) -> None:
-        require_non_negative("gain", self.gain)
+        non_negative("gain", self.gain)
 
 
 @dataclass(frozen=True)
@@ -112,10 +102,10 @@ class NavigationParams:
     standoff_m: float = 1.0
 
     def __post_init__(self) -> None:
-        require_non_negative("gain", self.gain)
-        require_non_negative("standoff_m", self.standoff_m)
-        require_positive("max_m", self.max_m)
-        require_non_negative("damping", self.damping)
+        non_negative("gain", self.gain)
+        non_negative("standoff_m", self.standoff_m)
+        positive("max_m", self.max_m)
+        non_negative("damping", self.damping)
 
 
 @dataclass(frozen=True)
@@ -139,14 +129,14 @@ class ObstacleParams:
     tie_band_m: float = 0.5
 
     def __post_init__(self) -> None:
-        require_positive("range_m", self.range_m)
-        require_non_negative("gain", self.gain)
-        require_positive("safety_distance_m", self.safety_distance_m)
-        require_non_negative("safety_gain", self.safety_gain)
-        require_non_negative("tangential_gain", self.tangential_gain)
-        require_positive("lookahead_m", self.lookahead_m)
-        require_non_negative("follow_speed_m", self.follow_speed_m)
-        require_non_negative("tie_band_m", self.tie_band_m)
+        positive("range_m", self.range_m)
+        non_negative("gain", self.gain)
+        positive("safety_distance_m", self.safety_distance_m)
+        non_negative("safety_gain", self.safety_gain)
+        non_negative("tangential_gain", self.tangential_gain)
+        positive("lookahead_m", self.lookahead_m)
+        non_negative("follow_speed_m", self.follow_speed_m)
+        non_negative("tie_band_m", self.tie_band_m)
 
 
 @dataclass(frozen=True)
@@ -169,9 +159,9 @@ class SwarmParams:
     obstacle: ObstacleParams = field(default_factory=ObstacleParams)
 
     def __post_init__(self) -> None:
-        require_positive("loop_rate_hz", self.loop_rate_hz)
-        require_positive("loop_distance_m", self.loop_distance_m)
-        require_positive("neighbour_timeout_s", self.neighbour_timeout_s)
+        positive("loop_rate_hz", self.loop_rate_hz)
+        positive("loop_distance_m", self.loop_distance_m)
+        positive("neighbour_timeout_s", self.neighbour_timeout_s)
         if not (isinstance(self.braking_mps2, int | float) and self.braking_mps2 > 0):
             raise ValueError(f"braking_mps2: must be > 0 (inf allowed), got {self.braking_mps2!r}")
         if self.loop_rate_hz > 1000:
@@ -196,6 +186,6 @@ class OdometryParams:
     velocity_sigma_mps: float = 0.02
 
     def __post_init__(self) -> None:
-        require_non_negative("position_sigma_m", self.position_sigma_m)
-        require_positive("correlation_time_s", self.correlation_time_s)
-        require_non_negative("velocity_sigma_mps", self.velocity_sigma_mps)
+        non_negative("position_sigma_m", self.position_sigma_m)
+        positive("correlation_time_s", self.correlation_time_s)
+        non_negative("velocity_sigma_mps", self.velocity_sigma_mps)

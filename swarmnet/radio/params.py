@@ -12,37 +12,21 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, fields, replace
-from typing import Any, TypeVar
+from typing import Any, TypeVar, get_type_hints
+
+from swarmnet.core.validate import (
+    coerce,
+    finite,
+    non_negative,
+    one_of,
+    positive,
+    positive_or_inf,
+    unit_interval,
+)
 
 MODELS = ("disk", "quadratic", "ramp", "logdistance")
 JITTERS = ("none", "uniform", "normal")
 PER_CURVES = ("logistic", "table")
-
-
-def _unit(name: str, value: float) -> None:
-    # Written as a negated range test so NaN fails too.
-    if not 0.0 <= value <= 1.0:
-        raise ValueError(f"{name}: must be in [0, 1], got {value}")
-
-
-def _positive(name: str, value: float) -> None:
-    if not value > 0.0:
-        raise ValueError(f"{name}: must be > 0, got {value}")
-
-
-def _non_negative_finite(name: str, value: float) -> None:
-    if not 0.0 <= value < math.inf:
-        raise ValueError(f"{name}: must be finite and >= 0, got {value}")
-
-
-def _finite(name: str, value: float) -> None:
-    if not math.isfinite(value):
-        raise ValueError(f"{name}: must be finite, got {value}")
-
-
-def _one_of(name: str, value: str, allowed: tuple[str, ...]) -> None:
-    if value not in allowed:
-        raise ValueError(f"{name}: must be one of {', '.join(allowed)}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -57,9 +41,9 @@ class LossParams:
     """``ramp``: no distance loss up to here, then linear up to ``edge_p`` at ``range_m``."""
 
     def __post_init__(self) -> None:
-        _unit("iid_p", self.iid_p)
-        _unit("edge_p", self.edge_p)
-        _non_negative_finite("ramp_start_m", self.ramp_start_m)
+        unit_interval("iid_p", self.iid_p)
+        unit_interval("edge_p", self.edge_p)
+        non_negative("ramp_start_m", self.ramp_start_m)
 
 
 @dataclass(frozen=True)
@@ -88,13 +72,12 @@ class PathLossParams:
 
     def __post_init__(self) -> None:
         for name in ("tx_power_dbm", "ref_loss_db", "noise_dbm", "snr50_db"):
-            _finite(name, getattr(self, name))
-        _positive("ref_distance_m", self.ref_distance_m)
-        _finite("ref_distance_m", self.ref_distance_m)
-        _positive("exponent", self.exponent)
-        _non_negative_finite("shadowing_db", self.shadowing_db)
-        _positive("slope_db", self.slope_db)
-        _one_of("per_curve", self.per_curve, PER_CURVES)
+            finite(name, getattr(self, name))
+        positive("ref_distance_m", self.ref_distance_m)
+        positive_or_inf("exponent", self.exponent)
+        non_negative("shadowing_db", self.shadowing_db)
+        positive_or_inf("slope_db", self.slope_db)
+        one_of("per_curve", self.per_curve, PER_CURVES)
         if self.per_curve == "table":
             snr, per = self.table_snr_db, self.table_per
             if len(snr) < 2 or len(snr) != len(per):
@@ -103,11 +86,11 @@ class PathLossParams:
                     f"got {len(per)} and {len(snr)}"
                 )
             for value in snr:
-                _finite("table_snr_db", value)
+                finite("table_snr_db", value)
             if any(b <= a for a, b in zip(snr, snr[1:], strict=False)):
                 raise ValueError(f"table_snr_db: must be strictly increasing, got {snr}")
             for value in per:
-                _unit("table_per", value)
+                unit_interval("table_per", value)
 
 
 @dataclass(frozen=True)
@@ -135,8 +118,8 @@ class BurstParams:
                 f"bad_fraction: must be in [0, mean_burst_len / (mean_burst_len + 1) = "
                 f"{limit:.4g}], got {self.bad_fraction}"
             )
-        _unit("loss_bad", self.loss_bad)
-        _unit("loss_good", self.loss_good)
+        unit_interval("loss_bad", self.loss_bad)
+        unit_interval("loss_good", self.loss_good)
 
     @property
     def p_good_to_bad(self) -> float:
@@ -169,10 +152,10 @@ class DelayParams:
     """Per-link FIFO: a delivery is never scheduled before the link's previous one."""
 
     def __post_init__(self) -> None:
-        _non_negative_finite("base_s", self.base_s)
-        _positive("propagation_mps", self.propagation_mps)
-        _one_of("jitter", self.jitter, JITTERS)
-        _non_negative_finite("jitter_s", self.jitter_s)
+        non_negative("base_s", self.base_s)
+        positive_or_inf("propagation_mps", self.propagation_mps)
+        one_of("jitter", self.jitter, JITTERS)
+        non_negative("jitter_s", self.jitter_s)
         # Below ~0.1 sigma the rejection sampler would spin on ~92 % rejections.
         if not 0.1 <= self.jitter_trunc < math.inf:
             raise ValueError(f"jitter_trunc: must be finite and >= 0.1, got {self.jitter_trunc}")
@@ -189,7 +172,7 @@ class QueueParams:
     """Broadcasts held by a sender (the one on air included); a full queue drops the new one."""
 
     def __post_init__(self) -> None:
-        _positive("bitrate_bps", self.bitrate_bps)
+        positive_or_inf("bitrate_bps", self.bitrate_bps)
         if self.message_bytes < 1:
             raise ValueError(f"message_bytes: must be >= 1, got {self.message_bytes}")
         if self.capacity < 1:
@@ -224,10 +207,10 @@ class RadioParams:
     queue: QueueParams = QueueParams()
 
     def __post_init__(self) -> None:
-        _one_of("model", self.model, MODELS)
-        _positive("range_m", self.range_m)
-        _unit("duplicate_p", self.duplicate_p)
-        _unit("reach_max_loss", self.reach_max_loss)
+        one_of("model", self.model, MODELS)
+        positive_or_inf("range_m", self.range_m)
+        unit_interval("duplicate_p", self.duplicate_p)
+        unit_interval("reach_max_loss", self.reach_max_loss)
         for name, kind in _SECTIONS.items():
             if not isinstance(getattr(self, name), kind):
                 raise ValueError(f"{name}: must be a {kind.__name__}, got {getattr(self, name)!r}")
@@ -266,44 +249,17 @@ class RadioParams:
         return _replace_checked(self, top, prefix="")
 
 
-def _coerce(path: str, default: object, value: object) -> object:
-    """Check ``value`` against the type of the field's default (the fields are plain types)."""
-    if isinstance(default, bool):
-        if isinstance(value, bool):
-            return value
-        raise ValueError(f"{path}: must be true or false, got {value!r}")
-    if isinstance(default, int):
-        if isinstance(value, int) and not isinstance(value, bool):
-            return value
-        raise ValueError(f"{path}: must be an integer, got {value!r}")
-    if isinstance(default, float):
-        if isinstance(value, int | float) and not isinstance(value, bool):
-            return float(value)
-        raise ValueError(f"{path}: must be a number, got {value!r}")
-    if isinstance(default, str):
-        if isinstance(value, str):
-            return value
-        raise ValueError(f"{path}: must be a string, got {value!r}")
-    if isinstance(default, tuple):
-        items = value if isinstance(value, list | tuple) else None
-        if items is None or any(
-            isinstance(v, bool) or not isinstance(v, int | float) for v in items
-        ):
-            raise ValueError(f"{path}: must be an array of numbers, got {value!r}")
-        return tuple(float(v) for v in items)
-    return value  # a nested section, already built by the caller
-
-
 _P = TypeVar("_P", bound=Any)
 
 
 def _replace_checked(obj: _P, changes: Mapping[str, object], prefix: str) -> _P:
-    defaults = {f.name: getattr(obj, f.name) for f in fields(obj)}
+    hints = get_type_hints(type(obj))
+    names = [f.name for f in fields(obj)]
     checked: dict[str, object] = {}
     for key, value in changes.items():
-        if key not in defaults:
-            raise ValueError(f"{prefix}{key}: unknown key (known: {', '.join(defaults)})")
-        checked[key] = _coerce(prefix + key, defaults[key], value)
+        if key not in names:
+            raise ValueError(f"{prefix}{key}: unknown key (known: {', '.join(names)})")
+        checked[key] = coerce(value, hints[key], prefix + key)
     try:
         return replace(obj, **checked)
     except ValueError as err:

@@ -167,9 +167,9 @@ def test_non_finite_state_raises_numerical_error() -> None:
 @pytest.mark.parametrize(
     ("field", "value", "message"),
     [
-        ("mass", -1.0, "mass: must be > 0, got -1.0"),
-        ("motor_time_constant", 0.0, "motor_time_constant: must be > 0, got 0.0"),
-        ("drag_xy", -0.1, "drag_xy: must be >= 0, got -0.1"),
+        ("mass", -1.0, "mass: must be a finite number > 0, got -1.0"),
+        ("motor_time_constant", 0.0, "motor_time_constant: must be a finite number > 0, got 0.0"),
+        ("drag_xy", -0.1, "drag_xy: must be a finite number >= 0, got -0.1"),
         ("motor_speed_min", 2000.0, "motor_speed_min: must be < motor_speed_max"),
         ("motor_speed_max", 300.0, "motor_speed_max: 4 motors give"),
     ],
@@ -180,7 +180,7 @@ def test_params_validate(field: str, value: float, message: str) -> None:
 
 
 def test_wind_params_validate() -> None:
-    with pytest.raises(ValueError, match="gust_std: must be >= 0, got -1"):
+    with pytest.raises(ValueError, match="gust_std: must be a finite number >= 0, got -1"):
         WindParams(gust_std=-1.0)
     with pytest.raises(ValueError, match="steady.y: must be finite"):
         WindParams(steady=(0.0, math.inf, 0.0))

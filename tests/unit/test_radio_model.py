@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 from scipy import integrate, stats
 
+from swarmnet.core import validate as core_validate
 from swarmnet.radio import channel as model
 from swarmnet.radio import draws as radio_draws
 from swarmnet.radio import links as radio_links
@@ -500,7 +501,8 @@ def test_live_update_changes_the_channel_and_keeps_link_state() -> None:
     assert channel.transmit(0.5, 0, 1, ORIGIN, at_x(20.0)).reason == "range"
     channel.update(loss={"iid_p": 1.0})
     assert channel.transmit(2.0, 0, 1, ORIGIN, at_x(1.0)).reason == "loss"
-    with pytest.raises(ValueError, match=r"^delay.jitter_s: must be finite and >= 0, got -1.0$"):
+    expected = r"^delay.jitter_s: must be a finite number >= 0, got -1.0$"
+    with pytest.raises(ValueError, match=expected):
         channel.update({"delay.jitter_s": -1})
     assert channel.params.delay.jitter_s == 0.0  # a rejected update changes nothing
 
@@ -516,7 +518,7 @@ def test_live_update_changes_the_channel_and_keeps_link_state() -> None:
         (lambda: RadioParams(range_m=0.0), "range_m: must be > 0, got 0.0"),
         (lambda: RadioParams(model="cone"), "model: must be one of disk, quadratic, ramp"),
         (lambda: DelayParams(jitter="pareto"), "jitter: must be one of none, uniform, normal"),
-        (lambda: DelayParams(base_s=-0.1), "base_s: must be finite and >= 0, got -0.1"),
+        (lambda: DelayParams(base_s=-0.1), "base_s: must be a finite number >= 0, got -0.1"),
         (lambda: BurstParams(mean_burst_len=0.5), "mean_burst_len: must be finite and >= 1"),
         (lambda: BurstParams(bad_fraction=0.9, mean_burst_len=2.0), "bad_fraction: must be in"),
         (lambda: QueueParams(capacity=0), "capacity: must be >= 1, got 0"),
@@ -582,12 +584,20 @@ def test_parameter_fields_are_plain_types_only() -> None:
     check(RadioParams())
 
 
-PURE_RADIO = {"swarmnet.radio.params", "swarmnet.radio.draws", "swarmnet.radio.links"}
-"""The channel model's own modules; each is checked here too (numpy computes, it does no I/O)."""
+PURE_RADIO = {
+    "swarmnet.radio.params",
+    "swarmnet.radio.draws",
+    "swarmnet.radio.links",
+    "swarmnet.core.validate",
+}
+"""The channel model's own modules (and the shared parameter checks it uses); each is checked
+here too (numpy computes, it does no I/O)."""
 
 
 @pytest.mark.parametrize(
-    "module", [model, radio_params, radio_draws, radio_links], ids=lambda m: m.__name__
+    "module",
+    [model, radio_params, radio_draws, radio_links, core_validate],
+    ids=lambda m: m.__name__,
 )
 def test_model_module_is_pure(module: object) -> None:
     path = Path(module.__file__)  # type: ignore[attr-defined]
@@ -602,7 +612,7 @@ def test_model_module_is_pure(module: object) -> None:
                 imported.add(name if name in PURE_RADIO else node.module or "")
     top = {name.split(".")[0] for name in imported - PURE_RADIO}
     allowed = {"__future__", "bisect", "collections", "dataclasses", "hashlib", "math", "random"}
-    allowed |= {"typing", "numpy"}
+    allowed |= {"typing", "types", "numpy"}
     assert top <= allowed, top - allowed
     assert "print(" not in path.read_text()
 
