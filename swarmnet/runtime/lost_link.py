@@ -12,7 +12,9 @@ not news: entries older than the neighbour timeout are refused on arrival
 
 Catching up: while the router is down the UAV's truth messages reach nobody, so on resuming
 it publishes again those of the loops since it last heard the radio (``TruthBuffer``); the
-launcher and the recorder take each (loop, UAV) once.
+launcher and the recorder take each (loop, UAV) once. A router that is back within the deaf
+timeout (clients reconnect in about 2 s) leaves no deaf spell but the same hole, so any gap of
+more than ``GAP_S`` between batches (three heartbeats) is caught up the same way.
 """
 
 from __future__ import annotations
@@ -24,6 +26,8 @@ from swarmnet.core.types import Vec3
 from swarmnet.faults import LostLinkParams
 
 DEAF = "deaf"
+GAP_S = 0.75
+"""A silence between two radio batches longer than this (three heartbeats) is an outage."""
 
 
 @dataclass
@@ -40,7 +44,17 @@ class LinkWatch:
     """After a resume: when the radio last came through before the outage."""
 
     def heard(self, t: float) -> None:
+        if self.last_heard is not None and t - self.last_heard > GAP_S:
+            start = self.last_heard
+            self.outage_from = start if self.outage_from is None else min(self.outage_from, start)
         self.last_heard = t
+
+    def take_outage(self) -> float | None:
+        """When the radio last came through before an outage that just ended, once."""
+        if self.deaf:
+            return None
+        since, self.outage_from = self.outage_from, None
+        return since
 
     def update(self, t: float, position: Vec3) -> str | None:
         """``"deaf"`` when the UAV just turned deaf, ``"resumed"`` when it just heard again."""

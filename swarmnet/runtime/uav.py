@@ -353,9 +353,10 @@ class UavProcess:
                 self.node.agent.goal = self.link.hold
         elif change == "resumed":
             self.node.agent.goal = self._goal
-            assert self.link.outage_from is not None
+        outage_from = self.link.take_outage()
+        if outage_from is not None:
             # A second before the last batch too: what was put as the router died is lost.
-            since = self.link.outage_from - 1.0
+            since = outage_from - 1.0
             first = max(0, math.floor(since * self.scenario.swarm.loop_rate_hz))
             again = self.truths.since(first)
             _log.warning(

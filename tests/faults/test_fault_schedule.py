@@ -144,9 +144,19 @@ def test_a_killed_recorder_loses_at_most_1_s_and_the_folder_holds_the_whole_run(
 def test_a_killed_router_is_restarted_and_the_uavs_catch_up(
     swarm_cli: SwarmCli, tmp_path: Path
 ) -> None:
-    """Clients reconnect by themselves; UAVs deaf meanwhile hover, then send their truth again."""
+    """Clients reconnect by themselves; UAVs deaf meanwhile hover, then send their truth again.
+
+    The restart waits 2 s, longer than the 1.5 s deaf timeout: on a quiet machine clients are
+    back within a second of a new router, which leaves no deaf spell to check (that shorter
+    outage is caught up too: ``test_a_gap_shorter_than_the_deaf_timeout_...`` in unit tests).
+    """
     out = tmp_path / "run"
-    launcher = _run(swarm_cli, out, 'faults=[{t_s=4.0, action="kill", target="router"}]')
+    launcher = _run(
+        swarm_cli,
+        out,
+        'faults=[{t_s=4.0, action="kill", target="router"}]',
+        "supervision.backoff_s=2.0",
+    )
     code = launcher.wait(timeout=90)
     assert code == 0, launcher.stderr()
     metrics, runtime = read_json(out / "metrics.json"), read_json(out / "runtime.json")

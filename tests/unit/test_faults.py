@@ -303,6 +303,18 @@ def test_a_uav_turns_deaf_after_the_timeout_and_resumes() -> None:
     assert go_on.update(2.0, (0.0, 0.0, 5.0)) == "deaf" and go_on.hold is None
 
 
+def test_a_gap_shorter_than_the_deaf_timeout_is_still_an_outage_to_catch_up() -> None:
+    # A router back within the deaf timeout swallows truths without a deaf spell.
+    watch = LinkWatch(LostLinkParams(timeout_s=1.5, action="hover"))
+    for t in (0.0, 0.25, 0.5):  # heartbeats: no outage
+        watch.heard(t)
+    assert watch.take_outage() is None
+    watch.heard(1.5)  # 1.0 s of silence: less than the timeout, more than three heartbeats
+    assert watch.update(1.5, (0.0, 0.0, 5.0)) is None and not watch.deaf
+    assert watch.take_outage() == pytest.approx(0.5)
+    assert watch.take_outage() is None  # caught up once
+
+
 def test_the_truth_buffer_keeps_the_last_loops() -> None:
     buf = TruthBuffer(keep=3)
     for k in range(6):
