@@ -81,7 +81,12 @@ def _monitor(run: str, endpoint: str, watch: Watch, secure: bool) -> ZenohBus:
 
 def _attack_until_done(session: Any, run: str, watch: Watch, launcher: SwarmProcess) -> int:
     """Every attack once, then the light ones again and again until the run is over (the two
-    floods, megabytes each, once: they load the router of a shared machine, not the test)."""
+    floods, megabytes each, once: they load the router of a shared machine, not the test).
+
+    Returns how many rounds began while the swarm flew: on a quiet machine a 10 s lockstep run
+    can end during the first round, the floods included, so one round is the floor."""
+    if launcher.popen.poll() is not None:
+        return 0
     run_all(session, run, watch.t, watch.near)
     rounds = 1
     light = [a for name, a in ATTACKS.items() if name not in ("blind_uav2", "flood_uav7")]
@@ -140,7 +145,7 @@ def test_lockstep_run_under_attack_is_untouched(swarm_cli: SwarmCli, tmp_path: P
     finally:
         monitor.close()
     assert launcher.wait(timeout=120) == 0, launcher.stderr()
-    assert rounds >= 2, "the attack ran while the swarm flew"
+    assert rounds >= 1, "the attack ran while the swarm flew"
     metrics = read_json(tmp_path / "run" / "metrics.json")
     runtime = read_json(tmp_path / "run" / "runtime.json")
     assert metrics["trajectory_sha256"] == _sim_sha(tmp_path)
