@@ -9,7 +9,6 @@ target: that is what shows these tests can fail.
 
 from __future__ import annotations
 
-import json
 import threading
 import time
 from collections.abc import Iterator
@@ -20,6 +19,7 @@ from typing import Any
 
 import pytest
 import zenoh
+from attacker import open_raw
 
 from swarmnet.runtime.credentials import RunCredentials, create_run_credentials, router_files
 from swarmnet.transport import keys
@@ -32,17 +32,6 @@ RUN = "acl"
 UAVS = range(5)
 SETTLE_S = 0.5
 """Long enough for declarations to reach the router and puts to come back (loopback)."""
-
-
-def raw_session(endpoint: str, config: dict[str, str] | None = None) -> Any:
-    """A plain zenoh client, configured by hand like an outside tester would."""
-    conf = zenoh.Config()
-    conf.insert_json5("mode", '"client"')
-    conf.insert_json5("scouting/multicast/enabled", "false")
-    conf.insert_json5("connect/endpoints", json.dumps([endpoint]))
-    for path, value in (config or {}).items():
-        conf.insert_json5(path, value)
-    return zenoh.open(conf)
 
 
 @dataclass
@@ -127,13 +116,13 @@ def test_a_session_without_valid_credentials_is_refused(tmp_path: Path) -> None:
         for config in (None, wrong):
             t0 = time.monotonic()
             with pytest.raises(zenoh.ZError, match="Unable to connect"):
-                raw_session(s.endpoint, config)
+                open_raw(s.endpoint, config)
             assert time.monotonic() - t0 < 10.0
 
 
 def test_uav3s_credentials_put_only_uav3s_keys(tmp_path: Path) -> None:
     with stage(tmp_path) as s:
-        attacker = raw_session(s.endpoint, s.creds.identity("uav3").client_config())
+        attacker = open_raw(s.endpoint, s.creds.identity("uav3").client_config())
         try:
             attack(attacker)
         finally:
@@ -144,7 +133,7 @@ def test_uav3s_credentials_put_only_uav3s_keys(tmp_path: Path) -> None:
 def test_the_attack_reaches_every_target_with_the_policy_off(tmp_path: Path) -> None:
     """The test double: the same router without access control. The suite can fail."""
     with stage(tmp_path, policy_on=False) as s:
-        attacker = raw_session(s.endpoint, s.creds.identity("uav3").client_config())
+        attacker = open_raw(s.endpoint, s.creds.identity("uav3").client_config())
         try:
             attack(attacker)
         finally:
@@ -158,10 +147,10 @@ def test_a_copy_of_uav3s_password_is_refused_or_powerless(tmp_path: Path) -> Non
         with ZenohBus(connect=[s.endpoint], extra=uav3.client_config()) as real:
             # The same id while the real UAV 3 is connected: the router refuses the session.
             with pytest.raises(zenoh.ZError, match="Unable to connect"):
-                raw_session(s.endpoint, uav3.client_config())
+                open_raw(s.endpoint, uav3.client_config())
             # Another id: a session, but it matches no subject, and default deny holds.
             other = {k: v for k, v in uav3.client_config().items() if k != "id"}
-            attacker = raw_session(s.endpoint, other)
+            attacker = open_raw(s.endpoint, other)
             try:
                 attack(attacker)
             finally:
@@ -180,7 +169,7 @@ def test_liveliness_tokens_and_read_only_users(tmp_path: Path) -> None:
             watcher.subscribe_alive(
                 f"{keys.ALIVE_ROOT}/{RUN}/**", seen.add, lambda _k: None, history=True
             )
-            uav3 = raw_session(s.endpoint, s.creds.identity("uav3").client_config())
+            uav3 = open_raw(s.endpoint, s.creds.identity("uav3").client_config())
             try:
                 tokens = [
                     uav3.liveliness().declare_token(keys.alive(RUN, 3)),
@@ -206,7 +195,7 @@ def test_liveliness_tokens_and_read_only_users(tmp_path: Path) -> None:
 def test_only_the_controller_commands_the_radio(tmp_path: Path) -> None:
     with stage(tmp_path) as s:
         for user in ("controller", "recorder", "monitor", "uav2"):  # (not yet connected)
-            session = raw_session(s.endpoint, s.creds.identity(user).client_config())
+            session = open_raw(s.endpoint, s.creds.identity(user).client_config())
             try:
                 for _ in range(5):
                     session.put(keys.radio_ctl(RUN), user.encode())
