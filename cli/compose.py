@@ -90,6 +90,7 @@ class ComposeSpec:
 
     @property
     def container_scenario(self) -> str:
+        """The scenario's path inside the containers (the worlds folder is mounted there)."""
         return f"{CONTAINER_WORLDS}/{self.scenario_file.name}"
 
 

@@ -19,6 +19,7 @@ Handler = Callable[[argparse.Namespace], int]
 
 
 def register(sub: Any) -> dict[str, Handler]:
+    """Add the ``fault`` sub-parser to ``sub``; return its handler."""
     from cli import security_opts
     from swarmnet.faults import ACTIONS
 
@@ -46,6 +47,7 @@ def register(sub: Any) -> dict[str, Handler]:
 
 
 def cmd_fault(args: argparse.Namespace) -> int:
+    """``swarm fault``: send one request to the run's launcher, print its answer; exit code."""
     from cli.common import err, out
     from cli.security_opts import client_config
     from swarmnet.errors import ConfigError

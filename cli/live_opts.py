@@ -18,6 +18,7 @@ DEFAULT_ADDRESS = "127.0.0.1:8765"  # = swarmnet.live.foxglove.DEFAULT_ADDRESS (
 
 
 def add_foxglove_option(p: argparse.ArgumentParser, *, sim: bool = False) -> None:
+    """Add ``--foxglove [HOST:PORT]`` to ``p`` (and ``--speed X`` for ``swarm sim``)."""
     p.add_argument(
         "--foxglove",
         nargs="?",
@@ -75,6 +76,7 @@ class Pacer:
         self._start: float | None = None
 
     def wait(self, loops_done: int) -> None:
+        """Sleep until loop ``loops_done`` is due (the first call sets the start)."""
         now = time.monotonic()
         if self._start is None:
             self._start = now - loops_done * self.step_s

@@ -146,6 +146,7 @@ def play(
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    """``swarm replay``: show a recorded run until its end or ``q`` (exit 0)."""
     from rich.console import Console
 
     from cli.common import err

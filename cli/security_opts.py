@@ -18,6 +18,7 @@ INSECURE_WARNING = (
 
 
 def add_options(p: argparse.ArgumentParser, *, router: bool = False) -> None:
+    """Add ``--credentials PATH`` and ``--insecure`` to ``p`` (``router``: a directory)."""
     what = (
         "credentials directory written by swarm run or swarm compose (users.txt, acl.json)"
         if router
@@ -33,6 +34,7 @@ def add_options(p: argparse.ArgumentParser, *, router: bool = False) -> None:
 
 
 def warn_insecure() -> None:
+    """Print the ``--insecure`` warning on stderr."""
     from cli.common import err
 
     err.print(INSECURE_WARNING)

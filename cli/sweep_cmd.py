@@ -109,6 +109,8 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
+    """``swarm sweep``: fly every cell not yet in ``results.csv``, then write and print the summary;
+    the exit code."""
     from cli.common import err, out
 
     spec = spec_from_args(args)
@@ -167,6 +169,7 @@ class Runner:
     """Flies cells somewhere and yields ``(cell, row)`` as they finish, in any order."""
 
     def run(self, spec: SweepSpec, todo: Sequence[Cell]) -> Iterator[tuple[Cell, dict[str, str]]]:
+        """Fly the cells of ``todo`` and yield each with its results row as it finishes."""
         raise NotImplementedError
 
     def close(self) -> None:
@@ -192,6 +195,7 @@ class LocalRunner(Runner):
         self._pool: Any = None
 
     def run(self, spec: SweepSpec, todo: Sequence[Cell]) -> Iterator[tuple[Cell, dict[str, str]]]:
+        """Fly ``todo`` on a pool of spawned processes, yielding cells as they finish."""
         if not todo:
             return
         ctx = multiprocessing.get_context("spawn")
@@ -199,6 +203,7 @@ class LocalRunner(Runner):
         yield from self._pool.imap_unordered(_fly, [(spec, c) for c in todo], chunksize=1)
 
     def close(self) -> None:
+        """Terminate the pool's workers (what they were flying is lost) and wait for them."""
         if self._pool is not None:
             self._pool.terminate()
             self._pool.join()
@@ -225,6 +230,7 @@ class DaskRunner(Runner):
         self._futures: list[Any] = []
 
     def run(self, spec: SweepSpec, todo: Sequence[Cell]) -> Iterator[tuple[Cell, dict[str, str]]]:
+        """Submit ``todo`` as tasks to the scheduler and yield cells as they finish."""
         from distributed import as_completed
 
         if not todo:
@@ -238,6 +244,7 @@ class DaskRunner(Runner):
             yield future.result()
 
     def close(self) -> None:
+        """Cancel the tasks still pending and disconnect from the scheduler."""
         if self._futures:
             self._client.cancel(self._futures)
         self._client.close()
@@ -352,6 +359,7 @@ def _figure(
 
 
 def summary_table(summary: dict[str, Any]) -> Any:
+    """The sweep's summary as a rich table: runs, success and time to all-at-goal by swarm size."""
     from rich.table import Table
 
     rate = summary["success_rate"]

@@ -83,6 +83,7 @@ class FaultSpec:
             raise ValueError(f"duration_s: only stop and cpu_hog take one, got {self.duration_s}")
 
     def describe(self) -> str:
+        """One line for logs and events: ``kill uav3``, ``stop radio for 5 s``."""
         extra = f" for {self.duration_s:g} s" if self.duration_s else ""
         return f"{self.action} {self.target}{extra}"
 
@@ -127,6 +128,7 @@ class LostLinkParams:
 
 
 def parse_lost_link(value: object) -> LostLinkParams:
+    """The ``[lost_link]`` table as ``LostLinkParams`` (``ConfigError`` naming the key if bad)."""
     if not isinstance(value, Mapping):
         raise ConfigError(f"lost_link: must be a table, got {value!r}")
     known = {"timeout_s", "action"}
@@ -175,6 +177,7 @@ def parse_faults(value: object, uav_ids: Sequence[int]) -> tuple[FaultSpec, ...]
 
 
 def parse_supervision(value: object) -> SupervisionParams:
+    """The ``[supervision]`` table as ``SupervisionParams`` (``ConfigError`` naming the key)."""
     if not isinstance(value, Mapping):
         raise ConfigError(f"supervision: must be a table, got {value!r}")
     known = {"max_restarts", "backoff_s"}

@@ -50,6 +50,7 @@ Pair = tuple[int, int]
 
 
 def stamp(ns: int) -> dict[str, int]:
+    """Unix nanoseconds as a Foxglove ``Timestamp`` (``sec``, ``nsec``)."""
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
 
 

@@ -67,6 +67,8 @@ class Recording:
 
     @classmethod
     def from_run(cls, run: RunData, *, name: str = "replay") -> Recording:
+        """The dashboard's view of ``run``: speeds (m/s), nearest UAV and nearest obstacle (m) of
+        every UAV at every loop."""
         pos = run.positions
         speed = np.linalg.norm(run.velocities, axis=2)
         n = pos.shape[1]
@@ -90,14 +92,17 @@ class Recording:
 
     @property
     def loops(self) -> int:
+        """How many loops the run recorded."""
         return len(self.run.t)
 
     @property
     def start_s(self) -> float:
+        """Time of the first recorded loop (s, the recording's clock)."""
         return float(self.run.t[0])
 
     @property
     def end_s(self) -> float:
+        """Time of the last recorded loop (s, the recording's clock)."""
         return float(self.run.t[-1])
 
     def index_at(self, t: float) -> int:
@@ -164,6 +169,7 @@ class Recording:
         return () if found is None else tuple(found[1].items())
 
     def radio_age(self, t: float) -> float | None:
+        """Seconds since the radio's counters were last recorded at ``t``; None before."""
         found = self._stats_at(t)
         return None if found is None else t - found[0]
 
@@ -214,6 +220,8 @@ class Player:
 
     @classmethod
     def of(cls, recording: Recording, speed: float = 1.0) -> Player:
+        """A player at the start of ``recording``, one step a loop period, at ``speed`` times real
+        time (``ConfigError`` unless > 0)."""
         if not speed > 0:
             raise ConfigError(f"--speed: must be > 0, got {speed}")
         t = recording.run.t
@@ -222,6 +230,7 @@ class Player:
 
     @property
     def at_end(self) -> bool:
+        """True once ``t`` has reached the last recorded loop."""
         return self.t >= self.end_s - 1e-9
 
     def advance(self, wall_s: float) -> Player:

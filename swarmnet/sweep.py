@@ -99,6 +99,7 @@ class Cell:
         )
 
     def describe(self) -> str:
+        """One line for progress output: ``10 UAVs layout 2 seed 1 multirotor``."""
         layout = "" if self.layout_seed is None else f" layout {self.layout_seed}"
         return f"{self.uavs} UAVs{layout} seed {self.seed} {self.fidelity}"
 
@@ -281,6 +282,7 @@ class ResultsFile:
         os.replace(tmp, self.path)
 
     def done(self, cell: Cell) -> bool:
+        """True if ``cell`` already has a row (a resumed sweep skips it)."""
         return cell.key() in self.rows
 
     def append(self, cell: Cell, row: dict[str, str]) -> None:

@@ -121,9 +121,11 @@ class FoxgloveSink:
 
     @property
     def url(self) -> str:
+        """The address a Foxglove client opens: ``ws://HOST:PORT`` (the port actually bound)."""
         return f"ws://{self.host}:{self.port}"
 
     def channel(self, topic: str, schema_name: str, schema: bytes) -> None:
+        """Advertise JSON ``topic`` with JSON Schema ``schema`` (a known topic is left alone)."""
         if topic in self._channels:
             return
         fox = self._fox
@@ -135,6 +137,8 @@ class FoxgloveSink:
         )
 
     def log(self, topic: str, data: bytes, log_time_ns: int) -> None:
+        """Send one message on ``topic`` stamped ``log_time_ns`` (Unix ns); latched topics are kept
+        to send again to a client that joins later."""
         if self._closed:
             return
         if topic in LATCHED:

@@ -34,6 +34,7 @@ class TeeWriter:
         self._topics: dict[int, str] = {}
 
     def register_schema(self, name: str, encoding: str, data: bytes) -> int:
+        """Register a schema in the file, remembered for the sink; returns its schema id."""
         schema_id = int(self._writer.register_schema(name=name, encoding=encoding, data=data))
         self._schemas[schema_id] = (name, data)
         return schema_id
@@ -41,6 +42,7 @@ class TeeWriter:
     def register_channel(
         self, topic: str, message_encoding: str, schema_id: int, metadata: Any = None
     ) -> int:
+        """Register a channel in the file and advertise it to the sink; returns its id."""
         channel_id = int(
             self._writer.register_channel(topic, message_encoding, schema_id, metadata or {})
         )
@@ -52,6 +54,7 @@ class TeeWriter:
     def add_message(
         self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0
     ) -> None:
+        """Write one message to the file and hand its bytes to the sink (log time: Unix ns)."""
         self._writer.add_message(channel_id, log_time, data, publish_time, sequence)
         self._sink.log(self._topics[channel_id], data, log_time)
 
@@ -67,14 +70,16 @@ class NullFile:
         self._size = 0
 
     def write(self, data: bytes) -> int:
+        """Count ``data`` and drop it; returns its length, as a file would."""
         self._size += len(data)
         return len(data)
 
     def flush(self) -> None:
-        pass
+        """Nothing to flush: nothing is kept."""
 
     def close(self) -> None:
-        pass
+        """Nothing to release: the file holds no resource."""
 
     def tell(self) -> int:
+        """Bytes written so far (the MCAP writer asks where it is)."""
         return self._size

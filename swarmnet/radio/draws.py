@@ -103,14 +103,19 @@ def link_key_array(seed_64: int, senders: np.ndarray, receivers: np.ndarray) -> 
 
 
 def packet_key_array(keys: np.ndarray, packets: np.ndarray) -> np.ndarray:
+    """``packet_key`` of every (link key, packet number) pair of two broadcastable arrays."""
     return mix_array(keys ^ packets.astype(np.uint64))
 
 
 def uniform_array(packet_keys: np.ndarray, purpose: int) -> np.ndarray:
+    """``uniform`` of every packet key for draw ``purpose``: floats in [0, 1), as ``uniform``
+    gives."""
     return (mix_array(packet_keys ^ np.uint64(purpose)) >> _S11).astype(np.float64) * _TO_UNIT
 
 
 def normal_array(packet_keys: np.ndarray, purpose: int) -> np.ndarray:
+    """``normal`` of every packet key for draw ``purpose``: standard normal deviates (Box-Muller
+    over draws ``purpose`` and ``purpose + 1``)."""
     u1 = uniform_array(packet_keys, purpose)
     u2 = uniform_array(packet_keys, purpose + 1)
     return np.sqrt(-2.0 * np.log(1.0 - u1)) * np.cos(2.0 * np.pi * u2)

@@ -46,6 +46,8 @@ class LinkState:
         return np.fromiter((index[u] for u in uavs), np.int64, len(uavs))
 
     def add(self, uavs: list[int]) -> None:
+        """Give each UAV of ``uavs`` (none seen before) the next dense index, growing the link
+        arrays and keying its new links."""
         old = len(self.ids)
         for uav in uavs:
             self.index[uav] = len(self.ids)

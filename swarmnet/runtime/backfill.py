@@ -27,6 +27,7 @@ class TruthArchive:
         self.truths: dict[tuple[int, int], TruthState] = {}
 
     def add(self, truth: TruthState) -> None:
+        """Keep ``truth`` unless its (loop, UAV) cell already has one."""
         self.truths.setdefault((truth.seq, truth.uav_id), truth)
 
     def missing_from(self, recorded: set[tuple[int, int]]) -> dict[int, list[TruthState]]:

@@ -38,6 +38,7 @@ class Child:
 
     @property
     def pid(self) -> int:
+        """The OS process id (the child must have been started)."""
         assert self.popen is not None
         return self.popen.pid
 
@@ -49,9 +50,11 @@ class Child:
 
     @property
     def running(self) -> bool:
+        """True while the process is started and has not exited."""
         return self.popen is not None and self.poll() is None
 
     def signal(self, signum: int) -> None:
+        """Send ``signum`` if the process is still running (nothing if it already ended)."""
         if self.running:
             assert self.popen is not None
             with contextlib.suppress(ProcessLookupError):  # ended between poll and send

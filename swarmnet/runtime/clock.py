@@ -83,9 +83,11 @@ class RealtimeClock(Clock):
         return self._epoch_mono + self._offset
 
     def now(self) -> float:
+        """Simulated time (s): monotonic seconds since the epoch."""
         return self._monotonic() - self._epoch_mono
 
     def sleep_time(self, deadline: float) -> float:
+        """Wall seconds left until simulated ``deadline`` (0 if it has passed)."""
         return max(0.0, deadline - self.now())
 
     def wall(self) -> float:
@@ -116,9 +118,11 @@ class LockstepClock(Clock):
         self._t = t
 
     def now(self) -> float:
+        """Simulated time (s) of the last tick."""
         return self._t
 
     def sleep_time(self, deadline: float) -> float:
+        """0 if the current tick reached ``deadline``, else ``WAIT_FOREVER`` (ticks move time)."""
         return 0.0 if deadline <= self._t else WAIT_FOREVER
 
 
@@ -129,14 +133,17 @@ class MockClock(Clock):
         self._t = t
 
     def jump(self, seconds: float) -> None:
+        """Move virtual time ``seconds`` forward (``ValueError`` if negative)."""
         if seconds < 0:
             raise ValueError(f"cannot jump back {seconds} s")
         self._t += seconds
 
     def now(self) -> float:
+        """The virtual time (s)."""
         return self._t
 
     def sleep_time(self, deadline: float) -> float:
+        """Virtual seconds left until ``deadline`` (0 if it has passed)."""
         return max(0.0, deadline - self._t)
 
 
@@ -181,6 +188,7 @@ class TickAuthority:
 
     @property
     def done(self) -> bool:
+        """True after the last tick, or once every UAV has been dropped."""
         return self.tick >= self.loops or (self.tick >= 0 and not self.live)
 
     def time_of(self, k: int) -> float:
@@ -188,6 +196,7 @@ class TickAuthority:
         return k * self.dt
 
     def current(self) -> ClockTick:
+        """The ``ClockTick`` being worked on, listing the UAVs still live."""
         return ClockTick(self.tick, self.time_of(self.tick), live=tuple(sorted(self.live)))
 
     def start(self, now: float) -> AuthorityStep:
@@ -267,15 +276,18 @@ class FrameGate:
     _seen: dict[float, set[int]] = field(default_factory=dict)
 
     def on_tick(self, tick: ClockTick) -> None:
+        """Take a tick from the authority: it waits in place of an older (or same-numbered) one."""
         if tick.tick <= self.decided:
             return
         if self.pending is None or tick.tick >= self.pending.tick:
             self.pending = tick
 
     def on_frame(self, uav_id: int, stamp: float) -> None:
+        """A frame from ``uav_id`` stamped at simulated ``stamp`` (s) was seen."""
         self._seen.setdefault(stamp, set()).add(uav_id)
 
     def ready(self) -> ClockTick | None:
+        """The waiting tick once each UAV it lists sent a frame stamped at its time, else None."""
         tick = self.pending
         if tick is None:
             return None

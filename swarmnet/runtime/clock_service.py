@@ -39,6 +39,8 @@ SERVICE = "clock"
 
 @dataclass(frozen=True)
 class ClockServiceConfig:
+    """How ``swarm clock`` runs: its run id, its timeouts (s) and the services it waits for."""
+
     run: str
     lockstep_timeout_s: float = 2.0
     """A UAV silent this long on one tick is dropped."""
@@ -63,6 +65,8 @@ class _Token:
 
 @dataclass
 class ClockService:
+    """The ``swarm clock`` process: a ``TickAuthority`` fed by the bus's acks, frames and tokens."""
+
     scenario: Scenario
     bus: ZenohBus
     config: ClockServiceConfig
@@ -99,6 +103,7 @@ class ClockService:
     # ------------------------------------------------------------------ main
 
     def run(self) -> int:
+        """Wait for the swarm, serve every tick, drop the silent; the exit code (0: all served)."""
         run = self.config.run
         self.bus.subscribe(keys.all_clock_acks(run), self._on_ack)
         self.bus.subscribe(keys.all_tx_odom(run), self._on_frame)

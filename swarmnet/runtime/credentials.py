@@ -39,6 +39,7 @@ ROUTER_TLS_FILE = "router-tls.json"
 
 
 def identity_file(user: str) -> str:
+    """The file name of ``user``'s identity in a credentials directory: ``<user>.json``."""
     return f"{user}.json"
 
 
@@ -93,20 +94,25 @@ class RunCredentials:
     run: str
 
     def identity_path(self, user: str) -> Path:
+        """Where ``user``'s identity file is in this directory."""
         return self.directory / identity_file(user)
 
     def identity(self, user: str) -> Identity:
+        """``user``'s identity, read from this directory."""
         return load_identity(self.identity_path(user))
 
     @property
     def users_path(self) -> Path:
+        """The router's user/password file (``users.txt``) of this run."""
         return self.directory / USERS_FILE
 
     @property
     def acl_path(self) -> Path:
+        """The router's access-control rules (``acl.json``) of this run."""
         return self.directory / ACL_FILE
 
     def remove(self) -> None:
+        """Delete the directory and every secret in it (what is already gone is ignored)."""
         shutil.rmtree(self.directory, ignore_errors=True)
 
 
@@ -242,6 +248,7 @@ class RunSecurity:
         return cls(create_run_credentials(run_dir(run), run, uav_ids))
 
     def router_args(self) -> list[str]:
+        """The router's security arguments: ``--credentials DIR``, or ``--insecure``."""
         if self.credentials is None:
             return ["--insecure"]
         return ["--credentials", str(self.credentials.directory)]
@@ -264,5 +271,6 @@ class RunSecurity:
         return {"authentication": on, "access_control": on}
 
     def remove(self) -> None:
+        """Delete the run's credentials, if it has any."""
         if self.credentials is not None:
             self.credentials.remove()

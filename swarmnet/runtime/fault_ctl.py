@@ -22,6 +22,8 @@ def fault_ctl_key(run: str) -> str:
 
 
 def encode_request(seq: int, spec: FaultSpec) -> RunEvent:
+    """``spec`` as a ``fault_request`` event numbered ``seq`` (its ``t_s`` is not sent: the launcher
+    applies it at once)."""
     detail = f"{spec.action} {spec.target} {spec.duration_s!r}"
     return RunEvent(seq, 0.0, REQUEST_KIND, None, detail)
 

@@ -35,6 +35,8 @@ HOG_PROGRAM = (
 
 
 class Targets(Protocol):
+    """What the injector acts on: the launcher's running processes, found by target name."""
+
     def pid_of(self, target: str) -> int | None:
         """The running process of ``target`` (``uav3``, ``radio``, ...), else ``None``."""
 
@@ -56,6 +58,7 @@ class FaultRecord:
     """``schedule`` (``[[faults]]``) or ``live`` (``swarm fault``)."""
 
     def as_json(self) -> dict[str, Any]:
+        """The record as in ``metrics.json`` ``faults`` (no zero duration, no empty detail)."""
         out: dict[str, Any] = {
             "t_s": round(self.t_s, 3),
             "action": self.action,
@@ -79,6 +82,9 @@ class _Resume:
 
 @dataclass
 class FaultInjector:
+    """Applies the scenario's ``[[faults]]`` at their simulated times, and live requests at once, to
+    the launcher's processes."""
+
     schedule: tuple[FaultSpec, ...]
     targets: Targets
     on_event: Callable[[str, str], None]

@@ -44,6 +44,7 @@ class LinkWatch:
     """After a resume: when the radio last came through before the outage."""
 
     def heard(self, t: float) -> None:
+        """A radio batch came at ``t`` (s); a gap over ``GAP_S`` since the last is an outage."""
         if self.last_heard is not None and t - self.last_heard > GAP_S:
             start = self.last_heard
             self.outage_from = start if self.outage_from is None else min(self.outage_from, start)
@@ -74,6 +75,7 @@ class LinkWatch:
 
     @property
     def deaf(self) -> bool:
+        """True while the UAV hears no radio (since ``update`` said ``deaf``)."""
         return self.deaf_since is not None
 
 
@@ -85,9 +87,11 @@ class TruthBuffer:
     _items: deque[tuple[int, bytes]] = field(default_factory=deque)
 
     def add(self, loop: int, payload: bytes) -> None:
+        """Keep the encoded truth of ``loop``, forgetting the oldest beyond ``keep``."""
         self._items.append((loop, payload))
         while len(self._items) > self.keep:
             self._items.popleft()
 
     def since(self, loop: int) -> list[bytes]:
+        """The kept payloads of ``loop`` and later, oldest first."""
         return [p for k, p in self._items if k >= loop]

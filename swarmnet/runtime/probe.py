@@ -26,6 +26,8 @@ LinkSeq = tuple[int, int, int]
 
 @dataclass(frozen=True)
 class ProbeJoin:
+    """A decision log joined with probe logs: per frame, what was decided and what came."""
+
     decided: int
     """Decisions for frames stamped up to the horizon."""
     dropped: Mapping[str, int]

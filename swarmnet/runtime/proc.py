@@ -35,6 +35,7 @@ class Inbox:
         self._q: queue.SimpleQueue[Any] = queue.SimpleQueue()
 
     def put(self, item: Any) -> None:
+        """Add ``item`` (never blocks; safe from any thread or signal handler)."""
         self._q.put(item)
 
     def get(self, timeout: float) -> Any | None:
@@ -77,6 +78,7 @@ class ParentWatch:
         self._was_parent = pid is not None and os.getppid() == pid
 
     def gone(self) -> bool:
+        """True once the watched launcher has ended (or we were reparented away from it)."""
         if self.pid is None:
             return False
         if self._was_parent and os.getppid() != self.pid:

@@ -42,6 +42,8 @@ _log = logging.getLogger(__name__)
 
 @dataclass(frozen=True)
 class RecordConfig:
+    """How ``swarm record`` runs: run id, output folder, its waits (s), clock and live view."""
+
     run: str
     out: Path | None
     """Where run.mcap goes; None: no file, only the live view (``foxglove``)."""
@@ -71,6 +73,8 @@ class _Back:
 
 @dataclass
 class RecorderProcess:
+    """``swarm record``: gathers each loop's truth from every UAV, writes it to ``run.mcap``."""
+
     scenario: Scenario
     bus: ZenohBus
     config: RecordConfig
@@ -129,6 +133,7 @@ class RecorderProcess:
     # ------------------------------------------------------------------ main
 
     def run(self) -> int:
+        """Record until the run ends (every UAV gone or silent, or a stop signal); the exit code."""
         run = self.config.run
         code = EXIT_OK
         if self.config.foxglove is not None:

@@ -32,6 +32,8 @@ from swarmnet.runtime.children import Child, describe_exit
 
 @dataclass
 class ServiceSupervisor:
+    """Restarts dead services with bounded retries and a doubling backoff."""
+
     params: SupervisionParams
     respawn: Callable[[str], Child]
     """Start service ``name`` again (the launcher knows its arguments)."""

@@ -43,17 +43,22 @@ def age_bin(age_ms: float) -> int:
 
 @dataclass
 class AgeHistogram:
+    """Counts of message ages in the fixed ``AGE_BIN_EDGES_MS`` bins (ms)."""
+
     counts: list[int] = field(default_factory=lambda: [0] * N_AGE_BINS)
 
     def add(self, age_ms: float) -> None:
+        """Count one age (ms) in its bin."""
         self.counts[age_bin(age_ms)] += 1
 
     def merge(self, counts: Sequence[int]) -> None:
+        """Add another histogram's bin counts (extra bins are ignored)."""
         for i, c in enumerate(counts[:N_AGE_BINS]):
             self.counts[i] += c
 
     @property
     def total(self) -> int:
+        """How many ages were counted."""
         return sum(self.counts)
 
     def percentile(self, q: float) -> float | None:
@@ -81,10 +86,12 @@ class LoopTiming:
     ages: AgeHistogram = field(default_factory=AgeHistogram)
 
     def loop_done(self, late: bool) -> None:
+        """Count one control loop, and an overrun if it ended ``late``."""
         self.loops += 1
         self.overruns += int(late)
 
     def heard(self, ages_ms: Iterable[float]) -> None:
+        """Count the ages (ms) of the neighbour states a loop used."""
         for a in ages_ms:
             self.ages.add(a)
 

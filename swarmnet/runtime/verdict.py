@@ -82,6 +82,8 @@ def infrastructure_failures(
 
 
 def exit_code(*, interrupted: bool, metrics: dict[str, Any] | None, failures: Sequence[str]) -> int:
+    """The run's exit code: interrupted, else a collision or penetration (safety), else any failure
+    or no metrics (infrastructure), else 0."""
     if interrupted:
         return EXIT_INTERRUPTED
     if metrics is not None and (metrics["collisions"] or metrics["obstacle_penetrations"]):

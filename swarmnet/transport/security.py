@@ -51,6 +51,7 @@ SERVICE_TOKENS = {"radio": "radio", "recorder": "record", "clock": "clock"}
 
 
 def uav_user(uav: int) -> str:
+    """The user name of UAV ``uav`` (``uav<id>``, as its key chunk)."""
     return keys.uav_chunk(uav)
 
 

@@ -127,6 +127,7 @@ class ZenohSubscription:
     closed: bool = False
 
     def close(self) -> None:
+        """Undeclare the subscriber; no handler starts after this returns (twice is harmless)."""
         if self.closed:
             return
         # Set first: the callback checks it, so no handler call starts after close() returns
@@ -150,6 +151,7 @@ class LivelinessToken:
     closed: bool = False
 
     def close(self) -> None:
+        """Withdraw the token (watchers see it vanish). Closing twice is harmless."""
         if self.closed:
             return
         self.closed = True
@@ -219,6 +221,7 @@ class ZenohBus:
 
     @property
     def closed(self) -> bool:
+        """True once ``close`` was called."""
         return self._closed
 
     def put(self, key: str, payload: bytes) -> None:

@@ -64,32 +64,39 @@ def undocumented(path: Path) -> list[str]:
     return missing
 
 
-DOCUMENTED = (
-    *("swarmnet/" + m for m in ("__init__.py", "errors.py", "exit_codes.py", "evaluation.py",
-                               "scenario.py", "sim.py", "node.py", "config.py")),
-    "swarmnet/core", "swarmnet/radio/params.py", "swarmnet/radio/channel.py",
-    "swarmnet/radio/reach.py", "swarmnet/radio/schedule.py", "swarmnet/radio/release.py",
-    "swarmnet/radio/relay.py", "swarmnet/record", "swarmnet/dashboard",
-    *("swarmnet/transport/" + m for m in ("validate.py", "rejects.py", "codec.py", "keys.py",
-                                          "messages.py", "memory.py", "base.py")),
-    *("cli/" + m for m in ("main.py", "common.py", "radio_ctl.py", "runtime_cmds.py",
-                          "dashboard.py", "tool_cmds.py")),
-)  # fmt: skip
-"""Modules and packages where every public class and function has its docstring (the rest of
-the tree had 170 without one in issue 9, about 100 after it: ``docstring_debt`` lists them)."""
+DOCSTRING_EXEMPT = (
+    "swarmnet/runtime/launcher.py",
+    "swarmnet/runtime/radio.py",
+    "swarmnet/runtime/uav.py",
+)
+"""Files left out of the docstring check for now: other engineers are rewriting them in this
+round (launcher.py is being split; the UAV and radio processes are being reworked), so their
+last undocumented definitions (LaunchOptions, LaunchResult, Launcher, RadioConfig, RadioProcess,
+UavConfig, UavProcess, ...) get their docstrings with that work. Remove each entry once its file
+has landed: the check then covers the whole of ``swarmnet`` and ``cli``."""
 
 
 def docstring_debt(where: tuple[str, ...] = ("swarmnet", "cli")) -> list[str]:
-    """Every public definition without a docstring below ``where``."""
+    """Every public definition without a docstring below ``where`` (exempt files left out)."""
     paths = []
     for w in where:
         path = ROOT / w
         paths += [path] if path.suffix == ".py" else sorted(path.rglob("*.py"))
-    return [m for p in paths for m in undocumented(p)]
+    exempt = {ROOT / e for e in DOCSTRING_EXEMPT}
+    return [m for p in paths if p not in exempt for m in undocumented(p)]
 
 
-def test_public_definitions_have_docstrings() -> None:
-    assert docstring_debt(DOCUMENTED) == []
+def test_every_public_definition_has_a_docstring() -> None:
+    """A new public class or function anywhere in ``swarmnet`` or ``cli`` needs a docstring."""
+    assert docstring_debt() == []
+
+
+def test_the_exempt_files_exist_and_still_owe_docstrings() -> None:
+    # An exemption that is no longer needed (the file documented, moved or gone) must be
+    # removed, not kept as a hole in the check.
+    for e in DOCSTRING_EXEMPT:
+        assert (ROOT / e).is_file(), e
+        assert undocumented(ROOT / e), f"{e} is fully documented: remove it from the exemption"
 
 
 def test_the_docstring_check_finds_a_missing_one(tmp_path: Path) -> None:
