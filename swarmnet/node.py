@@ -83,6 +83,16 @@ class UavNode:
             if table.get(odom.uav_id) is not before:  # taken in: not a duplicate or older
                 self.heard.add(odom.uav_id)
 
+    def hear_late(self, entries: Iterable[tuple[Odometry, float]], now: float) -> None:
+        """``hear`` for a realtime owner: each odometry with how much later than its radio
+        delivery time it came, s (``swarmnet.core.staleness``)."""
+        table = self.agent.table
+        for odom, late_s in entries:
+            before = table.get(odom.uav_id)
+            self.agent.hear(odom, now, late_s)
+            if table.get(odom.uav_id) is not before:
+                self.heard.add(odom.uav_id)
+
     def take_heard(self) -> tuple[int, ...]:
         """Who was heard since the last call (sorted), and start over."""
         heard, self.heard = tuple(sorted(self.heard)), set()

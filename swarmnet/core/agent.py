@@ -24,6 +24,7 @@ from dataclasses import dataclass
 from swarmnet.core.flocking import Neighbour, StepResult, swarm_step
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.params import SwarmParams
+from swarmnet.core.staleness import adapt, excess_age
 from swarmnet.core.types import Odometry, Vec3
 
 FUTURE_TOLERANCE_S = 0.25
@@ -69,10 +70,18 @@ class SwarmAgent:
         """Entries refused by the checks of the module docstring, by reason."""
         self.progress: dict[int, tuple[float, float]] = {}
         """Per neighbour: its best goal distance so far and when it got 1 m closer last."""
+        self.late: dict[int, float] = {}
+        """Table entries that reached the agent more than a loop after the radio's delivery
+        time: their lateness, s (``swarmnet.core.staleness``; empty in ``swarm sim``)."""
+        self.lag_s = 0.0
+        """How far past its loop time this UAV's step starts, s (set by a realtime owner)."""
 
-    def hear(self, odom: Odometry, now: float) -> None:
+    def hear(self, odom: Odometry, now: float, late_s: float = 0.0) -> None:
         """Take in one neighbour's odometry (older or duplicate messages are ignored, entries
-        that fail the checks of the module docstring are refused and counted)."""
+        that fail the checks of the module docstring are refused and counted).
+
+        ``late_s``: how much later than its radio delivery time the entry came (realtime).
+        """
         if odom.uav_id == self.uav_id:
             return
         reason = self._refusal(odom, now)
@@ -86,6 +95,10 @@ class SwarmAgent:
             self.events.append(NeighbourEvent(now, "joined", self.uav_id, odom.uav_id))
         self.table[odom.uav_id] = odom
         self.received[odom.uav_id] = now
+        if excess_age(late_s, self.params.loop_period_s) > 0.0:
+            self.late[odom.uav_id] = late_s
+        elif self.late:
+            self.late.pop(odom.uav_id, None)
 
     def _refusal(self, odom: Odometry, now: float) -> str | None:
         if odom.stamp > now + FUTURE_TOLERANCE_S:
@@ -114,6 +127,7 @@ class SwarmAgent:
             # out and back in must not come back as new, to be waited for all over again.
             del self.table[nid]
             del received[nid]
+            self.late.pop(nid, None)
             self.events.append(NeighbourEvent(now, "lost", self.uav_id, nid))
 
     def neighbours(self, own: Odometry, now: float | None = None) -> list[Neighbour]:
@@ -171,9 +185,22 @@ class SwarmAgent:
         return now - since >= c.patience_s and distance - mine > c.behind_m
 
     def decide(self, own: Odometry, now: float) -> StepResult:
-        """Prune stale neighbours, then run one Algorithm-1 step from ``own`` odometry."""
+        """Prune stale neighbours, then run one Algorithm-1 step from ``own`` odometry.
+
+        With neighbours' data late or own loops lagging by more than a loop, the step runs
+        with a wider separation and a shorter loop distance (``swarmnet.core.staleness``).
+        """
         self.prune(now)
         per_loop = self.params.loop_period_s
+        neighbours = self.neighbours(own, now)
+        params = self.params
+        if self.late or self.lag_s > per_loop:
+            late = self.late
+            params = adapt(
+                params,
+                ((nb.offset, late[nb.uav_id]) for nb in neighbours if nb.uav_id in late),
+                self.lag_s,
+            )
         velocity = (
             own.velocity[0] * per_loop,
             own.velocity[1] * per_loop,
@@ -182,11 +209,11 @@ class SwarmAgent:
         result = swarm_step(
             own.position,
             velocity,
-            self.neighbours(own, now),
+            neighbours,
             self.field,
             self.goal,
             self.altitude_limits,
-            self.params,
+            params,
             self.sides,
         )
         self.sides = result.sides

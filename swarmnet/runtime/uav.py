@@ -50,10 +50,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.types import Odometry
 from swarmnet.errors import ConfigError
 from swarmnet.exit_codes import EXIT_INFRASTRUCTURE, EXIT_OK, EXIT_ORPHANED, Stopped
 from swarmnet.node import UavNode
-from swarmnet.radio.release import Released, ReleaseQueue
+from swarmnet.radio.release import ReleaseQueue
 from swarmnet.runtime.clock import Clock, LockstepClock, RealtimeClock
 from swarmnet.runtime.inbox_guard import InboxHealth, bounded_hold, inbox_rejects
 from swarmnet.runtime.lost_link import DEAF, LinkWatch, TruthBuffer
@@ -219,7 +220,7 @@ class UavProcess:
         self.health = "ok"
         dt, loops = self.scenario.swarm.loop_period_s, self.scenario.loops
         stats_every = max(1, round(1.0 / dt))
-        heard: list[Released] = []
+        heard: list[tuple[Odometry, float]] = []
         window = min(self.config.rx_window_s, dt / 2)
         k = max(0, math.ceil(self.clock.now() / dt - 1e-9))
         while k < loops:
@@ -233,9 +234,11 @@ class UavProcess:
             self._collect_until(t, heard)
             self._send_frame(self.node.broadcast(t))
             self._collect_until(t + window, heard)
-            self.node.hear((r.odometry for r in heard), t)
+            self.node.hear_late(heard, t)
             heard.clear()
             self._lost_link(t, k)
+            # Own lag for the overload rule (swarmnet.core.staleness): how late this step is.
+            self.node.agent.lag_s = self.clock.now() - t
             self.node.step(t)
             late = self.clock.now() > t + dt
             self.health = DEAF if self.link.deaf else "late" if late else "ok"
@@ -262,7 +265,7 @@ class UavProcess:
             rx = self._wait_batch(tick.t)
             # No delivery times in lockstep: the batch is delivered as it came, in its order.
             self._take_in(rx)
-            self.node.hear((r.odometry for r in self._deliver(rx.received)), tick.t)
+            self.node.hear((o for o, _late in self._deliver(rx.received)), tick.t)
             self.node.step(tick.t)
             self.timing.loop_done(False)
             self._publish_truth(k)
@@ -319,7 +322,7 @@ class UavProcess:
             # in order); anything else is stale and dropped.
         raise Stopped(EXIT_ORPHANED, f"no radio batch for t={t:g} in {timeout_s:g} s")
 
-    def _collect_until(self, deadline: float, heard: list[Released]) -> None:
+    def _collect_until(self, deadline: float, heard: list[tuple[Odometry, float]]) -> None:
         """Realtime: take in batches and deliver held odometry at its time, until ``deadline``.
 
         The wait ends early at every held entry's delivery time, so the entry reaches
@@ -370,8 +373,9 @@ class UavProcess:
         self.link.heard(rx.received)
         self.held.push(rx.batch.odometry, rx.batch.due, rx.batch.seq, rx.received)
 
-    def _deliver(self, now: float) -> list[Released]:
-        """The held odometry due by ``now``, counted in the ages (and the probe) as delivered."""
+    def _deliver(self, now: float) -> list[tuple[Odometry, float]]:
+        """The held odometry due by ``now``, counted in the ages (and the probe) as delivered,
+        each with how late it is against its delivery time, s."""
         released = self.held.pop_due(now)
         if released:
             # Ages of what the agent takes in: an entry older than the neighbour timeout (a
@@ -388,7 +392,7 @@ class UavProcess:
                      r.due, r.received, now)
                     for r in released
                 )  # fmt: skip
-        return released
+        return [(r.odometry, now - r.due) for r in released]
 
     def _check_dropped(self, tick: ClockTick) -> None:
         if tick.live is not None and self.uav_id not in tick.live:
