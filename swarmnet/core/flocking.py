@@ -98,8 +98,8 @@ def separation_force(
         if r < 1e-6:
             # Coincident estimates: push along a fixed, id-dependent direction so two UAVs
             # that see each other at the same point move apart instead of staying put.
-            angle = 2.0 * math.pi * ((nb.uav_id * 0.618033988749895) % 1.0)
-            ux, uy, uz = -math.cos(angle), -math.sin(angle), 0.0
+            ux, uy = coincident_direction(nb.uav_id)
+            uz = 0.0
             r = 0.0
         else:
             ux, uy, uz = -ox / r, -oy / r, -oz / r
@@ -115,6 +115,16 @@ def separation_force(
         fy += magnitude * uy
         fz += magnitude * uz
     return (fx, fy, fz)
+
+
+def coincident_direction(uav_id: int) -> tuple[float, float]:
+    """The horizontal unit push away from a neighbour seen at my own position, by its id.
+
+    One function of the id (math.cos/sin, which numpy need not round alike), so the batched
+    step (``swarmnet.core.batch_step``) takes the very same numbers.
+    """
+    angle = 2.0 * math.pi * ((uav_id * 0.618033988749895) % 1.0)
+    return (-math.cos(angle), -math.sin(angle))
 
 
 def cohesion_force(neighbours: Sequence[Neighbour], params: CohesionParams) -> Vec3:
@@ -140,11 +150,14 @@ def alignment_force(neighbours: Sequence[Neighbour], gain: float) -> Vec3:
     if not neighbours:
         return ZERO3
     k = gain / len(neighbours)
-    return (
-        k * sum(nb.velocity[0] for nb in neighbours),
-        k * sum(nb.velocity[1] for nb in neighbours),
-        k * sum(nb.velocity[2] for nb in neighbours),
-    )
+    # Summed one by one from 0.0 in id order (not ``sum()``, which Python 3.12 compensates):
+    # the batched step adds slot by slot in the same order.
+    sx = sy = sz = 0.0
+    for nb in neighbours:
+        sx += nb.velocity[0]
+        sy += nb.velocity[1]
+        sz += nb.velocity[2]
+    return (k * sx, k * sy, k * sz)
 
 
 def navigation_force(
@@ -166,7 +179,7 @@ def navigation_force(
     if goal is None:
         return ZERO3
     to_goal = sub(goal, position)
-    dist = math.sqrt(to_goal[0] ** 2 + to_goal[1] ** 2 + to_goal[2] ** 2)
+    dist = math.sqrt(to_goal[0] * to_goal[0] + to_goal[1] * to_goal[1] + to_goal[2] * to_goal[2])
     if dist < 1e-9:
         pull = ZERO3
     else:
@@ -175,7 +188,8 @@ def navigation_force(
 
 
 def _horizontal_unit(v: Vec3) -> Vec3 | None:
-    n = math.hypot(v[0], v[1])
+    # sqrt(x*x + y*y), not math.hypot: numpy has no hypot rounded as Python's.
+    n = math.sqrt(v[0] * v[0] + v[1] * v[1])
     if n < 1e-6:
         return None
     return (v[0] / n, v[1] / n, 0.0)
@@ -313,13 +327,17 @@ class Group:
 def group_of(position: Vec3, neighbours: Sequence[Neighbour], goal: Vec3 | None) -> Group:
     """Centroid, horizontal radius and mean neighbour velocity of the UAV's group."""
     n = len(neighbours) + 1
-    cx = position[0] + sum(nb.offset[0] for nb in neighbours) / n
-    cy = position[1] + sum(nb.offset[1] for nb in neighbours) / n
-    radius = math.hypot(position[0] - cx, position[1] - cy)
+    sx = sy = 0.0
     for nb in neighbours:
-        radius = max(
-            radius, math.hypot(position[0] + nb.offset[0] - cx, position[1] + nb.offset[1] - cy)
-        )
+        sx += nb.offset[0]
+        sy += nb.offset[1]
+    cx = position[0] + sx / n
+    cy = position[1] + sy / n
+    dx, dy = position[0] - cx, position[1] - cy
+    radius = math.sqrt(dx * dx + dy * dy)
+    for nb in neighbours:
+        dx, dy = position[0] + nb.offset[0] - cx, position[1] + nb.offset[1] - cy
+        radius = max(radius, math.sqrt(dx * dx + dy * dy))
     velocity = alignment_force(neighbours, 1.0)
     heading = (goal[0] - cx, goal[1] - cy, 0.0) if goal is not None else velocity
     return Group((cx, cy, position[2]), radius, velocity, heading, n)
@@ -355,9 +373,12 @@ def swarm_step(
         if hits:
             attraction = add(add(navigation, cohesion), alignment)
             heading = sub(goal, position) if goal is not None else velocity
-            strength = math.hypot(attraction[0], attraction[1])
+            strength = math.sqrt(attraction[0] * attraction[0] + attraction[1] * attraction[1])
             group = group_of(position, neighbours, goal)
-            reach = math.dist(goal, position) if goal is not None else math.inf
+            reach = math.inf
+            if goal is not None:
+                gx, gy, gz = goal[0] - position[0], goal[1] - position[1], goal[2] - position[2]
+                reach = math.sqrt(gx * gx + gy * gy + gz * gz)
             obstacle, chosen = obstacle_force(
                 position,
                 heading,
