@@ -19,6 +19,7 @@ import numpy as np
 from swarmnet.core import liveness
 from swarmnet.core import metrics as m
 from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.pairs import close_pairs
 from swarmnet.errors import SafetyError
 from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.reach import reach_matrix
@@ -92,7 +93,8 @@ class SafetyCheck:
                         if (ids[i], hit.index) not in self.penetrating:
                             self.penetrating.add((ids[i], hit.index))
                             events.append(SafetyEvent(t, "penetration", ids[i], hit.index))
-        for i, j in m.close_pairs(positions, 2 * self.radius):
+        near_i, near_j, _ = close_pairs(positions, 2 * self.radius)
+        for i, j in zip(near_i.tolist(), near_j.tolist(), strict=True):
             if (ids[i], ids[j]) not in self.collided:
                 self.collided.add((ids[i], ids[j]))
                 events.append(SafetyEvent(t, "collision", ids[i], ids[j]))
@@ -140,10 +142,44 @@ def reach_graphs(scenario: Scenario, positions: np.ndarray) -> np.ndarray:
 def compute_metrics(
     scenario: Scenario, trajectory: m.Trajectory, penetrating_pairs: int
 ) -> dict[str, Any]:
-    """The ``metrics.json`` of DESIGN §6 from true states (``radio``/``timing`` set by caller)."""
-    positions, velocities = trajectory.positions, trajectory.velocities
+    """The ``metrics.json`` of DESIGN §6 from a whole trajectory (``radio``/``timing`` by caller).
+
+    The dense reference: it needs ``trajectory.reach`` and builds every pair's distance over
+    the whole run, (T, N (N - 1) / 2) floats. The runners stream instead
+    (``swarmnet.evaluator.Evaluator``: O(N * neighbours) a loop) and give the same numbers
+    (``tests/unit/test_evaluator.py``).
+    """
+    if trajectory.reach is None:
+        raise ValueError("compute_metrics needs trajectory.reach (evaluation.reach_graphs)")
+    positions = trajectory.positions
     min_pair, n_collisions = m.collisions(positions, scenario.uav_radius_m)
     finite = trajectory.obstacle_distance[np.isfinite(trajectory.obstacle_distance)]
+    return metrics_dict(
+        scenario,
+        positions,
+        trajectory.velocities,
+        min_pair_distance_m=min_pair,
+        collisions=n_collisions,
+        min_obstacle_distance_m=float(finite.min()) if finite.size else None,
+        obstacle_penetrations=penetrating_pairs,
+        lattice=m.lattice_stats(positions, scenario.swarm.separation.distance_m),
+        swarm=m.swarm_metrics(trajectory),
+    )
+
+
+def metrics_dict(
+    scenario: Scenario,
+    positions: np.ndarray,
+    velocities: np.ndarray,
+    *,
+    min_pair_distance_m: float | None,
+    collisions: int,
+    min_obstacle_distance_m: float | None,
+    obstacle_penetrations: int,
+    lattice: dict[str, float | None],
+    swarm: dict[str, float | int | None],
+) -> dict[str, Any]:
+    """``metrics.json`` from the pair, obstacle and reach figures and the (T, N, 3) states."""
     start = tuple(np.mean(scenario.initial_positions, axis=0))
     goal = scenario.goal.position if scenario.goal else None
     goal_keys: dict[str, object] = {}
@@ -162,18 +198,18 @@ def compute_metrics(
         "clock": "sim",
         "duration_s": scenario.duration_s,
         "loops": scenario.loops,
-        "min_pair_distance_m": min_pair,
-        "collisions": n_collisions,
-        "min_obstacle_distance_m": float(finite.min()) if finite.size else None,
-        "obstacle_penetrations": penetrating_pairs,
-        "lattice": m.lattice_stats(positions, scenario.swarm.separation.distance_m),
+        "min_pair_distance_m": min_pair_distance_m,
+        "collisions": collisions,
+        "min_obstacle_distance_m": min_obstacle_distance_m,
+        "obstacle_penetrations": obstacle_penetrations,
+        "lattice": lattice,
         "goal": (
             m.goal_metrics(positions, scenario.goal.position, scenario.goal.tolerance_m) | goal_keys
             if scenario.goal
             else None
         ),
         "progress": progress,
-        **m.swarm_metrics(trajectory),
+        **swarm,
         "side_split": m.side_split(
             positions,
             scenario.obstacles,

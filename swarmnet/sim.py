@@ -14,7 +14,6 @@ function of the scenario (and its seed).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -23,7 +22,7 @@ import numpy as np
 
 from swarmnet.core import metrics as m
 from swarmnet.core.geometry import ObstacleField
-from swarmnet.evaluation import SafetyCheck, compute_metrics, reach_graphs
+from swarmnet.evaluator import Evaluator
 from swarmnet.node import UavNode
 from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.relay import MAX_FRAMES_PER_TICK, RadioRelay
@@ -96,12 +95,8 @@ def simulate(
     )
     relay.start()
 
-    n, loops, dt = len(nodes), scenario.loops, scenario.swarm.loop_period_s
-    positions = np.empty((loops, n, 3))
-    velocities = np.empty((loops, n, 3))
-    obstacle_distance = np.full((loops, n), math.inf)
-    neighbour_counts = np.zeros((loops, n), dtype=np.int32)
-    safety = SafetyCheck(scenario)
+    loops, dt = scenario.loops, scenario.swarm.loop_period_s
+    evaluator = Evaluator(scenario)
     ids = [node.uav_id for node in nodes]
     stats_every = max(1, round(1.0 / dt))
     for k in range(loops):
@@ -114,11 +109,14 @@ def simulate(
         for node in nodes:
             node.step(t)
         t_end = (k + 1) * dt
-        for i, node in enumerate(nodes):
-            positions[k, i] = node.vehicle.position
-            velocities[k, i] = node.vehicle.velocity
-            neighbour_counts[k, i] = len(node.agent.table)
-        obstacle_distance[k], found = safety.loop(t_end, ids, positions[k])
+        found = evaluator.loop(
+            k,
+            t_end,
+            ids,
+            np.array([node.vehicle.position for node in nodes], dtype=float).reshape(-1, 3),
+            np.array([node.vehicle.velocity for node in nodes], dtype=float).reshape(-1, 3),
+            [len(node.agent.table) for node in nodes],
+        )
         events.extend(e.as_dict() for e in found)
         for node in nodes:
             for e in node.agent.events:
@@ -134,11 +132,9 @@ def simulate(
     relay.close()
     bus.close()
 
-    reach = reach_graphs(scenario, positions)
-    trajectory = m.Trajectory(positions, velocities, obstacle_distance, reach, neighbour_counts)
-    result_metrics = compute_metrics(scenario, trajectory, len(safety.penetrating))
+    result_metrics = evaluator.finish()
     result_metrics["radio"] = radio_counters(channel, relay.rejects.total)
-    return SimResult(scenario, trajectory, t_axis(scenario), result_metrics, events)
+    return SimResult(scenario, evaluator.trajectory, t_axis(scenario), result_metrics, events)
 
 
 def t_axis(scenario: Scenario) -> np.ndarray:

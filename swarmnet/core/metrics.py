@@ -28,10 +28,11 @@ class Trajectory:
     velocities: np.ndarray
     obstacle_distance: np.ndarray
     """(T, N) signed distance from each UAV to the nearest obstacle surface (inf if none)."""
-    reach: np.ndarray
-    """(T, N, N) bool: the radio-reach graph each loop."""
     neighbour_counts: np.ndarray
     """(T, N) how many neighbours each UAV's table held."""
+    reach: np.ndarray | None = None
+    """(T, N, N) bool: the radio-reach graph each loop; None from the streaming evaluator
+    (``swarmnet.evaluation.reach_graphs`` computes it from the positions)."""
 
 
 def final_slice(n_loops: int) -> slice:
@@ -55,13 +56,6 @@ def lattice_stats(positions: np.ndarray, separation_m: float) -> dict[str, float
     if edges.size == 0:
         return {"edge_mean_m": None, "edge_std_m": None}
     return {"edge_mean_m": float(edges.mean()), "edge_std_m": float(edges.std())}
-
-
-def close_pairs(positions: np.ndarray, threshold: float) -> list[tuple[int, int]]:
-    """Index pairs (i < j) of one loop's (N, 3) positions closer than ``threshold``."""
-    d = np.linalg.norm(positions[:, None, :] - positions[None, :, :], axis=2)
-    i, j = np.nonzero(np.triu(d < threshold, k=1))
-    return list(zip(i.tolist(), j.tolist(), strict=True))
 
 
 def collisions(positions: np.ndarray, uav_radius: float) -> tuple[float | None, int]:
@@ -121,6 +115,8 @@ def order(velocities: np.ndarray, reach: np.ndarray) -> float | None:
 
 def swarm_metrics(trajectory: Trajectory) -> dict[str, float | int | None]:
     """order, union, connectivity (final 25 % means) and components (at the end)."""
+    if trajectory.reach is None:
+        raise ValueError("swarm_metrics needs trajectory.reach")
     t_final = final_slice(len(trajectory.positions))
     n = trajectory.positions.shape[1]
     orders = [

@@ -14,8 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from swarmnet.core import metrics as m
-from swarmnet.evaluation import compute_metrics, obstacle_distances, reach_graphs
+from swarmnet.evaluator import Evaluator
 from swarmnet.runtime.timing import run_timing
 from swarmnet.scenario import Scenario
 from swarmnet.transport.messages import RadioStats, TruthState, UavStats
@@ -92,10 +91,11 @@ def run_metrics(
         scenario = replace(scenario, duration_s=loops * scenario.swarm.loop_period_s)
         positions, velocities = positions[:loops], velocities[:loops]
         counts = counts[:loops]
-    distance, safety = obstacle_distances(scenario, positions)
-    reach = reach_graphs(scenario, positions)
-    trajectory = m.Trajectory(positions, velocities, distance, reach, counts)
-    out = compute_metrics(scenario, trajectory, len(safety.penetrating))
+    evaluator = Evaluator(scenario)
+    dt = scenario.swarm.loop_period_s
+    for k in range(len(positions)):
+        evaluator.loop(k, (k + 1) * dt, scenario.uav_ids, positions[k], velocities[k], counts[k])
+    out = evaluator.finish()
     if loops is not None:
         out["interrupted"] = True
     out["clock"] = clock

@@ -14,6 +14,7 @@ import pytest
 
 from swarmnet.config import load_scenario
 from swarmnet.core.metrics import components, passing_sides
+from swarmnet.evaluation import reach_graphs
 from swarmnet.sim import SimResult, simulate
 
 WORLDS = Path(__file__).resolve().parents[2] / "worlds"
@@ -50,7 +51,7 @@ def check_boids(r: SimResult, fidelity: str) -> None:
 
 
 def check_two_swarms(r: SimResult) -> None:
-    per_loop = [components(reach) for reach in r.trajectory.reach]
+    per_loop = [components(reach) for reach in reach_graphs(r.scenario, r.positions)]
     assert set(per_loop) == {2}, "the swarms never hear each other"
 
 
@@ -59,7 +60,7 @@ def check_split_merge(r: SimResult) -> None:
     sc = r.scenario
     (cut, heal) = (e.t_s for e in sc.schedule)
     dt = sc.swarm.loop_period_s
-    per_loop = [components(reach) for reach in r.trajectory.reach]
+    per_loop = [components(reach) for reach in reach_graphs(r.scenario, r.positions)]
     during = per_loop[round(cut / dt) : round(heal / dt)]
     after = per_loop[round((heal + 5.0) / dt) :]
     assert set(during) == {2}, "the partition cuts the swarm in two although all are in range"

@@ -28,6 +28,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
         "swarmnet.config",
         "swarmnet.node",
         "swarmnet.evaluation",
+        "swarmnet.evaluator",
         "swarmnet.record",
         "swarmnet.segments",
         "swarmnet.radio_graph",

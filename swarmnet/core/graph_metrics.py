@@ -1,0 +1,114 @@
+"""``order``, ``components`` and ``connectivity`` of one loop from its reach edges (pure numpy).
+
+``swarmnet.core.metrics`` defines the three on a dense (N, N) reach matrix; these are the same
+definitions on an edge list (i < j), for swarms too large for N x N arrays and for
+``eigvalsh``'s O(N^3) (about 6 s a loop at 1000 UAVs on this project's machine). The streaming
+evaluator uses the dense forms up to ``swarmnet.evaluator.DENSE_LIMIT`` UAVs (so every world's
+``metrics.json`` is what it always was) and these above. ``components`` is exact;
+``order`` sums in another order (last bits); ``connectivity`` is lambda_2 by Lanczos iteration
+to a relative residual of ``LANCZOS_TOL`` (``tests/unit/test_graph_metrics.py`` checks all
+three against the dense forms).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+LANCZOS_TOL = 1e-10
+"""Lanczos stops when the Ritz residual of lambda_2 is below this times lambda_max's bound."""
+
+LANCZOS_MAX = 300
+"""At most this many Lanczos vectors (each of N floats) are kept."""
+
+_CHECK_EVERY = 8
+"""Lanczos iterations between convergence checks (each an eigh of the tridiagonal matrix)."""
+
+_MIN_SPEED = 1e-3  # as metrics._MIN_SPEED: slower UAVs have no direction to compare
+
+
+def components(n: int, i: np.ndarray, j: np.ndarray) -> int:
+    """Connected components of the graph on ``n`` nodes with edges ``(i[k], j[k])``."""
+    label = np.arange(n)
+    while True:
+        # Each node takes its smallest neighbour's label, then labels jump to their root.
+        new = label.copy()
+        np.minimum.at(new, i, label[j])
+        np.minimum.at(new, j, label[i])
+        new = new[new]
+        if np.array_equal(new, label):
+            return int(np.count_nonzero(label == np.arange(n)))
+        label = new
+
+
+def order(velocities: np.ndarray, i: np.ndarray, j: np.ndarray) -> float | None:
+    """``metrics.order`` of one loop: mean over UAVs of the mean cosine with its neighbours'."""
+    n = len(velocities)
+    speed = np.linalg.norm(velocities, axis=1)
+    moving = speed > _MIN_SPEED
+    unit = np.where(moving[:, None], velocities / np.maximum(speed, _MIN_SPEED)[:, None], 0.0)
+    both = moving[i] & moving[j]
+    a, b = i[both], j[both]
+    cos = np.sum(unit[a] * unit[b], axis=1)
+    total = np.bincount(a, cos, n) + np.bincount(b, cos, n)
+    count = np.bincount(a, minlength=n) + np.bincount(b, minlength=n)
+    has = count > 0
+    return float(np.mean(total[has] / count[has])) if has.any() else None
+
+
+def fiedler_value(
+    n: int, i: np.ndarray, j: np.ndarray, start: np.ndarray | None = None
+) -> tuple[float, np.ndarray | None]:
+    """lambda_2 of the graph Laplacian of a connected graph, and its (approximate) vector.
+
+    Lanczos with full reorthogonalisation on the complement of the constant vector (the
+    eigenvector of lambda_1 = 0). ``start``, a previous loop's vector, makes a slowly
+    changing swarm converge in a few iterations; without one the start is a fixed vector, so
+    the result is deterministic.
+    """
+    if n < 2:
+        return 0.0, None
+    degree = (np.bincount(i, minlength=n) + np.bincount(j, minlength=n)).astype(float)
+
+    def laplacian(x: np.ndarray) -> np.ndarray:
+        return degree * x - np.bincount(i, x[j], n) - np.bincount(j, x[i], n)
+
+    ones = np.full(n, 1.0 / np.sqrt(n))
+    v = np.cos(np.arange(n) * 2.399963229728653) if start is None else start.copy()
+    v -= ones * (ones @ v)
+    if not np.linalg.norm(v) > 0.0:
+        v = np.cos(np.arange(n) * 2.399963229728653)
+        v -= ones * (ones @ v)
+    basis = np.zeros((min(LANCZOS_MAX, n - 1), n))
+    basis[0] = v / np.linalg.norm(v)
+    alpha: list[float] = []
+    beta: list[float] = []
+    scale = 2.0 * float(degree.max()) if n else 1.0  # >= lambda_max
+    theta, y = 0.0, np.ones(1)
+    for k in range(len(basis)):
+        w = laplacian(basis[k])
+        alpha.append(float(w @ basis[k]))
+        for _ in range(2):  # twice is enough (Kahan): keeps the basis orthogonal in floats
+            w -= basis[: k + 1].T @ (basis[: k + 1] @ w)
+            w -= ones * (ones @ w)
+        b = float(np.linalg.norm(w))
+        last = k + 1 == len(basis) or b <= LANCZOS_TOL * scale
+        if k % _CHECK_EVERY == _CHECK_EVERY - 1 or last:
+            tri = np.diag(alpha) + np.diag(beta, 1) + np.diag(beta, -1)
+            values, vectors = np.linalg.eigh(tri)
+            theta, y = float(values[0]), vectors[:, 0]
+            if last or b * abs(y[-1]) <= LANCZOS_TOL * scale:
+                break
+        beta.append(b)
+        basis[k + 1] = w / b
+    vector = basis[: len(y)].T @ y
+    return theta, vector
+
+
+def connectivity(
+    n: int, i: np.ndarray, j: np.ndarray, start: np.ndarray | None = None
+) -> tuple[float, np.ndarray | None]:
+    """``metrics.connectivity`` (lambda_2 / N, 0 when disconnected) and the Fiedler vector."""
+    if n < 2 or components(n, i, j) > 1:
+        return 0.0, None
+    value, vector = fiedler_value(n, i, j, start)
+    return max(value, 0.0) / n, vector

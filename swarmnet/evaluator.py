@@ -1,0 +1,216 @@
+"""The streaming evaluation of a flight: ``metrics.json`` loop by loop, O(N * neighbours) a loop.
+
+``Evaluator(scenario)`` takes each loop's true states as they are flown and keeps only what
+the metrics need:
+
+- the (T, N, 3) positions and velocities and (T, N) obstacle distances and neighbour counts
+  (O(T * N): liveness, goal, side split and the trajectory hash read them at the end);
+- per loop, the pairs closer than ``max(d, 2 r)`` found with a grid (``core.pairs``): their
+  minimum (the all-time minimum pair distance), the pairs that collided, and, over the final
+  quarter, the lattice edges (pairs within ``d``);
+- per loop of the final quarter, the radio-reach edges (pairs within the radio's range,
+  replaying its schedule) reduced at once to that loop's order, components and connectivity.
+
+Nothing of size N^2 * T is ever built. ``finish()`` gives the dict ``compute_metrics`` gives
+from the whole trajectory, number for number: up to ``DENSE_LIMIT`` UAVs the reach reductions
+are ``core.metrics``' own dense functions on the same matrix (every world: bit for bit,
+``tests/unit/test_evaluator.py``); above it the edge-list forms of ``core.graph_metrics``.
+
+Use (``swarm sim``, the batched simulator, and a run's assembly all do this)::
+
+    ev = Evaluator(scenario)
+    for k in range(scenario.loops):
+        ...fly loop k...
+        events = ev.loop(k, (k + 1) * dt, ids, positions, velocities, neighbour_counts)
+    metrics = ev.finish()
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from swarmnet.core import graph_metrics as g
+from swarmnet.core import metrics as m
+from swarmnet.core.pairs import close_pairs, min_pair_distance, pair_distance
+from swarmnet.evaluation import SafetyCheck, SafetyEvent, metrics_dict
+from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.reach import distance_loss_array
+from swarmnet.radio.schedule import ScheduleCursor, apply_event
+from swarmnet.scenario import Scenario
+
+DENSE_LIMIT = 256
+"""Up to this many UAVs a final-quarter loop's reach is also built as an (N, N) matrix and
+reduced by ``core.metrics`` (exactly today's numbers); above, by ``core.graph_metrics``."""
+
+
+class Evaluator:
+    """Evaluates one flight loop by loop; see the module docstring for what it keeps."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.ids = scenario.uav_ids
+        self.column = {uid: i for i, uid in enumerate(self.ids)}
+        loops, n = scenario.loops, len(self.ids)
+        self.positions = np.full((loops, n, 3), np.nan)
+        self.velocities = np.full((loops, n, 3), np.nan)
+        self.obstacle_distance = np.full((loops, n), math.inf)
+        self.neighbour_counts = np.zeros((loops, n), dtype=np.int32)
+        self.safety = SafetyCheck(scenario)
+        self.loops_done = 0
+        self._dt = scenario.swarm.loop_period_s
+        self._separation = scenario.swarm.separation.distance_m
+        self._pair_h = max(self._separation, 2.0 * scenario.uav_radius_m)
+        self._min_pair = math.inf
+        self._final = m.final_slice(loops).start
+        self._edges: list[np.ndarray] = []
+        self._channel = RadioChannel(scenario.radio, scenario.seed)
+        self._cursor = ScheduleCursor(scenario.schedule)
+        self._orders: list[float | None] = []
+        self._components: list[int] = []
+        self._connectivity: list[float] = []
+        self._fiedler: np.ndarray | None = None
+
+    def loop(
+        self,
+        k: int,
+        t_end: float,
+        ids: Sequence[int],
+        positions: np.ndarray,
+        velocities: np.ndarray,
+        neighbour_counts: Sequence[int] | np.ndarray,
+    ) -> list[SafetyEvent]:
+        """Take loop ``k``'s true states (ending at ``t_end``) and return its new safety events.
+
+        ``positions``/``velocities`` are (len(ids), 3): UAV ``ids[i]`` in row i, any subset
+        of the scenario's UAVs in any order (the absent ones count as not sampled, NaN).
+        Loops come in increasing ``k``; a skipped loop is a loop without samples. Events
+        are those of ``SafetyCheck.loop`` (each pair once per run).
+        """
+        if not self.loops_done <= k < self.scenario.loops:
+            raise ValueError(f"loop {k} out of order (next {self.loops_done})")
+        cols = np.fromiter((self.column[uid] for uid in ids), dtype=np.intp, count=len(ids))
+        self.positions[k, cols] = positions
+        self.velocities[k, cols] = velocities
+        self.neighbour_counts[k, cols] = neighbour_counts
+        row = self.positions[k]
+        self.obstacle_distance[k], events = self.safety.loop(t_end, self.ids, row)
+        self._pairs(k, row)
+        self._reach(k, row)
+        self.loops_done = k + 1
+        return events
+
+    def _pairs(self, k: int, row: np.ndarray) -> None:
+        i, j, d = close_pairs(row, self._pair_h)
+        if d.size:
+            self._min_pair = min(self._min_pair, float(d.min()))
+        elif not self._min_pair < self._pair_h:
+            # No pair within reach this loop and none ever: only an exact search can tell.
+            closest = min_pair_distance(row, self._pair_h)
+            if not math.isnan(closest):
+                self._min_pair = min(self._min_pair, closest)
+        if k >= self._final:
+            self._edges.append(d[d < self._separation])
+
+    def _reach(self, k: int, row: np.ndarray) -> None:
+        # The schedule's events with t_s <= k * dt shape loop k's graph (as reach_graphs).
+        if self._cursor.pending:
+            for event in self._cursor.due(k * self._dt):
+                with contextlib.suppress(ValueError):  # refused by the relay: changes nothing
+                    apply_event(self._channel, event)
+        if k < self._final:
+            return
+        i, j = reach_edges(self._channel, row, self.ids)
+        n = len(self.ids)
+        velocities = self.velocities[k]
+        if n <= DENSE_LIMIT:
+            reach = np.zeros((n, n), dtype=bool)
+            reach[i, j] = reach[j, i] = True
+            self._orders.append(m.order(velocities, reach))
+            self._components.append(m.components(reach))
+            self._connectivity.append(m.connectivity(reach))
+            return
+        self._orders.append(g.order(velocities, i, j))
+        self._components.append(g.components(n, i, j))
+        value, vector = g.connectivity(n, i, j, self._fiedler)
+        self._fiedler = vector if vector is not None else self._fiedler
+        self._connectivity.append(value)
+
+    @property
+    def trajectory(self) -> m.Trajectory:
+        """The states taken so far as a ``Trajectory`` (``reach`` None: it was streamed)."""
+        k = self.loops_done
+        return m.Trajectory(
+            self.positions[:k],
+            self.velocities[:k],
+            self.obstacle_distance[:k],
+            self.neighbour_counts[:k],
+        )
+
+    def finish(self) -> dict[str, Any]:
+        """The ``metrics.json`` dict of the whole run (``radio``/``timing`` set by the caller).
+
+        Every loop of the scenario must have been taken (the loop count decides the final
+        quarter); an interrupted run evaluates a scenario cut to the loops flown.
+        """
+        if self.loops_done != self.scenario.loops:
+            raise ValueError(f"{self.loops_done} of {self.scenario.loops} loops evaluated")
+        n = len(self.ids)
+        finite = self.obstacle_distance[np.isfinite(self.obstacle_distance)]
+        edges = np.concatenate(self._edges) if self._edges else np.zeros(0)
+        lattice: dict[str, float | None] = {"edge_mean_m": None, "edge_std_m": None}
+        if n >= 2 and edges.size:
+            lattice = {"edge_mean_m": float(edges.mean()), "edge_std_m": float(edges.std())}
+        min_pair: float | None = None
+        if n >= 2:
+            min_pair = self._min_pair if math.isfinite(self._min_pair) else math.nan
+        valid_orders = [o for o in self._orders if o is not None]
+        swarm = {
+            "order": float(np.mean(valid_orders)) if valid_orders else None,
+            "union": float(
+                np.mean([(n - c) / (n - 1) if n > 1 else 1.0 for c in self._components])
+            ),
+            "connectivity": float(np.mean(self._connectivity)),
+            "components": self._components[-1],
+        }
+        return metrics_dict(
+            self.scenario,
+            self.positions,
+            self.velocities,
+            min_pair_distance_m=min_pair,
+            collisions=len(self.safety.collided),
+            min_obstacle_distance_m=float(finite.min()) if finite.size else None,
+            obstacle_penetrations=len(self.safety.penetrating),
+            lattice=lattice,
+            swarm=swarm,
+        )
+
+
+def reach_edges(
+    channel: RadioChannel, positions: np.ndarray, ids: Sequence[int]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Edges (i < j) of ``radio.reach.reach_matrix`` for one loop, found with a grid.
+
+    The same tests on the same distances (``sqrt(sum(delta * delta))`` equals the norm bit
+    for bit): within range, median loss at most ``reach_max_loss``, link faults by id.
+    """
+    params = channel.params
+    i, j, _ = close_pairs(positions, float(np.nextafter(params.range_m, math.inf)))
+    delta = positions[i] - positions[j]
+    distance = np.sqrt(np.sum(delta * delta, axis=-1))
+    linked = (distance <= params.range_m) & (
+        distance_loss_array(distance, params) <= params.reach_max_loss
+    )
+    blacked, groups = channel.link_faults()
+    if blacked or groups:
+        on = np.array([uid not in blacked for uid in ids])
+        group = np.array([groups.get(uid, -1) for uid in ids])
+        linked &= on[i] & on[j] & (group[i] == group[j])
+    return i[linked], j[linked]
+
+
+__all__ = ["DENSE_LIMIT", "Evaluator", "pair_distance", "reach_edges"]

@@ -1,0 +1,138 @@
+"""The streaming evaluator gives ``compute_metrics``' numbers, bit for bit, on every world.
+
+``swarm sim`` evaluates loop by loop (``swarmnet.evaluator.Evaluator``); the reference is the
+dense evaluation of the whole trajectory (every pair's distance over the run, the (T, N, N)
+reach graphs). Also: missing samples, a radio schedule, the recorder's subsets of UAVs, and
+the edge-list reductions above ``DENSE_LIMIT`` against the dense ones.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from swarmnet.config import load_scenario
+from swarmnet.core import graph_metrics as g
+from swarmnet.core import metrics as m
+from swarmnet.core.pairs import close_pairs, min_pair_distance
+from swarmnet.evaluation import compute_metrics, obstacle_distances, reach_graphs
+from swarmnet.evaluator import DENSE_LIMIT, Evaluator
+from swarmnet.sim import simulate
+
+WORLDS = Path(__file__).resolve().parents[2] / "worlds"
+
+
+def reference(scenario, positions, velocities, counts):  # type: ignore[no-untyped-def]
+    """Today's dense evaluation of a whole trajectory."""
+    distance, check = obstacle_distances(scenario, positions)
+    reach = reach_graphs(scenario, positions)
+    trajectory = m.Trajectory(positions, velocities, distance, counts, reach)
+    return compute_metrics(scenario, trajectory, len(check.penetrating))
+
+
+def streamed(scenario, positions, velocities, counts):  # type: ignore[no-untyped-def]
+    ev = Evaluator(scenario)
+    dt = scenario.swarm.loop_period_s
+    for k in range(len(positions)):
+        ev.loop(k, (k + 1) * dt, scenario.uav_ids, positions[k], velocities[k], counts[k])
+    return ev.finish()
+
+
+def same(a: dict, b: dict) -> None:  # type: ignore[type-arg]
+    # JSON text: NaN == NaN, and every float to its last bit (repr round-trips).
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+
+
+FULL_LENGTH = {"forest9_3d", "split_merge", "two_swarms"}
+"""Flown to their end; the rest for their first ``SHORT_S`` (the test's time stays short)."""
+SHORT_S = 15.0
+
+
+@pytest.mark.parametrize("world", sorted(p.stem for p in WORLDS.glob("*.toml")))
+def test_sim_metrics_equal_the_dense_evaluation_on_every_world(world: str) -> None:
+    sc = load_scenario(WORLDS / f"{world}.toml", seed=2)
+    if world not in FULL_LENGTH:
+        sc = replace(sc, duration_s=min(sc.duration_s, SHORT_S))
+    r = simulate(sc)
+    flown = r.trajectory
+    want = reference(r.scenario, flown.positions, flown.velocities, flown.neighbour_counts)
+    got = dict(r.metrics)
+    got["radio"] = None
+    same(got, want)
+    assert r.trajectory.reach is None
+
+
+def test_missing_samples_and_a_schedule_evaluate_alike() -> None:
+    sc = load_scenario(WORLDS / "split_merge.toml", seed=1)
+    r = simulate(replace(sc, duration_s=30.0))
+    p, v = r.positions.copy(), r.trajectory.velocities.copy()
+    rng = np.random.default_rng(7)
+    gone = rng.random(p.shape[:2]) < 0.2
+    p[gone], v[gone] = np.nan, np.nan
+    p[-5:, 0] = np.nan  # a UAV that died before the end
+    counts = r.trajectory.neighbour_counts
+    same(streamed(r.scenario, p, v, counts), reference(r.scenario, p, v, counts))
+
+
+def test_a_subset_of_uavs_per_loop_is_the_rest_missing() -> None:
+    sc = replace(load_scenario(WORLDS / "forest9_3d.toml", seed=1), duration_s=4.0)
+    r = simulate(sc)
+    p, v = r.positions.copy(), r.trajectory.velocities.copy()
+    counts = r.trajectory.neighbour_counts
+    ev = Evaluator(sc)
+    dt = sc.swarm.loop_period_s
+    for k in range(sc.loops):
+        keep = [i for i in range(len(sc.uav_ids)) if (i + k) % 3]
+        ids = [sc.uav_ids[i] for i in keep][::-1]
+        ev.loop(k, (k + 1) * dt, ids, p[k, keep][::-1], v[k, keep][::-1], counts[k, keep][::-1])
+        drop = [i for i in range(len(sc.uav_ids)) if not (i + k) % 3]
+        p[k, drop], v[k, drop] = np.nan, np.nan
+    same(ev.finish(), reference(sc, p, v, counts))
+
+
+def test_loops_come_in_order_and_all_of_them_before_finish() -> None:
+    sc = replace(load_scenario(WORLDS / "nav_3d_5.toml", seed=1), duration_s=1.0)
+    ev = Evaluator(sc)
+    row = np.array(sc.initial_positions, dtype=float)
+    ev.loop(2, 0.3, sc.uav_ids, row, row * 0, [0] * len(row))
+    with pytest.raises(ValueError, match="out of order"):
+        ev.loop(1, 0.2, sc.uav_ids, row, row * 0, [0] * len(row))
+    with pytest.raises(ValueError, match="loops evaluated"):
+        ev.finish()
+
+
+def test_close_pairs_are_every_pair_closer_than_h_in_combinations_order() -> None:
+    rng = np.random.default_rng(3)
+    for n, h in ((2, 1.0), (40, 3.0), (300, 2.5), (300, 80.0)):
+        p = rng.uniform(-20, 20, (n, 3))
+        p[rng.random(n) < 0.1] = np.nan
+        i, j, d = close_pairs(p, h)
+        dense = m.pair_distances(p[None])[0]
+        ii, jj = np.triu_indices(n, 1)
+        want = np.isfinite(dense) & (dense < h)
+        assert np.array_equal(ii[want], i) and np.array_equal(jj[want], j)
+        assert np.array_equal(dense[want], d)
+        assert min_pair_distance(p, h) == np.nanmin(dense)
+    far = np.array([[0.0, 0.0, 0.0], [1e9, 0.0, 0.0], [1e9, 5.0, 0.0]])
+    assert min_pair_distance(far, 1.0) == 5.0
+    assert math.isnan(min_pair_distance(np.full((3, 3), np.nan), 1.0))
+
+
+def test_edge_list_reductions_match_the_dense_ones() -> None:
+    rng = np.random.default_rng(5)
+    for n, radius in ((DENSE_LIMIT + 44, 30.0), (60, 12.0), (80, 9.0)):
+        p = rng.uniform(0, 100, (n, 3)) * (1, 1, 0.2)
+        v = rng.normal(size=(n, 3))
+        v[:3] = 0.0  # still UAVs have no direction
+        i, j, _ = close_pairs(p, radius)
+        reach = np.zeros((n, n), dtype=bool)
+        reach[i, j] = reach[j, i] = True
+        assert g.components(n, i, j) == m.components(reach)
+        assert g.order(v, i, j) == pytest.approx(m.order(v, reach), rel=1e-12)
+        value, _ = g.connectivity(n, i, j)
+        assert value == pytest.approx(m.connectivity(reach), rel=1e-8, abs=1e-15)
