@@ -76,6 +76,7 @@ def wait_gone(pids: Sequence[int], timeout_s: float) -> list[int]:
 
 
 def cmdline(pid: int) -> list[str]:
+    """The argument vector of ``pid`` (empty if it is gone)."""
     try:
         return Path(f"/proc/{pid}/cmdline").read_bytes().decode().split("\0")
     except OSError:
@@ -106,6 +107,25 @@ class SwarmProcess:
     def signal(self, signum: int) -> None:
         if self.popen.poll() is None:
             self.popen.send_signal(signum)
+
+    def uav_pid(self, uav_id: int) -> int:
+        """The pid of the ``swarm uav --id UAV_ID`` process this one started."""
+        for pid in descendants(self.pid):
+            argv = cmdline(pid)
+            if "uav" in argv and "--id" in argv and argv[argv.index("--id") + 1] == str(uav_id):
+                return pid
+        raise AssertionError(f"no process for UAV {uav_id} under {self.pid}")
+
+    def router_endpoint(self, timeout_s: float = 60.0) -> str:
+        """The endpoint ``swarm run`` picked for its router (from the router's command line)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            for pid in descendants(self.pid):
+                argv = cmdline(pid)
+                if "router" in argv and "--listen" in argv:
+                    return argv[argv.index("--listen") + 1]
+            time.sleep(0.05)
+        raise AssertionError(f"no router under {self.pid}:\n{self.stderr()}")
 
 
 def _kill_tree(proc: SwarmProcess) -> None:
@@ -157,8 +177,38 @@ class SwarmOutputs:
         """The exit code (waits at most ``timeout`` seconds)."""
         return self.process.wait(timeout=timeout)
 
+    def finish(self, timeout: float, code: int = 0) -> SwarmOutputs:
+        """Wait at most ``timeout`` seconds and assert the exit code (stderr shown if not)."""
+        got = self.wait(timeout)
+        assert got == code, f"exit {got}, expected {code}:\n{self.stderr()}"
+        return self
+
+    @property
+    def pid(self) -> int:
+        return self.process.pid
+
     def stderr(self) -> str:
         return self.process.stderr()
+
+    def wait_loops(self, loops: int, timeout_s: float = 60.0) -> Any:
+        """Poll the growing ``run.mcap`` until it holds ``loops`` loops (the run is under way);
+        its ``RunData`` then. Fails at once if the process has ended."""
+        from swarmnet.errors import ConfigError
+        from swarmnet.record import read_run
+
+        mcap = self.out / "run.mcap"
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            assert self.process.popen.poll() is None, self.stderr()
+            if mcap.exists():
+                try:
+                    data = read_run(mcap)
+                except ConfigError:  # the header is not on disk yet
+                    data = None
+                if data is not None and len(data.loops) >= loops:
+                    return data
+            time.sleep(0.3)
+        raise AssertionError(f"no {loops} loops recorded in {timeout_s} s:\n{self.stderr()}")
 
     def metrics(self) -> dict[str, Any]:
         return read_json(self.out / "metrics.json")
@@ -172,8 +222,17 @@ class SwarmOutputs:
 
         return read_run(self.out / "run.mcap")
 
+    def folder(self) -> Any:
+        """``RunData`` of every segment in DIR as one run (``swarmnet.segments``)."""
+        from swarmnet.segments import read_run_folder
+
+        return read_run_folder(self.out)
+
 
 SwarmRunner = Callable[..., SwarmOutputs]
+"""What ``swarm_out`` is: start ``swarm ARGS --out <tmp>/NAME``."""
+SwarmCli = Callable[..., SwarmProcess]
+"""What ``swarm_cli`` is: start ``python -m cli ARGS``."""
 
 
 @pytest.fixture
@@ -189,6 +248,18 @@ def swarm_out(swarm_cli: Callable[..., SwarmProcess], tmp_path: Path) -> SwarmRu
         return SwarmOutputs(swarm_cli(*args, "--out", str(out), name=name), out)
 
     return start
+
+
+def run_swarm(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
+    """``python -m cli ARGS`` to its end (new session, text output captured)."""
+    return subprocess.run(
+        [sys.executable, "-m", "cli", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        start_new_session=True,
+    )
 
 
 class SolverOutage:

@@ -9,18 +9,11 @@ from ``benchmarks/bench_fault_matrix.py`` (30 s runs, goal reached).
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from pathlib import Path
-
 import numpy as np
 import pytest
-from conftest import SwarmProcess, read_json
-
-from swarmnet.segments import read_run_folder
+from conftest import SwarmRunner
 
 pytestmark = [pytest.mark.multiprocess, pytest.mark.slow]
-
-SwarmCli = Callable[..., SwarmProcess]
 T = 4.0
 ROWS = {
     "kill_1_uav": ([f'faults=[{{t_s={T}, action="kill", target="uav2"}}]'], [2], ["lost"]),
@@ -48,16 +41,13 @@ ROWS = {
 
 
 @pytest.mark.parametrize("row", sorted(ROWS))
-def test_fault_matrix_row(row: str, swarm_cli: SwarmCli, tmp_path: Path) -> None:
+def test_fault_matrix_row(row: str, swarm_out: SwarmRunner) -> None:
     sets, lost, outcomes = ROWS[row]
-    out = tmp_path / "run"
-    args = ["run", "nav_3d_5", "--headless", "--duration", "20", "--out", str(out)]
+    args = ["run", "nav_3d_5", "--headless", "--duration", "20"]
     for item in sets:
         args += ["--set", item]
-    launcher = swarm_cli(*args, name="launcher")
-    code = launcher.wait(timeout=120)
-    assert code == 0, launcher.stderr()
-    metrics, runtime = read_json(out / "metrics.json"), read_json(out / "runtime.json")
+    launcher = swarm_out(*args).finish(120)
+    metrics, runtime = launcher.metrics(), launcher.runtime()
     assert runtime["lost"] == lost
     assert [f["outcome"] for f in metrics["faults"]] == outcomes
     assert metrics["collisions"] == 0 and metrics["obstacle_penetrations"] == 0
@@ -65,7 +55,7 @@ def test_fault_matrix_row(row: str, swarm_cli: SwarmCli, tmp_path: Path) -> None
     survivors = [u for u in range(5) if u not in lost]
     for u in survivors:
         assert runtime["processes"][f"uav{u}"]["exit"] == 0
-    data = read_run_folder(out)
+    data = launcher.folder()
     rows = {int(k): i for i, k in enumerate(data.loops)}
     frozen = row == "sigstop_uav_5_s"
     for u in survivors:

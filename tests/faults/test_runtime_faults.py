@@ -5,61 +5,25 @@ from __future__ import annotations
 import os
 import signal
 import time
-from collections.abc import Callable
-from pathlib import Path
 
 import pytest
-from conftest import SwarmProcess, cmdline, descendants, pid_alive, read_json, wait_gone
-
-from swarmnet.errors import ConfigError
-from swarmnet.record import RunData, read_run
+from conftest import SwarmRunner, descendants, pid_alive, wait_gone
 
 pytestmark = pytest.mark.multiprocess
 
-SwarmCli = Callable[..., SwarmProcess]
-
-
-def _wait_loops(proc: SwarmProcess, mcap: Path, loops: int, timeout_s: float = 60.0) -> RunData:
-    """Poll the growing recording until it holds ``loops`` loops (the run is under way)."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        assert proc.popen.poll() is None, proc.stderr()
-        if mcap.exists():
-            try:
-                data = read_run(mcap)
-            except ConfigError:  # the header is not on disk yet
-                data = None
-            if data is not None and len(data.loops) >= loops:
-                return data
-        time.sleep(0.3)
-    raise AssertionError(f"no {loops} loops recorded in {timeout_s} s:\n{proc.stderr()}")
-
-
-def _uav_pid(launcher: SwarmProcess, uav_id: int) -> int:
-    for pid in descendants(launcher.pid):
-        argv = cmdline(pid)
-        if "uav" in argv and "--id" in argv and argv[argv.index("--id") + 1] == str(uav_id):
-            return pid
-    raise AssertionError(f"no process for UAV {uav_id} under {launcher.pid}")
-
 
 @pytest.mark.slow
-def test_sigkill_of_one_uav_others_finish_and_forget_it(
-    swarm_cli: SwarmCli, tmp_path: Path
-) -> None:
-    out = tmp_path / "run"
-    launcher = swarm_cli(
-        "run", "nav_planar_5", "--clock", "realtime", "--headless", "--duration", "25",
-        "--out", str(out), name="launcher",
+def test_sigkill_of_one_uav_others_finish_and_forget_it(swarm_out: SwarmRunner) -> None:
+    launcher = swarm_out(
+        "run", "nav_planar_5", "--clock", "realtime", "--headless", "--duration", "25"
     )  # fmt: skip
-    before = _wait_loops(launcher, out / "run.mcap", 60)
+    before = launcher.wait_loops(60)
     assert 2 in before.neighbours[-1][0], "UAV 0 should hear UAV 2 before the kill"
-    victim = _uav_pid(launcher, 2)
+    victim = launcher.process.uav_pid(2)
     os.kill(victim, signal.SIGKILL)
-    code = launcher.wait(timeout=90)
-    assert code == 0, launcher.stderr()
+    launcher.finish(90)
     assert "[lost] UAV 2" in launcher.stderr()
-    metrics, runtime = read_json(out / "metrics.json"), read_json(out / "runtime.json")
+    metrics, runtime = launcher.metrics(), launcher.runtime()
     assert metrics["collisions"] == 0
     assert runtime["lost"] == [2]
     lost = [e for e in runtime["events"] if e["kind"] == "lost"]
@@ -69,7 +33,7 @@ def test_sigkill_of_one_uav_others_finish_and_forget_it(
         assert runtime["processes"][f"uav{uid}"]["exit"] == 0
     # The loss is in the recording, and within the neighbour timeout (1 s) plus a loop of
     # slack every survivor has dropped UAV 2 from its table, for good.
-    data = read_run(out / "run.mcap")
+    data = launcher.recording()
     recorded = [e for e in data.events if e["kind"] == "lost" and e["uav_id"] == 2]
     assert recorded and "SIGKILL" in recorded[0]["detail"]
     t_lost = recorded[0]["t"]
@@ -85,33 +49,31 @@ def test_sigkill_of_one_uav_others_finish_and_forget_it(
 
 @pytest.mark.slow
 def test_sigstop_of_one_uav_in_lockstep_is_declared_dead_and_the_run_completes(
-    swarm_cli: SwarmCli, tmp_path: Path
+    swarm_out: SwarmRunner,
 ) -> None:
-    out = tmp_path / "run"
-    launcher = swarm_cli(
+    launcher = swarm_out(
         "run", "nav_3d_5", "--clock", "lockstep", "--headless", "--duration", "30",
-        "--lockstep-timeout", "2", "--out", str(out), name="launcher",
+        "--lockstep-timeout", "2",
     )  # fmt: skip
-    _wait_loops(launcher, out / "run.mcap", 40)
-    frozen = _uav_pid(launcher, 3)
+    launcher.wait_loops(40)
+    frozen = launcher.process.uav_pid(3)
     os.kill(frozen, signal.SIGSTOP)
     t_frozen = time.monotonic()
     try:
-        code = launcher.wait(timeout=90)
+        launcher.finish(90)
     finally:
         # If the launcher did not end it, it must not stay frozen behind us.
         if pid_alive(frozen):
             os.kill(frozen, signal.SIGKILL)
-    assert code == 0, launcher.stderr()
     assert "[dropped] UAV 3" in launcher.stderr()
-    runtime = read_json(out / "runtime.json")
+    runtime = launcher.runtime()
     assert runtime["lost"] == [3], launcher.stderr()
     dropped = [e for e in runtime["events"] if e["kind"] == "dropped"]
     assert [e["uav_id"] for e in dropped] == [3]
     assert runtime["processes"]["uav3"]["exit"] == -signal.SIGKILL  # ended by the launcher
-    metrics = read_json(out / "metrics.json")
+    metrics = launcher.metrics()
     assert metrics["loops"] == 300 and metrics["collisions"] == 0
-    data = read_run(out / "run.mcap")
+    data = launcher.recording()
     assert len(data.loops) == 300
     assert set(data.neighbours[-1]) == {0, 1, 2, 4}
     # Declared dead after the 2 s timeout, not after Zenoh's 10 s lease.
@@ -119,30 +81,28 @@ def test_sigstop_of_one_uav_in_lockstep_is_declared_dead_and_the_run_completes(
 
 
 def test_sigint_stops_every_process_within_3_s_and_the_recording_is_readable(
-    swarm_cli: SwarmCli, tmp_path: Path
+    swarm_out: SwarmRunner,
 ) -> None:
-    out = tmp_path / "run"
-    launcher = swarm_cli(
-        "run", "nav_planar_5", "--clock", "realtime", "--headless", "--duration", "60",
-        "--out", str(out), name="launcher",
+    launcher = swarm_out(
+        "run", "nav_planar_5", "--clock", "realtime", "--headless", "--duration", "60"
     )  # fmt: skip
-    _wait_loops(launcher, out / "run.mcap", 30)
+    launcher.wait_loops(30)
     tree = descendants(launcher.pid)
     assert len(tree) >= 8  # router, radio, recorder, 5 UAVs
     t0 = time.monotonic()
-    launcher.signal(signal.SIGINT)
+    launcher.process.signal(signal.SIGINT)
     code = launcher.wait(timeout=10)
     left = wait_gone(tree, max(0.0, 3.0 - (time.monotonic() - t0)))
     elapsed = time.monotonic() - t0
     assert left == [], f"still alive after {elapsed:.2f} s: {left}"
     assert elapsed < 3.0
     assert code == 130, launcher.stderr()
-    data = read_run(out / "run.mcap")
+    data = launcher.recording()
     assert len(data.loops) >= 30
     assert data.positions.shape[1:] == (5, 3)
     assert list(data.loops) == list(range(data.loops[0], data.loops[0] + len(data.loops)))
     # Nothing lost: metrics.json describes the loops flown before the interrupt.
-    metrics = read_json(out / "metrics.json")
+    metrics = launcher.metrics()
     assert metrics["interrupted"] is True
     assert 30 <= metrics["loops"] < 600
     assert metrics["duration_s"] == pytest.approx(metrics["loops"] * 0.1)

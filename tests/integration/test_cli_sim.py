@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
+from conftest import run_swarm
 
 from swarmnet.config import load_scenario
 from swarmnet.record import read_run
@@ -24,11 +23,9 @@ KEYS = {
 
 def test_sim_out_writes_metrics_and_recording(tmp_path: Path) -> None:
     out = tmp_path / "run"
-    proc = subprocess.run(
-        [sys.executable, "-m", "cli", "sim", "cylinder_3d_5", "--seed", "2", "--duration", "20",
-         "--out", str(out), "--quiet"],
-        capture_output=True, text=True, timeout=120, start_new_session=True,
-    )  # fmt: skip
+    proc = run_swarm(
+        "sim", "cylinder_3d_5", "--seed", "2", "--duration", "20", "--out", str(out), "--quiet"
+    )
     assert proc.returncode == 0, proc.stderr
     metrics = json.loads((out / "metrics.json").read_text())
     assert set(metrics) >= KEYS
@@ -52,10 +49,7 @@ def test_plot_command_writes_figures(tmp_path: Path) -> None:
 
     with RunRecorder(out / "run.mcap", scenario.meta()) as rec:
         simulate(scenario, recorder=rec)
-    proc = subprocess.run(
-        [sys.executable, "-m", "cli", "plot", str(out)],
-        capture_output=True, text=True, timeout=120, start_new_session=True,
-    )  # fmt: skip
+    proc = run_swarm("plot", str(out))
     assert proc.returncode == 0, proc.stderr
     names = {p.name for p in out.glob("*.png")}
     assert {"trajectories_top.png", "pair_distances.png", "goal_distance.png"} <= names

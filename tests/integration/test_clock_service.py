@@ -9,15 +9,12 @@ dropped without stalling the others.
 from __future__ import annotations
 
 import signal
-import subprocess
-import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT, SwarmProcess
+from conftest import ROOT, SwarmCli, SwarmProcess, run_swarm
 
 from cli import compose
 from cli.compose import ComposeSpec
@@ -26,7 +23,6 @@ from swarmnet.transport.zenoh import free_tcp_port
 
 pytestmark = pytest.mark.multiprocess
 
-SwarmCli = Callable[..., SwarmProcess]
 WORLD = ROOT / "worlds" / "nav_planar_5.toml"
 DURATION = "8"
 
@@ -67,11 +63,7 @@ def _local_secret(arg: str, secrets: Path) -> str:
 
 def _sim(tmp_path: Path) -> Path:
     out = tmp_path / "sim"
-    sim = subprocess.run(
-        [sys.executable, "-m", "cli", "sim", str(WORLD), "--duration", DURATION, "--quiet",
-         "--out", str(out)],
-        cwd=ROOT, capture_output=True, text=True, timeout=120, start_new_session=True,
-    )  # fmt: skip
+    sim = run_swarm("sim", str(WORLD), "--duration", DURATION, "--quiet", "--out", str(out))
     assert sim.returncode == 0, sim.stderr
     return out / "run.mcap"
 

@@ -20,21 +20,18 @@ the other test worker competing for the 2 cores would be measured with it (docs/
 from __future__ import annotations
 
 import subprocess
-import sys
 import threading
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT, SwarmProcess, cmdline, descendants, read_json, run_credentials
+from conftest import ROOT, SwarmCli, SwarmRunner, run_credentials, run_swarm
 from scipy import stats
 
 from swarmnet.config import load_scenario
 from swarmnet.core.metrics import components
 from swarmnet.evaluation import reach_graphs
-from swarmnet.record import read_run
 from swarmnet.runtime.credentials import find_identity
 from swarmnet.runtime.probe import join_logs
 from swarmnet.transport import keys
@@ -43,8 +40,6 @@ from swarmnet.transport.rejects import RejectCounter
 from swarmnet.transport.zenoh import ZenohBus, free_tcp_port, loopback_endpoint
 
 pytestmark = pytest.mark.multiprocess
-
-SwarmCli = Callable[..., SwarmProcess]
 
 UAVS = 20
 DURATION_S = 20.0
@@ -119,21 +114,16 @@ def test_end_to_end_delay_excess_loss_and_nothing_lost_with_20_uav_processes(
 
 
 @pytest.mark.slow
-def test_two_swarms_through_swarm_run_never_hear_each_other(
-    swarm_cli: SwarmCli, tmp_path: Path
-) -> None:
-    out = tmp_path / "run"
-    launcher = swarm_cli(
-        "run", "two_swarms", "--clock", "realtime", "--headless", "--duration", "20",
-        "--out", str(out), name="launcher",
-    )  # fmt: skip
-    assert launcher.wait(timeout=150) == 0, launcher.stderr()
-    metrics = read_json(out / "metrics.json")
+def test_two_swarms_through_swarm_run_never_hear_each_other(swarm_out: SwarmRunner) -> None:
+    launcher = swarm_out(
+        "run", "two_swarms", "--clock", "realtime", "--headless", "--duration", "20"
+    ).finish(150)  # fmt: skip
+    metrics = launcher.metrics()
     assert metrics["components"] == 2
     assert metrics["collisions"] == 0
     radio = metrics["radio"]
     assert radio["dropped_range"] > 0 and radio["delivered"] > 0
-    data = read_run(out / "run.mcap")
+    data = launcher.recording()
     scenario = load_scenario(ROOT / "worlds" / "two_swarms.toml", duration_s=20.0)
     group_of = {u: gi for gi, g in enumerate(scenario.groups) for u in g}
     heard_within = 0
@@ -148,27 +138,19 @@ def test_two_swarms_through_swarm_run_never_hear_each_other(
 
 @pytest.mark.slow
 def test_split_merge_lockstep_run_equals_sim_and_logs_the_radio_events(
-    swarm_cli: SwarmCli, tmp_path: Path
+    swarm_out: SwarmRunner,
 ) -> None:
-    out = tmp_path / "run"
-    launcher = swarm_cli(
-        "run", "split_merge", "--clock", "lockstep", "--fidelity", "multirotor", "--headless",
-        "--duration", "30", "--out", str(out), name="launcher",
-    )  # fmt: skip
+    flight = ("split_merge", "--fidelity", "multirotor", "--duration", "30")
+    launcher = swarm_out("run", *flight, "--clock", "lockstep", "--headless", name="run")
     code = launcher.wait(timeout=200)
-    sim = subprocess.run(
-        [sys.executable, "-m", "cli", "sim", "split_merge", "--fidelity", "multirotor",
-         "--duration", "30", "--quiet", "--out", str(tmp_path / "sim")],
-        cwd=ROOT, capture_output=True, text=True, timeout=120, start_new_session=True,
-    )  # fmt: skip
-    assert sim.returncode == 0, sim.stderr
+    sim = swarm_out("sim", *flight, "--quiet", name="sim").finish(120)
     assert code == 0, launcher.stderr()
-    run, expected = read_json(out / "metrics.json"), read_json(tmp_path / "sim" / "metrics.json")
+    run, expected = launcher.metrics(), sim.metrics()
     assert run["trajectory_sha256"] == expected["trajectory_sha256"]
     assert run["radio"] == expected["radio"]
     assert run["radio"]["dropped_partition"] > 0
     assert run["components"] == expected["components"] == 1
-    data = read_run(out / "run.mcap")
+    data = launcher.recording()
     details = [e["detail"] for e in data.events if e["kind"] == "radio"]
     assert any("partition [0,1,2] [3,4,5]" in d for d in details), details
     assert any("heal" in d for d in details), details
@@ -179,24 +161,10 @@ def test_split_merge_lockstep_run_equals_sim_and_logs_the_radio_events(
     assert set(per_loop[:200]) == {2} and set(per_loop[250:]) == {1}
 
 
-def _endpoint_of(launcher: SwarmProcess, timeout_s: float = 30.0) -> str:
-    """The router endpoint ``swarm run`` picked (from its router child's command line)."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        for pid in descendants(launcher.pid):
-            argv = cmdline(pid)
-            if "router" in argv and "--listen" in argv:
-                return argv[argv.index("--listen") + 1]
-        time.sleep(0.1)
-    raise AssertionError(f"no router under {launcher.pid}:\n{launcher.stderr()}")
-
-
 def _ctl(endpoint: str, run: str, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "cli", "radio", "ctl", "--connect", endpoint, "--run", run,
-         "--timeout", "10", *args],
-        cwd=ROOT, capture_output=True, text=True, timeout=60, start_new_session=True,
-    )  # fmt: skip
+    return run_swarm(
+        "radio", "ctl", "--connect", endpoint, "--run", run, "--timeout", "10", *args, timeout=60
+    )
 
 
 class _Stats:
@@ -225,13 +193,13 @@ class _Stats:
 
 
 @pytest.mark.slow
-def test_radio_ctl_changes_loss_live_in_a_realtime_run(swarm_cli: SwarmCli, tmp_path: Path) -> None:
-    out, run = tmp_path / "run", "ctl-live"
-    launcher = swarm_cli(
+def test_radio_ctl_changes_loss_live_in_a_realtime_run(swarm_out: SwarmRunner) -> None:
+    run = "ctl-live"
+    launcher = swarm_out(
         "run", "nav_planar_5", "--clock", "realtime", "--headless", "--duration", "30",
-        "--run-id", run, "--out", str(out), name="launcher",
+        "--run-id", run,
     )  # fmt: skip
-    endpoint = _endpoint_of(launcher)
+    endpoint = launcher.process.router_endpoint(30.0)
     stats = _Stats()
     # The test watches as the run's monitor, with the credentials `swarm run` wrote (and
     # `swarm radio ctl` below finds the controller's there by itself).
@@ -263,8 +231,8 @@ def test_radio_ctl_changes_loss_live_in_a_realtime_run(swarm_cli: SwarmCli, tmp_
         assert len(bad.stderr.strip().splitlines()) == 1
         healed = _ctl(endpoint, run, "set", "loss.iid_p=0")
         assert healed.returncode == 0, healed.stderr
-    assert launcher.wait(timeout=120) == 0, launcher.stderr()
-    metrics = read_json(out / "metrics.json")
+    launcher.finish(120)
+    metrics = launcher.metrics()
     assert metrics["radio"]["dropped_loss"] >= b["dropped_loss"] > 0
-    events = [e["detail"] for e in read_run(out / "run.mcap").events if e["kind"] == "radio"]
+    events = [e["detail"] for e in launcher.recording().events if e["kind"] == "radio"]
     assert any("applied set loss.iid_p=0.5" in d for d in events), events

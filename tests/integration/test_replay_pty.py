@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import os
 import re
-import subprocess
 import time
 from pathlib import Path
 
 import pytest
-from test_dashboard_pty import ROOT, SWARM, Pty
+from conftest import run_swarm
+from test_dashboard_pty import SWARM, Pty
 
 pytestmark = pytest.mark.multiprocess
 
@@ -36,10 +36,8 @@ class KeyPty(Pty):
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("replay")
-    subprocess.run(
-        [*SWARM, "sim", "nav_planar_5", "--duration", "30", "--quiet", "--out", str(out)],
-        cwd=ROOT, check=True, timeout=120, start_new_session=True, capture_output=True,
-    )  # fmt: skip
+    sim = run_swarm("sim", "nav_planar_5", "--duration", "30", "--quiet", "--out", str(out))
+    assert sim.returncode == 0, sim.stderr
     return out
 
 
@@ -94,9 +92,6 @@ def test_replay_ends_by_itself_at_the_end(recorded: Path) -> None:
 
 
 def test_replay_of_a_missing_recording_exits_2(tmp_path: Path) -> None:
-    proc = subprocess.run(
-        [*SWARM, "replay", str(tmp_path / "none")],
-        cwd=ROOT, capture_output=True, text=True, timeout=60, start_new_session=True,
-    )  # fmt: skip
+    proc = run_swarm("replay", str(tmp_path / "none"), timeout=60)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert "no such recording" in proc.stderr

@@ -4,22 +4,17 @@ from __future__ import annotations
 
 import json
 import signal
-import subprocess
-import sys
 import threading
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from conftest import ROOT, SwarmProcess, pid_alive, read_json, run_credentials, wait_gone
+from conftest import SwarmCli, SwarmRunner, pid_alive, run_credentials, run_swarm, wait_gone
 
 from swarmnet.transport import keys
 from swarmnet.transport.zenoh import ZenohBus, free_tcp_port, loopback_endpoint
 
 pytestmark = pytest.mark.multiprocess
-
-SwarmCli = Callable[..., SwarmProcess]
 
 
 LINK = ("--connect", "--run", "--watch-pid")
@@ -36,10 +31,7 @@ HELP_OPTIONS = {
 
 @pytest.mark.parametrize("command", sorted(HELP_OPTIONS))
 def test_every_process_command_has_help(command: str) -> None:
-    proc = subprocess.run(
-        [sys.executable, "-m", "cli", command, "--help"],
-        cwd=ROOT, capture_output=True, text=True, timeout=30, start_new_session=True,
-    )  # fmt: skip
+    proc = run_swarm(command, "--help", timeout=30)
     assert proc.returncode == 0, proc.stderr
     assert "usage: swarm " + command in proc.stdout
     missing = [o for o in HELP_OPTIONS[command] if o not in proc.stdout]
@@ -78,17 +70,14 @@ def test_uav_process_exits_within_a_second_on_a_stop_signal(
 
 @pytest.mark.slow
 def test_realtime_nav_planar_5_reaches_the_goal_one_process_per_uav(
-    swarm_cli: SwarmCli, tmp_path: Path
+    swarm_out: SwarmRunner,
 ) -> None:
-    out = tmp_path / "run"
     started = time.time()
-    launcher = swarm_cli(
+    launcher = swarm_out(
         "run", "worlds/nav_planar_5.toml", "--clock", "realtime", "--headless",
-        "--duration", "45", "--out", str(out), name="launcher",
-    )  # fmt: skip
-    code = launcher.wait(timeout=150)
-    assert code == 0, launcher.stderr()
-    metrics, runtime = read_json(out / "metrics.json"), read_json(out / "runtime.json")
+        "--duration", "45",
+    ).finish(150)  # fmt: skip
+    metrics, runtime = launcher.metrics(), launcher.runtime()
     assert metrics["clock"] == "realtime"
     assert metrics["collisions"] == 0
     assert metrics["goal"]["reached"] == 5
@@ -108,9 +97,7 @@ def test_realtime_nav_planar_5_reaches_the_goal_one_process_per_uav(
     assert wait_gone(all_pids, 3.0) == []
     assert not pid_alive(launcher.pid)
     # The recording has every loop of every UAV.
-    from swarmnet.record import read_run
-
-    recorded = read_run(out / "run.mcap")
+    recorded = launcher.recording()
     assert recorded.positions.shape == (450, 5, 3)
     # ... with the radio's counters (about once a second) and whom each UAV heard each loop.
     assert len(recorded.radio_stats) >= 30 and recorded.radio_stats[-1][1]["sent"] > 0
@@ -118,7 +105,7 @@ def test_realtime_nav_planar_5_reaches_the_goal_one_process_per_uav(
     heard = sum(len(ids) for loop in recorded.heard for ids in loop.values())
     assert 0.9 * 450 * 20 < heard <= 450 * 20  # ideal channel: nearly everyone, every loop
     # ... in Unix time: t = 0 is the radio's start tick, between launch and the end.
-    base, epoch_ns, log_minus_t = _recorded_times(out / "run.mcap")
+    base, epoch_ns, log_minus_t = _recorded_times(launcher.out / "run.mcap")
     assert base == "realtime"
     assert started * 1e9 < epoch_ns < time.time() * 1e9 - 45e9
     assert log_minus_t == {epoch_ns}
@@ -139,40 +126,28 @@ def _recorded_times(path: Path) -> tuple[str, int, set[int]]:
     return meta["time"], int(meta["epoch_ns"]), offsets
 
 
-def _sim(scenario: str, duration: str, out: Path) -> dict:  # type: ignore[type-arg]
-    proc = subprocess.run(
-        [sys.executable, "-m", "cli", "sim", scenario, "--fidelity", "multirotor",
-         "--duration", duration, "--quiet", "--out", str(out)],
-        cwd=ROOT, capture_output=True, text=True, timeout=120, start_new_session=True,
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    return read_json(out / "metrics.json")
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize(
     ("scenario", "duration"), [("nav_3d_5", "60"), ("forest_goal_planar", "60")]
 )
 def test_lockstep_run_is_bit_identical_to_sim(
-    swarm_cli: SwarmCli, tmp_path: Path, scenario: str, duration: str
+    swarm_out: SwarmRunner, scenario: str, duration: str
 ) -> None:
-    out = tmp_path / "run"
-    launcher = swarm_cli(
-        "run", scenario, "--clock", "lockstep", "--fidelity", "multirotor", "--headless",
-        "--duration", duration, "--out", str(out), name="launcher",
-    )  # fmt: skip
+    flight = (scenario, "--fidelity", "multirotor", "--duration", duration)
+    launcher = swarm_out("run", *flight, "--clock", "lockstep", "--headless", name="run")
     code = launcher.wait(timeout=200)
-    sim = _sim(scenario, duration, tmp_path / "sim")
+    sim = swarm_out("sim", *flight, "--quiet", name="sim").finish(120).metrics()
     assert code == (1 if sim["collisions"] or sim["obstacle_penetrations"] else 0), (
         launcher.stderr()
     )
-    run = read_json(out / "metrics.json")
+    run = launcher.metrics()
     assert run["clock"] == "lockstep" and run["fidelity"] == "multirotor"
     assert run["loops"] == sim["loops"]
     assert run["trajectory_sha256"] == sim["trajectory_sha256"]
     assert run["radio"] == sim["radio"]
     assert run["collisions"] == sim["collisions"]
-    assert read_json(out / "runtime.json")["missing_samples"] == 0
+    assert launcher.runtime()["missing_samples"] == 0
     from swarmnet.record import SIM_EPOCH_NS
 
-    assert _recorded_times(out / "run.mcap") == ("lockstep", SIM_EPOCH_NS, {SIM_EPOCH_NS})
+    times = _recorded_times(launcher.out / "run.mcap")
+    assert times == ("lockstep", SIM_EPOCH_NS, {SIM_EPOCH_NS})

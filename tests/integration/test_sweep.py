@@ -12,18 +12,13 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import run_swarm
 
 SMALL = ["nav_planar_5", "--uavs", "3,4", "--seeds", "1-5", "--duration", "12"]
 
 
 def swarm(*args: str, timeout: float = 240.0) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "cli", *args],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        start_new_session=True,
-    )
+    return run_swarm(*args, timeout=timeout)
 
 
 def rows(folder: Path) -> list[dict[str, str]]:

@@ -12,16 +12,13 @@ attacker, with its real identity) can only lie about itself: the others refuse a
 from __future__ import annotations
 
 import subprocess
-import sys
 import time
-from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import pytest
 import zenoh
 from attacker import ATTACKS, jumping_frames, open_raw, pin_uav3, run_all
-from conftest import ROOT, SwarmProcess, cmdline, descendants, read_json
+from conftest import SwarmOutputs, SwarmProcess, SwarmRunner
 
 from swarmnet.runtime.credentials import find_identity, run_dir
 from swarmnet.transport import keys
@@ -31,27 +28,7 @@ from swarmnet.transport.zenoh import ZenohBus
 
 pytestmark = pytest.mark.multiprocess
 
-SwarmCli = Callable[..., SwarmProcess]
 DURATION = "10"
-
-
-def _router_endpoint(launcher: SwarmProcess, timeout_s: float = 60.0) -> str:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        for pid in descendants(launcher.pid):
-            argv = cmdline(pid)
-            if "router" in argv and "--listen" in argv:
-                return argv[argv.index("--listen") + 1]
-        time.sleep(0.05)
-    raise AssertionError(f"no router under {launcher.pid}:\n{launcher.stderr()}")
-
-
-def _uav_pid(launcher: SwarmProcess, uav: int) -> int:
-    for pid in descendants(launcher.pid):
-        argv = cmdline(pid)
-        if "uav" in argv and "--id" in argv and argv[argv.index("--id") + 1] == str(uav):
-            return pid
-    raise AssertionError(f"no uav{uav} process")
 
 
 class Watch:
@@ -98,29 +75,23 @@ def _attack_until_done(session: Any, run: str, watch: Watch, launcher: SwarmProc
     return rounds
 
 
-def _sim_sha(tmp_path: Path) -> str:
-    out = tmp_path / "sim"
-    proc = subprocess.run(
-        [sys.executable, "-m", "cli", "sim", "nav_3d_5", "--duration", DURATION, "--quiet",
-         "--out", str(out)],
-        cwd=ROOT, capture_output=True, text=True, timeout=120, start_new_session=True,
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    sha: str = read_json(out / "metrics.json")["trajectory_sha256"]
+def _sim_sha(swarm_out: SwarmRunner) -> str:
+    sim = swarm_out("sim", "nav_3d_5", "--duration", DURATION, "--quiet", name="sim")
+    sha: str = sim.finish(120).metrics()["trajectory_sha256"]
     return sha
 
 
-def _lockstep(swarm_cli: SwarmCli, tmp_path: Path, run: str, *extra: str) -> SwarmProcess:
-    return swarm_cli(
+def _lockstep(swarm_out: SwarmRunner, run: str, *extra: str) -> SwarmOutputs:
+    return swarm_out(
         "run", "nav_3d_5", "--clock", "lockstep", "--headless", "--duration", DURATION,
-        "--run-id", run, "--out", str(tmp_path / "run"), *extra, name="launcher",
+        "--run-id", run, *extra,
     )  # fmt: skip
 
 
-def test_lockstep_run_under_attack_is_untouched(swarm_cli: SwarmCli, tmp_path: Path) -> None:
+def test_lockstep_run_under_attack_is_untouched(swarm_out: SwarmRunner) -> None:
     run = "atk-ls"
-    launcher = _lockstep(swarm_cli, tmp_path, run)
-    endpoint = _router_endpoint(launcher)
+    launcher = _lockstep(swarm_out, run)
+    endpoint = launcher.process.router_endpoint()
     # Without credentials: no session at all.
     deadline = time.monotonic() + 30
     while not (run_dir(run) / "uav3.json").exists() and time.monotonic() < deadline:
@@ -132,50 +103,46 @@ def test_lockstep_run_under_attack_is_untouched(swarm_cli: SwarmCli, tmp_path: P
     try:
         uav3 = find_identity(run, "uav3", None).client_config()  # a leaked copy
         # Wait for UAV 3 to fly: then a session with its id is refused ...
-        while 3 not in watch.health and launcher.popen.poll() is None:
+        while 3 not in watch.health and launcher.process.popen.poll() is None:
             time.sleep(0.02)
         with pytest.raises(zenoh.ZError, match="Unable to connect"):
             open_raw(endpoint, uav3)
         # ... and one under another id gets a session that may do nothing.
         attacker = open_raw(endpoint, {k: v for k, v in uav3.items() if k != "id"})
         try:
-            rounds = _attack_until_done(attacker, run, watch, launcher)
+            rounds = _attack_until_done(attacker, run, watch, launcher.process)
         finally:
             attacker.close()
     finally:
         monitor.close()
-    assert launcher.wait(timeout=120) == 0, launcher.stderr()
+    launcher.finish(120)
     assert rounds >= 1, "the attack ran while the swarm flew"
-    metrics = read_json(tmp_path / "run" / "metrics.json")
-    runtime = read_json(tmp_path / "run" / "runtime.json")
-    assert metrics["trajectory_sha256"] == _sim_sha(tmp_path)
+    metrics, runtime = launcher.metrics(), launcher.runtime()
+    assert metrics["trajectory_sha256"] == _sim_sha(swarm_out)
     assert metrics["collisions"] == 0 and metrics["security"]["truth_conflicts"] == 0
     assert metrics["radio"]["rejected"] == 0, "nothing forged even reached the radio"
     assert runtime["uav_rejected"] == {str(k): 0 for k in range(5)}
     assert runtime["rejected"] == {} and runtime["lost"] == []
 
 
-def test_with_security_off_the_same_attacks_reach_their_targets(
-    swarm_cli: SwarmCli, tmp_path: Path
-) -> None:
+def test_with_security_off_the_same_attacks_reach_their_targets(swarm_out: SwarmRunner) -> None:
     """The test double: ``--insecure``. The forged truth reaches the verdict, the forged
     frames reach the radio and the UAVs: the checks above can fail."""
     run = "atk-open"
-    launcher = _lockstep(swarm_cli, tmp_path, run, "--insecure")
-    endpoint = _router_endpoint(launcher)
+    launcher = _lockstep(swarm_out, run, "--insecure")
+    endpoint = launcher.process.router_endpoint()
     watch = Watch()
     monitor = _monitor(run, endpoint, watch, secure=False)
     try:
         attacker = open_raw(endpoint)  # no credentials needed
         try:
-            _attack_until_done(attacker, run, watch, launcher)
+            _attack_until_done(attacker, run, watch, launcher.process)
         finally:
             attacker.close()
     finally:
         monitor.close()
     launcher.wait(timeout=120)
-    metrics = read_json(tmp_path / "run" / "metrics.json")
-    runtime = read_json(tmp_path / "run" / "runtime.json")
+    metrics, runtime = launcher.metrics(), launcher.runtime()
     assert metrics["security"] == {
         "authentication": False, "access_control": False,
         "truth_conflicts": metrics["security"]["truth_conflicts"],
@@ -185,23 +152,20 @@ def test_with_security_off_the_same_attacks_reach_their_targets(
     assert sum(runtime["uav_rejected"].values()) > 0, "forged deliveries reached the UAVs"
 
 
-def test_a_compromised_uav_can_only_lie_about_itself(swarm_cli: SwarmCli, tmp_path: Path) -> None:
+def test_a_compromised_uav_can_only_lie_about_itself(swarm_out: SwarmRunner) -> None:
     """UAV 3's process is replaced by the attacker, with UAV 3's real identity: its frames
     (stamp 1e10, seq jumps of 10^6) pass the router, and every other UAV refuses and counts
     them, reports ``rejecting``, and flies on."""
-    run, out = "atk-uav3", tmp_path / "run"
-    launcher = swarm_cli(
-        "run", "nav_3d_5", "--headless", "--duration", "8", "--run-id", run, "--out", str(out),
-        name="launcher",
-    )  # fmt: skip
-    endpoint = _router_endpoint(launcher)
+    run = "atk-uav3"
+    launcher = swarm_out("run", "nav_3d_5", "--headless", "--duration", "8", "--run-id", run)
+    endpoint = launcher.process.router_endpoint()
     watch = Watch()
     monitor = _monitor(run, endpoint, watch, secure=True)
     try:
-        while 3 not in watch.health and launcher.popen.poll() is None:
+        while 3 not in watch.health and launcher.process.popen.poll() is None:
             time.sleep(0.02)
         uav3 = find_identity(run, "uav3", None).client_config()
-        pid = _uav_pid(launcher, 3)
+        pid = launcher.process.uav_pid(3)
         subprocess.run(["kill", "-KILL", str(pid)], check=True, timeout=10)
         attacker = None
         deadline = time.monotonic() + 10
@@ -222,9 +186,9 @@ def test_a_compromised_uav_can_only_lie_about_itself(swarm_cli: SwarmCli, tmp_pa
     finally:
         monitor.close()
     launcher.wait(timeout=60)
-    runtime = read_json(out / "runtime.json")
+    runtime = launcher.runtime()
     assert runtime["lost"] == [3]
     refused = {int(k): v for k, v in runtime["uav_rejected"].items() if k != "3"}
     assert all(n > 0 for n in refused.values()), refused
     assert all("rejecting" in watch.health[k] for k in (0, 1, 2, 4)), watch.health
-    assert read_json(out / "metrics.json")["collisions"] == 0
+    assert launcher.metrics()["collisions"] == 0

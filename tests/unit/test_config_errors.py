@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from conftest import run_swarm
 
 GOOD = """
 mode = "3d"
@@ -58,13 +58,7 @@ CASES: dict[str, tuple[str, str]] = {
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [sys.executable, "-m", "cli", *args],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        start_new_session=True,
-    )
+    return run_swarm(*args, timeout=60)
 
 
 def assert_one_clear_error(proc: subprocess.CompletedProcess[str], expected: str) -> None:
