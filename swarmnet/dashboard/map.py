@@ -11,7 +11,7 @@ from rich.panel import Panel
 from rich.text import Text
 
 from swarmnet.core.types import Box, Cylinder, Obstacle
-from swarmnet.dashboard.monitor import (
+from swarmnet.dashboard.snapshot import (
     Snapshot,
 )
 from swarmnet.dashboard.style import HEALTH_STYLE, SEVERITY

@@ -4,7 +4,7 @@
 
 - ``keys.all_truth(run)``: every UAV's ``TruthState`` (decoded and sender-checked through a
   ``RejectCounter``; a rejected payload is counted and logged as an event, never raised);
-- ``keys.radio_stats(run)``: the radio's counters (format below);
+- ``keys.radio_stats(run)``: the radio's counters (``radio_stats``);
 - ``keys.events(run)``: ``RunEvent``s (the launcher's ``lost``/``dropped``, the radio's
   ``radio`` events: scheduled and live partitions, blackouts, heals, parameter changes), shown
   in the event log as they come;
@@ -16,38 +16,38 @@ block, DESIGN §4); ``snapshot(now)`` builds the immutable ``Snapshot`` that
 ``swarmnet.dashboard.view.render`` draws. ``now`` is read from the same clock the monitor stamps
 arrivals with (``clock``, ``time.monotonic`` by default; tests inject a fake one).
 
-Health of a UAV process (``UavRow.health``):
-
-``waiting``  expected (scenario) or announced (liveliness) but no truth message yet;
-``alive``    newest truth message younger than ``stale_after_s``;
-``stale``    older than that, or its token is still there but data stopped (a frozen process
-             keeps its token until the Zenoh lease ends);
-``lost``     its liveliness token went away, or (without liveliness) no message for
-             ``lost_after_s``. A lost UAV that speaks again is reported as back.
-
-Radio stats payload: a msgpack map (JSON object accepted too) of counter name -> number,
-at the top level or under a ``"counters"`` or ``"c"`` map (the runtime's ``RadioStats``
-message, kind ``rstats``, uses ``c`` and puts reject counts by reason under ``r``);
-header keys (``v``, ``k``, ``src``, ``seq``, ``t``), flags and non-numeric values are ignored.
-The names are the radio's (``swarmnet.radio.channel.COUNTER_KEYS`` plus ``rejected``), shown in the
-order they come. A payload that is not a map is counted as rejected (reason ``malformed``).
+Health of a UAV process: ``swarmnet.dashboard.snapshot`` (``UavRow.health``). Radio stats
+payloads: ``swarmnet.dashboard.radio_stats``. The names of both modules are re-exported here.
 """
 
 from __future__ import annotations
 
-import json
 import math
 import threading
 import time
 from collections import deque
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any, Final, TypeVar
-
-import msgpack
+from typing import TypeVar
 
 from swarmnet.core.liveness import GoalWatch
-from swarmnet.core.types import Obstacle, Vec3
+from swarmnet.dashboard.radio_stats import parse_radio_stats
+from swarmnet.dashboard.snapshot import (
+    ALIVE,
+    BACK,
+    DONE,
+    FINISHED,
+    HEALTHS,
+    JOINED,
+    LEFT,
+    LOST,
+    REJECTED,
+    STALE,
+    WAITING,
+    Event,
+    Snapshot,
+    UavRow,
+)
 from swarmnet.errors import CodecError
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
@@ -55,104 +55,26 @@ from swarmnet.transport.base import Bus, Subscription
 from swarmnet.transport.messages import RunEvent, TruthState
 from swarmnet.transport.rejects import RejectCounter
 
+__all__ = [
+    "ALIVE",
+    "BACK",
+    "DONE",
+    "FINISHED",
+    "HEALTHS",
+    "JOINED",
+    "LEFT",
+    "LOST",
+    "REJECTED",
+    "STALE",
+    "WAITING",
+    "Event",
+    "Snapshot",
+    "SwarmMonitor",
+    "UavRow",
+    "parse_radio_stats",
+]
+
 M = TypeVar("M", TruthState, RunEvent)
-
-WAITING: Final = "waiting"
-ALIVE: Final = "alive"
-STALE: Final = "stale"
-LOST: Final = "lost"
-DONE: Final = "done"
-"""It flew the scenario's last loop: its token going and its silence after that are the end
-of its flight, not a loss (known only when the monitor has the scenario)."""
-HEALTHS: Final = (WAITING, ALIVE, STALE, LOST, DONE)
-
-# Event kinds of the log.
-JOINED: Final = "joined"
-BACK: Final = "back"
-LEFT: Final = "lost"
-REJECTED: Final = "rejected"
-FINISHED: Final = "done"
-
-_HEADER_KEYS: Final = frozenset({"v", "k", "src", "seq", "t"})
-
-
-@dataclass(frozen=True, slots=True)
-class UavRow:
-    """One UAV as the dashboard shows it; ``None`` means "not known yet"."""
-
-    uav_id: int
-    health: str
-    """One of ``HEALTHS``."""
-    position: Vec3 | None = None
-    speed_mps: float | None = None
-    neighbours: int | None = None
-    nearest_neighbour_m: float | None = None
-    nearest_obstacle_m: float | None = None
-    neighbour_age_s: float | None = None
-    """Age of the newest neighbour odometry the UAV holds (reported by the UAV)."""
-    message_age_s: float | None = None
-    """Time since the monitor received this UAV's newest truth message."""
-    status: str | None = None
-    """The UAV's own short state (``TruthState.health``: ``ok``, ``overrun``, ...)."""
-    stamp: float | None = None
-    """Simulated time of the newest truth message."""
-
-
-@dataclass(frozen=True, slots=True)
-class Event:
-    """One line of the event log; ``count`` > 1 when identical events were coalesced."""
-
-    t: float
-    """Seconds since the monitor started (wall clock)."""
-    kind: str
-    uav_id: int | None
-    detail: str
-    count: int = 1
-
-
-@dataclass(frozen=True, slots=True)
-class Snapshot:
-    """Everything the dashboard draws, at one instant; plain immutable data."""
-
-    run: str
-    elapsed_s: float
-    """Seconds since the monitor started."""
-    uavs: tuple[UavRow, ...]
-    """Sorted by id."""
-    scenario: str | None = None
-    mode: str | None = None
-    sim_time_s: float | None = None
-    """Newest simulated time any UAV reported."""
-    obstacles: tuple[Obstacle, ...] = ()
-    goal: Vec3 | None = None
-    goal_tolerance_m: float | None = None
-    uav_radius_m: float | None = None
-    radio: tuple[tuple[str, float], ...] = ()
-    """Radio counters as (name, value), in the order the radio sent them."""
-    radio_age_s: float | None = None
-    rejected: tuple[tuple[str, int], ...] = ()
-    """Payloads this monitor rejected, by reason (sorted)."""
-    events: tuple[Event, ...] = ()
-    """Oldest first."""
-    liveliness: bool = False
-    """Whether health uses liveliness tokens (a ZenohBus) or message age only."""
-    arrived: int | None = None
-    """UAVs that have been within the goal's tolerance (None without a goal)."""
-    all_arrived_at_s: float | None = None
-    """Simulated time at which every UAV flying was there at once (``goal.all_reached_at_s``)."""
-    stall_s: float | None = None
-    """How long the swarm has now gone without 1 m of progress (``core.liveness``)."""
-    longest_stall_s: float | None = None
-    """The longest such stall so far (``progress.longest_stall_s`` of the run so far)."""
-
-    def count(self, health: str) -> int:
-        """How many UAVs are in ``health``."""
-        return sum(1 for row in self.uavs if row.health == health)
-
-    @property
-    def rejected_total(self) -> int:
-        """Payloads rejected, every reason."""
-        return sum(n for _, n in self.rejected)
 
 
 @dataclass
@@ -441,47 +363,3 @@ class SwarmMonitor:
         if age is None:
             return WAITING
         return STALE if age > self.stale_after_s else ALIVE
-
-
-def parse_radio_stats(payload: bytes) -> dict[str, float] | None:
-    """The counters in a radio stats payload (module docstring), ``None`` if it has none.
-
-    The radio's ``RadioStats`` message (kind ``rstats``) keeps its counters under ``c`` and
-    its reject counts by reason under ``r``; those are summed into ``rejected`` unless the
-    counters already carry one.
-    """
-    obj: Any
-    try:
-        obj = msgpack.unpackb(payload, raw=False, strict_map_key=True, max_bin_len=0)
-    except Exception:  # not msgpack: maybe JSON; anything else is garbage
-        try:
-            obj = json.loads(payload)
-        except (ValueError, UnicodeDecodeError):
-            return None
-    if not isinstance(obj, dict):
-        return None
-    table: Mapping[Any, Any] = obj
-    for name in ("counters", "c"):
-        if isinstance(obj.get(name), dict):
-            table = obj[name]
-            break
-    counters = _numbers(table)
-    rejects = obj.get("r")
-    if isinstance(rejects, dict) and "rejected" not in counters:
-        counters["rejected"] = sum(_numbers(rejects).values())
-    return counters
-
-
-def _numbers(table: Mapping[Any, Any]) -> dict[str, float]:
-    """The finite numeric entries of ``table`` with short string names, header keys left out."""
-    out: dict[str, float] = {}
-    for name, value in table.items():
-        if not isinstance(name, str) or name in _HEADER_KEYS or len(name) > 64:
-            continue
-        # bool is an int subclass; a flag (``fin``) is not a counter.
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            continue
-        if isinstance(value, float) and not math.isfinite(value):
-            continue
-        out[name] = value
-    return out

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Final
 
-from swarmnet.dashboard.monitor import (
+from swarmnet.dashboard.snapshot import (
     ALIVE,
     BACK,
     DONE,

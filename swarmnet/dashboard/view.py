@@ -1,6 +1,6 @@
 """The dashboard's picture of a ``Snapshot``: a pure ``render(snapshot)``.
 
-``render(snapshot) -> rich renderable`` draws a ``swarmnet.dashboard.monitor.Snapshot``: a title
+``render(snapshot) -> rich renderable`` draws a ``swarmnet.dashboard.snapshot.Snapshot``: a title
 line, a table per UAV, a top-down map (``swarmnet.dashboard.map``), the radio counters and the
 event log. It reads nothing but its argument (no clock, no terminal size), so the same snapshot
 always gives the same text; it fits a 100x30 terminal for up to ``max_rows`` UAVs (more are
@@ -22,7 +22,7 @@ from rich.table import Table
 from rich.text import Text
 
 from swarmnet.dashboard.map import MAP_HEIGHT, MAP_WIDTH, map_panel
-from swarmnet.dashboard.monitor import (
+from swarmnet.dashboard.snapshot import (
     ALIVE,
     DONE,
     LOST,

@@ -1,35 +1,22 @@
-"""Figures of a recorded run, the kinds Section 4 of the thesis shows (``swarm plot DIR``).
+"""The figures of a recorded run, drawn on ``Figure`` objects with the Agg canvas.
 
-``plot_run`` reads ``DIR/run.mcap`` (and ``DIR/metrics.json`` for a summary line) and writes:
-
-``trajectories_top.png``  top view, one panel per chosen loop t: trajectories so far, obstacles,
-                          goal, UAV positions with velocity arrows (thesis Figs. 28–52)
-``trajectories_3d.png``   the same in 3D, whole run (3d mode only)
-``pair_distances.png``    every pairwise distance over t, with d and the lattice band (Figs. 32/34)
-``goal_distance.png``     each UAV's distance to the goal over t (Figs. 37/39; only with a goal)
-``obstacle_distance.png`` each UAV's distance to the closest obstacle surface (Figs. 53/55)
-
-matplotlib is an optional extra: it is imported only inside ``plot_run``, and figures are drawn
-on ``Figure`` objects with the Agg canvas, never through pyplot, so no global backend state.
+One function a figure (``draw_*``), each given a ``FigureContext`` and the PNG path to write;
+``swarmnet.plot.run.plot_run`` decides which to draw. matplotlib is imported inside the
+functions only, and never through pyplot: no global backend state.
 """
 
 from __future__ import annotations
 
-import json
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from swarmnet.core import metrics as m
 from swarmnet.core.types import Box, Cylinder, Obstacle
-from swarmnet.errors import ConfigError
+from swarmnet.plot.geometry import closest_obstacle_distance, pair_distances
 from swarmnet.record import RunData
-from swarmnet.scenario import obstacles_from_meta
-from swarmnet.segments import read_run_folder
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -39,15 +26,11 @@ if TYPE_CHECKING:
 LATTICE_EDGE_M = 2.80
 """Thesis Section 4: the alpha-lattice edge in free 3D space is xi = 2.80 +- 0.15 m."""
 LATTICE_TOLERANCE_M = 0.15
-DEFAULT_PANELS = 4
 _DPI = 120
-_MISSING_MATPLOTLIB = (
-    'swarm plot needs matplotlib: install it with  .venv/bin/pip install "swarmnet[plot]"'
-)
 
 
 @dataclass(frozen=True)
-class _Context:
+class FigureContext:
     """What every figure needs besides the run itself."""
 
     run: RunData
@@ -57,115 +40,6 @@ class _Context:
     obstacles: list[Obstacle]
     goal: np.ndarray | None
     show_legend: bool
-
-
-# --- geometry -----------------------------------------------------------------------------------
-
-
-def obstacle_distance(positions: np.ndarray, obstacle: Obstacle) -> np.ndarray:
-    """Signed distance from each point of ``positions`` (..., 3) to the obstacle's surface.
-
-    Negative inside. Cylinders are vertical with a z range (capped), boxes axis-aligned; both use
-    the exact signed-distance formula: outside part ``|max(q, 0)|`` plus inside part
-    ``min(max(q), 0)``, where q is the per-axis excess over the half extent.
-    """
-    if isinstance(obstacle, Cylinder):
-        radial = np.hypot(positions[..., 0] - obstacle.x, positions[..., 1] - obstacle.y)
-        half_h = 0.5 * (obstacle.z_max - obstacle.z_min)
-        mid_z = 0.5 * (obstacle.z_max + obstacle.z_min)
-        q = np.stack([radial - obstacle.radius, np.abs(positions[..., 2] - mid_z) - half_h], -1)
-    else:
-        q = np.abs(positions - np.asarray(obstacle.center)) - 0.5 * np.asarray(obstacle.size)
-    outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
-    inside = np.minimum(q.max(axis=-1), 0.0)
-    result: np.ndarray = outside + inside
-    return result
-
-
-def closest_obstacle_distance(positions: np.ndarray, obstacles: Sequence[Obstacle]) -> np.ndarray:
-    """Distance (..., ) from each point to the closest obstacle surface; NaN stays NaN."""
-    best = np.full(positions.shape[:-1], np.inf)
-    for obstacle in obstacles:
-        best = np.minimum(best, obstacle_distance(positions, obstacle))
-    # A UAV without a sample (NaN) has no distance; with no obstacles at all it is inf.
-    best[np.isnan(positions).any(axis=-1)] = np.nan
-    return best
-
-
-def pair_distances(positions: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int]]]:
-    """(T, P) distances of every unordered UAV pair (``core.metrics.pair_distances``) and the
-    (i, j) index pair of each column."""
-    i, j = np.triu_indices(positions.shape[1], k=1)
-    return m.pair_distances(positions), list(zip(i.tolist(), j.tolist(), strict=True))
-
-
-# --- inputs -------------------------------------------------------------------------------------
-
-
-def _read_metrics(path: Path) -> dict[str, Any]:
-    if not path.is_file():
-        return {}
-    try:
-        metrics = json.loads(path.read_text())
-    except (OSError, ValueError) as exc:
-        raise ConfigError(f"{path}: not valid JSON ({exc})") from exc
-    if not isinstance(metrics, dict):
-        raise ConfigError(f"{path}: must hold a JSON object, got {type(metrics).__name__}")
-    return metrics
-
-
-def _choose_rows(run: RunData, at_loops: Sequence[int] | None) -> list[int]:
-    """Row indices of the loops to draw as panels: the requested ones, or spread over the run."""
-    if at_loops is None:
-        count = min(DEFAULT_PANELS, len(run.loops))
-        return sorted({round(x) for x in np.linspace(0, len(run.loops) - 1, count)})
-    if not at_loops:
-        raise ConfigError("at_loops: must name at least one loop")
-    row_of = {int(loop): row for row, loop in enumerate(run.loops)}
-    rows = []
-    for loop in at_loops:
-        if int(loop) not in row_of:
-            raise ConfigError(
-                f"at_loops: loop {loop} is not in the recording "
-                f"(loops {int(run.loops[0])}..{int(run.loops[-1])})"
-            )
-        rows.append(row_of[int(loop)])
-    return rows
-
-
-def _fmt(value: Any, unit: str = "") -> str:
-    if isinstance(value, float):
-        return f"{value:.2f}{unit}"
-    return f"{value}{unit}"
-
-
-def _summary(run: RunData, metrics: dict[str, Any]) -> str:
-    parts = [f"t = {run.t[0]:.1f}–{run.t[-1]:.1f} s ({len(run.loops)} loops)"]
-    for key, label, unit in (
-        ("min_pair_distance_m", "min pair", " m"),
-        ("collisions", "collisions", ""),
-        ("min_obstacle_distance_m", "min obstacle", " m"),
-        ("obstacle_penetrations", "penetrations", ""),
-    ):
-        if metrics.get(key) is not None:
-            parts.append(f"{label} {_fmt(metrics[key], unit)}")
-    goal = metrics.get("goal")
-    if isinstance(goal, dict) and goal.get("reached") is not None:
-        parts.append(f"goal reached {_fmt(goal['reached'])}")
-    return " · ".join(parts)
-
-
-def _goal(meta: dict[str, Any]) -> np.ndarray | None:
-    goal = meta.get("goal")
-    if goal is None:
-        return None
-    try:
-        arr = np.asarray(goal, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"scenario.goal: must be a list of numbers, got {goal!r}") from exc
-    if arr.shape not in ((2,), (3,)):
-        raise ConfigError(f"scenario.goal: must have 2 or 3 coordinates, got {goal!r}")
-    return arr
 
 
 # --- drawing helpers ----------------------------------------------------------------------------
@@ -185,7 +59,8 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
-def _uav_colors(n: int) -> list[Any]:
+def uav_colors(n: int) -> list[Any]:
+    """One colour per UAV: tab10 up to ten, else spread over turbo."""
     from matplotlib import colormaps
 
     if n <= 10:
@@ -201,7 +76,7 @@ def _obstacle_bounds(ob: Obstacle) -> tuple[float, float, float, float]:
     return cx - sx / 2, cx + sx / 2, cy - sy / 2, cy + sy / 2
 
 
-def _map_limits(ctx: _Context) -> tuple[tuple[float, float], tuple[float, float]]:
+def _map_limits(ctx: FigureContext) -> tuple[tuple[float, float], tuple[float, float]]:
     """x and y limits around the trajectories, the goal and the obstacles they touch.
 
     Obstacles far from the flight (the rest of a large forest) are left out, so the swarm does
@@ -234,7 +109,7 @@ def _panel_grid(n: int, aspect: float) -> tuple[int, int]:
     return math.ceil(n / cols), cols
 
 
-def _draw_world_2d(ax: Axes, ctx: _Context) -> None:
+def _draw_world_2d(ax: Axes, ctx: FigureContext) -> None:
     from matplotlib.patches import Circle, Rectangle
 
     style: dict[str, Any] = {"facecolor": "0.6", "edgecolor": "0.3", "alpha": 0.6, "zorder": 1}
@@ -253,7 +128,7 @@ def _draw_world_2d(ax: Axes, ctx: _Context) -> None:
             )
 
 
-def _arrow_scale(ctx: _Context, span: float) -> float:
+def _arrow_scale(ctx: FigureContext, span: float) -> float:
     """Seconds of flight an arrow shows: the fastest UAV of the run gets ~10 % of the map."""
     speed = np.linalg.norm(ctx.run.velocities[..., :2], axis=-1)
     speed = speed[np.isfinite(speed)]
@@ -261,7 +136,7 @@ def _arrow_scale(ctx: _Context, span: float) -> float:
     return 0.10 * span / top if top > 1e-9 else 1.0
 
 
-def _legend_handles(ctx: _Context) -> list[Any]:
+def _legend_handles(ctx: FigureContext) -> list[Any]:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
@@ -280,7 +155,7 @@ def _legend_handles(ctx: _Context) -> list[Any]:
     return handles
 
 
-def _time_axis(ax: Axes, ctx: _Context) -> None:
+def _time_axis(ax: Axes, ctx: FigureContext) -> None:
     """x axis in seconds, with the thesis's loop count t on top."""
     t, loops = ctx.run.t, ctx.run.loops.astype(float)
     ax.set_xlabel("simulated time (s)")
@@ -301,7 +176,9 @@ def _time_axis(ax: Axes, ctx: _Context) -> None:
 # --- figures ------------------------------------------------------------------------------------
 
 
-def _trajectories_top(ctx: _Context, rows: list[int], path: Path) -> Path:
+def draw_trajectories_top(ctx: FigureContext, rows: list[int], path: Path) -> Path:
+    """Top view, one panel per row of ``rows``: tracks so far, obstacles, goal, UAVs with
+    velocity arrows; written to ``path`` (returned)."""
     run = ctx.run
     n = len(rows)
     (x0, x1), (y0, y1) = _map_limits(ctx)
@@ -367,7 +244,8 @@ def _box_faces(ob: Box) -> list[list[tuple[float, float, float]]]:
     return [[corner[i] for i in quad] for quad in quads]
 
 
-def _trajectories_3d(ctx: _Context, rows: list[int], path: Path) -> Path:
+def draw_trajectories_3d(ctx: FigureContext, rows: list[int], path: Path) -> Path:
+    """The whole run in 3D, with positions and velocity arrows at ``rows``; written to ``path``."""
     import mpl_toolkits.mplot3d  # noqa: F401  (registers the "3d" projection)
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -423,7 +301,9 @@ def _trajectories_3d(ctx: _Context, rows: list[int], path: Path) -> Path:
     return _save(fig, path)
 
 
-def _pair_distances(ctx: _Context, path: Path) -> Path:
+def draw_pair_distances(ctx: FigureContext, path: Path) -> Path:
+    """Every pairwise distance (m) over time with the closest pair, the lattice band, the
+    separation distance and the collision distance; written to ``path``."""
     run, meta = ctx.run, ctx.run.meta
     dist, pairs = pair_distances(run.positions)
     fig = _new_figure(10.0, 5.2)
@@ -452,7 +332,7 @@ def _pair_distances(ctx: _Context, path: Path) -> Path:
 
 
 def _per_uav_over_time(
-    ctx: _Context, values: np.ndarray, ylabel: str, what: str
+    ctx: FigureContext, values: np.ndarray, ylabel: str, what: str
 ) -> tuple[Figure, Axes]:
     fig = _new_figure(10.0, 5.2)
     ax = fig.subplots()
@@ -464,7 +344,8 @@ def _per_uav_over_time(
     return fig, ax
 
 
-def _goal_distance(ctx: _Context, path: Path) -> Path:
+def draw_goal_distance(ctx: FigureContext, path: Path) -> Path:
+    """Each UAV's distance to the goal (m) over time, with its tolerance; written to ``path``."""
     assert ctx.goal is not None
     dims = ctx.goal.size  # a 2-coordinate goal is a point in the plane: horizontal distance
     dist = np.linalg.norm(ctx.run.positions[..., :dims] - ctx.goal, axis=-1)
@@ -478,7 +359,8 @@ def _goal_distance(ctx: _Context, path: Path) -> Path:
     return _save(fig, path)
 
 
-def _obstacle_distance(ctx: _Context, path: Path) -> Path:
+def draw_obstacle_distance(ctx: FigureContext, path: Path) -> Path:
+    """Each UAV's distance to the closest obstacle surface (m) over time; written to ``path``."""
     dist = closest_obstacle_distance(ctx.run.positions, ctx.obstacles)
     fig, ax = _per_uav_over_time(
         ctx, dist, "distance to closest obstacle surface (m)", "distance to the closest obstacle"
@@ -492,57 +374,3 @@ def _obstacle_distance(ctx: _Context, path: Path) -> Path:
     if ctx.show_legend or radius is not None:
         ax.legend(loc="upper right", fontsize=8)
     return _save(fig, path)
-
-
-# --- entry point --------------------------------------------------------------------------------
-
-
-def plot_run(
-    run_dir: Path, out_dir: Path | None = None, at_loops: Sequence[int] | None = None
-) -> list[Path]:
-    """Draw the figures of the run in ``run_dir``; returns the PNG paths written.
-
-    ``at_loops`` are the loops t whose positions and velocity arrows the trajectory figures show
-    (default: four spread over the run). Raises ``ConfigError`` if matplotlib is missing, if
-    ``run_dir/run.mcap`` is missing or empty, or if ``at_loops`` names a loop not recorded.
-    """
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError as exc:
-        raise ConfigError(_MISSING_MATPLOTLIB) from exc
-    mcap_path = run_dir / "run.mcap"
-    if not mcap_path.is_file():
-        raise ConfigError(f"{mcap_path}: no run recording here (write one with --out {run_dir})")
-    run = read_run_folder(run_dir)  # every segment, if a restarted recorder wrote more
-    if len(run.loops) == 0:
-        raise ConfigError(f"{mcap_path}: the recording holds no loops")
-    metrics = _read_metrics(run_dir / "metrics.json")
-    rows = _choose_rows(run, at_loops)
-    meta = run.meta
-    name = meta.get("name", metrics.get("scenario", run_dir.name))
-    seed = meta.get("seed", metrics.get("seed", "?"))
-    mode = meta.get("mode", "?")
-    ctx = _Context(
-        run=run,
-        title=f"{name} · seed {seed} · {len(run.uav_ids)} UAVs · {mode}",
-        summary=_summary(run, metrics),
-        colors=_uav_colors(len(run.uav_ids)),
-        obstacles=obstacles_from_meta(meta),
-        goal=_goal(meta),
-        show_legend=len(run.uav_ids) <= 10,
-    )
-    out = out_dir if out_dir is not None else run_dir
-    out.mkdir(parents=True, exist_ok=True)
-    written = [_trajectories_top(ctx, rows, out / "trajectories_top.png")]
-    if mode == "3d":
-        written.append(_trajectories_3d(ctx, rows, out / "trajectories_3d.png"))
-    written.append(_pair_distances(ctx, out / "pair_distances.png"))
-    if ctx.goal is not None:
-        written.append(_goal_distance(ctx, out / "goal_distance.png"))
-    if ctx.obstacles:
-        written.append(_obstacle_distance(ctx, out / "obstacle_distance.png"))
-    if any(any(ids) for ids in (n.values() for n in run.neighbours)):
-        from swarmnet.radio_figure import plot_radio_graph
-
-        written.append(plot_radio_graph(run, out / "radio_graph.png"))
-    return written
