@@ -63,16 +63,21 @@ def scenario_options(p: argparse.ArgumentParser) -> None:
         choices=("kinematic", "multirotor"),
         help="kinematic: ideal tracker; multirotor: dynamics + SE(3) + MPC per UAV",
     )
+    add_set_option(p, ", e.g. --set swarm.separation.distance_m=5 (repeatable)")
+    p.add_argument(
+        "--out", type=Path, metavar="DIR", help="write DIR/metrics.json and DIR/run.mcap"
+    )
+
+
+def add_set_option(p: argparse.ArgumentParser, detail: str) -> None:
+    """Add ``--set KEY=VALUE`` (repeatable, into ``args.overrides``); ``detail`` ends its help."""
     p.add_argument(
         "--set",
         dest="overrides",
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a scenario key, e.g. --set swarm.separation.distance_m=5 (repeatable)",
-    )
-    p.add_argument(
-        "--out", type=Path, metavar="DIR", help="write DIR/metrics.json and DIR/run.mcap"
+        help=f"override a scenario key{detail}",
     )
 
 

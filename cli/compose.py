@@ -220,25 +220,9 @@ CMD ["--help"]
 """
 
 
-def compose_files(
-    scenario_file: Path,
-    out_dir: Path,
-    *,
-    run: str | None = None,
-    seed: int | None = None,
-    fidelity: str | None = None,
-    clock: str = "realtime",
-    publish_router: bool = False,
-) -> dict[str, str]:
-    """File name -> text of what ``swarm compose`` writes into ``out_dir`` (nothing written).
-
-    Loads the scenario to validate it (``ConfigError``) and to learn its UAV ids; ``run``
-    defaults to the scenario's name (``ValueError`` if it is not a valid run id).
-    """
-    spec = compose_spec(
-        scenario_file, run=run, seed=seed, fidelity=fidelity, clock=clock,
-        publish_router=publish_router,
-    )  # fmt: skip
+def compose_files(spec: ComposeSpec, out_dir: Path) -> dict[str, str]:
+    """File name -> text of what ``swarm compose`` writes into ``out_dir`` for ``spec`` (nothing
+    written; ``compose_spec`` makes the spec of a scenario file)."""
     return {COMPOSE_FILE: compose_text(spec, out_dir), DOCKERFILE: dockerfile_text()}
 
 
@@ -267,23 +251,10 @@ def compose_spec(
     )
 
 
-def write_compose(
-    scenario_file: Path,
-    out_dir: Path,
-    *,
-    run: str | None = None,
-    seed: int | None = None,
-    fidelity: str | None = None,
-    clock: str = "realtime",
-    publish_router: bool = False,
-) -> list[Path]:
+def write_compose(spec: ComposeSpec, out_dir: Path) -> list[Path]:
     """Write ``compose_files`` into ``out_dir`` (created if missing), and a fresh credentials
     directory ``out_dir/secrets`` for the run; the paths written (the secrets folder last)."""
-    spec = compose_spec(
-        scenario_file, run=run, seed=seed, fidelity=fidelity, clock=clock,
-        publish_router=publish_router,
-    )  # fmt: skip
-    files = {COMPOSE_FILE: compose_text(spec, out_dir), DOCKERFILE: dockerfile_text()}
+    files = compose_files(spec, out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for name, text in files.items():

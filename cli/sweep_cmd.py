@@ -32,6 +32,8 @@ FIDELITIES = ("kinematic", "multirotor")
 
 def register(sub: Any) -> dict[str, Handler]:
     """Add the ``sweep`` sub-parser to ``sub``; return its handler."""
+    from cli.common import add_set_option
+
     p = sub.add_parser(
         "sweep",
         help="fly a scenario over sizes, forest layouts and seeds (parameter study)",
@@ -52,14 +54,7 @@ def register(sub: Any) -> dict[str, Handler]:
         help="kinematic or multirotor, or both as kinematic,multirotor (default: the scenario's)",
     )
     p.add_argument("--duration", type=float, metavar="S", help="simulated seconds of every run")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario key in every run (repeatable), as for swarm sim",
-    )
+    add_set_option(p, " in every run (repeatable), as for swarm sim")
     p.add_argument(
         "--keep-density",
         action="store_true",

@@ -70,19 +70,19 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 def _cmd_compose(args: argparse.Namespace) -> int:
     from cli.common import err, resolve_scenario_path
-    from cli.compose import write_compose
+    from cli.compose import compose_spec, write_compose
     from swarmnet.exit_codes import EXIT_BAD_INPUT, EXIT_OK
 
     try:
-        written = write_compose(
+        spec = compose_spec(
             resolve_scenario_path(args.scenario),
-            args.out,
             run=args.run,
             seed=args.seed,
             fidelity=args.fidelity,
             clock=args.clock,
             publish_router=args.publish_router,
         )
+        written = write_compose(spec, args.out)
     except ValueError as e:  # a bad --run id (a ConfigError is reported by cli.main)
         err.print(f"[bold red]error:[/] --run: {e}")
         return EXIT_BAD_INPUT

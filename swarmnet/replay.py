@@ -29,7 +29,7 @@ import numpy as np
 
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.types import Vec3
-from swarmnet.dashboard.monitor import ALIVE, LOST, WAITING, Event, Snapshot, UavRow
+from swarmnet.dashboard.snapshot import ALIVE, LOST, WAITING, Event, Snapshot, UavRow
 from swarmnet.errors import ConfigError
 from swarmnet.evaluation import OBSTACLE_RANGE_M
 from swarmnet.radio_graph import classify, links

@@ -28,26 +28,14 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import TypeVar
+from types import ModuleType
+from typing import Any, TypeVar
 
 from swarmnet.core.liveness import GoalWatch
+from swarmnet.dashboard import radio_stats
+from swarmnet.dashboard import snapshot as shown
 from swarmnet.dashboard.radio_stats import parse_radio_stats
-from swarmnet.dashboard.snapshot import (
-    ALIVE,
-    BACK,
-    DONE,
-    FINISHED,
-    HEALTHS,
-    JOINED,
-    LEFT,
-    LOST,
-    REJECTED,
-    STALE,
-    WAITING,
-    Event,
-    Snapshot,
-    UavRow,
-)
+from swarmnet.dashboard.snapshot import Event, Snapshot, UavRow
 from swarmnet.errors import CodecError
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
@@ -55,26 +43,20 @@ from swarmnet.transport.base import Bus, Subscription
 from swarmnet.transport.messages import RunEvent, TruthState
 from swarmnet.transport.rejects import RejectCounter
 
-__all__ = [
-    "ALIVE",
-    "BACK",
-    "DONE",
-    "FINISHED",
-    "HEALTHS",
-    "JOINED",
-    "LEFT",
-    "LOST",
-    "REJECTED",
-    "STALE",
-    "WAITING",
-    "Event",
-    "Snapshot",
-    "SwarmMonitor",
-    "UavRow",
-    "parse_radio_stats",
-]
-
 M = TypeVar("M", TruthState, RunEvent)
+
+_MOVED: dict[str, ModuleType] = {
+    **{name: shown for name in shown.__all__},
+    **{name: radio_stats for name in radio_stats.__all__},
+}
+"""What moved out of this module to ``snapshot`` and ``radio_stats``, and still imports from
+here (``from swarmnet.dashboard.monitor import Snapshot`` as before the split)."""
+
+
+def __getattr__(name: str) -> Any:
+    if name in _MOVED:
+        return getattr(_MOVED[name], name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass
@@ -184,15 +166,15 @@ class SwarmMonitor:
         with self._lock:
             uav = self._uavs.setdefault(msg.uav_id, _Uav())
             if uav.truth is None and uav.token is None:
-                self._log(now, JOINED, msg.uav_id, "first truth message")
+                self._log(now, shown.JOINED, msg.uav_id, "first truth message")
             elif uav.lost:
-                self._log(now, BACK, msg.uav_id, "truth messages again")
+                self._log(now, shown.BACK, msg.uav_id, "truth messages again")
             uav.lost = False
             uav.truth = msg
             uav.received_at = now
             if self.scenario is not None and msg.seq >= self.scenario.loops - 1 and not uav.done:
                 uav.done = True
-                self._log(now, FINISHED, msg.uav_id, "flew the last loop")
+                self._log(now, shown.FINISHED, msg.uav_id, "flew the last loop")
             if self._goal is not None:
                 self._watch_goal(msg)
 
@@ -228,30 +210,28 @@ class SwarmMonitor:
             self._log(now, msg.kind, msg.subject, msg.detail)
 
     def _on_alive(self, key: str) -> None:
-        uid = keys.parse_uav(key)
-        if uid is None:
-            return
-        now = self._clock()
-        with self._lock:
-            uav = self._uavs.setdefault(uid, _Uav())
-            if uav.lost:
-                self._log(now, BACK, uid, "liveliness token back")
-            elif uav.token is None and uav.truth is None:
-                self._log(now, JOINED, uid, "liveliness token")
-            uav.token = True
-            uav.lost = False
+        self._on_token(key, present=True)
 
     def _on_gone(self, key: str) -> None:
+        self._on_token(key, present=False)
+
+    def _on_token(self, key: str, *, present: bool) -> None:
         uid = keys.parse_uav(key)
         if uid is None:
             return
         now = self._clock()
         with self._lock:
             uav = self._uavs.setdefault(uid, _Uav())
-            uav.token = False
-            if not uav.lost and not uav.done:
+            if present:
+                if uav.lost:
+                    self._log(now, shown.BACK, uid, "liveliness token back")
+                elif uav.token is None and uav.truth is None:
+                    self._log(now, shown.JOINED, uid, "liveliness token")
+                uav.lost = False
+            elif not uav.lost and not uav.done:
                 uav.lost = True
-                self._log(now, LEFT, uid, "liveliness token gone")
+                self._log(now, shown.LEFT, uid, "liveliness token gone")
+            uav.token = present
 
     def _reject(self, now: float, key: str, error: CodecError) -> None:
         self.rejects.record(error, key)
@@ -274,7 +254,7 @@ class SwarmMonitor:
                     last, t=now - self._start, detail=f"{key}: {error}", count=last.count + 1
                 )
                 return
-            self._log(now, REJECTED, uid, f"{key}: {error}")
+            self._log(now, shown.REJECTED, uid, f"{key}: {error}")
             self._last_reject = self._events[-1]
             self._last_reject_key = (uid, reason)
 
@@ -336,7 +316,7 @@ class SwarmMonitor:
             uav.lost = True
             # Stamped when the silence crossed the limit, not when someone happened to look.
             assert uav.received_at is not None
-            self._log(uav.received_at + self.lost_after_s, LEFT, uid, "no truth message")
+            self._log(uav.received_at + self.lost_after_s, shown.LEFT, uid, "no truth message")
         health = self._health(uav, age)
         if msg is None:
             return UavRow(uid, health)
@@ -357,9 +337,9 @@ class SwarmMonitor:
 
     def _health(self, uav: _Uav, age: float | None) -> str:
         if uav.done:
-            return DONE
+            return shown.DONE
         if uav.lost:
-            return LOST
+            return shown.LOST
         if age is None:
-            return WAITING
-        return STALE if age > self.stale_after_s else ALIVE
+            return shown.WAITING
+        return shown.STALE if age > self.stale_after_s else shown.ALIVE

@@ -17,6 +17,8 @@ from typing import Any, Final
 
 import msgpack
 
+__all__ = ["parse_radio_stats"]
+
 _HEADER_KEYS: Final = frozenset({"v", "k", "src", "seq", "t"})
 
 

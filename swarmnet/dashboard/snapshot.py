@@ -22,6 +22,23 @@ from typing import Final
 
 from swarmnet.core.types import Obstacle, Vec3
 
+__all__ = [
+    "ALIVE",
+    "BACK",
+    "DONE",
+    "FINISHED",
+    "HEALTHS",
+    "JOINED",
+    "LEFT",
+    "LOST",
+    "REJECTED",
+    "STALE",
+    "WAITING",
+    "Event",
+    "Snapshot",
+    "UavRow",
+]
+
 WAITING: Final = "waiting"
 ALIVE: Final = "alive"
 STALE: Final = "stale"

@@ -4,31 +4,20 @@ from __future__ import annotations
 
 from typing import Final
 
-from swarmnet.dashboard.snapshot import (
-    ALIVE,
-    BACK,
-    DONE,
-    FINISHED,
-    JOINED,
-    LEFT,
-    LOST,
-    REJECTED,
-    STALE,
-    WAITING,
-)
+from swarmnet.dashboard import snapshot as shown
 
 HEALTH_STYLE: Final = {
-    ALIVE: "green",
-    STALE: "bold yellow",
-    LOST: "bold red",
-    WAITING: "dim",
-    DONE: "cyan",
+    shown.ALIVE: "green",
+    shown.STALE: "bold yellow",
+    shown.LOST: "bold red",
+    shown.WAITING: "dim",
+    shown.DONE: "cyan",
 }
 EVENT_STYLE: Final = {
-    JOINED: "green",
-    BACK: "cyan",
-    LEFT: "bold red",
-    REJECTED: "yellow",
-    FINISHED: "cyan",
+    shown.JOINED: "green",
+    shown.BACK: "cyan",
+    shown.LEFT: "bold red",
+    shown.REJECTED: "yellow",
+    shown.FINISHED: "cyan",
 }
-SEVERITY: Final = {LOST: 0, STALE: 1, WAITING: 2, ALIVE: 3, DONE: 4}
+SEVERITY: Final = {shown.LOST: 0, shown.STALE: 1, shown.WAITING: 2, shown.ALIVE: 3, shown.DONE: 4}

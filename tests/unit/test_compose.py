@@ -17,6 +17,7 @@ from cli.compose import (
     IMAGE,
     PROJECT_ROOT,
     compose_files,
+    compose_spec,
     service_user,
     to_yaml,
 )
@@ -87,13 +88,13 @@ def committed() -> dict[str, Any]:
 
 
 def test_committed_files_are_the_generated_ones() -> None:
-    files = compose_files(FOREST, PROJECT_ROOT)
+    files = compose_files(compose_spec(FOREST), PROJECT_ROOT)
     assert (PROJECT_ROOT / COMPOSE_FILE).read_text() == files[COMPOSE_FILE], (
         "docker-compose.yml is stale: run `swarm compose worlds/forest9_3d.toml --out .`"
     )
     assert (PROJECT_ROOT / DOCKERFILE).read_text() == files[DOCKERFILE]
     # Deterministic: a second run gives the same bytes.
-    assert compose_files(FOREST, PROJECT_ROOT) == files
+    assert compose_files(compose_spec(FOREST), PROJECT_ROOT) == files
 
 
 def test_services_of_forest9(committed: dict[str, Any]) -> None:

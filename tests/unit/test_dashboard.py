@@ -12,21 +12,11 @@ from rich.console import Console, RenderableType
 
 from swarmnet.config import load_scenario
 from swarmnet.core.types import Box, Cylinder
+from swarmnet.dashboard import snapshot as shown
 from swarmnet.dashboard.live import run_dashboard
 from swarmnet.dashboard.map import MAP_HEIGHT, MAP_WIDTH, draw_map
-from swarmnet.dashboard.monitor import (
-    ALIVE,
-    JOINED,
-    LEFT,
-    LOST,
-    REJECTED,
-    STALE,
-    WAITING,
-    Event,
-    Snapshot,
-    SwarmMonitor,
-    UavRow,
-)
+from swarmnet.dashboard.monitor import SwarmMonitor
+from swarmnet.dashboard.snapshot import Event, Snapshot, UavRow
 from swarmnet.dashboard.view import render
 from swarmnet.sim import simulate
 from swarmnet.transport import codec, keys
@@ -62,7 +52,7 @@ def table_line(text: str, uav: int) -> str:
     return line
 
 
-def row(uav: int, health: str = ALIVE, **kw: object) -> UavRow:
+def row(uav: int, health: str = shown.ALIVE, **kw: object) -> UavRow:
     base: dict[str, object] = {
         "position": (10.0 * uav, 1.0 * uav, 5.0),
         "speed_mps": 1.5,
@@ -88,9 +78,9 @@ def hand_made() -> Snapshot:
         sim_time_s=12.3,
         uavs=(
             row(0),
-            row(1, STALE, message_age_s=2.5, status="overrun"),
-            row(2, LOST, message_age_s=9.0),
-            UavRow(3, WAITING),
+            row(1, shown.STALE, message_age_s=2.5, status="overrun"),
+            row(2, shown.LOST, message_age_s=9.0),
+            UavRow(3, shown.WAITING),
             row(4, nearest_neighbour_m=0.3, neighbours=0),
         ),
         obstacles=(Cylinder(15.0, 8.0, 2.0), Box((25.0, -8.0, 5.0), (2.0, 8.0, 10.0))),
@@ -101,9 +91,9 @@ def hand_made() -> Snapshot:
         radio_age_s=0.4,
         rejected=(("malformed", 2),),
         events=(
-            Event(1.0, JOINED, 0, "first truth message"),
-            Event(3.5, LEFT, 2, "liveliness token gone"),
-            Event(4.0, REJECTED, 3, "swarm/demo/uav3/truth: malformed: garbage", count=2),
+            Event(1.0, shown.JOINED, 0, "first truth message"),
+            Event(3.5, shown.LEFT, 2, "liveliness token gone"),
+            Event(4.0, shown.REJECTED, 3, "swarm/demo/uav3/truth: malformed: garbage", count=2),
         ),
     )
 
@@ -190,7 +180,7 @@ def test_empty_snapshot() -> None:
 
 
 def test_many_uavs_are_summarised_but_unhealthy_ones_always_shown() -> None:
-    rows = tuple(row(i, LOST if i in (25, 28) else ALIVE) for i in range(30))
+    rows = tuple(row(i, shown.LOST if i in (25, 28) else shown.ALIVE) for i in range(30))
     text = text_of(render(Snapshot(run="r", elapsed_s=0.0, uavs=rows), max_rows=10))
     assert len(text.splitlines()) <= HEIGHT
     assert "… 21 more (21 alive)" in text

@@ -11,22 +11,11 @@ import msgpack
 import pytest
 
 from swarmnet.config import load_scenario
-from swarmnet.dashboard.monitor import (
-    ALIVE,
-    BACK,
-    DONE,
-    FINISHED,
-    JOINED,
-    LEFT,
-    LOST,
-    REJECTED,
-    STALE,
-    WAITING,
-    Snapshot,
-    SwarmMonitor,
-    UavRow,
-    parse_radio_stats,
-)
+from swarmnet.dashboard import monitor
+from swarmnet.dashboard import snapshot as shown
+from swarmnet.dashboard.monitor import SwarmMonitor
+from swarmnet.dashboard.radio_stats import parse_radio_stats
+from swarmnet.dashboard.snapshot import Snapshot, UavRow
 from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.base import Handler
 from swarmnet.transport.memory import MemoryBus
@@ -91,9 +80,10 @@ def test_rows_from_truth_messages(bus: MemoryBus, clock: FakeClock) -> None:
     assert (r2.neighbours, r2.nearest_neighbour_m, r2.nearest_obstacle_m) == (2, 2.75, 7.5)
     assert r2.neighbour_age_s == pytest.approx(0.12)
     assert r2.message_age_s == pytest.approx(0.25)
-    assert (r2.health, r2.status, r2.stamp) == (ALIVE, "ok", pytest.approx(0.5))
+    assert (r2.health, r2.status, r2.stamp) == (shown.ALIVE, "ok", pytest.approx(0.5))
     assert snap.sim_time_s == pytest.approx(0.5)
-    assert [(e.kind, e.uav_id) for e in snap.events] == [(JOINED, 2), (JOINED, 0), (JOINED, 1)]
+    joined = shown.JOINED
+    assert [(e.kind, e.uav_id) for e in snap.events] == [(joined, 2), (joined, 0), (joined, 1)]
     assert not snap.liveliness and snap.rejected_total == 0
 
 
@@ -117,7 +107,7 @@ def test_scenario_uavs_wait_until_heard(bus: MemoryBus, clock: FakeClock) -> Non
     put_truth(bus, truth(scenario.uav_ids[0]))
     snap = mon.snapshot(clock())
     assert [r.uav_id for r in snap.uavs] == list(scenario.uav_ids)
-    assert snap.count(WAITING) == len(scenario.uav_ids) - 1 and snap.count(ALIVE) == 1
+    assert snap.count(shown.WAITING) == len(scenario.uav_ids) - 1 and snap.count(shown.ALIVE) == 1
     assert row(snap, scenario.uav_ids[1]).position is None
     assert snap.obstacles == scenario.obstacles and len(snap.obstacles) >= 1
     assert scenario.goal is not None and snap.goal == scenario.goal.position
@@ -135,7 +125,7 @@ def test_garbage_and_spoofed_truth_are_counted_and_logged(bus: MemoryBus, clock:
     snap = mon.snapshot(clock())
     assert dict(snap.rejected) == {validate.MALFORMED: 2, validate.SENDER: 1}
     assert snap.rejected_total == 3
-    rejected = [e for e in snap.events if e.kind == REJECTED]
+    rejected = [e for e in snap.events if e.kind == shown.REJECTED]
     # Identical rejects coalesce into one line with a count; another reason gets its own.
     assert [(e.uav_id, e.count) for e in rejected] == [(3, 2), (3, 1)]
     assert validate.MALFORMED in rejected[0].detail and key3 in rejected[0].detail
@@ -148,22 +138,22 @@ def test_staleness_and_loss_by_message_age(bus: MemoryBus, clock: FakeClock) -> 
     mon = SwarmMonitor(bus, RUN, clock=clock, stale_after_s=1.0, lost_after_s=5.0)
     put_truth(bus, truth(0))
     start = clock.t
-    assert row(mon.snapshot(start + 0.9), 0).health == ALIVE
-    assert row(mon.snapshot(start + 1.5), 0).health == STALE
-    assert row(mon.snapshot(start + 4.9), 0).health == STALE
+    assert row(mon.snapshot(start + 0.9), 0).health == shown.ALIVE
+    assert row(mon.snapshot(start + 1.5), 0).health == shown.STALE
+    assert row(mon.snapshot(start + 4.9), 0).health == shown.STALE
     snap = mon.snapshot(start + 7.0)
-    assert row(snap, 0).health == LOST
+    assert row(snap, 0).health == shown.LOST
     assert row(snap, 0).message_age_s == pytest.approx(7.0)
-    lost = [e for e in snap.events if e.kind == LEFT]
+    lost = [e for e in snap.events if e.kind == shown.LEFT]
     assert len(lost) == 1 and lost[0].uav_id == 0
     assert lost[0].t == pytest.approx(5.0)  # when the silence crossed the limit
     # Looking again does not log the loss twice; a new message brings it back.
-    assert len([e for e in mon.snapshot(start + 8.0).events if e.kind == LEFT]) == 1
+    assert len([e for e in mon.snapshot(start + 8.0).events if e.kind == shown.LEFT]) == 1
     clock.t = start + 9.0
     put_truth(bus, truth(0, seq=1))
     snap = mon.snapshot(start + 9.1)
-    assert row(snap, 0).health == ALIVE
-    assert snap.events[-1].kind == BACK and snap.events[-1].uav_id == 0
+    assert row(snap, 0).health == shown.ALIVE
+    assert snap.events[-1].kind == shown.BACK and snap.events[-1].uav_id == 0
 
 
 def test_radio_stats_payloads(bus: MemoryBus, clock: FakeClock) -> None:
@@ -182,7 +172,7 @@ def test_radio_stats_payloads(bus: MemoryBus, clock: FakeClock) -> None:
     snap = mon.snapshot(clock())
     assert dict(snap.radio) == {"sent": 121}  # the last good counters stay
     assert dict(snap.rejected) == {validate.MALFORMED: 1}
-    assert snap.events[-1].kind == REJECTED and snap.events[-1].uav_id is None
+    assert snap.events[-1].kind == shown.REJECTED and snap.events[-1].uav_id is None
 
 
 def test_parse_radio_stats_formats() -> None:
@@ -250,19 +240,19 @@ def test_liveliness_decides_lost_and_frozen(clock: FakeClock) -> None:
     assert mon.snapshot(clock()).liveliness
     bus.token(0, True)
     bus.token(1, True)
-    assert [r.health for r in mon.snapshot(clock()).uavs] == [WAITING, WAITING]
+    assert [r.health for r in mon.snapshot(clock()).uavs] == [shown.WAITING, shown.WAITING]
     bus.put(keys.truth(RUN, 0), codec.encode(truth(0)))
     bus.put(keys.truth(RUN, 1), codec.encode(truth(1)))
     # uav 0 dies: its token goes at once, whatever the age of its data.
     bus.token(0, False)
     snap = mon.snapshot(clock())
-    assert row(snap, 0).health == LOST and row(snap, 1).health == ALIVE
+    assert row(snap, 0).health == shown.LOST and row(snap, 1).health == shown.ALIVE
     # uav 1 freezes: data stops but the token stays (until Zenoh's lease): stale, not lost.
-    assert row(mon.snapshot(clock() + 60.0), 1).health == STALE
+    assert row(mon.snapshot(clock() + 60.0), 1).health == shown.STALE
     kinds = [(e.kind, e.uav_id) for e in mon.snapshot(clock()).events]
-    assert kinds == [(JOINED, 0), (JOINED, 1), (LEFT, 0)]
+    assert kinds == [(shown.JOINED, 0), (shown.JOINED, 1), (shown.LEFT, 0)]
     bus.token(0, True)
-    assert mon.snapshot(clock()).events[-1].kind == BACK
+    assert mon.snapshot(clock()).events[-1].kind == shown.BACK
     mon.close()
     assert bus.alive_handlers == []
 
@@ -355,9 +345,17 @@ def test_a_uav_that_flew_the_last_loop_is_done_not_lost(clock: FakeClock) -> Non
     bus.token(casualty, False)
     clock.t += 60.0
     snap = mon.snapshot(clock())
-    assert row(snap, finisher).health == DONE
-    assert row(snap, casualty).health == LOST  # gone before its last loop: that is a loss
+    assert row(snap, finisher).health == shown.DONE
+    assert row(snap, casualty).health == shown.LOST  # gone before its last loop: that is a loss
     kinds = [(e.kind, e.uav_id) for e in snap.events]
-    assert (FINISHED, finisher) in kinds and (LEFT, finisher) not in kinds
-    assert (LEFT, casualty) in kinds
-    assert snap.count(DONE) == 1
+    assert (shown.FINISHED, finisher) in kinds and (shown.LEFT, finisher) not in kinds
+    assert (shown.LEFT, casualty) in kinds
+    assert snap.count(shown.DONE) == 1
+
+
+def test_the_names_that_moved_out_of_monitor_still_import_from_it() -> None:
+    moved = {n: getattr(shown, n) for n in shown.__all__} | {"parse_radio_stats": parse_radio_stats}
+    for name, value in moved.items():
+        assert getattr(monitor, name) is value, name
+    with pytest.raises(AttributeError, match="no_such_name"):
+        _ = monitor.no_such_name  # type: ignore[attr-defined]
