@@ -67,6 +67,13 @@ def build_parser() -> argparse.ArgumentParser:
     scenario_options(sim)
     sim.add_argument("--plot", action="store_true", help="also draw the figures into --out DIR")
     sim.add_argument("--quiet", action="store_true", help="no progress bar, no summary table")
+    sim.add_argument(
+        "--engine",
+        choices=("batch", "reference"),
+        default="batch",
+        help="batch: the swarm as arrays (default); reference: one object per UAV over an "
+        "in-memory bus (the same run, bit for bit, slower)",
+    )
     from cli.live_opts import add_foxglove_option
 
     add_foxglove_option(sim, sim=True)
@@ -126,7 +133,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     try:
         if args.quiet or not err.is_terminal:
             paced = None if pace is None else _paced(pace)
-            result = simulate(scenario, recorder=recorder, progress=paced)
+            result = simulate(scenario, recorder=recorder, progress=paced, engine=args.engine)
         else:
             with Progress(
                 TextColumn(f"[bold]{scenario.name}[/] seed {scenario.seed}"),
@@ -143,7 +150,9 @@ def cmd_sim(args: argparse.Namespace) -> int:
                     if pace is not None:
                         pace.wait(k)
 
-                result = simulate(scenario, recorder=recorder, progress=progress)
+                result = simulate(
+                    scenario, recorder=recorder, progress=progress, engine=args.engine
+                )
     finally:
         if recorder is not None:
             recorder.close()

@@ -92,7 +92,9 @@ def test_the_checks_never_fire_in_an_honest_run(monkeypatch: pytest.MonkeyPatch)
         return reason
 
     monkeypatch.setattr(SwarmAgent, "_refusal", spy)
-    result = simulate(scenario)
+    # The reference engine runs the SwarmAgent objects the spy watches (the batch engine
+    # gives the same run: tests/integration/test_sim_engines.py).
+    result = simulate(scenario, engine="reference")
     assert result.metrics["radio"]["duplicated"] > 0 and checked[0] > 1000
     assert refusals == []
 

@@ -1,4 +1,4 @@
-"""``swarm sim``: every UAV of a scenario stepped by one loop, over an in-memory bus.
+"""The reference engine of ``swarm sim``: every UAV stepped as an object, over an in-memory bus.
 
 Each loop k at t = k * dt runs the phases a lockstep multi-process run also runs:
 
@@ -15,7 +15,6 @@ function of the scenario (and its seed).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -29,35 +28,13 @@ from swarmnet.radio.relay import MAX_FRAMES_PER_TICK, RadioRelay
 from swarmnet.radio.schedule import RadioEvent
 from swarmnet.record import RunRecorder, UavSample
 from swarmnet.scenario import Scenario
+from swarmnet.sim.result import RUN_ID, SimResult, event_dict, radio_counters, t_axis
 from swarmnet.transport import codec, keys
 from swarmnet.transport.memory import MemoryBus
 from swarmnet.transport.messages import RxBatch
 
 Progress = Callable[[int, int], None]
 """Called as ``progress(loops_done, loops_total)``."""
-
-RUN_ID = "sim"
-
-
-@dataclass
-class SimResult:
-    """Everything a run produced: arrays for analysis, metrics for ``metrics.json``."""
-
-    scenario: Scenario
-    trajectory: m.Trajectory
-    t: np.ndarray
-    metrics: dict[str, Any]
-    events: list[dict[str, Any]] = field(default_factory=list)
-
-    @property
-    def positions(self) -> np.ndarray:
-        """(T, N, 3) true positions."""
-        return self.trajectory.positions
-
-    @property
-    def failed_safety(self) -> bool:
-        """True if the flight collided or penetrated an obstacle."""
-        return bool(self.metrics["collisions"] or self.metrics["obstacle_penetrations"])
 
 
 def simulate(
@@ -74,7 +51,7 @@ def simulate(
 
     def radio_event(t: float, event: RadioEvent, error: str | None, _source: str) -> None:
         detail = event.describe() + ("" if error is None else f" refused: {error}")
-        events.append(_event(t, "radio", None, detail))
+        events.append(event_dict(t, "radio", None, detail))
 
     nodes = [UavNode.create(scenario, uid, field_) for uid in scenario.uav_ids]
     by_id = {node.uav_id: node for node in nodes}
@@ -120,7 +97,7 @@ def simulate(
         events.extend(e.as_dict() for e in found)
         for node in nodes:
             for e in node.agent.events:
-                events.append(_event(e.t, e.kind, e.uav_id, f"neighbour {e.neighbour_id}"))
+                events.append(event_dict(e.t, e.kind, e.uav_id, f"neighbour {e.neighbour_id}"))
             node.agent.events.clear()
         if recorder is not None:
             _record(recorder, k, t_end, nodes, events)
@@ -135,22 +112,6 @@ def simulate(
     result_metrics = evaluator.finish()
     result_metrics["radio"] = radio_counters(channel, relay.rejects.total)
     return SimResult(scenario, evaluator.trajectory, t_axis(scenario), result_metrics, events)
-
-
-def t_axis(scenario: Scenario) -> np.ndarray:
-    """Time of each recorded state: the end of loop k, (k + 1) * dt."""
-    return np.arange(1, scenario.loops + 1) * scenario.swarm.loop_period_s
-
-
-def radio_counters(channel: RadioChannel, rejected: int) -> dict[str, int]:
-    """The channel's counters plus the relay's rejected frames, for ``metrics.radio``."""
-    counters = dict(sorted(channel.counters.items()))
-    counters["rejected"] = rejected
-    return counters
-
-
-def _event(t: float, kind: str, uav_id: int | None, detail: str) -> dict[str, Any]:
-    return {"t": t, "kind": kind, "uav_id": uav_id, "detail": detail}
 
 
 def _record(

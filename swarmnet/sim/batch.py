@@ -1,0 +1,249 @@
+"""The batch engine of ``swarm sim``: the whole swarm's state as arrays, loop by loop.
+
+Each loop k at t = k * dt runs the reference engine's phases (``swarmnet.sim.reference``)
+for all UAVs at once:
+
+1. odometry of every UAV (``BatchOdometry``), the frames' validity checked as encoding would;
+2. the radio: every broadcast decided for every receiver in one call, deliveries due by t
+   handed over (``BatchRadio``) and taken into the neighbour tables (``NeighbourTables``);
+3. every table pruned, every neighbour localized, Algorithm 1 per UAV, and the vehicles
+   flown (``Fleet``).
+
+Same floating-point operations in the same order as the objects of the reference engine,
+so the same trajectory hash, metrics and events (``tests/integration/test_sim_engines.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from swarmnet.core import metrics as m
+from swarmnet.core.flocking import Neighbour, swarm_step
+from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.types import Odometry
+from swarmnet.evaluation import SafetyCheck, compute_metrics, reach_graphs
+from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.schedule import RadioEvent
+from swarmnet.record import RunRecorder, UavSample
+from swarmnet.scenario import Scenario
+from swarmnet.sim.fleet import Fleet
+from swarmnet.sim.odometry import BatchOdometry
+from swarmnet.sim.radio import BatchRadio, Delivered
+from swarmnet.sim.result import SimResult, event_dict, radio_counters, t_axis
+from swarmnet.sim.tables import Entries, NeighbourTables
+from swarmnet.transport import codec, validate
+from swarmnet.transport.messages import TxFrame
+
+Progress = Callable[[int, int], None]
+
+
+def simulate(
+    scenario: Scenario,
+    *,
+    recorder: RunRecorder | None = None,
+    progress: Progress | None = None,
+) -> SimResult:
+    """Run ``scenario`` in this process and return its trajectory and metrics."""
+    ids = scenario.uav_ids
+    n, loops, dt = len(ids), scenario.loops, scenario.swarm.loop_period_s
+    params = scenario.swarm
+    goal = scenario.goal.position if scenario.goal else None
+    field_ = ObstacleField(scenario.obstacles)
+    channel = RadioChannel(scenario.radio, scenario.seed)
+    events: list[dict[str, Any]] = []
+
+    def radio_event(t: float, event: RadioEvent, error: str | None) -> None:
+        detail = event.describe() + ("" if error is None else f" refused: {error}")
+        events.append(event_dict(t, "radio", None, detail))
+
+    radio = BatchRadio(channel, ids, scenario.schedule, radio_event)
+    rank = radio.rank
+    sorted_ids = np.asarray(ids, np.int64)[np.argsort(rank)]
+    sensor = BatchOdometry(ids, scenario.odometry, scenario.seed, dt)
+    tables = NeighbourTables(n, params, goal)
+    fleet = Fleet(scenario)
+    sides: list[dict[int, int]] = [{} for _ in ids]
+    per_loop = params.loop_period_s
+
+    positions = np.empty((loops, n, 3))
+    velocities = np.empty((loops, n, 3))
+    obstacle_distance = np.full((loops, n), math.inf)
+    neighbour_counts = np.zeros((loops, n), dtype=np.int32)
+    safety = SafetyCheck(scenario)
+    stats_every = max(1, round(1.0 / dt))
+    for k in range(loops):
+        t = k * dt
+        true_position = fleet.position
+        odom_position, odom_velocity = sensor.measure(true_position, fleet.velocity)
+        _check_frames(ids, k, t, odom_position, odom_velocity, true_position)
+        got = radio.tick(t, k, odom_position, odom_velocity, true_position)
+        accepted, joined = tables.hear(
+            got.receiver, rank[got.sender], got.stamp, got.seq, got.position, got.velocity, t
+        )
+        tables.end_hearing(len(got.receiver))
+        lost = tables.prune(t)
+        target, velocity = _algorithm_1(
+            tables, odom_position, odom_velocity * per_loop, t, sorted_ids, sides,
+            field_, goal, scenario.altitude, scenario,
+        )  # fmt: skip
+        fleet.fly(target, velocity, sensor.bias)
+        t_end = (k + 1) * dt
+        positions[k] = fleet.position
+        velocities[k] = fleet.velocity
+        counts = tables.counts()
+        neighbour_counts[k] = counts
+        obstacle_distance[k], found = safety.loop(t_end, ids, positions[k])
+        events.extend(e.as_dict() for e in found)
+        _neighbour_events(events, t, ids, sorted_ids, got, joined, lost)
+        if recorder is not None:
+            _record(recorder, k, t_end, ids, sorted_ids, fleet, odom_position, tables, counts,
+                    got, accepted, events)  # fmt: skip
+            if (k + 1) % stats_every == 0 or k + 1 == loops:
+                recorder.radio_stats(t_end, radio_counters(channel, 0))
+        if progress is not None:
+            progress(k + 1, loops)
+
+    reach = reach_graphs(scenario, positions)
+    trajectory = m.Trajectory(positions, velocities, obstacle_distance, reach, neighbour_counts)
+    result_metrics = compute_metrics(scenario, trajectory, len(safety.penetrating))
+    # Frames are never refused here: one per UAV and loop, and an invalid one stops the run.
+    result_metrics["radio"] = radio_counters(channel, 0)
+    return SimResult(scenario, trajectory, t_axis(scenario), result_metrics, events)
+
+
+def _check_frames(
+    ids: tuple[int, ...],
+    seq: int,
+    t: float,
+    position: np.ndarray,
+    velocity: np.ndarray,
+    true_position: np.ndarray,
+) -> None:
+    """Raise what encoding the first invalid frame (in ``uav_ids`` order) raises, if any."""
+    lim = validate.MAX_ABS_POSITION_M
+    speed2 = velocity[:, 0] * velocity[:, 0] + velocity[:, 1] * velocity[:, 1]
+    speed2 = speed2 + velocity[:, 2] * velocity[:, 2]
+    ok = (
+        (np.abs(position) <= lim).all(axis=1)
+        & (np.abs(true_position) <= lim).all(axis=1)
+        & (speed2 <= validate.MAX_SPEED_MPS * validate.MAX_SPEED_MPS)
+        & (np.abs(velocity) <= validate.MAX_SPEED_MPS).all(axis=1)
+    )
+    if ok.all() and 0.0 <= t <= validate.MAX_STAMP_S:
+        return
+    for i in range(len(ids)):
+        p, v, tp = position[i].tolist(), velocity[i].tolist(), true_position[i].tolist()
+        odom = Odometry(ids[i], seq, t, (p[0], p[1], p[2]), (v[0], v[1], v[2]))
+        codec.encode(TxFrame(odometry=odom, true_position=(tp[0], tp[1], tp[2])))
+
+
+def _algorithm_1(
+    tables: NeighbourTables,
+    own_position: np.ndarray,
+    own_velocity: np.ndarray,
+    t: float,
+    sorted_ids: np.ndarray,
+    sides: list[dict[int, int]],
+    field_: ObstacleField,
+    goal: Any,
+    altitude: tuple[float, float],
+    scenario: Scenario,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(N, 3) targets and new velocities (m/loop) of one Algorithm-1 step of every UAV."""
+    entries, offset, nvel, stalled = tables.neighbours(own_position, t, t)
+    n = len(own_position)
+    bounds = np.zeros(n + 1, np.int64)
+    np.cumsum(np.bincount(entries.receiver, minlength=n), out=bounds[1:])
+    nid = sorted_ids[entries.sender].tolist()
+    off, vel, st = offset.tolist(), nvel.tolist(), stalled.tolist()
+    pos_l, vel_l = own_position.tolist(), own_velocity.tolist()
+    target = np.empty((n, 3))
+    velocity = np.empty((n, 3))
+    lo_hi = bounds.tolist()
+    params = scenario.swarm
+    for i in range(n):
+        neighbours = [
+            Neighbour(
+                nid[j], (off[j][0], off[j][1], off[j][2]), (vel[j][0], vel[j][1], vel[j][2]), st[j]
+            )  # fmt: skip
+            for j in range(lo_hi[i], lo_hi[i + 1])
+        ]
+        p, v = pos_l[i], vel_l[i]
+        result = swarm_step(
+            (p[0], p[1], p[2]), (v[0], v[1], v[2]), neighbours, field_, goal, altitude, params,
+            sides[i],
+        )  # fmt: skip
+        sides[i] = result.sides
+        target[i] = result.target
+        velocity[i] = result.velocity
+    return target, velocity
+
+
+def _neighbour_events(
+    events: list[dict[str, Any]],
+    t: float,
+    ids: tuple[int, ...],
+    sorted_ids: np.ndarray,
+    got: Delivered,
+    joined: np.ndarray,
+    lost: Entries,
+) -> None:
+    """Append this loop's "joined" and "lost" events: UAV by UAV (in ``uav_ids`` order), each
+    UAV's joined ones (as it heard them) before its lost ones (as its table held them)."""
+    if not len(joined) and not len(lost.receiver):
+        return
+    receiver = np.concatenate([got.receiver[joined], lost.receiver])
+    kind = np.concatenate([np.zeros(len(joined), np.int64), np.ones(len(lost.receiver), np.int64)])
+    neighbour = np.concatenate([sorted_ids[_rank_of(got.sender[joined], ids)],
+                                sorted_ids[lost.sender]])  # fmt: skip
+    within = np.arange(len(receiver))
+    for r, what, nid, _ in sorted(
+        zip(receiver.tolist(), kind.tolist(), neighbour.tolist(), within.tolist(), strict=True),
+        key=lambda row: (row[0], row[1], row[3]),
+    ):
+        events.append(event_dict(t, ("joined", "lost")[what], ids[r], f"neighbour {nid}"))
+
+
+def _rank_of(index: np.ndarray, ids: tuple[int, ...]) -> np.ndarray:
+    order = np.argsort(np.asarray(ids, np.int64), kind="stable")
+    rank = np.empty(len(ids), np.int64)
+    rank[order] = np.arange(len(ids))
+    return rank[index]
+
+
+def _record(
+    recorder: RunRecorder,
+    k: int,
+    t: float,
+    ids: tuple[int, ...],
+    sorted_ids: np.ndarray,
+    fleet: Fleet,
+    odom_position: np.ndarray,
+    tables: NeighbourTables,
+    counts: np.ndarray,
+    got: Delivered,
+    accepted: np.ndarray,
+    events: list[dict[str, Any]],
+) -> None:
+    pos, vel, odom = fleet.position.tolist(), fleet.velocity.tolist(), odom_position.tolist()
+    samples = [
+        UavSample(uid, (p[0], p[1], p[2]), (v[0], v[1], v[2]), (o[0], o[1], o[2]))
+        for uid, p, v, o in zip(ids, pos, vel, odom, strict=True)
+    ]
+    nid = sorted_ids[tables.key % tables.n].tolist()
+    bounds = np.concatenate([[0], np.cumsum(counts)]).tolist()
+    neighbours = {uid: tuple(nid[bounds[i] : bounds[i + 1]]) for i, uid in enumerate(ids)}
+    heard_sets: list[set[int]] = [set() for _ in ids]
+    rows = np.flatnonzero(accepted)
+    for r, s in zip(got.receiver[rows].tolist(), got.sender[rows].tolist(), strict=True):
+        heard_sets[r].add(ids[s])
+    heard = {uid: tuple(sorted(h)) for uid, h in zip(ids, heard_sets, strict=True)}
+    recorder.loop(k, t, samples, neighbours, heard)
+    for e in events:
+        if not e.get("recorded"):
+            recorder.event(e["t"], e["kind"], e["uav_id"], e["detail"])
+            e["recorded"] = True

@@ -1,0 +1,153 @@
+"""The radio relay of ``swarm sim`` without frames or bytes: decisions and deliveries as arrays.
+
+``RadioRelay`` (swarmnet.radio.relay) queues each loop's N frames, sorts them by (stamp,
+sender, seq), applies the schedule's events due by the first frame's stamp, decides every
+(frame, receiver) pair in rounds of one frame per sender (``swarmnet.radio.batch.decide``),
+pushes the deliveries on per-receiver heaps ordered by (time, order number) and hands over
+what is due by the tick. In ``swarm sim`` every UAV broadcasts exactly once a loop, all frames
+stamped with the loop's time, so the frames of a tick are one round and the schedule is cut
+once, before it. This class makes the same calls on the same ``RadioChannel``, with the same
+order numbers, and keeps the pending deliveries as arrays instead of heaps: the same
+decisions, the same counters, the same deliveries in the same order.
+
+What the relay does besides and ``swarm sim`` never needs: frames that fail validation (the
+sender's encode raises first, ``SwarmNetBatch.broadcast`` checks the same bounds), floods
+beyond ``MAX_FRAMES_PER_TICK`` (one frame a sender a tick), per-link counters (nothing in a
+simulation's outputs reads them), live control.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarmnet.radio.batch import DELIVERED, decide
+from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.schedule import RadioEvent, ScheduleCursor, apply_event
+
+_DUE_SLACK_S = 1e-9
+"""As the relay's: float rounding of ``k * dt`` must not push a delivery to the next tick."""
+
+
+@dataclass
+class Delivered:
+    """One tick's hand-over, per receiver in ascending id, each in (time, order) order."""
+
+    receiver: np.ndarray
+    """Receiver index (``uav_ids`` order)."""
+    sender: np.ndarray
+    """Sender index (``uav_ids`` order)."""
+    stamp: np.ndarray
+    seq: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+
+
+_FIELDS = ("at", "order", "receiver", "sender", "stamp", "seq", "position", "velocity")
+
+
+class BatchRadio:
+    """The relay and its channel for N UAVs that each broadcast once every loop."""
+
+    def __init__(
+        self,
+        channel: RadioChannel,
+        uav_ids: tuple[int, ...],
+        schedule: tuple[RadioEvent, ...],
+        on_event: Callable[[float, RadioEvent, str | None], None],
+    ) -> None:
+        self.channel = channel
+        self.n = len(uav_ids)
+        self._by_id = np.argsort(np.asarray(uav_ids, np.int64), kind="stable")
+        """Sorted position -> index in ``uav_ids``: the relay's frame and receiver order."""
+        self._rank = np.empty(self.n, np.int64)
+        self._rank[self._by_id] = np.arange(self.n)
+        self._sorted_ids = [uav_ids[i] for i in self._by_id.tolist()]
+        self._cursor = ScheduleCursor(schedule)
+        self._on_event = on_event
+        self._order = 0
+        self._pending: dict[str, np.ndarray] = {
+            "at": np.zeros(0),
+            "order": np.zeros(0, np.int64),
+            "receiver": np.zeros(0, np.int64),
+            "sender": np.zeros(0, np.int64),
+            "stamp": np.zeros(0),
+            "seq": np.zeros(0, np.int64),
+            "position": np.zeros((0, 3)),
+            "velocity": np.zeros((0, 3)),
+        }
+
+    @property
+    def rank(self) -> np.ndarray:
+        """(N,) each UAV's place in ascending id order."""
+        return self._rank
+
+    def _apply(self, t: float, event: RadioEvent) -> None:
+        try:
+            apply_event(self.channel, event)
+        except ValueError as err:
+            self._on_event(t, event, str(err))
+            return
+        self._on_event(t, event, None)
+
+    def tick(
+        self,
+        t: float,
+        seq: int,
+        odom_position: np.ndarray,
+        odom_velocity: np.ndarray,
+        true_position: np.ndarray,
+    ) -> Delivered:
+        """Decide this loop's broadcasts (every UAV's, stamped ``t``) and hand over what is due
+        by ``t``."""
+        if self._cursor.pending:
+            for event in self._cursor.due(t):
+                self._apply(max(t, event.t_s), event)
+        n = self.n
+        by_id = self._by_id
+        pos = true_position[by_id]
+        result = decide(
+            self.channel, np.full(n, t), self._sorted_ids, [seq] * n, pos, self._sorted_ids, pos
+        )
+        fis, rjs = np.nonzero(result.code == DELIVERED)
+        order = self._order + 2 * (fis * n + rjs)
+        at = result.first[fis, rjs]
+        again = result.second[fis, rjs]
+        dup = again == again  # a duplicate (NaN otherwise)
+        if dup.any():
+            fis = np.concatenate([fis, fis[dup]])
+            rjs = np.concatenate([rjs, rjs[dup]])
+            order = np.concatenate([order, order[dup] + 1])
+            at = np.concatenate([at, again[dup]])
+        self._order += 2 * n * max(1, n)
+        senders = by_id[fis]
+        new = {
+            "at": at,
+            "order": order,
+            "receiver": by_id[rjs],
+            "sender": senders,
+            "stamp": np.full(len(fis), t),
+            "seq": np.full(len(fis), seq, np.int64),
+            "position": odom_position[senders],
+            "velocity": odom_velocity[senders],
+        }
+        p = self._pending
+        if len(p["at"]):
+            new = {k: np.concatenate([p[k], new[k]]) for k in _FIELDS}
+        due = new["at"] <= t + _DUE_SLACK_S
+        if due.all():
+            now, self._pending = new, {k: v[:0] for k, v in new.items()}
+        else:
+            now = {k: v[due] for k, v in new.items()}
+            self._pending = {k: v[~due] for k, v in new.items()}
+        sort = np.lexsort((now["order"], now["at"], self._rank[now["receiver"]]))
+        return Delivered(
+            now["receiver"][sort],
+            now["sender"][sort],
+            now["stamp"][sort],
+            now["seq"][sort],
+            now["position"][sort],
+            now["velocity"][sort],
+        )

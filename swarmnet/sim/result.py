@@ -1,0 +1,52 @@
+"""What a simulation returns, shared by both engines: ``SimResult`` and its small helpers."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from swarmnet.core import metrics as m
+from swarmnet.radio.channel import RadioChannel
+from swarmnet.scenario import Scenario
+
+RUN_ID = "sim"
+
+
+@dataclass
+class SimResult:
+    """Everything a run produced: arrays for analysis, metrics for ``metrics.json``."""
+
+    scenario: Scenario
+    trajectory: m.Trajectory
+    t: np.ndarray
+    metrics: dict[str, Any]
+    events: list[dict[str, Any]] = field(default_factory=list)
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(T, N, 3) true positions."""
+        return self.trajectory.positions
+
+    @property
+    def failed_safety(self) -> bool:
+        """True if the flight collided or penetrated an obstacle."""
+        return bool(self.metrics["collisions"] or self.metrics["obstacle_penetrations"])
+
+
+def t_axis(scenario: Scenario) -> np.ndarray:
+    """Time of each recorded state: the end of loop k, (k + 1) * dt."""
+    return np.arange(1, scenario.loops + 1) * scenario.swarm.loop_period_s
+
+
+def radio_counters(channel: RadioChannel, rejected: int) -> dict[str, int]:
+    """The channel's counters plus the relay's rejected frames, for ``metrics.radio``."""
+    counters = dict(sorted(channel.counters.items()))
+    counters["rejected"] = rejected
+    return counters
+
+
+def event_dict(t: float, kind: str, uav_id: int | None, detail: str) -> dict[str, Any]:
+    """One entry of ``SimResult.events`` (and of the recording's ``/swarm/events``)."""
+    return {"t": t, "kind": kind, "uav_id": uav_id, "detail": detail}

@@ -1,0 +1,220 @@
+"""Every UAV's neighbour table as one sparse array: the ``SwarmAgent`` tables of a swarm.
+
+An entry is a (receiver, sender) pair, kept sorted by ``key = receiver * n + rank`` where
+``rank`` is the sender's place among the ids in ascending order: a receiver's entries are one
+contiguous run, its neighbours in ascending id, the order ``SwarmAgent.neighbours`` sorts
+them in. Only pairs that heard each other cost (at 1000 UAVs a table of N x N would be mostly
+empty).
+
+Each method does what ``SwarmAgent`` does for one UAV, for all of them at once and with the
+same floating-point operations: ``hear`` (the refusal checks, newer ``seq`` only),
+``prune`` (by stamp and by receive time), ``neighbours`` (carried forward by age, offsets,
+velocities per loop, the stalled tracking of ``SwarmAgent._stalled``). Order matters where
+the agent's dicts keep it: "joined" events in the order entries were taken in, "lost"
+events in the table's insertion order (``order``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from swarmnet.core.agent import FUTURE_TOLERANCE_S, REJECT_REASONS, SEQ_SLACK
+from swarmnet.core.exact import dist_to
+from swarmnet.core.params import SwarmParams
+from swarmnet.core.types import Vec3
+
+
+@dataclass
+class Entries:
+    """Entries handed in (``hear``) or handed out (``neighbours``), one row each."""
+
+    receiver: np.ndarray
+    """Receiver index (``uav_ids`` order)."""
+    sender: np.ndarray
+    """Sender rank (place in ascending id order)."""
+
+
+class NeighbourTables:
+    """The neighbour tables of N UAVs (receivers in ``uav_ids`` order)."""
+
+    def __init__(self, n: int, params: SwarmParams, goal: Vec3 | None) -> None:
+        self.n = n
+        self.params = params
+        self.goal = goal
+        self.key = np.zeros(0, np.int64)
+        self.stamp = np.zeros(0)
+        self.seq = np.zeros(0, np.int64)
+        self.position = np.zeros((0, 3))
+        self.velocity = np.zeros((0, 3))
+        self.received = np.zeros(0)
+        self.order = np.zeros(0, np.int64)
+        """When the entry was inserted (a dict's insertion order, per receiver)."""
+        self._inserted = 0
+        self.rejected = dict.fromkeys(REJECT_REASONS, 0)
+        # Per (receiver, sender) ever seen: best goal distance so far and since when.
+        self._p_key = np.zeros(0, np.int64)
+        self._p_best = np.zeros(0)
+        self._p_since = np.zeros(0)
+
+    def __len__(self) -> int:
+        return len(self.key)
+
+    def counts(self) -> np.ndarray:
+        """(N,) entries per receiver."""
+        return np.bincount(self.key // self.n, minlength=self.n)
+
+    def hear(
+        self,
+        receiver: np.ndarray,
+        sender: np.ndarray,
+        stamp: np.ndarray,
+        seq: np.ndarray,
+        position: np.ndarray,
+        velocity: np.ndarray,
+        now: float,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Take in E deliveries at ``now``, in the order given (per receiver the order of its
+        batch); returns (taken-in mask (E,), positions of the entries that joined, in order)."""
+        e_n = len(receiver)
+        accepted = np.zeros(e_n, bool)
+        if not e_n:
+            return accepted, np.zeros(0, np.int64)
+        keys = receiver.astype(np.int64) * self.n + sender
+        # One round per repetition of a pair: within a round each pair once, so the checks
+        # against "what is known" see the entry the previous round left (as in sequence).
+        by_key = np.argsort(keys, kind="stable")
+        sorted_keys = keys[by_key]
+        first = np.ones(e_n, bool)
+        first[1:] = sorted_keys[1:] != sorted_keys[:-1]
+        idx = np.arange(e_n)
+        occurrence = np.empty(e_n, np.int64)
+        occurrence[by_key] = idx - np.maximum.accumulate(np.where(first, idx, 0))
+        joined: list[np.ndarray] = []
+        rounds = int(occurrence.max()) + 1
+        for r in range(rounds):
+            sel = idx if rounds == 1 else np.flatnonzero(occurrence == r)
+            ok, new = self._hear_round(
+                keys[sel], stamp[sel], seq[sel], position[sel], velocity[sel], sel, now
+            )
+            accepted[sel] = ok
+            if len(new):
+                joined.append(new)
+        positions = np.sort(np.concatenate(joined)) if joined else np.zeros(0, np.int64)
+        return accepted, positions
+
+    def _hear_round(
+        self,
+        keys: np.ndarray,
+        stamp: np.ndarray,
+        seq: np.ndarray,
+        position: np.ndarray,
+        velocity: np.ndarray,
+        where: np.ndarray,
+        now: float,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        p = self.params
+        m = len(self.key)
+        at = np.searchsorted(self.key, keys)
+        clipped = np.minimum(at, max(m - 1, 0))
+        known = (at < m) & (self.key[clipped] == keys) if m else np.zeros(len(keys), bool)
+        future = stamp > now + FUTURE_TOLERANCE_S
+        stale = ~future & (now - stamp > p.neighbour_timeout_s)
+        refused = future | stale
+        if m:
+            k_seq = self.seq[clipped]
+            newer = known & (seq > k_seq)
+            loops = np.rint((stamp - self.stamp[clipped]) / p.loop_period_s)
+            jump = ~refused & newer & (seq - k_seq > np.maximum(0, loops) + SEQ_SLACK)
+            refused |= jump
+            self.rejected["seq_jump"] += int(jump.sum())
+        else:
+            newer = known
+        self.rejected["future"] += int(future.sum())
+        self.rejected["stale"] += int(stale.sum())
+        take = ~refused & (newer | ~known)
+        update = take & known
+        if update.any():
+            rows = at[update]
+            self.stamp[rows] = stamp[update]
+            self.seq[rows] = seq[update]
+            self.position[rows] = position[update]
+            self.velocity[rows] = velocity[update]
+            self.received[rows] = now
+        insert = take & ~known
+        new_at = np.zeros(0, np.int64)
+        if insert.any():
+            new_at = where[insert]
+            order = np.argsort(keys[insert], kind="stable")
+            sel = np.flatnonzero(insert)[order]
+            slot = at[sel]
+            self.key = np.insert(self.key, slot, keys[sel])
+            self.stamp = np.insert(self.stamp, slot, stamp[sel])
+            self.seq = np.insert(self.seq, slot, seq[sel])
+            self.position = np.insert(self.position, slot, position[sel], axis=0)
+            self.velocity = np.insert(self.velocity, slot, velocity[sel], axis=0)
+            self.received = np.insert(self.received, slot, now)
+            self.order = np.insert(self.order, slot, self._inserted + where[sel])
+        return take, new_at
+
+    def end_hearing(self, entries: int) -> None:
+        """After a tick's ``hear`` calls over ``entries`` positions: later inserts come after."""
+        self._inserted += entries
+
+    def prune(self, now: float) -> Entries:
+        """Forget entries older than the timeout (by stamp or by receive time); returns the
+        forgotten pairs, per receiver in insertion order (receivers in ascending index)."""
+        timeout = self.params.neighbour_timeout_s
+        stale = (now - self.stamp > timeout) | (now - self.received > timeout)
+        if not stale.any():
+            return Entries(np.zeros(0, np.int64), np.zeros(0, np.int64))
+        gone_key, gone_order = self.key[stale], self.order[stale]
+        keep = ~stale
+        self.key, self.stamp, self.seq = self.key[keep], self.stamp[keep], self.seq[keep]
+        self.position, self.velocity = self.position[keep], self.velocity[keep]
+        self.received, self.order = self.received[keep], self.order[keep]
+        receiver = gone_key // self.n
+        by = np.lexsort((gone_order, receiver))
+        return Entries(receiver[by], (gone_key % self.n)[by])
+
+    def neighbours(
+        self, own_position: np.ndarray, own_stamp: float, now: float
+    ) -> tuple[Entries, np.ndarray, np.ndarray, np.ndarray]:
+        """Every entry as ``SwarmAgent.neighbours`` localizes it for its receiver, whose own
+        odometry is at ``own_position`` (N, 3) stamped ``own_stamp``: (entries, offsets (M, 3),
+        velocities in m/loop (M, 3), stalled (M,)). Updates the progress records."""
+        receiver = self.key // self.n
+        entries = Entries(receiver, self.key % self.n)
+        q = self.position
+        age = own_stamp - self.stamp
+        ahead = age > 0.0
+        if ahead.any():
+            q = np.where(ahead[:, None], q + self.velocity * age[:, None], q)
+        offset = q - own_position[receiver]
+        velocity = self.velocity * self.params.loop_period_s
+        stalled = np.zeros(len(receiver), bool)
+        if self.goal is not None:
+            stalled = self._stalled(dist_to(self.position, self.goal),
+                                    dist_to(own_position, self.goal)[receiver], now)  # fmt: skip
+        return entries, offset, velocity, stalled
+
+    def _stalled(self, distance: np.ndarray, mine: np.ndarray, now: float) -> np.ndarray:
+        c = self.params.cohesion
+        keys = self.key
+        missing = ~np.isin(keys, self._p_key, assume_unique=True)
+        if missing.any():
+            add = keys[missing]
+            slot = np.searchsorted(self._p_key, add)
+            self._p_key = np.insert(self._p_key, slot, add)
+            self._p_best = np.insert(self._p_best, slot, np.inf)
+            self._p_since = np.insert(self._p_since, slot, now)
+        at = np.searchsorted(self._p_key, keys)
+        best, since = self._p_best[at], self._p_since[at]
+        renew = (distance <= best - c.progress_m) | (best == np.inf)
+        if renew.any():
+            best = np.where(renew, distance, best)
+            since = np.where(renew, now, since)
+            self._p_best[at] = best
+            self._p_since[at] = since
+        return (now - since >= c.patience_s) & (distance - mine > c.behind_m)
