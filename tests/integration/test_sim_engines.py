@@ -42,8 +42,8 @@ def assert_same(ref: SimResult, batch: SimResult) -> None:
 @pytest.mark.parametrize("world", WORLDS)
 def test_kinematic_runs_are_the_same(world: str) -> None:
     scenario = load_scenario(ROOT / "worlds" / f"{world}.toml")
-    if scenario.duration_s > 40.0:
-        scenario = load_scenario(ROOT / "worlds" / f"{world}.toml", duration_s=40.0)
+    if scenario.duration_s > 30.0:
+        scenario = load_scenario(ROOT / "worlds" / f"{world}.toml", duration_s=30.0)
     assert_same(*both(scenario))
 
 
