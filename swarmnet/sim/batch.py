@@ -15,17 +15,15 @@ so the same trajectory hash, metrics and events (``tests/integration/test_sim_en
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
-from swarmnet.core import metrics as m
 from swarmnet.core.flocking import Neighbour, swarm_step
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.types import Odometry
-from swarmnet.evaluation import SafetyCheck, compute_metrics, reach_graphs
+from swarmnet.evaluator import Evaluator
 from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.schedule import RadioEvent
 from swarmnet.record import RunRecorder, UavSample
@@ -69,11 +67,7 @@ def simulate(
     sides: list[dict[int, int]] = [{} for _ in ids]
     per_loop = params.loop_period_s
 
-    positions = np.empty((loops, n, 3))
-    velocities = np.empty((loops, n, 3))
-    obstacle_distance = np.full((loops, n), math.inf)
-    neighbour_counts = np.zeros((loops, n), dtype=np.int32)
-    safety = SafetyCheck(scenario)
+    evaluator = Evaluator(scenario)
     stats_every = max(1, round(1.0 / dt))
     for k in range(loops):
         t = k * dt
@@ -92,11 +86,8 @@ def simulate(
         )  # fmt: skip
         fleet.fly(target, velocity, sensor.bias)
         t_end = (k + 1) * dt
-        positions[k] = fleet.position
-        velocities[k] = fleet.velocity
         counts = tables.counts()
-        neighbour_counts[k] = counts
-        obstacle_distance[k], found = safety.loop(t_end, ids, positions[k])
+        found = evaluator.loop(k, t_end, ids, fleet.position, fleet.velocity, counts)
         events.extend(e.as_dict() for e in found)
         _neighbour_events(events, t, ids, sorted_ids, got, joined, lost)
         if recorder is not None:
@@ -107,12 +98,10 @@ def simulate(
         if progress is not None:
             progress(k + 1, loops)
 
-    reach = reach_graphs(scenario, positions)
-    trajectory = m.Trajectory(positions, velocities, obstacle_distance, reach, neighbour_counts)
-    result_metrics = compute_metrics(scenario, trajectory, len(safety.penetrating))
+    result_metrics = evaluator.finish()
     # Frames are never refused here: one per UAV and loop, and an invalid one stops the run.
     result_metrics["radio"] = radio_counters(channel, 0)
-    return SimResult(scenario, trajectory, t_axis(scenario), result_metrics, events)
+    return SimResult(scenario, evaluator.trajectory, t_axis(scenario), result_metrics, events)
 
 
 def _check_frames(

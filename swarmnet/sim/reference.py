@@ -19,7 +19,6 @@ from typing import Any
 
 import numpy as np
 
-from swarmnet.core import metrics as m
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.evaluator import Evaluator
 from swarmnet.node import UavNode
