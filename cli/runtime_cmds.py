@@ -78,6 +78,22 @@ def register(
         metavar="HZ",
         help="realtime radio emulator tick rate (default 100)",
     )
+    run.add_argument(
+        "--routers",
+        type=int,
+        default=1,
+        metavar="R",
+        help="R Zenoh routers as a mesh on loopback ports, the UAVs spread over them "
+        "round-robin (default 1; docs/scale-out.md)",
+    )
+    run.add_argument(
+        "--radio-shards",
+        type=int,
+        default=1,
+        metavar="K",
+        help="K radio processes, each deciding for every K-th receiver; the same decisions "
+        "as one (default 1; docs/scale-out.md)",
+    )
 
     router = sub.add_parser(
         "router",
@@ -89,6 +105,19 @@ def register(
         default=DEFAULT_LISTEN,
         metavar="ENDPOINT",
         help=f"endpoint to listen on, tcp/HOST:PORT (default {DEFAULT_LISTEN})",
+    )
+    router.add_argument(
+        "--connect",
+        action="append",
+        default=[],
+        metavar="ENDPOINT",
+        help="another router of the mesh to connect to (repeat; docs/scale-out.md)",
+    )
+    router.add_argument(
+        "--name",
+        metavar="ROUTER",
+        help="in a mesh: this router's user (router<r>); its identity <ROUTER>.json in the "
+        "credentials directory is what it presents to the other routers",
     )
     watch_option(router)
     security_opts.add_options(router, router=True)
@@ -137,6 +166,20 @@ def register(
         type=float,
         metavar="UNIX_S",
         help="realtime: the run's epoch is known (a restarted radio): tick on it at once",
+    )
+    radio.add_argument(
+        "--shard",
+        type=int,
+        default=0,
+        metavar="K",
+        help="this radio is shard K of --shards (0-based; default 0)",
+    )
+    radio.add_argument(
+        "--shards",
+        type=int,
+        default=1,
+        metavar="N",
+        help="a radio sharded by receivers into N processes (default 1; docs/scale-out.md)",
     )
     radio.add_argument(
         "--decision-log",
@@ -280,17 +323,25 @@ def cmd_router(args: argparse.Namespace) -> int:
     from cli.security_opts import router_config
     from swarmnet.errors import ConfigError
     from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, install_stop_signals
+    from swarmnet.transport.security import is_router_user
     from swarmnet.transport.zenoh import ZenohBus
 
     setup_logging("router")
     _host, port = parse_tcp(args.listen)
     if port is None:
         raise ConfigError(f"--listen: expected tcp/HOST:PORT or tls/HOST:PORT, got {args.listen!r}")
+    for endpoint in args.connect:
+        if parse_tcp(endpoint)[1] is None:
+            raise ConfigError(
+                f"--connect: expected tcp/HOST:PORT or tls/HOST:PORT, got {endpoint!r}"
+            )
+    if args.name is not None and not is_router_user(args.name):
+        raise ConfigError(f"--name: expected router<r> (router0, router1, ...), got {args.name!r}")
     security = router_config(args)
     inbox = Inbox()
     install_stop_signals(inbox)
     watch = ParentWatch(args.watch_pid)
-    with ZenohBus(mode="router", listen=[args.listen], extra=security):
+    with ZenohBus(mode="router", listen=[args.listen], connect=args.connect, extra=security):
         while not isinstance(inbox.get(0.5), Stop):
             if watch.gone():
                 break
@@ -312,6 +363,13 @@ def cmd_radio(args: argparse.Namespace) -> int:
     install_stop_signals(inbox)
     scenario = load_scenario_args(args)
     lockstep = args.clock == "lockstep"
+    from swarmnet.errors import ConfigError
+
+    n = len(scenario.uav_ids)
+    if not 1 <= args.shards <= n:
+        raise ConfigError(f"--shards: must be in 1..{n} (the scenario's UAVs), got {args.shards}")
+    if not 0 <= args.shard < args.shards:
+        raise ConfigError(f"--shard: must be in 0..{args.shards - 1}, got {args.shard}")
     config = RadioConfig(
         run=args.run,
         lockstep=lockstep,
@@ -322,6 +380,8 @@ def cmd_radio(args: argparse.Namespace) -> int:
         decision_log=args.decision_log,
         release_at=args.release_at,
         epoch=args.epoch,
+        shard=args.shard,
+        shards=args.shards,
     )
     # Lockstep batches must not be dropped (a lost one stalls a UAV until the timeout);
     # realtime ones may, rather than hold up the whole swarm behind one slow receiver.
@@ -445,6 +505,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         except ValueError as e:
             err.print(f"[bold red]error:[/] --run-id: {e}")
             return EXIT_BAD_INPUT
+    from swarmnet.runtime.layout import check_layout
+
+    try:
+        check_layout(args.routers, args.radio_shards, len(scenario.uav_ids))
+    except ValueError as e:
+        err.print(f"[bold red]error:[/] {e}")
+        return EXIT_BAD_INPUT
     from cli.live_opts import foxglove_for_children
 
     foxglove = foxglove_for_children(args, err.print)
@@ -458,6 +525,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         lockstep_timeout_s=args.lockstep_timeout,
         radio_rate_hz=args.radio_rate,
         secure=not args.insecure,
+        routers=args.routers,
+        radio_shards=args.radio_shards,
     )
     if args.insecure:
         from cli.security_opts import warn_insecure

@@ -65,4 +65,12 @@ def router_config(args: argparse.Namespace) -> dict[str, str]:
             "swarm compose write one); pass --insecure for a router without security"
         )
     users, policy, tls = router_files(args.credentials)
-    return config(str(users.resolve()), policy, tls)
+    out = config(str(users.resolve()), policy, tls)
+    name = getattr(args, "name", None)
+    if name is not None:
+        # A router of a mesh: its Zenoh id (the other routers' policy names it) and the
+        # password (and client certificate) it presents when it connects to them.
+        from swarmnet.runtime.credentials import identity_file, load_identity
+
+        out.update(load_identity(args.credentials / identity_file(name)).client_config())
+    return out

@@ -7,6 +7,7 @@ faults at set simulated times, so a robustness experiment is a file, not a hand 
     t_s = 10.0
     action = "kill"        # kill | stop (SIGSTOP for duration_s, then SIGCONT) | restart | cpu_hog
     target = "radio"       # "uav<K>" | "radio" | "router" | "recorder" | "host" (cpu_hog only)
+                           # "radio<k>" | "router<r>": one shard | one router of a mesh
     duration_s = 3.0       # stop, cpu_hog
 
     [supervision]
@@ -43,6 +44,15 @@ OUTCOMES = ("survived", "recovered", "lost", "aborted")
 could not go on (a dead router)."""
 MAX_DURATION_S = 3600.0
 _UAV_RE = re.compile(r"uav(\d+)")
+_ONE_OF_RE = re.compile(r"(radio|router)(0|[1-9][0-9]*)")
+"""One radio shard or one router of a mesh; ``radio`` and ``router`` name them all."""
+
+
+def is_service_target(target: str) -> bool:
+    """``radio``, ``router``, ``recorder``, or one shard/router: ``radio<k>``, ``router<r>``."""
+    return target in SERVICES or _ONE_OF_RE.fullmatch(target) is not None
+
+
 _KEYS = {"t_s", "action", "target", "duration_s"}
 
 
@@ -63,12 +73,12 @@ class FaultSpec:
         if self.action == "cpu_hog":
             if self.target != "host":
                 raise ValueError(f"target: cpu_hog takes target 'host', got {self.target!r}")
-        elif self.target not in SERVICES and uav_of_target(self.target) is None:
+        elif not is_service_target(self.target) and uav_of_target(self.target) is None:
             raise ValueError(
-                f"target: must be uav<K>, {', '.join(SERVICES)} (or host for cpu_hog), "
-                f"got {self.target!r}"
+                f"target: must be uav<K>, {', '.join(SERVICES)}, radio<k>, router<r> (or host "
+                f"for cpu_hog), got {self.target!r}"
             )
-        if self.action == "restart" and self.target not in SERVICES:
+        if self.action == "restart" and not is_service_target(self.target):
             raise ValueError(
                 f"target: restart takes {', '.join(SERVICES)} (a dead UAV stays dead), "
                 f"got {self.target!r}"

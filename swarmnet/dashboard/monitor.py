@@ -107,6 +107,7 @@ class SwarmMonitor:
             for uid in scenario.uav_ids:
                 self._uavs[uid] = _Uav()
         self._radio: dict[str, float] = {}
+        self._radio_shards: dict[int, dict[str, float]] = {}
         self._radio_at: float | None = None
         self.rejects = RejectCounter()
         self._events: deque[Event] = deque(maxlen=max_events)
@@ -119,7 +120,7 @@ class SwarmMonitor:
         self._goal_t = -math.inf
         try:
             self._subs.append(bus.subscribe(keys.all_truth(run), self._on_truth))
-            self._subs.append(bus.subscribe(keys.radio_stats(run), self._on_radio))
+            self._subs.append(bus.subscribe(keys.all_radio_stats(run), self._on_radio))
             self._subs.append(bus.subscribe(keys.events(run), self._on_event))
             # Duck-typed so any bus with liveliness works (ZenohBus; a test double).
             subscribe_alive = getattr(bus, "subscribe_alive", None)
@@ -197,8 +198,15 @@ class SwarmMonitor:
         if counters is None:
             self._reject(now, key, validate.Rejected(validate.MALFORMED, "radio stats: not a map"))
             return
+        shard = keys.radio_shard_of(key) or 0
         with self._lock:
-            self._radio = counters
+            # A sharded radio (``radio/stats/<k>``): the counters are its shards' sums.
+            self._radio_shards[shard] = counters
+            total: dict[str, float] = {}
+            for per_shard in self._radio_shards.values():
+                for name, value in per_shard.items():
+                    total[name] = total.get(name, 0.0) + value
+            self._radio = total
             self._radio_at = now
 
     def _on_event(self, key: str, payload: bytes) -> None:

@@ -113,6 +113,11 @@ class RadioRelay:
     senders: frozenset[int] | None = field(default=None, kw_only=True)
     """The UAVs of the run (``Scenario.uav_ids``): frames of any other are refused
     (``unknown_sender``); ``None`` relays every sender."""
+    receivers: frozenset[int] | None = field(default=None, kw_only=True)
+    """Decide and deliver only for these receivers (one shard of a sharded radio, which still
+    hears every frame); ``None``: every UAV heard. A link's decisions depend only on its own
+    state and counter-based draws (``swarmnet.radio.draws``), so K shards together make the
+    decisions one relay makes."""
     frames_per_tick: int | None = field(default=None, kw_only=True)
     """At most this many frames of one sender decided per tick, the newest (the radio and
     ``swarm sim`` use ``MAX_FRAMES_PER_TICK``); ``None``: no bound."""
@@ -210,7 +215,8 @@ class RadioRelay:
         pending = self._without_floods(pending)
         for frame in pending:
             self.positions[frame.uav_id] = frame.true_position
-        receivers = sorted(self.positions)
+        share = self.receivers
+        receivers = sorted(self.positions if share is None else share.intersection(self.positions))
         receiver_pos = np.array([self.positions[r] for r in receivers], np.float64).reshape(-1, 3)
         found: list[tuple[np.ndarray, ...]] = []  # (receiver index, at, order, frame) arrays
         segment: list[int] = []

@@ -24,7 +24,7 @@ import shutil
 import stat
 import tempfile
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -38,9 +38,10 @@ ROUTER_TLS_FILE = "router-tls.json"
 """Mutual TLS material of the router (only when ``swarm compose`` generated certificates)."""
 
 
-def identity_file(user: str) -> str:
-    """The file name of ``user``'s identity in a credentials directory: ``<user>.json``."""
-    return f"{user}.json"
+def identity_file(user: str, process: int = 0) -> str:
+    """The file name of ``user``'s identity in a credentials directory: ``<user>.json``;
+    process k > 0 of a user with several (radio shard k): ``<user>.<k>.json``."""
+    return f"{user}.json" if process == 0 else f"{user}.{process}.json"
 
 
 def runs_root() -> Path:
@@ -93,9 +94,9 @@ class RunCredentials:
     directory: Path
     run: str
 
-    def identity_path(self, user: str) -> Path:
-        """Where ``user``'s identity file is in this directory."""
-        return self.directory / identity_file(user)
+    def identity_path(self, user: str, process: int = 0) -> Path:
+        """Where ``user``'s identity file (of its ``process``-th process) is in this directory."""
+        return self.directory / identity_file(user, process)
 
     def identity(self, user: str) -> Identity:
         """``user``'s identity, read from this directory."""
@@ -123,25 +124,37 @@ def create_run_credentials(
     *,
     tls: dict[str, TlsFiles] | None = None,
     router_tls: TlsFiles | None = None,
+    routers: int = 1,
+    radio_shards: int = 1,
 ) -> RunCredentials:
     """Write a fresh credentials directory for ``run`` (new passwords and ids every time).
 
     ``tls`` maps users to their certificates (mutual TLS, ``swarm compose``); the policy then
-    also requires each client certificate's common name to be its user.
+    also requires each client certificate's common name to be its user. ``routers`` > 1 (a
+    router mesh): one identity ``router<r>.json`` per router, which it presents to the others.
+    ``radio_shards`` K > 1: the radio user gets K Zenoh ids, shard k's in ``radio.<k>.json``
+    (same password), since a router refuses a second session under a connected id.
     """
     _private_dir(directory)
-    users = security.users_of(uav_ids)
+    users = security.users_of(uav_ids, routers)
     idents = [
         Identity(run, user, secrets.token_urlsafe(24), _new_zid(), (tls or {}).get(user))
         for user in users
     ]
     _write_private(directory / USERS_FILE, "".join(f"{i.user}:{i.password}\n" for i in idents))
+    radio = next(i for i in idents if i.user == "radio")
+    shards = [replace(radio, zid=_new_zid()) for _ in range(1, radio_shards)]
     policy = security.access_policy(
-        run, {i.user: i.zid for i in idents}, cert_common_names=tls is not None
+        run,
+        {i.user: i.zid for i in idents},
+        cert_common_names=tls is not None,
+        more_zids={"radio": [i.zid for i in shards]},
     )
     _write_private(directory / ACL_FILE, json.dumps(policy, indent=1) + "\n")
     for ident in idents:
         _write_private(directory / identity_file(ident.user), _identity_json(ident))
+    for k, ident in enumerate(shards, start=1):
+        _write_private(directory / identity_file("radio", k), _identity_json(ident))
     if router_tls is not None:
         _write_private(directory / ROUTER_TLS_FILE, json.dumps(_tls_json(router_tls)) + "\n")
     return RunCredentials(directory, run)
@@ -240,24 +253,40 @@ class RunSecurity:
     credentials: RunCredentials | None
 
     @classmethod
-    def create(cls, run: str, uav_ids: Iterable[int], *, secure: bool = True) -> RunSecurity:
-        """Fresh credentials for ``run`` in ``run_dir(run)`` (nothing when not ``secure``)."""
+    def create(
+        cls,
+        run: str,
+        uav_ids: Iterable[int],
+        *,
+        secure: bool = True,
+        routers: int = 1,
+        radio_shards: int = 1,
+    ) -> RunSecurity:
+        """Fresh credentials for ``run`` in ``run_dir(run)`` (nothing when not ``secure``);
+        ``routers`` > 1: a router mesh, one identity per router; ``radio_shards``: one Zenoh
+        id per radio shard."""
         if not secure:
             return cls(None)
         _private_dir(runs_root())  # the folder of every run's secrets: ours alone
-        return cls(create_run_credentials(run_dir(run), run, uav_ids))
+        creds = create_run_credentials(
+            run_dir(run), run, uav_ids, routers=routers, radio_shards=radio_shards
+        )
+        return cls(creds)
 
-    def router_args(self) -> list[str]:
-        """The router's security arguments: ``--credentials DIR``, or ``--insecure``."""
+    def router_args(self, name: str | None = None) -> list[str]:
+        """The router's options; ``name`` (``router<r>``): the identity it presents to the
+        other routers of a mesh."""
         if self.credentials is None:
             return ["--insecure"]
-        return ["--credentials", str(self.credentials.directory)]
+        named = [] if name is None else ["--name", name]
+        return ["--credentials", str(self.credentials.directory), *named]
 
-    def child_args(self, user: str) -> list[str]:
-        """The options that make a child ``swarm`` command connect as ``user``."""
+    def child_args(self, user: str, process: int = 0) -> list[str]:
+        """The options that make a child ``swarm`` command connect as ``user`` (its
+        ``process``-th process: radio shard k)."""
         if self.credentials is None:
             return ["--insecure"]
-        return ["--credentials", str(self.credentials.identity_path(user))]
+        return ["--credentials", str(self.credentials.identity_path(user, process))]
 
     def client_config(self, user: str) -> dict[str, str]:
         """Zenoh config entries for a session opened in this process as ``user``."""

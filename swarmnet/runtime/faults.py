@@ -20,10 +20,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from swarmnet.faults import SERVICES, FaultSpec, uav_of_target
+from swarmnet.faults import FaultSpec, is_service_target, uav_of_target
 
 SERVICE_CHILD = {"radio": "radio", "router": "router", "recorder": "record"}
-"""Fault target -> the launcher's child name."""
+"""Fault target -> the launcher's child name (one radio, one router; a sharded radio's
+shards are ``radio<k>`` and a mesh's routers ``router<r>``, children and targets alike)."""
 
 HOG_PROGRAM = (
     "import time, sys\n"
@@ -34,11 +35,21 @@ HOG_PROGRAM = (
 """A busy loop that ends by itself: a hog outlives nobody, even a SIGKILLed launcher."""
 
 
+def _covers(fault_target: str, target: str) -> bool:
+    """A fault on ``fault_target`` concerns ``target`` (``radio`` covers ``radio1``)."""
+    if fault_target == target:
+        return True
+    rest = target[len(fault_target) :]
+    return (
+        fault_target in ("radio", "router") and target.startswith(fault_target) and rest.isdigit()
+    )
+
+
 class Targets(Protocol):
     """What the injector acts on: the launcher's running processes, found by target name."""
 
-    def pid_of(self, target: str) -> int | None:
-        """The running process of ``target`` (``uav3``, ``radio``, ...), else ``None``."""
+    def pids_of(self, target: str) -> list[int]:
+        """The running processes of ``target`` (``uav3``, ``radio``: every shard, ...)."""
 
     def restart(self, target: str) -> bool:
         """Stop service ``target`` and have the supervisor start it again at once."""
@@ -128,29 +139,33 @@ class FaultInjector:
             else:
                 self._refuse(record, "not running")
             return record
-        pid = self.targets.pid_of(spec.target)
-        if pid is None:
-            self._refuse(record, "not running")
-            return record
         signum = signal.SIGKILL if spec.action == "kill" else signal.SIGSTOP
-        try:
-            os.kill(pid, signum)
-        except ProcessLookupError:
+        hit = []
+        for pid in self.targets.pids_of(spec.target):
+            try:
+                os.kill(pid, signum)
+            except ProcessLookupError:
+                continue
+            hit.append(pid)
+        if not hit:
             self._refuse(record, "not running")
             return record
+        pids = "pid " + ", ".join(str(p) for p in hit)
         if spec.action == "stop":
-            self._resumes.append(_Resume(t_s + spec.duration_s, pid, record))
-            self._report(record, f"pid {pid} SIGSTOP for {spec.duration_s:g} s")
+            for pid in hit:
+                self._resumes.append(_Resume(t_s + spec.duration_s, pid, record))
+            self._report(record, f"{pids} SIGSTOP for {spec.duration_s:g} s")
         else:
             if uav_of_target(spec.target) is not None:
                 record.outcome = "lost"  # a dead UAV stays dead
-            self._report(record, f"pid {pid} SIGKILL")
+            self._report(record, f"{pids} SIGKILL")
         return record
 
     def target_recovered(self, target: str) -> None:
-        """A restarted service is up again: its latest kill/restart/stop fault recovered."""
+        """A restarted service is up again: its latest kill/restart/stop fault recovered
+        (a fault on ``radio`` covers its shards ``radio<k>``, ``router`` a mesh's routers)."""
         for r in reversed(self.records):
-            if r.target == target and r.action in ("kill", "restart", "stop"):
+            if _covers(r.target, target) and r.action in ("kill", "restart", "stop"):
                 if r.outcome in ("survived", "lost"):
                     r.outcome = "recovered"
                 return
@@ -158,7 +173,7 @@ class FaultInjector:
     def target_lost(self, target: str, why: str) -> None:
         """``target`` is gone for good: its latest fault's outcome is ``lost``."""
         for r in reversed(self.records):
-            if r.target == target and r.action != "cpu_hog":
+            if _covers(r.target, target) and r.action != "cpu_hog":
                 if r.outcome != "aborted":
                     r.outcome, r.detail = "lost", why
                 return
@@ -166,7 +181,7 @@ class FaultInjector:
     def run_aborted(self, why: str) -> None:
         """The run could not go on: the latest fault of a service that caused it is ``aborted``."""
         for r in reversed(self.records):
-            if r.target in SERVICES and r.action != "cpu_hog":
+            if is_service_target(r.target) and r.action != "cpu_hog":
                 r.outcome, r.detail = "aborted", why
                 return
 

@@ -39,6 +39,14 @@ Stats (``RadioStats``: channel counters, reject counts and per-link counters) go
 ``keys.radio_stats`` about once a second of simulated time and once more, marked final, when
 the process ends.
 
+Sharded (``shards`` K > 1, ``swarm run --radio-shards K``, ``docs/scale-out.md``): shard k
+hears every frame but decides and delivers only for its share of receivers, the UAVs at
+positions k, k + K, k + 2K, ... of the scenario's ids; per-link state and counter-based draws
+make the K shards' decisions those of one radio. Shard 0 is the start authority (it waits for
+the other shards' tokens, ``radio<k>``, through ``await_services``); the others take its
+start tick. Each shard publishes its own counters on ``radio/stats/<k>`` (readers sum them);
+only shard 0 publishes radio events, which every shard applies alike.
+
 Measurements: with ``decision_log`` the radio writes every decision (sender, receiver, seq,
 stamp, scheduled delivery time or drop reason) to a CSV file at exit; tests join it with the
 UAVs' ``probe_log`` to measure delay excess and to prove Zenoh lost nothing.
@@ -105,12 +113,29 @@ class RadioConfig:
     release_at: str = "receiver"
     """Realtime: ``"receiver"`` sends deliveries ahead with their times for the UAV to hold;
     ``"radio"`` puts each when it falls due (see the module docstring)."""
+    shard: int = 0
+    shards: int = 1
+    """This process is shard ``shard`` of ``shards`` (see the module docstring)."""
 
     def __post_init__(self) -> None:
+        if not 1 <= self.shards <= 1024:
+            raise ValueError(f"shards: must be in 1..1024, got {self.shards}")
+        if not 0 <= self.shard < self.shards:
+            raise ValueError(f"shard: must be in 0..{self.shards - 1}, got {self.shard}")
         if not 0 < self.rate_hz <= 10_000:
             raise ValueError(f"rate_hz: must be in (0, 10000], got {self.rate_hz}")
         if self.release_at not in RELEASE_AT:
             raise ValueError(f"release_at: must be receiver or radio, got {self.release_at!r}")
+
+
+def shard_share(uav_ids: tuple[int, ...], shard: int, shards: int) -> frozenset[int]:
+    """The receivers shard ``shard`` of ``shards`` decides for: every ``shards``-th UAV."""
+    return frozenset(uav for i, uav in enumerate(uav_ids) if i % shards == shard)
+
+
+def shard_token(shard: int, shards: int) -> str:
+    """The service token of a radio shard: ``radio`` unsharded, ``radio<k>`` sharded."""
+    return "radio" if shards == 1 else f"radio{shard}"
 
 
 @dataclass(frozen=True, slots=True)
@@ -151,6 +176,9 @@ class RadioProcess:
     _puts: list[tuple[int, int, float, float]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
+        cfg = self.config
+        self._mine = shard_share(self.scenario.uav_ids, cfg.shard, cfg.shards)
+        """The UAVs this process decides for and delivers to (all of them unless sharded)."""
         self.channel = RadioChannel(self.scenario.radio, self.scenario.seed)
         measuring = self.config.decision_log is not None
         hook = self._on_frame if self.config.lockstep or measuring else None
@@ -165,11 +193,11 @@ class RadioProcess:
             on_put=self._on_put if measuring else None,
             send_ahead=not self.config.lockstep and self.config.release_at == "receiver",
             senders=frozenset(self.scenario.uav_ids),
+            receivers=self._mine if self.config.shards > 1 else None,
             frames_per_tick=MAX_FRAMES_PER_TICK,
         )
         self._watch = ParentWatch(self.config.watch_pid)
-        self._ids = frozenset(self.scenario.uav_ids)
-        self._listeners = set(self._ids)
+        self._listeners = set(self._mine)
 
     # ------------------------------------------------------------------ handlers (Zenoh threads)
 
@@ -216,6 +244,8 @@ class RadioProcess:
         self._publish_event(t, detail, event.uav)
 
     def _publish_event(self, t: float, detail: str, subject: int | None) -> None:
+        if self.config.shard != 0:
+            return  # every shard applies the event alike; shard 0 tells the run
         msg = RunEvent(
             self._event_seq, max(0.0, t), "radio", subject, detail[: validate.MAX_DETAIL_LEN]
         )
@@ -263,7 +293,9 @@ class RadioProcess:
         self.bus.subscribe_alive(keys.all_alive(run), self._on_alive, self._on_gone)
         if not self.config.lockstep and self.config.await_services:
             self.bus.subscribe_alive(keys.all_service_alive(run), self._on_alive, lambda _k: None)
-        self.bus.declare_alive(keys.service_alive(run, "radio"))
+        self.bus.declare_alive(
+            keys.service_alive(run, shard_token(self.config.shard, self.config.shards))
+        )
         code = EXIT_OK
         try:
             if self.config.lockstep:
@@ -290,8 +322,9 @@ class RadioProcess:
         next_start = -math.inf  # at once: the epoch is only start_delay_s ahead
         next_heartbeat = 0.0
         n = 0
+        authority = self.config.shard == 0
         while True:
-            if self.clock.now() >= next_start:
+            if authority and self.clock.now() >= next_start:
                 # Repeated so a process that subscribed late (or restarted) still gets it.
                 self.bus.put(keys.clock(self.config.run), start_payload)
                 next_start = self.clock.now() + 1.0
@@ -350,7 +383,8 @@ class RadioProcess:
             else:
                 self._handle(item)
             while (ready := gate.ready()) is not None:
-                self.relay.tick(ready.t, always_deliver=ready.live or ())
+                mine = [u for u in ready.live or () if u in self._mine]
+                self.relay.tick(ready.t, always_deliver=mine)
                 gate.mark_decided(ready)
                 self._last_sim_t = ready.t
                 self.ticks += 1
@@ -364,6 +398,8 @@ class RadioProcess:
         """
         if self.config.epoch is not None:
             return ClockTick(0, 0.0, epoch=self.config.epoch)
+        if self.config.shard != 0:
+            return self._wait_epoch()
         want = {keys.uav_chunk(u) for u in self.scenario.uav_ids} | set(self.config.await_services)
         up: set[str] = set()
         deadline = self.clock.elapsed() + self.config.start_timeout_s
@@ -383,6 +419,20 @@ class RadioProcess:
                 self._handle(item)
         return ClockTick(0, 0.0, epoch=self.clock.wall() + self.config.start_delay_s)
 
+    def _wait_epoch(self) -> ClockTick:
+        """Shard k > 0: the start tick of shard 0 (which waits for this shard's token)."""
+        deadline = self.clock.elapsed() + 2 * self.config.start_timeout_s
+        while self.clock.elapsed() < deadline:
+            item = self.inbox.get(0.25)
+            if item is None:
+                self._check_parent()
+            elif isinstance(item, ClockTick):
+                if item.epoch is not None:
+                    return item
+            elif not isinstance(item, _Alive):
+                self._handle(item)
+        raise Stopped(EXIT_ORPHANED, "no start tick from radio shard 0")
+
     def _handle(self, item: object) -> None:
         if isinstance(item, Stop):
             raise Stopped(EXIT_OK, f"signal {item.reason}")
@@ -391,7 +441,7 @@ class RadioProcess:
             self._listeners.discard(item.uav_id)
         elif isinstance(item, _Alive):
             name = item.name
-            if name.startswith("uav") and name[3:].isdigit() and int(name[3:]) in self._ids:
+            if name.startswith("uav") and name[3:].isdigit() and int(name[3:]) in self._mine:
                 self._listeners.add(int(name[3:]))
         elif isinstance(item, RadioControl):
             self._control(item)
@@ -405,6 +455,7 @@ class RadioProcess:
         rejects = self.relay.rejects.snapshot()
         for reason, count in self._tick_rejects.snapshot().items():
             rejects[reason] = rejects.get(reason, 0) + count
+        cfg = self.config
         stats = RadioStats(
             self._stats_seq,
             max(0.0, self._last_sim_t),
@@ -415,4 +466,5 @@ class RadioProcess:
             links=tuple(self.relay.link_rows()[: validate.MAX_BATCH]),
         )
         self._stats_seq += 1
-        self.bus.put(keys.radio_stats(self.config.run), codec.encode(stats))
+        key = keys.radio_stats(cfg.run, cfg.shard if cfg.shards > 1 else None)
+        self.bus.put(key, codec.encode(stats))

@@ -30,6 +30,7 @@ from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED
 from swarmnet.live.tee import LiveSink
 from swarmnet.record import SIM_EPOCH_NS, RunRecorder, UavSample
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
+from swarmnet.runtime.radio_totals import RadioTotals
 from swarmnet.scenario import Scenario
 from swarmnet.segments import next_segment
 from swarmnet.transport import keys
@@ -90,6 +91,7 @@ class RecorderProcess:
     _recorder: RunRecorder | None = None
     _live: LiveSink | None = None
     _early_events: list[RunEvent] = field(default_factory=list)
+    _radio: RadioTotals = field(default_factory=RadioTotals)
     _segment: Path | None = None
 
     def __post_init__(self) -> None:
@@ -112,8 +114,9 @@ class RecorderProcess:
 
     def _on_radio_stats(self, key: str, payload: bytes) -> None:
         stats = self.rejects.decode(key, payload, RadioStats)
-        if stats is not None:
-            self.inbox.put(stats)
+        shard = keys.radio_shard_of(key)
+        if stats is not None and shard is not None:
+            self.inbox.put((shard, stats))
 
     def _on_clock(self, key: str, payload: bytes) -> None:
         tick = self.rejects.decode(key, payload, ClockTick)
@@ -144,7 +147,7 @@ class RecorderProcess:
         try:
             self.bus.subscribe(keys.all_truth(run), self._on_truth)
             self.bus.subscribe(keys.events(run), self._on_event)
-            self.bus.subscribe(keys.radio_stats(run), self._on_radio_stats)
+            self.bus.subscribe(keys.all_radio_stats(run), self._on_radio_stats)
             if self.config.clock == "realtime":
                 self.bus.subscribe(keys.clock(run), self._on_clock)
             self.bus.subscribe_alive(keys.all_alive(run), self._on_back, self._on_gone)
@@ -207,11 +210,18 @@ class RecorderProcess:
             if isinstance(item, TruthState):
                 silent, timeout = 0.0, self.config.silence_timeout_s
                 self._take(item)
-            elif isinstance(item, RadioStats):
-                if self._recorder is not None:  # before the start there is nothing to count
-                    counters = dict(item.counters)
-                    counters["rejected"] = sum(n for _, n in item.rejects)
-                    self._recorder.radio_stats(max(0.0, item.stamp), counters)
+            elif isinstance(item, tuple):
+                # (shard, stats): a sharded radio's counters are the sums of its shards'.
+                shard, stats = item
+                prev = self._radio.latest.get(shard)
+                if prev is not None and stats.seq < prev.seq:
+                    self._radio.replaced(shard)  # a restarted radio counts from 0 again
+                self._radio.add(shard, stats)
+                merged = self._radio.merged()
+                if self._recorder is not None and merged is not None:
+                    counters = dict(merged.counters)
+                    counters["rejected"] = sum(n for _, n in merged.rejects)
+                    self._recorder.radio_stats(max(0.0, stats.stamp), counters)
             elif isinstance(item, RunEvent):
                 if self._recorder is None:
                     self._early_events.append(item)  # before the start tick: kept until then

@@ -8,7 +8,7 @@ chunks at the same depth (``radio``, ``clock``)::
     swarm/<run>/<uav>/rx           radio -> UAV, one batch per emulator tick (RxBatch)
     swarm/<run>/<uav>/truth        ground truth for dashboard/recorder (TruthState)
     swarm/<run>/<uav>/clock/ack    lockstep acknowledgement (ClockAck)
-    swarm/<run>/radio/stats        radio counters
+    swarm/<run>/radio/stats        radio counters (shard k of a sharded radio: radio/stats/<k>)
     swarm/<run>/radio/ctl          radio control (partitions, loss changes)
     swarm/<run>/clock              lockstep ticks (ClockTick)
     @swarm/<run>/<uav>/alive       liveliness token of a UAV process
@@ -73,9 +73,32 @@ def clock_ack(run: str, uav: int) -> str:
     return f"{ROOT}/{check_run(run)}/{uav_chunk(uav)}/clock/ack"
 
 
-def radio_stats(run: str) -> str:
-    """Key of the radio's counters."""
-    return f"{ROOT}/{check_run(run)}/radio/stats"
+def radio_stats(run: str, shard: int | None = None) -> str:
+    """Key of the radio's counters; ``shard`` k of a sharded radio: ``radio/stats/<k>``."""
+    base = f"{ROOT}/{check_run(run)}/radio/stats"
+    if shard is None:
+        return base
+    if type(shard) is not int or shard < 0:
+        raise ValueError(f"shard must be an int >= 0, got {shard!r}")
+    return f"{base}/{shard}"
+
+
+def all_radio_stats(run: str) -> str:
+    """Every radio shard's counters (``radio/stats`` and ``radio/stats/<k>``)."""
+    return f"{radio_stats(run)}/**"
+
+
+def radio_shard_of(key: str) -> int | None:
+    """The shard of a ``radio_stats`` key (0 for the unsharded key), ``None`` for another key."""
+    chunks = key.split("/")
+    if len(chunks) < 4 or chunks[0] != ROOT or chunks[2:4] != ["radio", "stats"]:
+        return None
+    if len(chunks) == 4:
+        return 0
+    tail = chunks[4]
+    if len(chunks) == 5 and tail.isdigit() and str(int(tail)) == tail:
+        return int(tail)
+    return None
 
 
 def radio_ctl(run: str) -> str:

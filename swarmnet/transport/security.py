@@ -17,7 +17,16 @@ user           may put                                     receives
                or the launcher of ``swarm run``)
 ``monitor``    nothing                                     everything of the run (``swarm dash``)
 ``controller`` ``radio/ctl``, ``fault/ctl``                ``events``; liveliness
+``router<r>``  everything of the run (forwarding)          everything of the run (forwarding)
 =============  ==========================================  ===================================
+
+``router<r>`` users exist only in a router mesh (``swarm run --routers R`` with R > 1,
+``swarm compose --hosts H``, ``docs/scale-out.md``): each router presents its identity when it
+connects to the others, and each router forwards what its own clients were allowed to say.
+Measured on zenoh 1.10.2: on a router-to-router link the access control matches a subject by
+its Zenoh id but never by its usrpwd user name (a subject naming the router's user blocked
+every message between the routers), so a router's subject is its Zenoh id alone; the usrpwd
+dictionary still refuses a router that cannot present a password.
 
 A subject is a username *and* a Zenoh id: a second session presenting UAV 3's password under
 another id matches no subject and may do nothing; one presenting UAV 3's id too is refused by
@@ -48,6 +57,22 @@ SERVICE_USERS = ("radio", "recorder", "clock", "monitor", "controller")
 """The users of a run besides its UAVs."""
 SERVICE_TOKENS = {"radio": "radio", "recorder": "record", "clock": "clock"}
 """The liveliness token name (``keys.service_alive``) each service user may declare."""
+ROUTER_PREFIX = "router"
+ROUTER_MESSAGES = (
+    "put", "delete", "declare_subscriber", "declare_queryable", "query", "reply",
+    "liveliness_token", "declare_liveliness_subscriber", "liveliness_query",
+)  # fmt: skip
+"""What a router of a mesh forwards to another (both flows, on the run's keys only)."""
+
+
+def router_users(routers: int) -> tuple[str, ...]:
+    """The router users of a mesh of ``routers`` routers (none for a single router)."""
+    return tuple(f"{ROUTER_PREFIX}{r}" for r in range(routers)) if routers > 1 else ()
+
+
+def is_router_user(user: str) -> bool:
+    rest = user[len(ROUTER_PREFIX) :]
+    return user.startswith(ROUTER_PREFIX) and rest.isdigit() and str(int(rest)) == rest
 
 
 def uav_user(uav: int) -> str:
@@ -55,9 +80,10 @@ def uav_user(uav: int) -> str:
     return keys.uav_chunk(uav)
 
 
-def users_of(uav_ids: Iterable[int]) -> tuple[str, ...]:
-    """Every user of a run with these UAVs: the UAVs first, then the services."""
-    return (*(uav_user(u) for u in uav_ids), *SERVICE_USERS)
+def users_of(uav_ids: Iterable[int], routers: int = 1) -> tuple[str, ...]:
+    """Every user of a run with these UAVs: the UAVs first, then the services (and the
+    routers of a mesh of ``routers``)."""
+    return (*(uav_user(u) for u in uav_ids), *SERVICE_USERS, *router_users(routers))
 
 
 @dataclass(frozen=True)
@@ -198,13 +224,21 @@ def user_rules(run: str, user: str) -> list[Any]:
             token=[keys.alive(run, uav)],
         )
     token = [keys.service_alive(run, SERVICE_TOKENS[user])] if user in SERVICE_TOKENS else []
+    if is_router_user(user):
+        return [
+            _rule(f"{user}:{flow}", ROUTER_MESSAGES, flow, [everything, every_token])
+            for flow in ("ingress", "egress")
+        ]
     if user == "radio":
+        # A sharded radio (``--radio-shards``): shard k declares ``radio<k>`` and puts its
+        # counters on ``radio/stats/<k>``.
+        token = [f"{keys.ALIVE_ROOT}/{keys.check_run(run)}/svc/radio$*/alive"]
         return _rules(
             user,
             everything,
             put=[
                 f"{root}/{keys.UAV_CHUNKS}/rx",
-                keys.radio_stats(run),
+                keys.all_radio_stats(run),
                 keys.events(run),
                 keys.clock(run),
             ],  # fmt: skip
@@ -237,11 +271,17 @@ def user_rules(run: str, user: str) -> list[Any]:
 
 
 def access_policy(
-    run: str, zids: Mapping[str, str], *, cert_common_names: bool = False
+    run: str,
+    zids: Mapping[str, str],
+    *,
+    cert_common_names: bool = False,
+    more_zids: Mapping[str, Sequence[str]] | None = None,
 ) -> dict[str, Any]:
     """The router's ``access_control`` for ``run``: default deny, one subject per user.
 
-    ``zids`` maps each user to the Zenoh id its session must present. With
+    ``zids`` maps each user to the Zenoh id its session must present; ``more_zids`` gives a
+    user further ids, one per further process of that user (the shards of a sharded radio:
+    a router refuses a second session under an id already connected). With
     ``cert_common_names`` (mutual TLS) the subject also requires a client certificate whose
     common name is the user.
     """
@@ -251,8 +291,11 @@ def access_policy(
     for user, zid in zids.items():
         own = user_rules(run, user)
         rules.extend(own)
-        subject: dict[str, Any] = {"id": user, "usernames": [user], "zids": [zid]}
-        if cert_common_names:
+        every_zid = [zid, *(more_zids or {}).get(user, ())]
+        subject: dict[str, Any] = {"id": user, "usernames": [user], "zids": every_zid}
+        if is_router_user(user):
+            subject = {"id": user, "zids": every_zid}  # see the module docstring
+        elif cert_common_names:
             subject["cert_common_names"] = [user]
         subjects.append(subject)
         policies.append({"rules": [r["id"] for r in own], "subjects": [user]})

@@ -106,8 +106,8 @@ class _Targets:
     pids: dict[str, int]
     restarted: list[str] = field(default_factory=list)
 
-    def pid_of(self, target: str) -> int | None:
-        return self.pids.get(target)
+    def pids_of(self, target: str) -> list[int]:
+        return [self.pids[target]] if target in self.pids else []
 
     def restart(self, target: str) -> bool:
         self.restarted.append(target)

@@ -1,0 +1,49 @@
+"""The end of a launched run: every child gone, in order, with bounded waits.
+
+UAVs first (each ends by itself after its last loop), then the radio shards (a realtime radio
+is told to stop, a lockstep one ends after the last tick), then the recorder (which ends after
+the last loop), the routers last: everyone else closes its session while they still route.
+"""
+
+from __future__ import annotations
+
+import signal
+
+from swarmnet.runtime.children import stop_all, wait_all
+from swarmnet.runtime.launch_messages import MessagesPart
+
+UAV_END_S = 2.0
+UAV_END_PER_UAV_S = 0.05
+"""Each UAV ends by itself after its last loop; on 2 loaded cores 50 of them closing their
+sessions at once took more than 2 s (they ended with -15): 2 s + 0.05 s per UAV."""
+
+
+class StopPart(MessagesPart):
+    def _shutdown(self, *, fast: bool) -> None:
+        """Every child gone, with bounded waits: ~2.5 s worst case when ``fast``."""
+        self._flying = False
+        self.injector.close()  # a stopped process must be able to end, hogs end now
+        if not self.children:
+            return
+        routers = [c for c in self.children if c.name in self.router_names]
+        others = [c for c in self.children if c.name not in self.router_names]
+        if fast:
+            stop_all(others, self.clock, term_s=1.5, kill_s=0.5)
+            stop_all(routers, self.clock, term_s=0.3, kill_s=0.2)
+            return
+        uavs = [st.child for st in self.uavs.values()]
+        wait_all(uavs, UAV_END_S + UAV_END_PER_UAV_S * len(uavs), self.clock)
+        stop_all(uavs, self.clock)
+        radios = [c for n in self.radio_names if (c := self.services.get(n)) is not None]
+        if radios:
+            if self.options.clock == "realtime":
+                for radio in radios:
+                    radio.signal(signal.SIGTERM)
+            wait_all(radios, 2.0, self.clock)
+            stop_all(radios, self.clock)
+        self._drain(0.2)  # the radio's final stats
+        record = self.services.get("record")
+        if record is not None:
+            wait_all([record], 3.0, self.clock)
+            stop_all([record], self.clock)
+        stop_all(routers, self.clock, term_s=2.0, kill_s=0.5)
