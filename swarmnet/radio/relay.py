@@ -362,7 +362,7 @@ class RadioRelay:
         always_deliver: Iterable[int],
     ) -> int:
         puts = 0
-        for receiver in sorted(set(always_deliver).union(fresh)):
+        for receiver in sorted(self._mine(always_deliver).union(fresh)):
             batch, rows, due = fresh.get(receiver, ([], [], ()))
             # A batch carries at most MAX_BATCH entries; more go out in further batches of
             # the same tick (only a flood of frames gets here).
@@ -390,6 +390,11 @@ class RadioRelay:
         if self.on_put is not None:
             self.on_put(RxBatch(receiver, seq, now, tuple(batch), due))
 
+    def _mine(self, uavs: Iterable[int]) -> set[int]:
+        """``uavs`` that this relay delivers to (all of them unless ``receivers`` is set)."""
+        share = self.receivers
+        return set(uavs) if share is None else share.intersection(uavs)
+
     def deliver(self, now: float, *, always_deliver: Iterable[int] = ()) -> int:
         """Put what is due by ``now`` without deciding queued frames; returns puts made.
 
@@ -397,7 +402,7 @@ class RadioRelay:
         deliveries already due do not wait while the tick decides a loop's worth of frames.
         """
         puts = 0
-        always = set(always_deliver)
+        always = self._mine(always_deliver)
         for receiver in sorted(always.union(self._due)):
             queue = self._due.get(receiver, [])
             batch: list[Odometry] = []

@@ -20,9 +20,9 @@ pytestmark = pytest.mark.multiprocess
 LINK = ("--connect", "--run", "--watch-pid")
 """How a process started by ``swarm run`` (or by compose) finds its run."""
 HELP_OPTIONS = {
-    "run": ("--clock", "--headless", "--out"),
-    "router": ("--listen", "--watch-pid"),
-    "radio": (*LINK, "--clock", "--rate"),
+    "run": ("--clock", "--headless", "--out", "--routers", "--radio-shards"),
+    "router": ("--listen", "--connect", "--name", "--watch-pid"),
+    "radio": (*LINK, "--clock", "--rate", "--shard", "--shards"),
     "uav": (*LINK, "--id", "--clock"),
     "record": (*LINK, "--out", "--clock"),
     "clock": LINK,
@@ -36,8 +36,9 @@ def test_every_process_command_has_help(command: str) -> None:
     assert "usage: swarm " + command in proc.stdout
     missing = [o for o in HELP_OPTIONS[command] if o not in proc.stdout]
     assert missing == []
-    # The launcher starts its own router: it takes no --connect.
-    assert ("--connect" in proc.stdout) == (command not in ("run", "router"))
+    # The launcher starts its own routers: it takes no --connect (a router's --connect names
+    # the other routers of a mesh).
+    assert ("--connect" in proc.stdout) == (command != "run")
 
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
