@@ -393,7 +393,7 @@ class RadioRelay:
     def _mine(self, uavs: Iterable[int]) -> set[int]:
         """``uavs`` that this relay delivers to (all of them unless ``receivers`` is set)."""
         share = self.receivers
-        return set(uavs) if share is None else share.intersection(uavs)
+        return set(uavs) if share is None else set(share.intersection(uavs))
 
     def deliver(self, now: float, *, always_deliver: Iterable[int] = ()) -> int:
         """Put what is due by ``now`` without deciding queued frames; returns puts made.

@@ -33,6 +33,8 @@ class _Sharded:
 
 
 class MessagesPart(LauncherState):
+    """The launcher's intake: subscriptions and the handling of each message."""
+
     def _subscribe(self, bus: ZenohBus) -> None:
         run = self.run_id
         rj = self.rejects

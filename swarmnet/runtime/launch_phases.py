@@ -27,6 +27,8 @@ LOCKSTEP_END_S = 3.0
 
 
 class PhasesPart(MessagesPart, WatchPart):
+    """The launcher's phases: start-up, realtime watch, lockstep clock."""
+
     def _step(self, wait_s: float) -> bool:
         """Handle what arrived within ``wait_s``, check the children; False on a stop signal."""
         item = self.inbox.get(wait_s)

@@ -15,6 +15,8 @@ from swarmnet.transport.messages import UavStats
 
 
 class ReportPart(LauncherState):
+    """The launcher's end-of-run reports."""
+
     def _backfill(self) -> dict[str, Any] | None:
         """After a recorder death: write what no segment holds into one more (``backfill``)."""
         # A router outage swallows truth too (the UAVs publish it again when they hear the

@@ -32,6 +32,8 @@ from swarmnet.transport.zenoh import ZenohBus
 
 @dataclass
 class UavState:
+    """What the launcher knows of one UAV process."""
+
     child: Child
     token: bool = False
     gone_at: float | None = None
@@ -45,6 +47,8 @@ class UavState:
 
 @dataclass(frozen=True, slots=True)
 class Token:
+    """A liveliness token of ``name`` came up or went away (queued from Zenoh's thread)."""
+
     name: str
     up: bool
 
@@ -89,10 +93,12 @@ class LauncherState:
 
     @property
     def radio_names(self) -> tuple[str, ...]:
+        """The radio shards' child names (``radio`` unsharded)."""
         return self.layout.radio_names if self.layout is not None else ("radio",)
 
     @property
     def router_names(self) -> tuple[str, ...]:
+        """The routers' child names (``router`` with one)."""
         return self.layout.router_names if self.layout is not None else ("router",)
 
     def _sim_now(self) -> float | None:

@@ -19,6 +19,8 @@ sessions at once took more than 2 s (they ended with -15): 2 s + 0.05 s per UAV.
 
 
 class StopPart(MessagesPart):
+    """The launcher's shutdown of every child."""
+
     def _shutdown(self, *, fast: bool) -> None:
         """Every child gone, with bounded waits: ~2.5 s worst case when ``fast``."""
         self._flying = False

@@ -28,6 +28,8 @@ def target_of(child_name: str) -> str:
 
 
 class WatchPart(LauncherState):
+    """The launcher's supervision of its children and its fault targets."""
+
     # ------------------------------------------------------------------ services
 
     def _log_dir(self) -> Path | None:

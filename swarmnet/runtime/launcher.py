@@ -82,6 +82,8 @@ ROUTER_START_TIMEOUT_S = 60.0
 
 @dataclass
 class LaunchResult:
+    """What a run ended with: its exit code, ``metrics.json`` and ``runtime.json``."""
+
     code: int
     metrics: dict[str, Any] | None
     runtime: dict[str, Any]
@@ -90,6 +92,8 @@ class LaunchResult:
 
 @dataclass
 class Launcher(PhasesPart, ReportPart, StopPart):
+    """``swarm run``: every process of a run, supervised to its end (module docstring)."""
+
     scenario: Scenario
     options: LaunchOptions
     clock: RealtimeClock = field(default_factory=RealtimeClock)
@@ -132,6 +136,7 @@ class Launcher(PhasesPart, ReportPart, StopPart):
     # ------------------------------------------------------------------ entry point
 
     def run(self) -> LaunchResult:
+        """Start, fly, stop and report the run (blocks until every child is gone)."""
         install_stop_signals(self.inbox)
         interrupted = False
         try:

@@ -34,6 +34,8 @@ MAX_ROUTERS = 64
 
 @dataclass(frozen=True)
 class LaunchOptions:
+    """How ``swarm run`` runs a scenario (its command-line options)."""
+
     scenario_args: tuple[str, ...]
     """``SCENARIO [--seed N ...]``: handed unchanged to every child, so all load one scenario."""
     clock: ClockMode = "realtime"
@@ -82,30 +84,38 @@ class RunLayout:
 
     @property
     def routers(self) -> int:
+        """How many routers (R)."""
         return len(self.endpoints)
 
     @property
     def shards(self) -> int:
+        """How many radio shards (K)."""
         return self.options.radio_shards
 
     def router_name(self, r: int) -> str:
+        """Router ``r``'s child name and fault target."""
         return "router" if self.routers == 1 else f"router{r}"
 
     def radio_name(self, k: int) -> str:
+        """Radio shard ``k``'s child name, fault target and token."""
         return shard_token(k, self.shards)
 
     @property
     def router_names(self) -> tuple[str, ...]:
+        """Every router's name, router 0 first."""
         return tuple(self.router_name(r) for r in range(self.routers))
 
     @property
     def radio_names(self) -> tuple[str, ...]:
+        """Every radio shard's name, shard 0 first."""
         return tuple(self.radio_name(k) for k in range(self.shards))
 
     def router_of_uav(self, uid: int) -> int:
+        """The router UAV ``uid`` is a client of: its index in the scenario mod R."""
         return self.uav_ids.index(uid) % self.routers
 
     def uav_endpoint(self, uid: int) -> str:
+        """The endpoint UAV ``uid`` connects to."""
         return self.endpoints[self.router_of_uav(uid)]
 
     def service_endpoint(self, name: str) -> str:
@@ -159,6 +169,7 @@ class RunLayout:
         return args
 
     def uav_args(self, uid: int) -> list[str]:
+        """The command line of UAV ``uid``'s process."""
         opts = self.options
         return [
             "uav",

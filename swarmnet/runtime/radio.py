@@ -89,6 +89,8 @@ HEARTBEAT_S = 0.25
 
 @dataclass(frozen=True)
 class RadioConfig:
+    """How a radio process runs (``swarm radio`` options)."""
+
     run: str
     lockstep: bool = False
     rate_hz: float = 100.0
@@ -157,6 +159,8 @@ class _Alive:
 
 @dataclass
 class RadioProcess:
+    """``swarm radio``: the relay on a Zenoh bus, ticked realtime or lockstep (module docstring)."""
+
     scenario: Scenario
     bus: ZenohBus
     config: RadioConfig
@@ -286,6 +290,7 @@ class RadioProcess:
     # ------------------------------------------------------------------ main
 
     def run(self) -> int:
+        """Relay until the run ends or a stop signal; the exit code."""
         run = self.config.run
         self.relay.start()
         self.bus.subscribe(keys.clock(run), self._on_tick)

@@ -21,6 +21,8 @@ def _add(into: dict[str, int], pairs: Iterable[tuple[str, int]]) -> None:
 
 @dataclass
 class RadioTotals:
+    """The run's radio counters, from every shard's newest message (module docstring)."""
+
     latest: dict[int, RadioStats] = field(default_factory=dict)
     """Per shard: its newest message (by ``seq``)."""
     past: dict[str, int] = field(default_factory=dict)
@@ -28,6 +30,7 @@ class RadioTotals:
     past_rejects: dict[str, int] = field(default_factory=dict)
 
     def add(self, shard: int, stats: RadioStats) -> None:
+        """Take ``stats`` of ``shard`` if it is its newest."""
         prev = self.latest.get(shard)
         if prev is None or stats.seq >= prev.seq:
             self.latest[shard] = stats
@@ -40,6 +43,7 @@ class RadioTotals:
             _add(self.past_rejects, old.rejects)
 
     def counters(self) -> dict[str, int]:
+        """The summed channel counters."""
         out = dict(self.past)
         for stats in self.latest.values():
             _add(out, stats.counters)

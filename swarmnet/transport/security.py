@@ -71,6 +71,7 @@ def router_users(routers: int) -> tuple[str, ...]:
 
 
 def is_router_user(user: str) -> bool:
+    """``router<r>``: a router of a mesh."""
     rest = user[len(ROUTER_PREFIX) :]
     return user.startswith(ROUTER_PREFIX) and rest.isdigit() and str(int(rest)) == rest
 

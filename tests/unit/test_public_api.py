@@ -64,16 +64,11 @@ def undocumented(path: Path) -> list[str]:
     return missing
 
 
-DOCSTRING_EXEMPT = (
-    "swarmnet/runtime/launcher.py",
-    "swarmnet/runtime/radio.py",
-    "swarmnet/runtime/uav.py",
-)
-"""Files left out of the docstring check for now: other engineers are rewriting them in this
-round (launcher.py is being split; the UAV and radio processes are being reworked), so their
-last undocumented definitions (LaunchOptions, LaunchResult, Launcher, RadioConfig, RadioProcess,
-UavConfig, UavProcess, ...) get their docstrings with that work. Remove each entry once its file
-has landed: the check then covers the whole of ``swarmnet`` and ``cli``."""
+DOCSTRING_EXEMPT = ("swarmnet/runtime/uav.py",)
+"""Files left out of the docstring check for now: another engineer is reworking the UAV process
+in this round, so its last undocumented definitions (UavConfig, UavProcess, ...) get their
+docstrings with that work (launcher.py and radio.py, split and sharded, are documented). Remove
+the entry once its file has landed: the check then covers the whole of ``swarmnet`` and ``cli``."""
 
 
 def docstring_debt(where: tuple[str, ...] = ("swarmnet", "cli")) -> list[str]:
