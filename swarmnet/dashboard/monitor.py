@@ -45,6 +45,10 @@ from swarmnet.transport.rejects import RejectCounter
 
 M = TypeVar("M", TruthState, RunEvent)
 
+END_WINDOW_S = 1.0
+"""A token that goes while its UAV's newest truth is this close (simulated s) to the end of
+the flight is not taken as a loss at once (``SwarmMonitor._finishing``)."""
+
 _MOVED: dict[str, ModuleType] = {
     **{name: shown for name in shown.__all__},
     **{name: radio_stats for name in radio_stats.__all__},
@@ -236,10 +240,21 @@ class SwarmMonitor:
                 elif uav.token is None and uav.truth is None:
                     self._log(now, shown.JOINED, uid, "liveliness token")
                 uav.lost = False
-            elif not uav.lost and not uav.done:
+            elif not uav.lost and not uav.done and not self._finishing(uav):
                 uav.lost = True
                 self._log(now, shown.LEFT, uid, "liveliness token gone")
             uav.token = present
+
+    def _finishing(self, uav: _Uav) -> bool:
+        """Its newest truth is of the flight's last ``END_WINDOW_S``: a token going now may be
+        the end of the flight overtaking the last truth messages on their way (they travel
+        apart), so the silence rule (``lost_after_s``) decides, not the token (lock held)."""
+        s = self.scenario
+        return (
+            s is not None
+            and uav.truth is not None
+            and uav.truth.stamp >= s.duration_s - END_WINDOW_S
+        )
 
     def _reject(self, now: float, key: str, error: CodecError) -> None:
         self.rejects.record(error, key)

@@ -197,6 +197,20 @@ def test_swarm_run_shows_the_dashboard() -> None:
         term.kill()
 
 
+def test_a_normal_run_ends_with_every_uav_done_and_none_lost() -> None:
+    """Issue 9: at the end of a normal run the dashboard showed every UAV ``lost`` (their tokens
+    go when they finish, and may overtake the last truth messages)."""
+    term = Pty([*SWARM, "run", "worlds/nav_planar_5.toml", "--duration", "6"])
+    try:
+        assert term.wait_for(lambda _t: term.proc.poll() is not None, timeout=120)
+        assert term.proc.returncode == 0, term.text[-3000:]
+        # The last frame counts every UAV done; no frame's event log ever had one lost or back.
+        assert "0 alive 5 done" in term.text, term.text[-3000:]
+        assert re.findall(r"uav\d (?:lost|back) ", term.text) == [], term.text[-3000:]
+    finally:
+        term.kill()
+
+
 def test_swarm_dash_attaches_to_a_secure_swarm_run_by_its_run_id_alone(
     swarm_cli: Callable[..., SwarmProcess],
 ) -> None:

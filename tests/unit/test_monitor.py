@@ -353,6 +353,39 @@ def test_a_uav_that_flew_the_last_loop_is_done_not_lost(clock: FakeClock) -> Non
     assert snap.count(shown.DONE) == 1
 
 
+def test_a_token_gone_before_the_last_truth_arrives_is_the_end_not_a_loss(
+    clock: FakeClock,
+) -> None:
+    """The end of a real run: the UAV's token (liveliness) can overtake its last truth
+    messages; it is done, with no lost/back in the log. One whose last loops never come is
+    still lost, once silent for ``lost_after_s``; one that goes earlier is lost at once."""
+    scenario = load_scenario("worlds/nav_planar_5.toml", duration_s=10.0)
+    bus = LivelinessBus()
+    mon = SwarmMonitor(bus, RUN, scenario, clock=clock)  # type: ignore[arg-type]
+    last = scenario.loops - 1
+    finisher, silent, early = scenario.uav_ids[:3]
+    for uid in (finisher, silent, early):
+        bus.token(uid, True)
+    for uid, loop in ((finisher, last - 2), (silent, last - 2), (early, last - 20)):
+        bus.put(keys.truth(RUN, uid), codec.encode(truth(uid, loop)))
+    for uid in (finisher, silent, early):
+        bus.token(uid, False)
+    snap = mon.snapshot(clock())
+    assert row(snap, early).health == shown.LOST  # 2 s before the end: a loss at once
+    assert row(snap, finisher).health != shown.LOST and row(snap, silent).health != shown.LOST
+    clock.t += 0.05
+    for loop in (last - 1, last):
+        bus.put(keys.truth(RUN, finisher), codec.encode(truth(finisher, loop)))
+    clock.t += 10.0
+    snap = mon.snapshot(clock())
+    assert row(snap, finisher).health == shown.DONE
+    assert row(snap, silent).health == shown.LOST
+    kinds = [(e.kind, e.uav_id) for e in snap.events]
+    assert (shown.FINISHED, finisher) in kinds
+    assert (shown.LEFT, finisher) not in kinds and (shown.BACK, finisher) not in kinds
+    assert (shown.LEFT, silent) in kinds and (shown.LEFT, early) in kinds
+
+
 def test_the_names_that_moved_out_of_monitor_still_import_from_it() -> None:
     moved = {n: getattr(shown, n) for n in shown.__all__} | {"parse_radio_stats": parse_radio_stats}
     for name, value in moved.items():
