@@ -4,6 +4,7 @@ The thesis's loop (seed, Algorithm 1)::
 
     steering     = separation + alignment + cohesion + obstacle + navigation - v
     v_new        = limit(v + steering, loop_distance)
+    v_new        = keep_clear(v_new)   # ours: no neighbour closed on past the clearance
     p_new        = p + v_new
     p_new.z      = clamp(p_new.z, alt_min, alt_max)     # saturation (see below)
     fly_to(p_new)
@@ -125,6 +126,34 @@ def coincident_direction(uav_id: int) -> tuple[float, float]:
     """
     angle = 2.0 * math.pi * ((uav_id * 0.618033988749895) % 1.0)
     return (-math.cos(angle), -math.sin(angle))
+
+
+def keep_clear(velocity: Vec3, neighbours: Sequence[Neighbour], clearance: float) -> Vec3:
+    """``velocity`` shortened so the step closes on no neighbour by more than ``(r -
+    clearance) / 2`` (``r`` the neighbour's distance, the closing the step's component
+    toward it); unchanged when no neighbour binds, or ``clearance`` is 0.
+
+    Each UAV takes half of the gap left above ``clearance``, so a pair that both obey it
+    stays at least ``clearance`` apart, whatever the forces (up to localization error). The
+    whole step is scaled, not turned, so one factor satisfies every neighbour at once;
+    moving away from a neighbour, or past it, is never limited by that neighbour.
+    """
+    if clearance <= 0.0:
+        return velocity
+    vx, vy, vz = velocity
+    factor = 1.0
+    for nb in neighbours:
+        ox, oy, oz = nb.offset
+        r = math.sqrt(ox * ox + oy * oy + oz * oz)
+        if r < 1e-6:
+            continue  # no direction to close along: separation's fixed push sorts it out
+        closing = (vx * ox + vy * oy + vz * oz) / r
+        allowed = max(r - clearance, 0.0) / 2.0
+        if closing > allowed:
+            factor = min(factor, allowed / closing)
+    if factor == 1.0:
+        return velocity
+    return (vx * factor, vy * factor, vz * factor)
 
 
 def cohesion_force(neighbours: Sequence[Neighbour], params: CohesionParams) -> Vec3:
@@ -397,6 +426,10 @@ def swarm_step(
         add(add(add(add(separation, alignment), cohesion), obstacle), navigation), velocity
     )
     new_velocity = limit(add(velocity, steering), params.loop_distance_m)
+    # The forces' step, shortened so it closes on no neighbour past the clearance: in a
+    # planar crowd a tree's barrier (4x as steep as a neighbour's) pushed a UAV onto its
+    # neighbour, and made it swing at the loop distance (docs/design.md, issue 12).
+    new_velocity = keep_clear(new_velocity, neighbours, params.separation.clearance_m)
     target = add(position, new_velocity)
     lo, hi = altitude_limits
     z = min(max(target[2], lo), hi)

@@ -24,18 +24,31 @@ class SeparationParams:
     edge against cohesion), plus ``safety_gain * (s - r) / s`` below ``safety_distance_m``, a
     steep last-resort term that keeps UAVs apart when obstacles squeeze the swarm, without
     moving the free-space equilibrium (which lies beyond ``safety_distance_m``).
+
+    ``clearance_m``: after the forces, a step that would close on a neighbour by more than
+    half of what its distance leaves above ``clearance_m`` is shortened (``flocking.
+    keep_clear``), so two UAVs that both obey it stay ``clearance_m`` apart whatever pushes
+    them; 0 turns it off. The forces alone could not promise that in a planar crowd: a UAV
+    caught between a tree's barrier and a neighbour was pushed onto the neighbour.
     """
 
     distance_m: float = 4.0
     gain: float = 0.16
     safety_distance_m: float = 1.6
     safety_gain: float = 0.5
+    clearance_m: float = 1.0
 
     def __post_init__(self) -> None:
         positive("distance_m", self.distance_m)
         non_negative("gain", self.gain)
         positive("safety_distance_m", self.safety_distance_m)
         non_negative("safety_gain", self.safety_gain)
+        non_negative("clearance_m", self.clearance_m)
+        if self.clearance_m >= self.safety_distance_m:
+            raise ValueError(
+                f"clearance_m: must be < safety_distance_m ({self.safety_distance_m}), "
+                f"got {self.clearance_m}"
+            )
         if self.safety_distance_m >= self.distance_m:
             raise ValueError(
                 f"safety_distance_m: must be < distance_m ({self.distance_m}), "

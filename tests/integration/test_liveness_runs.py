@@ -3,6 +3,7 @@ hold the swarm forever, and the forest that trapped one lets all through."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from swarmnet.config import load_scenario
@@ -128,3 +129,25 @@ def test_issue_12_forest_lets_all_twelve_through() -> None:
     assert metrics["collisions"] == 0 and metrics["obstacle_penetrations"] == 0
     assert metrics["goal"]["reached"] == 12 and metrics["goal"]["all_reached_at_s"] is not None
     assert metrics["progress"]["longest_stall_s"] < 10.0
+
+
+def test_a_planar_crowd_squeezed_between_trees_keeps_clear() -> None:
+    """20 UAVs of ``swarm sweep forest9_planar --keep-density``, layout 14: at 30 s one was
+    squeezed between a tree and a neighbour and came to 0.66 m of it (a collision) before
+    the clearance rule (``separation.clearance_m``, docs/design.md)."""
+    spread = 5.0 * math.sqrt(20 / 9)
+    scenario = load_scenario(
+        WORLDS / "forest9_planar.toml",
+        uavs=20,
+        duration_s=35.0,
+        overrides=[
+            "forest.layout_seed=14",
+            f"groups.0.spread_m={spread:.3f}",
+            f"forest.clear_m={1.6 * spread:.3f}",
+        ],
+    )
+    metrics = simulate(scenario).metrics
+    assert metrics["collisions"] == 0 and metrics["obstacle_penetrations"] == 0
+    clearance = scenario.swarm.separation.clearance_m
+    # The clearance, less what relative odometry drift takes off it (about 0.07 m, 1 sigma).
+    assert metrics["min_pair_distance_m"] > clearance - 0.2

@@ -1,0 +1,85 @@
+"""The clearance rule (issue 12): no step closes on a neighbour past ``clearance_m``."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from swarmnet.core.flocking import Neighbour, keep_clear, swarm_step
+from swarmnet.core.params import SeparationParams, SwarmParams
+from swarmnet.core.types import Vec3, add, scale, sub
+
+CLEAR = SeparationParams().clearance_m
+
+
+def nb(i: int, offset: Vec3, v: Vec3 = (0.0, 0.0, 0.0)) -> Neighbour:
+    return Neighbour(i, offset, v)
+
+
+def test_a_step_toward_a_neighbour_closes_at_most_half_the_gap_above_the_clearance() -> None:
+    r = CLEAR + 0.2
+    step = keep_clear((0.2, 0.0, 0.0), [nb(1, (r, 0.0, 0.0))], CLEAR)
+    assert step == pytest.approx((0.1, 0.0, 0.0))
+    # Scaled, not turned: a slanted step keeps its direction.
+    slanted = keep_clear((0.1, 0.1, 0.0), [nb(1, (r, 0.0, 0.0))], CLEAR)
+    assert slanted[0] == pytest.approx(slanted[1]) and slanted[0] < 0.1
+
+
+def test_moving_away_from_or_past_a_neighbour_is_not_limited() -> None:
+    close = [nb(1, (CLEAR - 0.2, 0.0, 0.0))]  # already inside the clearance
+    assert keep_clear((-0.2, 0.0, 0.0), close, CLEAR) == (-0.2, 0.0, 0.0)
+    assert keep_clear((0.0, 0.2, 0.0), close, CLEAR) == (0.0, 0.2, 0.0)
+    # Far neighbours do not bind: a full step toward one leaves more than the clearance.
+    far = [nb(1, (CLEAR + 0.41, 0.0, 0.0))]
+    assert keep_clear((0.2, 0.0, 0.0), far, CLEAR) == (0.2, 0.0, 0.0)
+
+
+def test_inside_the_clearance_a_closing_step_stops_and_zero_turns_it_off() -> None:
+    close = [nb(1, (CLEAR - 0.2, 0.0, 0.0))]
+    assert keep_clear((0.2, 0.05, 0.0), close, CLEAR) == pytest.approx((0.0, 0.0, 0.0))
+    assert keep_clear((0.2, 0.05, 0.0), close, 0.0) == (0.2, 0.05, 0.0)
+
+
+def test_one_factor_satisfies_every_neighbour() -> None:
+    # Two neighbours ahead on either side: the tighter one sets the factor.
+    nbs = [nb(1, (1.3, 0.3, 0.0)), nb(2, (1.1, -0.3, 0.0))]
+    step = keep_clear((0.2, 0.0, 0.0), nbs, CLEAR)
+    for n in nbs:
+        r = math.dist((0.0, 0.0, 0.0), n.offset)
+        closing = sum(s * o for s, o in zip(step, n.offset, strict=True)) / r
+        assert closing <= (r - CLEAR) / 2 + 1e-12
+    assert step[0] > 0.0
+
+
+def test_a_pair_driven_at_each_other_stays_the_clearance_apart() -> None:
+    # Both fly at the loop distance straight at each other, every loop: with the rule on
+    # both sides they close on the clearance and never pass it.
+    a: Vec3 = (0.0, 0.0, 0.0)
+    b: Vec3 = (3.0, 0.4, 0.0)
+    for _ in range(100):
+        r = math.dist(a, b)
+        toward_b: Vec3 = ((b[0] - a[0]) / r, (b[1] - a[1]) / r, (b[2] - a[2]) / r)
+        sa = keep_clear(scale(toward_b, 0.2), [nb(2, sub(b, a))], CLEAR)
+        sb = keep_clear(scale(toward_b, -0.2), [nb(1, sub(a, b))], CLEAR)
+        a, b = add(a, sa), add(b, sb)
+        assert math.dist(a, b) >= CLEAR - 1e-9
+    assert math.dist(a, b) == pytest.approx(CLEAR, abs=1e-3)
+
+
+def test_swarm_step_applies_it_after_the_forces() -> None:
+    # A neighbour 1.1 m ahead flying away at 0.5 m/loop: alignment carries me after it at the
+    # loop distance, which the clearance cuts to (1.1 - 1.0) / 2.
+    ahead = [nb(1, (1.1, 0.0, 0.0), (0.5, 0.0, 0.0))]
+    on = swarm_step((0, 0, 5), (0, 0, 0), ahead, None, None, (5, 5), SwarmParams())
+    assert on.velocity[0] == pytest.approx((1.1 - CLEAR) / 2)
+    off_params = SwarmParams(separation=SeparationParams(clearance_m=0.0))
+    off = swarm_step((0, 0, 5), (0, 0, 0), ahead, None, None, (5, 5), off_params)
+    assert off.velocity[0] == pytest.approx(off_params.loop_distance_m)
+
+
+def test_the_clearance_must_lie_below_the_safety_distance() -> None:
+    with pytest.raises(ValueError, match="clearance_m"):
+        SeparationParams(clearance_m=1.6)
+    with pytest.raises(ValueError, match="clearance_m"):
+        SeparationParams(clearance_m=-0.1)
