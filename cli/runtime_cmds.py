@@ -487,6 +487,14 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     setup_logging("run")
     scenario = load_scenario_args(args)
+    from swarmnet.config import MAX_PROCESS_UAVS
+    from swarmnet.errors import ConfigError
+
+    if len(scenario.uav_ids) > MAX_PROCESS_UAVS:
+        raise ConfigError(
+            f"uavs: swarm run starts one process per UAV, at most {MAX_PROCESS_UAVS}, "
+            f"got {len(scenario.uav_ids)} (swarm sim flies up to the loader's limit)"
+        )
     path = resolve_scenario_path(args.scenario).resolve()
     # Every child loads the same scenario: same file, the launcher's resolved seed and
     # fidelity, and the same overrides.

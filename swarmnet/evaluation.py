@@ -70,12 +70,17 @@ class SafetyCheck:
         self.radius = self.scenario.uav_radius_m
 
     def loop(
-        self, t: float, ids: Sequence[int], positions: np.ndarray
+        self,
+        t: float,
+        ids: Sequence[int],
+        positions: np.ndarray,
+        pairs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> tuple[np.ndarray, list[SafetyEvent]]:
         """(N,) obstacle distances of one loop's (N, 3) ``positions`` and its new events.
 
         A NaN position (no sample) is skipped and has distance inf. Penetrations come first,
-        UAV by UAV, then collisions, pair by pair.
+        UAV by UAV, then collisions, pair by pair. ``pairs``: this loop's
+        ``core.pairs.close_pairs`` for some ``h >= 2 * uav_radius_m``, if already found.
         """
         n = len(ids)
         distance = np.full(n, math.inf)
@@ -93,8 +98,9 @@ class SafetyCheck:
                         if (ids[i], hit.index) not in self.penetrating:
                             self.penetrating.add((ids[i], hit.index))
                             events.append(SafetyEvent(t, "penetration", ids[i], hit.index))
-        near_i, near_j, _ = close_pairs(positions, 2 * self.radius)
-        for i, j in zip(near_i.tolist(), near_j.tolist(), strict=True):
+        near_i, near_j, apart = close_pairs(positions, 2 * self.radius) if pairs is None else pairs
+        close = apart < 2 * self.radius
+        for i, j in zip(near_i[close].tolist(), near_j[close].tolist(), strict=True):
             if (ids[i], ids[j]) not in self.collided:
                 self.collided.add((ids[i], ids[j]))
                 events.append(SafetyEvent(t, "collision", ids[i], ids[j]))

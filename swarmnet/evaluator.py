@@ -48,6 +48,10 @@ DENSE_LIMIT = 256
 reduced by ``core.metrics`` (exactly today's numbers); above, by ``core.graph_metrics``."""
 
 
+_REACH_CELLS = 1 << 20
+"""Pairs per block of the reach computation: its temporaries are a few times 8 MB."""
+
+
 class Evaluator:
     """Evaluates one flight loop by loop; see the module docstring for what it keeps."""
 
@@ -98,14 +102,15 @@ class Evaluator:
         self.velocities[k, cols] = velocities
         self.neighbour_counts[k, cols] = neighbour_counts
         row = self.positions[k]
-        self.obstacle_distance[k], events = self.safety.loop(t_end, self.ids, row)
-        self._pairs(k, row)
+        pairs = close_pairs(row, self._pair_h)
+        self.obstacle_distance[k], events = self.safety.loop(t_end, self.ids, row, pairs)
+        self._pairs(k, row, pairs)
         self._reach(k, row)
         self.loops_done = k + 1
         return events
 
-    def _pairs(self, k: int, row: np.ndarray) -> None:
-        i, j, d = close_pairs(row, self._pair_h)
+    def _pairs(self, k: int, row: np.ndarray, pairs: tuple[np.ndarray, ...]) -> None:
+        d = pairs[2]
         if d.size:
             self._min_pair = min(self._min_pair, float(d.min()))
         elif not self._min_pair < self._pair_h:
@@ -135,8 +140,8 @@ class Evaluator:
             self._connectivity.append(m.connectivity(reach))
             return
         self._orders.append(g.order(velocities, i, j))
-        self._components.append(g.components(n, i, j))
-        value, vector = g.connectivity(n, i, j, self._fiedler)
+        self._components.append(parts := g.components(n, i, j))
+        value, vector = g.connectivity(n, i, j, self._fiedler, parts)
         self._fiedler = vector if vector is not None else self._fiedler
         self._connectivity.append(value)
 
@@ -193,24 +198,41 @@ class Evaluator:
 def reach_edges(
     channel: RadioChannel, positions: np.ndarray, ids: Sequence[int]
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Edges (i < j) of ``radio.reach.reach_matrix`` for one loop, found with a grid.
+    """Edges (i < j) of ``radio.reach.reach_matrix`` for one loop, in row blocks.
 
-    The same tests on the same distances (``sqrt(sum(delta * delta))`` equals the norm bit
-    for bit): within range, median loss at most ``reach_max_loss``, link faults by id.
+    The same operations on the same pairs as ``reach_matrix`` (so the same edges, bit for
+    bit), ``_REACH_CELLS`` pairs at a time: a radio range covers much of a swarm, so its
+    links are nearly N^2 / 2 anyway and a grid would only add work; the memory stays
+    O(N * block).
     """
     params = channel.params
-    i, j, _ = close_pairs(positions, float(np.nextafter(params.range_m, math.inf)))
-    delta = positions[i] - positions[j]
-    distance = np.sqrt(np.sum(delta * delta, axis=-1))
-    linked = (distance <= params.range_m) & (
-        distance_loss_array(distance, params) <= params.reach_max_loss
-    )
+    n = len(positions)
     blacked, groups = channel.link_faults()
-    if blacked or groups:
+    faults = bool(blacked or groups)
+    if faults:
         on = np.array([uid not in blacked for uid in ids])
         group = np.array([groups.get(uid, -1) for uid in ids])
-        linked &= on[i] & on[j] & (group[i] == group[j])
-    return i[linked], j[linked]
+    rows = max(1, _REACH_CELLS // max(n, 1))
+    i_parts, j_parts = [], []
+    for a in range(0, n, rows):
+        b = min(n, a + rows)
+        # Rows a..b against columns a.. only: the pairs with j > i, and the block's own
+        # lower triangle masked off below.
+        delta = positions[a:b, None, :] - positions[None, a:, :]
+        distance = np.sqrt(np.sum(delta * delta, axis=-1))
+        with np.errstate(invalid="ignore"):
+            linked = distance <= params.range_m  # NaN: False
+            linked &= distance_loss_array(distance, params) <= params.reach_max_loss
+        if faults:
+            linked &= on[a:b, None] & on[None, a:] & (group[a:b, None] == group[None, a:])
+        linked[:, : b - a] &= np.triu(np.ones((b - a, b - a), dtype=bool), k=1)
+        i, j = np.nonzero(linked)
+        i_parts.append(i + a)
+        j_parts.append(j + a)
+    if not i_parts:
+        empty = np.zeros(0, dtype=np.intp)
+        return empty, empty
+    return np.concatenate(i_parts), np.concatenate(j_parts)
 
 
 __all__ = ["DENSE_LIMIT", "Evaluator", "pair_distance", "reach_edges"]

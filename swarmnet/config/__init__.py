@@ -24,10 +24,11 @@ prints it and exits with code 2.
 from swarmnet.config.fields import MAX_COORDINATE_M
 from swarmnet.config.load import apply_override, build_scenario, load_scenario, read_toml
 from swarmnet.config.params import build_params
-from swarmnet.config.world import MAX_UAVS
+from swarmnet.config.world import MAX_PROCESS_UAVS, MAX_UAVS
 
 __all__ = [
     "MAX_COORDINATE_M",
+    "MAX_PROCESS_UAVS",
     "MAX_UAVS",
     "apply_override",
     "build_params",

@@ -18,8 +18,13 @@ from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
 from swarmnet.errors import ConfigError
 from swarmnet.scenario import Goal
 
-MAX_UAVS = 500
-"""More UAVs than this is taken as a typo (one process each would not fit a machine)."""
+MAX_UAVS = 5000
+"""More UAVs than this is taken as a typo: ``swarm sim`` holds about 0.6 KB per UAV pair
+(radio links, neighbour tables; measured at 100 and 300 UAVs), some 15 GB at 5000, and the
+streamed evaluation about 0.1 GB at 5000 UAVs x 600 loops (benchmarks/bench_evaluator.py)."""
+
+MAX_PROCESS_UAVS = 500
+"""``swarm run`` starts one OS process per UAV (about 60 MB each): at most this many."""
 
 STREAM_SPAWN = 2
 STREAM_FOREST = 3

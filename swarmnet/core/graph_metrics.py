@@ -6,7 +6,7 @@ definitions on an edge list (i < j), for swarms too large for N x N arrays and f
 evaluator uses the dense forms up to ``swarmnet.evaluator.DENSE_LIMIT`` UAVs (so every world's
 ``metrics.json`` is what it always was) and these above. ``components`` is exact;
 ``order`` sums in another order (last bits); ``connectivity`` is lambda_2 by Lanczos iteration
-to a relative residual of ``LANCZOS_TOL`` (``tests/unit/test_graph_metrics.py`` checks all
+to a Ritz residual of ``LANCZOS_TOL`` (``tests/unit/test_graph_metrics.py`` checks all
 three against the dense forms).
 """
 
@@ -14,8 +14,12 @@ from __future__ import annotations
 
 import numpy as np
 
-LANCZOS_TOL = 1e-10
-"""Lanczos stops when the Ritz residual of lambda_2 is below this times lambda_max's bound."""
+LANCZOS_TOL = 1e-7
+"""Lanczos stops when the Ritz residual of lambda_2 is below this times lambda_max's bound
+(the eigenvalue's error is of the order of the residual squared over the spectral gap)."""
+
+_DENSE_MATVEC = 2048
+"""Up to this many nodes the Laplacian product uses a dense adjacency (32 MB at most)."""
 
 LANCZOS_MAX = 300
 """At most this many Lanczos vectors (each of N floats) are kept."""
@@ -28,12 +32,16 @@ _MIN_SPEED = 1e-3  # as metrics._MIN_SPEED: slower UAVs have no direction to com
 
 def components(n: int, i: np.ndarray, j: np.ndarray) -> int:
     """Connected components of the graph on ``n`` nodes with edges ``(i[k], j[k])``."""
+    src, dst = np.concatenate([i, j]), np.concatenate([j, i])
+    by_src = np.argsort(src, kind="stable")
+    src, dst = src[by_src], dst[by_src]
+    nodes, starts = np.unique(src, return_index=True)
     label = np.arange(n)
     while True:
         # Each node takes its smallest neighbour's label, then labels jump to their root.
         new = label.copy()
-        np.minimum.at(new, i, label[j])
-        np.minimum.at(new, j, label[i])
+        if len(nodes):
+            new[nodes] = np.minimum(label[nodes], np.minimum.reduceat(label[dst], starts))
         new = new[new]
         if np.array_equal(new, label):
             return int(np.count_nonzero(label == np.arange(n)))
@@ -69,8 +77,18 @@ def fiedler_value(
         return 0.0, None
     degree = (np.bincount(i, minlength=n) + np.bincount(j, minlength=n)).astype(float)
 
-    def laplacian(x: np.ndarray) -> np.ndarray:
-        return degree * x - np.bincount(i, x[j], n) - np.bincount(j, x[i], n)
+    if n <= _DENSE_MATVEC:
+        # A dense adjacency is a few MB here, and its product a BLAS call.
+        adjacency = np.zeros((n, n))
+        adjacency[i, j] = adjacency[j, i] = 1.0
+
+        def laplacian(x: np.ndarray) -> np.ndarray:
+            return degree * x - adjacency @ x
+
+    else:
+
+        def laplacian(x: np.ndarray) -> np.ndarray:
+            return degree * x - np.bincount(i, x[j], n) - np.bincount(j, x[i], n)
 
     ones = np.full(n, 1.0 / np.sqrt(n))
     v = np.cos(np.arange(n) * 2.399963229728653) if start is None else start.copy()
@@ -105,10 +123,19 @@ def fiedler_value(
 
 
 def connectivity(
-    n: int, i: np.ndarray, j: np.ndarray, start: np.ndarray | None = None
+    n: int,
+    i: np.ndarray,
+    j: np.ndarray,
+    start: np.ndarray | None = None,
+    parts: int | None = None,
 ) -> tuple[float, np.ndarray | None]:
-    """``metrics.connectivity`` (lambda_2 / N, 0 when disconnected) and the Fiedler vector."""
-    if n < 2 or components(n, i, j) > 1:
+    """``metrics.connectivity`` (lambda_2 / N, 0 when disconnected) and the Fiedler vector.
+
+    ``parts``: the graph's components if already known.
+    """
+    if parts is None:
+        parts = components(n, i, j) if n >= 2 else 1
+    if n < 2 or parts > 1:
         return 0.0, None
     value, vector = fiedler_value(n, i, j, start)
     return max(value, 0.0) / n, vector

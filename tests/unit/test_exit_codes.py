@@ -88,3 +88,15 @@ def test_a_collision_raises_safety_error_after_the_metrics_are_written(tmp_path:
     with pytest.raises(SafetyError, match="collision"):
         check_safety(metrics)
     check_safety({**metrics, "collisions": 0, "obstacle_penetrations": 0})  # no error
+
+
+def test_uav_limits_are_bad_input_with_the_limit_named(capsys: pytest.CaptureFixture[str]) -> None:
+    from swarmnet.config import MAX_PROCESS_UAVS, MAX_UAVS
+
+    sim = ["sim", "nav_3d_5", "--uavs", str(MAX_UAVS + 1), "--quiet"]
+    assert cli_main.main(sim) == exit_codes.EXIT_BAD_INPUT
+    assert f"at most {MAX_UAVS} UAVs" in capsys.readouterr().err
+    spread = ["--set", "groups.0.spread_m=100"]
+    run = ["run", "nav_3d_5", "--uavs", str(MAX_PROCESS_UAVS + 1), *spread, "--headless"]
+    assert cli_main.main(run) == exit_codes.EXIT_BAD_INPUT
+    assert f"one process per UAV, at most {MAX_PROCESS_UAVS}" in capsys.readouterr().err
