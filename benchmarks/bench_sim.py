@@ -1,67 +1,173 @@
-"""How fast ``swarm sim`` runs: simulated seconds per wall second, and its growth with N.
+"""How fast ``swarm sim`` runs: simulated seconds per wall second, by swarm size and engine.
 
-    .venv/bin/python benchmarks/bench_sim.py [--repeat 3] [--fidelity kinematic]
+    flock /work/bench.lock .venv/bin/python benchmarks/bench_sim.py [--repeat 3] [--rows ...]
 
-Prints a markdown table (the README's "Benchmarks" figures come from here). One process, so
-one core; the median of ``--repeat`` runs is reported to damp a noisy machine.
+One process, so one core. Per row the median of ``--repeat`` runs of ``simulate()`` with the
+batch engine (the default) and, for the small rows, the reference engine; then ``swarm sim``
+as a user runs it (a subprocess: start-up, recording ``run.mcap`` and ``metrics.json``
+included), with its peak memory. Ends with a cProfile table of the batch engine on
+``forest9_3d``. Prints markdown (the README's "Speed" table comes from here).
+
+Rows: ``forest9_3d`` with 9 UAVs (the thesis's world, 120 s), 25 and 100 UAVs (30 s) with the
+take-off density kept (spread grows with sqrt(N)), multirotor 9 UAVs (10 s), and the large
+free-space swarm (``swarm_nav_3d``: N UAVs to a goal, spread and goal tolerance grown with
+sqrt(N), a 20 m radio).
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
 import math
+import os
+import pstats
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from swarmnet.config import load_scenario
+from swarmnet.scenario import Scenario
 from swarmnet.sim import simulate
 
-WORLDS = Path(__file__).resolve().parents[1] / "worlds"
+ROOT = Path(__file__).resolve().parents[1]
+WORLDS = ROOT / "worlds"
 
 
-def timed_run(n: int | None, duration: float | None, fidelity: str) -> tuple[float, float, int]:
-    """(wall seconds, simulated seconds, UAVs) for forest9_3d with ``n`` UAVs."""
-    overrides = []
-    if n is not None:
-        # Keep the take-off density of the 9-UAV scenario: spread grows with sqrt(N).
-        spread = 5.0 * math.sqrt(n / 9.0)
-        overrides = [f"groups.0.spread_m={spread:.2f}", f"forest.clear_m={spread * 1.6:.2f}"]
-    scenario = load_scenario(
-        WORLDS / "forest9_3d.toml",
-        uavs=n,
-        duration_s=duration,
-        fidelity=fidelity,
-        overrides=overrides,
+@dataclass(frozen=True)
+class Row:
+    """One benchmarked scenario: a world file with ``swarm sim`` options."""
+
+    label: str
+    world: str
+    uavs: int | None
+    duration_s: float | None
+    fidelity: str = "kinematic"
+    overrides: tuple[str, ...] = ()
+    reference: bool = True
+    """Also time the reference engine (too slow for the big rows)."""
+
+    def scenario(self) -> Scenario:
+        """The scenario this row flies."""
+        return load_scenario(
+            WORLDS / f"{self.world}.toml",
+            uavs=self.uavs,
+            duration_s=self.duration_s,
+            fidelity=self.fidelity,
+            overrides=list(self.overrides),
+        )
+
+    def cli(self, out: Path) -> list[str]:
+        """The ``swarm sim`` command line of this row, writing into ``out``."""
+        args = [sys.executable, "-m", "cli", "sim", self.world, "--quiet", "--out", str(out)]
+        if self.uavs is not None:
+            args += ["--uavs", str(self.uavs)]
+        if self.duration_s is not None:
+            args += ["--duration", str(self.duration_s)]
+        args += ["--fidelity", self.fidelity]
+        for o in self.overrides:
+            args += ["--set", o]
+        return args
+
+
+def forest(n: int) -> tuple[str, ...]:
+    """forest9_3d's take-off density for ``n`` UAVs: spread grows with sqrt(N)."""
+    spread = 5.0 * math.sqrt(n / 9.0)
+    return (f"groups.0.spread_m={spread:.2f}", f"forest.clear_m={spread * 1.6:.2f}")
+
+
+def free_space(n: int) -> tuple[str, ...]:
+    """nav_3d_5 grown to ``n`` UAVs: spread and goal tolerance with sqrt(N), a 20 m radio."""
+    grow = math.sqrt(n / 5.0)
+    return (
+        f"groups.0.spread_m={5.0 * grow:.2f}",
+        f"goal.tolerance_m={5.0 * grow:.2f}",
+        "radio.range_m=20",
     )
-    start = time.perf_counter()
+
+
+ROWS = {
+    "9": Row("forest9_3d, 9 UAVs", "forest9_3d", None, None),
+    "25": Row("forest9_3d, 25 UAVs", "forest9_3d", 25, 30.0, overrides=forest(25)),
+    "100": Row("forest9_3d, 100 UAVs", "forest9_3d", 100, 30.0, overrides=forest(100)),
+    "mr9": Row("forest9_3d, 9 UAVs, multirotor", "forest9_3d", None, 10.0, "multirotor"),
+    "1000": Row(
+        "free space, 1000 UAVs", "nav_3d_5", 1000, 20.0, overrides=free_space(1000), reference=False
+    ),  # fmt: skip
+}
+
+
+def timed(row: Row, engine: str, repeat: int) -> float:
+    """Median wall seconds of ``simulate()`` (scenario loading excluded)."""
+    walls = []
+    for _ in range(repeat):
+        scenario = row.scenario()
+        start = time.perf_counter()
+        simulate(scenario, engine=engine)
+        walls.append(time.perf_counter() - start)
+    return statistics.median(walls)
+
+
+def timed_cli(row: Row) -> tuple[float, float]:
+    """(wall seconds, peak MB) of ``swarm sim`` in a subprocess, recording included."""
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        proc = subprocess.Popen(row.cli(Path(tmp)), cwd=ROOT, start_new_session=True)
+        try:
+            _pid, status, usage = os.wait4(proc.pid, 0)  # this child's own peak memory
+        finally:
+            if proc.returncode is None and proc.poll() is None:
+                proc.kill()
+        wall = time.perf_counter() - start
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"swarm sim failed: {' '.join(row.cli(Path('OUT')))}")
+    return wall, usage.ru_maxrss / 1024.0
+
+
+def profile_table(row: Row, lines: int = 18) -> str:
+    """The batch engine's cProfile of ``row``, by own time."""
+    scenario = row.scenario()
+    profiler = cProfile.Profile()
+    profiler.enable()
     simulate(scenario)
-    return time.perf_counter() - start, scenario.duration_s, len(scenario.uav_ids)
+    profiler.disable()
+    buf = io.StringIO()
+    pstats.Stats(profiler, stream=buf).sort_stats("tottime").print_stats(lines)
+    return buf.getvalue()
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--fidelity", default="kinematic", choices=("kinematic", "multirotor"))
-    parser.add_argument("--sizes", type=int, nargs="+", default=[9, 25, 50, 100])
+    parser.add_argument("--rows", nargs="+", default=list(ROWS), choices=list(ROWS))
+    parser.add_argument("--no-cli", action="store_true", help="skip the swarm sim column")
     args = parser.parse_args()
 
-    print(f"forest9_3d, {args.fidelity}, median of {args.repeat} runs, one process\n")
-    print("| UAVs | simulated s | wall s | sim s / wall s | µs per UAV-loop |")
-    print("|---:|---:|---:|---:|---:|")
-    for n in args.sizes:
-        duration = None if n == 9 else 30.0
-        runs = [
-            timed_run(None if n == 9 else n, duration, args.fidelity) for _ in range(args.repeat)
-        ]
-        wall = statistics.median(r[0] for r in runs)
-        sim_s, uavs = runs[0][1], runs[0][2]
-        loops = sim_s * 10.0
-        print(
-            f"| {uavs} | {sim_s:.0f} | {wall:.2f} | {sim_s / wall:.0f}x | "
-            f"{wall / (loops * uavs) * 1e6:.0f} |",
-            flush=True,
-        )
+    print(f"simulate() median of {args.repeat} runs; swarm sim once; one process each\n")
+    print("| scenario | sim s | reference: sim s / wall s | batch: sim s / wall s | batch µs "
+          "per UAV-loop | `swarm sim --out` (recording): sim s / wall s | peak MB |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for key in args.rows:
+        row = ROWS[key]
+        scenario = row.scenario()
+        sim_s, n = scenario.duration_s, len(scenario.uav_ids)
+        ref = f"{sim_s / timed(row, 'reference', args.repeat):.1f}x" if row.reference else "-"
+        wall = timed(row, "batch", args.repeat)
+        per = wall / (scenario.loops * n) * 1e6
+        cli, peak = ("-", "-")
+        if not args.no_cli:
+            cli_wall, peak_mb = timed_cli(row)
+            cli, peak = f"{sim_s / cli_wall:.1f}x", f"{peak_mb:.0f}"
+        print(f"| {row.label} | {sim_s:.0f} | {ref} | {sim_s / wall:.1f}x | {per:.0f} | "
+              f"{cli} | {peak} |", flush=True)  # fmt: skip
+    print("\ncProfile of the batch engine, forest9_3d, 9 UAVs, 120 s (by own time):\n")
+    print("```")
+    print(profile_table(ROWS["9"]).strip())
+    print("```")
 
 
 if __name__ == "__main__":

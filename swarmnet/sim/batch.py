@@ -15,14 +15,16 @@ so the same trajectory hash, metrics and events (``tests/integration/test_sim_en
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
+from swarmnet.core.exact import dist_to
 from swarmnet.core.flocking import Neighbour, swarm_step
 from swarmnet.core.geometry import ObstacleField
-from swarmnet.core.types import Odometry
+from swarmnet.core.types import Odometry, Vec3
 from swarmnet.evaluator import Evaluator
 from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.schedule import RadioEvent
@@ -74,14 +76,16 @@ def simulate(
         true_position = fleet.position
         odom_position, odom_velocity = sensor.measure(true_position, fleet.velocity)
         _check_frames(ids, k, t, odom_position, odom_velocity, true_position)
-        got = radio.tick(t, k, odom_position, odom_velocity, true_position)
+        goal_distance = _goal_distances(odom_position, goal)
+        got = radio.tick(t, k, odom_position, odom_velocity, true_position, goal_distance)
         accepted, joined = tables.hear(
-            got.receiver, rank[got.sender], got.stamp, got.seq, got.position, got.velocity, t
-        )
+            got.receiver, rank[got.sender], got.stamp, got.seq, got.position, got.velocity,
+            got.goal_distance, t,
+        )  # fmt: skip
         tables.end_hearing(len(got.receiver))
         lost = tables.prune(t)
         target, velocity = _algorithm_1(
-            tables, odom_position, odom_velocity * per_loop, t, sorted_ids, sides,
+            tables, odom_position, goal_distance, odom_velocity * per_loop, t, sorted_ids, sides,
             field_, goal, scenario.altitude, scenario,
         )  # fmt: skip
         fleet.fly(target, velocity, sensor.bias)
@@ -102,6 +106,20 @@ def simulate(
     # Frames are never refused here: one per UAV and loop, and an invalid one stops the run.
     result_metrics["radio"] = radio_counters(channel, 0)
     return SimResult(scenario, evaluator.trajectory, t_axis(scenario), result_metrics, events)
+
+
+SMALL = 64
+"""Up to this many UAVs ``math.dist`` one by one is quicker than its array form."""
+
+
+def _goal_distances(position: np.ndarray, goal: Vec3 | None) -> np.ndarray:
+    """(N,) ``math.dist`` of every odometry position to the goal: what ``SwarmAgent`` compares
+    for its own and (as each reported it) for every neighbour's progress; zeros without one."""
+    if goal is None:
+        return np.zeros(len(position))
+    if len(position) <= SMALL:
+        return np.array([math.dist(p, goal) for p in position.tolist()])
+    return dist_to(position, goal)
 
 
 def _check_frames(
@@ -133,6 +151,7 @@ def _check_frames(
 def _algorithm_1(
     tables: NeighbourTables,
     own_position: np.ndarray,
+    own_goal_distance: np.ndarray,
     own_velocity: np.ndarray,
     t: float,
     sorted_ids: np.ndarray,
@@ -143,7 +162,7 @@ def _algorithm_1(
     scenario: Scenario,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(N, 3) targets and new velocities (m/loop) of one Algorithm-1 step of every UAV."""
-    entries, offset, nvel, stalled = tables.neighbours(own_position, t, t)
+    entries, offset, nvel, stalled = tables.neighbours(own_position, own_goal_distance, t, t)
     n = len(own_position)
     bounds = np.zeros(n + 1, np.int64)
     np.cumsum(np.bincount(entries.receiver, minlength=n), out=bounds[1:])

@@ -43,9 +43,13 @@ class Delivered:
     seq: np.ndarray
     position: np.ndarray
     velocity: np.ndarray
+    goal_distance: np.ndarray
+    """``math.dist`` of the odometry's position to the goal (0 without a goal)."""
 
 
-_FIELDS = ("at", "order", "receiver", "sender", "stamp", "seq", "position", "velocity")
+_FIELDS = (
+    "at", "order", "receiver", "sender", "stamp", "seq", "position", "velocity", "goal_distance"
+)  # fmt: skip
 
 
 class BatchRadio:
@@ -77,6 +81,7 @@ class BatchRadio:
             "seq": np.zeros(0, np.int64),
             "position": np.zeros((0, 3)),
             "velocity": np.zeros((0, 3)),
+            "goal_distance": np.zeros(0),
         }
 
     @property
@@ -99,6 +104,7 @@ class BatchRadio:
         odom_position: np.ndarray,
         odom_velocity: np.ndarray,
         true_position: np.ndarray,
+        goal_distance: np.ndarray,
     ) -> Delivered:
         """Decide this loop's broadcasts (every UAV's, stamped ``t``) and hand over what is due
         by ``t``."""
@@ -132,6 +138,7 @@ class BatchRadio:
             "seq": np.full(len(fis), seq, np.int64),
             "position": odom_position[senders],
             "velocity": odom_velocity[senders],
+            "goal_distance": goal_distance[senders],
         }
         p = self._pending
         if len(p["at"]):
@@ -143,11 +150,4 @@ class BatchRadio:
             now = {k: v[due] for k, v in new.items()}
             self._pending = {k: v[~due] for k, v in new.items()}
         sort = np.lexsort((now["order"], now["at"], self._rank[now["receiver"]]))
-        return Delivered(
-            now["receiver"][sort],
-            now["sender"][sort],
-            now["stamp"][sort],
-            now["seq"][sort],
-            now["position"][sort],
-            now["velocity"][sort],
-        )
+        return Delivered(*(now[k][sort] for k in _FIELDS[2:]))

@@ -21,7 +21,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmnet.core.agent import FUTURE_TOLERANCE_S, REJECT_REASONS, SEQ_SLACK
-from swarmnet.core.exact import dist_to
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Vec3
 
@@ -48,6 +47,8 @@ class NeighbourTables:
         self.seq = np.zeros(0, np.int64)
         self.position = np.zeros((0, 3))
         self.velocity = np.zeros((0, 3))
+        self.goal_distance = np.zeros(0)
+        """``math.dist`` of the entry's position to the goal (what ``_stalled`` compares)."""
         self.received = np.zeros(0)
         self.order = np.zeros(0, np.int64)
         """When the entry was inserted (a dict's insertion order, per receiver)."""
@@ -57,6 +58,9 @@ class NeighbourTables:
         self._p_key = np.zeros(0, np.int64)
         self._p_best = np.zeros(0)
         self._p_since = np.zeros(0)
+        self._p_for: np.ndarray | None = None
+        """The ``key`` array ``_p_at`` (its rows' places in ``_p_key``) was found for."""
+        self._p_at = np.zeros(0, np.int64)
 
     def __len__(self) -> int:
         return len(self.key)
@@ -73,6 +77,7 @@ class NeighbourTables:
         seq: np.ndarray,
         position: np.ndarray,
         velocity: np.ndarray,
+        goal_distance: np.ndarray,
         now: float,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Take in E deliveries at ``now``, in the order given (per receiver the order of its
@@ -82,22 +87,24 @@ class NeighbourTables:
         if not e_n:
             return accepted, np.zeros(0, np.int64)
         keys = receiver.astype(np.int64) * self.n + sender
+        columns = (stamp, seq, position, velocity, goal_distance)
+        idx = np.arange(e_n)
+        if e_n == 1 or (keys[1:] > keys[:-1]).all():  # each pair once (the usual case)
+            ok, new = self._hear_round(keys, columns, idx, now)
+            return ok, new
         # One round per repetition of a pair: within a round each pair once, so the checks
         # against "what is known" see the entry the previous round left (as in sequence).
         by_key = np.argsort(keys, kind="stable")
         sorted_keys = keys[by_key]
         first = np.ones(e_n, bool)
         first[1:] = sorted_keys[1:] != sorted_keys[:-1]
-        idx = np.arange(e_n)
         occurrence = np.empty(e_n, np.int64)
         occurrence[by_key] = idx - np.maximum.accumulate(np.where(first, idx, 0))
         joined: list[np.ndarray] = []
         rounds = int(occurrence.max()) + 1
         for r in range(rounds):
             sel = idx if rounds == 1 else np.flatnonzero(occurrence == r)
-            ok, new = self._hear_round(
-                keys[sel], stamp[sel], seq[sel], position[sel], velocity[sel], sel, now
-            )
+            ok, new = self._hear_round(keys[sel], tuple(c[sel] for c in columns), sel, now)
             accepted[sel] = ok
             if len(new):
                 joined.append(new)
@@ -107,18 +114,20 @@ class NeighbourTables:
     def _hear_round(
         self,
         keys: np.ndarray,
-        stamp: np.ndarray,
-        seq: np.ndarray,
-        position: np.ndarray,
-        velocity: np.ndarray,
+        columns: tuple[np.ndarray, ...],
         where: np.ndarray,
         now: float,
     ) -> tuple[np.ndarray, np.ndarray]:
         p = self.params
+        stamp, seq, position, velocity, goal_distance = columns
         m = len(self.key)
-        at = np.searchsorted(self.key, keys)
-        clipped = np.minimum(at, max(m - 1, 0))
-        known = (at < m) & (self.key[clipped] == keys) if m else np.zeros(len(keys), bool)
+        if m == len(keys) and (self.key == keys).all():  # every pair known, in table order
+            at = clipped = np.arange(m)
+            known = np.ones(m, bool)
+        else:
+            at = np.searchsorted(self.key, keys)
+            clipped = np.minimum(at, max(m - 1, 0))
+            known = (at < m) & (self.key[clipped] == keys) if m else np.zeros(len(keys), bool)
         future = stamp > now + FUTURE_TOLERANCE_S
         stale = ~future & (now - stamp > p.neighbour_timeout_s)
         refused = future | stale
@@ -141,6 +150,7 @@ class NeighbourTables:
             self.seq[rows] = seq[update]
             self.position[rows] = position[update]
             self.velocity[rows] = velocity[update]
+            self.goal_distance[rows] = goal_distance[update]
             self.received[rows] = now
         insert = take & ~known
         new_at = np.zeros(0, np.int64)
@@ -154,6 +164,7 @@ class NeighbourTables:
             self.seq = np.insert(self.seq, slot, seq[sel])
             self.position = np.insert(self.position, slot, position[sel], axis=0)
             self.velocity = np.insert(self.velocity, slot, velocity[sel], axis=0)
+            self.goal_distance = np.insert(self.goal_distance, slot, goal_distance[sel])
             self.received = np.insert(self.received, slot, now)
             self.order = np.insert(self.order, slot, self._inserted + where[sel])
         return take, new_at
@@ -173,17 +184,19 @@ class NeighbourTables:
         keep = ~stale
         self.key, self.stamp, self.seq = self.key[keep], self.stamp[keep], self.seq[keep]
         self.position, self.velocity = self.position[keep], self.velocity[keep]
+        self.goal_distance = self.goal_distance[keep]
         self.received, self.order = self.received[keep], self.order[keep]
         receiver = gone_key // self.n
         by = np.lexsort((gone_order, receiver))
         return Entries(receiver[by], (gone_key % self.n)[by])
 
     def neighbours(
-        self, own_position: np.ndarray, own_stamp: float, now: float
+        self, own_position: np.ndarray, own_goal_distance: np.ndarray, own_stamp: float, now: float
     ) -> tuple[Entries, np.ndarray, np.ndarray, np.ndarray]:
         """Every entry as ``SwarmAgent.neighbours`` localizes it for its receiver, whose own
-        odometry is at ``own_position`` (N, 3) stamped ``own_stamp``: (entries, offsets (M, 3),
-        velocities in m/loop (M, 3), stalled (M,)). Updates the progress records."""
+        odometry is at ``own_position`` (N, 3) stamped ``own_stamp``, ``own_goal_distance``
+        (N,) from the goal: (entries, offsets (M, 3), velocities in m/loop (M, 3), stalled
+        (M,)). Updates the progress records."""
         receiver = self.key // self.n
         entries = Entries(receiver, self.key % self.n)
         q = self.position
@@ -195,21 +208,24 @@ class NeighbourTables:
         velocity = self.velocity * self.params.loop_period_s
         stalled = np.zeros(len(receiver), bool)
         if self.goal is not None:
-            stalled = self._stalled(dist_to(self.position, self.goal),
-                                    dist_to(own_position, self.goal)[receiver], now)  # fmt: skip
+            stalled = self._stalled(self.goal_distance, own_goal_distance[receiver], now)
         return entries, offset, velocity, stalled
 
     def _stalled(self, distance: np.ndarray, mine: np.ndarray, now: float) -> np.ndarray:
         c = self.params.cohesion
         keys = self.key
-        missing = ~np.isin(keys, self._p_key, assume_unique=True)
-        if missing.any():
-            add = keys[missing]
-            slot = np.searchsorted(self._p_key, add)
-            self._p_key = np.insert(self._p_key, slot, add)
-            self._p_best = np.insert(self._p_best, slot, np.inf)
-            self._p_since = np.insert(self._p_since, slot, now)
-        at = np.searchsorted(self._p_key, keys)
+        if keys is self._p_for:  # the same pairs as last loop (inserts and prunes copy)
+            at = self._p_at
+        else:
+            missing = ~np.isin(keys, self._p_key, assume_unique=True)
+            if missing.any():
+                add = keys[missing]
+                slot = np.searchsorted(self._p_key, add)
+                self._p_key = np.insert(self._p_key, slot, add)
+                self._p_best = np.insert(self._p_best, slot, np.inf)
+                self._p_since = np.insert(self._p_since, slot, now)
+            at = np.searchsorted(self._p_key, keys)
+            self._p_for, self._p_at = keys, at
         best, since = self._p_best[at], self._p_since[at]
         renew = (distance <= best - c.progress_m) | (best == np.inf)
         if renew.any():
