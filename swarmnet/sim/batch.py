@@ -134,13 +134,13 @@ def _check_frames(
     lim = validate.MAX_ABS_POSITION_M
     speed2 = velocity[:, 0] * velocity[:, 0] + velocity[:, 1] * velocity[:, 1]
     speed2 = speed2 + velocity[:, 2] * velocity[:, 2]
-    ok = (
-        (np.abs(position) <= lim).all(axis=1)
-        & (np.abs(true_position) <= lim).all(axis=1)
-        & (speed2 <= validate.MAX_SPEED_MPS * validate.MAX_SPEED_MPS)
-        & (np.abs(velocity) <= validate.MAX_SPEED_MPS).all(axis=1)
-    )
-    if ok.all() and 0.0 <= t <= validate.MAX_STAMP_S:
+    # A NaN makes a max NaN, which fails its comparison: such a frame goes the slow way.
+    if (
+        np.abs(position).max(initial=0.0) <= lim
+        and np.abs(true_position).max(initial=0.0) <= lim
+        and speed2.max(initial=0.0) <= validate.MAX_SPEED_MPS * validate.MAX_SPEED_MPS
+        and 0.0 <= t <= validate.MAX_STAMP_S
+    ):
         return
     for i in range(len(ids)):
         p, v, tp = position[i].tolist(), velocity[i].tolist(), true_position[i].tolist()

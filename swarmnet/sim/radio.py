@@ -117,12 +117,14 @@ class BatchRadio:
         result = decide(
             self.channel, np.full(n, t), self._sorted_ids, [seq] * n, pos, self._sorted_ids, pos
         )
-        fis, rjs = np.nonzero(result.code == DELIVERED)
+        # Receiver-major, so deliveries come out grouped by receiver, each in frame order.
+        rjs, fis = np.nonzero(result.code.T == DELIVERED)
         order = self._order + 2 * (fis * n + rjs)
         at = result.first[fis, rjs]
         again = result.second[fis, rjs]
         dup = again == again  # a duplicate (NaN otherwise)
-        if dup.any():
+        duplicated = bool(dup.any())
+        if duplicated:
             fis = np.concatenate([fis, fis[dup]])
             rjs = np.concatenate([rjs, rjs[dup]])
             order = np.concatenate([order, order[dup] + 1])
@@ -141,6 +143,11 @@ class BatchRadio:
             "goal_distance": goal_distance[senders],
         }
         p = self._pending
+        # Nothing held, no copies, all due now at one time (a channel without delay): in
+        # (receiver, time, order) order already.
+        held = len(p["at"]) > 0
+        if not held and not duplicated and (not len(at) or (at == at[0]).all() and at[0] <= t):
+            return Delivered(*(new[k] for k in _FIELDS[2:]))
         if len(p["at"]):
             new = {k: np.concatenate([p[k], new[k]]) for k in _FIELDS}
         due = new["at"] <= t + _DUE_SLACK_S

@@ -122,6 +122,19 @@ class NeighbourTables:
         stamp, seq, position, velocity, goal_distance = columns
         m = len(self.key)
         if m == len(keys) and (self.key == keys).all():  # every pair known, in table order
+            k_seq = self.seq
+            loops = np.rint((stamp - self.stamp) / p.loop_period_s)
+            fresh = (
+                (stamp <= now + FUTURE_TOLERANCE_S)
+                & (now - stamp <= p.neighbour_timeout_s)
+                & (seq > k_seq)
+                & (seq - k_seq <= np.maximum(0, loops) + SEQ_SLACK)
+            )
+            if fresh.all():  # every entry newer and passing the checks: all taken in
+                self.stamp, self.seq, self.position = stamp, seq, position
+                self.velocity, self.goal_distance = velocity, goal_distance
+                self.received = np.full(m, now)
+                return fresh, np.zeros(0, np.int64)
             at = clipped = np.arange(m)
             known = np.ones(m, bool)
         else:
