@@ -138,13 +138,15 @@ def classify(
     neighbours: Mapping[int, Sequence[int]],
     heard: Mapping[int, Sequence[int]] | None,
     positions: Mapping[int, Vec3],
+    table: tuple[list[Pair], list[Pair]] | None = None,
 ) -> tuple[list[Pair], list[Pair], list[Pair]]:
-    """(heard both ways, heard one way, held but not heard) links of one loop, sorted."""
+    """(heard both ways, heard one way, held but not heard) links of one loop, sorted.
+
+    ``table``: ``links(neighbours, positions)`` if already known."""
+    table_mutual, table_one_way = links(neighbours, positions) if table is None else table
     if heard is None:
-        mutual, one_way = links(neighbours, positions)
-        return mutual, one_way, []
+        return list(table_mutual), list(table_one_way), []
     mutual, one_way = links(heard, positions)
-    table_mutual, table_one_way = links(neighbours, positions)
     held = sorted((set(table_mutual) | set(table_one_way)) - set(mutual) - set(one_way))
     return mutual, one_way, held
 
@@ -232,8 +234,10 @@ class RadioGraph:
         ``neighbours[i]``: the UAVs in i's neighbour table; ``heard[i]``: those whose new
         odometry reached i this loop (None: all of the table, as recordings without it).
         """
-        mutual, one_way, held = classify(neighbours, heard, positions)
         table_mutual, table_one_way = links(neighbours, positions)
+        mutual, one_way, held = classify(
+            neighbours, heard, positions, (table_mutual, table_one_way)
+        )
         now = set(table_mutual) | set(table_one_way)
         entities: list[dict[str, Any]] = []
         lost = sorted(p for p in self._before - now if p[0] in positions and p[1] in positions)

@@ -21,6 +21,7 @@ from mcap.writer import CompressionType, Writer
 from swarmnet.core.types import Cylinder, Vec3
 from swarmnet.live.tee import LiveSink, NullFile, TeeWriter
 from swarmnet.radio_graph import TOPIC_RADIO, RadioGraph
+from swarmnet.record.fast_add import MessageAdder
 from swarmnet.record.schema import (
     FRAME_ID,
     RECORD_FORMAT,
@@ -183,6 +184,28 @@ def _states_json(loop: int, t: float, samples: Sequence[UavSample]) -> bytes:
     return f'{{"loop":{int(loop)},"t":{float(t)!r},"uavs":[{",".join(parts)}]}}'.encode()
 
 
+def _ints(values: Sequence[int]) -> str:
+    return ",".join(map(str, map(int, values)))
+
+
+def _neighbours_json(
+    loop: int,
+    t: float,
+    neighbours: Mapping[int, Sequence[int]],
+    heard: Mapping[int, Sequence[int]] | None,
+) -> bytes:
+    """The ``/swarm/neighbours`` message, formatted as json.dumps would write it (~3x cheaper
+    than building the dicts; ``t`` is finite, ``_time_ns`` checked it)."""
+    parts = []
+    for uav in sorted(neighbours):
+        ids = neighbours[uav]
+        entry = f'{{"id":{int(uav)},"ids":[{_ints(ids)}],"count":{len(ids)}'
+        if heard is not None:
+            entry += f',"heard":[{_ints(heard.get(uav, ()))}]'
+        parts.append(entry + "}")
+    return f'{{"loop":{int(loop)},"t":{json.dumps(t)},"neighbours":[{",".join(parts)}]}}'.encode()
+
+
 def _pose_json(sec: int, nsec: int, s: UavSample) -> bytes:
     x, y, z = (float(c) for c in s.position)
     q = _heading_quaternion(s.velocity)
@@ -246,6 +269,7 @@ class RunRecorder:
                 self._file, chunk_size=4 * 1024 * 1024, compression=CompressionType.ZSTD
             )
             self._writer: Writer | TeeWriter = writer if live is None else TeeWriter(writer, live)
+            self._add = MessageAdder(self._writer).add  # add_message's effect, cheaper
             self._writer.start(profile="", library=f"swarmnet record format {RECORD_FORMAT}")
             self._write_metadata(meta_json)
             self._schema_ids = {
@@ -310,17 +334,9 @@ class RunRecorder:
         known) whom each UAV heard this loop, for the radio graph."""
         self._check_open()
         ns = self._epoch_ns + _time_ns(t)
-        add = self._writer.add_message
+        add = self._add
         add(self._ch_states, ns, _states_json(loop, t, samples), ns, loop)
-        entries: list[dict[str, Any]] = [
-            {"id": uav, "ids": list(neighbours[uav]), "count": len(neighbours[uav])}
-            for uav in sorted(neighbours)
-        ]
-        if heard is not None:
-            for entry in entries:
-                entry["heard"] = list(heard.get(entry["id"], ()))
-        nbrs = {"loop": loop, "t": t, "neighbours": entries}
-        add(self._ch_neighbours, ns, _dumps(nbrs), ns, loop)
+        add(self._ch_neighbours, ns, _neighbours_json(loop, t, neighbours, heard), ns, loop)
         known = {s.uav_id: s.position for s in samples if all(map(math.isfinite, s.position))}
         add(self._ch_radio, ns, self._graph.loop(ns, known, neighbours, heard), ns, loop)
         self._pending += 3

@@ -1,0 +1,84 @@
+"""A cheaper ``mcap.writer.Writer.add_message`` for the per-loop messages of a recording.
+
+The mcap library's ``add_message`` builds a ``Message`` dataclass and writes its six fields
+one ``struct.pack`` at a time, about 8-30 us a message; a 9-UAV loop writes 12 of them and
+a 1000-UAV loop 1003. ``MessageAdder`` appends the same Message record (opcode, length,
+channel, sequence, log time, publish time, data) with one pack to the open chunk and keeps
+the chunk's message index and the file's statistics exactly as ``add_message`` does, so the
+file is byte for byte the one the library writes (``tests/unit/test_record_fast.py``).
+
+It reaches into the writer's private state (mcap 1.x, chunked, not a live tee); where that
+state is not as expected it falls back to ``add_message`` itself.
+"""
+
+from __future__ import annotations
+
+import struct
+from typing import Any
+
+from mcap.records import MessageIndex
+from mcap.writer import Writer
+
+_MESSAGE_OPCODE = 0x05
+_HEAD = struct.Struct("<BQHIQQ")
+"""opcode, record length, channel id, sequence, log time, publish time."""
+_HEAD_FIELDS = 2 + 4 + 8 + 8
+
+
+class MessageAdder:
+    """``add(channel, log_time, data, publish_time, sequence)`` with ``add_message``'s effect."""
+
+    def __init__(self, writer: Any) -> None:
+        self._writer = writer
+        self._fast = False
+        if type(writer) is Writer:
+            chunk = getattr(writer, "_Writer__chunk_builder", None)
+            stats = getattr(writer, "_Writer__statistics", None)
+            record = getattr(chunk, "record_writer", None)
+            if (
+                chunk is not None
+                and stats is not None
+                and hasattr(record, "_buffer")
+                and hasattr(chunk, "message_indices")
+                and hasattr(writer, "_Writer__maybe_finalize_chunk")
+            ):
+                self._chunk, self._stats, self._fast = chunk, stats, True
+
+    def add(
+        self, channel: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0
+    ) -> None:
+        """Append one message to the open chunk (or hand it to ``add_message``)."""
+        if not self._fast:
+            self._writer.add_message(channel, log_time, data, publish_time, sequence)
+            return
+        stats, chunk = self._stats, self._chunk
+        # The file's statistics, as Writer.add_message keeps them.
+        if stats.message_count == 0 or log_time < stats.message_start_time:
+            stats.message_start_time = log_time
+        if log_time > stats.message_end_time:
+            stats.message_end_time = log_time
+        stats.channel_message_counts[channel] += 1
+        stats.message_count += 1
+        # The chunk's times and index, as ChunkBuilder.add_message keeps them.
+        if chunk.num_messages == 0 or log_time < chunk.message_start_time:
+            chunk.message_start_time = log_time
+        if log_time > chunk.message_end_time:
+            chunk.message_end_time = log_time
+        buffer = chunk.record_writer._buffer
+        index = chunk.message_indices.get(channel)
+        if not index:
+            index = chunk.message_indices[channel] = MessageIndex(channel_id=channel, records=[])
+        index.records.append((log_time, buffer.tell()))
+        chunk.num_messages += 1
+        buffer.write(
+            _HEAD.pack(
+                _MESSAGE_OPCODE,
+                _HEAD_FIELDS + len(data),
+                channel,
+                sequence,
+                log_time,
+                publish_time,
+            )
+        )
+        buffer.write(data)
+        self._writer._Writer__maybe_finalize_chunk()
