@@ -176,6 +176,7 @@ class PolledSubscription:
         return out
 
     def close(self) -> None:
+        """Stop receiving; what was not drained is dropped. Idempotent."""
         if self.closed:
             return
         self.closed = True
