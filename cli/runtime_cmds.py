@@ -13,7 +13,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from cli.common import (
     client_bus,
@@ -25,6 +25,10 @@ from cli.common import (
     watch_option,
 )
 from cli.radio_ctl import ctl_parser, route_ctl
+
+if TYPE_CHECKING:  # the commands import what they run only when they run
+    from swarmnet.runtime.proc import Inbox
+    from swarmnet.scenario import Scenario
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -318,6 +322,17 @@ def _process_scenario_options(
 # ----------------------------------------------------------------------------- commands
 
 
+def _start_process(args: argparse.Namespace, name: str) -> tuple[Inbox, Scenario]:
+    """What every process command does first: log as ``name``, turn SIGTERM/SIGINT into a
+    ``Stop`` in a fresh inbox, load the scenario."""
+    from swarmnet.runtime.proc import Inbox, install_stop_signals
+
+    setup_logging(name)
+    inbox = Inbox()
+    install_stop_signals(inbox)
+    return inbox, load_scenario_args(args)
+
+
 def cmd_router(args: argparse.Namespace) -> int:
     """``swarm router``: a Zenoh router until SIGTERM/SIGINT."""
     from cli.security_opts import router_config
@@ -355,13 +370,9 @@ def cmd_radio(args: argparse.Namespace) -> int:
         from cli.radio_ctl import cmd_radio_ctl
 
         return cmd_radio_ctl(args)
-    from swarmnet.runtime.proc import Inbox, install_stop_signals
     from swarmnet.runtime.radio import RadioConfig, RadioProcess
 
-    setup_logging("radio")
-    inbox = Inbox()
-    install_stop_signals(inbox)
-    scenario = load_scenario_args(args)
+    inbox, scenario = _start_process(args, "radio")
     lockstep = args.clock == "lockstep"
     from swarmnet.errors import ConfigError
 
@@ -404,13 +415,9 @@ def cmd_radio(args: argparse.Namespace) -> int:
 
 def cmd_uav(args: argparse.Namespace) -> int:
     """``swarm uav``: one UAV process."""
-    from swarmnet.runtime.proc import Inbox, install_stop_signals
     from swarmnet.runtime.uav import UavConfig, UavProcess
 
-    setup_logging(f"uav{args.id}")
-    inbox = Inbox()
-    install_stop_signals(inbox)
-    scenario = load_scenario_args(args)
+    inbox, scenario = _start_process(args, f"uav{args.id}")
     config = UavConfig(
         run=args.run,
         lockstep=args.clock == "lockstep",
@@ -430,12 +437,8 @@ def cmd_uav(args: argparse.Namespace) -> int:
 def cmd_clock(args: argparse.Namespace) -> int:
     """``swarm clock``: the lockstep clock authority as a process."""
     from swarmnet.runtime.clock_service import ClockService, ClockServiceConfig
-    from swarmnet.runtime.proc import Inbox, install_stop_signals
 
-    setup_logging("clock")
-    inbox = Inbox()
-    install_stop_signals(inbox)
-    scenario = load_scenario_args(args)
+    inbox, scenario = _start_process(args, "clock")
     config = ClockServiceConfig(
         run=args.run,
         lockstep_timeout_s=args.lockstep_timeout,
@@ -453,13 +456,9 @@ def cmd_clock(args: argparse.Namespace) -> int:
 
 def cmd_record(args: argparse.Namespace) -> int:
     """``swarm record``: the recorder process."""
-    from swarmnet.runtime.proc import Inbox, install_stop_signals
     from swarmnet.runtime.recorder import RecordConfig, RecorderProcess
 
-    setup_logging("record")
-    inbox = Inbox()
-    install_stop_signals(inbox)
-    scenario = load_scenario_args(args)
+    inbox, scenario = _start_process(args, "record")
     if args.out is None and args.foxglove is None:
         from swarmnet.errors import ConfigError
 
