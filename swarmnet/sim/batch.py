@@ -208,12 +208,14 @@ def _neighbour_events(
     kind = np.concatenate([np.zeros(len(joined), np.int64), np.ones(len(lost.receiver), np.int64)])
     neighbour = np.concatenate([sorted_ids[_rank_of(got.sender[joined], ids)],
                                 sorted_ids[lost.sender]])  # fmt: skip
-    within = np.arange(len(receiver))
-    for r, what, nid, _ in sorted(
-        zip(receiver.tolist(), kind.tolist(), neighbour.tolist(), within.tolist(), strict=True),
-        key=lambda row: (row[0], row[1], row[3]),
-    ):
-        events.append(event_dict(t, ("joined", "lost")[what], ids[r], f"neighbour {nid}"))
+    by = np.lexsort((np.arange(len(receiver)), kind, receiver))
+    names = ("joined", "lost")
+    events.extend(
+        event_dict(t, names[what], ids[r], f"neighbour {nid}")
+        for r, what, nid in zip(
+            receiver[by].tolist(), kind[by].tolist(), neighbour[by].tolist(), strict=True
+        )
+    )
 
 
 def _rank_of(index: np.ndarray, ids: tuple[int, ...]) -> np.ndarray:

@@ -26,6 +26,7 @@ import numpy as np
 from swarmnet.radio.batch import DELIVERED, decide
 from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.schedule import RadioEvent, ScheduleCursor, apply_event
+from swarmnet.sim import sparse_decide
 
 _DUE_SLACK_S = 1e-9
 """As the relay's: float rounding of ``k * dt`` must not push a delivery to the next tick."""
@@ -114,14 +115,20 @@ class BatchRadio:
         n = self.n
         by_id = self._by_id
         pos = true_position[by_id]
-        result = decide(
-            self.channel, np.full(n, t), self._sorted_ids, [seq] * n, pos, self._sorted_ids, pos
-        )
-        # Receiver-major, so deliveries come out grouped by receiver, each in frame order.
-        rjs, fis = np.nonzero(result.code.T == DELIVERED)
+        ids, stamps = self._sorted_ids, np.full(n, t)
+        if sparse_decide.applies(self.channel, n * n):
+            fis, rjs, at, again = sparse_decide.decide_delivered(
+                self.channel, stamps, ids, pos, ids, pos
+            )
+            by = np.lexsort((fis, rjs))
+            fis, rjs, at, again = fis[by], rjs[by], at[by], again[by]
+        else:
+            result = decide(self.channel, stamps, ids, [seq] * n, pos, ids, pos)
+            # Receiver-major, so deliveries come out grouped by receiver, in frame order.
+            rjs, fis = np.nonzero(np.ascontiguousarray(result.code.T) == DELIVERED)
+            at = result.first[fis, rjs]
+            again = result.second[fis, rjs]
         order = self._order + 2 * (fis * n + rjs)
-        at = result.first[fis, rjs]
-        again = result.second[fis, rjs]
         dup = again == again  # a duplicate (NaN otherwise)
         duplicated = bool(dup.any())
         if duplicated:

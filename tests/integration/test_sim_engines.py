@@ -153,3 +153,25 @@ def test_an_unknown_engine_is_refused() -> None:
     scenario = load_scenario(ROOT / "worlds" / "nav_3d_5.toml", duration_s=0.2)
     with pytest.raises(ValueError, match="engine"):
         simulate(scenario, engine="warp")
+
+
+def test_a_large_swarm_is_the_same() -> None:
+    """150 UAVs: the radio's sparse decisions (range grid, ``sim.sparse_decide``) and tables
+    whose pairs come and go at the range's edge."""
+    scenario = load_scenario(
+        ROOT / "worlds" / "nav_3d_5.toml",
+        uavs=150,
+        duration_s=1.5,
+        overrides=[
+            "groups.0.spread_m=28",
+            'radio.model="ramp"',
+            "radio.range_m=12",
+            "radio.loss.ramp_start_m=4",
+            "radio.loss.edge_p=0.5",
+            "radio.burst.bad_fraction=0.05",
+            "radio.duplicate_p=0.1",
+        ],
+    )
+    ref, batch = both(scenario)
+    assert_same(ref, batch)
+    assert any(e["kind"] == "lost" for e in ref.events)
