@@ -10,7 +10,9 @@ Condensed QP over the N jerks ``u``: the stacked states are ``Phi x0 + Gamma u``
 ``sum qp (p_k - goal)^2 + qv v_k^2 + qa a_k^2 + qj u_k^2`` and the constraints are boxes on
 ``v_k``, ``a_k`` (rows of Gamma) and ``u_k`` (identity rows). P and A never change, so each
 axis owns one OSQP solver set up once; a solve updates only ``q``, ``l``, ``u`` and is warm
-started from the previous solution.
+started from the previous solution. When the unconstrained optimum ``-P^-1 q`` already lies
+inside the boxes it is the QP's solution, exactly, and OSQP is not asked at all
+(``MpcParams.exact_when_free``); the matrices are built once per weight set for every UAV.
 
 With a velocity feed-forward (``set_goal(goal, velocity)``) the reference is the moving point
 ``goal + velocity * tau`` with reference velocity ``velocity`` over the whole horizon, tracked
@@ -26,6 +28,7 @@ and when that runs out a stable braking law takes over. The applied jerk is alwa
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -85,6 +88,10 @@ class MpcParams:
     # a stale command (no refresh, e.g. a stalled swarm loop) cannot carry the UAV further
     # than velocity * timeout plus the braking distance. 1 s = 9 missed 10 Hz loops.
     feedforward_timeout_s: float = 1.0
+    # When no constraint binds, the plan is the QP's exact optimum -H^-1 q (one 40 x 40
+    # product), and OSQP is asked only when it would leave the box (about one solve in ten
+    # on the worlds): ADMM to eps costs ~0.2 ms an axis and stops short of the optimum.
+    exact_when_free: bool = True
 
     def __post_init__(self) -> None:
         if self.horizon_steps < 2:
@@ -110,6 +117,65 @@ class MpcParams:
 _USABLE = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
 
 
+@dataclass(frozen=True, eq=False)
+class _Condensed:
+    """The constant matrices of one axis's condensed QP (shared by every UAV's planner)."""
+
+    hess_upper: sp.csc_matrix
+    constraints: sp.csc_matrix
+    fx: np.ndarray
+    fr: np.ndarray
+    fp: np.ndarray
+    fv: np.ndarray
+    phi_va: np.ndarray
+    gain: np.ndarray
+    """-H^-1: the unconstrained optimum is ``gain @ q``."""
+    rows_va: np.ndarray
+    """The velocity and acceleration rows of the constraint matrix (the rest is identity)."""
+    times: np.ndarray
+
+
+@functools.lru_cache(maxsize=16)
+def _condensed(n: int, dt: float, weights: tuple[float, float, float, float]) -> _Condensed:
+    a = np.array([[1.0, dt, dt * dt / 2.0], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+    b = np.array([dt**3 / 6.0, dt * dt / 2.0, dt])
+    phi = np.zeros((n, 3, 3))  # phi[k] = A^(k+1): state k+1 from x0
+    gamma = np.zeros((n, 3, n))  # gamma[k, :, j]: state k+1 from jerk j
+    power = np.eye(3)
+    for k in range(n):
+        power = a @ power
+        phi[k] = power
+    for k in range(n):
+        col = b.copy()
+        for j in range(k, n):
+            gamma[j, :, k] = col
+            col = a @ col
+    gp, gv, ga = gamma[:, 0, :], gamma[:, 1, :], gamma[:, 2, :]
+    qp, qv, qa, qj = weights
+    hess = 2.0 * (qp * gp.T @ gp + qv * gv.T @ gv + qa * ga.T @ ga)
+    hess += 2.0 * qj * np.eye(n)
+    # For a moving reference (positions g + r_k, velocities w_k) instead:
+    # q = fx @ (p - g, v, a) - fp @ r - fv @ w. Positions relative to the goal g keep the
+    # numbers small however far from the origin the UAV flies (fx's p column is fr).
+    rows_va = np.vstack([gv, ga])
+    return _Condensed(
+        hess_upper=sp.csc_matrix(np.triu(hess)),
+        constraints=sp.csc_matrix(np.vstack([rows_va, np.eye(n)])),
+        # q = fx @ x0 - fr * goal (the goal is held constant over the horizon).
+        fx=2.0
+        * (
+            qp * gp.T @ phi[:, 0, :] + qv * gv.T @ phi[:, 1, :] + qa * ga.T @ phi[:, 2, :]
+        ),  # fmt: skip
+        fr=2.0 * qp * gp.sum(axis=0),
+        fp=2.0 * qp * gp.T,
+        fv=2.0 * qv * gv.T,
+        phi_va=np.vstack([phi[:, 1, :], phi[:, 2, :]]),
+        gain=-np.linalg.inv(hess),
+        rows_va=rows_va,
+        times=dt * np.arange(1, n + 1),
+    )
+
+
 class AxisPlanner:
     """The condensed QP of one axis with its own warm-started OSQP solver.
 
@@ -122,47 +188,24 @@ class AxisPlanner:
         limits: AxisLimits,
         weights: tuple[float, float, float, float] | None = None,
     ) -> None:
-        n, dt = params.horizon_steps, params.step_s
+        n = params.horizon_steps
         self.limits = limits
         self.last_status = "unsolved"
-        a = np.array([[1.0, dt, dt * dt / 2.0], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
-        b = np.array([dt**3 / 6.0, dt * dt / 2.0, dt])
-        phi = np.zeros((n, 3, 3))  # phi[k] = A^(k+1): state k+1 from x0
-        gamma = np.zeros((n, 3, n))  # gamma[k, :, j]: state k+1 from jerk j
-        power = np.eye(3)
-        for k in range(n):
-            power = a @ power
-            phi[k] = power
-        for k in range(n):
-            col = b.copy()
-            for j in range(k, n):
-                gamma[j, :, k] = col
-                col = a @ col
-        gp, gv, ga = gamma[:, 0, :], gamma[:, 1, :], gamma[:, 2, :]
         if weights is None:
             weights = (params.weight_position, params.weight_velocity,
                        params.weight_acceleration, params.weight_jerk)  # fmt: skip
-        qp, qv, qa, qj = weights
-        hess = 2.0 * (qp * gp.T @ gp + qv * gv.T @ gv + qa * ga.T @ ga)
-        hess += 2.0 * qj * np.eye(n)
-        # q = fx @ x0 - fr * goal (the goal is held constant over the horizon).
-        self._fx = 2.0 * (qp * gp.T @ phi[:, 0, :] + qv * gv.T @ phi[:, 1, :]
-                          + qa * ga.T @ phi[:, 2, :])  # fmt: skip
-        self._fr = 2.0 * qp * gp.sum(axis=0)
-        # For a moving reference (positions g + r_k, velocities w_k) instead:
-        # q = fx @ (p - g, v, a) - fp @ r - fv @ w. Positions relative to the goal g keep the
-        # numbers small however far from the origin the UAV flies (fx's p column is fr).
-        self._fp = 2.0 * qp * gp.T
-        self._fv = 2.0 * qv * gv.T
-        self._phi_va = np.vstack([phi[:, 1, :], phi[:, 2, :]])
+        qp_ = _condensed(n, params.step_s, weights)
+        self._fx, self._fr, self._fp, self._fv = qp_.fx, qp_.fr, qp_.fp, qp_.fv
+        self._phi_va = qp_.phi_va
+        self._gain, self._rows_va = qp_.gain, qp_.rows_va
+        self._exact = params.exact_when_free
         self._u_box = np.full(n, limits.j_max)
-        self.times = dt * np.arange(1, n + 1)  # time of each constrained state, s
-        constraints = sp.csc_matrix(np.vstack([gv, ga, np.eye(n)]))
+        self.times = qp_.times  # time of each constrained state, s
         box = np.concatenate([np.full(n, limits.v_max), np.full(n, limits.a_max)])
         lower, upper = self._bounds(np.zeros(3), box)
         self._solver = osqp.OSQP()
         self._solver.setup(
-            sp.csc_matrix(np.triu(hess)), np.zeros(n), constraints, lower, upper,
+            qp_.hess_upper, np.zeros(n), qp_.constraints, lower, upper,
             eps_abs=params.eps, eps_rel=params.eps, max_iter=params.max_iter,
             warm_starting=True, polishing=False, verbose=False, check_termination=5,
         )  # fmt: skip
@@ -193,6 +236,17 @@ class AxisPlanner:
         return self._solve(self._fx @ rel - self._fp @ offsets - self._fv @ velocities, x, box)
 
     def _solve(self, q: np.ndarray, x: np.ndarray, box: np.ndarray) -> list[float] | None:
+        if self._exact:
+            free = self._phi_va @ x
+            u = self._gain @ q
+            va = self._rows_va @ u + free
+            if (
+                np.all(np.abs(va) <= box)
+                and np.all(np.abs(u) <= self._u_box)
+                and np.all(np.isfinite(u))
+            ):
+                self.last_status = "exact"
+                return u.tolist()
         lower, upper = self._bounds(x, box)
         self._solver.update(q=q, l=lower, u=upper)
         result = self._solver.solve(raise_error=False)

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
+import numpy as np
 import pytest
 from conftest import SolverOutage
 
@@ -117,7 +119,7 @@ def test_exhausted_plan_brakes_to_a_stop() -> None:
 
 def test_real_solver_failure_is_detected_and_never_raises() -> None:
     # One ADMM iteration cannot converge: OSQP reports max-iter, the tracker must notice.
-    t = tracker(params=MpcParams(max_iter=1))
+    t = tracker(params=MpcParams(max_iter=1, exact_when_free=False))
     t.set_goal((5.0, 0.0, 5.0))
     run(t, 2.0)
     assert t.failures == t.solves == 20
@@ -214,3 +216,22 @@ def test_feedforward_solver_failure_keeps_the_plan() -> None:
     assert t.solve()
     p, v, a, _ = t.reference
     assert all(math.isfinite(c) for c in (*p, *v, *a))
+
+
+def test_a_plan_inside_the_box_is_the_exact_optimum_and_osqp_is_asked_otherwise() -> None:
+    from swarmnet.core.mpc import AxisPlanner
+
+    lim = PRESETS["medium"][0]
+    params = MpcParams()
+    exact = AxisPlanner(params, lim)
+    admm = AxisPlanner(replace(params, exact_when_free=False, eps=1e-9, max_iter=100_000), lim)
+    n = params.horizon_steps
+    box = np.concatenate([np.full(n, lim.v_max), np.full(n, lim.a_max)])
+    # A goal 0.3 m ahead: no limit binds, both land on the same optimum.
+    near = exact.solve((0.0, 0.5, 0.0), 0.3, box)
+    assert exact.last_status == "exact" and near is not None
+    assert near == pytest.approx(admm.solve((0.0, 0.5, 0.0), 0.3, box), abs=1e-4)
+    # 30 m away from rest: the unconstrained plan would exceed v_max, so OSQP plans.
+    far = exact.solve((0.0, 0.0, 0.0), 30.0, box)
+    assert exact.last_status != "exact" and far is not None
+    assert max(abs(j) for j in far) <= lim.j_max * (1 + 1e-3)
