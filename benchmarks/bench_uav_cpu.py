@@ -260,7 +260,9 @@ def real_run(n: int, duration: float, fidelity: str = "kinematic") -> dict[str, 
         "--fidelity", fidelity, "--out", str(out),
     ]  # fmt: skip
     load0 = os.getloadavg()[0]
-    proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL,
+    phases_dir = out / "cpu_phases"
+    env = {**os.environ, "SWARMNET_CPU_PHASES": str(phases_dir)}
+    proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL, env=env,
                             stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
     try:
         deadline = time.monotonic() + 120
@@ -289,6 +291,14 @@ def real_run(n: int, duration: float, fidelity: str = "kinematic") -> dict[str, 
             proc.wait(timeout=10)
     uav_loops = wall * 10.0 * n
     metrics = json.loads((out / "metrics.json").read_text())
+    phase_ns: dict[str, int] = defaultdict(int)
+    phase_loops = batches = 0
+    for path in phases_dir.glob("uav*.json"):
+        record = json.loads(path.read_text())
+        phase_loops += record["loops"]
+        batches += record["batches"]
+        for name, ns in record["ns"].items():
+            phase_ns[name] += ns
     return {
         "exit": proc.returncode,
         "cores": {name: (c1[name] - c0[name]) / wall for name in classes},
@@ -300,6 +310,8 @@ def real_run(n: int, duration: float, fidelity: str = "kinematic") -> dict[str, 
             for kind in t1
         },  # fmt: skip
         "radio_us_per_tick": (c1.get("radio", 0.0) - c0.get("radio", 0.0)) / (wall * 100) * 1e6,
+        "phases": {name: ns / 1e3 / max(1, phase_loops) for name, ns in phase_ns.items()},
+        "batches_per_loop": batches / max(1, phase_loops),
         "timing": metrics["timing"],
         "collisions": metrics.get("collisions"),
         "load": (load0, load1),
@@ -329,6 +341,15 @@ def print_real(n: int, result: dict[str, object]) -> None:
     assert isinstance(threads, dict)
     for kind, (cpu, vol, invol) in sorted(threads.items(), key=lambda kv: -kv[1][0]):
         print(f"| {kind} | {cpu:,.0f} | {vol:.1f} | {invol:.1f} |")
+    phases = result["phases"]
+    assert isinstance(phases, dict)
+    print(f"\nthe main thread's loop by phase (SWARMNET_CPU_PHASES, every UAV, after 50 loops; "
+          f"{result['batches_per_loop']:.1f} radio batches a loop)\n")  # fmt: skip
+    print("| phase (main thread) | µs CPU per UAV-loop |")
+    print("|---|---:|")
+    for name, us in sorted(phases.items(), key=lambda kv: -kv[1]):
+        print(f"| {name} | {us:,.0f} |")
+    print(f"| **sum** | {sum(phases.values()):,.0f} |")
 
 
 def main() -> None:

@@ -19,9 +19,10 @@ Two loops, chosen by the clock:
 realtime
     waits for the start tick (``ClockTick.epoch``, from the radio), then runs loop k at
     simulated time ``t_k = k * dt`` of the shared epoch, in ``swarm sim``'s phases spread over
-    wall time, with two wake-ups a loop and nothing else: at ``t_k`` take in what came and
-    broadcast; at ``t_k + rx_window_s`` take in what came, deliver what is due, step, publish
-    the truth. The window matters: Algorithm 1 is sensitive to stale neighbour data (with the
+    wall time, with one wake-up a loop and nothing else: at ``t_k + rx_window_s`` take in
+    what came, deliver what is due, step, publish the truth, then broadcast the frame of loop
+    k+1 (the step made the state it measures; the radio holds its deliveries until stamp +
+    delay; the first loop broadcasts at ``t_k``). The window matters: Algorithm 1 is sensitive to stale neighbour data (with the
     neighbours' odometry one loop old, ``nav_planar_5`` needs twice as long to gather round
     the goal), so each loop waits for its own loop's frames, which the radio relays within a
     few ms. A frame later than the window counts in the next loop; an entry due later than
@@ -60,6 +61,7 @@ from swarmnet.exit_codes import EXIT_INFRASTRUCTURE, EXIT_OK, EXIT_ORPHANED, Sto
 from swarmnet.node import UavNode
 from swarmnet.radio.release import Released, ReleaseQueue
 from swarmnet.runtime.clock import Clock, LockstepClock, RealtimeClock
+from swarmnet.runtime.cpu_phases import CpuPhases
 from swarmnet.runtime.inbox_guard import InboxHealth, bounded_hold, inbox_rejects
 from swarmnet.runtime.lost_link import DEAF, LinkWatch, TruthBuffer
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
@@ -154,6 +156,8 @@ class UavProcess:
     _stats_seq: int = 0
     _watch: ParentWatch = field(init=False)
     _probe: list[tuple[int, int, float, int, float, float, float]] | None = None
+    cpu: CpuPhases = field(default_factory=CpuPhases.from_env)
+    """Measurement only: CPU per loop phase (``swarmnet.runtime.cpu_phases``), off by default."""
     _rx_sub: PolledSubscription = field(init=False)
     _tick_sub: PolledSubscription = field(init=False)
 
@@ -214,6 +218,7 @@ class UavProcess:
             _log.info("uav %d stopping: %s", uid, self.health)
         self._publish_stats(final=True)
         self._write_probe()
+        self.cpu.write(uid)
         if self.held.late:
             _log.info("uav %d: %d entries came after their delivery time", uid, self.held.late)
         refused = self._inbox_rejects()
@@ -242,7 +247,9 @@ class UavProcess:
         stats_every = max(1, round(1.0 / dt))
         heard: list[tuple[Odometry, float]] = []
         window = min(self.config.rx_window_s, dt / 2)
+        cpu = self.cpu
         k = max(0, math.ceil(clock.now() / dt - 1e-9))
+        sent = -1  # the loop whose frame went out last
         while k < loops:
             behind = math.floor(clock.now() / dt) - k
             if behind > MAX_BEHIND_LOOPS:
@@ -251,25 +258,45 @@ class UavProcess:
                 k += behind
                 continue
             t = k * dt
-            self._sleep_until(t)
-            self._drain(heard)
-            self._send_frame(self.node.broadcast(t))
+            if sent != k:  # the first loop, or after skipping ahead: broadcast at t_k
+                cpu.mark("other (stats, lost link, loop)")
+                self._sleep_until(t)
+                cpu.mark("sleep + wake-up")
+                self._broadcast(t)
+                sent = k
+            cpu.mark("other (stats, lost link, loop)")
             self._sleep_until(t + window)
+            cpu.mark("sleep + wake-up")
             self._drain(heard)
             self.node.hear_late(heard, t)
             heard.clear()
+            cpu.mark("hear")
             self._lost_link(t, k)
             # Own lag for the overload rule (swarmnet.core.staleness): how late this step is.
             self.node.agent.lag_s = clock.now() - t
             self.node.step(t)
+            cpu.mark("Algorithm 1 + vehicle (step)")
             late = clock.now() > t + dt
             self.health = DEAF if self.link.deaf else "late" if late else "ok"
             self.timing.loop_done(late)
             self._publish_truth(k)
+            cpu.loop_done()
             k += 1
+            if k < loops:
+                # The next loop's frame now: the step has made the state it measures (the
+                # vehicle does not move between steps), the radio holds it until its time
+                # (stamp + delay), and the loop needs no second wake-up.
+                self._broadcast(k * dt)
+                sent = k
             if k % stats_every == 0:
                 self._publish_stats()
                 self._check_parent()
+
+    def _broadcast(self, t: float) -> None:
+        frame = codec.encode(self.node.broadcast(t))
+        self.cpu.mark("measure + encode frame")
+        self.bus.put(keys.tx_odom(self.config.run, self.uav_id), frame)
+        self.cpu.mark("Zenoh put")
 
     def _lockstep(self) -> None:
         assert isinstance(self.clock, LockstepClock)
@@ -383,20 +410,27 @@ class UavProcess:
         """Realtime: take in every batch that came since the last look (decoded here, in the
         loop's thread), then deliver the held odometry due by now into ``heard``."""
         now = self.clock.now()
+        cpu = self.cpu
+        cpu.mark("other (stats, lost link, loop)")
         payloads = self._rx_sub.drain()
+        cpu.mark("Zenoh drain")
+        cpu.batches += len(payloads)
         if payloads:
             key = keys.rx(self.config.run, self.uav_id)
             decode = self.rejects.decode
             hold = self.held
             for payload in payloads:
                 batch = decode(key, payload, RxBatch)
+                cpu.mark("decode batch")
                 if batch is not None:
                     self.link.heard(now)
                     released = hold.push_and_pop(batch.odometry, batch.due, batch.seq, now, now)
                     if released:
                         heard.extend(self._delivered(released, now))
+                    cpu.mark("hold + release + ages")
         if len(self.held):
             heard.extend(self._deliver(now))
+            cpu.mark("hold + release + ages")
 
     def _lost_link(self, t: float, k: int) -> None:
         """Realtime: turn deaf (hover or continue) without radio batches, resume with them."""
@@ -505,7 +539,9 @@ class UavProcess:
         except validate.Rejected as e:  # a diverged state (NaN): say so, keep the process up
             _log.warning("uav %d: truth of loop %d not sent: %s", self.uav_id, k, e)
             return
+        self.cpu.mark("truth: build + encode")
         self.bus.put(keys.truth(self.config.run, self.uav_id), payload)
+        self.cpu.mark("Zenoh put")
         self.truths.add(k, payload)
 
     def _reject_total(self) -> int:
