@@ -22,14 +22,14 @@ realtime
     wall time, with one wake-up a loop and nothing else: at ``t_k + rx_window_s`` take in
     what came, deliver what is due, step, publish the truth, then broadcast the frame of loop
     k+1 (the step made the state it measures; the radio holds its deliveries until stamp +
-    delay; the first loop broadcasts at ``t_k``). The window matters: Algorithm 1 is sensitive to stale neighbour data (with the
-    neighbours' odometry one loop old, ``nav_planar_5`` needs twice as long to gather round
-    the goal), so each loop waits for its own loop's frames, which the radio relays within a
-    few ms. A frame later than the window counts in the next loop; an entry due later than
-    the step waits in the hold for a later look. Delivery, for the ages and for the overload
-    rule (``swarmnet.core.staleness``), is the moment of the look that took the entry in (or
-    released it): a batch is never counted earlier than the loop saw it. A loop that ends
-    after the next one should have started is an *overrun*.
+    delay; the first loop broadcasts at ``t_k``). The window matters: Algorithm 1 is
+    sensitive to stale neighbour data (with the neighbours' odometry one loop old,
+    ``nav_planar_5`` needs twice as long to gather round the goal), so each loop waits for
+    its own loop's frames, which the radio relays within a few ms. A frame later than the
+    window counts in the next loop; an entry due later than the step waits in the hold for
+    a later look. Delivery, for the ages and for the overload rule
+    (``swarmnet.core.staleness``), is the moment of the look that took the entry in (or
+    released it). A loop that ends after the next one should have started is an *overrun*.
     A process that starts late joins at the current loop; one that falls more than
     ``MAX_BEHIND_LOOPS`` behind (it was suspended, say) skips ahead instead of racing
     through the missed loops, and counts them as overruns.
@@ -65,6 +65,7 @@ from swarmnet.runtime.cpu_phases import CpuPhases
 from swarmnet.runtime.inbox_guard import InboxHealth, bounded_hold, inbox_rejects
 from swarmnet.runtime.lost_link import DEAF, LinkWatch, TruthBuffer
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
+from swarmnet.runtime.radio import HEARTBEAT_S
 from swarmnet.runtime.timing import LoopTiming
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
@@ -158,6 +159,8 @@ class UavProcess:
     _probe: list[tuple[int, int, float, int, float, float, float]] | None = None
     cpu: CpuPhases = field(default_factory=CpuPhases.from_env)
     """Measurement only: CPU per loop phase (``swarmnet.runtime.cpu_phases``), off by default."""
+    _last_batch: float = 0.0
+    """Realtime: when the last radio batch was taken in (simulated s)."""
     _rx_sub: PolledSubscription = field(init=False)
     _tick_sub: PolledSubscription = field(init=False)
 
@@ -272,8 +275,11 @@ class UavProcess:
             heard.clear()
             cpu.mark("hear")
             self._lost_link(t, k)
-            # Own lag for the overload rule (swarmnet.core.staleness): how late this step is.
-            self.node.agent.lag_s = clock.now() - t
+            # Own lag for the overload rule (swarmnet.core.staleness): how late this step is,
+            # or how long the radio has been silent beyond its heartbeat (a starved radio
+            # delivers nothing, so no entry can tell how late the data is).
+            now = clock.now()
+            self.node.agent.lag_s = max(now - t, now - self._last_batch - HEARTBEAT_S)
             self.node.step(t)
             cpu.mark("Algorithm 1 + vehicle (step)")
             late = clock.now() > t + dt
@@ -424,6 +430,7 @@ class UavProcess:
                 cpu.mark("decode batch")
                 if batch is not None:
                     self.link.heard(now)
+                    self._last_batch = now
                     released = hold.push_and_pop(batch.odometry, batch.due, batch.seq, now, now)
                     if released:
                         heard.extend(self._delivered(released, now))
