@@ -51,6 +51,9 @@ reduced by ``core.metrics`` (exactly today's numbers); above, by ``core.graph_me
 _REACH_CELLS = 1 << 20
 """Pairs per block of the reach computation: its temporaries are a few times 8 MB."""
 
+_GRID_CELLS = 16.0
+"""A swarm this many radio ranges squared wide finds its links with the grid instead."""
+
 
 class Evaluator:
     """Evaluates one flight loop by loop; see the module docstring for what it keeps."""
@@ -198,12 +201,12 @@ class Evaluator:
 def reach_edges(
     channel: RadioChannel, positions: np.ndarray, ids: Sequence[int]
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Edges (i < j) of ``radio.reach.reach_matrix`` for one loop, in row blocks.
+    """Edges (i < j) of ``radio.reach.reach_matrix`` for one loop, in row blocks or by grid.
 
     The same operations on the same pairs as ``reach_matrix`` (so the same edges, bit for
-    bit), ``_REACH_CELLS`` pairs at a time: a radio range covers much of a swarm, so its
-    links are nearly N^2 / 2 anyway and a grid would only add work; the memory stays
-    O(N * block).
+    bit), ``_REACH_CELLS`` pairs at a time: a radio range often covers much of a swarm, so
+    its links are nearly N^2 / 2 anyway; the memory stays O(N * block). A large swarm at
+    least ``_GRID_CELLS`` ranges squared wide takes its candidates from the grid instead.
     """
     params = channel.params
     n = len(positions)
@@ -212,6 +215,20 @@ def reach_edges(
     if faults:
         on = np.array([uid not in blacked for uid in ids])
         group = np.array([groups.get(uid, -1) for uid in ids])
+    finite = positions[np.isfinite(positions).all(axis=1)]
+    if n > DENSE_LIMIT and len(finite):
+        span = (finite.max(axis=0) - finite.min(axis=0)) / params.range_m
+        if float(np.prod(np.maximum(span[:2], 1.0))) >= _GRID_CELLS:
+            # A range short against the swarm's extent: the grid's candidates are few.
+            i, j, _ = close_pairs(positions, float(np.nextafter(params.range_m, math.inf)))
+            delta = positions[i] - positions[j]
+            distance = np.sqrt(np.sum(delta * delta, axis=-1))
+            linked = (distance <= params.range_m) & (
+                distance_loss_array(distance, params) <= params.reach_max_loss
+            )
+            if faults:
+                linked &= on[i] & on[j] & (group[i] == group[j])
+            return i[linked], j[linked]
     rows = max(1, _REACH_CELLS // max(n, 1))
     i_parts, j_parts = [], []
     for a in range(0, n, rows):

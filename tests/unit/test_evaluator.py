@@ -136,3 +136,20 @@ def test_edge_list_reductions_match_the_dense_ones() -> None:
         assert g.order(v, i, j) == pytest.approx(m.order(v, reach), rel=1e-12)
         value, _ = g.connectivity(n, i, j)
         assert value == pytest.approx(m.connectivity(reach), rel=1e-8, abs=1e-15)
+
+
+def test_reach_edges_by_grid_and_by_blocks_are_reach_matrix() -> None:
+    from swarmnet.evaluator import reach_edges
+    from swarmnet.radio.channel import RadioChannel
+    from swarmnet.radio.reach import reach_matrix
+
+    sc = load_scenario(WORLDS / "nav_3d_5.toml", seed=1)
+    rng = np.random.default_rng(11)
+    for width in (60.0, 2000.0):  # blocks (range covers much), grid (range short)
+        p = rng.uniform(0, width, (DENSE_LIMIT + 40, 3)) * (1, 1, 0.01)
+        p[:5] = np.nan
+        ids = list(range(len(p)))
+        channel = RadioChannel(sc.radio, 1)
+        want = np.argwhere(np.triu(reach_matrix(channel, p, ids), k=1))
+        i, j = reach_edges(channel, p, ids)
+        assert np.array_equal(np.stack([i, j], axis=1), want)
