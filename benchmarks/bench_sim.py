@@ -147,7 +147,8 @@ def main() -> None:
     parser.add_argument("--no-cli", action="store_true", help="skip the swarm sim column")
     args = parser.parse_args()
 
-    print(f"simulate() median of {args.repeat} runs; swarm sim once; one process each\n")
+    print(f"simulate() median of {args.repeat} runs (rows above 20,000 UAV-loops: one run); "
+          "swarm sim once; one process each\n")  # fmt: skip
     print("| scenario | sim s | reference: sim s / wall s | batch: sim s / wall s | batch µs "
           "per UAV-loop | `swarm sim --out` (recording): sim s / wall s | peak MB |")  # fmt: skip
     print("|---|---:|---:|---:|---:|---:|---:|")
@@ -155,8 +156,9 @@ def main() -> None:
         row = ROWS[key]
         scenario = row.scenario()
         sim_s, n = scenario.duration_s, len(scenario.uav_ids)
-        ref = f"{sim_s / timed(row, 'reference', args.repeat):.1f}x" if row.reference else "-"
-        wall = timed(row, "batch", args.repeat)
+        repeat = args.repeat if n * scenario.loops <= 20_000 else 1  # the big rows once
+        ref = f"{sim_s / timed(row, 'reference', repeat):.1f}x" if row.reference else "-"
+        wall = timed(row, "batch", repeat)
         per = wall / (scenario.loops * n) * 1e6
         cli, peak = ("-", "-")
         if not args.no_cli:
