@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import cProfile
 import io
+import json
 import math
 import os
 import pstats
@@ -112,8 +113,9 @@ def timed(row: Row, engine: str, repeat: int) -> float:
     return statistics.median(walls)
 
 
-def timed_cli(row: Row) -> tuple[float, float]:
-    """(wall seconds, peak MB) of ``swarm sim`` in a subprocess, recording included."""
+def timed_cli(row: Row) -> tuple[float, float, str]:
+    """(wall seconds, peak MB, "collisions / at goal") of ``swarm sim`` in a subprocess,
+    recording included."""
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
         proc = subprocess.Popen(row.cli(Path(tmp)), cwd=ROOT, start_new_session=True)
@@ -123,9 +125,12 @@ def timed_cli(row: Row) -> tuple[float, float]:
             if proc.returncode is None and proc.poll() is None:
                 proc.kill()
         wall = time.perf_counter() - start
-    if os.waitstatus_to_exitcode(status) != 0:
+        metrics = json.loads((Path(tmp) / "metrics.json").read_text(encoding="utf-8"))
+    if os.waitstatus_to_exitcode(status) not in (0, 1):  # 1: a collision, still a run
         raise SystemExit(f"swarm sim failed: {' '.join(row.cli(Path('OUT')))}")
-    return wall, usage.ru_maxrss / 1024.0
+    goal = metrics["goal"] or {}
+    outcome = f"{metrics['collisions']} / {goal.get('reached', '-')} of {metrics['uavs']}"
+    return wall, usage.ru_maxrss / 1024.0, outcome
 
 
 def profile_table(row: Row, lines: int = 18) -> str:
@@ -150,8 +155,9 @@ def main() -> None:
     print(f"simulate() median of {args.repeat} runs (rows above 20,000 UAV-loops: one run); "
           "swarm sim once; one process each\n")  # fmt: skip
     print("| scenario | sim s | reference: sim s / wall s | batch: sim s / wall s | batch µs "
-          "per UAV-loop | `swarm sim --out` (recording): sim s / wall s | peak MB |")  # fmt: skip
-    print("|---|---:|---:|---:|---:|---:|---:|")
+          "per UAV-loop | `swarm sim --out` (recording): sim s / wall s | peak MB | collisions /"
+          " at goal |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|---|")
     for key in args.rows:
         row = ROWS[key]
         scenario = row.scenario()
@@ -160,12 +166,12 @@ def main() -> None:
         ref = f"{sim_s / timed(row, 'reference', repeat):.1f}x" if row.reference else "-"
         wall = timed(row, "batch", repeat)
         per = wall / (scenario.loops * n) * 1e6
-        cli, peak = ("-", "-")
+        cli, peak, outcome = ("-", "-", "-")
         if not args.no_cli:
-            cli_wall, peak_mb = timed_cli(row)
+            cli_wall, peak_mb, outcome = timed_cli(row)
             cli, peak = f"{sim_s / cli_wall:.1f}x", f"{peak_mb:.0f}"
         print(f"| {row.label} | {sim_s:.0f} | {ref} | {sim_s / wall:.1f}x | {per:.0f} | "
-              f"{cli} | {peak} |", flush=True)  # fmt: skip
+              f"{cli} | {peak} | {outcome} |", flush=True)  # fmt: skip
     print("\ncProfile of the batch engine, forest9_3d, 9 UAVs, 120 s (by own time):\n")
     print("```")
     print(profile_table(ROWS["9"]).strip())
