@@ -53,6 +53,34 @@ def register(
         help="publish the router's port 7447 on the host (off by default: only the services "
         "reach it; credentials are still required)",
     )
+    compose.add_argument(
+        "--hosts",
+        type=int,
+        metavar="H",
+        help="write DIR/host-<h>/ for each of H hosts: its router (a mesh across the hosts), "
+        "its share of the UAVs and its radio shard; see docs/scale-out.md",
+    )
+    compose.add_argument(
+        "--host-names",
+        metavar="NAMES",
+        help="with --hosts: the hosts' names or addresses, comma-separated, as the routers "
+        "dial each other (default host-0,host-1,...)",
+    )
+    compose.add_argument(
+        "--router-port",
+        type=int,
+        default=7447,
+        metavar="PORT",
+        help="with --hosts: the port every host's router listens on and is published on "
+        "(default 7447)",
+    )
+    compose.add_argument(
+        "--radio-shards",
+        type=int,
+        default=0,
+        metavar="K",
+        help="with --hosts: K radio shards, shard k on host k mod H (default: one per host)",
+    )
     return {"dash": _cmd_dash, "replay": _cmd_replay, "compose": _cmd_compose}
 
 
@@ -82,12 +110,47 @@ def _cmd_compose(args: argparse.Namespace) -> int:
             clock=args.clock,
             publish_router=args.publish_router,
         )
-        written = write_compose(spec, args.out)
     except ValueError as e:  # a bad --run id (a ConfigError is reported by cli.main)
         err.print(f"[bold red]error:[/] --run: {e}")
         return EXIT_BAD_INPUT
+    if args.hosts is not None:
+        return _compose_hosts(args, spec)
+    for option in ("host_names", "radio_shards"):
+        if getattr(args, option):
+            err.print(f"[bold red]error:[/] --{option.replace('_', '-')}: needs --hosts")
+            return EXIT_BAD_INPUT
+    written = write_compose(spec, args.out)
     for path in written:
         private = "/ (the run's credentials, mode 0600: keep them private)"
         err.print(f"wrote {path}{private if path.is_dir() else ''}")
     err.print(f"up: docker compose -f {written[0]} up --build")
+    return EXIT_OK
+
+
+def _compose_hosts(args: argparse.Namespace, spec: Any) -> int:
+    """``swarm compose --hosts H``: one folder per host (``cli.compose_hosts``)."""
+    from cli.common import err
+    from cli.compose_hosts import HostsSpec, write_hosts
+    from swarmnet.exit_codes import EXIT_BAD_INPUT, EXIT_OK
+
+    if args.hosts < 1:
+        err.print(f"[bold red]error:[/] --hosts: must be >= 1, got {args.hosts}")
+        return EXIT_BAD_INPUT
+    if args.host_names is not None:
+        names = tuple(n.strip() for n in args.host_names.split(","))
+        if len(names) != args.hosts:
+            err.print(
+                f"[bold red]error:[/] --host-names: {len(names)} name(s) for --hosts {args.hosts}"
+            )
+            return EXIT_BAD_INPUT
+    else:
+        names = tuple(f"host-{h}" for h in range(args.hosts))
+    try:
+        hosts = HostsSpec(spec, names, args.router_port, args.radio_shards)
+    except ValueError as e:
+        err.print(f"[bold red]error:[/] {e}")
+        return EXIT_BAD_INPUT
+    for path in write_hosts(hosts, args.out):
+        err.print(f"wrote {path} (and its Dockerfile, secrets/: keep them private)")
+    err.print("up: on every host, docker compose up --build in its folder (docs/scale-out.md)")
     return EXIT_OK

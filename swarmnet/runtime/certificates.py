@@ -35,9 +35,12 @@ def _pem_key(key: object) -> str:
 
 
 def generate_tls(
-    users: Iterable[str], *, authority: str = "swarmnet run CA"
+    users: Iterable[str], *, authority: str = "swarmnet run CA", router_names: Iterable[str] = ()
 ) -> tuple[TlsFiles, dict[str, TlsFiles]]:
-    """(the router's TLS files, each user's) signed by a new authority named ``authority``."""
+    """(the router's TLS files, each user's) signed by a new authority named ``authority``;
+    ``router_names``: further names the router certificate holds (the host names the routers
+    of a multi-host mesh dial each other by, ``swarm compose --hosts``)."""
+    extra_names = tuple(router_names)
     try:
         import cryptography  # noqa: F401  (a dependency since mutual TLS came to compose)
     except ImportError:
@@ -103,7 +106,8 @@ def generate_tls(
             )
         )
         if server:
-            alt: list[x509.GeneralName] = [x509.DNSName(n) for n in ROUTER_NAMES]
+            names = dict.fromkeys((*ROUTER_NAMES, *extra_names))
+            alt: list[x509.GeneralName] = [x509.DNSName(n) for n in names]
             alt += [x509.IPAddress(ipaddress.ip_address(a)) for a in ROUTER_ADDRESSES]
             builder = builder.add_extension(x509.SubjectAlternativeName(alt), critical=False)
         cert = builder.sign(ca_key, hashes.SHA256())

@@ -35,6 +35,9 @@ class Child:
     popen: subprocess.Popen[bytes] | None = None
     returncode: int | None = None
     log: IO[bytes] | None = field(default=None, repr=False)
+    signals: list[str] = field(default_factory=list)
+    """The signals sent to it while it ran (``SIGTERM``, ...): empty for a process that ended
+    by itself (``runtime.json`` shows them)."""
 
     @property
     def pid(self) -> int:
@@ -57,6 +60,7 @@ class Child:
         """Send ``signum`` if the process is still running (nothing if it already ended)."""
         if self.running:
             assert self.popen is not None
+            self.signals.append(signal.Signals(signum).name)
             with contextlib.suppress(ProcessLookupError):  # ended between poll and send
                 self.popen.send_signal(signum)
 

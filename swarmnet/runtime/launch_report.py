@@ -80,8 +80,13 @@ class ReportPart(LauncherState):
             "radio_shards": self.options.radio_shards,
             "wall_s": self.clock.elapsed() - self._started_at,
             "children_cpu_s": usage.ru_utime + usage.ru_stime,
+            # ``signals``: what the launcher sent each one (empty: it ended by itself).
             "processes": {
-                c.name: {"pid": c.popen.pid if c.popen else None, "exit": c.poll()}
+                c.name: {
+                    "pid": c.popen.pid if c.popen else None,
+                    "exit": c.poll(),
+                    "signals": list(c.signals),
+                }
                 for c in self.children
             },
             "restarted": [

@@ -1,13 +1,13 @@
 """The end of a launched run: every child gone, in order, with bounded waits.
 
-UAVs first (each ends by itself after its last loop), then the radio shards (a realtime radio
-is told to stop, a lockstep one ends after the last tick), then the recorder (which ends after
-the last loop), the routers last: everyone else closes its session while they still route.
+UAVs first (each ends by itself after its last loop), then the radio shards (each ends by
+itself: lockstep after the last tick, realtime a second past the end), then the recorder (which
+ends after the last loop), the routers last, on a SIGTERM: everyone else closes its session
+while they still route. Whoever is late gets SIGTERM, then SIGKILL (``children.stop_all``);
+``runtime.json`` lists the signals each child was sent.
 """
 
 from __future__ import annotations
-
-import signal
 
 from swarmnet.runtime.children import stop_all, wait_all
 from swarmnet.runtime.launch_messages import MessagesPart
@@ -16,6 +16,8 @@ UAV_END_S = 2.0
 UAV_END_PER_UAV_S = 0.05
 """Each UAV ends by itself after its last loop; on 2 loaded cores 50 of them closing their
 sessions at once took more than 2 s (they ended with -15): 2 s + 0.05 s per UAV."""
+RADIO_END_S = 4.0
+"""A realtime radio relays 1 s past the end (``RadioConfig.linger_s``), then closes."""
 
 
 class StopPart(MessagesPart):
@@ -38,10 +40,9 @@ class StopPart(MessagesPart):
         stop_all(uavs, self.clock)
         radios = [c for n in self.radio_names if (c := self.services.get(n)) is not None]
         if radios:
-            if self.options.clock == "realtime":
-                for radio in radios:
-                    radio.signal(signal.SIGTERM)
-            wait_all(radios, 2.0, self.clock)
+            # A radio ends by itself: lockstep after the last tick, realtime ``linger_s``
+            # (1 s) past the end of the run, so every late frame is still relayed.
+            wait_all(radios, RADIO_END_S, self.clock)
             stop_all(radios, self.clock)
         self._drain(0.2)  # the radio's final stats
         record = self.services.get("record")

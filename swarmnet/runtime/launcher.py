@@ -118,6 +118,8 @@ class Launcher(PhasesPart, ReportPart, StopPart):
         self._authority = None
         self._reported_services = set()
         self._started_at = self.clock.elapsed()
+        self._shutdown_s: float | None = None
+        """From the end of the flight to every child gone (``runtime.json`` ``shutdown_s``)."""
         self.endpoint: str | None = None
         """Router 0's endpoint: the launcher's own, and what ``swarm fault`` connects to."""
         self.security = RunSecurity(None)
@@ -162,7 +164,9 @@ class Launcher(PhasesPart, ReportPart, StopPart):
                 )
                 self._spawn_processes()
                 interrupted = not self._fly(self._bus)
+            began = self.clock.elapsed()
             self._shutdown(fast=interrupted or self.aborted is not None)
+            self._shutdown_s = self.clock.elapsed() - began
         except BaseException:
             self._shutdown(fast=True)
             raise
@@ -175,6 +179,7 @@ class Launcher(PhasesPart, ReportPart, StopPart):
 
     def _finish(self, interrupted: bool) -> LaunchResult:
         runtime = self._runtime_report()
+        runtime["shutdown_s"] = self._shutdown_s
         runtime["backfill"] = self._backfill()
         metrics = None
         flown = self.assembled.loops_done()
