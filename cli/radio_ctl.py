@@ -145,9 +145,13 @@ def cmd_radio_ctl(args: argparse.Namespace) -> int:
     bus = client_bus(args, user="controller", congestion="block")
     try:
         bus.subscribe(keys.events(args.run), on_event)
-        bus.subscribe_alive(
-            keys.service_alive(args.run, "radio"), lambda _k: radio_up.put(True), lambda _k: None
-        )
+        # ``radio``, or shard 0 (``radio0``) of a sharded radio: the one that answers.
+        def on_radio(key: str) -> None:
+            if keys.parse_service(key) in ("radio", "radio0"):
+                radio_up.put(True)
+
+        radios = f"{keys.ALIVE_ROOT}/{args.run}/svc/radio$*/alive"
+        bus.subscribe_alive(radios, on_radio, lambda _k: None)
         deadline = clock.elapsed() + args.timeout
         try:
             radio_up.get(timeout=max(0.0, deadline - clock.elapsed()))
