@@ -145,6 +145,7 @@ def cmd_radio_ctl(args: argparse.Namespace) -> int:
     bus = client_bus(args, user="controller", congestion="block")
     try:
         bus.subscribe(keys.events(args.run), on_event)
+
         # ``radio``, or shard 0 (``radio0``) of a sharded radio: the one that answers.
         def on_radio(key: str) -> None:
             if keys.parse_service(key) in ("radio", "radio0"):
