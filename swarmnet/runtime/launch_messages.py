@@ -145,8 +145,7 @@ class MessagesPart(LauncherState):
     def _on_token(self, token: Token) -> None:
         if token.up:
             self.tokens.add(token.name)
-            target = self._awaiting.pop(token.name, None)
-            if target is not None:
+            for target in sorted(self._awaiting.pop(token.name, ())):
                 self.injector.target_recovered(target)
                 self._event("recovered", None, f"{target} is back")
         else:

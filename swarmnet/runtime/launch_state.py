@@ -88,8 +88,9 @@ class LauncherState:
     _started_at: float
     _flying: bool
     _router_back_at: float | None
-    _awaiting: dict[str, str]
-    """Token name -> fault target: a restarted service is back once its token is."""
+    _awaiting: dict[str, set[str]]
+    """Token name -> fault targets: a restarted service is back once its token is (a shard's
+    token also tells its router is back: both may wait for it at once)."""
 
     @property
     def radio_names(self) -> tuple[str, ...]:

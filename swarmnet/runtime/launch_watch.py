@@ -58,9 +58,10 @@ class WatchPart(LauncherState):
         target = target_of(name)
         if name in self.router_names:
             self._router_back_at = self.clock.elapsed()
-            self._awaiting[self._witness(self.router_names.index(name))] = target
+            witness = self._witness(self.router_names.index(name))
+            self._awaiting.setdefault(witness, set()).add(target)
         else:
-            self._awaiting[name] = target
+            self._awaiting.setdefault(name, set()).add(target)
         return child
 
     def _witness(self, router: int) -> str:
