@@ -73,10 +73,10 @@ def test_sim_streams_the_recording_channels_paced(swarm_cli: SwarmCli, tmp_path:
             c.topic: (summary.schemas[c.schema_id].name, summary.schemas[c.schema_id].data)
             for c in summary.channels.values()
         }
-        file_messages = {
-            (channel.topic, message.log_time): message.data
-            for _, channel, message in reader.iter_messages()
-        }
+        # Several messages of one topic may share a log time (the joined events at t = 0).
+        file_messages: dict[tuple[str, int], list[bytes]] = {}
+        for _, channel, message in reader.iter_messages():
+            file_messages.setdefault((channel.topic, message.log_time), []).append(message.data)
     advertised = {
         c["topic"]: (c["schemaName"], c["schema"].encode()) for c in session.channels.values()
     }
@@ -84,7 +84,7 @@ def test_sim_streams_the_recording_channels_paced(swarm_cli: SwarmCli, tmp_path:
     # Every message streamed is the recorded one, byte for byte, at its log time.
     for m in session.messages:
         if m.topic not in ("/swarm/scene", "/swarm/scenario"):
-            assert file_messages[(m.topic, m.log_time)] == m.data, m.topic
+            assert m.data in file_messages[(m.topic, m.log_time)], m.topic
     # Trees and goal reach a client that subscribed after they were written (latched).
     assert session.on("/swarm/scene") and session.on("/swarm/scenario")
     poses = sorted(t for t in session.topics() if t.startswith("/uav/"))
