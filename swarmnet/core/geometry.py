@@ -1,7 +1,14 @@
-"""Obstacles known a priori (trees = vertical cylinders, walls = boxes), queried with python-fcl.
+"""Obstacles known a priori (trees = vertical cylinders, walls = boxes): signed distances.
 
-Why FCL and not closed forms: the obstacle set is meant to grow (meshes, rotated walls), and FCL
-gives one signed-distance query for all shapes. Pitfalls handled here (DESIGN §5):
+Distances come from python-fcl, the general path; with ``closed_form=True`` cylinders and
+boxes are measured in closed form instead (``swarmnet.core.obstacle_arrays``: exact, and one
+formula for one UAV here and for N UAVs in the batched step). The batched step gives the same
+floats either way (it asks ``query`` per pair on the FCL path). The closed forms are not the
+default because they move every trajectory near an obstacle a little (FCL's GJK is up to
+1e-4 of the distance long), and one Section-4 case then grazes a neighbour (issue 14:
+``forest_goal_planar`` seed 2 multirotor, 0.69 m for 0.70 m). Why FCL at all: the obstacle set
+is meant to grow (meshes, rotated walls), and FCL gives one signed-distance query for all
+shapes. Pitfalls handled here (DESIGN §5):
 
 * without ``enable_signed_distance`` a penetrating query returns -1 and no points, so it is on;
 * in penetration the nearest-point difference points *into* the obstacle, so the sign of the
@@ -20,6 +27,7 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 
+from swarmnet.core.obstacle_arrays import ObstacleArrays, aabb, surface_hit
 from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
 
 # The query point is a sphere this small; its radius is added back to the distance.
@@ -37,20 +45,6 @@ class SurfaceHit:
     """Nearest point on the obstacle's surface."""
     normal: Vec3
     """Unit vector from the surface point towards the outside (away from the obstacle)."""
-
-
-def _aabb(obstacle: Obstacle) -> tuple[Vec3, Vec3]:
-    if isinstance(obstacle, Cylinder):
-        r = obstacle.radius
-        return (
-            (obstacle.x - r, obstacle.y - r, obstacle.z_min),
-            (obstacle.x + r, obstacle.y + r, obstacle.z_max),
-        )
-    c, s = obstacle.center, obstacle.size
-    return (
-        (c[0] - s[0] / 2, c[1] - s[1] / 2, c[2] - s[2] / 2),
-        (c[0] + s[0] / 2, c[1] + s[1] / 2, c[2] + s[2] / 2),
-    )
 
 
 def _fcl_object(obstacle: Obstacle) -> fcl.CollisionObject:
@@ -84,10 +78,16 @@ class ObstacleField:
     hundreds of trees costs about what a handful does.
     """
 
-    def __init__(self, obstacles: tuple[Obstacle, ...], cell_m: float = 5.0) -> None:
+    def __init__(
+        self, obstacles: tuple[Obstacle, ...], cell_m: float = 5.0, closed_form: bool = False
+    ) -> None:
         self.obstacles = obstacles
         self._objects = [_fcl_object(o) for o in obstacles]
-        self._boxes = [_aabb(o) for o in obstacles]
+        self._boxes = [aabb(o) for o in obstacles]
+        self.closed_form = closed_form
+        """Cylinders and boxes in closed form (``obstacle_arrays``) rather than through FCL."""
+        self.arrays = ObstacleArrays(obstacles, cell_m)
+        """The same obstacles as arrays, for ``obstacle_arrays.within_batch``."""
         self._probe = fcl.Sphere(_PROBE_RADIUS)
         self._request = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True)
         self._cell = cell_m
@@ -157,7 +157,21 @@ class ObstacleField:
             radius = min(radius * 2.0, max_range)
 
     def query(self, index: int, p: Vec3) -> SurfaceHit:
-        """Signed distance, nearest surface point and outward normal of obstacle ``index``."""
+        """Signed distance, nearest surface point and outward normal of obstacle ``index``.
+
+        With ``closed_form``, cylinders and boxes by ``obstacle_arrays.surface_hit``; through
+        FCL otherwise.
+        """
+        if self.closed_form:
+            obstacle = self.obstacles[index]
+            if isinstance(obstacle, (Cylinder, Box)):
+                distance, point, normal = surface_hit(obstacle, p)
+                return SurfaceHit(index, distance, point, normal)
+        return self.query_fcl(index, p)
+
+    def query_fcl(self, index: int, p: Vec3) -> SurfaceHit:
+        """``query`` through FCL: the general path (the default), and the closed forms'
+        reference."""
         probe = fcl.CollisionObject(self._probe, fcl.Transform(np.array(p, dtype=float)))
         result = fcl.DistanceResult()  # fresh every time: a reused one keeps an old minimum
         raw = fcl.distance(probe, self._objects[index], self._request, result)

@@ -1,0 +1,140 @@
+"""Closed-form obstacle distances: close to FCL, and the same floats for one UAV and for N."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from swarmnet.core.batch_obstacle import ray_blocked_batch
+from swarmnet.core.geometry import ObstacleField, contains, ray_blocked
+from swarmnet.core.obstacle_arrays import aabb, within_batch
+from swarmnet.core.types import Box, Cylinder, Obstacle
+
+coord = st.floats(-25, 25, allow_nan=False, allow_infinity=False)
+point = st.tuples(coord, coord, st.floats(-5, 25, allow_nan=False))
+cylinder = st.builds(
+    Cylinder,
+    coord,
+    coord,
+    st.floats(0.1, 3.0),
+    st.floats(-2.0, 2.0),
+    st.floats(3.0, 20.0),
+)
+box = st.builds(
+    Box,
+    st.tuples(coord, coord, st.floats(0, 10)),
+    st.tuples(st.floats(0.2, 12.0), st.floats(0.2, 12.0), st.floats(0.5, 15.0)),
+)
+obstacles = st.lists(st.one_of(cylinder, box), min_size=1, max_size=12)
+
+
+def fcl_tolerance(distance: float) -> float:
+    """FCL's GJK stops short of the exact distance: about 1e-4 relative on round shapes
+    (measured: 2 mm at 30 m from a tree), exact on boxes."""
+    return 1e-3 + 1e-4 * abs(distance)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.one_of(cylinder, box), point)
+def test_closed_form_agrees_with_fcl(obstacle: Obstacle, p) -> None:  # type: ignore[no-untyped-def]
+    field = ObstacleField((obstacle,), closed_form=True)
+    mine, ref = field.query(0, p), field.query_fcl(0, p)
+    tol = fcl_tolerance(ref.distance)
+    assert math.isclose(math.sqrt(sum(c * c for c in mine.normal)), 1.0, abs_tol=1e-12)
+    # The nearest point is on the surface and realizes the distance.
+    q = mine.point
+    assert contains(obstacle, q, 1e-9) and not contains(obstacle, q, -1e-9)
+    assert math.isclose(math.dist(p, q), abs(mine.distance), abs_tol=1e-9)
+    if ref.distance > 0.0:
+        # Outside: never farther than FCL, never nearer than the AABB (a lower bound).
+        assert mine.distance <= ref.distance + tol
+        lo, hi = aabb(obstacle)
+        gap = [max(lo[k] - p[k], 0.0, p[k] - hi[k]) for k in range(3)]
+        assert mine.distance >= math.sqrt(sum(g * g for g in gap)) - 1e-12
+        if math.isclose(mine.distance, ref.distance, abs_tol=tol) and ref.distance > 0.05:
+            for a, b in zip(mine.normal, ref.normal, strict=True):
+                assert math.isclose(a, b, abs_tol=0.05)
+    else:
+        assert math.isclose(mine.distance, ref.distance, abs_tol=tol)
+
+
+def test_fcl_misses_the_nearest_point_of_a_box_edge() -> None:
+    """Why the closed form is not checked for equality with FCL everywhere: level with an edge's
+    middle, FCL's GJK returns a corner (2.598 m) where the edge is 2.550 m away."""
+    field = ObstacleField((Box((-3.0, 0.0, 1.0), (1.0, 1.0, 1.0)),), closed_form=True)
+    assert field.query(0, (0.0, 0.0, 0.0)).distance == math.sqrt(2.5 * 2.5 + 0.5 * 0.5)
+    assert field.query_fcl(0, (0.0, 0.0, 0.0)).distance > 2.59
+
+
+def test_closed_form_cases() -> None:
+    """Side, cap, rim and inside of a cylinder; face, edge and inside of a box."""
+    f = ObstacleField(
+        (Cylinder(0.0, 0.0, 1.0, 0.0, 10.0), Box((10.0, 0.0, 5.0), (2.0, 4.0, 10.0))),
+        closed_form=True,
+    )
+    assert f.query(0, (3.0, 0.0, 5.0)).distance == 2.0
+    assert f.query(0, (3.0, 0.0, 5.0)).normal == (1.0, 0.0, 0.0)
+    assert f.query(0, (0.5, 0.0, 13.0)).distance == 3.0
+    assert f.query(0, (0.5, 0.0, 13.0)).normal == (0.0, 0.0, 1.0)
+    assert f.query(0, (4.0, 0.0, 14.0)).distance == 5.0  # rim: 3-4-5
+    assert f.query(0, (0.5, 0.0, 5.0)).distance == -0.5
+    assert f.query(0, (0.0, 0.0, 9.5)).distance == -0.5  # on the axis: the cap is nearest
+    assert f.query(1, (7.0, 0.0, 5.0)).distance == 2.0
+    assert f.query(1, (7.0, 0.0, 5.0)).normal == (-1.0, 0.0, 0.0)
+    assert f.query(1, (12.0, 3.0, 5.0)).distance == math.sqrt(2.0)
+    assert f.query(1, (10.5, 1.0, 5.0)).distance == -0.5
+    assert f.query(1, (10.5, 1.0, 5.0)).normal == (1.0, 0.0, 0.0)
+
+
+@settings(max_examples=150, deadline=None)
+@given(obstacles, st.lists(point, min_size=1, max_size=20), st.floats(1.0, 12.0), st.booleans())
+def test_within_batch_is_within_per_uav(obs, points, max_range: float, closed: bool) -> None:  # type: ignore[no-untyped-def]
+    """Both on a closed-form field (the arrays) and on an FCL one (FCL pair by pair).
+
+    FCL inside an obstacle (EPA) does not repeat itself on a degenerate point (a box's centre
+    gives another normal from call to call, a fresh field or not), so on an FCL field the
+    points are outside every obstacle.
+    """
+    if not closed:
+        assume(not any(contains(o, p) for o in obs for p in points))
+    field = ObstacleField(tuple(obs), closed_form=closed)
+    hits = within_batch(field, np.array(points, dtype=float), max_range)
+    for i, p in enumerate(points):
+        expected = [(h.index, h.distance, h.normal) for h in field.within(p, max_range)]
+        assert repr(hits.of(i)) == repr(expected)  # repr tells -0.0 from 0.0
+    assert hits.width == max(len(field.within(p, max_range)) for p in points)
+    assert (np.diff(hits.uav) >= 0).all()
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    obstacles,
+    st.lists(
+        st.tuples(point, st.floats(0, 2 * math.pi), st.floats(0.0, 15.0)), min_size=1, max_size=10
+    ),
+    st.floats(0.0, 2.0),
+)
+def test_ray_blocked_batch_is_ray_blocked(obs, rays, clearance: float) -> None:  # type: ignore[no-untyped-def]
+    field = ObstacleField(tuple(obs))
+    origins, directions, lengths, index, expected = [], [], [], [], []
+    for p, angle, length in rays:
+        # Axis-parallel rays too: the box's slab test has a branch for them.
+        for d in ((math.cos(angle), math.sin(angle), 0.0), (1.0, 0.0, 0.0), (0.0, -1.0, 0.0)):
+            for j, o in enumerate(obs):
+                origins.append(p)
+                directions.append(d)
+                lengths.append(length)
+                index.append(j)
+                expected.append(ray_blocked(p, d, length, o, clearance))
+    got = ray_blocked_batch(
+        field.arrays,
+        np.array(index),
+        np.array(origins, dtype=float),
+        np.array(directions, dtype=float),
+        np.array(lengths, dtype=float),
+        clearance,
+    )
+    assert got.tolist() == expected
