@@ -141,6 +141,28 @@ def limit_rows(a: np.ndarray, max_norm: float) -> np.ndarray:
     return np.where(keep[:, None], a, a * factor[:, None])
 
 
+def keep_clear_rows(velocity: np.ndarray, slots: NeighbourSlots, clearance: float) -> np.ndarray:
+    """``flocking.keep_clear`` per row: the step scaled by the smallest ``allowed / closing``
+    over the neighbours it closes on past the clearance (a minimum, so in any order)."""
+    if clearance <= 0.0 or slots.valid.shape[0] == 0:
+        return velocity
+    off = slots.offset
+    sq = off * off
+    r = np.sqrt(sq[..., 0] + sq[..., 1] + sq[..., 2])
+    seen = slots.valid & ~(r < 1e-6)
+    vo = velocity * off
+    closing = (vo[..., 0] + vo[..., 1] + vo[..., 2]) / np.where(seen, r, 1.0)
+    gap = r - clearance
+    allowed = np.where(gap < 0.0, 0.0, gap) / 2.0
+    binds = seen & (closing > allowed)
+    if not binds.any():
+        return velocity
+    ratio = np.where(binds, allowed / np.where(binds, closing, 1.0), 1.0)
+    factor = ratio.min(axis=0, initial=1.0)
+    # x * 1.0 is x (signed zeros too): the rows nobody binds come out unchanged.
+    return velocity * factor[:, None]
+
+
 def _separation(
     slots: NeighbourSlots, velocity: np.ndarray, params: SwarmParams, braking: float
 ) -> np.ndarray:
@@ -274,6 +296,7 @@ def swarm_step_batch(
 
     steering = ((((separation + alignment) + cohesion) + obstacle) + navigation) - velocity
     new_velocity = limit_rows(velocity + steering, params.loop_distance_m)
+    new_velocity = keep_clear_rows(new_velocity, slots, params.separation.clearance_m)
     target = position + new_velocity
     lo, hi = altitude_limits
     tz = target[:, 2]
