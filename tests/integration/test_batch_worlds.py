@@ -1,9 +1,10 @@
 """On every world in worlds/, the batched step decides each loop what the scalar steps decided.
 
-The scalar ``swarm sim`` flies the first 40 s of the world (the test-time budget; every world
-meets its obstacles by then, which the test checks); every loop, the inputs of its N
-``swarm_step`` calls go through one ``swarm_step_batch`` and every row must equal, in its
-bytes, what the scalar step returned (targets, velocities, the five forces, the sides kept).
+The scalar ``swarm sim`` (its reference engine, a SwarmAgent per UAV) flies the first 40 s of
+the world (the test-time budget; every world meets its obstacles by then, which the test
+checks); every loop, the inputs of its N ``swarm_step`` calls go through one
+``swarm_step_batch`` and every row must equal, in its bytes, what the scalar step returned
+(targets, velocities, the five forces, the sides kept).
 """
 
 from __future__ import annotations
@@ -70,7 +71,7 @@ def test_batch_step_equals_the_scalar_steps_of_a_world(
         checked["loops"] += 1
         calls.clear()
 
-    simulate(scenario, progress=compare)
+    simulate(scenario, progress=compare, engine="reference")
     assert checked["loops"] == scenario.loops
     if scenario.obstacles:
         # The obstacle terms were exercised, not only the free-space forces.
