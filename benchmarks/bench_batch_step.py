@@ -53,7 +53,11 @@ def forest9_cases(duration: float) -> list[Case]:
 
     agent_module.swarm_step = recorded  # type: ignore[assignment]
     try:
-        simulate(scenario, progress=lambda _d, _t: (loops.append(list(calls)), calls.clear()))
+        simulate(
+            scenario,
+            progress=lambda _d, _t: (loops.append(list(calls)), calls.clear()),
+            engine="reference",
+        )
     finally:
         agent_module.swarm_step = swarm_step
     return [_case(c) for c in loops]
