@@ -93,6 +93,9 @@ START_POLL_S = 0.005
 
 @dataclass(frozen=True)
 class UavConfig:
+    """How one ``swarm uav`` process runs: its run id, clock mode and time-outs (the CLI's
+    options; the scenario itself comes separately)."""
+
     run: str
     lockstep: bool = False
     start_timeout_s: float = 60.0
@@ -136,6 +139,10 @@ class _TickAtLeast:
 
 @dataclass
 class UavProcess:
+    """One UAV as an OS process: its ``UavNode`` flown loop by loop over Zenoh, hearing the
+    radio's batches, publishing odometry, truth and health, until the flight ends or the
+    launcher is gone (``run`` returns the exit code)."""
+
     scenario: Scenario
     uav_id: int
     bus: ZenohBus

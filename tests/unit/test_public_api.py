@@ -64,11 +64,9 @@ def undocumented(path: Path) -> list[str]:
     return missing
 
 
-DOCSTRING_EXEMPT = ("swarmnet/runtime/uav.py",)
-"""Files left out of the docstring check for now: another engineer is reworking the UAV process
-in this round, so its last undocumented definitions (UavConfig, UavProcess, ...) get their
-docstrings with that work (launcher.py and radio.py, split and sharded, are documented). Remove
-the entry once its file has landed: the check then covers the whole of ``swarmnet`` and ``cli``."""
+DOCSTRING_EXEMPT: tuple[str, ...] = ()
+"""Files left out of the docstring check (none: every public definition of ``swarmnet`` and
+``cli`` has one)."""
 
 
 def docstring_debt(where: tuple[str, ...] = ("swarmnet", "cli")) -> list[str]:
