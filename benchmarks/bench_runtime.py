@@ -56,18 +56,6 @@ def cpu_seconds(pids: list[int]) -> float:
     return total / TICKS
 
 
-def process_class(pid: int) -> str:
-    """What a process of the run is: ``uav``, ``radio``, ``router``, ``record``, ... (the
-    ``swarm`` subcommand of its command line), ``other`` for anything else."""
-    try:
-        argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
-    except OSError:
-        return "gone"
-    if len(argv) > 3 and argv[1] == b"-m" and argv[2] == b"cli":
-        return argv[3].decode()
-    return "other"
-
-
 def recorded_loops(mcap: Path) -> int:
     from swarmnet.errors import ConfigError
     from swarmnet.record import read_run
@@ -102,16 +90,9 @@ def bench(
                 break
             time.sleep(0.5)
         pids = descendants(proc.pid)
-        classes: dict[str, list[int]] = {"launcher": [proc.pid]}
-        for pid in pids:
-            classes.setdefault(process_class(pid), []).append(pid)
-        load0 = os.getloadavg()[0]
         c0, w0 = cpu_seconds([proc.pid, *pids]), time.monotonic()
-        k0 = {name: cpu_seconds(group) for name, group in classes.items()}
         time.sleep(max(1.0, duration - 2 * 2.0 - 1.0))
         c1, w1 = cpu_seconds([proc.pid, *pids]), time.monotonic()
-        k1 = {name: cpu_seconds(group) for name, group in classes.items()}
-        load1 = os.getloadavg()[0]
         _, stderr = proc.communicate(timeout=duration + 120)
     finally:
         if proc.poll() is None:
@@ -138,11 +119,6 @@ def bench(
         "age_p99": timing["odom_age_p99_ms"],
         "lost": len(runtime["lost"]),
         "missing": runtime["missing_samples"],
-        "collisions": metrics.get("collisions"),
-        "penetrations": metrics.get("obstacle_penetrations"),
-        "exit": proc.returncode,
-        "load": max(load0, load1),
-        **{f"cores_{name}": (k1[name] - k0[name]) / (w1 - w0) for name in classes},
     }
 
 
@@ -151,31 +127,26 @@ def main() -> None:
     parser.add_argument("--uavs", type=int, nargs="+", default=[10, 30, 50])
     parser.add_argument("--duration", type=float, default=30.0)
     parser.add_argument("--fidelity", choices=("kinematic", "multirotor"), default="kinematic")
-    parser.add_argument("--repeats", type=int, default=1, help="runs per swarm size")
     args = parser.parse_args()
     rows = []
     for n in args.uavs:
-        for _ in range(args.repeats):
-            with tempfile.TemporaryDirectory(prefix=f"bench_runtime_{n}_") as tmp:
-                rows.append(bench(n, args.duration, args.fidelity, Path(tmp) / "run"))
-            print(f"done: {n} UAVs", file=sys.stderr, flush=True)
+        with tempfile.TemporaryDirectory(prefix=f"bench_runtime_{n}_") as tmp:
+            rows.append(bench(n, args.duration, args.fidelity, Path(tmp) / "run"))
+        print(f"done: {n} UAVs", file=sys.stderr, flush=True)
     cores = os.cpu_count()
     print(
         f"\n`swarm run nav_3d_5 --uavs N --clock realtime --fidelity {args.fidelity}`, "
-        f"{args.duration:g} s simulated at 10 Hz, radio 100 Hz, {cores} cores (shared machine: "
-        "load average = the higher 1-minute figure at the start and end of the measurement)\n"
+        f"{args.duration:g} s simulated at 10 Hz, radio 100 Hz, {cores} cores\n"
     )
-    print("| UAVs | exit | CPU flying (cores) | UAV | radio | router | recorder | loop overrun | "
-          "odom age p50 / p99 (ms) | collisions | penetrations | lost | load avg |")  # fmt: skip
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("| UAVs | processes | CPU flying (cores) | CPU overall (cores) | loop overrun | "
+          "odom age p50 (ms) | odom age p99 (ms) | lost | missing samples |")  # fmt: skip
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
         print(
-            f"| {r['uavs']} | {r['exit']} | {r['flight_cores']:.2f} | "
-            f"{r.get('cores_uav', 0):.2f} | {r.get('cores_radio', 0):.2f} | "
-            f"{r.get('cores_router', 0):.2f} | {r.get('cores_record', 0):.2f} | "
-            f"{100 * (r['overrun'] or 0):.2f} % | "
-            f"{r['age_p50'] or float('nan'):.0f} / {r['age_p99'] or float('nan'):.0f} | "
-            f"{r['collisions']} | {r['penetrations']} | {r['lost']} | {r['load']:.1f} |"
+            f"| {r['uavs']} | {r['processes']} | {r['flight_cores']:.2f} | "
+            f"{r['overall_cores']:.2f} | {100 * (r['overrun'] or 0):.2f} % | "
+            f"{r['age_p50'] or float('nan'):.1f} | {r['age_p99'] or float('nan'):.1f} | "
+            f"{r['lost']} | {r['missing']} |"
         )
 
 

@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import cProfile
 import math
-import os
 import pstats
 import threading
 import time
@@ -43,21 +42,18 @@ from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.relay import RadioRelay
 from swarmnet.radio.release import ReleaseQueue
 from swarmnet.runtime.proc import Inbox
-from swarmnet.runtime.timing import LoopTiming
 from swarmnet.transport import codec, keys
 from swarmnet.transport.memory import MemoryBus
 from swarmnet.transport.messages import RxBatch, TruthState
 from swarmnet.transport.rejects import RejectCounter
 from swarmnet.transport.zenoh import free_tcp_port, open_client, open_router
 
-TICKS = os.sysconf("SC_CLK_TCK")
-
 ROOT = Path(__file__).resolve().parent.parent
 RUN = "cpu"
 PHASES = (
     "measure + encode frame",
     "decode batch",
-    "hold + release + ages",
+    "hold + release",
     "hear",
     "Algorithm 1 + vehicle (step)",
     "truth: build + encode",
@@ -99,7 +95,6 @@ def in_process(
     relay = RadioRelay(bus, RadioChannel(scenario.radio, scenario.seed), RUN, send_ahead=True)
     relay.start()
     held = {node.uav_id: ReleaseQueue() for node in nodes}
-    timing = LoopTiming()
     rejects = RejectCounter()
     dt = scenario.swarm.loop_period_s
     spent = dict.fromkeys(PHASES, 0)
@@ -126,16 +121,13 @@ def in_process(
             c0 = clock()
             batches = [rejects.decode(keys.rx(RUN, uid), p, RxBatch) for p in inbox.pop(uid, [])]
             c1 = clock()
-            now = t + dt / 2
-            heard = []
             for b in batches:
                 if b is not None:
-                    released = held[uid].push_and_pop(b.odometry, b.due, b.seq, now, now)
-                    timing.heard((now - r.odometry.stamp) * 1e3 for r in released)
-                    heard += [(r.odometry, now - r.due) for r in released]
+                    held[uid].push(b.odometry, b.due, b.seq, t)
                     sizes["batch"] = max(sizes.get("batch", 0), len(b.odometry))
+            released = held[uid].pop_due(t + dt / 2)
             c2 = clock()
-            node.hear_late(heard, t)
+            node.hear((r.odometry for r in released), t)
             c3 = clock()
             if timed and uid == nodes[0].uav_id:
                 profiler.enable()
@@ -206,44 +198,9 @@ def process_class(pid: int) -> str:
     return "other"
 
 
-def thread_kind(pid: int, tid: str) -> str:
-    """``main`` (the Python loop), Zenoh's runtime threads by pool (``rx``, ``tx``, ``app``,
-    ``net``, ...) or ``python`` (other Python threads: the exit watcher, ...)."""
-    if tid == str(pid):
-        return "main"
-    try:
-        comm = Path(f"/proc/{pid}/task/{tid}/comm").read_text().strip()
-    except OSError:
-        return "gone"
-    return comm.rstrip("0123456789-") or comm
-
-
-def thread_sample(pids: list[int]) -> dict[str, list[float]]:
-    """Per thread kind over ``pids``: [CPU s, voluntary switches, involuntary switches]."""
-    out: dict[str, list[float]] = defaultdict(lambda: [0.0, 0.0, 0.0])
-    for pid in pids:
-        for task in Path(f"/proc/{pid}/task").glob("*"):
-            try:
-                stat = (task / "stat").read_text().rsplit(")", 1)[1].split()
-                status = (task / "status").read_text()
-            except OSError:
-                continue
-            row = out[thread_kind(pid, task.name)]
-            row[0] += (int(stat[11]) + int(stat[12])) / TICKS
-            for line in status.splitlines():
-                if line.startswith("voluntary_ctxt_switches:"):
-                    row[1] += int(line.split()[1])
-                elif line.startswith("nonvoluntary_ctxt_switches:"):
-                    row[2] += int(line.split()[1])
-    return out
-
-
-def real_run(n: int, duration: float, fidelity: str = "kinematic") -> dict[str, object]:
-    """CPU of a realtime ``swarm run`` while flying: cores by process class, the UAV
-    processes' µs per UAV-loop by thread and their context switches (wake-ups) per loop, the
-    radio's µs per tick, and the run's timing figures."""
+def real_run(n: int, duration: float) -> dict[str, float]:
+    """µs of CPU per UAV-loop by process class of a realtime ``swarm run`` (radio: per tick)."""
     import contextlib
-    import json
     import os
     import signal
     import subprocess
@@ -257,12 +214,9 @@ def real_run(n: int, duration: float, fidelity: str = "kinematic") -> dict[str, 
     argv = [
         sys.executable, "-m", "cli", "run", "nav_3d_5", "--uavs", str(n), "--clock", "realtime",
         "--headless", "--duration", f"{duration:g}", "--set", f"groups.0.spread_m={spread:.1f}",
-        "--fidelity", fidelity, "--out", str(out),
+        "--out", str(out),
     ]  # fmt: skip
-    load0 = os.getloadavg()[0]
-    phases_dir = out / "cpu_phases"
-    env = {**os.environ, "SWARMNET_CPU_PHASES": str(phases_dir)}
-    proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL, env=env,
+    proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
     try:
         deadline = time.monotonic() + 120
@@ -275,13 +229,10 @@ def real_run(n: int, duration: float, fidelity: str = "kinematic") -> dict[str, 
         for pid in pids:
             classes[process_class(pid)].append(pid)
         c0 = {name: cpu_seconds(group) for name, group in classes.items()}
-        t0 = thread_sample(classes["uav"])
         w0 = time.monotonic()
-        time.sleep(max(1.0, duration - 8.0))
+        time.sleep(max(1.0, duration - 6.0))
         c1 = {name: cpu_seconds(group) for name, group in classes.items()}
-        t1 = thread_sample(classes["uav"])
         wall = time.monotonic() - w0
-        load1 = os.getloadavg()[0]
         proc.wait(timeout=duration + 120)
     finally:
         if proc.poll() is None:
@@ -289,67 +240,11 @@ def real_run(n: int, duration: float, fidelity: str = "kinematic") -> dict[str, 
                 with contextlib.suppress(ProcessLookupError):
                     os.kill(pid, signal.SIGKILL)
             proc.wait(timeout=10)
-    uav_loops = wall * 10.0 * n
-    metrics = json.loads((out / "metrics.json").read_text())
-    phase_ns: dict[str, int] = defaultdict(int)
-    phase_loops = batches = 0
-    for path in phases_dir.glob("uav*.json"):
-        record = json.loads(path.read_text())
-        phase_loops += record["loops"]
-        batches += record["batches"]
-        for name, ns in record["ns"].items():
-            phase_ns[name] += ns
-    return {
-        "exit": proc.returncode,
-        "cores": {name: (c1[name] - c0[name]) / wall for name in classes},
-        "uav_us_per_loop": (c1["uav"] - c0["uav"]) / uav_loops * 1e6,
-        "threads": {
-            kind: tuple(
-                (t1[kind][i] - t0[kind][i]) / uav_loops * (1e6 if i == 0 else 1.0) for i in range(3)
-            )
-            for kind in t1
-        },  # fmt: skip
-        "radio_us_per_tick": (c1.get("radio", 0.0) - c0.get("radio", 0.0)) / (wall * 100) * 1e6,
-        "phases": {name: ns / 1e3 / max(1, phase_loops) for name, ns in phase_ns.items()},
-        "batches_per_loop": batches / max(1, phase_loops),
-        "timing": metrics["timing"],
-        "collisions": metrics.get("collisions"),
-        "load": (load0, load1),
-    }
-
-
-def print_real(n: int, result: dict[str, object]) -> None:
-    """The real run's figures as markdown."""
-    timing = result["timing"]
-    assert isinstance(timing, dict)
-    cores = result["cores"]
-    assert isinstance(cores, dict)
-    load = result["load"]
-    assert isinstance(load, tuple)
-    print(f"\nswarm run, {n} UAVs, realtime (exit {result['exit']}, load average "
-          f"{load[0]:.1f} -> {load[1]:.1f}): {result['uav_us_per_loop']:,.0f} µs CPU per "
-          f"UAV-loop; overrun {100 * (timing['loop_overrun_ratio'] or 0):.2f} %, odometry age "
-          f"p50/p99 {timing['odom_age_p50_ms'] or 0:.0f}/{timing['odom_age_p99_ms'] or 0:.0f} "
-          f"ms, collisions {result['collisions']}")  # fmt: skip
-    print("cores by process class: " + ", ".join(
-        f"{name} {value:.2f}" for name, value in sorted(cores.items())))  # fmt: skip
-    print(f"radio: {result['radio_us_per_tick']:,.0f} µs per tick\n")
-    print("| UAV process thread | µs CPU per UAV-loop | voluntary switches per loop | "
-          "involuntary per loop |")  # fmt: skip
-    print("|---|---:|---:|---:|")
-    threads = result["threads"]
-    assert isinstance(threads, dict)
-    for kind, (cpu, vol, invol) in sorted(threads.items(), key=lambda kv: -kv[1][0]):
-        print(f"| {kind} | {cpu:,.0f} | {vol:.1f} | {invol:.1f} |")
-    phases = result["phases"]
-    assert isinstance(phases, dict)
-    print(f"\nthe main thread's loop by phase (SWARMNET_CPU_PHASES, every UAV, after 50 loops; "
-          f"{result['batches_per_loop']:.1f} radio batches a loop)\n")  # fmt: skip
-    print("| phase (main thread) | µs CPU per UAV-loop |")
-    print("|---|---:|")
-    for name, us in sorted(phases.items(), key=lambda kv: -kv[1]):
-        print(f"| {name} | {us:,.0f} |")
-    print(f"| **sum** | {sum(phases.values()):,.0f} |")
+    out_ = {f"{name} (cores)": (c1[name] - c0[name]) / wall for name in classes}
+    out_["uav µs per UAV-loop"] = (c1["uav"] - c0["uav"]) / (wall * 10.0 * n) * 1e6
+    if "radio" in classes:
+        out_["radio µs per tick"] = (c1["radio"] - c0["radio"]) / (wall * 100.0) * 1e6
+    return out_
 
 
 def main() -> None:
@@ -359,39 +254,35 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--real", type=int, nargs="*", default=[], metavar="N",
                         help="also run swarm run with N UAVs (part 3): --real 20 40")  # fmt: skip
-    parser.add_argument("--duration", type=float, default=30.0, help="part 3 simulated s")
-    parser.add_argument("--real-repeats", type=int, default=1, help="part 3 runs per N")
-    parser.add_argument("--real-only", action="store_true", help="skip parts 1 and 2")
-    parser.add_argument("--fidelity", choices=("kinematic", "multirotor"), default="kinematic")
+    parser.add_argument("--duration", type=float, default=20.0, help="part 3 simulated s")
     parser.add_argument("--world", default="nav_3d_5", help="parts 1-2 (forest9_3d: obstacles)")
     args = parser.parse_args()
-    if not args.real_only:
-        runs = [in_process(args.uavs, 30, args.loops, args.world) for _ in range(args.repeats)]
-        zen = [zenoh_loop(args.uavs, 20 * args.loops, runs[0][3]) for _ in range(args.repeats)]
-        print(f"{args.uavs} UAVs, {args.world}, kinematic; {args.loops} loops after 30 of warm-up;")
-        print(f"min–max of {args.repeats} repeats, µs of CPU per UAV-loop (shared machine)\n")
-        print("| phase | µs per UAV-loop |")
-        print("|---|---:|")
-        for name in PHASES:
-            values = [r[0][name] for r in runs]
-            print(f"| {name} | {min(values):.0f}–{max(values):.0f} |")
-        share = [r[2] for r in runs]
-        step = [r[0][PHASES[4]] for r in runs]
-        print(f"| … of which obstacle queries (cProfile) | "
-              f"{min(share):.0%}–{max(share):.0%} of step, "
-              f"{min(s * f for s, f in zip(step, share, strict=True)):.0f}–"
-              f"{max(s * f for s, f in zip(step, share, strict=True)):.0f} |")  # fmt: skip
-        sums = [sum(r[0].values()) for r in runs]
-        print(f"| **sum of the loop's own work** | {min(sums):.0f}–{max(sums):.0f} |")
-        print(f"| Zenoh: 2 puts + 1 batch callback + hand-off (router included) | "
-              f"{min(zen):.0f}–{max(zen):.0f} |")  # fmt: skip
-        radio = [r[1] for r in runs]
-        print(f"\nradio (relay.tick: decide + encode + put, MemoryBus): {min(radio):,.0f}–"
-              f"{max(radio):,.0f} µs per tick for {args.uavs} UAVs")  # fmt: skip
-        print(f"payloads: {runs[0][3]}")
+    runs = [in_process(args.uavs, 30, args.loops, args.world) for _ in range(args.repeats)]
+    zen = [zenoh_loop(args.uavs, 20 * args.loops, runs[0][3]) for _ in range(args.repeats)]
+    print(f"{args.uavs} UAVs, {args.world}, kinematic; {args.loops} loops after 30 of warm-up;")
+    print(f"min–max of {args.repeats} repeats, µs of CPU per UAV-loop (shared machine)\n")
+    print("| phase | µs per UAV-loop |")
+    print("|---|---:|")
+    for name in PHASES:
+        values = [r[0][name] for r in runs]
+        print(f"| {name} | {min(values):.0f}–{max(values):.0f} |")
+    share = [r[2] for r in runs]
+    step = [r[0][PHASES[4]] for r in runs]
+    print(f"| … of which obstacle queries (cProfile) | {min(share):.0%}–{max(share):.0%} of step, "
+          f"{min(s * f for s, f in zip(step, share, strict=True)):.0f}–"
+          f"{max(s * f for s, f in zip(step, share, strict=True)):.0f} |")  # fmt: skip
+    sums = [sum(r[0].values()) for r in runs]
+    print(f"| **sum of the loop's own work** | {min(sums):.0f}–{max(sums):.0f} |")
+    print(f"| Zenoh: 2 puts + 1 batch callback + hand-off (router included) | "
+          f"{min(zen):.0f}–{max(zen):.0f} |")  # fmt: skip
+    radio = [r[1] for r in runs]
+    print(f"\nradio (relay.tick: decide + encode + put, MemoryBus): {min(radio):,.0f}–"
+          f"{max(radio):,.0f} µs per tick for {args.uavs} UAVs")  # fmt: skip
+    print(f"payloads: {runs[0][3]}")
     for n in args.real:
-        for _ in range(args.real_repeats):
-            print_real(n, real_run(n, args.duration, args.fidelity))
+        result = real_run(n, args.duration)
+        print(f"\nswarm run, {n} UAVs, realtime: " + ", ".join(
+            f"{name} {value:,.2f}" for name, value in sorted(result.items())))  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -20,7 +20,7 @@ that into two changes of the step's parameters, and into nothing at all on time:
   of a neighbour within ``distance_m + m`` (a far stale neighbour widens nothing);
 - **slow-down**: the loop distance is scaled by ``max(MIN_SPEED_SCALE, 1 / (1 + E / SLOW_S))``
   with ``E`` the largest excess age of those neighbours and of own lag, so with data a
-  second too old a UAV flies at a fifth of its speed, and the error of everyone's carried-
+  second too old a UAV flies at a third of its speed, and the error of everyone's carried-
   forward positions shrinks with it.
 
 Pure: the owner passes the lateness with each entry and its own lag (``SwarmAgent.hear``,
@@ -37,9 +37,9 @@ from dataclasses import replace
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Vec3
 
-SLOW_S = 0.25
+SLOW_S = 0.5
 """Excess age that halves the loop distance, s."""
-MIN_SPEED_SCALE = 0.1
+MIN_SPEED_SCALE = 0.25
 """The loop distance is never scaled below this share (a UAV must still get out of the way)."""
 
 

@@ -110,48 +110,6 @@ class ReleaseQueue:
                 push(heap, (at, next(order), Released(entry_odometry, at, received, batch_seq)))
         self.late += late
 
-    def push_and_pop(
-        self,
-        odometry: Sequence[Odometry],
-        due: Sequence[float],
-        batch_seq: int,
-        received: float,
-        now: float,
-    ) -> list[Released]:
-        """``push`` then ``pop_due(now)``, the same entries out in the same order and the same
-        counts, without the heap when nothing is held and every entry is due by ``now`` (a
-        receiver that takes its batches in when it steps, behind a radio delay shorter than
-        that: the usual case)."""
-        n = len(odometry)
-        limit = now + RELEASE_SLACK_S
-        fast = (
-            not self._heap
-            and n <= self.per_sender
-            and n <= MAX_HELD
-            and received <= now
-            and (not due or max(due) <= min(limit, received + self.max_ahead_s))
-        )
-        if not fast:
-            self.push(odometry, due, batch_seq, received)
-            return self.pop_due(now)
-        senders, rejected = self.senders, self.rejected
-        if not due:
-            order: Sequence[int] = range(n)
-            due = (received,) * n
-        else:
-            order = sorted(range(n), key=due.__getitem__)  # stable: ties in arrival order
-        out = []
-        late = 0
-        for i in order:
-            entry_odometry, at = odometry[i], due[i]
-            if senders is not None and entry_odometry.uav_id not in senders:
-                rejected["unknown_sender"] += 1
-            else:
-                late += at < received
-                out.append(Released(entry_odometry, at, received, batch_seq))
-        self.late += late
-        return out
-
     def next_due(self) -> float | None:
         """The earliest delivery time held, or ``None`` when nothing is held."""
         return self._heap[0][0] if self._heap else None

@@ -10,7 +10,7 @@ could not give.
 
 from __future__ import annotations
 
-from bisect import bisect_right
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -30,8 +30,15 @@ def age_bin(age_ms: float) -> int:
     """The histogram bin of ``age_ms`` (negative ages, from clock skew, count as ~0)."""
     if not age_ms >= _LO_MS:  # also NaN
         return 0
-    # The number of edges <= age_ms: bin i holds [edge[i-1], edge[i]), the last bin the rest.
-    return bisect_right(AGE_BIN_EDGES_MS, age_ms)
+    if age_ms >= _HI_MS:
+        return N_AGE_BINS - 1
+    i = 1 + int(math.log(age_ms / _LO_MS) / math.log(_HI_MS / _LO_MS) * (_BINS - 1))
+    # Float rounding at an edge: step to the bin whose range really holds the value.
+    while i > 1 and age_ms < AGE_BIN_EDGES_MS[i - 1]:
+        i -= 1
+    while i < _BINS and age_ms >= AGE_BIN_EDGES_MS[i]:
+        i += 1
+    return i
 
 
 @dataclass

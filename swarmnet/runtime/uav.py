@@ -4,12 +4,10 @@ The node is exactly the one ``swarm sim`` steps (``UavNode.create(scenario, K, f
 the dynamics, MPC and Algorithm 1 are the same code; this module only moves messages:
 
 - odometry out: ``TxFrame`` on ``keys.tx_odom`` (to the radio, never directly to other UAVs);
-- odometry in: ``RxBatch`` on ``keys.rx``. Realtime: the batches wait in a bounded ring on
-  Zenoh's side (``ZenohBus.subscribe_polled``) and the loop takes them all when it wakes,
-  decodes them through a ``RejectCounter`` in its own thread and holds what is due later in
-  a ``ReleaseQueue`` (``swarmnet.radio.release``); no Python code runs on Zenoh's threads.
-  Lockstep: decoded on Zenoh's thread and handed to the loop through the ``Inbox`` (handlers
-  never block), since a tick must wake the loop at once;
+- odometry in: ``RxBatch`` on ``keys.rx``, decoded through a ``RejectCounter`` on Zenoh's
+  thread and handed to the loop through the ``Inbox`` (handlers never block); a realtime
+  radio sends each entry ahead with its delivery time, and the loop holds it in a
+  ``ReleaseQueue`` (``swarmnet.radio.release``) until then;
 - ground truth: ``TruthState`` on ``keys.truth`` every loop (for recorder, launcher, dashboard);
 - timing: ``UavStats`` on ``keys.uav_stats`` about once a second and a final one at exit;
 - presence: a liveliness token on ``keys.alive``.
@@ -19,17 +17,14 @@ Two loops, chosen by the clock:
 realtime
     waits for the start tick (``ClockTick.epoch``, from the radio), then runs loop k at
     simulated time ``t_k = k * dt`` of the shared epoch, in ``swarm sim``'s phases spread over
-    wall time, with one wake-up a loop and nothing else: at ``t_k + rx_window_s`` take in
-    what came, deliver what is due, step, publish the truth, then broadcast the frame of loop
-    k+1 (the step made the state it measures; the radio holds its deliveries until stamp +
-    delay; the first loop broadcasts at ``t_k``). The window matters: Algorithm 1 is
-    sensitive to stale neighbour data (with the neighbours' odometry one loop old,
-    ``nav_planar_5`` needs twice as long to gather round the goal), so each loop waits for
-    its own loop's frames, which the radio relays within a few ms. A frame later than the
-    window counts in the next loop; an entry due later than the step waits in the hold for
-    a later look. Delivery, for the ages and for the overload rule
-    (``swarmnet.core.staleness``), is the moment of the look that took the entry in (or
-    released it). A loop that ends after the next one should have started is an *overrun*.
+    wall time: broadcast at ``t_k``; collect what the radio delivers until
+    ``t_k + rx_window_s`` (waking up at every held entry's delivery time, so each is
+    delivered when the radio said, not when the loop next looks); take it in and step. The
+    window matters: Algorithm 1 is sensitive to stale neighbour data (with the neighbours'
+    odometry one loop old, ``nav_planar_5`` needs twice as long to gather round the goal), so
+    each loop waits for its own loop's frames, which the radio relays within a few ms. A
+    frame later than the window counts in the next loop. A loop that ends after the next one
+    should have started is an *overrun*.
     A process that starts late joins at the current loop; one that falls more than
     ``MAX_BEHIND_LOOPS`` behind (it was suspended, say) skips ahead instead of racing
     through the missed loops, and counts them as overruns.
@@ -59,13 +54,11 @@ from swarmnet.core.types import Odometry
 from swarmnet.errors import ConfigError
 from swarmnet.exit_codes import EXIT_INFRASTRUCTURE, EXIT_OK, EXIT_ORPHANED, Stopped
 from swarmnet.node import UavNode
-from swarmnet.radio.release import Released, ReleaseQueue
+from swarmnet.radio.release import ReleaseQueue
 from swarmnet.runtime.clock import Clock, LockstepClock, RealtimeClock
-from swarmnet.runtime.cpu_phases import CpuPhases
 from swarmnet.runtime.inbox_guard import InboxHealth, bounded_hold, inbox_rejects
 from swarmnet.runtime.lost_link import DEAF, LinkWatch, TruthBuffer
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
-from swarmnet.runtime.radio import HEARTBEAT_S
 from swarmnet.runtime.timing import LoopTiming
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
@@ -78,17 +71,11 @@ from swarmnet.transport.messages import (
     UavStats,
 )
 from swarmnet.transport.rejects import RejectCounter
-from swarmnet.transport.zenoh import PolledSubscription, ZenohBus
+from swarmnet.transport.zenoh import ZenohBus
 
 _log = logging.getLogger(__name__)
 
 MAX_BEHIND_LOOPS = 5
-RX_RING = 1024
-"""Realtime: radio batches kept for the loop between two looks (the newest; a few per loop
-come normally, a stalled process loses the oldest, which would be stale by then)."""
-TICK_RING = 8
-START_POLL_S = 0.005
-"""Realtime: how often the wait for the start tick looks (it comes well before the epoch)."""
 
 
 @dataclass(frozen=True)
@@ -164,12 +151,6 @@ class UavProcess:
     _stats_seq: int = 0
     _watch: ParentWatch = field(init=False)
     _probe: list[tuple[int, int, float, int, float, float, float]] | None = None
-    cpu: CpuPhases = field(default_factory=CpuPhases.from_env)
-    """Measurement only: CPU per loop phase (``swarmnet.runtime.cpu_phases``), off by default."""
-    _last_batch: float = 0.0
-    """Realtime: when the last radio batch was taken in (simulated s)."""
-    _rx_sub: PolledSubscription = field(init=False)
-    _tick_sub: PolledSubscription = field(init=False)
 
     def __post_init__(self) -> None:
         if self.uav_id not in self.scenario.uav_ids:
@@ -206,13 +187,8 @@ class UavProcess:
     def run(self) -> int:
         """Fly the scenario; returns the process exit code. The caller closes the bus."""
         run, uid = self.config.run, self.uav_id
-        if self.config.lockstep:
-            self.bus.subscribe(keys.rx(run, uid), self._on_rx)
-            self.bus.subscribe(keys.clock(run), self._on_tick)
-        else:
-            # Realtime: no Python work on Zenoh's threads; the loop drains both when it wakes.
-            self._rx_sub = self.bus.subscribe_polled(keys.rx(run, uid), RX_RING)
-            self._tick_sub = self.bus.subscribe_polled(keys.clock(run), TICK_RING)
+        self.bus.subscribe(keys.rx(run, uid), self._on_rx)
+        self.bus.subscribe(keys.clock(run), self._on_tick)
         # Token last: whoever sees it may rely on our subscriptions being in place.
         self.bus.declare_alive(keys.alive(run, uid))
         try:
@@ -228,7 +204,6 @@ class UavProcess:
             _log.info("uav %d stopping: %s", uid, self.health)
         self._publish_stats(final=True)
         self._write_probe()
-        self.cpu.write(uid)
         if self.held.late:
             _log.info("uav %d: %d entries came after their delivery time", uid, self.held.late)
         refused = self._inbox_rejects()
@@ -246,70 +221,40 @@ class UavProcess:
 
     def _realtime(self) -> None:
         assert isinstance(self.clock, RealtimeClock)
-        clock = self.clock
-        start = self._wait_start(self.config.start_timeout_s)
+        start = self._wait_tick(_has_epoch, self.config.start_timeout_s)
         assert start.epoch is not None
-        clock.start(start.epoch)
-        # Later start ticks (the launcher repeats them) change nothing: stop receiving them.
-        self._tick_sub.close()
+        self.clock.start(start.epoch)
         self.health = "ok"
         dt, loops = self.scenario.swarm.loop_period_s, self.scenario.loops
         stats_every = max(1, round(1.0 / dt))
         heard: list[tuple[Odometry, float]] = []
         window = min(self.config.rx_window_s, dt / 2)
-        cpu = self.cpu
-        k = max(0, math.ceil(clock.now() / dt - 1e-9))
-        sent = -1  # the loop whose frame went out last
+        k = max(0, math.ceil(self.clock.now() / dt - 1e-9))
         while k < loops:
-            behind = math.floor(clock.now() / dt) - k
+            behind = math.floor(self.clock.now() / dt) - k
             if behind > MAX_BEHIND_LOOPS:
                 self.timing.overruns += behind
                 self.timing.loops += behind
                 k += behind
                 continue
             t = k * dt
-            if sent != k:  # the first loop, or after skipping ahead: broadcast at t_k
-                cpu.mark("other (stats, lost link, loop)")
-                self._sleep_until(t)
-                cpu.mark("sleep + wake-up")
-                self._broadcast(t)
-                sent = k
-            cpu.mark("other (stats, lost link, loop)")
-            self._sleep_until(t + window)
-            cpu.mark("sleep + wake-up")
-            self._drain(heard)
+            self._collect_until(t, heard)
+            self._send_frame(self.node.broadcast(t))
+            self._collect_until(t + window, heard)
             self.node.hear_late(heard, t)
             heard.clear()
-            cpu.mark("hear")
             self._lost_link(t, k)
-            # Own lag for the overload rule (swarmnet.core.staleness): how late this step is,
-            # or how long the radio has been silent beyond its heartbeat (a starved radio
-            # delivers nothing, so no entry can tell how late the data is).
-            now = clock.now()
-            self.node.agent.lag_s = max(now - t, now - self._last_batch - HEARTBEAT_S)
+            # Own lag for the overload rule (swarmnet.core.staleness): how late this step is.
+            self.node.agent.lag_s = self.clock.now() - t
             self.node.step(t)
-            cpu.mark("Algorithm 1 + vehicle (step)")
-            late = clock.now() > t + dt
+            late = self.clock.now() > t + dt
             self.health = DEAF if self.link.deaf else "late" if late else "ok"
             self.timing.loop_done(late)
             self._publish_truth(k)
-            cpu.loop_done()
             k += 1
-            if k < loops:
-                # The next loop's frame now: the step has made the state it measures (the
-                # vehicle does not move between steps), the radio holds it until its time
-                # (stamp + delay), and the loop needs no second wake-up.
-                self._broadcast(k * dt)
-                sent = k
             if k % stats_every == 0:
                 self._publish_stats()
                 self._check_parent()
-
-    def _broadcast(self, t: float) -> None:
-        frame = codec.encode(self.node.broadcast(t))
-        self.cpu.mark("measure + encode frame")
-        self.bus.put(keys.tx_odom(self.config.run, self.uav_id), frame)
-        self.cpu.mark("Zenoh put")
 
     def _lockstep(self) -> None:
         assert isinstance(self.clock, LockstepClock)
@@ -384,67 +329,25 @@ class UavProcess:
             # in order); anything else is stale and dropped.
         raise Stopped(EXIT_ORPHANED, f"no radio batch for t={t:g} in {timeout_s:g} s")
 
-    def _wait_start(self, timeout_s: float) -> ClockTick:
-        """Realtime: the first tick with an epoch, polled every ``START_POLL_S``."""
-        assert isinstance(self.clock, RealtimeClock)
-        key = keys.clock(self.config.run)
-        give_up = self.clock.elapsed() + timeout_s
-        next_check = 0.0
-        while self.clock.elapsed() < give_up:
-            self._check_stop()
-            for payload in self._tick_sub.drain():
-                tick = self.rejects.decode(key, payload, ClockTick)
-                if tick is not None and _has_epoch(tick):
-                    return tick
-            if self.clock.elapsed() >= next_check:
-                self._check_parent()
-                next_check = self.clock.elapsed() + 0.25
-            self.clock.sleep(START_POLL_S)
-        raise Stopped(EXIT_ORPHANED, f"no clock tick for {timeout_s:g} s")
+    def _collect_until(self, deadline: float, heard: list[tuple[Odometry, float]]) -> None:
+        """Realtime: take in batches and deliver held odometry at its time, until ``deadline``.
 
-    def _sleep_until(self, deadline: float) -> None:
-        """Realtime: sleep until simulated ``deadline``; a stop signal that came raises.
-
-        One plain sleep, no thread to wake us: a signal interrupts it, its handler puts a
-        ``Stop`` in the inbox, and the sleep goes on to its end (at most half a loop).
+        The wait ends early at every held entry's delivery time, so the entry reaches
+        ``heard`` then (its ``delivered`` time in the probe) and not at the deadline.
         """
-        assert isinstance(self.clock, RealtimeClock)
-        self.clock.sleep(self.clock.sleep_time(deadline))
-        self._check_stop()
-
-    def _check_stop(self) -> None:
-        item = self.inbox.get(0)
-        while item is not None:
-            if isinstance(item, Stop):
+        while True:
+            due = self.held.next_due()
+            wake = deadline if due is None else min(deadline, due)
+            item = self.inbox.get_until(self.clock, wake)
+            if isinstance(item, _Rx):
+                self._take_in(item)
+            elif isinstance(item, Stop):
                 raise Stopped(EXIT_OK, f"signal {item.reason}")
-            item = self.inbox.get(0)
-
-    def _drain(self, heard: list[tuple[Odometry, float]]) -> None:
-        """Realtime: take in every batch that came since the last look (decoded here, in the
-        loop's thread), then deliver the held odometry due by now into ``heard``."""
-        now = self.clock.now()
-        cpu = self.cpu
-        cpu.mark("other (stats, lost link, loop)")
-        payloads = self._rx_sub.drain()
-        cpu.mark("Zenoh drain")
-        cpu.batches += len(payloads)
-        if payloads:
-            key = keys.rx(self.config.run, self.uav_id)
-            decode = self.rejects.decode
-            hold = self.held
-            for payload in payloads:
-                batch = decode(key, payload, RxBatch)
-                cpu.mark("decode batch")
-                if batch is not None:
-                    self.link.heard(now)
-                    self._last_batch = now
-                    released = hold.push_and_pop(batch.odometry, batch.due, batch.seq, now, now)
-                    if released:
-                        heard.extend(self._delivered(released, now))
-                    cpu.mark("hold + release + ages")
-        if len(self.held):
+            # Realtime: later start ticks (the launcher repeats them) change nothing.
+            now = self.clock.now()
             heard.extend(self._deliver(now))
-            cpu.mark("hold + release + ages")
+            if item is None and now >= deadline:
+                return
 
     def _lost_link(self, t: float, k: int) -> None:
         """Realtime: turn deaf (hover or continue) without radio batches, resume with them."""
@@ -480,10 +383,7 @@ class UavProcess:
     def _deliver(self, now: float) -> list[tuple[Odometry, float]]:
         """The held odometry due by ``now``, counted in the ages (and the probe) as delivered,
         each with how late it is against its delivery time, s."""
-        return self._delivered(self.held.pop_due(now), now)
-
-    def _delivered(self, released: list[Released], now: float) -> list[tuple[Odometry, float]]:
-        """``released`` counted in the ages (and the probe) as delivered at ``now``."""
+        released = self.held.pop_due(now)
         if released:
             # Ages of what the agent takes in: an entry older than the neighbour timeout (a
             # frozen radio's backlog) is refused as stale by the agent, never flown on.
@@ -543,7 +443,7 @@ class UavProcess:
             nearest_neighbour_m=nearest_nb,
             nearest_obstacle_m=nearest_ob,
             neighbour_age_s=max(0.0, k * dt - newest) if table else None,
-            health=self.inbox_health.update(self._reject_total(), k * dt) or self.health,
+            health=self.inbox_health.update(self._inbox_rejects().total(), k * dt) or self.health,
             odom_position=own.position,
             neighbour_ids=tuple(sorted(table)),
             heard_ids=node.take_heard(),
@@ -553,18 +453,8 @@ class UavProcess:
         except validate.Rejected as e:  # a diverged state (NaN): say so, keep the process up
             _log.warning("uav %d: truth of loop %d not sent: %s", self.uav_id, k, e)
             return
-        self.cpu.mark("truth: build + encode")
         self.bus.put(keys.truth(self.config.run, self.uav_id), payload)
-        self.cpu.mark("Zenoh put")
         self.truths.add(k, payload)
-
-    def _reject_total(self) -> int:
-        """``_inbox_rejects().total()`` without building the counters (every loop)."""
-        return (
-            self.rejects.total
-            + sum(self.held.rejected.values())
-            + sum(self.node.agent.rejected.values())
-        )
 
     def _inbox_rejects(self) -> Counter[str]:
         return inbox_rejects(self.rejects, self.held, self.node.agent)

@@ -143,53 +143,6 @@ class ZenohSubscription:
 
 
 @dataclass(eq=False)
-class PolledSubscription:
-    """A data subscription whose samples wait on Zenoh's side until the owner ``drain``s them.
-
-    Zenoh's network thread puts each sample into a bounded ring (``RingChannel``: when full,
-    the oldest is dropped) and wakes no Python thread; the owner takes them all at once when
-    its loop is ready. A callback subscription instead runs a Python thread per subscriber
-    (zenoh-python's ``indirect`` callbacks), which takes the GIL from the loop and wakes it
-    for every sample: in a realtime UAV process that was most of the CPU per loop (README).
-    """
-
-    _bus: ZenohBus
-    key_expr: str
-    capacity: int
-    _subscriber: Any = None
-    closed: bool = False
-
-    def drain(self) -> list[bytes]:
-        """The payloads received since the last call, oldest first (none once closed)."""
-        sub = self._subscriber
-        if sub is None or self.closed:
-            return []
-        out: list[bytes] = []
-        try:
-            recv = sub.try_recv
-            sample = recv()
-            while sample is not None:
-                out.append(sample.payload.to_bytes())
-                sample = recv()
-        except zenoh.ZError as e:  # the session closed under us: nothing more will come
-            _log.debug("drain %s: %s", self.key_expr, e)
-        return out
-
-    def close(self) -> None:
-        """Stop receiving; what was not drained is dropped. Idempotent."""
-        if self.closed:
-            return
-        self.closed = True
-        self._bus._forget(self)
-        sub, self._subscriber = self._subscriber, None
-        if sub is not None and not self._bus.closed:
-            try:
-                sub.undeclare()
-            except zenoh.ZError as e:
-                _log.debug("undeclare %s: %s", self.key_expr, e)
-
-
-@dataclass(eq=False)
 class LivelinessToken:
     """A declared liveliness token; ``close`` undeclares it (idempotent)."""
 
@@ -238,9 +191,7 @@ class ZenohBus:
     """Exceptions raised by handlers (logged, not propagated)."""
     _session: Any = field(default=None, init=False, repr=False)
     _publishers: dict[str, Any] = field(default_factory=dict, init=False, repr=False)
-    _subscriptions: list[ZenohSubscription | PolledSubscription] = field(
-        default_factory=list, init=False, repr=False
-    )
+    _subscriptions: list[ZenohSubscription] = field(default_factory=list, init=False, repr=False)
     _tokens: list[LivelinessToken] = field(default_factory=list, init=False, repr=False)
     _lock: threading.Lock = field(default_factory=threading.Lock, init=False, repr=False)
     _closed: bool = field(default=False, init=False, repr=False)
@@ -331,21 +282,6 @@ class ZenohBus:
         self._remember(sub)
         return sub
 
-    def subscribe_polled(self, key_expr: str, capacity: int = 256) -> PolledSubscription:
-        """Keep matching samples (the newest ``capacity``) for ``PolledSubscription.drain``.
-
-        No handler runs on any thread: the caller's loop takes the payloads when it is ready.
-        """
-        if capacity < 1:
-            raise ValueError(f"capacity must be >= 1, got {capacity}")
-        sub = PolledSubscription(self, key_expr, capacity)
-        sub._subscriber = self._declare(
-            lambda s: s.declare_subscriber(key_expr, zenoh.handlers.RingChannel(capacity)),
-            f"subscribe {key_expr!r}",
-        )
-        self._remember(sub)
-        return sub
-
     def close(self) -> None:
         """Undeclare everything and close the session; idempotent."""
         with self._lock:
@@ -431,11 +367,11 @@ class ZenohBus:
         except zenoh.ZError as e:
             raise TransportError(f"{what}: {e}") from e
 
-    def _remember(self, sub: ZenohSubscription | PolledSubscription) -> None:
+    def _remember(self, sub: ZenohSubscription) -> None:
         with self._lock:
             self._subscriptions.append(sub)
 
-    def _forget(self, sub: ZenohSubscription | PolledSubscription) -> None:
+    def _forget(self, sub: ZenohSubscription) -> None:
         with self._lock, contextlib.suppress(ValueError):  # closed by Bus.close already
             self._subscriptions.remove(sub)
 

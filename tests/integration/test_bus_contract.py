@@ -269,31 +269,6 @@ def test_zenoh_handler_exception_is_counted_not_fatal() -> None:
         assert wait_until(lambda: b.handler_errors >= 2)  # the probe and the sample
 
 
-def test_polled_subscription_keeps_the_newest_until_drained() -> None:
-    port = free_tcp_port()
-    with open_router(port), open_client(port) as a, open_client(port) as b:
-        polled = b.subscribe_polled("t/p", capacity=4)
-        inbox = Inbox()
-        b.subscribe("t/p", inbox)
-        Pair(a, b).ready(inbox, "t/p")
-        polled.drain()  # the readiness probes
-        for i in range(6):
-            a.put("t/p", bytes([i]))
-        assert inbox.wait_payload(bytes([5]))
-        got: list[bytes] = []
-        assert wait_until(lambda: bool(got.extend(polled.drain())) or got[-1:] == [bytes([5])])
-        # The ring held the newest four, in order; nothing is left, nothing comes after close.
-        assert got == [bytes([2]), bytes([3]), bytes([4]), bytes([5])]
-        assert polled.drain() == []
-        polled.close()
-        polled.close()
-        a.put("t/p", b"late")
-        assert inbox.wait_payload(b"late")
-        assert polled.drain() == []
-        with pytest.raises(ValueError):
-            b.subscribe_polled("t/q", capacity=0)
-
-
 def test_liveliness_in_process() -> None:
     port = free_tcp_port()
     with open_router(port), open_client(port) as a, open_client(port) as b:
