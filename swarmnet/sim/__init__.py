@@ -16,14 +16,9 @@ Nothing here reads a clock: a run is a pure function of the scenario (and its se
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 from swarmnet.record import RunRecorder
 from swarmnet.scenario import Scenario
-from swarmnet.sim.result import RUN_ID, SimResult, radio_counters, t_axis
-
-Progress = Callable[[int, int], None]
-"""Called as ``progress(loops_done, loops_total)``."""
+from swarmnet.sim.result import RUN_ID, Progress, SimResult, radio_counters, t_axis
 
 ENGINES = ("batch", "reference")
 """The engines ``simulate`` (and ``swarm sim --engine``) accept; the first is the default."""

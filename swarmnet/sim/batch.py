@@ -16,7 +16,6 @@ so the same trajectory hash, metrics and events (``tests/integration/test_sim_en
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -33,12 +32,10 @@ from swarmnet.scenario import Scenario
 from swarmnet.sim.fleet import Fleet
 from swarmnet.sim.odometry import BatchOdometry
 from swarmnet.sim.radio import BatchRadio, Delivered
-from swarmnet.sim.result import SimResult, event_dict, radio_counters, t_axis
+from swarmnet.sim.result import Progress, SimResult, event_dict, radio_counters, t_axis
 from swarmnet.sim.tables import Entries, NeighbourTables
 from swarmnet.transport import codec, validate
 from swarmnet.transport.messages import TxFrame
-
-Progress = Callable[[int, int], None]
 
 
 def simulate(

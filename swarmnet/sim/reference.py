@@ -14,7 +14,6 @@ function of the scenario (and its seed).
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -27,13 +26,10 @@ from swarmnet.radio.relay import MAX_FRAMES_PER_TICK, RadioRelay
 from swarmnet.radio.schedule import RadioEvent
 from swarmnet.record import RunRecorder, UavSample
 from swarmnet.scenario import Scenario
-from swarmnet.sim.result import RUN_ID, SimResult, event_dict, radio_counters, t_axis
+from swarmnet.sim.result import RUN_ID, Progress, SimResult, event_dict, radio_counters, t_axis
 from swarmnet.transport import codec, keys
 from swarmnet.transport.memory import MemoryBus
 from swarmnet.transport.messages import RxBatch
-
-Progress = Callable[[int, int], None]
-"""Called as ``progress(loops_done, loops_total)``."""
 
 
 def simulate(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -50,3 +51,7 @@ def radio_counters(channel: RadioChannel, rejected: int) -> dict[str, int]:
 def event_dict(t: float, kind: str, uav_id: int | None, detail: str) -> dict[str, Any]:
     """One entry of ``SimResult.events`` (and of the recording's ``/swarm/events``)."""
     return {"t": t, "kind": kind, "uav_id": uav_id, "detail": detail}
+
+
+Progress = Callable[[int, int], None]
+"""Called as ``progress(loops_done, loops_total)``."""
