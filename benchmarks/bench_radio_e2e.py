@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 from bench_runtime import cpu_seconds
 
+from swarmnet.runtime.credentials import create_run_credentials
 from swarmnet.runtime.probe import join_logs
 from swarmnet.transport.zenoh import free_tcp_port, loopback_endpoint
 
@@ -79,9 +80,12 @@ def run_case(
     for item in delay:
         scen += ["--set", item]
     endpoint = loopback_endpoint(free_tcp_port())
-    link = ["--connect", endpoint, "--run", "bench"]
+    # Every run is authenticated (docs/security.md): each process takes its own credentials.
+    creds = create_run_credentials(out / "credentials", "bench", range(uavs))
+    secure = ["--credentials", str(creds.directory)]
+    link = ["--connect", endpoint, "--run", "bench", *secure]
     with _processes() as procs:
-        _spawn(procs, "router", "--listen", endpoint)
+        _spawn(procs, "router", "--listen", endpoint, *secure)
         radio = _spawn(
             procs, "radio", *scen, *link, "--release-at", release_at,
             "--decision-log", str(out / "decisions.csv"),
@@ -97,9 +101,10 @@ def run_case(
         c0, t0 = cpu_seconds(pids), time.monotonic()
         time.sleep(8.0)
         cores = (cpu_seconds(pids) - c0) / (time.monotonic() - t0)
-        for p in flyers:
-            p.wait(timeout=duration + 120)
-        radio.wait(timeout=30)
+        codes = [p.wait(timeout=duration + 120) for p in flyers]
+        codes.append(radio.wait(timeout=30))
+        if any(codes):
+            raise SystemExit(f"a process failed: exit codes {codes} (UAVs, then the radio)")
     join = join_logs(
         out / "decisions.csv", {k: out / f"probe{k}.csv" for k in range(uavs)}, duration - 1.0
     )
