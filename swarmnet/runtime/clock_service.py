@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED, Stopped
 from swarmnet.runtime.clock import RealtimeClock, TickAuthority
-from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
+from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.messages import ClockAck, ClockTick, RunEvent, TxFrame
@@ -110,6 +110,7 @@ class ClockService:
         self.bus.subscribe_alive(keys.all_alive(run), self._token(True), self._token(False))
         self.bus.subscribe_alive(keys.all_service_alive(run), self._token(True), self._token(False))
         self.bus.declare_alive(keys.service_alive(run, SERVICE))
+        freeze_heap()
         try:
             live = self._wait_start()
             self._serve(live)

@@ -10,6 +10,7 @@ one-second requirement) without any lock a signal handler could deadlock on:
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import queue
@@ -53,6 +54,20 @@ class Inbox:
     def get_until(self, clock: Clock, deadline: float) -> Any | None:
         """The next item that arrives before simulated ``deadline``, else ``None``."""
         return self.get(clock.sleep_time(deadline))
+
+
+def freeze_heap() -> None:
+    """Take what the process built before its loop out of the cyclic collector's sight.
+
+    Modules, the scenario, the world's geometry, the solver: a few hundred thousand objects
+    that live as long as the process. A full collection walks all of them: measured 30-106 ms
+    in each UAV process (tests/integration/test_radio_runtime.py), and since every UAV runs
+    the same code, all 20 did it within 2.3 s of one another ~12 s into the flight, where the
+    end-to-end delay excess went from a 4 ms p99 to 99 ms. Frozen, they are never walked
+    again; what the loop allocates later is still collected as usual.
+    """
+    gc.collect()
+    gc.freeze()
 
 
 def install_stop_signals(inbox: Inbox) -> None:

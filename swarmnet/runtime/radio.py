@@ -65,7 +65,7 @@ from swarmnet.radio.channel import Delivery, RadioChannel
 from swarmnet.radio.relay import MAX_FRAMES_PER_TICK, RadioRelay
 from swarmnet.radio.schedule import RadioEvent
 from swarmnet.runtime.clock import FrameGate, RealtimeClock
-from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
+from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.messages import (
@@ -302,6 +302,7 @@ class RadioProcess:
             keys.service_alive(run, shard_token(self.config.shard, self.config.shards))
         )
         code = EXIT_OK
+        freeze_heap()
         try:
             if self.config.lockstep:
                 self._lockstep()

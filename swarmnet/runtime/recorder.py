@@ -29,7 +29,7 @@ from swarmnet.evaluation import SafetyCheck
 from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED
 from swarmnet.live.tee import LiveSink
 from swarmnet.record import SIM_EPOCH_NS, RunRecorder, UavSample
-from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
+from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
 from swarmnet.runtime.radio_totals import RadioTotals
 from swarmnet.scenario import Scenario
 from swarmnet.segments import next_segment
@@ -152,6 +152,7 @@ class RecorderProcess:
                 self.bus.subscribe(keys.clock(run), self._on_clock)
             self.bus.subscribe_alive(keys.all_alive(run), self._on_back, self._on_gone)
             self.bus.declare_alive(keys.service_alive(run, "record"))
+            freeze_heap()
             code = self._loop()
             self._flush(self._open(None), everything=True)
         finally:

@@ -96,6 +96,26 @@ class LoopTiming:
             self.ages.add(a)
 
 
+_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+
+
+def step_phase_s(rx_window_s: float, loop_period_s: float, uav_id: int) -> float:
+    """Realtime: how long after its broadcast at ``t_k`` UAV ``uav_id`` steps.
+
+    At least ``rx_window_s`` (its collection window, capped at half the period), and spread
+    over the rest of the first half of the period by id (golden-ratio steps, so any number of
+    UAVs lands evenly). If every UAV stepped at ``t_k + rx_window_s``, all of them would wake
+    and want a core at that instant: with 20 processes on 2 cores the last started 3-5 ms
+    late, and the radio's entries due in those ms were delivered as late (the end-to-end
+    delay excess p99 of ``tests/integration/test_radio_runtime.py`` came from the 30-36 ms
+    after the stamp alone). Real UAVs are not phase-locked either. Stepping later only
+    lengthens the window, so nothing heard in time today is heard late.
+    """
+    window = min(rx_window_s, loop_period_s / 2.0)
+    spread = loop_period_s / 2.0 - window
+    return window + spread * ((uav_id * _GOLDEN) % 1.0)
+
+
 def run_timing(stats: Iterable[UavStats]) -> dict[str, Any]:
     """``metrics.json``'s ``timing`` from the newest ``UavStats`` of every UAV."""
     loops = overruns = 0

@@ -17,9 +17,10 @@ Two loops, chosen by the clock:
 realtime
     waits for the start tick (``ClockTick.epoch``, from the radio), then runs loop k at
     simulated time ``t_k = k * dt`` of the shared epoch, in ``swarm sim``'s phases spread over
-    wall time: broadcast at ``t_k``; collect what the radio delivers until
-    ``t_k + rx_window_s`` (waking up at every held entry's delivery time, so each is
-    delivered when the radio said, not when the loop next looks); take it in and step. The
+    wall time: broadcast at ``t_k``; collect what the radio delivers until its step phase,
+    ``t_k + rx_window_s`` or later (``step_phase_s``: spread by id, so the swarm's processes
+    do not all want a core at once), waking up at every held entry's delivery time, so each is
+    delivered when the radio said, not when the loop next looks; take it in and step. The
     window matters: Algorithm 1 is sensitive to stale neighbour data (with the neighbours'
     odometry one loop old, ``nav_planar_5`` needs twice as long to gather round the goal), so
     each loop waits for its own loop's frames, which the radio relays within a few ms. A
@@ -58,8 +59,8 @@ from swarmnet.radio.release import ReleaseQueue
 from swarmnet.runtime.clock import Clock, LockstepClock, RealtimeClock
 from swarmnet.runtime.inbox_guard import InboxHealth, bounded_hold, inbox_rejects
 from swarmnet.runtime.lost_link import DEAF, LinkWatch, TruthBuffer
-from swarmnet.runtime.proc import Inbox, ParentWatch, Stop
-from swarmnet.runtime.timing import LoopTiming
+from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
+from swarmnet.runtime.timing import LoopTiming, step_phase_s
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.messages import (
@@ -191,6 +192,7 @@ class UavProcess:
         self.bus.subscribe(keys.clock(run), self._on_tick)
         # Token last: whoever sees it may rely on our subscriptions being in place.
         self.bus.declare_alive(keys.alive(run, uid))
+        freeze_heap()
         try:
             if self.config.lockstep:
                 self._lockstep()
@@ -228,7 +230,7 @@ class UavProcess:
         dt, loops = self.scenario.swarm.loop_period_s, self.scenario.loops
         stats_every = max(1, round(1.0 / dt))
         heard: list[tuple[Odometry, float]] = []
-        window = min(self.config.rx_window_s, dt / 2)
+        window = step_phase_s(self.config.rx_window_s, dt, self.uav_id)
         k = max(0, math.ceil(self.clock.now() / dt - 1e-9))
         while k < loops:
             behind = math.floor(self.clock.now() / dt) - k
