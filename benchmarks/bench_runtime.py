@@ -7,10 +7,14 @@ process per UAV, plus router, radio, recorder) and reports, as a markdown table:
   once the swarm is airborne and again near the end, divided by the wall time in between
   (in cores; this machine has ``os.cpu_count()``);
 - CPU use overall: the run's total CPU time (``RUSAGE_CHILDREN``, start-up included) / wall;
-- loop overrun ratio and odometry age p50/p99 (``metrics.json``'s ``timing``).
+- CPU per process class while flying (UAV processes together, radio, router, recorder);
+- loop overrun ratio and odometry age p50/p99 (``metrics.json``'s ``timing``), collisions,
+  penetrations, UAVs lost, and the machine's load average (it is shared);
+- the exit code, and for a run that failed why (the launcher's infrastructure failures,
+  children it had to signal at the end).
 
 Usage: ``.venv/bin/python benchmarks/bench_runtime.py [--uavs 10 30 50] [--duration 30]
-[--fidelity kinematic]``. Linux only (reads ``/proc``).
+[--fidelity kinematic] [--repeats 1]``. Linux only (reads ``/proc``).
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parent.parent
 TICKS = os.sysconf("SC_CLK_TCK")
@@ -45,15 +50,44 @@ def descendants(pid: int) -> list[int]:
     return out
 
 
-def cpu_seconds(pids: list[int]) -> float:
-    total = 0
+def cpu_by_pid(pids: list[int]) -> dict[int, float]:
+    """CPU seconds (user + system) of each process still there."""
+    out = {}
     for pid in pids:
         try:
             fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
         except OSError:
             continue
-        total += int(fields[11]) + int(fields[12])  # utime, stime
-    return total / TICKS
+        out[pid] = (int(fields[11]) + int(fields[12])) / TICKS  # utime, stime
+    return out
+
+
+def cpu_seconds(pids: list[int]) -> float:
+    return sum(cpu_by_pid(pids).values())
+
+
+def machine_busy_s() -> float:
+    """CPU seconds the whole machine spent busy since boot, all cores (``/proc/stat``)."""
+    fields = [int(f) for f in Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]]
+    idle = fields[3] + fields[4]  # idle, iowait
+    return (sum(fields[:8]) - idle) / TICKS
+
+
+def used_between(a: dict[int, float], b: dict[int, float], pids: list[int]) -> float:
+    """CPU seconds ``pids`` used from sample ``a`` to ``b`` (only those alive at both)."""
+    return sum(b[p] - a[p] for p in pids if p in a and p in b)
+
+
+def process_class(pid: int) -> str:
+    """What a process of the run is: ``uav``, ``radio``, ``router``, ``record``, ... (the
+    ``swarm`` subcommand of its command line), ``other`` for anything else."""
+    try:
+        argv = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return "gone"
+    if len(argv) > 3 and argv[1] == b"-m" and argv[2] == b"cli":
+        return argv[3].decode()
+    return "other"
 
 
 def recorded_loops(mcap: Path) -> int:
@@ -68,14 +102,19 @@ def recorded_loops(mcap: Path) -> int:
 
 def bench(
     n: int, duration: float, fidelity: str, out: Path, extra: tuple[str, ...] = ()
-) -> dict[str, float | None]:
-    """One run; ``extra`` is added to its command line (``--insecure``, say)."""
+) -> dict[str, Any]:
+    """One run; ``extra`` is added to its command line (``--insecure``, say).
+
+    A run that fails (exit 3: truth samples missing, a service dead) is a row too, with
+    ``reason`` saying why (``metrics.json``'s ``infrastructure``, the children the launcher had
+    to signal at the end); only a run that leaves no report at all has no figures."""
     spread = max(5.0, 2.0 * n ** (1 / 3) * 1.5)
     argv = [
         sys.executable, "-m", "cli", "run", "nav_3d_5", "--uavs", str(n), "--clock", "realtime",
         "--headless", "--fidelity", fidelity, "--duration", f"{duration:g}",
         "--set", f"groups.0.spread_m={spread:.1f}", "--out", str(out), *extra,
     ]  # fmt: skip
+    load = os.getloadavg()[0]  # before the run: the others' share (the run's own comes on top)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.monotonic()
     proc = subprocess.Popen(
@@ -89,10 +128,16 @@ def bench(
             if proc.poll() is not None:
                 break
             time.sleep(0.5)
-        pids = descendants(proc.pid)
-        c0, w0 = cpu_seconds([proc.pid, *pids]), time.monotonic()
-        time.sleep(max(1.0, duration - 2 * 2.0 - 1.0))
-        c1, w1 = cpu_seconds([proc.pid, *pids]), time.monotonic()
+        pids = [proc.pid, *descendants(proc.pid)]
+        classes: dict[str, list[int]] = {"launcher": [proc.pid]}
+        for pid in pids[1:]:
+            classes.setdefault(process_class(pid), []).append(pid)
+        # The flight is this far along (the recorder lags ~1 s): measure until ~3 s before
+        # its end, while every process is still there.
+        left = duration - recorded_loops(out / "run.mcap") / loop_rate - 3.0
+        a, m0, w0 = cpu_by_pid(pids), machine_busy_s(), time.monotonic()
+        time.sleep(max(1.0, left))
+        b, m1, w1 = cpu_by_pid(pids), machine_busy_s(), time.monotonic()
         _, stderr = proc.communicate(timeout=duration + 120)
     finally:
         if proc.poll() is None:
@@ -102,24 +147,48 @@ def bench(
             proc.wait(timeout=10)
     wall = time.monotonic() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    if proc.returncode not in (0, 1):
-        raise RuntimeError(f"swarm run exited {proc.returncode}: {stderr.decode()[-2000:]}")
-    metrics = json.loads((out / "metrics.json").read_text())
-    runtime = json.loads((out / "runtime.json").read_text())
-    total_cpu = (after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime)
-    timing = metrics["timing"]
-    return {
+    row: dict[str, Any] = {
         "uavs": n,
-        "processes": len(runtime["processes"]),
-        "flight_cores": (c1 - c0) / (w1 - w0),
-        "overall_cores": total_cpu / wall,
+        "exit": proc.returncode,
+        "load": load,
+        "flight_cores": used_between(a, b, pids) / (w1 - w0),
+        "other_cores": (m1 - m0 - used_between(a, b, pids)) / (w1 - w0),
+        "overall_cores": ((after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime))
+        / wall,
         "wall_s": wall,
-        "overrun": timing["loop_overrun_ratio"],
-        "age_p50": timing["odom_age_p50_ms"],
-        "age_p99": timing["odom_age_p99_ms"],
-        "lost": len(runtime["lost"]),
-        "missing": runtime["missing_samples"],
+        **{
+            f"cores_{name}": used_between(a, b, group) / (w1 - w0)
+            for name, group in classes.items()
+        },
     }
+    try:
+        metrics = json.loads((out / "metrics.json").read_text())
+        runtime = json.loads((out / "runtime.json").read_text())
+    except (OSError, ValueError):
+        # No report at all: the row says why from the run's own last words.
+        lines = stderr.decode(errors="replace").strip().splitlines()
+        row["reason"] = lines[-1] if lines else f"exit {proc.returncode}, no report"
+        return row
+    timing = metrics["timing"]
+    # Routers always end on the launcher's SIGTERM (launch_stop); anyone else should not.
+    signalled = sorted(
+        name for name, p in runtime["processes"].items() if p["signals"] and "router" not in name
+    )
+    reasons = list(metrics.get("infrastructure") or [])
+    if signalled:
+        reasons.append(f"signalled at the end: {', '.join(signalled)}")
+    row.update(
+        processes=len(runtime["processes"]),
+        overrun=timing["loop_overrun_ratio"],
+        age_p50=timing["odom_age_p50_ms"],
+        age_p99=timing["odom_age_p99_ms"],
+        lost=len(runtime["lost"]),
+        missing=runtime["missing_samples"],
+        collisions=metrics.get("collisions"),
+        penetrations=metrics.get("obstacle_penetrations"),
+        reason="; ".join(reasons),
+    )
+    return row
 
 
 def main() -> None:
@@ -127,26 +196,41 @@ def main() -> None:
     parser.add_argument("--uavs", type=int, nargs="+", default=[10, 30, 50])
     parser.add_argument("--duration", type=float, default=30.0)
     parser.add_argument("--fidelity", choices=("kinematic", "multirotor"), default="kinematic")
+    parser.add_argument("--repeats", type=int, default=1, help="runs per swarm size")
+    parser.add_argument("--keep", type=Path, help="keep each run's folder under this one")
     args = parser.parse_args()
     rows = []
     for n in args.uavs:
-        with tempfile.TemporaryDirectory(prefix=f"bench_runtime_{n}_") as tmp:
-            rows.append(bench(n, args.duration, args.fidelity, Path(tmp) / "run"))
-        print(f"done: {n} UAVs", file=sys.stderr, flush=True)
+        for i in range(args.repeats):
+            with tempfile.TemporaryDirectory(prefix=f"bench_runtime_{n}_") as tmp:
+                out = Path(tmp) / "run"
+                if args.keep is not None:
+                    out = args.keep / f"{args.fidelity}-{n}-{i}-{int(time.time())}"
+                rows.append(bench(n, args.duration, args.fidelity, out))
+            print(f"done: {n} UAVs: {rows[-1]}", file=sys.stderr, flush=True)
     cores = os.cpu_count()
     print(
         f"\n`swarm run nav_3d_5 --uavs N --clock realtime --fidelity {args.fidelity}`, "
-        f"{args.duration:g} s simulated at 10 Hz, radio 100 Hz, {cores} cores\n"
+        f"{args.duration:g} s simulated at 10 Hz, radio 100 Hz, {cores} cores (shared machine: "
+        "others = CPU of everything else on it while flying; load average = the 1-minute "
+        "figure just before the run)\n"
     )
-    print("| UAVs | processes | CPU flying (cores) | CPU overall (cores) | loop overrun | "
-          "odom age p50 (ms) | odom age p99 (ms) | lost | missing samples |")  # fmt: skip
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    print("| UAVs | exit | CPU flying (cores) | UAV | radio | router | recorder | loop overrun | "
+          "odom age p50 / p99 (ms) | collisions | penetrations | lost | others (cores) | "
+          "load avg before | why it failed |")  # fmt: skip
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for r in rows:
+        overrun = f"{100 * r['overrun']:.2f} %" if r.get("overrun") is not None else "-"
+        p50, p99 = (r.get(k) for k in ("age_p50", "age_p99"))
+        ages = f"{p50:.0f} / {p99:.0f}" if p50 is not None and p99 is not None else "-"
         print(
-            f"| {r['uavs']} | {r['processes']} | {r['flight_cores']:.2f} | "
-            f"{r['overall_cores']:.2f} | {100 * (r['overrun'] or 0):.2f} % | "
-            f"{r['age_p50'] or float('nan'):.1f} | {r['age_p99'] or float('nan'):.1f} | "
-            f"{r['lost']} | {r['missing']} |"
+            f"| {r['uavs']} | {r['exit']} | {r['flight_cores']:.2f} | "
+            f"{r.get('cores_uav', 0):.2f} | {r.get('cores_radio', 0):.2f} | "
+            f"{r.get('cores_router', 0):.2f} | {r.get('cores_record', 0):.2f} | "
+            f"{overrun} | {ages} | {r.get('collisions', '-')} | {r.get('penetrations', '-')} | "
+            f"{r.get('lost', '-')} | {r['other_cores']:.2f} | {r['load']:.1f} | "
+            f"{r.get('reason') or ''} |",
+            flush=True,
         )
 
 
