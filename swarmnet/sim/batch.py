@@ -6,8 +6,8 @@ for all UAVs at once:
 1. odometry of every UAV (``BatchOdometry``), the frames' validity checked as encoding would;
 2. the radio: every broadcast decided for every receiver in one call, deliveries due by t
    handed over (``BatchRadio``) and taken into the neighbour tables (``NeighbourTables``);
-3. every table pruned, every neighbour localized, Algorithm 1 per UAV, and the vehicles
-   flown (``Fleet``).
+3. every table pruned, every neighbour localized, Algorithm 1 for all UAVs in one
+   ``swarm_step_batch`` call, and the vehicles flown (``Fleet``).
 
 Same floating-point operations in the same order as the objects of the reference engine,
 so the same trajectory hash, metrics and events (``tests/integration/test_sim_engines.py``).
@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from swarmnet.core.batch_step import NeighbourSlots, swarm_step_batch
 from swarmnet.core.exact import dist_to
-from swarmnet.core.flocking import Neighbour, swarm_step
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.types import Odometry, Vec3
 from swarmnet.evaluator import Evaluator
@@ -160,32 +160,45 @@ def _algorithm_1(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(N, 3) targets and new velocities (m/loop) of one Algorithm-1 step of every UAV."""
     entries, offset, nvel, stalled = tables.neighbours(own_position, own_goal_distance, t, t)
-    n = len(own_position)
-    bounds = np.zeros(n + 1, np.int64)
-    np.cumsum(np.bincount(entries.receiver, minlength=n), out=bounds[1:])
-    nid = sorted_ids[entries.sender].tolist()
-    off, vel, st = offset.tolist(), nvel.tolist(), stalled.tolist()
-    pos_l, vel_l = own_position.tolist(), own_velocity.tolist()
-    target = np.empty((n, 3))
-    velocity = np.empty((n, 3))
-    lo_hi = bounds.tolist()
-    params = scenario.swarm
-    for i in range(n):
-        neighbours = [
-            Neighbour(
-                nid[j], (off[j][0], off[j][1], off[j][2]), (vel[j][0], vel[j][1], vel[j][2]), st[j]
-            )  # fmt: skip
-            for j in range(lo_hi[i], lo_hi[i + 1])
-        ]
-        p, v = pos_l[i], vel_l[i]
-        result = swarm_step(
-            (p[0], p[1], p[2]), (v[0], v[1], v[2]), neighbours, field_, goal, altitude, params,
-            sides[i],
-        )  # fmt: skip
-        sides[i] = result.sides
-        target[i] = result.target
-        velocity[i] = result.velocity
-    return target, velocity
+    slots = _slots(len(own_position), entries, sorted_ids, offset, nvel, stalled)
+    step = swarm_step_batch(
+        own_position, own_velocity, slots, field_, goal, altitude, scenario.swarm, sides
+    )
+    sides[:] = step.sides
+    return step.target, step.velocity
+
+
+def _slots(
+    n: int,
+    entries: Entries,
+    sorted_ids: np.ndarray,
+    offset: np.ndarray,
+    velocity: np.ndarray,
+    stalled: np.ndarray,
+) -> NeighbourSlots:
+    """The (K, N) neighbour slots of the table entries (sorted by receiver, then neighbour
+    id): slot k of UAV i is its k-th neighbour in ascending id, the scalar step's order."""
+    counts = np.bincount(entries.receiver, minlength=n)
+    k = int(counts.max()) if n else 0
+    if n and k == counts.min():  # every UAV has k neighbours: the entries reshape to slots
+        return NeighbourSlots(
+            sorted_ids[entries.sender].reshape(n, k).T,
+            offset.reshape(n, k, 3).transpose(1, 0, 2),
+            velocity.reshape(n, k, 3).transpose(1, 0, 2),
+            stalled.reshape(n, k).T,
+            np.ones((k, n), bool),
+        )
+    starts = np.zeros(n, np.int64)
+    np.cumsum(counts[:-1], out=starts[1:])
+    slot = np.arange(len(entries.receiver)) - starts[entries.receiver]
+    at = (slot, entries.receiver)
+    slots = NeighbourSlots.empty(k, n)
+    slots.ids[at] = sorted_ids[entries.sender]
+    slots.offset[at] = offset
+    slots.velocity[at] = velocity
+    slots.stalled[at] = stalled
+    slots.valid[at] = True
+    return slots
 
 
 def _neighbour_events(
