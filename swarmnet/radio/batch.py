@@ -132,13 +132,63 @@ def decide(
         code[cut] = CODE["partition"]
         open_ &= ~cut
     if grid is None:
-        grid = f_n * r_n >= GRID_MIN_PAIRS and math.isfinite(ch._range)
+        grid = uses_grid(ch, f_n * r_n)
     if grid:
         fi, rj = grid_pairs(sender_pos, receiver_pos, ch._range)
         keep = open_[fi, rj]
         fi, rj = fi[keep], rj[keep]
     else:
         fi, rj = np.nonzero(open_)
+    out = decide_pairs(ch, stamps, depart, senders, sender_pos, receivers, receiver_pos, fi, rj)
+    code[out.fi[out.burst], out.rj[out.burst]] = CODE["burst"]
+    code[out.fi[out.loss], out.rj[out.loss]] = CODE["loss"]
+    fi, rj = out.fi[out.delivered], out.rj[out.delivered]
+    code[fi, rj] = DELIVERED
+    first[fi, rj] = out.first
+    second[fi, rj] = out.second
+    code[own] = SELF
+    counts = np.bincount(code[~own].astype(np.int64) + 1, minlength=len(REASONS) + 1)
+    add_counters(ch, f_n * r_n - int(own.sum()), int(counts[0]), out.duplicated, counts[1:])
+    return Decisions(code, first, second)
+
+
+def uses_grid(channel: RadioChannel, pairs: int) -> bool:
+    """Whether ``decide`` culls a round of ``pairs`` with the range grid by default."""
+    return pairs >= GRID_MIN_PAIRS and math.isfinite(channel._range)
+
+
+@dataclass(frozen=True)
+class PairOutcome:
+    """What ``decide_pairs`` found for its candidate pairs: the ones in range (``fi``, ``rj``,
+    the rest are range drops), masks over them of the ``burst`` and ``loss`` drops and the
+    ``delivered``, the arrival times of the delivered (``first``, ``second`` or NaN) and how
+    many of them were ``duplicated``."""
+
+    fi: np.ndarray
+    rj: np.ndarray
+    burst: np.ndarray
+    loss: np.ndarray
+    delivered: np.ndarray
+    first: np.ndarray
+    second: np.ndarray
+    duplicated: int
+
+
+def decide_pairs(
+    ch: RadioChannel,
+    stamps: np.ndarray,
+    depart: np.ndarray,
+    senders: list[int],
+    sender_pos: np.ndarray,
+    receivers: list[int],
+    receiver_pos: np.ndarray,
+    fi: np.ndarray,
+    rj: np.ndarray,
+) -> PairOutcome:
+    """The channel's steps for candidate pairs (broadcast ``fi``, receiver ``rj``) that no fault
+    or queue has dropped: range, counter-based draws, burst and i.i.d./distance loss, delay,
+    duplicates and FIFO order; steps every per-link state it touches (packet counts, burst
+    chains, FIFO times), not the counters. ``depart`` (F,) is each broadcast's departure."""
     dx = sender_pos[fi, 0] - receiver_pos[rj, 0]
     dy = sender_pos[fi, 1] - receiver_pos[rj, 1]
     dz = sender_pos[fi, 2] - receiver_pos[rj, 2]
@@ -152,18 +202,56 @@ def decide(
     links.count[li, lj] = packet + 1
     key = draws.packet_key_array(links.key[li, lj], packet)
     live = np.ones(len(fi), bool)
+    burst = np.zeros(len(fi), bool)
     if ch._burst:
         state = links.bad[li, lj]
         bad = np.where(state < 0, draws.uniform_array(key, draws.BURST_START) < ch._bad_fraction,
                        state > 0)  # fmt: skip
-        lost = draws.uniform_array(key, draws.BURST_LOSS) < np.where(
+        burst = draws.uniform_array(key, draws.BURST_LOSS) < np.where(
             bad, ch._loss_bad, ch._loss_good
         )
         step = np.where(bad, ch._stay_bad, ch._p_gb)
         links.bad[li, lj] = draws.uniform_array(key, draws.BURST_STEP) < step
-        code[fi[lost], rj[lost]] = CODE["burst"]
-        live &= ~lost
-    p = np.full(len(fi), ch._iid)
+        live &= ~burst
+    p = _loss_probability(ch, d, key)
+    loss = live & (p > 0.0) & (draws.uniform_array(key, draws.LOSS) < p)
+    live &= ~loss
+    d, key, li, lj = d[live], key[live], li[live], lj[live]
+    t, dep = stamps[fi[live]].astype(np.float64), depart[fi[live]]
+    at = _arrival(ch, t, dep, d, key, 0)
+    if ch._dup > 0.0:
+        dup = draws.uniform_array(key, draws.DUPLICATE) < ch._dup
+        at2 = np.where(dup, _arrival(ch, t, dep, d, key, 1), math.nan)
+        lo = np.where(dup, np.minimum(at, at2), at)  # NaN-free: at2 is only used where dup
+        hi = np.where(dup, np.maximum(at, at2), math.nan)
+        at = lo
+    else:
+        dup = np.zeros(len(d), bool)
+        hi = np.full(len(d), math.nan)
+    if ch._fifo:
+        last = links.last_at[li, lj]
+        at = np.maximum(at, last)  # x >= last stays x: the scalar's "if first < last" clamp
+        hi = np.where(dup, np.maximum(hi, last), math.nan)
+        links.last_at[li, lj] = np.where(dup, hi, at)
+    return PairOutcome(fi, rj, burst, loss, live, at, hi, int(dup.sum()))
+
+
+def add_counters(
+    ch: RadioChannel, sent: int, delivered: int, duplicated: int, dropped: np.ndarray
+) -> None:
+    """Adds a round's outcome to the channel's counters; ``dropped`` is per ``REASONS``."""
+    counters = ch.counters
+    counters["sent"] += sent
+    counters["delivered"] += delivered
+    counters["duplicated"] += duplicated
+    for reason, n in zip(REASONS, dropped, strict=True):
+        if n:
+            counters["dropped_" + reason] += int(n)
+
+
+def _loss_probability(ch: RadioChannel, d: np.ndarray, key: np.ndarray) -> np.ndarray:
+    """Per pair at distance ``d``: the i.i.d. loss combined with the model's distance loss."""
+    p = np.full(len(d), ch._iid)
     if ch._logdistance:
         snr = ch._snr_d0 - ch._ten_n * np.log10(np.maximum(d, ch._d0) / ch._d0)
         if ch._shadow > 0.0:
@@ -177,39 +265,7 @@ def decide(
         slope = edge / (ch.params.range_m - start)
         ramp = np.where(d <= start, 0.0, np.minimum(edge, slope * (d - start)))
         p = 1.0 - (1.0 - p) * (1.0 - ramp)
-    lost = live & (p > 0.0) & (draws.uniform_array(key, draws.LOSS) < p)
-    code[fi[lost], rj[lost]] = CODE["loss"]
-    live &= ~lost
-    fi, rj, d, key, li, lj = fi[live], rj[live], d[live], key[live], li[live], lj[live]
-    code[fi, rj] = DELIVERED
-    t, dep = stamps[fi].astype(np.float64), depart[fi]
-    at = _arrival(ch, t, dep, d, key, 0)
-    if ch._dup > 0.0:
-        dup = draws.uniform_array(key, draws.DUPLICATE) < ch._dup
-        at2 = np.where(dup, _arrival(ch, t, dep, d, key, 1), math.nan)
-        lo = np.where(dup, np.minimum(at, at2), at)  # NaN-free: at2 is only used where dup
-        hi = np.where(dup, np.maximum(at, at2), math.nan)
-        at = lo
-    else:
-        dup = np.zeros(len(fi), bool)
-        hi = np.full(len(fi), math.nan)
-    if ch._fifo:
-        last = links.last_at[li, lj]
-        at = np.maximum(at, last)  # x >= last stays x: the scalar's "if first < last" clamp
-        hi = np.where(dup, np.maximum(hi, last), math.nan)
-        links.last_at[li, lj] = np.where(dup, hi, at)
-    first[fi, rj] = at
-    second[fi, rj] = hi
-    code[own] = SELF
-    counts = np.bincount(code[~own].astype(np.int64) + 1, minlength=len(REASONS) + 1)
-    counters = ch.counters
-    counters["sent"] += f_n * r_n - int(own.sum())
-    counters["delivered"] += int(counts[0])
-    counters["duplicated"] += int(dup.sum())
-    for i, reason in enumerate(REASONS):
-        if counts[i + 1]:
-            counters["dropped_" + reason] += int(counts[i + 1])
-    return Decisions(code, first, second)
+    return p
 
 
 def _arrival(
