@@ -107,6 +107,16 @@ class WindParams:
         positive("gust_time_constant", self.gust_time_constant)
 
 
+def step_constants(
+    params: MultirotorParams, wind: WindParams, dt: float
+) -> tuple[float, float, float, float]:
+    """(motor lag over dt/2, over dt, gust decay, gust kick) of a step of ``dt`` seconds; the
+    batch of ``swarmnet.core.batch_dynamics`` uses the same numbers."""
+    lag_half = math.exp(-0.5 * dt / params.motor_time_constant)
+    phi = math.exp(-dt / wind.gust_time_constant)
+    return lag_half, lag_half * lag_half, phi, wind.gust_std * math.sqrt(1.0 - phi**2)
+
+
 @dataclass(frozen=True, slots=True)
 class MultirotorState:
     """A snapshot of the full state (for tests, resets and recording)."""
@@ -194,12 +204,10 @@ class Multirotor:
         )
 
     def _prepare(self, dt: float) -> None:
-        p, w = self.params, self.wind_params
         self._cached_dt = dt
-        self._lag_half = math.exp(-0.5 * dt / p.motor_time_constant)
-        self._lag_full = self._lag_half * self._lag_half
-        self._gust_phi = math.exp(-dt / w.gust_time_constant)
-        self._gust_kick = w.gust_std * math.sqrt(1.0 - self._gust_phi**2)
+        self._lag_half, self._lag_full, self._gust_phi, self._gust_kick = step_constants(
+            self.params, self.wind_params, dt
+        )
 
     def step(self, motor_commands: tuple[float, float, float, float], dt: float) -> None:
         """Advance by ``dt`` seconds with the given motor speed commands (rad/s, saturated)."""

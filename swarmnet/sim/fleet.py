@@ -1,18 +1,25 @@
-"""Every UAV's vehicle at once: the kinematic tracker as arrays, multirotors one by one.
+"""Every UAV's vehicle at once: the kinematic tracker as arrays, multirotors as a batch.
 
 ``UavNode.step`` flies each UAV to the reference ``target - v - bias`` moving at ``v / dt``
 (Algorithm 1's target in the odometry frame, the odometry's current error taken off); the
 kinematic vehicle is exactly there after one loop. Here the same operations run over (N, 3)
-arrays, which gives every float the scalar code gives. A multirotor (dynamics, SE(3)
-controller, MPC) keeps its own ``MultirotorVehicle`` per UAV, fed the same tuples.
+arrays, which gives every float the scalar code gives. Multirotors (dynamics, SE(3)
+controller, MPC) are flown together by ``MultirotorBatch``, which gives every UAV what its own
+``MultirotorVehicle`` gives, fed the same tuples; below ``BATCH_FROM_UAVS`` the vehicles fly
+one by one, which costs less there (numpy's per-call overhead on arrays this small).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from swarmnet.core.batch_flight import MultirotorBatch
+from swarmnet.core.flight import MultirotorVehicle
 from swarmnet.node import make_vehicle
 from swarmnet.scenario import Scenario
+
+BATCH_FROM_UAVS = 16
+"""Fewest multirotors flown as one ``MultirotorBatch`` (measured crossover: ~12 on one core)."""
 
 
 class Fleet:
@@ -24,15 +31,25 @@ class Fleet:
         """(N, 3) true positions, m."""
         self.velocity = np.zeros_like(self.position)
         """(N, 3) true velocities, m/s."""
-        self._vehicles = None
+        self._batch: MultirotorBatch | None = None
+        self._vehicles: list[MultirotorVehicle] | None = None
         if scenario.fidelity == "multirotor":
-            self._vehicles = [
+            vehicles = [
                 make_vehicle(scenario, uid, p)
                 for uid, p in zip(scenario.uav_ids, scenario.initial_positions, strict=True)
             ]
+            assert all(isinstance(v, MultirotorVehicle) for v in vehicles)
+            flown: list[MultirotorVehicle] = vehicles  # type: ignore[assignment]
+            self._vehicles = flown
+            if len(flown) >= BATCH_FROM_UAVS:
+                self._batch = MultirotorBatch(flown)
             self._read()
 
     def _read(self) -> None:
+        if self._batch is not None:
+            self.position = np.ascontiguousarray(self._batch.position.T)
+            self.velocity = np.ascontiguousarray(self._batch.state[0:3].T)
+            return
         assert self._vehicles is not None
         self.position = np.array([v.position for v in self._vehicles], np.float64).reshape(-1, 3)
         self.velocity = np.array([v.velocity for v in self._vehicles], np.float64).reshape(-1, 3)
@@ -50,7 +67,14 @@ class Fleet:
             self.velocity = (q - self.position) / dt
             self.position = q
             return
-        for vehicle, s, f in zip(self._vehicles, start.tolist(), feed.tolist(), strict=True):
-            vehicle.fly_to((s[0], s[1], s[2]), velocity=(f[0], f[1], f[2]))
-            vehicle.advance(dt)
+        batch = self._batch
+        for i, (s, f) in enumerate(zip(start.tolist(), feed.tolist(), strict=True)):
+            if batch is not None:
+                batch.fly_to(i, (s[0], s[1], s[2]), velocity=(f[0], f[1], f[2]))
+            else:
+                vehicle = self._vehicles[i]
+                vehicle.fly_to((s[0], s[1], s[2]), velocity=(f[0], f[1], f[2]))
+                vehicle.advance(dt)
+        if batch is not None:
+            batch.advance(dt)
         self._read()
