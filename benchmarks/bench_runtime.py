@@ -124,11 +124,14 @@ def bench(
     try:
         loop_rate = 10.0
         deadline = time.monotonic() + 120
-        while recorded_loops(out / "run.mcap") < 2 * loop_rate and time.monotonic() < deadline:
-            if proc.poll() is not None:
+        pids: list[int] = []
+        while time.monotonic() < deadline and proc.poll() is None:
+            # Airborne: every UAV process seen and 2 s of loops recorded.
+            pids = [proc.pid, *descendants(proc.pid)]
+            uavs = sum(1 for p in pids if process_class(p) == "uav")
+            if uavs >= n and recorded_loops(out / "run.mcap") >= 2 * loop_rate:
                 break
             time.sleep(0.5)
-        pids = [proc.pid, *descendants(proc.pid)]
         classes: dict[str, list[int]] = {"launcher": [proc.pid]}
         for pid in pids[1:]:
             classes.setdefault(process_class(pid), []).append(pid)

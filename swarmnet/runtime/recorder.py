@@ -55,6 +55,9 @@ class RecordConfig:
     all_gone_s: float = 10.0
     """End once every UAV's token has been gone this long. Not at once: while a router
     restarts every token vanishes for a few seconds (DESIGN §8) and the run goes on."""
+    end_quiet_s: float = 0.5
+    """End once every UAV's token is gone and nothing was heard this long, if some UAV has
+    reported the run's last loop: then the run is over, not a router restarting."""
     watch_pid: int | None = None
     clock: str = "realtime"
     """``realtime`` (Unix times in the file) or ``lockstep`` (the fixed ``SIM_EPOCH_NS``)."""
@@ -86,6 +89,8 @@ class RecorderProcess:
     _buffer: dict[int, dict[int, TruthState]] = field(default_factory=dict)
     _last_seq: dict[int, int] = field(default_factory=dict)
     _gone: set[int] = field(default_factory=set)
+    _finished: set[int] = field(default_factory=set)
+    """UAVs whose truth of the run's last loop came: they send nothing more (see ``_take``)."""
     _max_seen: int = -1
     _neighbours: dict[int, frozenset[int]] = field(default_factory=dict)
     _recorder: RunRecorder | None = None
@@ -237,8 +242,17 @@ class RecorderProcess:
         return EXIT_OK
 
     def _all_gone(self, silent_s: float) -> bool:
-        """Every UAV's token gone, and nothing heard for ``all_gone_s``."""
-        return set(self.scenario.uav_ids) <= self._gone and silent_s >= self.config.all_gone_s
+        """Every UAV's token gone, and nothing heard for ``all_gone_s``, or only for
+        ``end_quiet_s`` at the end of the run (some UAV reported its last loop).
+
+        At the end a UAV whose last truths never came (it skipped loops it was too late for,
+        or died) would otherwise hold those loops back for ``all_gone_s``, longer than the
+        launcher waits for the recorder, which then had to be signalled.
+        """
+        if not set(self.scenario.uav_ids) <= self._gone:
+            return False
+        quiet = self.config.end_quiet_s if self._finished else self.config.all_gone_s
+        return silent_s >= quiet
 
     def _take(self, truth: TruthState) -> None:
         k = truth.seq
@@ -247,13 +261,18 @@ class RecorderProcess:
         self._buffer.setdefault(k, {})[truth.uav_id] = truth
         self._last_seq[truth.uav_id] = max(self._last_seq.get(truth.uav_id, -1), k)
         self._max_seen = max(self._max_seen, k)
+        if k == self.scenario.loops - 1:
+            # A UAV publishes its last loop last (a catch-up after an outage comes before the
+            # loop that noticed it), in order on one key: nothing more comes from it.
+            self._finished.add(truth.uav_id)
 
     def _complete(self, k: int) -> bool:
         # Every UAV is waited for, also one whose token is gone: a finished UAV's token can
         # vanish before its last truth message arrives. A dead one holds a loop back only
-        # until another UAV is ``lag_loops`` ahead, or until the run is over.
+        # until another UAV is ``lag_loops`` ahead, or until the run is over. One that has
+        # reported the last loop has sent all it will.
         have = self._buffer.get(k, {})
-        return all(uid in have for uid in self.scenario.uav_ids)
+        return all(uid in have or uid in self._finished for uid in self.scenario.uav_ids)
 
     def _flush(self, recorder: RunRecorder, *, everything: bool = False) -> None:
         while self.next_loop < self.scenario.loops:
