@@ -43,7 +43,7 @@ from __future__ import annotations
 import json
 import os
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
@@ -94,34 +94,73 @@ class ComposeSpec:
         return f"{CONTAINER_WORLDS}/{self.scenario_file.name}"
 
 
-def commands(spec: ComposeSpec) -> dict[str, list[str]]:
-    """Service name -> ``swarm`` arguments (after the entrypoint), in service order."""
-    scenario, run = spec.container_scenario, spec.run
-    seed = [] if spec.seed is None else ["--seed", str(spec.seed)]
-    fidelity = [] if spec.fidelity is None else ["--fidelity", spec.fidelity]
-    link = ["--connect", ROUTER_ENDPOINT, "--run", run]
-    lockstep = spec.clock == "lockstep"
-    clock = ["--clock", "lockstep"] if lockstep else []
-    out: dict[str, list[str]] = {
-        "router": [
-            "router",
-            "--listen",
-            ROUTER_LISTEN,
-            "--credentials",
-            CONTAINER_SECRETS,
-        ],  # fmt: skip
-        "radio": ["radio", scenario, *link, *seed, *clock],
-        "recorder": ["record", scenario, *link, *clock, "--out", DATA_DIR],
-    }
-    for uid in spec.uav_ids:
-        out[f"uav{uid}"] = ["uav", scenario, "--id", str(uid), *link, *seed, *fidelity, *clock]
-    if lockstep:
-        out["clock"] = ["clock", scenario, *link, *seed,
-                        "--await-service", "radio", "--await-service", "record"]  # fmt: skip
-    out["dash"] = ["dash", *link, "--scenario", scenario]
+@dataclass(frozen=True)
+class RunArgs:
+    """The ``swarm`` arguments every service of a run shares, and each kind's command."""
+
+    scenario: str
+    link: tuple[str, ...]
+    seed: tuple[str, ...]
+    fidelity: tuple[str, ...]
+    clock: tuple[str, ...]
+
+    @classmethod
+    def of(cls, spec: ComposeSpec, endpoint: str) -> RunArgs:
+        """The arguments of ``spec``'s services, which reach their router at ``endpoint``."""
+        return cls(
+            scenario=spec.container_scenario,
+            link=("--connect", endpoint, "--run", spec.run),
+            seed=() if spec.seed is None else ("--seed", str(spec.seed)),
+            fidelity=() if spec.fidelity is None else ("--fidelity", spec.fidelity),
+            clock=("--clock", "lockstep") if spec.clock == "lockstep" else (),
+        )
+
+    def radio(self) -> list[str]:
+        """A radio's command (a shard's options are the caller's)."""
+        return ["radio", self.scenario, *self.link, *self.seed, *self.clock]
+
+    def recorder(self) -> list[str]:
+        """The recorder's command."""
+        return ["record", self.scenario, *self.link, *self.clock, "--out", DATA_DIR]
+
+    def uav(self, uid: int) -> list[str]:
+        """UAV ``uid``'s command."""
+        return ["uav", self.scenario, "--id", str(uid), *self.link, *self.seed, *self.fidelity,
+                *self.clock]  # fmt: skip
+
+    def lockstep_clock(self, radios: Sequence[str]) -> list[str]:
+        """The lockstep ``clock`` service's command: it waits for ``radios`` and the recorder."""
+        awaited = [x for r in radios for x in ("--await-service", r)]
+        return ["clock", self.scenario, *self.link, *self.seed, *awaited, "--await-service",
+                "record"]  # fmt: skip
+
+    def dash(self) -> list[str]:
+        """The dashboard's command."""
+        return ["dash", *self.link, "--scenario", self.scenario]
+
+
+def router_args(port: int) -> list[str]:
+    """A router's command, listening on every address at ``port``."""
+    return ["router", "--listen", f"tls/0.0.0.0:{port}", "--credentials", CONTAINER_SECRETS]
+
+
+def add_credentials(out: Mapping[str, list[str]], secrets_of: Callable[[str], list[str]]) -> None:
+    """Appends ``--credentials`` (the service's first secret) to every service but the router."""
     for name, argv in out.items():
         if name != "router":
-            argv += ["--credentials", f"{CONTAINER_SECRETS}/{identity_file(service_user(name))}"]
+            argv += ["--credentials", f"{CONTAINER_SECRETS}/{secrets_of(name)[0]}"]
+
+
+def commands(spec: ComposeSpec) -> dict[str, list[str]]:
+    """Service name -> ``swarm`` arguments (after the entrypoint), in service order."""
+    args = RunArgs.of(spec, ROUTER_ENDPOINT)
+    out = {"router": router_args(ROUTER_PORT), "radio": args.radio(), "recorder": args.recorder()}
+    for uid in spec.uav_ids:
+        out[f"uav{uid}"] = args.uav(uid)
+    if spec.clock == "lockstep":
+        out["clock"] = args.lockstep_clock(["radio"])
+    out["dash"] = args.dash()
+    add_credentials(out, service_secrets)
     return out
 
 
@@ -137,43 +176,71 @@ def service_secrets(service: str) -> list[str]:
     return [identity_file(service_user(service))]
 
 
-def compose_document(spec: ComposeSpec, out_dir: Path) -> dict[str, object]:
-    """The compose file as plain data (the emitter turns it into YAML)."""
-    out_dir = out_dir.resolve()
-    context = _rel(PROJECT_ROOT, out_dir)
-    build = {"context": context, "dockerfile": _rel(out_dir / DOCKERFILE, PROJECT_ROOT)}
-    # A scenario that is not the image's own copy is mounted over that path.
+def build_and_mounts(spec: ComposeSpec, out_dir: Path) -> tuple[dict[str, str], list[str]]:
+    """Every service's ``build`` section and bind mounts, for files written into ``out_dir``
+    (resolved): a scenario that is not the image's own copy is mounted over that path."""
+    build = {
+        "context": _rel(PROJECT_ROOT, out_dir),
+        "dockerfile": _rel(out_dir / DOCKERFILE, PROJECT_ROOT),
+    }
     bundled = PROJECT_ROOT / "worlds" / spec.scenario_file.name
     mounts: list[str] = []
     if spec.scenario_file.resolve() != bundled:
         mounts = [f"{_rel(spec.scenario_file.resolve(), out_dir)}:{spec.container_scenario}:ro"]
+    return build, mounts
 
-    services: dict[str, object] = {}
-    for name, argv in commands(spec).items():
-        svc: dict[str, object] = {"image": IMAGE, "build": build, "command": argv, "init": True}
-        volumes = list(mounts)
-        svc["secrets"] = service_secrets(name)
-        if name == "router":
-            if spec.publish_router:
-                # Only when asked: `swarm dash`/`swarm radio ctl` from the host, with credentials.
-                svc["ports"] = [f"{ROUTER_PORT}:{ROUTER_PORT}"]
-        else:
-            # UAVs start after the radio so their first broadcasts have somewhere to go.
-            later = name.startswith("uav") or name == "clock"
-            svc["depends_on"] = ["router", "radio"] if later else ["router"]
-        if name == "recorder":
-            volumes.append(f"{RECORDINGS_VOLUME}:{DATA_DIR}")
-        if name == "dash":
-            svc["profiles"] = [DASHBOARD_PROFILE]
-            svc["stdin_open"] = True
-            svc["tty"] = True
-        if volumes:
-            svc["volumes"] = volumes
-        services[name] = svc
-    secrets = {
-        f: {"file": f"./{SECRETS_DIR}/{f}"}
-        for f in dict.fromkeys(f for name in services for f in service_secrets(name))
+
+def service_entry(
+    name: str,
+    argv: list[str],
+    build: Mapping[str, str],
+    mounts: Sequence[str],
+    secrets: list[str],
+    *,
+    ports: Sequence[str] = (),
+    radios: Sequence[str] = ("radio",),
+) -> dict[str, object]:
+    """One service of a compose file: the image, ``argv``, its ``secrets``, the router's
+    published ``ports``, what it waits for (UAVs and the clock also for ``radios``, so their
+    first broadcasts have somewhere to go), the recordings volume and the dashboard profile."""
+    svc: dict[str, object] = {"image": IMAGE, "build": build, "command": argv, "init": True}
+    svc["secrets"] = secrets
+    volumes = list(mounts)
+    if name == "router":
+        if ports:
+            svc["ports"] = list(ports)
+    else:
+        later = name.startswith("uav") or name == "clock"
+        svc["depends_on"] = ["router", *radios] if later else ["router"]
+    if name == "recorder":
+        volumes.append(f"{RECORDINGS_VOLUME}:{DATA_DIR}")
+    if name == "dash":
+        svc["profiles"] = [DASHBOARD_PROFILE]
+        svc["stdin_open"] = True
+        svc["tty"] = True
+    if volumes:
+        svc["volumes"] = volumes
+    return svc
+
+
+def secrets_section(
+    services: Sequence[str], secrets_of: Callable[[str], list[str]]
+) -> dict[str, object]:
+    """The top-level ``secrets``: every file a service mounts, once, in first-use order."""
+    files = dict.fromkeys(f for name in services for f in secrets_of(name))
+    return {f: {"file": f"./{SECRETS_DIR}/{f}"} for f in files}
+
+
+def compose_document(spec: ComposeSpec, out_dir: Path) -> dict[str, object]:
+    """The compose file as plain data (the emitter turns it into YAML)."""
+    build, mounts = build_and_mounts(spec, out_dir.resolve())
+    # Only when asked: `swarm dash`/`swarm radio ctl` from the host, with credentials.
+    ports = [f"{ROUTER_PORT}:{ROUTER_PORT}"] if spec.publish_router else []
+    services = {
+        name: service_entry(name, argv, build, mounts, service_secrets(name), ports=ports)
+        for name, argv in commands(spec).items()
     }
+    secrets = secrets_section(list(services), service_secrets)
     return {"services": services, "volumes": {RECORDINGS_VOLUME: {}}, "secrets": secrets}
 
 

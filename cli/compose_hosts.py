@@ -29,17 +29,18 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from cli.compose import (
-    CONTAINER_SECRETS,
-    DASHBOARD_PROFILE,
-    DATA_DIR,
     DOCKERFILE,
-    IMAGE,
-    PROJECT_ROOT,
     RECORDINGS_VOLUME,
     SECRETS_DIR,
     ComposeSpec,
-    _rel,
+    RunArgs,
+    add_credentials,
+    build_and_mounts,
     dockerfile_text,
+    router_args,
+    secrets_section,
+    service_entry,
+    service_user,
     to_yaml,
 )
 from swarmnet.runtime.credentials import (
@@ -112,41 +113,32 @@ def _radio_identity(spec: HostsSpec, k: int) -> str:
 
 def host_commands(spec: HostsSpec, h: int) -> dict[str, list[str]]:
     """Service name -> ``swarm`` arguments of host ``h``'s services, in service order."""
-    base = spec.base
-    scenario, run, port = base.container_scenario, base.run, spec.router_port
-    seed = [] if base.seed is None else ["--seed", str(base.seed)]
-    fidelity = [] if base.fidelity is None else ["--fidelity", base.fidelity]
-    link = ["--connect", f"tls/router:{port}", "--run", run]
-    lockstep = base.clock == "lockstep"
-    clock = ["--clock", "lockstep"] if lockstep else []
-    router = ["router", "--listen", f"tls/0.0.0.0:{port}", "--credentials", CONTAINER_SECRETS]
+    args = RunArgs.of(spec.base, f"tls/router:{spec.router_port}")
+    router = router_args(spec.router_port)
     if spec.hosts > 1:
         router += ["--name", spec.router_user(h)]
         for other, name in enumerate(spec.host_names):
             if other != h:
-                router += ["--connect", f"tls/{name}:{port}"]
+                router += ["--connect", f"tls/{name}:{spec.router_port}"]
     out: dict[str, list[str]] = {"router": router}
     radios = [spec.radio_service(k) for k in range(spec.shards)]
     for k in spec.shards_of(h):
-        argv = ["radio", scenario, *link, *seed, *clock]
+        argv = args.radio()
         if spec.shards > 1:
             argv += ["--shard", str(k), "--shards", str(spec.shards)]
-            if k == 0 and not lockstep:
+            if k == 0 and not args.clock:
                 for later in radios[1:]:  # the start authority waits for the other shards
                     argv += ["--await-service", later]
         out[spec.radio_service(k)] = argv
     if h == 0:
-        out["recorder"] = ["record", scenario, *link, *clock, "--out", DATA_DIR]
+        out["recorder"] = args.recorder()
     for uid in spec.uavs_of(h):
-        out[f"uav{uid}"] = ["uav", scenario, "--id", str(uid), *link, *seed, *fidelity, *clock]
+        out[f"uav{uid}"] = args.uav(uid)
     if h == 0:
-        if lockstep:
-            awaited = [x for r in radios for x in ("--await-service", r)]
-            out["clock"] = ["clock", scenario, *link, *seed, *awaited, "--await-service", "record"]
-        out["dash"] = ["dash", *link, "--scenario", scenario]
-    for name, argv in out.items():
-        if name != "router":
-            argv += ["--credentials", f"{CONTAINER_SECRETS}/{host_secrets(spec, h, name)[0]}"]
+        if args.clock:
+            out["clock"] = args.lockstep_clock(radios)
+        out["dash"] = args.dash()
+    add_credentials(out, lambda name: host_secrets(spec, h, name))
     return out
 
 
@@ -158,14 +150,13 @@ def host_secrets(spec: HostsSpec, h: int, service: str) -> list[str]:
     if service.startswith("radio"):
         k = int(service[5:]) if service[5:] else 0
         return [_radio_identity(spec, k)]
-    user = {"dash": "monitor", "recorder": "recorder"}.get(service, service)
-    return [identity_file(user)]
+    return [identity_file(service_user(service))]
 
 
 def host_users(spec: HostsSpec, h: int) -> set[str]:
     """Who connects to host ``h``'s router: its processes, the other routers (and on host 0
     the operator's ``swarm radio ctl`` / ``swarm fault``)."""
-    users = {{"dash": "monitor"}.get(n, n) for n in host_commands(spec, h) if n != "router"}
+    users = {service_user(n) for n in host_commands(spec, h) if n != "router"}
     users = {"radio" if u.startswith("radio") else u for u in users}
     if spec.hosts > 1:
         users |= {spec.router_user(r) for r in range(spec.hosts)}
@@ -176,46 +167,25 @@ def host_users(spec: HostsSpec, h: int) -> set[str]:
 
 def host_document(spec: HostsSpec, h: int, out_dir: Path) -> dict[str, object]:
     """Host ``h``'s compose file as plain data, as written into ``out_dir`` (its folder)."""
-    base = spec.base
-    out_dir = out_dir.resolve()
-    build = {
-        "context": _rel(PROJECT_ROOT, out_dir),
-        "dockerfile": _rel(out_dir / DOCKERFILE, PROJECT_ROOT),
-    }
-    bundled = PROJECT_ROOT / "worlds" / base.scenario_file.name
-    mounts: list[str] = []
-    if base.scenario_file.resolve() != bundled:
-        mounts = [f"{_rel(base.scenario_file.resolve(), out_dir)}:{base.container_scenario}:ro"]
+    build, mounts = build_and_mounts(spec.base, out_dir.resolve())
     commands = host_commands(spec, h)
     local_radios = [n for n in commands if n.startswith("radio")]
-    services: dict[str, object] = {}
-    for name, argv in commands.items():
-        svc: dict[str, object] = {"image": IMAGE, "build": build, "command": argv, "init": True}
-        svc["secrets"] = host_secrets(spec, h, name)
-        volumes = list(mounts)
-        if name == "router":
-            # The other hosts' routers dial this one: its port is published on the host.
-            svc["ports"] = [f"{spec.router_port}:{spec.router_port}"]
-        else:
-            later = name.startswith("uav") or name == "clock"
-            svc["depends_on"] = ["router", *local_radios] if later else ["router"]
-        if name == "recorder":
-            volumes.append(f"{RECORDINGS_VOLUME}:{DATA_DIR}")
-        if name == "dash":
-            svc["profiles"] = [DASHBOARD_PROFILE]
-            svc["stdin_open"] = True
-            svc["tty"] = True
-        if volumes:
-            svc["volumes"] = volumes
-        services[name] = svc
-    secrets = {
-        f: {"file": f"./{SECRETS_DIR}/{f}"}
-        for f in dict.fromkeys(f for name in services for f in host_secrets(spec, h, name))
+    # The other hosts' routers dial this one: its port is published on the host.
+    ports = [f"{spec.router_port}:{spec.router_port}"]
+
+    def secrets_of(name: str) -> list[str]:
+        return host_secrets(spec, h, name)
+
+    services = {
+        name: service_entry(
+            name, argv, build, mounts, secrets_of(name), ports=ports, radios=local_radios
+        )
+        for name, argv in commands.items()
     }
     doc: dict[str, object] = {"services": services}
     if h == 0:
         doc["volumes"] = {RECORDINGS_VOLUME: {}}
-    doc["secrets"] = secrets
+    doc["secrets"] = secrets_section(list(services), secrets_of)
     return doc
 
 
