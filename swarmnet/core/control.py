@@ -77,6 +77,12 @@ class GeometricController:
         self._tan_tilt = math.tan(params.max_tilt)
         self._arm = vehicle.arm_length * math.sqrt(0.5)
         self._yaw_ratio = vehicle.torque_coefficient / vehicle.thrust_coefficient
+        # Per-call constants, looked up once (update runs every physics step).
+        self._lim_xy = params.integral_limit / params.ki_xy if params.ki_xy > 0.0 else 0.0
+        self._lim_z = params.integral_limit / params.ki_z if params.ki_z > 0.0 else 0.0
+        self._fz_min = 0.2 * vehicle.mass * vehicle.gravity
+        self._yaw_ref, self._yaw_sign = 0.0, 1.0  # the sign tells -0.0 (sin -0.0 = -0.0)
+        self._yaw_cs = (math.cos(0.0), math.sin(0.0))
         self.integral: Vec3 = (0.0, 0.0, 0.0)  # integral of the position error, m s
         self.last_thrust = vehicle.mass * vehicle.gravity  # N, collective after saturation
 
@@ -101,13 +107,13 @@ class GeometricController:
         ix, iy, iz = self.integral
         zone = c.integral_zone
         if c.ki_xy > 0.0:
-            lim = c.integral_limit / c.ki_xy
+            lim = self._lim_xy
             if abs(ex) < zone:
                 ix = min(max(ix + ex * dt, -lim), lim)
             if abs(ey) < zone:
                 iy = min(max(iy + ey * dt, -lim), lim)
         if c.ki_z > 0.0 and abs(ez) < zone:
-            lim = c.integral_limit / c.ki_z
+            lim = self._lim_z
             iz = min(max(iz + ez * dt, -lim), lim)
         self.integral = (ix, iy, iz)
 
@@ -127,7 +133,7 @@ class GeometricController:
         fz = m * (ffz + g - c.kp_z * ez - c.kv_z * evz - c.ki_z * iz)
 
         # Tilt limit: keep the vertical component (altitude first), shorten the horizontal one.
-        fz = max(fz, 0.2 * m * g)
+        fz = max(fz, self._fz_min)
         fh = math.sqrt(fx * fx + fy * fy)
         fh_max = fz * self._tan_tilt
         if fh > fh_max:
@@ -136,7 +142,10 @@ class GeometricController:
         b3x, b3y, b3z = fx / fn, fy / fn, fz / fn
 
         # Desired frame: b3 from the force, b1 as close to the yaw heading as b3 allows.
-        cy, sy = math.cos(yaw_ref), math.sin(yaw_ref)
+        if yaw_ref != self._yaw_ref or math.copysign(1.0, yaw_ref) != self._yaw_sign:
+            self._yaw_ref, self._yaw_sign = yaw_ref, math.copysign(1.0, yaw_ref)
+            self._yaw_cs = (math.cos(yaw_ref), math.sin(yaw_ref))
+        cy, sy = self._yaw_cs
         b2x, b2y, b2z = b3y * 0.0 - b3z * sy, b3z * cy - b3x * 0.0, b3x * sy - b3y * cy
         n2 = math.sqrt(b2x * b2x + b2y * b2y + b2z * b2z)
         b2x, b2y, b2z = b2x / n2, b2y / n2, b2z / n2

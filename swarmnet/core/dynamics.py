@@ -215,39 +215,49 @@ class Multirotor:
             self._prepare(dt)
         p = self.params
         lo, hi = p.motor_speed_min, p.motor_speed_max
-        c0, c1, c2, c3 = (min(max(c, lo), hi) for c in motor_commands)
+        c0, c1, c2, c3 = motor_commands
+        c0, c1 = min(max(c0, lo), hi), min(max(c1, lo), hi)
+        c2, c3 = min(max(c2, lo), hi), min(max(c3, lo), hi)
         s0, s1, s2, s3 = self.motors
         lh, lf = self._lag_half, self._lag_full
         m_half = (c0 + (s0 - c0) * lh, c1 + (s1 - c1) * lh, c2 + (s2 - c2) * lh,
                   c3 + (s3 - c3) * lh)  # fmt: skip
         m_end = (c0 + (s0 - c0) * lf, c1 + (s1 - c1) * lf, c2 + (s2 - c2) * lf,
                  c3 + (s3 - c3) * lf)  # fmt: skip
-        w0, wh, w1 = self._wrench(self.motors), self._wrench(m_half), self._wrench(m_end)
-
-        wind_x, wind_y, wind_z = self.wind()
         inv_m = 1.0 / p.mass
         cxy, cz, g = p.drag_xy * inv_m, p.drag_z * inv_m, p.gravity
         jx, jy, jz = p.inertia
         ax_, ay_, az_ = (jy - jz) / jx, (jz - jx) / jy, (jx - jy) / jz
 
+        def forcing(m: tuple[float, float, float, float]) -> tuple[float, ...]:
+            """(f, 2 f, angular accelerations from the torques) of the wrench of ``m``."""
+            wr = self._wrench(m)
+            f = wr[0] * inv_m
+            return f, f * 2.0, wr[1] / jx, wr[2] / jy, wr[3] / jz
+
+        w0, wh, w1 = forcing(self.motors), forcing(m_half), forcing(m_end)
+        wind_x, wind_y, wind_z = self.wind()
+
         def deriv(
             vx: float, vy: float, vz: float, qw: float, qx: float, qy: float, qz: float,
-            wx: float, wy: float, wz: float, wr: tuple[float, float, float, float],
+            wx: float, wy: float, wz: float, wr: tuple[float, ...],
         ) -> tuple[float, ...]:  # fmt: skip
-            f = wr[0] * inv_m
+            # The same operations as written in full: f * 2.0 * (...) - cxy * speed * r, ...
+            f, f2, tx, ty, tz = wr
             rx, ry, rz = vx - wind_x, vy - wind_y, vz - wind_z
             speed = math.sqrt(rx * rx + ry * ry + rz * rz)
+            drag = cxy * speed
             return (
-                f * 2.0 * (qx * qz + qw * qy) - cxy * speed * rx,
-                f * 2.0 * (qy * qz - qw * qx) - cxy * speed * ry,
+                f2 * (qx * qz + qw * qy) - drag * rx,
+                f2 * (qy * qz - qw * qx) - drag * ry,
                 f * (1.0 - 2.0 * (qx * qx + qy * qy)) - cz * speed * rz - g,
                 -0.5 * (qx * wx + qy * wy + qz * wz),
                 0.5 * (qw * wx + qy * wz - qz * wy),
                 0.5 * (qw * wy + qz * wx - qx * wz),
                 0.5 * (qw * wz + qx * wy - qy * wx),
-                wr[1] / jx + ax_ * wy * wz,
-                wr[2] / jy + ay_ * wz * wx,
-                wr[3] / jz + az_ * wx * wy,
+                tx + ax_ * wy * wz,
+                ty + ay_ * wz * wx,
+                tz + az_ * wx * wy,
             )
 
         vx, vy, vz = self.vx, self.vy, self.vz

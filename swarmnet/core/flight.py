@@ -150,12 +150,14 @@ class MultirotorVehicle:
             )
         body, mpc, ctrl, dt = self.body, self.mpc, self.controller, self.dt
         yaw, per_mpc = self.params.yaw, self._steps_per_mpc
+        update, step, propagate = ctrl.update, body.step, mpc.propagate
         for _ in range(n):
             if self.steps % per_mpc == 0:
                 mpc.solve()
-            command = ctrl.update(body, mpc.reference, yaw, dt)
+            command = update(body, mpc.reference, yaw, dt)
             vx, vy, vz = body.vx, body.vy, body.vz
-            body.step(command, dt)
-            mpc.propagate(dt)
+            step(command, dt)
+            propagate(dt)
             self.steps += 1
+        if n:  # the last step's velocity change (the only one anybody reads)
             self.acceleration = ((body.vx - vx) / dt, (body.vy - vy) / dt, (body.vz - vz) / dt)

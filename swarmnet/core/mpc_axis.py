@@ -1,0 +1,184 @@
+"""One axis of the MPC tracker: a condensed QP over the horizon's jerks, set up once.
+
+Each axis is a triple integrator ``x = (p, v, a)`` driven by piecewise-constant *jerk* over a
+horizon of ``N`` steps of ``dt`` (default 40 x 0.2 s). Jerk input (not acceleration input)
+because the SE(3) controller turns acceleration into attitude: a jerk-limited plan has a
+continuous acceleration, hence a continuous attitude reference, and the jerk limit becomes a
+plain box on the decision variables.
+
+Condensed QP over the N jerks ``u``: the stacked states are ``Phi x0 + Gamma u``, the cost is
+``sum qp (p_k - goal)^2 + qv v_k^2 + qa a_k^2 + qj u_k^2`` and the constraints are boxes on
+``v_k``, ``a_k`` (rows of Gamma) and ``u_k`` (identity rows). P and A never change, so each
+axis owns one OSQP solver set up once; a solve updates only ``q``, ``l``, ``u`` and is warm
+started from the previous solution. When the unconstrained optimum ``-P^-1 q`` already lies
+inside the boxes it is the QP's solution, exactly, and OSQP is not asked at all
+(``MpcParams.exact_when_free``); the matrices are built once per weight set for every UAV.
+For a moving reference (``solve_tracking``) the linear term carries the reference positions
+and velocities; P and A stay constant.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import osqp
+import scipy.sparse as sp
+
+from swarmnet.core.mpc_params import AxisLimits, MpcParams
+from swarmnet.core.types import Vec3
+
+_USABLE = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+
+
+@dataclass(frozen=True, eq=False)
+class _Condensed:
+    """The constant matrices of one axis's condensed QP (shared by every UAV's planner)."""
+
+    hess_upper: sp.csc_matrix
+    constraints: sp.csc_matrix
+    fx: np.ndarray
+    fr: np.ndarray
+    fp: np.ndarray
+    fv: np.ndarray
+    phi_va: np.ndarray
+    gain: np.ndarray
+    """-H^-1: the unconstrained optimum is ``gain @ q``."""
+    rows_va: np.ndarray
+    """The velocity and acceleration rows of the constraint matrix (the rest is identity)."""
+    times: np.ndarray
+
+
+@functools.lru_cache(maxsize=16)
+def _condensed(n: int, dt: float, weights: tuple[float, float, float, float]) -> _Condensed:
+    a = np.array([[1.0, dt, dt * dt / 2.0], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+    b = np.array([dt**3 / 6.0, dt * dt / 2.0, dt])
+    phi = np.zeros((n, 3, 3))  # phi[k] = A^(k+1): state k+1 from x0
+    gamma = np.zeros((n, 3, n))  # gamma[k, :, j]: state k+1 from jerk j
+    power = np.eye(3)
+    for k in range(n):
+        power = a @ power
+        phi[k] = power
+    for k in range(n):
+        col = b.copy()
+        for j in range(k, n):
+            gamma[j, :, k] = col
+            col = a @ col
+    gp, gv, ga = gamma[:, 0, :], gamma[:, 1, :], gamma[:, 2, :]
+    qp, qv, qa, qj = weights
+    hess = 2.0 * (qp * gp.T @ gp + qv * gv.T @ gv + qa * ga.T @ ga)
+    hess += 2.0 * qj * np.eye(n)
+    # For a moving reference (positions g + r_k, velocities w_k) instead:
+    # q = fx @ (p - g, v, a) - fp @ r - fv @ w. Positions relative to the goal g keep the
+    # numbers small however far from the origin the UAV flies (fx's p column is fr).
+    rows_va = np.vstack([gv, ga])
+    return _Condensed(
+        hess_upper=sp.csc_matrix(np.triu(hess)),
+        constraints=sp.csc_matrix(np.vstack([rows_va, np.eye(n)])),
+        # q = fx @ x0 - fr * goal (the goal is held constant over the horizon).
+        fx=2.0
+        * (
+            qp * gp.T @ phi[:, 0, :] + qv * gv.T @ phi[:, 1, :] + qa * ga.T @ phi[:, 2, :]
+        ),  # fmt: skip
+        fr=2.0 * qp * gp.sum(axis=0),
+        fp=2.0 * qp * gp.T,
+        fv=2.0 * qv * gv.T,
+        phi_va=np.vstack([phi[:, 1, :], phi[:, 2, :]]),
+        gain=-np.linalg.inv(hess),
+        rows_va=rows_va,
+        times=dt * np.arange(1, n + 1),
+    )
+
+
+class AxisPlanner:
+    """The condensed QP of one axis with its own warm-started OSQP solver.
+
+    ``weights`` are (position, velocity, acceleration, jerk); default: the hold weights.
+    """
+
+    def __init__(
+        self,
+        params: MpcParams,
+        limits: AxisLimits,
+        weights: tuple[float, float, float, float] | None = None,
+    ) -> None:
+        n = params.horizon_steps
+        self.limits = limits
+        self.last_status = "unsolved"
+        if weights is None:
+            weights = (params.weight_position, params.weight_velocity,
+                       params.weight_acceleration, params.weight_jerk)  # fmt: skip
+        qp_ = _condensed(n, params.step_s, weights)
+        self._fx, self._fr, self._fp, self._fv = qp_.fx, qp_.fr, qp_.fp, qp_.fv
+        self._phi_va = qp_.phi_va
+        self._gain, self._rows_va = qp_.gain, qp_.rows_va
+        self._exact = params.exact_when_free
+        self._u_box = np.full(n, limits.j_max)
+        self.times = qp_.times  # time of each constrained state, s
+        box = np.concatenate([np.full(n, limits.v_max), np.full(n, limits.a_max)])
+        lower, upper = self._bounds(np.zeros(3), box)
+        self._solver = osqp.OSQP()
+        self._solver.setup(
+            qp_.hess_upper, np.zeros(n), qp_.constraints, lower, upper,
+            eps_abs=params.eps, eps_rel=params.eps, max_iter=params.max_iter,
+            warm_starting=True, polishing=False, verbose=False, check_termination=5,
+        )  # fmt: skip
+
+    def _bounds(self, x0: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        free = self._phi_va @ x0
+        return (
+            np.concatenate([-box - free, -self._u_box]),
+            np.concatenate([box - free, self._u_box]),
+        )
+
+    def solve(self, x0: Vec3, goal: float, box: np.ndarray) -> list[float] | None:
+        """Optimal jerks from ``x0 = (p, v, a)`` to reach and hold ``goal``, or None if the
+        solver did not succeed.
+
+        ``box`` holds the N velocity bounds then the N acceleration bounds (symmetric).
+        """
+        x = np.array(x0)
+        return self._solve(self._fx @ x - self._fr * goal, x, box)
+
+    def solve_tracking(
+        self, x0: Vec3, goal: float, offsets: np.ndarray, velocities: np.ndarray, box: np.ndarray
+    ) -> list[float] | None:
+        """Like :meth:`solve`, but tracking a moving reference: position ``goal + offsets[k]``
+        and velocity ``velocities[k]`` at the k-th constrained state (time ``times[k]``)."""
+        x = np.array(x0)
+        rel = np.array((x0[0] - goal, x0[1], x0[2]))
+        return self._solve(self._fx @ rel - self._fp @ offsets - self._fv @ velocities, x, box)
+
+    def _solve(self, q: np.ndarray, x: np.ndarray, box: np.ndarray) -> list[float] | None:
+        if self._exact:
+            free = self._phi_va @ x
+            u = self._gain @ q
+            va = self._rows_va @ u + free
+            if (
+                (np.abs(va) <= box).all()
+                and (np.abs(u) <= self._u_box).all()
+                and np.isfinite(u).all()
+            ):
+                self.last_status = "exact"
+                return u.tolist()
+        lower, upper = self._bounds(x, box)
+        self._solver.update(q=q, l=lower, u=upper)
+        result = self._solver.solve(raise_error=False)
+        self.last_status = str(result.info.status)
+        # "Solved inaccurate" (tolerance not met within max_iter, typically with a constraint
+        # active to within eps) is still a usable plan: the jerk is clipped when applied and
+        # the reference state is kept inside the box. Anything else is a failure.
+        if result.info.status_val not in _USABLE:
+            return None
+        sol = result.x
+        if sol is None or not np.all(np.isfinite(sol)):
+            return None
+        return [float(j) for j in sol]
+
+
+PlannerFactory = Callable[
+    [MpcParams, AxisLimits, "tuple[float, float, float, float] | None"], AxisPlanner
+]
+"""Makes an axis planner (``AxisPlanner`` itself; tests hand in one whose solver fails)."""
