@@ -29,8 +29,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from cli.compose import (
+    COMPOSE_FILE,
     DOCKERFILE,
     RECORDINGS_VOLUME,
+    ROUTER_PORT,
     SECRETS_DIR,
     ComposeSpec,
     RunArgs,
@@ -52,7 +54,7 @@ from swarmnet.runtime.credentials import (
 )
 
 HOST_DIR = "host-{h}"
-DEFAULT_PORT = 7447
+DEFAULT_PORT = ROUTER_PORT
 MAX_HOSTS = 64
 
 
@@ -224,7 +226,7 @@ def write_hosts(spec: HostsSpec, out_dir: Path) -> list[Path]:
         for h in range(spec.hosts):
             folder = out_dir / HOST_DIR.format(h=h)
             folder.mkdir(parents=True, exist_ok=True)
-            compose = folder / "docker-compose.yml"
+            compose = folder / COMPOSE_FILE
             compose.write_text(host_text(spec, h, folder), encoding="utf-8")
             (folder / DOCKERFILE).write_text(dockerfile_text(), encoding="utf-8")
             secrets = folder / SECRETS_DIR

@@ -17,8 +17,9 @@ from swarmnet.core.types import Odometry
 from swarmnet.transport import codec, keys
 from swarmnet.transport.messages import RadioControl, RxBatch, TruthState, TxFrame
 from swarmnet.transport.security import fault_ctl
+from swarmnet.transport.validate import MAX_BATCH, MAX_SEQ, MAX_STAMP_S
 
-FAR = 1e10
+FAR = MAX_STAMP_S
 """A stamp / delivery time the issue used: the largest the codec lets through."""
 
 
@@ -55,7 +56,7 @@ def forge_delivery(s: Any, run: str, t: float, near: tuple[float, float, float])
 
 def pin_uav3(s: Any, run: str, t: float, near: tuple[float, float, float]) -> None:
     """One entry for UAV 3 with seq 2^63-1 and stamp 1e10, to every UAV's rx and as a frame."""
-    entry = _odom(3, 2**63 - 1, FAR, near)
+    entry = _odom(3, MAX_SEQ, FAR, near)
     for uav in range(5):
         s.put(keys.rx(run, uav), codec.encode(RxBatch(uav, 2**41, t, (entry,))))
     s.put(keys.tx_odom(run, 3), codec.encode(TxFrame(entry, near)))
@@ -72,9 +73,9 @@ def jumping_frames(s: Any, run: str, t: float, near: tuple[float, float, float])
 
 def blind_uav2(s: Any, run: str, t: float, near: tuple[float, float, float]) -> None:
     """64 batches of 1024 entries due at 1e10 to UAV 2."""
-    entries = tuple(_odom(1, i, t, near) for i in range(1024))
+    entries = tuple(_odom(1, i, t, near) for i in range(MAX_BATCH))
     for b in range(64):
-        s.put(keys.rx(run, 2), codec.encode(RxBatch(2, 2**42 + b, t, entries, (FAR,) * 1024)))
+        s.put(keys.rx(run, 2), codec.encode(RxBatch(2, 2**42 + b, t, entries, (FAR,) * MAX_BATCH)))
 
 
 def command_radio(s: Any, run: str, t: float, near: tuple[float, float, float]) -> None:

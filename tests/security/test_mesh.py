@@ -19,6 +19,8 @@ from typing import Any
 
 import pytest
 
+from cli.compose import SECRETS_DIR
+from cli.compose_hosts import HOST_DIR
 from cli.main import main
 from swarmnet.runtime.credentials import load_identity, router_files
 from swarmnet.transport.security import router_config
@@ -43,7 +45,7 @@ def _fly(out: Path, *, routers_in_policy: bool) -> tuple[set[str], int]:
 
     with ExitStack() as stack:
         for h in range(2):
-            secrets = out / f"host-{h}" / "secrets"
+            secrets = out / HOST_DIR.format(h=h) / SECRETS_DIR
             users, policy, tls = router_files(secrets)
             if not routers_in_policy:
                 policy = _without_routers(policy)
@@ -60,7 +62,8 @@ def _fly(out: Path, *, routers_in_policy: bool) -> tuple[set[str], int]:
         time.sleep(SETTLE_S)  # the routers connect to each other
 
         def client(h: int, identity: str) -> ZenohBus:
-            extra = load_identity(out / f"host-{h}" / "secrets" / identity).client_config()
+            secrets = out / HOST_DIR.format(h=h) / SECRETS_DIR
+            extra = load_identity(secrets / identity).client_config()
             bus = ZenohBus(connect=[f"tls/localhost:{ports[h]}"], extra=extra, open_timeout_s=5)
             return stack.enter_context(bus)
 

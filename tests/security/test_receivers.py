@@ -29,6 +29,7 @@ from swarmnet.transport import codec, keys
 from swarmnet.transport.memory import MemoryBus
 from swarmnet.transport.messages import RxBatch, TruthState, TxFrame
 from swarmnet.transport.rejects import RejectCounter
+from swarmnet.transport.validate import MAX_BATCH, MAX_SEQ, MAX_STAMP_S
 
 NAV = load_scenario("worlds/nav_3d_5.toml", duration_s=3.0)
 
@@ -44,15 +45,15 @@ def _agent(scenario: Scenario = NAV) -> SwarmAgent:
 def test_one_packet_no_longer_pins_a_neighbour() -> None:
     """Issue: UAV 3 with seq 2^63-1 and stamp 1e10 survived prune(now=1e6) for good."""
     agent = _agent()
-    agent.hear(_odom(3, 2**63 - 1, 1e10), 10.0)
+    agent.hear(_odom(3, MAX_SEQ, MAX_STAMP_S), 10.0)
     assert 3 not in agent.table and agent.rejected["future"] == 1
     # A plausible stamp with an absurd seq: taken (a new neighbour), but it expires by when it
     # was received, and the real UAV 3 is heard again right after.
-    agent.hear(_odom(3, 2**63 - 1, 10.0), 10.0)
-    assert agent.table[3].seq == 2**63 - 1
+    agent.hear(_odom(3, MAX_SEQ, 10.0), 10.0)
+    assert agent.table[3].seq == MAX_SEQ
     timeout = NAV.swarm.neighbour_timeout_s
     agent.hear(_odom(3, 100, 10.5), 10.5)
-    assert agent.table[3].seq == 2**63 - 1, "a lower seq is still ignored while the entry lives"
+    assert agent.table[3].seq == MAX_SEQ, "a lower seq is still ignored while the entry lives"
     agent.prune(10.0 + timeout + 0.01)
     assert 3 not in agent.table
     agent.hear(_odom(3, 105, 11.05), 11.05)
@@ -102,10 +103,10 @@ def test_the_checks_never_fire_in_an_honest_run(monkeypatch: pytest.MonkeyPatch)
 def test_a_flood_of_far_deliveries_no_longer_blinds_a_uav() -> None:
     """Issue: 64 batches of 1024 entries due at 1e10 filled UAV 2's hold; 784 real ones lost."""
     hold = bounded_hold(NAV)
-    fake = tuple(_odom(1, s, 1.0) for s in range(1024))
+    fake = tuple(_odom(1, s, 1.0) for s in range(MAX_BATCH))
     for b in range(64):
-        hold.push(fake, (1e10,) * len(fake), b, 1.0)
-    assert len(hold) == 0 and hold.rejected["due_far"] == 64 * 1024
+        hold.push(fake, (MAX_STAMP_S,) * len(fake), b, 1.0)
+    assert len(hold) == 0 and hold.rejected["due_far"] == 64 * MAX_BATCH
     real = tuple(_odom(u, 10, 1.0) for u in (1, 3, 4))
     hold.push(real, (1.05,) * 3, 99, 1.0)
     assert [r.odometry.uav_id for r in hold.pop_due(1.05)] == [1, 3, 4]

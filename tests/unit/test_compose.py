@@ -13,16 +13,23 @@ import pytest
 
 from cli.compose import (
     COMPOSE_FILE,
+    CONTAINER_WORLDS,
+    DASHBOARD_PROFILE,
+    DATA_DIR,
     DOCKERFILE,
     IMAGE,
     PROJECT_ROOT,
+    RECORDINGS_VOLUME,
+    ROUTER_ENDPOINT,
+    ROUTER_PORT,
+    SECRETS_DIR,
     compose_files,
     compose_spec,
     service_user,
     to_yaml,
 )
 from cli.main import build_parser, main
-from swarmnet.runtime.credentials import load_identity
+from swarmnet.runtime.credentials import ACL_FILE, ROUTER_TLS_FILE, USERS_FILE, load_identity
 
 FOREST = PROJECT_ROOT / "worlds" / "forest9_3d.toml"
 
@@ -111,19 +118,19 @@ def test_services_of_forest9(committed: dict[str, Any]) -> None:
             assert "router" in svc["depends_on"]
     assert "ports" not in services["router"], "published only with --publish-router"
     # Each service gets only its own secret; the router the dictionary and the policy.
-    assert services["router"]["secrets"] == ["users.txt", "acl.json", "router-tls.json"]
+    assert services["router"]["secrets"] == [USERS_FILE, ACL_FILE, ROUTER_TLS_FILE]
     assert services["uav3"]["secrets"] == ["uav3.json"]
     assert services["dash"]["secrets"] == ["monitor.json"]
-    assert committed["secrets"]["uav3.json"] == {"file": "./secrets/uav3.json"}
+    assert committed["secrets"]["uav3.json"] == {"file": f"./{SECRETS_DIR}/uav3.json"}
     assert "controller.json" not in committed["secrets"], "no service commands the radio"
-    assert services["recorder"]["volumes"] == ["recordings:/data"]
-    assert committed["volumes"] == {"recordings": {}}
+    assert services["recorder"]["volumes"] == [f"{RECORDINGS_VOLUME}:{DATA_DIR}"]
+    assert committed["volumes"] == {RECORDINGS_VOLUME: {}}
     dash = services["dash"]
-    assert dash["profiles"] == ["dashboard"] and dash["tty"] and dash["stdin_open"]
+    assert dash["profiles"] == [DASHBOARD_PROFILE] and dash["tty"] and dash["stdin_open"]
     assert all("profiles" not in services[n] for n in services if n != "dash")
     for k, name in enumerate(uavs):
         command = services[name]["command"]
-        assert command[:4] == ["uav", "/app/worlds/forest9_3d.toml", "--id", str(k)]
+        assert command[:4] == ["uav", f"{CONTAINER_WORLDS}/forest9_3d.toml", "--id", str(k)]
         assert "radio" in services[name]["depends_on"]
 
 
@@ -139,7 +146,7 @@ def test_every_command_is_a_valid_swarm_invocation(committed: dict[str, Any]) ->
         args = parser.parse_args(argv)  # exits (code 2) on any invalid argument
         assert args.command == command
         if hasattr(args, "connect") and command != "router":
-            assert args.connect == "tls/router:7447"
+            assert args.connect == ROUTER_ENDPOINT
         if hasattr(args, "run"):
             assert args.run == "forest9_3d"
         checked.add(command)
@@ -149,9 +156,9 @@ def test_every_command_is_a_valid_swarm_invocation(committed: dict[str, Any]) ->
 def test_dash_command_parses_into_its_options(committed: dict[str, Any]) -> None:
     args = build_parser().parse_args(committed["services"]["dash"]["command"])
     assert (args.connect, args.run, args.scenario) == (
-        "tls/router:7447",
+        ROUTER_ENDPOINT,
         "forest9_3d",
-        "/app/worlds/forest9_3d.toml",
+        f"{CONTAINER_WORLDS}/forest9_3d.toml",
     )
 
 
@@ -162,7 +169,7 @@ def test_scenario_paths_exist_in_the_image(committed: dict[str, Any]) -> None:
     assert 'ENTRYPOINT ["swarm"]' in dockerfile and "RUN pip install ." in dockerfile
     for svc in committed["services"].values():
         for arg in svc["command"]:
-            if arg.startswith("/app/worlds/"):
+            if arg.startswith(f"{CONTAINER_WORLDS}/"):
                 assert (PROJECT_ROOT / "worlds" / Path(arg).name).is_file()
 
 
@@ -203,16 +210,16 @@ def test_swarm_compose_writes_to_out(tmp_path: Path) -> None:
     assert (PROJECT_ROOT / build["dockerfile"]).resolve() == (out / DOCKERFILE).resolve()
     assert all("volumes" not in s for n, s in services.items() if n != "recorder")
     # The run's credentials: private, one identity per service, the controller's for the owner.
-    secrets = out / "secrets"
+    secrets = out / SECRETS_DIR
     assert secrets.stat().st_mode & 0o777 == 0o700
-    for name in ("users.txt", "acl.json", "router-tls.json", "uav2.json", "controller.json"):
+    for name in (USERS_FILE, ACL_FILE, ROUTER_TLS_FILE, "uav2.json", "controller.json"):
         assert (secrets / name).stat().st_mode & 0o777 == 0o600, name
     # Mutual TLS: every identity carries its certificate; the policy requires it.
     assert load_identity(secrets / "uav2.json").tls is not None
-    policy = json.loads((secrets / "acl.json").read_text())
+    policy = json.loads((secrets / ACL_FILE).read_text())
     assert all(s["cert_common_names"] == [s["id"]] for s in policy["subjects"])
     assert services["radio"]["command"][services["radio"]["command"].index("--connect") + 1] == (
-        "tls/router:7447"
+        ROUTER_ENDPOINT
     )
     parser = build_parser()
     for name, svc in services.items():
@@ -225,7 +232,7 @@ def test_swarm_compose_writes_to_out(tmp_path: Path) -> None:
     assert main(["compose", "nav_planar_5", "--out", str(out), "--publish-router"]) == 0
     assert (secrets / "uav2.json").read_text() != before
     router = parse_yaml((out / COMPOSE_FILE).read_text())["services"]["router"]
-    assert router["ports"] == ["7447:7447"]
+    assert router["ports"] == [f"{ROUTER_PORT}:{ROUTER_PORT}"]
 
 
 def test_scenario_from_elsewhere_is_mounted(tmp_path: Path) -> None:
@@ -233,7 +240,7 @@ def test_scenario_from_elsewhere_is_mounted(tmp_path: Path) -> None:
     shutil.copy(PROJECT_ROOT / "worlds" / "boids_3d_4.toml", custom)
     assert main(["compose", str(custom), "--out", str(tmp_path), "--run", "exp-1"]) == 0
     doc = parse_yaml((tmp_path / COMPOSE_FILE).read_text())
-    mount = "my_world.toml:/app/worlds/my_world.toml:ro"
+    mount = f"my_world.toml:{CONTAINER_WORLDS}/my_world.toml:ro"
     for name, svc in doc["services"].items():
         assert mount in svc["volumes"], name
         if name != "router":

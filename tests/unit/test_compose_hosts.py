@@ -16,8 +16,10 @@ from typing import Any
 import pytest
 from test_compose import parse_yaml
 
+from cli.compose import COMPOSE_FILE, SECRETS_DIR
+from cli.compose_hosts import HOST_DIR
 from cli.main import build_parser, main
-from swarmnet.runtime.credentials import load_identity
+from swarmnet.runtime.credentials import ACL_FILE, ROUTER_TLS_FILE, USERS_FILE, load_identity
 
 NAMES = ("alpha", "beta.lab", "10.0.0.7")
 
@@ -26,7 +28,7 @@ def _hosts(out: Path, *extra: str) -> list[dict[str, Any]]:
     code = main(["compose", "nav_3d_5", "--hosts", "3", "--host-names", ",".join(NAMES),
                  "--router-port", "7500", "--out", str(out), *extra])  # fmt: skip
     assert code == 0
-    return [parse_yaml((out / f"host-{h}" / "docker-compose.yml").read_text()) for h in range(3)]
+    return [parse_yaml((out / HOST_DIR.format(h=h) / COMPOSE_FILE).read_text()) for h in range(3)]
 
 
 def _opt(argv: list[str], name: str) -> list[str]:
@@ -45,7 +47,7 @@ def test_every_host_has_its_router_its_uavs_and_its_shard(tmp_path: Path) -> Non
         assert _opt(router, "--name") == [f"router{h}"]
         assert _opt(router, "--connect") == [f"tls/{n}:7500" for i, n in enumerate(NAMES) if i != h]
         assert services["router"]["ports"] == ["7500:7500"]
-        secrets = tmp_path / f"host-{h}" / "secrets"
+        secrets = tmp_path / HOST_DIR.format(h=h) / SECRETS_DIR
         used = set()
         for name, svc in services.items():
             args = parser.parse_args(svc["command"])  # exits (code 2) on any invalid argument
@@ -69,7 +71,7 @@ def test_every_host_has_its_router_its_uavs_and_its_shard(tmp_path: Path) -> Non
         # Only host 0 records, and its UAVs... every host's UAVs are its share, round-robin.
         assert ("recorder" in services) == (h == 0) and ("dash" in services) == (h == 0)
         assert [int(n[3:]) for n in services if n.startswith("uav")] == list(range(h, 5, 3))
-        dictionary = {ln.split(":")[0] for ln in (secrets / "users.txt").read_text().splitlines()}
+        dictionary = {ln.split(":")[0] for ln in (secrets / USERS_FILE).read_text().splitlines()}
         local = {f"uav{u}" for u in range(h, 5, 3)} | {"radio", "router0", "router1", "router2"}
         assert dictionary == local | ({"recorder", "monitor", "controller"} if h == 0 else set())
     assert sorted(uavs) == [0, 1, 2, 3, 4] and sorted(shards) == [0, 1, 2]
@@ -77,10 +79,11 @@ def test_every_host_has_its_router_its_uavs_and_its_shard(tmp_path: Path) -> Non
     first = docs[0]["services"]["radio0"]["command"]
     assert _opt(first, "--await-service") == ["radio1", "radio2"]
     # One run: the same policy everywhere; the routers' subjects are their Zenoh ids.
-    policies = [(tmp_path / f"host-{h}" / "secrets" / "acl.json").read_text() for h in range(3)]
+    folders = [tmp_path / HOST_DIR.format(h=h) / SECRETS_DIR for h in range(3)]
+    policies = [(folder / ACL_FILE).read_text() for folder in folders]
     assert policies[0] == policies[1] == policies[2]
     subjects = {s["id"]: s for s in json.loads(policies[0])["subjects"]}
-    router1 = load_identity(tmp_path / "host-1" / "secrets" / "router1.json")
+    router1 = load_identity(tmp_path / HOST_DIR.format(h=1) / SECRETS_DIR / "router1.json")
     assert subjects["router1"] == {"id": "router1", "zids": [router1.zid]}
 
 
@@ -88,7 +91,7 @@ def test_the_router_certificate_names_every_host(tmp_path: Path) -> None:
     from cryptography import x509
 
     _hosts(tmp_path)
-    tls = json.loads((tmp_path / "host-2" / "secrets" / "router-tls.json").read_text())
+    tls = json.loads((tmp_path / HOST_DIR.format(h=2) / SECRETS_DIR / ROUTER_TLS_FILE).read_text())
     cert = x509.load_pem_x509_certificate(tls["cert"].encode())
     alt = cert.extensions.get_extension_for_class(x509.SubjectAlternativeName).value
     names = set(alt.get_values_for_type(x509.DNSName))

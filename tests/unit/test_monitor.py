@@ -19,7 +19,7 @@ from swarmnet.dashboard.snapshot import Snapshot, UavRow
 from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.base import Handler
 from swarmnet.transport.memory import MemoryBus
-from swarmnet.transport.messages import TruthState
+from swarmnet.transport.messages import RADIO_ID, TruthState
 
 RUN = "t1"
 
@@ -180,7 +180,7 @@ def test_parse_radio_stats_formats() -> None:
     rstats = {
         "v": 1,
         "k": "rstats",
-        "src": 10_000,
+        "src": RADIO_ID,
         "seq": 3,
         "t": 1.5,
         "c": {"sent": 10, "delivered": 9},

@@ -18,6 +18,7 @@ from swarmnet.transport.base import key_matches
 from swarmnet.transport.codec import Rejected, check_sender, decode, encode
 from swarmnet.transport.memory import MemoryBus
 from swarmnet.transport.messages import (
+    MAX_UAV_ID,
     ClockTick,
     RadioStats,
     RunEvent,
@@ -228,7 +229,7 @@ def test_new_messages_round_trip(msg: object) -> None:
 
 def test_new_messages_validate() -> None:
     with pytest.raises(Rejected) as info:
-        encode(ClockTick(0, 0.0, live=(1, 10_000)))
+        encode(ClockTick(0, 0.0, live=(1, MAX_UAV_ID + 1)))
     assert info.value.reason == validate.SENDER
     with pytest.raises(Rejected):
         encode(UavStats(3, 0, 0.0, pid=-1, loops=0, overruns=0))
