@@ -18,9 +18,6 @@ LANCZOS_TOL = 1e-7
 """Lanczos stops when the Ritz residual of lambda_2 is below this times lambda_max's bound
 (the eigenvalue's error is of the order of the residual squared over the spectral gap)."""
 
-_DENSE_MATVEC = 2048
-"""Up to this many nodes the Laplacian product uses a dense adjacency (32 MB at most)."""
-
 LANCZOS_MAX = 300
 """At most this many Lanczos vectors (each of N floats) are kept."""
 
@@ -77,18 +74,11 @@ def fiedler_value(
         return 0.0, None
     degree = (np.bincount(i, minlength=n) + np.bincount(j, minlength=n)).astype(float)
 
-    if n <= _DENSE_MATVEC:
-        # A dense adjacency is a few MB here, and its product a BLAS call.
-        adjacency = np.zeros((n, n))
-        adjacency[i, j] = adjacency[j, i] = 1.0
-
-        def laplacian(x: np.ndarray) -> np.ndarray:
-            return degree * x - adjacency @ x
-
-    else:
-
-        def laplacian(x: np.ndarray) -> np.ndarray:
-            return degree * x - np.bincount(i, x[j], n) - np.bincount(j, x[i], n)
+    # Edge lists, not a dense adjacency: a BLAS product of (N, N) costs 11 ms at 1000 UAVs on
+    # a loaded 2-core machine (OpenBLAS threads wait on each other; 0.3 ms on one thread),
+    # these two bincounts 0.6 ms at 43,000 edges, and need no N x N memory.
+    def laplacian(x: np.ndarray) -> np.ndarray:
+        return degree * x - np.bincount(i, x[j], n) - np.bincount(j, x[i], n)
 
     ones = np.full(n, 1.0 / np.sqrt(n))
     v = np.cos(np.arange(n) * 2.399963229728653) if start is None else start.copy()
