@@ -12,6 +12,10 @@ Rows: ``forest9_3d`` with 9 UAVs (the thesis's world, 120 s), 25 and 100 UAVs (3
 take-off density kept (spread grows with sqrt(N)), multirotor 9 UAVs (10 s), and the large
 free-space swarm (``swarm_nav_3d``: N UAVs to a goal, spread and goal tolerance grown with
 sqrt(N), a 20 m radio).
+
+``--scaling 1000 2000 5000`` adds the scaling table: the free-space swarm at each size for
+``--scaling-duration`` simulated seconds, each in its own process (``simulate()``, no
+recording) so that its peak memory (``ru_maxrss``) is its own.
 """
 
 from __future__ import annotations
@@ -133,6 +137,55 @@ def timed_cli(row: Row) -> tuple[float, float, str]:
     return wall, usage.ru_maxrss / 1024.0, outcome
 
 
+def scaled(n: int, duration_s: float) -> Row:
+    """The free-space swarm of ``n`` UAVs (the "1000" row's world and growth)."""
+    return Row(f"free space, {n} UAVs", "nav_3d_5", n, duration_s, overrides=free_space(n))
+
+
+def timed_child(n: int, duration_s: float) -> dict[str, float]:
+    """One ``simulate()`` of ``scaled(n, duration_s)`` in a child process: its wall seconds,
+    peak MB, collisions, penetrations and UAVs at the goal."""
+    code = (
+        "import json, sys, time; sys.path.insert(0, sys.argv[1]); import bench_sim as b; "
+        "row = b.scaled(int(sys.argv[2]), float(sys.argv[3])); sc = row.scenario(); "
+        "t = time.perf_counter(); r = b.simulate(sc); wall = time.perf_counter() - t; "
+        "m = r.metrics; print(json.dumps({'wall': wall, 'loops': sc.loops, "
+        "'collisions': m['collisions'], 'penetrations': m['obstacle_penetrations'], "
+        "'reached': (m['goal'] or {}).get('reached')}))"
+    )
+    args = [sys.executable, "-c", code, str(Path(__file__).parent), str(n), str(duration_s)]
+    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, start_new_session=True)
+    try:
+        assert proc.stdout is not None
+        out = proc.stdout.read()
+        _pid, status, usage = os.wait4(proc.pid, 0)  # this child's own peak memory
+    finally:
+        if proc.returncode is None and proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"simulate() of {n} UAVs failed (status {status})")
+    result = json.loads(out.decode().strip().splitlines()[-1])
+    result["peak_mb"] = usage.ru_maxrss / 1024.0
+    return result
+
+
+def scaling_table(sizes: list[int], duration_s: float) -> None:
+    """Print the scaling table, smallest swarm first."""
+    print(f"\nScaling, free space ({duration_s:.0f} s simulated, `simulate()` without recording,"
+          " one process each):\n")  # fmt: skip
+    print("| UAVs | wall s | sim s / wall s | µs per UAV-loop | UAV-steps per s | peak MB | "
+          "collisions / penetrations / at goal |")  # fmt: skip
+    print("|---:|---:|---:|---:|---:|---:|---|")
+    for n in sorted(sizes):
+        r = timed_child(n, duration_s)
+        steps = n * r["loops"]
+        print(f"| {n} | {r['wall']:.1f} | {duration_s / r['wall']:.2f}x | "
+              f"{r['wall'] / steps * 1e6:.0f} | {steps / r['wall']:,.0f} | {r['peak_mb']:.0f} | "
+              f"{r['collisions']} / {r['penetrations']} / {r['reached']} of {n} |",
+              flush=True)  # fmt: skip
+
+
 def profile_table(row: Row, lines: int = 18) -> str:
     """The batch engine's cProfile of ``row``, by own time."""
     scenario = row.scenario()
@@ -148,8 +201,12 @@ def profile_table(row: Row, lines: int = 18) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--rows", nargs="+", default=list(ROWS), choices=list(ROWS))
+    parser.add_argument("--rows", nargs="*", default=list(ROWS), choices=list(ROWS))
     parser.add_argument("--no-cli", action="store_true", help="skip the swarm sim column")
+    parser.add_argument("--scaling", type=int, nargs="*", default=[], metavar="N",
+                        help="also the scaling table at these sizes (free space)")  # fmt: skip
+    parser.add_argument("--scaling-duration", type=float, default=10.0, metavar="S")
+    parser.add_argument("--no-profile", action="store_true", help="skip the cProfile table")
     args = parser.parse_args()
 
     print(f"simulate() median of {args.repeat} runs (rows above 20,000 UAV-loops: one run); "
@@ -172,6 +229,10 @@ def main() -> None:
             cli, peak = f"{sim_s / cli_wall:.1f}x", f"{peak_mb:.0f}"
         print(f"| {row.label} | {sim_s:.0f} | {ref} | {sim_s / wall:.1f}x | {per:.0f} | "
               f"{cli} | {peak} | {outcome} |", flush=True)  # fmt: skip
+    if args.scaling:
+        scaling_table(args.scaling, args.scaling_duration)
+    if args.no_profile:
+        return
     print("\ncProfile of the batch engine, forest9_3d, 9 UAVs, 120 s (by own time):\n")
     print("```")
     print(profile_table(ROWS["9"]).strip())
