@@ -34,6 +34,9 @@ from swarmnet.dashboard.view import render
 from swarmnet.scenario import Scenario
 from swarmnet.transport.base import Bus
 
+SETTLE_S = 2.0
+"""How long the end of a run waits for its UAVs' last truth messages before the last frame."""
+
 
 class DashboardLive:
     """A ``rich.live.Live`` dashboard of run ``run`` on ``bus``, refreshed on its own thread.
@@ -81,11 +84,25 @@ class DashboardLive:
             raise
         return self
 
-    def __exit__(self, *exc: object) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, *exc: object) -> None:
         try:
+            if exc_type is None:
+                self._settle()
             self._live.stop()
         finally:
             self.monitor.close()
+
+    def _settle(self) -> None:
+        """Wait (up to ``SETTLE_S``) for the run's last messages before the last frame.
+
+        The launcher leaves the block when its UAV processes have exited, but their last truth
+        messages travel through the router apart from that: on a loaded machine the last frame
+        showed every UAV still ``alive`` at t = 5.9 s of a 6 s flight (tests/integration/
+        test_dashboard_pty.py). A UAV whose last loop never comes is shown as it is then.
+        """
+        deadline = time.monotonic() + SETTLE_S
+        while not self.monitor.settled() and time.monotonic() < deadline:
+            time.sleep(0.02)
 
 
 def run_dashboard(

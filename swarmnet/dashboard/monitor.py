@@ -245,6 +245,18 @@ class SwarmMonitor:
                 self._log(now, shown.LEFT, uid, "liveliness token gone")
             uav.token = present
 
+    def settled(self) -> bool:
+        """Every UAV has flown its last loop or is lost: nothing more to show of this run.
+
+        False while a token is gone but the last truth messages are still on their way, which
+        is how every normal run ends (``DashboardLive`` waits for it before its last frame).
+        Without a scenario the last loop is unknown: always settled.
+        """
+        if self.scenario is None:
+            return True
+        with self._lock:
+            return all(u.done or u.lost for u in self._uavs.values())
+
     def _finishing(self, uav: _Uav) -> bool:
         """Its newest truth is of the flight's last ``END_WINDOW_S``: a token going now may be
         the end of the flight overtaking the last truth messages on their way (they travel

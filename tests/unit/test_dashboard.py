@@ -6,6 +6,8 @@ import dataclasses
 import io
 import math
 import re
+import threading
+import time
 
 import pytest
 from rich.console import Console, RenderableType
@@ -273,3 +275,34 @@ def test_goal_line_shows_arrivals_and_a_stall(hand_made: Snapshot) -> None:
     there = replace(hand_made, arrived=5, all_arrived_at_s=45.1, stall_s=0.0, longest_stall_s=2.0)
     assert text_of(render(there)).splitlines()[1].startswith("goal 5/5 at 45.1 s")
     assert not text_of(render(hand_made)).splitlines()[1].startswith("goal")  # none watched
+
+
+def test_the_last_frame_waits_for_the_last_truth_messages() -> None:
+    """The launcher leaves the dashboard when its UAV processes have exited, but their last
+    truth messages can still be on their way: the last frame must show them done."""
+    from swarmnet.dashboard.live import DashboardLive
+
+    scenario = load_scenario("worlds/nav_planar_5.toml", duration_s=1.0)
+    last = scenario.loops - 1
+    bus = MemoryBus()
+    out = io.StringIO()
+    console = Console(file=out, force_terminal=True, width=WIDTH, height=HEIGHT)
+
+    def truth_of(uid: int, seq: int) -> bytes:
+        msg = TruthState(uid, seq, seq * 0.1, (1.0, 2.0, 3.0), (0.0, 0.0, 0.0), health="ok")
+        return codec.encode(msg)
+
+    def late_last_loop() -> None:
+        time.sleep(0.3)
+        for uid in scenario.uav_ids:
+            bus.put(keys.truth("end", uid), truth_of(uid, last))
+
+    with DashboardLive(bus, "end", scenario, refresh_hz=20.0, console=console) as live:
+        for uid in scenario.uav_ids:
+            bus.put(keys.truth("end", uid), truth_of(uid, last - 1))
+        sender = threading.Thread(target=late_last_loop)
+        sender.start()
+        assert not live.monitor.settled()
+    sender.join(timeout=5)
+    plain = ANSI.sub("", out.getvalue())
+    assert f"0 alive {len(scenario.uav_ids)} done" in plain.rsplit("swarmnet · run", 1)[-1]
