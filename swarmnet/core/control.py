@@ -108,13 +108,17 @@ class GeometricController:
         zone = c.integral_zone
         if c.ki_xy > 0.0:
             lim = self._lim_xy
+            # min(max(x, -lim), lim) as Python's min and max decide it, without the calls.
             if abs(ex) < zone:
-                ix = min(max(ix + ex * dt, -lim), lim)
+                ix += ex * dt
+                ix = -lim if -lim > ix else (lim if lim < ix else ix)
             if abs(ey) < zone:
-                iy = min(max(iy + ey * dt, -lim), lim)
+                iy += ey * dt
+                iy = -lim if -lim > iy else (lim if lim < iy else iy)
         if c.ki_z > 0.0 and abs(ez) < zone:
             lim = self._lim_z
-            iz = min(max(iz + ez * dt, -lim), lim)
+            iz += ez * dt
+            iz = -lim if -lim > iz else (lim if lim < iz else iz)
         self.integral = (ix, iy, iz)
 
         lead = c.jerk_lead
@@ -133,7 +137,8 @@ class GeometricController:
         fz = m * (ffz + g - c.kp_z * ez - c.kv_z * evz - c.ki_z * iz)
 
         # Tilt limit: keep the vertical component (altitude first), shorten the horizontal one.
-        fz = max(fz, self._fz_min)
+        if self._fz_min > fz:  # fz = max(fz, fz_min)
+            fz = self._fz_min
         fh = math.sqrt(fx * fx + fy * fy)
         fh_max = fz * self._tan_tilt
         if fh > fh_max:
@@ -195,9 +200,12 @@ class GeometricController:
         s = max(s, 0.0)
         self.last_thrust = 4.0 * base
         inv_k = 1.0 / vp.thrust_coefficient
+        # max(t, t_lo) written as Python's max decides it (t unless t_lo > t): no call.
+        t0, t1 = base + rp[0] + s * yw[0], base + rp[1] + s * yw[1]
+        t2, t3 = base + rp[2] + s * yw[2], base + rp[3] + s * yw[3]
         return (
-            math.sqrt(max(base + rp[0] + s * yw[0], t_lo) * inv_k),
-            math.sqrt(max(base + rp[1] + s * yw[1], t_lo) * inv_k),
-            math.sqrt(max(base + rp[2] + s * yw[2], t_lo) * inv_k),
-            math.sqrt(max(base + rp[3] + s * yw[3], t_lo) * inv_k),
+            math.sqrt((t_lo if t_lo > t0 else t0) * inv_k),
+            math.sqrt((t_lo if t_lo > t1 else t1) * inv_k),
+            math.sqrt((t_lo if t_lo > t2 else t2) * inv_k),
+            math.sqrt((t_lo if t_lo > t3 else t3) * inv_k),
         )

@@ -216,8 +216,11 @@ class Multirotor:
         p = self.params
         lo, hi = p.motor_speed_min, p.motor_speed_max
         c0, c1, c2, c3 = motor_commands
-        c0, c1 = min(max(c0, lo), hi), min(max(c1, lo), hi)
-        c2, c3 = min(max(c2, lo), hi), min(max(c3, lo), hi)
+        # min(max(c, lo), hi) as Python's min and max decide it (lo < hi), without the calls.
+        c0 = lo if lo > c0 else (hi if hi < c0 else c0)
+        c1 = lo if lo > c1 else (hi if hi < c1 else c1)
+        c2 = lo if lo > c2 else (hi if hi < c2 else c2)
+        c3 = lo if lo > c3 else (hi if hi < c3 else c3)
         s0, s1, s2, s3 = self.motors
         lh, lf = self._lag_half, self._lag_full
         m_half = (c0 + (s0 - c0) * lh, c1 + (s1 - c1) * lh, c2 + (s2 - c2) * lh,

@@ -263,5 +263,8 @@ class MpcTracker:
         for s, j, (v_max, a_max) in zip(self._state, jerk, self._clip_va, strict=True):
             p, v, a = s
             s[0] = p + v * dt + a * dt2 + j * dt3
-            s[1] = min(max(v + a * dt + j * dt2, -v_max), v_max)
-            s[2] = min(max(a + j * dt, -a_max), a_max)
+            # min(max(x, -m), m) as Python's min and max decide it, without the calls.
+            x = v + a * dt + j * dt2
+            s[1] = -v_max if -v_max > x else (v_max if v_max < x else x)
+            x = a + j * dt
+            s[2] = -a_max if -a_max > x else (a_max if a_max < x else x)
