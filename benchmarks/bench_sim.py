@@ -9,9 +9,9 @@ included), with its peak memory. Ends with a cProfile table of the batch engine 
 ``forest9_3d``. Prints markdown (the README's "Speed" table comes from here).
 
 Rows: ``forest9_3d`` with 9 UAVs (the thesis's world, 120 s), 25 and 100 UAVs (30 s) with the
-take-off density kept (spread grows with sqrt(N)), multirotor 9 UAVs (10 s), and the large
-free-space swarm (``swarm_nav_3d``: N UAVs to a goal, spread and goal tolerance grown with
-sqrt(N), a 20 m radio).
+take-off density kept (spread grows with sqrt(N)), multirotor 9 and 30 UAVs (10 s; 30 flies
+as one array batch), and the large free-space swarm (``swarm_nav_3d``: N UAVs to a goal,
+spread and goal tolerance grown with sqrt(N), a 20 m radio).
 
 ``--scaling 1000 2000 5000`` adds the scaling table: the free-space swarm at each size for
 ``--scaling-duration`` simulated seconds, each in its own process (``simulate()``, no
@@ -100,6 +100,14 @@ ROWS = {
     "25": Row("forest9_3d, 25 UAVs", "forest9_3d", 25, 30.0, overrides=forest(25)),
     "100": Row("forest9_3d, 100 UAVs", "forest9_3d", 100, 30.0, overrides=forest(100)),
     "mr9": Row("forest9_3d, 9 UAVs, multirotor", "forest9_3d", None, 10.0, "multirotor"),
+    "mr30": Row(
+        "forest9_3d, 30 UAVs, multirotor",
+        "forest9_3d",
+        30,
+        10.0,
+        "multirotor",
+        overrides=forest(30),
+    ),  # fmt: skip
     "1000": Row(
         "free space, 1000 UAVs", "nav_3d_5", 1000, 20.0, overrides=free_space(1000), reference=False
     ),  # fmt: skip
@@ -206,7 +214,9 @@ def main() -> None:
     parser.add_argument("--scaling", type=int, nargs="*", default=[], metavar="N",
                         help="also the scaling table at these sizes (free space)")  # fmt: skip
     parser.add_argument("--scaling-duration", type=float, default=10.0, metavar="S")
-    parser.add_argument("--no-profile", action="store_true", help="skip the cProfile table")
+    parser.add_argument("--no-profile", action="store_true", help="skip the cProfile tables")
+    parser.add_argument("--profile", nargs="+", default=["9"], choices=list(ROWS), metavar="ROW",
+                        help="rows to profile (default: 9)")  # fmt: skip
     args = parser.parse_args()
 
     print(f"simulate() median of {args.repeat} runs (rows above 20,000 UAV-loops: one run); "
@@ -233,10 +243,13 @@ def main() -> None:
         scaling_table(args.scaling, args.scaling_duration)
     if args.no_profile:
         return
-    print("\ncProfile of the batch engine, forest9_3d, 9 UAVs, 120 s (by own time):\n")
-    print("```")
-    print(profile_table(ROWS["9"]).strip())
-    print("```")
+    for key in args.profile:
+        row = ROWS[key]
+        seconds = row.scenario().duration_s
+        print(f"\ncProfile of the batch engine, {row.label}, {seconds:.0f} s (by own time):\n")
+        print("```")
+        print(profile_table(row).strip())
+        print("```")
 
 
 if __name__ == "__main__":
