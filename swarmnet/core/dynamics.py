@@ -232,14 +232,24 @@ class Multirotor:
         jx, jy, jz = p.inertia
         ax_, ay_, az_ = (jy - jz) / jx, (jz - jx) / jy, (jx - jy) / jz
 
+        k, arm, yaw = p.thrust_coefficient, self._arm_xy, self._yaw_ratio
+
         def forcing(m: tuple[float, float, float, float]) -> tuple[float, ...]:
-            """(f, 2 f, angular accelerations from the torques) of the wrench of ``m``."""
-            wr = self._wrench(m)
-            f = wr[0] * inv_m
-            return f, f * 2.0, wr[1] / jx, wr[2] / jy, wr[3] / jz
+            """(f, 2 f, angular accelerations from the torques) of the wrench of ``m``: the
+            operations of ``_wrench`` followed by the divisions, in one call."""
+            t0, t1, t2, t3 = k * m[0] * m[0], k * m[1] * m[1], k * m[2] * m[2], k * m[3] * m[3]
+            f = (t0 + t1 + t2 + t3) * inv_m
+            return (
+                f,
+                f * 2.0,
+                arm * (-t0 + t1 + t2 - t3) / jx,
+                arm * (-t0 + t1 - t2 + t3) / jy,
+                yaw * (-t0 - t1 + t2 + t3) / jz,
+            )
 
         w0, wh, w1 = forcing(self.motors), forcing(m_half), forcing(m_end)
-        wind_x, wind_y, wind_z = self.wind()
+        steady, gust = self.wind_params.steady, self.gust  # self.wind(), without the call
+        wind_x, wind_y, wind_z = steady[0] + gust[0], steady[1] + gust[1], steady[2] + gust[2]
 
         def deriv(
             vx: float, vy: float, vz: float, qw: float, qx: float, qy: float, qz: float,

@@ -117,14 +117,27 @@ class AxisPlanner:
         self._exact = params.exact_when_free
         self._u_box = np.full(n, limits.j_max)
         self.times = qp_.times  # time of each constrained state, s
-        box = np.concatenate([np.full(n, limits.v_max), np.full(n, limits.a_max)])
-        lower, upper = self._bounds(np.zeros(3), box)
-        self._solver = osqp.OSQP()
-        self._solver.setup(
-            qp_.hess_upper, np.zeros(n), qp_.constraints, lower, upper,
-            eps_abs=params.eps, eps_rel=params.eps, max_iter=params.max_iter,
-            warm_starting=True, polishing=False, verbose=False, check_termination=5,
-        )  # fmt: skip
+        self._qp, self._params = qp_, params
+        self._solver: osqp.OSQP | None = None  # set up when first needed (see _osqp)
+        if not self._exact:
+            self._osqp()
+
+    def _osqp(self) -> osqp.OSQP:
+        """The axis's OSQP solver, set up on first use: with the exact optimum most planners
+        never need it (a 9-UAV run set up 54 and used a few). Setting it up just before its
+        first solve rather than at construction gives the same solves, bit for bit: nothing
+        touches a solver between its setup and its first update."""
+        if self._solver is None:
+            qp_, params, n = self._qp, self._params, self._params.horizon_steps
+            box = np.concatenate([np.full(n, self.limits.v_max), np.full(n, self.limits.a_max)])
+            lower, upper = self._bounds(np.zeros(3), box)
+            self._solver = osqp.OSQP()
+            self._solver.setup(
+                qp_.hess_upper, np.zeros(n), qp_.constraints, lower, upper,
+                eps_abs=params.eps, eps_rel=params.eps, max_iter=params.max_iter,
+                warm_starting=True, polishing=False, verbose=False, check_termination=5,
+            )  # fmt: skip
+        return self._solver
 
     def _bounds(self, x0: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         free = self._phi_va @ x0
@@ -164,8 +177,9 @@ class AxisPlanner:
                 self.last_status = "exact"
                 return u.tolist()
         lower, upper = self._bounds(x, box)
-        self._solver.update(q=q, l=lower, u=upper)
-        result = self._solver.solve(raise_error=False)
+        solver = self._osqp()
+        solver.update(q=q, l=lower, u=upper)
+        result = solver.solve(raise_error=False)
         self.last_status = str(result.info.status)
         # "Solved inaccurate" (tolerance not met within max_iter, typically with a constraint
         # active to within eps) is still a usable plan: the jerk is clipped when applied and
