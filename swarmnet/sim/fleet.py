@@ -19,7 +19,7 @@ from swarmnet.node import make_vehicle
 from swarmnet.scenario import Scenario
 
 BATCH_FROM_UAVS = 16
-"""Fewest multirotors flown as one ``MultirotorBatch`` (measured crossover: ~12 on one core)."""
+"""Fewest multirotors flown as one ``MultirotorBatch`` (measured crossover: ~15 on one core)."""
 
 
 class Fleet:
