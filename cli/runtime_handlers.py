@@ -9,8 +9,9 @@ them as processes of their own (``swarmnet.runtime.launcher``, ``docs/runtime.md
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Protocol
 
 from cli.common import client_bus, load_scenario_args, parse_tcp, setup_logging
 
@@ -28,6 +29,19 @@ def _start_process(args: argparse.Namespace, name: str) -> tuple[Inbox, Scenario
     inbox = Inbox()
     install_stop_signals(inbox)
     return inbox, load_scenario_args(args)
+
+
+class _Runs(Protocol):
+    def run(self) -> int: ...
+
+
+def _serve(bus: Any, make: Callable[[Any], _Runs]) -> int:
+    """Runs the process ``make(bus)`` builds on ``bus`` to its exit code; closes the bus
+    whatever happens (the process commands' common tail)."""
+    try:
+        return make(bus).run()
+    finally:
+        bus.close()
 
 
 def cmd_router(args: argparse.Namespace) -> int:
@@ -98,16 +112,15 @@ def cmd_radio(args: argparse.Namespace) -> int:
     # A tick puts one batch per receiver at once: 50 UAVs make a burst of ~200 KB, more than
     # Zenoh's default 2-batch data queue holds while its sending thread waits for a core
     # (68 of 420,000 deliveries were dropped so at 50 UAVs); 16 batches (1 MiB) absorb it.
-    bus = client_bus(
-        args,
-        user="radio",
-        congestion="block" if lockstep else "drop",
-        extra={"transport/link/tx/queue/size/data": "16"},
+    return _serve(
+        client_bus(
+            args,
+            user="radio",
+            congestion="block" if lockstep else "drop",
+            extra={"transport/link/tx/queue/size/data": "16"},
+        ),
+        lambda bus: RadioProcess(scenario, bus, config, inbox=inbox),
     )
-    try:
-        return RadioProcess(scenario, bus, config, inbox=inbox).run()
-    finally:
-        bus.close()
 
 
 def cmd_uav(args: argparse.Namespace) -> int:
@@ -124,11 +137,10 @@ def cmd_uav(args: argparse.Namespace) -> int:
     )
     # "block": a truth or ack message lost to congestion would leave a hole in the record
     # (or stall lockstep); on loopback a put only waits if the router falls behind.
-    bus = client_bus(args, user=f"uav{args.id}", congestion="block")
-    try:
-        return UavProcess(scenario, args.id, bus, config, inbox=inbox).run()
-    finally:
-        bus.close()
+    return _serve(
+        client_bus(args, user=f"uav{args.id}", congestion="block"),
+        lambda bus: UavProcess(scenario, args.id, bus, config, inbox=inbox),
+    )
 
 
 def cmd_clock(args: argparse.Namespace) -> int:
@@ -144,11 +156,10 @@ def cmd_clock(args: argparse.Namespace) -> int:
         watch_pid=args.watch_pid,
     )
     # "block": a lost tick would stall the swarm until the UAVs time out.
-    bus = client_bus(args, user="clock", congestion="block")
-    try:
-        return ClockService(scenario, bus, config, inbox=inbox).run()
-    finally:
-        bus.close()
+    return _serve(
+        client_bus(args, user="clock", congestion="block"),
+        lambda bus: ClockService(scenario, bus, config, inbox=inbox),
+    )
 
 
 def cmd_record(args: argparse.Namespace) -> int:
@@ -167,11 +178,10 @@ def cmd_record(args: argparse.Namespace) -> int:
         clock=args.clock,
         foxglove=args.foxglove,
     )
-    bus = client_bus(args, user="recorder", congestion="block")
-    try:
-        return RecorderProcess(scenario, bus, config, inbox=inbox).run()
-    finally:
-        bus.close()
+    return _serve(
+        client_bus(args, user="recorder", congestion="block"),
+        lambda bus: RecorderProcess(scenario, bus, config, inbox=inbox),
+    )
 
 
 def cmd_run(args: argparse.Namespace) -> int:
