@@ -11,6 +11,8 @@ engines test compares the simulator with the per-UAV reference engine on every w
 The MPC stays per UAV: each vehicle's own ``MpcTracker`` plans on its schedule (10 Hz), with
 the reference state, plan age and command age handed to it before and its plan read back
 after; between solves the plan is a constant jerk per segment, gathered for all UAVs.
+A non-finite state raises ``NumericalError`` at the end of the ``advance`` that produced it
+(the scalar vehicle raises at the step itself); either way the run stops there.
 """
 
 from __future__ import annotations
