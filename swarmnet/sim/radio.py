@@ -120,7 +120,9 @@ class BatchRadio:
             fis, rjs, at, again = sparse_decide.decide_delivered(
                 self.channel, stamps, ids, pos, ids, pos
             )
-            by = np.lexsort((fis, rjs))
+            # Receiver-major, frames in order: one sort of a unique int key (each pair once),
+            # not lexsort's two passes (several times slower at 87,000 pairs).
+            by = np.argsort(rjs * n + fis)
             fis, rjs, at, again = fis[by], rjs[by], at[by], again[by]
         else:
             result = decide(self.channel, stamps, ids, [seq] * n, pos, ids, pos)
