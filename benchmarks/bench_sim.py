@@ -11,7 +11,8 @@ included), with its peak memory. Ends with a cProfile table of the batch engine 
 Rows: ``forest9_3d`` with 9 UAVs (the thesis's world, 120 s), 25 and 100 UAVs (30 s) with the
 take-off density kept (spread grows with sqrt(N)), multirotor 9 and 30 UAVs (10 s; 30 flies
 as one array batch), and the large free-space swarm (``swarm_nav_3d``: N UAVs to a goal,
-spread and goal tolerance grown with sqrt(N), a 20 m radio).
+spread and goal tolerance grown with sqrt(N), a 20 m radio). ``--rows 1000goal`` (not run by
+default: minutes) flies 1000 UAVs 120 s to the goal through a 2-40 m band, a 10 m radio.
 
 ``--scaling 1000 2000 5000`` adds the scaling table: the free-space swarm at each size for
 ``--scaling-duration`` simulated seconds, each in its own process (``simulate()``, no
@@ -111,7 +112,20 @@ ROWS = {
     "1000": Row(
         "free space, 1000 UAVs", "nav_3d_5", 1000, 20.0, overrides=free_space(1000), reference=False
     ),  # fmt: skip
+    # Issue 14's 1000-UAV run to the goal: a 2-40 m altitude band (spawned through it) and a
+    # 10 m radio; with the 2-10 m band and a 20 m radio (the row above, 120 s) all 1000
+    # reached the goal but one pair collided in the 3-layer crowd at the goal.
+    "1000goal": Row(
+        "free space to the goal, 1000 UAVs, 10 m radio, 2-40 m altitude",
+        "nav_3d_5",
+        1000,
+        120.0,
+        overrides=(*free_space(1000), "radio.range_m=10", "altitude.max_m=40"),
+        reference=False,
+    ),
 }
+LONG = ("1000goal",)
+"""Rows run only when named (``--rows 1000goal``): minutes each."""
 
 
 def timed(row: Row, engine: str, repeat: int) -> float:
@@ -209,7 +223,9 @@ def profile_table(row: Row, lines: int = 18) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
-    parser.add_argument("--rows", nargs="*", default=list(ROWS), choices=list(ROWS))
+    parser.add_argument(
+        "--rows", nargs="*", default=[k for k in ROWS if k not in LONG], choices=list(ROWS)
+    )
     parser.add_argument("--no-cli", action="store_true", help="skip the swarm sim column")
     parser.add_argument("--scaling", type=int, nargs="*", default=[], metavar="N",
                         help="also the scaling table at these sizes (free space)")  # fmt: skip
