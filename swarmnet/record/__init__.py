@@ -22,37 +22,10 @@ A killed process leaves a file without summary or footer; ``read_run`` reads eve
 CRC checks and stops there (``swarmnet.record.writer`` says how often the writer flushes).
 """
 
+from swarmnet.record import schema
 from swarmnet.record.reader import RunData, read_run
-from swarmnet.record.schema import (
-    FRAME_ID,
-    RECORD_FORMAT,
-    SCHEMAS,
-    SIM_EPOCH_NS,
-    TIME_BASES,
-    TOPIC_EVENTS,
-    TOPIC_NEIGHBOURS,
-    TOPIC_RADIO_STATS,
-    TOPIC_SCENARIO,
-    TOPIC_SCENE,
-    TOPIC_STATES,
-    UavSample,
-)
+from swarmnet.record.schema import *  # noqa: F403 (the format's names: schema.__all__)
 from swarmnet.record.writer import RunRecorder
 
-__all__ = [
-    "FRAME_ID",
-    "RECORD_FORMAT",
-    "RunData",
-    "RunRecorder",
-    "SCHEMAS",
-    "SIM_EPOCH_NS",
-    "TIME_BASES",
-    "TOPIC_EVENTS",
-    "TOPIC_NEIGHBOURS",
-    "TOPIC_SCENARIO",
-    "TOPIC_RADIO_STATS",
-    "TOPIC_SCENE",
-    "TOPIC_STATES",
-    "UavSample",
-    "read_run",
-]
+__all__ = ["RunData", "RunRecorder", "read_run"]
+__all__ += schema.__all__

@@ -13,6 +13,22 @@ from typing import Any
 
 from swarmnet.core.types import Vec3
 
+__all__ = [
+    "FRAME_ID",
+    "RECORD_FORMAT",
+    "SCHEMAS",
+    "SIM_EPOCH_NS",
+    "TIME_BASES",
+    "TOPIC_EVENTS",
+    "TOPIC_NEIGHBOURS",
+    "TOPIC_RADIO_STATS",
+    "TOPIC_SCENARIO",
+    "TOPIC_SCENE",
+    "TOPIC_STATES",
+    "UavSample",
+]
+"""The format's names; ``swarmnet.record`` re-exports exactly these (listed once, here)."""
+
 RECORD_FORMAT = "2"
 """Bumped when a topic or a field changes meaning; stored in the ``swarmnet`` metadata record.
 2: log/publish times are ``epoch_ns`` + simulated time (1: simulated time from 0)."""
