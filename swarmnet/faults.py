@@ -34,6 +34,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from swarmnet.errors import ConfigError
+from swarmnet.toml_table import read_table
 
 ACTIONS = ("kill", "stop", "restart", "cpu_hog")
 SERVICES = ("radio", "router", "recorder")
@@ -137,19 +138,9 @@ class LostLinkParams:
             )
 
 
-def _table(value: object, name: str, known: set[str]) -> Mapping[str, object]:
-    """``value`` as the table ``[name]`` with only ``known`` keys (``ConfigError`` if not)."""
-    if not isinstance(value, Mapping):
-        raise ConfigError(f"{name}: must be a table, got {value!r}")
-    unknown = sorted(set(value) - known)
-    if unknown:
-        raise ConfigError(f"{name}.{unknown[0]}: unknown key (known: {', '.join(sorted(known))})")
-    return value
-
-
 def parse_lost_link(value: object) -> LostLinkParams:
     """The ``[lost_link]`` table as ``LostLinkParams`` (``ConfigError`` naming the key if bad)."""
-    value = _table(value, "lost_link", {"timeout_s", "action"})
+    value = read_table(value, "lost_link", {"timeout_s", "action"})
     action = value.get("action", "hover")
     if not isinstance(action, str):
         raise ConfigError(f"lost_link.action: must be a string, got {action!r}")
@@ -191,7 +182,7 @@ def parse_faults(value: object, uav_ids: Sequence[int]) -> tuple[FaultSpec, ...]
 
 def parse_supervision(value: object) -> SupervisionParams:
     """The ``[supervision]`` table as ``SupervisionParams`` (``ConfigError`` naming the key)."""
-    value = _table(value, "supervision", {"max_restarts", "backoff_s"})
+    value = read_table(value, "supervision", {"max_restarts", "backoff_s"})
     restarts = value.get("max_restarts", 3)
     if isinstance(restarts, bool) or not isinstance(restarts, int):
         raise ConfigError(f"supervision.max_restarts: must be an integer, got {restarts!r}")

@@ -79,13 +79,3 @@ def read_vec3(value: object, path: str) -> Vec3:
             raise ConfigError(f"{path}[{i}]: must be within ±{MAX_COORDINATE_M:g} m, got {v}")
         out.append(float(v))
     return (out[0], out[1], out[2])
-
-
-def read_table(value: object, path: str, allowed: set[str]) -> Mapping[str, Any]:
-    """``value`` as a table whose keys are all in ``allowed`` (the first unknown one is named)."""
-    if not isinstance(value, Mapping):
-        raise ConfigError(f"{path}: must be a table, got {value!r}")
-    unknown = sorted(set(value) - allowed)
-    if unknown:
-        raise ConfigError(f"{path}.{unknown[0]}: unknown key (known: {', '.join(sorted(allowed))})")
-    return value

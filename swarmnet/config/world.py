@@ -11,12 +11,13 @@ import random
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from swarmnet.config.fields import read_int, read_number, read_table, read_vec3
+from swarmnet.config.fields import read_int, read_number, read_vec3
 from swarmnet.core.geometry import contains
 from swarmnet.core.odometry import stream_seed
 from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
 from swarmnet.errors import ConfigError
 from swarmnet.scenario import Goal
+from swarmnet.toml_table import read_table
 
 MAX_UAVS = 5000
 """More UAVs than this is taken as a typo: ``swarm sim`` holds about 0.6 KB per UAV pair

@@ -25,6 +25,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     (
         "swarmnet.scenario",
         "swarmnet.faults",
+        "swarmnet.toml_table",
         "swarmnet.config",
         "swarmnet.node",
         "swarmnet.evaluation",
