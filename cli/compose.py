@@ -48,6 +48,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Final
 
+from cli.compose_defaults import ROUTER_PORT
 from swarmnet.runtime.credentials import (
     ACL_FILE,
     ROUTER_TLS_FILE,
@@ -57,7 +58,6 @@ from swarmnet.runtime.credentials import (
 )
 
 IMAGE: Final = "swarmnet:latest"
-ROUTER_PORT: Final = 7447
 ROUTER_ENDPOINT: Final = f"tls/router:{ROUTER_PORT}"
 ROUTER_LISTEN: Final = f"tls/0.0.0.0:{ROUTER_PORT}"
 CONTAINER_WORLDS: Final = "/app/worlds"

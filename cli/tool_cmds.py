@@ -11,6 +11,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from cli.compose_defaults import ROUTER_PORT
+
 Handler = Callable[[argparse.Namespace], int]
 
 
@@ -50,8 +52,8 @@ def register(
     compose.add_argument(
         "--publish-router",
         action="store_true",
-        help="publish the router's port 7447 on the host (off by default: only the services "
-        "reach it; credentials are still required)",
+        help=f"publish the router's port {ROUTER_PORT} on the host (off by default: only the "
+        "services reach it; credentials are still required)",
     )
     compose.add_argument(
         "--hosts",
@@ -69,10 +71,10 @@ def register(
     compose.add_argument(
         "--router-port",
         type=int,
-        default=7447,
+        default=ROUTER_PORT,
         metavar="PORT",
         help="with --hosts: the port every host's router listens on and is published on "
-        "(default 7447)",
+        f"(default {ROUTER_PORT})",
     )
     compose.add_argument(
         "--radio-shards",
