@@ -12,7 +12,7 @@ Rows: ``forest9_3d`` with 9 UAVs (the thesis's world, 120 s), 25 and 100 UAVs (3
 take-off density kept (spread grows with sqrt(N)), multirotor 9 and 30 UAVs (10 s; 30 flies
 as one array batch), and the large free-space swarm (``swarm_nav_3d``: N UAVs to a goal,
 spread and goal tolerance grown with sqrt(N), a 20 m radio). ``--rows 1000goal`` (not run by
-default: minutes) flies 1000 UAVs 120 s to the goal through a 2-40 m band, a 10 m radio.
+default: minutes) flies 1000 UAVs 180 s to the goal through a 2-40 m band, a 10 m radio.
 
 ``--scaling 1000 2000 5000`` adds the scaling table: the free-space swarm at each size for
 ``--scaling-duration`` simulated seconds, each in its own process (``simulate()``, no
@@ -114,12 +114,14 @@ ROWS = {
     ),  # fmt: skip
     # Issue 14's 1000-UAV run to the goal: a 2-40 m altitude band (spawned through it) and a
     # 10 m radio; with the 2-10 m band and a 20 m radio (the row above, 120 s) all 1000
-    # reached the goal but one pair collided in the 3-layer crowd at the goal.
+    # reached the goal but one pair collided in the 3-layer crowd at the goal. 180 s: in 120 s
+    # UAV 146, spawned alone 122 m from the goal (its nearest 12 m off, out of radio range),
+    # was still on its way (999 of 1000).
     "1000goal": Row(
         "free space to the goal, 1000 UAVs, 10 m radio, 2-40 m altitude",
         "nav_3d_5",
         1000,
-        120.0,
+        180.0,
         overrides=(*free_space(1000), "radio.range_m=10", "altitude.max_m=40"),
         reference=False,
     ),
