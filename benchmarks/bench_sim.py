@@ -130,15 +130,20 @@ LONG = ("1000goal",)
 """Rows run only when named (``--rows 1000goal``): minutes each."""
 
 
-def timed(row: Row, engine: str, repeat: int) -> float:
-    """Median wall seconds of ``simulate()`` (scenario loading excluded)."""
+def timed(row: Row, engine: str, repeat: int) -> tuple[float, str]:
+    """Median wall seconds of ``simulate()`` (scenario loading excluded) and the last run's
+    "collisions / penetrations / at goal"."""
     walls = []
+    outcome = "-"
     for _ in range(repeat):
         scenario = row.scenario()
         start = time.perf_counter()
-        simulate(scenario, engine=engine)
+        result = simulate(scenario, engine=engine)
         walls.append(time.perf_counter() - start)
-    return statistics.median(walls)
+        m = result.metrics
+        reached = (m["goal"] or {}).get("reached", "-")
+        outcome = f"{m['collisions']} / {m['obstacle_penetrations']} / {reached} of {m['uavs']}"
+    return statistics.median(walls), outcome
 
 
 def timed_cli(row: Row) -> tuple[float, float, str]:
@@ -248,10 +253,10 @@ def main() -> None:
         scenario = row.scenario()
         sim_s, n = scenario.duration_s, len(scenario.uav_ids)
         repeat = args.repeat if n * scenario.loops <= 20_000 else 1  # the big rows once
-        ref = f"{sim_s / timed(row, 'reference', repeat):.1f}x" if row.reference else "-"
-        wall = timed(row, "batch", repeat)
+        ref = f"{sim_s / timed(row, 'reference', repeat)[0]:.1f}x" if row.reference else "-"
+        wall, sim_outcome = timed(row, "batch", repeat)
         per = wall / (scenario.loops * n) * 1e6
-        cli, peak, outcome = ("-", "-", "-")
+        cli, peak, outcome = ("-", "-", f"simulate(): {sim_outcome}")
         if not args.no_cli:
             cli_wall, peak_mb, outcome = timed_cli(row)
             cli, peak = f"{sim_s / cli_wall:.1f}x", f"{peak_mb:.0f}"
