@@ -257,11 +257,19 @@ def _record(
     nid = sorted_ids[tables.key % tables.n].tolist()
     bounds = np.concatenate([[0], np.cumsum(counts)]).tolist()
     neighbours = {uid: tuple(nid[bounds[i] : bounds[i + 1]]) for i, uid in enumerate(ids)}
-    heard_sets: list[set[int]] = [set() for _ in ids]
+    # Whom each UAV took a frame from this loop, each sender once, in ascending id.
     rows = np.flatnonzero(accepted)
-    for r, s in zip(got.receiver[rows].tolist(), got.sender[rows].tolist(), strict=True):
-        heard_sets[r].add(ids[s])
-    heard = {uid: tuple(sorted(h)) for uid, h in zip(ids, heard_sets, strict=True)}
+    receiver = got.receiver[rows]
+    sender_id = np.asarray(ids, np.int64)[got.sender[rows]]
+    by = np.lexsort((sender_id, receiver))
+    receiver, sender_id = receiver[by], sender_id[by]
+    first = np.ones(len(by), bool)
+    first[1:] = (receiver[1:] != receiver[:-1]) | (sender_id[1:] != sender_id[:-1])
+    receiver, sender_id = receiver[first], sender_id[first]
+    heard_bounds = np.zeros(len(ids) + 1, np.int64)
+    np.cumsum(np.bincount(receiver, minlength=len(ids)), out=heard_bounds[1:])
+    hid, hb = sender_id.tolist(), heard_bounds.tolist()
+    heard = {uid: tuple(hid[hb[i] : hb[i + 1]]) for i, uid in enumerate(ids)}
     recorder.loop(k, t, samples, neighbours, heard)
     for e in events:
         if not e.get("recorded"):
