@@ -24,7 +24,9 @@ that into two changes of the step's parameters, and into nothing at all on time:
   forward positions shrinks with it.
 
 Pure: the owner passes the lateness with each entry and its own lag (``SwarmAgent.hear``,
-``SwarmAgent.lag_s``). With no excess age anywhere the parameters are returned unchanged
+``SwarmAgent.lag_s``; a realtime UAV's lag is the largest of its step's lateness, the radio's
+silence beyond its heartbeat and the lateness of its latest deliveries,
+``swarmnet.runtime.uav``). With no excess age anywhere the parameters are returned unchanged
 (the same object), so the step is bit for bit the one without this module.
 """
 

@@ -78,6 +78,14 @@ _log = logging.getLogger(__name__)
 
 ROUTER_START_TIMEOUT_S = 60.0
 """How long the launcher waits for the routers it started to listen."""
+UAV_NICE = 10
+"""Realtime: the UAV processes run this much nicer than the launcher, routers, radio and
+recorder. Each of those serves every UAV, but the kernel shares a saturated CPU per process:
+with 96 UAV processes on 2 cores the radio got its 1/100 share, its inbox grew, and 99.8 % of
+the 1.07 M odometry deliveries of a 25 s flight reached their UAV more than a second old (the
+neighbour timeout: refused as stale), so the swarm flew blind and collided. At nice 10 a UAV
+weighs 110 against the services' 1024 (the kernel's table): the services are served first and
+an overloaded host shows up as the UAVs' own loop overruns, which they act on."""
 
 
 @dataclass
@@ -269,6 +277,8 @@ class Launcher(PhasesPart, ReportPart, StopPart):
         log_dir = self._log_dir()
         for uid in self.scenario.uav_ids:
             child = spawn(f"uav{uid}", self.layout.uav_args(uid), uav_id=uid, log_dir=log_dir)
+            if self.options.clock == "realtime":
+                _nicer(child, UAV_NICE)
             self.children.append(child)
             self.uavs[uid] = UavState(child)
 
@@ -284,6 +294,17 @@ class Launcher(PhasesPart, ReportPart, StopPart):
 
         with DashboardLive(bus, self.run_id, self.scenario):
             yield
+
+
+def _nicer(child: Child, by: int) -> None:
+    """Lower ``child``'s priority by ``by`` (``UAV_NICE``). Set at once after its start,
+    before its interpreter has started any thread: every thread it starts inherits it."""
+    assert child.popen is not None
+    pid = child.popen.pid
+    try:
+        os.setpriority(os.PRIO_PROCESS, pid, min(19, os.getpriority(os.PRIO_PROCESS, 0) + by))
+    except OSError as e:  # gone already: its exit code will say why
+        _log.debug("nice %s (pid %d): %s", child.name, pid, e)
 
 
 def _default_run_id(scenario: Scenario) -> str:

@@ -15,6 +15,13 @@ it publishes again those of the loops since it last heard the radio (``TruthBuff
 launcher and the recorder take each (loop, UAV) once. A router that is back within the deaf
 timeout (clients reconnect in about 2 s) leaves no deaf spell but the same hole, so any gap of
 more than ``GAP_S`` between batches (three heartbeats) is caught up the same way.
+
+Only a gap in what the radio *sent* is an outage: the batches' stamps (the radio's time of
+sending) jump too, since a radio that cannot reach a UAV sends it nothing, or what it sends is
+lost. On an overloaded host the batches come late instead, in a burst with their stamps a
+heartbeat apart, and the truths of those loops went out as usual: catching up then only added
+load (a 64-UAV run on 2 cores published 742 catch-ups of ~20 truths each, as many truths again
+as the run itself, in bursts, and lost samples behind them).
 """
 
 from __future__ import annotations
@@ -26,6 +33,9 @@ from swarmnet.core.types import Vec3
 from swarmnet.faults import LostLinkParams
 
 DEAF = "deaf"
+HEARTBEAT_S = 0.25
+"""Realtime: the radio sends every live UAV a batch at least this often (empty if nothing is
+due)."""
 GAP_S = 0.75
 """A silence between two radio batches longer than this (three heartbeats) is an outage."""
 
@@ -36,6 +46,8 @@ class LinkWatch:
 
     params: LostLinkParams
     last_heard: float | None = None
+    last_stamp: float | None = None
+    """The radio's time of sending of the last batch."""
     deaf_since: float | None = None
     deaf_loops: int = 0
     hold: Vec3 | None = None
@@ -43,12 +55,17 @@ class LinkWatch:
     outage_from: float | None = None
     """After a resume: when the radio last came through before the outage."""
 
-    def heard(self, t: float) -> None:
-        """A radio batch came at ``t`` (s); a gap over ``GAP_S`` since the last is an outage."""
+    def heard(self, t: float, stamp: float | None = None) -> None:
+        """A radio batch sent at ``stamp`` came at ``t`` (s): a gap over ``GAP_S`` since the
+        last is an outage if the radio's sending has the gap too (no stamp: it has)."""
         if self.last_heard is not None and t - self.last_heard > GAP_S:
-            start = self.last_heard
-            self.outage_from = start if self.outage_from is None else min(self.outage_from, start)
-        self.last_heard = t
+            sent_gap = stamp is None or self.last_stamp is None or stamp - self.last_stamp > GAP_S
+            if sent_gap:
+                start = self.last_heard
+                self.outage_from = (
+                    start if self.outage_from is None else min(self.outage_from, start)
+                )
+        self.last_heard, self.last_stamp = t, stamp
 
     def take_outage(self) -> float | None:
         """When the radio last came through before an outage that just ended, once."""
@@ -67,11 +84,19 @@ class LinkWatch:
                 return "deaf"
             return None
         if not quiet:
-            self.outage_from = self.deaf_since - self.params.timeout_s
+            # ``heard`` has set ``outage_from`` (the last batch before the silence) if the
+            # radio's sending stopped too; late batches were no outage.
             self.deaf_since, self.hold = None, None
             return "resumed"
         self.deaf_loops += 1
         return None
+
+    def silence_s(self, t: float) -> float:
+        """How long past its heartbeat the radio has been silent at ``t`` (s; 0 while it is
+        not, or before the first batch)."""
+        if self.last_heard is None:
+            return 0.0
+        return max(0.0, t - self.last_heard - HEARTBEAT_S)
 
     @property
     def deaf(self) -> bool:

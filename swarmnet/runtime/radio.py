@@ -65,6 +65,7 @@ from swarmnet.radio.channel import Delivery, RadioChannel
 from swarmnet.radio.relay import MAX_FRAMES_PER_TICK, RadioRelay
 from swarmnet.radio.schedule import RadioEvent
 from swarmnet.runtime.clock import FrameGate, RealtimeClock
+from swarmnet.runtime.lost_link import HEARTBEAT_S
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
@@ -83,8 +84,6 @@ _log = logging.getLogger(__name__)
 
 
 RELEASE_AT = ("receiver", "radio")
-HEARTBEAT_S = 0.25
-"""Realtime: every live UAV gets a batch at least this often (empty if nothing is due)."""
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,8 @@ realtime
     should have started is an *overrun*.
     A process that starts late joins at the current loop; one that falls more than
     ``MAX_BEHIND_LOOPS`` behind (it was suspended, say) skips ahead instead of racing
-    through the missed loops, and counts them as overruns.
+    through the missed loops, and counts them as overruns; its vehicle flew none of them, and
+    their truth messages say it stood still.
 lockstep
     per tick k (``docs/runtime.md``): wait for ``ClockTick`` k, broadcast the frame of ``t_k``,
     wait for this tick's batch from the radio (sent even when empty: it is the step trigger),
@@ -235,19 +236,35 @@ class UavProcess:
         while k < loops:
             behind = math.floor(self.clock.now() / dt) - k
             if behind > MAX_BEHIND_LOOPS:
+                _log.warning(
+                    "uav %d: %d loops behind at t=%.1f, skipped", self.uav_id, behind, k * dt
+                )
                 self.timing.overruns += behind
                 self.timing.loops += behind
+                # The vehicle flew none of them (its physics is this process): it stood where
+                # it was. Say so, so that the run has every sample (no data gap, exit 3) and the
+                # safety check sees where it was.
+                for skipped in range(k, k + behind):
+                    self._publish_truth(skipped, still=True)
                 k += behind
                 continue
             t = k * dt
             self._collect_until(t, heard)
             self._send_frame(self.node.broadcast(t))
             self._collect_until(t + window, heard)
+            # The latest of this loop's deliveries, also those the agent refuses as stale: a
+            # backlogged radio path may deliver nothing fresh, the table empties, and only
+            # this says how old the UAV's picture of its neighbours is.
+            latest = max((late for _, late in heard), default=0.0)
             self.node.hear_late(heard, t)
             heard.clear()
             self._lost_link(t, k)
-            # Own lag for the overload rule (swarmnet.core.staleness): how late this step is.
-            self.node.agent.lag_s = self.clock.now() - t
+            # Own lag for the overload rule (swarmnet.core.staleness): how late this step is,
+            # how long the radio has been silent beyond its heartbeat (a starved radio
+            # delivers nothing, so no entry can tell how late the data is), or how late its
+            # deliveries came.
+            now = self.clock.now()
+            self.node.agent.lag_s = max(now - t, self.link.silence_s(now), latest)
             self.node.step(t)
             late = self.clock.now() > t + dt
             self.health = DEAF if self.link.deaf else "late" if late else "ok"
@@ -379,7 +396,7 @@ class UavProcess:
                 self.bus.put(key, payload)
 
     def _take_in(self, rx: _Rx) -> None:
-        self.link.heard(rx.received)
+        self.link.heard(rx.received, rx.batch.stamp)
         self.held.push(rx.batch.odometry, rx.batch.due, rx.batch.seq, rx.received)
 
     def _deliver(self, now: float) -> list[tuple[Odometry, float]]:
@@ -416,7 +433,9 @@ class UavProcess:
     def _send_frame(self, frame: TxFrame) -> None:
         self.bus.put(keys.tx_odom(self.config.run, self.uav_id), codec.encode(frame))
 
-    def _publish_truth(self, k: int) -> None:
+    def _publish_truth(self, k: int, *, still: bool = False) -> None:
+        """The true state after loop ``k``; ``still``: a loop the process skipped (the vehicle
+        did not move: velocity 0)."""
         node = self.node
         own = node.odometry
         assert own is not None
@@ -440,7 +459,7 @@ class UavProcess:
             k,
             (k + 1) * dt,
             position,
-            node.vehicle.velocity,
+            (0.0, 0.0, 0.0) if still else node.vehicle.velocity,
             neighbours=len(table),
             nearest_neighbour_m=nearest_nb,
             nearest_obstacle_m=nearest_ob,

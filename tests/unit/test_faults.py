@@ -297,7 +297,8 @@ def test_a_uav_turns_deaf_after_the_timeout_and_resumes() -> None:
     assert watch.update(2.7, (2.1, 0.0, 5.0)) is None and watch.hold == (2.0, 0.0, 5.0)
     watch.heard(4.0)
     assert watch.update(4.0, (2.0, 0.0, 5.0)) == "resumed"
-    assert not watch.deaf and watch.hold is None and watch.outage_from == pytest.approx(1.1)
+    # Caught up from the last batch before the silence.
+    assert not watch.deaf and watch.hold is None and watch.outage_from == pytest.approx(1.0)
     go_on = LinkWatch(LostLinkParams(action="continue"))
     go_on.heard(0.0)
     assert go_on.update(2.0, (0.0, 0.0, 5.0)) == "deaf" and go_on.hold is None
@@ -313,6 +314,26 @@ def test_a_gap_shorter_than_the_deaf_timeout_is_still_an_outage_to_catch_up() ->
     assert watch.update(1.5, (0.0, 0.0, 5.0)) is None and not watch.deaf
     assert watch.take_outage() == pytest.approx(0.5)
     assert watch.take_outage() is None  # caught up once
+
+
+def test_batches_that_come_late_but_were_sent_in_time_are_no_outage() -> None:
+    # An overloaded host: the radio sent a heartbeat every 0.25 s, they came in a burst.
+    watch = LinkWatch(LostLinkParams(timeout_s=1.5, action="hover"))
+    watch.heard(0.0, stamp=0.0)
+    for i, stamp in enumerate((0.25, 0.5, 0.75, 1.0)):
+        watch.heard(1.2 + 0.001 * i, stamp=stamp)
+    assert watch.take_outage() is None
+    watch.heard(3.0, stamp=2.9)  # the radio's sending stopped too: a real outage
+    assert watch.take_outage() == pytest.approx(1.203)
+    # The same after a deaf spell: late batches, no catch-up; a sending gap, a catch-up.
+    watch.heard(3.1, stamp=3.0)
+    assert watch.update(5.0, (0.0, 0.0, 5.0)) == "deaf"
+    watch.heard(5.2, stamp=3.25)
+    assert watch.update(5.2, (0.0, 0.0, 5.0)) == "resumed" and watch.take_outage() is None
+    assert watch.update(7.0, (0.0, 0.0, 5.0)) == "deaf"
+    watch.heard(7.5, stamp=7.4)
+    assert watch.update(7.5, (0.0, 0.0, 5.0)) == "resumed"
+    assert watch.take_outage() == pytest.approx(5.2)
 
 
 def test_the_truth_buffer_keeps_the_last_loops() -> None:
