@@ -28,8 +28,8 @@ realtime
     should have started is an *overrun*.
     A process that starts late joins at the current loop; one that falls more than
     ``MAX_BEHIND_LOOPS`` behind (it was suspended, say) skips ahead instead of racing
-    through the missed loops, and counts them as overruns; its vehicle flew none of them, and
-    their truth messages say it stood still.
+    through the missed loops, and counts them as overruns; it publishes no truth for them
+    (its vehicle flew none).
 lockstep
     per tick k (``docs/runtime.md``): wait for ``ClockTick`` k, broadcast the frame of ``t_k``,
     wait for this tick's batch from the radio (sent even when empty: it is the step trigger),
@@ -241,11 +241,8 @@ class UavProcess:
                 )
                 self.timing.overruns += behind
                 self.timing.loops += behind
-                # The vehicle flew none of them (its physics is this process): it stood where
-                # it was. Say so, so that the run has every sample (no data gap, exit 3) and the
-                # safety check sees where it was.
-                for skipped in range(k, k + behind):
-                    self._publish_truth(skipped, still=True)
+                # No truth for them: the vehicle flew none, and a made-up sample would hide the
+                # gap (a frozen UAV's loops are missing, excused by its fault: docs/runtime.md).
                 k += behind
                 continue
             t = k * dt
@@ -433,9 +430,8 @@ class UavProcess:
     def _send_frame(self, frame: TxFrame) -> None:
         self.bus.put(keys.tx_odom(self.config.run, self.uav_id), codec.encode(frame))
 
-    def _publish_truth(self, k: int, *, still: bool = False) -> None:
-        """The true state after loop ``k``; ``still``: a loop the process skipped (the vehicle
-        did not move: velocity 0)."""
+    def _publish_truth(self, k: int) -> None:
+        """The true state after loop ``k``."""
         node = self.node
         own = node.odometry
         assert own is not None
@@ -459,7 +455,7 @@ class UavProcess:
             k,
             (k + 1) * dt,
             position,
-            (0.0, 0.0, 0.0) if still else node.vehicle.velocity,
+            node.vehicle.velocity,
             neighbours=len(table),
             nearest_neighbour_m=nearest_nb,
             nearest_obstacle_m=nearest_ob,
