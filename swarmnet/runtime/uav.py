@@ -231,7 +231,7 @@ class UavProcess:
         dt, loops = self.scenario.swarm.loop_period_s, self.scenario.loops
         stats_every = max(1, round(1.0 / dt))
         heard: list[tuple[Odometry, float]] = []
-        window = step_phase_s(self.config.rx_window_s, dt, self.uav_id)
+        step_after_s = step_phase_s(self.config.rx_window_s, dt, self.uav_id)
         k = max(0, math.ceil(self.clock.now() / dt - 1e-9))
         while k < loops:
             behind = math.floor(self.clock.now() / dt) - k
@@ -248,7 +248,7 @@ class UavProcess:
             t = k * dt
             self._collect_until(t, heard)
             self._send_frame(self.node.broadcast(t))
-            self._collect_until(t + window, heard)
+            self._collect_until(t + step_after_s, heard)
             # The latest of this loop's deliveries, also those the agent refuses as stale: a
             # backlogged radio path may deliver nothing fresh, the table empties, and only
             # this says how old the UAV's picture of its neighbours is.
