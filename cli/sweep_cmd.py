@@ -24,7 +24,8 @@ from typing import Any
 
 from swarmnet.errors import ConfigError, TransportError
 from swarmnet.exit_codes import EXIT_INTERRUPTED, EXIT_OK
-from swarmnet.sweep import Cell, ResultsFile, SweepSpec, check, parse_int_list, run_cell, summarize
+from swarmnet.sweep import Cell, SweepSpec, check, parse_int_list, run_cell
+from swarmnet.sweep_results import ResultsFile, summarize
 
 Handler = Callable[[argparse.Namespace], int]
 FIDELITIES = ("kinematic", "multirotor")

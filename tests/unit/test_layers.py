@@ -43,6 +43,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
         "swarmnet.plot",
         "swarmnet.radio_figure",
         "swarmnet.sweep",
+        "swarmnet.sweep_results",
         "swarmnet.sweep_figure",
         "swarmnet",
     ),

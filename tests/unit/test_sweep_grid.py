@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 
 from swarmnet.errors import ConfigError
-from swarmnet.sweep import COLUMNS, Cell, SweepSpec, cells, parse_int_list, summarize
+from swarmnet.sweep import COLUMNS, Cell, SweepSpec, cells, parse_int_list
+from swarmnet.sweep_results import summarize
 
 
 def test_lists_and_ranges() -> None:
