@@ -9,11 +9,12 @@ and inside a batch). How the equality is kept:
   ``sqrt`` (correctly rounded in both), comparisons; Python's ``max(a, b)`` / ``min(a, b)``
   are written ``np.where(b > a, b, a)`` / ``np.where(b < a, b, a)`` (they return the first
   argument on ties, which a signed zero can tell apart from ``np.maximum``);
-* sums over neighbours (and over obstacle hits) are sequential: slot k of UAV i is its k-th
-  neighbour in ascending id, the scalar order, and ``np.add.accumulate`` along the slot axis
-  adds slot by slot. The scalar sums start from ``0.0``, which turns a first ``-0.0`` into
-  ``+0.0``; the first slot gets ``+ 0.0`` for that. An empty or masked slot adds ``+0.0``,
-  which changes no sum (a sum started at ``+0.0`` is never ``-0.0``);
+* sums over neighbours (and over obstacle hits) are sequential: a UAV's neighbours are its
+  rows of ``NeighbourRows`` in ascending id, the scalar order, and ``RowPlan.seq_sum`` adds
+  them row after row, vectorized across UAVs (``swarmnet.core.neighbour_rows``). The scalar
+  sums start from ``0.0``, which turns a first ``-0.0`` into ``+0.0``; so do these. A masked
+  row adds ``+0.0`` or is left out, which changes no sum (a sum started at ``+0.0`` is never
+  ``-0.0``): separation sums only the rows within its distance, the rest add nothing;
 * the coincident-neighbour direction (cos/sin of an id) comes from
   ``flocking.coincident_direction``, the function the scalar step calls.
 
@@ -33,6 +34,7 @@ import numpy as np
 from swarmnet.core.batch_obstacle import Group, obstacle_force_batch
 from swarmnet.core.flocking import Forces, Neighbour, StepResult, coincident_direction
 from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.neighbour_rows import NeighbourRows, RowPlan
 from swarmnet.core.obstacle_arrays import BatchHits, within_batch
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Vec3
@@ -40,7 +42,8 @@ from swarmnet.core.types import Vec3
 
 @dataclass(frozen=True, slots=True)
 class NeighbourSlots:
-    """K neighbour slots for each of N UAVs (slot-major, so a sum runs along axis 0).
+    """K neighbour slots for each of N UAVs (slot-major): a way to hand neighbours in that
+    ``swarm_step_batch`` turns into ``NeighbourRows`` (the simulator passes rows directly).
 
     Slot k of UAV i holds its k-th neighbour in ascending id among the valid slots (the order
     ``SwarmAgent.neighbours`` gives); valid slots need not be a prefix. An empty slot has
@@ -141,61 +144,84 @@ def limit_rows(a: np.ndarray, max_norm: float) -> np.ndarray:
     return np.where(keep[:, None], a, a * factor[:, None])
 
 
-def keep_clear_rows(velocity: np.ndarray, slots: NeighbourSlots, clearance: float) -> np.ndarray:
-    """``flocking.keep_clear`` per row: the step scaled by the smallest ``allowed / closing``
-    over the neighbours it closes on past the clearance (a minimum, so in any order)."""
-    if clearance <= 0.0 or slots.valid.shape[0] == 0:
+def as_rows(slots: NeighbourSlots | NeighbourRows) -> NeighbourRows:
+    """The valid slots as rows (per UAV in slot order, i.e. ascending id)."""
+    if isinstance(slots, NeighbourRows):
+        return slots
+    i, k = np.nonzero(slots.valid.T)
+    return NeighbourRows(
+        i.astype(np.int64),
+        slots.ids[k, i],
+        slots.offset[k, i],
+        slots.velocity[k, i],
+        slots.stalled[k, i],
+        slots.size,
+    )
+
+
+def keep_clear_rows(
+    velocity: np.ndarray, rows: NeighbourRows, r: np.ndarray, clearance: float
+) -> np.ndarray:
+    """``flocking.keep_clear`` per UAV: the step scaled by the smallest ``allowed / closing``
+    over the neighbours it closes on past the clearance (a minimum, so in any order);
+    ``r`` (M,) the rows' distances."""
+    if clearance <= 0.0 or not len(r):
         return velocity
-    off = slots.offset
-    sq = off * off
-    r = np.sqrt(sq[..., 0] + sq[..., 1] + sq[..., 2])
-    seen = slots.valid & ~(r < 1e-6)
-    vo = velocity * off
-    closing = (vo[..., 0] + vo[..., 1] + vo[..., 2]) / np.where(seen, r, 1.0)
-    gap = r - clearance
+    # Only a neighbour nearer than clearance + 2 |v| can bind (closing <= |v| < allowed
+    # beyond it; the margin covers rounding): the others are not looked at.
+    sv = velocity * velocity
+    reach = clearance + 2.0 * np.sqrt(sv[:, 0] + sv[:, 1] + sv[:, 2]) * (1.0 + 1e-9) + 1e-9
+    m = np.flatnonzero((r < reach[rows.owner]) & ~(r < 1e-6))
+    if not len(m):
+        return velocity
+    owner, off, rm = rows.owner[m], rows.offset[m], r[m]
+    vo = velocity[owner] * off
+    closing = (vo[:, 0] + vo[:, 1] + vo[:, 2]) / rm
+    gap = rm - clearance
     allowed = np.where(gap < 0.0, 0.0, gap) / 2.0
-    binds = seen & (closing > allowed)
+    binds = closing > allowed
     if not binds.any():
         return velocity
-    ratio = np.where(binds, allowed / np.where(binds, closing, 1.0), 1.0)
-    factor = ratio.min(axis=0, initial=1.0)
+    ratio = allowed[binds] / closing[binds]
+    factor = np.ones(len(velocity))
+    np.minimum.at(factor, owner[binds], ratio)
     # x * 1.0 is x (signed zeros too): the rows nobody binds come out unchanged.
     return velocity * factor[:, None]
 
 
 def _separation(
-    slots: NeighbourSlots, velocity: np.ndarray, params: SwarmParams, braking: float
+    rows: NeighbourRows, r: np.ndarray, velocity: np.ndarray, params: SwarmParams, braking: float
 ) -> np.ndarray:
-    """``flocking.separation_force`` for every UAV (contributions per slot, summed in order)."""
+    """``flocking.separation_force`` for every UAV. Rows beyond ``distance_m`` (most of
+    them) add nothing, so only the near rows are computed and summed, in their order."""
     p = params.separation
     d, s = p.distance_m, p.safety_distance_m
-    off = slots.offset
-    sq = off * off
-    r = np.sqrt(sq[..., 0] + sq[..., 1] + sq[..., 2])
-    near = slots.valid & (r < d)
+    m = np.flatnonzero(r < d)
+    if not len(m):
+        return np.zeros((rows.n, 3))
+    r = r[m]
     tiny = r < 1e-6
-    u = -off / np.where(tiny, 1.0, r)[..., None]
-    coincident = near & tiny
-    if coincident.any():
-        for k, i in zip(*np.nonzero(coincident), strict=True):
-            ux, uy = coincident_direction(int(slots.ids[k, i]))
-            u[k, i] = (ux, uy, 0.0)
-        r = np.where(coincident, 0.0, r)
+    u = -rows.offset[m] / np.where(tiny, 1.0, r)[:, None]
+    if tiny.any():
+        for q in np.flatnonzero(tiny).tolist():
+            ux, uy = coincident_direction(int(rows.ids[m[q]]))
+            u[q] = (ux, uy, 0.0)
+        r = np.where(tiny, 0.0, r)
     magnitude = p.gain * (d - r) / d
     left = r
     if braking != 0.0:  # else r - 0.0 * c * c is r itself (finite c)
-        cu = (slots.velocity - velocity) * u
-        closing = cu[..., 0] + cu[..., 1] + cu[..., 2]
+        cu = (rows.velocity[m] - velocity[rows.owner[m]]) * u
+        closing = cu[:, 0] + cu[:, 1] + cu[:, 2]
         left = np.where(closing > 0, r - braking * closing * closing, r)
     safety = p.safety_gain * (s - np.where(left < 0.0, 0.0, left)) / s
     magnitude = np.where(left < s, magnitude + safety, magnitude)
-    return seq_sum(np.where(near[..., None], magnitude[..., None] * u, 0.0))
+    return RowPlan(rows.owner[m], rows.n).seq_sum(magnitude[:, None] * u)
 
 
 def swarm_step_batch(
     position: np.ndarray,
     velocity: np.ndarray,
-    slots: NeighbourSlots,
+    slots: NeighbourSlots | NeighbourRows,
     field: ObstacleField | None,
     goal: Vec3 | None,
     altitude_limits: tuple[float, float],
@@ -206,30 +232,44 @@ def swarm_step_batch(
     """One iteration of Algorithm 1 for N UAVs: row i is ``swarm_step`` of UAV i, bit for bit.
 
     ``position`` (N, 3) and ``velocity`` (N, 3, m/loop) from each UAV's own odometry;
-    ``slots`` its neighbours; ``sides[i]`` UAV i's kept steer-around sides (``StepResult
-    .sides`` of its previous step). ``hits`` may be passed if already computed
-    (``within_batch(field, position, max(range_m, lookahead_m))``).
+    ``slots`` its neighbours (as slots or as rows); ``sides[i]`` UAV i's kept steer-around
+    sides (``StepResult.sides`` of its previous step). ``hits`` may be passed if already
+    computed (``within_batch(field, position, max(range_m, lookahead_m))``).
     """
     position = np.asarray(position, dtype=float)
     velocity = np.asarray(velocity, dtype=float)
     n = position.shape[0]
+    rows = as_rows(slots)
+    plan = rows.plan
     braking = params.loop_rate_hz**2 / (2.0 * params.braking_mps2)
-    separation = _separation(slots, velocity, params, braking)
+    off = rows.offset
+    sq = off * off
+    r = np.sqrt(sq[:, 0] + sq[:, 1] + sq[:, 2])
+    separation = _separation(rows, r, velocity, params, braking)
+    # One pass of sequential sums side by side: velocities (0:3), cohesion's offsets (3:6)
+    # and, if some neighbour is stalled (not in cohesion), the group's offsets (6:8).
+    stalled = rows.stalled
+    some_stalled = bool(stalled.any())
+    parts = np.empty((len(r), 8 if some_stalled else 6))
+    parts[:, 0:3] = rows.velocity
+    parts[:, 3:6] = off
+    if some_stalled:
+        parts[:, 6:8] = off[:, :2]
+        parts[stalled, 3:6] = 0.0
+    sums = plan.seq_sum(parts)
+    vsum, c_sum = sums[:, 0:3], sums[:, 3:6]
+    sxy = sums[:, 6:8] if some_stalled else c_sum[:, 0:2]
 
-    valid = slots.valid
-    count = np.count_nonzero(valid, axis=0)
+    count = plan.count
     some = count > 0
     per = np.where(some, count, 1).astype(float)
-    vsum = seq_sum(np.where(valid[..., None], slots.velocity, 0.0))
     mean = (1.0 / per)[:, None] * vsum  # alignment_force(neighbours, 1.0)
     alignment = np.where(some[:, None], (params.alignment.gain / per)[:, None] * vsum, 0.0)
     group_velocity = np.where(some[:, None], mean, 0.0)
     damped = np.where(some[:, None], mean, velocity)
 
-    use = valid & ~slots.stalled
-    c_count = np.count_nonzero(use, axis=0)
+    c_count = count - np.bincount(rows.owner[stalled], minlength=n) if some_stalled else count
     c_some = c_count > 0
-    c_sum = seq_sum(np.where(use[..., None], slots.offset, 0.0))
     k = params.cohesion.gain / np.where(c_some, c_count, 1).astype(float)
     cohesion = np.where(c_some[:, None], limit_rows(k[:, None] * c_sum, params.cohesion.max_m), 0.0)
 
@@ -258,16 +298,14 @@ def swarm_step_batch(
             def group() -> Group:
                 """``flocking.group_of``: centroid, radius, mean velocity, heading, size."""
                 size = count + 1
-                sxy = seq_sum(np.where(valid[..., None], slots.offset[..., :2], 0.0))
                 centroid = position[:, :2] + sxy / size[:, None].astype(float)
                 gd = position[:, :2] - centroid
                 gd *= gd
                 radius = np.sqrt(gd[:, 0] + gd[:, 1])
-                if valid.shape[0]:
-                    md = (position[:, :2] + slots.offset[..., :2]) - centroid
+                if len(r):
+                    md = (position[rows.owner, :2] + off[:, :2]) - centroid[rows.owner]
                     md *= md
-                    member = np.where(valid, np.sqrt(md[..., 0] + md[..., 1]), 0.0)
-                    radius = np.maximum(radius, member.max(axis=0))
+                    radius = plan.maximum(np.sqrt(md[:, 0] + md[:, 1]), radius)
                 if lazy_goal is not None:
                     heading = np.asarray(lazy_goal[:2], dtype=float) - centroid
                 else:
@@ -296,7 +334,7 @@ def swarm_step_batch(
 
     steering = ((((separation + alignment) + cohesion) + obstacle) + navigation) - velocity
     new_velocity = limit_rows(velocity + steering, params.loop_distance_m)
-    new_velocity = keep_clear_rows(new_velocity, slots, params.separation.clearance_m)
+    new_velocity = keep_clear_rows(new_velocity, rows, r, params.separation.clearance_m)
     target = position + new_velocity
     lo, hi = altitude_limits
     tz = target[:, 2]

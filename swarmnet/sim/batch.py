@@ -20,9 +20,10 @@ from typing import Any
 
 import numpy as np
 
-from swarmnet.core.batch_step import NeighbourSlots, swarm_step_batch
+from swarmnet.core.batch_step import swarm_step_batch
 from swarmnet.core.exact import dist_to
 from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.neighbour_rows import NeighbourRows
 from swarmnet.core.types import Odometry, Vec3
 from swarmnet.evaluator import Evaluator
 from swarmnet.radio.channel import RadioChannel
@@ -160,45 +161,15 @@ def _algorithm_1(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(N, 3) targets and new velocities (m/loop) of one Algorithm-1 step of every UAV."""
     entries, offset, nvel, stalled = tables.neighbours(own_position, own_goal_distance, t, t)
-    slots = _slots(len(own_position), entries, sorted_ids, offset, nvel, stalled)
+    # The tables' entries are sorted by receiver, then neighbour id: the rows' order.
+    rows = NeighbourRows(
+        entries.receiver, sorted_ids[entries.sender], offset, nvel, stalled, len(own_position)
+    )
     step = swarm_step_batch(
-        own_position, own_velocity, slots, field_, goal, altitude, scenario.swarm, sides
+        own_position, own_velocity, rows, field_, goal, altitude, scenario.swarm, sides
     )
     sides[:] = step.sides
     return step.target, step.velocity
-
-
-def _slots(
-    n: int,
-    entries: Entries,
-    sorted_ids: np.ndarray,
-    offset: np.ndarray,
-    velocity: np.ndarray,
-    stalled: np.ndarray,
-) -> NeighbourSlots:
-    """The (K, N) neighbour slots of the table entries (sorted by receiver, then neighbour
-    id): slot k of UAV i is its k-th neighbour in ascending id, the scalar step's order."""
-    counts = np.bincount(entries.receiver, minlength=n)
-    k = int(counts.max()) if n else 0
-    if n and k == counts.min():  # every UAV has k neighbours: the entries reshape to slots
-        return NeighbourSlots(
-            sorted_ids[entries.sender].reshape(n, k).T,
-            offset.reshape(n, k, 3).transpose(1, 0, 2),
-            velocity.reshape(n, k, 3).transpose(1, 0, 2),
-            stalled.reshape(n, k).T,
-            np.ones((k, n), bool),
-        )
-    starts = np.zeros(n, np.int64)
-    np.cumsum(counts[:-1], out=starts[1:])
-    slot = np.arange(len(entries.receiver)) - starts[entries.receiver]
-    at = (slot, entries.receiver)
-    slots = NeighbourSlots.empty(k, n)
-    slots.ids[at] = sorted_ids[entries.sender]
-    slots.offset[at] = offset
-    slots.velocity[at] = velocity
-    slots.stalled[at] = stalled
-    slots.valid[at] = True
-    return slots
 
 
 def _neighbour_events(
