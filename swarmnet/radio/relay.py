@@ -18,7 +18,9 @@ ahead (realtime ``swarm radio``)
     each tick puts every receiver's newly decided deliveries at once, with their delivery
     times in ``RxBatch.due``; the receiver's ``swarmnet.radio.release.ReleaseQueue`` holds them
     until then. Same decisions, same times, one put per receiver per tick, and the transport
-    no longer adds to the delay.
+    no longer adds to the delay. With ``coalesce`` (``swarmnet.radio.coalesce``) a receiver's
+    entries that are late already wait at the radio until shortly before it steps, so it gets
+    one batch a loop instead of one per tick in which frames came in.
 
 Scheduled radio events (``swarmnet.radio.schedule``) are applied here too, so every runner applies
 them the same way: an event at ``t_s`` takes effect before the first frame stamped
@@ -43,6 +45,7 @@ import numpy as np
 from swarmnet.core.types import Odometry, Vec3
 from swarmnet.radio.batch import DELIVERED, SELF, Decisions, decide
 from swarmnet.radio.channel import COUNTER_KEYS, REASONS, Delivery, RadioChannel
+from swarmnet.radio.coalesce import HeldBatch, OneBatchPerLoop
 from swarmnet.radio.links import LinkCounts
 from swarmnet.radio.schedule import RadioEvent, ScheduleCursor, apply_event
 from swarmnet.transport import codec, keys, validate
@@ -67,6 +70,10 @@ loop and the radio ticks several times a loop; 32 covers a radio stalled for 32 
 older frames are stale by then); the rest are refused as ``flood``. With ``senders`` this
 bounds the work a flood makes; batches beyond ``MAX_BATCH`` entries are split, where 1,062
 entries used to take the radio out of the run (docs/security.md)."""
+
+_Fresh = tuple[list[Odometry], list[list[Any]], tuple[float, ...], bool]
+"""One receiver's decisions of a tick: odometry, wire rows, delivery times, and whether one of
+them can still be delivered on time."""
 
 RadioEventHook = Callable[[float, RadioEvent, str | None, str], None]
 """Called as ``hook(t, event, error, source)`` after an event was applied (``error`` None) or
@@ -121,6 +128,11 @@ class RadioRelay:
     frames_per_tick: int | None = field(default=None, kw_only=True)
     """At most this many frames of one sender decided per tick, the newest (the radio and
     ``swarm sim`` use ``MAX_FRAMES_PER_TICK``); ``None``: no bound."""
+    coalesce: OneBatchPerLoop | None = field(default=None, kw_only=True)
+    """With ``send_ahead``: hold late entries for a receiver until shortly before it steps
+    (``swarmnet.radio.coalesce``); ``None``: put every tick's decisions at once."""
+    _held: dict[int, HeldBatch] = field(default_factory=dict)
+    _last_put: dict[int, float] = field(default_factory=dict)
     _sub: Subscription | None = None
     _lock: threading.Lock = field(default_factory=threading.Lock)
     _live: list[tuple[RadioEvent, str]] = field(default_factory=list)
@@ -199,6 +211,13 @@ class RadioRelay:
         """Stop delivering to and from a UAV that left (its liveliness token went away)."""
         self.positions.pop(uav_id, None)
         self._due.pop(uav_id, None)
+        self._held.pop(uav_id, None)
+
+    def quiet(self, receivers: Iterable[int], since: float) -> list[int]:
+        """``receivers`` (sorted) that got no batch after ``since``: a realtime radio's
+        heartbeat goes to these only (the others heard it recently)."""
+        last = self._last_put
+        return sorted(r for r in receivers if last.get(r, -np.inf) <= since)
 
     def tick(self, now: float, *, always_deliver: Iterable[int] = ()) -> int:
         """Decide the queued frames, then deliver what is due by ``now``; returns puts made.
@@ -250,8 +269,10 @@ class RadioRelay:
         starts = [0, *bounds.tolist()]
         ends = [*bounds.tolist(), len(r_idx)]
         at_list, order_list, pos_list = at.tolist(), order.tolist(), frame_pos.tolist()
-        fresh: dict[int, tuple[list[Odometry], list[list[Any]], tuple[float, ...]]] = {}
-        for start, end in zip(starts, ends, strict=True):
+        # Per receiver: does an entry's delivery time lie ahead (it can still be on time)?
+        ahead = (np.maximum.reduceat(at, starts) > now + _DUE_SLACK_S).tolist() if len(at) else []
+        fresh: dict[int, _Fresh] = {}
+        for i, (start, end) in enumerate(zip(starts, ends, strict=True)):
             if start == end:
                 continue
             receiver = receivers[int(r_idx[start])]
@@ -261,6 +282,7 @@ class RadioRelay:
                     [odometry[p] for p in poss],
                     [rows[p] for p in poss],
                     tuple(at_list[start:end]),
+                    ahead[i],
                 )
             else:
                 queue = self._due.setdefault(receiver, [])
@@ -356,14 +378,13 @@ class RadioRelay:
         return kept
 
     def _send_ahead(
-        self,
-        now: float,
-        fresh: dict[int, tuple[list[Odometry], list[list[Any]], tuple[float, ...]]],
-        always_deliver: Iterable[int],
+        self, now: float, fresh: dict[int, _Fresh], always_deliver: Iterable[int]
     ) -> int:
+        always = self._mine(always_deliver)
+        out = self._coalesced(now, fresh, always) if self.coalesce is not None else fresh
         puts = 0
-        for receiver in sorted(self._mine(always_deliver).union(fresh)):
-            batch, rows, due = fresh.get(receiver, ([], [], ()))
+        for receiver in sorted(always.union(out)):
+            batch, rows, due, _ahead = out.get(receiver, ([], [], (), False))
             # A batch carries at most MAX_BATCH entries; more go out in further batches of
             # the same tick (only a flood of frames gets here).
             for start in range(0, max(1, len(batch)), validate.MAX_BATCH):
@@ -371,6 +392,27 @@ class RadioRelay:
                 self._put(receiver, now, batch[start:end], rows[start:end], due[start:end])
                 puts += 1
         return puts
+
+    def _coalesced(
+        self, now: float, fresh: dict[int, _Fresh], always: set[int]
+    ) -> dict[int, _Fresh]:
+        """What this tick puts with ``coalesce``: the held batches whose time has come (or
+        whose receiver gets a batch anyway), this tick's decisions added to them first."""
+        rule, held = self.coalesce, self._held
+        assert rule is not None
+        for receiver, (batch, rows, due, ahead) in fresh.items():
+            put_at = rule.put_at(receiver, now, ahead)
+            waiting = held.get(receiver)
+            if waiting is None:
+                waiting = held[receiver] = HeldBatch(put_at)
+            else:
+                waiting.put_at = min(waiting.put_at, put_at)
+            waiting.add(batch, rows, due)
+        out: dict[int, _Fresh] = {}
+        for receiver in [r for r, w in held.items() if w.put_at <= now or r in always]:
+            w = held.pop(receiver)
+            out[receiver] = (w.odometry, w.rows, tuple(w.due), False)
+        return out
 
     def _put(
         self,
@@ -382,6 +424,7 @@ class RadioRelay:
     ) -> None:
         seq = self._batch_seq.get(receiver, 0)
         self._batch_seq[receiver] = seq + 1
+        self._last_put[receiver] = now
         if self.hand_over is not None:
             self.hand_over(RxBatch(receiver, seq, now, tuple(batch), due))
         else:

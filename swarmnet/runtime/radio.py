@@ -62,11 +62,13 @@ from pathlib import Path
 
 from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED, Stopped
 from swarmnet.radio.channel import Delivery, RadioChannel
+from swarmnet.radio.coalesce import LEAD_S, OneBatchPerLoop
 from swarmnet.radio.relay import MAX_FRAMES_PER_TICK, RadioRelay
 from swarmnet.radio.schedule import RadioEvent
 from swarmnet.runtime.clock import FrameGate, RealtimeClock
 from swarmnet.runtime.lost_link import HEARTBEAT_S
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
+from swarmnet.runtime.timing import RX_WINDOW_S, step_phase_s
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.messages import (
@@ -117,6 +119,12 @@ class RadioConfig:
     shard: int = 0
     shards: int = 1
     """This process is shard ``shard`` of ``shards`` (see the module docstring)."""
+    batch_lead_s: float | None = LEAD_S
+    """Realtime, ``release_at="receiver"``: put a receiver's late entries once a loop, this
+    long (plus up to a tick) before it steps (``swarmnet.radio.coalesce``); ``None``: every
+    tick's decisions at once."""
+    uav_rx_window_s: float = RX_WINDOW_S
+    """The UAVs' ``--rx-window`` (their step phases follow from it)."""
 
     def __post_init__(self) -> None:
         if not 1 <= self.shards <= 1024:
@@ -185,6 +193,7 @@ class RadioProcess:
         self.channel = RadioChannel(self.scenario.radio, self.scenario.seed)
         measuring = self.config.decision_log is not None
         hook = self._on_frame if self.config.lockstep or measuring else None
+        send_ahead = not self.config.lockstep and self.config.release_at == "receiver"
         self.relay = RadioRelay(
             self.bus,
             self.channel,
@@ -194,13 +203,24 @@ class RadioProcess:
             on_event=self._on_radio_event,
             on_decision=self._on_decision if measuring else None,
             on_put=self._on_put if measuring else None,
-            send_ahead=not self.config.lockstep and self.config.release_at == "receiver",
+            send_ahead=send_ahead,
+            coalesce=self._coalesce() if send_ahead else None,
             senders=frozenset(self.scenario.uav_ids),
             receivers=self._mine if self.config.shards > 1 else None,
             frames_per_tick=MAX_FRAMES_PER_TICK,
         )
         self._watch = ParentWatch(self.config.watch_pid)
         self._listeners = set(self._mine)
+
+    def _coalesce(self) -> OneBatchPerLoop | None:
+        """One batch a loop per receiver, just before its step phase (``timing.step_phase_s``)."""
+        lead = self.config.batch_lead_s
+        if lead is None:
+            return None
+        dt = self.scenario.swarm.loop_period_s
+        window = self.config.uav_rx_window_s
+        phases = {u: step_phase_s(window, dt, u) for u in self._mine}
+        return OneBatchPerLoop(dt, 1.0 / self.config.rate_hz, phases, lead)
 
     # ------------------------------------------------------------------ handlers (Zenoh threads)
 
@@ -325,7 +345,6 @@ class RadioProcess:
         end = self.scenario.duration_s + self.config.linger_s
         next_stats = self.config.stats_period_s
         next_start = -math.inf  # at once: the epoch is only start_delay_s ahead
-        next_heartbeat = 0.0
         n = 0
         authority = self.config.shard == 0
         while True:
@@ -343,13 +362,11 @@ class RadioProcess:
             if now > end:
                 return
             self.relay.deliver(now)  # what is due first, then decide the new frames
-            if now >= next_heartbeat:
-                # An empty batch to every live UAV now and then: a UAV that hears nothing
-                # at all can tell a dead or frozen radio from an empty sky (``lost_link``).
-                next_heartbeat = now + HEARTBEAT_S
-                self.relay.tick(now, always_deliver=sorted(self._listeners))
-            else:
-                self.relay.tick(now)
+            # A batch (empty if need be) to every live UAV that got none for a heartbeat: a
+            # UAV that hears nothing at all can tell a dead or frozen radio from an empty sky
+            # (``lost_link``); one that got a batch of entries lately needs none.
+            quiet = self.relay.quiet(self._listeners, now - HEARTBEAT_S)
+            self.relay.tick(now, always_deliver=quiet)
             self._last_sim_t = now
             if now < grid:
                 continue  # a delivery wake-up, not a grid tick

@@ -98,6 +98,10 @@ class LoopTiming:
 
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 
+RX_WINDOW_S = 0.03
+"""Realtime: how long after its broadcast a UAV collects deliveries at least before it steps
+(``swarm uav --rx-window``); the radio times its batches by the step phases it gives."""
+
 
 def step_phase_s(rx_window_s: float, loop_period_s: float, uav_id: int) -> float:
     """Realtime: how long after its broadcast at ``t_k`` UAV ``uav_id`` steps.

@@ -61,7 +61,7 @@ from swarmnet.runtime.clock import Clock, LockstepClock, RealtimeClock
 from swarmnet.runtime.inbox_guard import InboxHealth, bounded_hold, inbox_rejects
 from swarmnet.runtime.lost_link import DEAF, LinkWatch, TruthBuffer
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
-from swarmnet.runtime.timing import LoopTiming, step_phase_s
+from swarmnet.runtime.timing import RX_WINDOW_S, LoopTiming, step_phase_s
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.messages import (
@@ -93,7 +93,7 @@ class UavConfig:
     """Lockstep: no tick or batch for this long means the authority or the radio is gone."""
     watch_pid: int | None = None
     """Stop when this process (the launcher) is gone."""
-    rx_window_s: float = 0.03
+    rx_window_s: float = RX_WINDOW_S
     """Realtime: how long after its broadcast a loop collects deliveries before it steps
     (capped at half the loop period)."""
     probe_log: Path | None = None
