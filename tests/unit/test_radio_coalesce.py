@@ -73,7 +73,11 @@ def _fly(coalesce: bool, delay_s: float = 0.0, loops: int = 6) -> Got:
 
 def _entries(got: Got) -> dict[int, list[tuple[int, int, float]]]:
     return {
-        u: sorted((o.uav_id, o.seq, d) for _t, b in batches for o, d in zip(b.odometry, b.due))
+        u: sorted(
+            (o.uav_id, o.seq, d)
+            for _t, b in batches
+            for o, d in zip(b.odometry, b.due, strict=True)
+        )
         for u, batches in got.items()
     }
 
