@@ -12,13 +12,15 @@ A receiver only *uses* what it heard when it steps, once a loop at its step phas
 a receiver's decided entries (``HeldBatch``) and says to put them when
 
 - an entry can still be delivered on time (its delivery time lies after the tick that decided
-  it: a configured delay): at once, as before, so no entry that could be on time is late and
-  the receiver's ``ReleaseQueue`` still releases it at its time; or
+  it: a configured delay), or its channel delay is longer than ``held_delay_s`` (a delay the
+  radio could have met, missed only because this tick came late): at once, as before, so an
+  entry is never made later than it was and the receiver's ``ReleaseQueue`` still releases it
+  at its time; or
 - the receiver's next step is less than a tick and ``lead_s`` away: the last tick from which a
   batch reaches it before it steps (``lead_s`` is the allowance for the transport).
 
-An entry already past its delivery time when decided (no configured delay: every entry of a
-capacity run) is late anyway; it now waits at the radio instead of in the receiver until the
+An entry with a delay shorter than the radio's own path (no configured delay: every entry of
+a capacity run) is late anyway; it now waits at the radio instead of in the receiver until the
 receiver is about to step, and what the receiver steps on is the same. Pure: no clock, no I/O.
 """
 
@@ -64,6 +66,12 @@ class OneBatchPerLoop:
     """Receiver -> how long after ``t_k`` it steps (s); a receiver not listed gets every tick's
     entries at once."""
     lead_s: float = LEAD_S
+
+    @property
+    def held_delay_s(self) -> float:
+        """Entries with a channel delay up to this may wait (a tick and the lead: no radio
+        path delivers them on time)."""
+        return self.tick_period_s + self.lead_s
 
     def __post_init__(self) -> None:
         if not self.loop_period_s > 0 or not self.tick_period_s > 0:

@@ -269,8 +269,7 @@ class RadioRelay:
         starts = [0, *bounds.tolist()]
         ends = [*bounds.tolist(), len(r_idx)]
         at_list, order_list, pos_list = at.tolist(), order.tolist(), frame_pos.tolist()
-        # Per receiver: does an entry's delivery time lie ahead (it can still be on time)?
-        ahead = (np.maximum.reduceat(at, starts) > now + _DUE_SLACK_S).tolist() if len(at) else []
+        ahead = self._urgent(now, at, frame_pos, pending, starts)
         fresh: dict[int, _Fresh] = {}
         for i, (start, end) in enumerate(zip(starts, ends, strict=True)):
             if start == end:
@@ -392,6 +391,24 @@ class RadioRelay:
                 self._put(receiver, now, batch[start:end], rows[start:end], due[start:end])
                 puts += 1
         return puts
+
+    def _urgent(
+        self,
+        now: float,
+        at: np.ndarray,
+        frame_pos: np.ndarray,
+        frames: list[TxFrame],
+        starts: list[int],
+    ) -> list[bool]:
+        """Per receiver segment: must its entries go at once (``coalesce``)? Yes if one can
+        still be on time, or if its channel delay is one a radio could meet (so it is late
+        only because this tick is: holding it would make it later still)."""
+        rule = self.coalesce
+        if rule is None or not len(at):
+            return [True] * len(starts)
+        stamps = np.array([f.stamp for f in frames], np.float64)[frame_pos]
+        urgent = (at > now + _DUE_SLACK_S) | (at - stamps > rule.held_delay_s)
+        return (np.maximum.reduceat(urgent, starts)).tolist()
 
     def _coalesced(
         self, now: float, fresh: dict[int, _Fresh], always: set[int]

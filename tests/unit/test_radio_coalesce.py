@@ -131,3 +131,21 @@ def test_a_heartbeat_puts_what_is_held_and_quiet_names_who_needs_one() -> None:
     relay.forget(1)
     relay.tick(0.045)  # receiver 1 is forgotten; 2 has nothing more held
     assert len(got) == 1
+
+
+def test_a_delayed_entry_late_only_because_the_tick_is_goes_at_once() -> None:
+    # 50 ms of channel delay, decided by a radio tick 150 ms late: late, but not for good.
+    bus = MemoryBus()
+    rule = OneBatchPerLoop(DT, TICK, PHASES, lead_s=0.01)
+    params = RadioParams(delay=DelayParams(base_s=0.05))
+    relay = RadioRelay(bus, RadioChannel(params, seed=1), RUN, send_ahead=True, coalesce=rule)
+    relay.start()
+    got: list[RxBatch] = []
+    bus.subscribe(keys.rx(RUN, 2), lambda _k, p: got.append(decode(p, RxBatch)))
+    for u in (1, 2):
+        odom = Odometry(u, 0, 0.0, (float(u), 0.0, 5.0), (0.0, 0.0, 0.0))
+        bus.put(keys.tx_odom(RUN, u), encode(TxFrame(odom, odom.position)))
+    relay.tick(0.2)  # receiver 2 steps next at 0.249: a zero-delay entry would wait
+    assert [(o.uav_id, d) for b in got for o, d in zip(b.odometry, b.due, strict=True)] == [
+        (1, pytest.approx(0.05))
+    ]
