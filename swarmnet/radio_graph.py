@@ -16,6 +16,10 @@ over the trees, goal and UAV poses of ``/swarm/scene`` and ``/uav/<id>/pose``:
                      of the loop before) and the event's text above the UAVs it touches; kept
                      ``event_lifetime_s``.
 
+Each line list holds every UAV it touches once (``points``, ascending id) and its segments as
+pairs of ``indices`` into them. This module is the definition, kept plain; the recorder writes
+the same text from arrays (``swarmnet.record.graph_arrays``, ~50x cheaper at 1000 UAVs).
+
 Pure: no clock and no I/O; the caller passes the stamp (Unix ns, the recording's time base).
 """
 
@@ -99,19 +103,23 @@ def line_list(
     color: Mapping[str, float],
     thickness_px: float,
 ) -> dict[str, Any]:
-    """One ``foxglove.LinePrimitive`` (LINE_LIST) with a segment per pair, screen-pixel wide."""
-    points = []
-    for a, b in pairs:
-        points += [_point(positions[a]), _point(positions[b])]
+    """One ``foxglove.LinePrimitive`` (LINE_LIST) with a segment per pair, screen-pixel wide.
+
+    Each UAV of the pairs is one point (ascending id) and the segments are pairs of
+    ``indices`` into them: a UAV with 20 links is written once, not 20 times (record format 3;
+    before, every segment repeated its two points and ``indices`` was empty)."""
+    pairs = list(pairs)
+    used = sorted({uav for pair in pairs for uav in pair})
+    at = {uav: k for k, uav in enumerate(used)}
     return {
         "type": LINE_LIST,
         "pose": _IDENTITY,
         "thickness": thickness_px,
         "scale_invariant": True,
-        "points": points,
+        "points": [_point(positions[uav]) for uav in used],
         "color": dict(color),
         "colors": [],
-        "indices": [],
+        "indices": [at[uav] for pair in pairs for uav in pair],
     }
 
 
@@ -182,33 +190,6 @@ def _compact(obj: Any) -> str:
     return json.dumps(obj, separators=(",", ":"))
 
 
-_POINT_FMT: Final = '{"x":%r,"y":%r,"z":%r}'
-# The ``links`` entity is written every loop: it is formatted from these pieces (the text
-# json.dumps would write, see the tests), ~4x cheaper than building dicts for json.dumps.
-_LINKS_HEAD, _LINKS_TAIL = _compact(entity(0, "links", lines=[{}])).split('"lines":[{}]')
-_LINKS_HEAD = _LINKS_HEAD.replace('"timestamp":{"sec":0,"nsec":0}', '"timestamp":%s')
-_LINE_HEAD = {
-    tuple(c.values()): _compact(line_list((), {}, c, 2.0)).split('"points":[]')
-    for c in (MUTUAL, ONE_WAY, HELD)
-}
-
-
-def _links_json(
-    ns: int,
-    mutual: Sequence[Pair],
-    one_way: Sequence[Pair],
-    held: Sequence[Pair],
-    pos: Mapping[int, Vec3],
-) -> str:
-    lines = []
-    point = {uav: _POINT_FMT % tuple(map(float, p)) for uav, p in pos.items()}  # once per UAV
-    for pairs, color in ((mutual, MUTUAL), (one_way, ONE_WAY), (held, HELD)):
-        points = ",".join(point[a] + "," + point[b] for a, b in pairs)
-        head, tail = _LINE_HEAD[tuple(color.values())]
-        lines.append(head + '"points":[' + points + "]" + tail)
-    return _LINKS_HEAD % _compact(stamp(ns)) + '"lines":[' + ",".join(lines) + "]" + _LINKS_TAIL
-
-
 class RadioGraph:
     """Builds the ``/swarm/radio`` message of each loop (see the module docstring)."""
 
@@ -250,18 +231,28 @@ class RadioGraph:
                     lines=[line_list(lost, positions, CUT, 4.0)],
                 )
             )
-        for n, detail in enumerate(self._events):
-            entities.append(self._event_entity(ns, n, detail, positions))
-        self._events.clear()
+        entities += self.take_event_entities(ns, self._before, positions)
         self._before = now
-        more = "".join("," + _compact(e) for e in entities)
-        text = '{"deletions":[],"entities":[' + _links_json(ns, mutual, one_way, held, positions)
-        return (text + more + "]}").encode()
+        lines = [
+            line_list(mutual, positions, MUTUAL, 2.0),
+            line_list(one_way, positions, ONE_WAY, 2.0),
+            line_list(held, positions, HELD, 2.0),
+        ]
+        entities.insert(0, entity(ns, "links", lines=lines))
+        return _compact({"deletions": [], "entities": entities}).encode()
+
+    def take_event_entities(
+        self, ns: int, before: set[Pair], positions: Mapping[int, Vec3]
+    ) -> list[dict[str, Any]]:
+        """The entities of the radio events since the last loop (``before``: the links of
+        the loop before), and forget them."""
+        events, self._events = self._events, []
+        return [self._event_entity(ns, n, d, before, positions) for n, d in enumerate(events)]
 
     def _event_entity(
-        self, ns: int, n: int, detail: str, positions: Mapping[int, Vec3]
+        self, ns: int, n: int, detail: str, before: set[Pair], positions: Mapping[int, Vec3]
     ) -> dict[str, Any]:
-        known = {p for p in self._before if p[0] in positions and p[1] in positions}
+        known = {p for p in before if p[0] in positions and p[1] in positions}
         found = cut_by(detail, known)
         cut, named = found if found is not None else ([], set())
         about = [positions[u] for u in sorted(named) if u in positions] or list(positions.values())

@@ -6,6 +6,8 @@ a 1000-UAV loop 1003. ``MessageAdder`` appends the same Message record (opcode, 
 channel, sequence, log time, publish time, data) with one pack to the open chunk and keeps
 the chunk's message index and the file's statistics exactly as ``add_message`` does, so the
 file is byte for byte the one the library writes (``tests/unit/test_record_fast.py``).
+``add_many`` writes a whole loop's messages (one log time) with one buffer write; the chunk's
+size cap is checked after them, so a loop is never split over two chunks by the cap.
 
 It reaches into the writer's private state (mcap 1.x, chunked, not a live tee); where that
 state is not as expected it falls back to ``add_message`` itself.
@@ -14,6 +16,7 @@ state is not as expected it falls back to ``add_message`` itself.
 from __future__ import annotations
 
 import struct
+from collections.abc import Sequence
 from typing import Any
 
 from mcap.records import MessageIndex
@@ -23,6 +26,7 @@ _MESSAGE_OPCODE = 0x05
 _HEAD = struct.Struct("<BQHIQQ")
 """opcode, record length, channel id, sequence, log time, publish time."""
 _HEAD_FIELDS = 2 + 4 + 8 + 8
+_HEAD_SIZE = _HEAD.size
 
 
 class MessageAdder:
@@ -81,4 +85,50 @@ class MessageAdder:
             )
         )
         buffer.write(data)
+        self._writer._Writer__maybe_finalize_chunk()
+
+    def add_many(
+        self,
+        channels: Sequence[int],
+        log_time: int,
+        data: Sequence[bytes],
+        publish_time: int,
+        sequence: int = 0,
+    ) -> None:
+        """Append one message per ``(channels[k], data[k])``, all at ``log_time``, in order."""
+        if not self._fast:
+            for channel, payload in zip(channels, data, strict=True):
+                self._writer.add_message(channel, log_time, payload, publish_time, sequence)
+            return
+        if not data:
+            return
+        stats, chunk = self._stats, self._chunk
+        if stats.message_count == 0 or log_time < stats.message_start_time:
+            stats.message_start_time = log_time
+        if log_time > stats.message_end_time:
+            stats.message_end_time = log_time
+        counts = stats.channel_message_counts
+        stats.message_count += len(data)
+        if chunk.num_messages == 0 or log_time < chunk.message_start_time:
+            chunk.message_start_time = log_time
+        if log_time > chunk.message_end_time:
+            chunk.message_end_time = log_time
+        chunk.num_messages += len(data)
+        buffer = chunk.record_writer._buffer
+        indices = chunk.message_indices
+        offset = buffer.tell()
+        pack = _HEAD.pack
+        publish = publish_time
+        parts: list[bytes] = []
+        for channel, payload in zip(channels, data, strict=True):
+            counts[channel] += 1
+            index = indices.get(channel)
+            if not index:
+                index = indices[channel] = MessageIndex(channel_id=channel, records=[])
+            index.records.append((log_time, offset))
+            size = len(payload)
+            head = pack(_MESSAGE_OPCODE, _HEAD_FIELDS + size, channel, sequence, log_time, publish)
+            parts += (head, payload)
+            offset += _HEAD_SIZE + size
+        buffer.write(b"".join(parts))
         self._writer._Writer__maybe_finalize_chunk()

@@ -29,9 +29,11 @@ __all__ = [
 ]
 """The format's names; ``swarmnet.record`` re-exports exactly these (listed once, here)."""
 
-RECORD_FORMAT = "2"
+RECORD_FORMAT = "3"
 """Bumped when a topic or a field changes meaning; stored in the ``swarmnet`` metadata record.
-2: log/publish times are ``epoch_ns`` + simulated time (1: simulated time from 0)."""
+3: ``/swarm/radio``'s line lists hold each UAV once and their segments as ``indices`` (2: two
+points per segment, no indices); 2: log/publish times are ``epoch_ns`` + simulated time (1:
+simulated time from 0). ``read_run`` reads all three (it does not read ``/swarm/radio``)."""
 
 SIM_EPOCH_NS = 946_684_800 * 1_000_000_000
 """Time zero of a run without a wall-clock start (``swarm sim``, lockstep): 2000-01-01T00:00:00Z.

@@ -16,12 +16,23 @@ from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
+import numpy as np
 from mcap.writer import CompressionType, Writer
 
 from swarmnet.core.types import Cylinder, Vec3
 from swarmnet.live.tee import LiveSink, NullFile, TeeWriter
-from swarmnet.radio_graph import TOPIC_RADIO, RadioGraph
+from swarmnet.radio_graph import TOPIC_RADIO
 from swarmnet.record.fast_add import MessageAdder
+from swarmnet.record.graph_arrays import ArrayRadioGraph, IdLists
+from swarmnet.record.loop_text import (
+    dumps,
+    event_json,
+    neighbours_json,
+    points,
+    poses_json,
+    states_json,
+    vec,
+)
 from swarmnet.record.schema import (
     FRAME_ID,
     RECORD_FORMAT,
@@ -38,6 +49,13 @@ from swarmnet.record.schema import (
 )
 from swarmnet.scenario import obstacles_from_meta
 
+COMPRESSIONS = {
+    "zstd": CompressionType.ZSTD,
+    "lz4": CompressionType.LZ4,
+    "none": CompressionType.NONE,
+}
+"""The chunk compressions ``RunRecorder`` offers (zstd, the default: see docs/formats.md)."""
+
 
 def _time_ns(t: float) -> int:
     if not math.isfinite(t) or t < 0.0:
@@ -45,41 +63,8 @@ def _time_ns(t: float) -> int:
     return round(t * 1e9)
 
 
-def _finite_or_none(value: Any) -> Any:
-    """``value`` with every non-finite float replaced by None, recursively (JSON has no NaN)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _finite_or_none(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_finite_or_none(v) for v in value]
-    return value
-
-
-def _dumps(obj: Any) -> bytes:
-    try:
-        text = json.dumps(obj, separators=(",", ":"), allow_nan=False)
-    except ValueError:
-        # Rare path (a diverged state): the fast path above costs nothing when all is finite.
-        text = json.dumps(_finite_or_none(obj), separators=(",", ":"), allow_nan=False)
-    return text.encode()
-
-
-def _vec(v: Vec3) -> dict[str, float]:
-    return {"x": v[0], "y": v[1], "z": v[2]}
-
-
 def _stamp(ns: int) -> dict[str, int]:
     return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-
-
-def _heading_quaternion(velocity: Vec3) -> dict[str, float]:
-    """Yaw-only orientation along the horizontal velocity, so Foxglove's pose arrow shows it."""
-    vx, vy = velocity[0], velocity[1]
-    if not (math.isfinite(vx) and math.isfinite(vy)) or vx * vx + vy * vy < 1e-12:
-        return {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
-    half = 0.5 * math.atan2(vy, vx)
-    return {"x": 0.0, "y": 0.0, "z": math.sin(half), "w": math.cos(half)}
 
 
 def _scene_update(meta: Mapping[str, Any], stamp_ns: int) -> dict[str, Any]:
@@ -106,8 +91,8 @@ def _scene_update(meta: Mapping[str, Any], stamp_ns: int) -> dict[str, Any]:
         else:
             cubes.append(
                 {
-                    "pose": {"position": _vec(ob.center), "orientation": identity},
-                    "size": _vec(ob.size),
+                    "pose": {"position": vec(ob.center), "orientation": identity},
+                    "size": vec(ob.size),
                     "color": grey,
                 }
             )
@@ -141,84 +126,6 @@ def _scene_update(meta: Mapping[str, Any], stamp_ns: int) -> dict[str, Any]:
     return {"deletions": [], "entities": [entity]}
 
 
-# The per-loop messages are formatted from templates: ~5x cheaper than building dicts for
-# json.dumps (measured: ~100 -> ~20 us per 9-UAV loop). ``%r`` of a Python float is exactly what
-# json.dumps writes; values are passed through float() first so numpy scalars format the same.
-# Non-finite values take the slow json.dumps path, which writes them as null.
-_UAV_FMT = (
-    '{"id":%d,"position":{"x":%r,"y":%r,"z":%r},"velocity":{"x":%r,"y":%r,"z":%r},'
-    '"odom_position":{"x":%r,"y":%r,"z":%r}}'
-)
-_POSE_FMT = (
-    '{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"' + FRAME_ID + '",'
-    '"pose":{"position":{"x":%r,"y":%r,"z":%r},"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}}}'
-)
-
-
-def _sample_values(s: UavSample) -> tuple[float, ...]:
-    p, v, o = s.position, s.velocity, s.odom_position
-    return tuple(map(float, (p[0], p[1], p[2], v[0], v[1], v[2], o[0], o[1], o[2])))
-
-
-def _states_json(loop: int, t: float, samples: Sequence[UavSample]) -> bytes:
-    parts = []
-    for s in samples:
-        values = _sample_values(s)
-        if not all(map(math.isfinite, values)):
-            return _dumps(
-                {
-                    "loop": loop,
-                    "t": t,
-                    "uavs": [
-                        {
-                            "id": int(u.uav_id),
-                            "position": _vec(u.position),
-                            "velocity": _vec(u.velocity),
-                            "odom_position": _vec(u.odom_position),
-                        }
-                        for u in samples
-                    ],
-                }
-            )
-        parts.append(_UAV_FMT % (s.uav_id, *values))
-    return f'{{"loop":{int(loop)},"t":{float(t)!r},"uavs":[{",".join(parts)}]}}'.encode()
-
-
-def _ints(values: Sequence[int]) -> str:
-    return ",".join(map(str, map(int, values)))
-
-
-def _neighbours_json(
-    loop: int,
-    t: float,
-    neighbours: Mapping[int, Sequence[int]],
-    heard: Mapping[int, Sequence[int]] | None,
-) -> bytes:
-    """The ``/swarm/neighbours`` message, formatted as json.dumps would write it (~3x cheaper
-    than building the dicts; ``t`` is finite, ``_time_ns`` checked it)."""
-    parts = []
-    for uav in sorted(neighbours):
-        ids = neighbours[uav]
-        entry = f'{{"id":{int(uav)},"ids":[{_ints(ids)}],"count":{len(ids)}'
-        if heard is not None:
-            entry += f',"heard":[{_ints(heard.get(uav, ()))}]'
-        parts.append(entry + "}")
-    return f'{{"loop":{int(loop)},"t":{json.dumps(t)},"neighbours":[{",".join(parts)}]}}'.encode()
-
-
-def _pose_json(sec: int, nsec: int, s: UavSample) -> bytes:
-    x, y, z = (float(c) for c in s.position)
-    q = _heading_quaternion(s.velocity)
-    if math.isfinite(x) and math.isfinite(y) and math.isfinite(z):
-        return (_POSE_FMT % (sec, nsec, x, y, z, q["z"], q["w"])).encode()
-    pose = {
-        "timestamp": {"sec": sec, "nsec": nsec},
-        "frame_id": FRAME_ID,
-        "pose": {"position": _vec(s.position), "orientation": q},
-    }
-    return _dumps(pose)
-
-
 class RunRecorder:
     """Writes one run to an MCAP file; use as a context manager or call ``close()``.
 
@@ -227,7 +134,8 @@ class RunRecorder:
     ``epoch_ns`` is the Unix time (ns) of simulated time 0 and ``time_base`` how it was
     chosen (``TIME_BASES``): both go into the ``swarmnet`` metadata record. ``live`` streams
     every channel and message to a live view as well (``swarmnet.live``); with ``path=None``
-    nothing is written to disk and only ``live`` sees the run.
+    nothing is written to disk and only ``live`` sees the run. ``compression``: the chunks'
+    (``COMPRESSIONS``; zstd by default).
     """
 
     def __init__(
@@ -236,12 +144,15 @@ class RunRecorder:
         meta: Mapping[str, Any],
         *,
         flush_interval_s: float = 1.0,
-        flush_messages: int = 1000,
+        flush_messages: int = 10_000,
         uav_poses: bool = True,
         epoch_ns: int = SIM_EPOCH_NS,
         time_base: str = "sim",
         live: LiveSink | None = None,
+        compression: str = "zstd",
     ) -> None:
+        if compression not in COMPRESSIONS:
+            raise ValueError(f"compression must be one of {sorted(COMPRESSIONS)}: {compression!r}")
         if not flush_interval_s > 0 or flush_messages < 1:
             raise ValueError("flush_interval_s must be > 0 and flush_messages >= 1")
         if epoch_ns < 0 or time_base not in TIME_BASES:
@@ -266,10 +177,11 @@ class RunRecorder:
         try:
             # Chunks are closed by our own flush policy; the size cap only guards huge swarms.
             writer = Writer(
-                self._file, chunk_size=4 * 1024 * 1024, compression=CompressionType.ZSTD
+                self._file, chunk_size=4 * 1024 * 1024, compression=COMPRESSIONS[compression]
             )
             self._writer: Writer | TeeWriter = writer if live is None else TeeWriter(writer, live)
-            self._add = MessageAdder(self._writer).add  # add_message's effect, cheaper
+            adder = MessageAdder(self._writer)  # add_message's effect, cheaper
+            self._add, self._add_many = adder.add, adder.add_many
             self._writer.start(profile="", library=f"swarmnet record format {RECORD_FORMAT}")
             self._write_metadata(meta_json)
             self._schema_ids = {
@@ -285,11 +197,11 @@ class RunRecorder:
             self._ch_scene = self._channel(TOPIC_SCENE, "foxglove.SceneUpdate")
             self._ch_radio = self._channel(TOPIC_RADIO, "foxglove.SceneUpdate")
             self._ch_radio_stats = self._channel(TOPIC_RADIO_STATS, "swarmnet.RadioStats")
-            self._graph = RadioGraph()
+            self._graph = ArrayRadioGraph()
             self._ch_poses: dict[int, int] = {}
             t0 = self._epoch_ns
             self._writer.add_message(self._ch_scenario, t0, meta_json.encode(), t0)
-            scene = _dumps(_scene_update(self._meta, t0))
+            scene = dumps(_scene_update(self._meta, t0))
             self._writer.add_message(self._ch_scene, t0, scene, t0)
             # First flush at once: schemas, channels and scenario survive even an early crash.
             self._writer.flush()
@@ -298,6 +210,7 @@ class RunRecorder:
             raise
         self._last_flush_t = 0.0
         self._pending = 0
+        self._events_seen = 0
 
     def _write_metadata(self, meta_json: str) -> None:
         self._writer.add_metadata(
@@ -332,24 +245,55 @@ class RunRecorder:
     ) -> None:
         """Record one swarming loop: every UAV's sample and every neighbour set, and (when
         known) whom each UAV heard this loop, for the radio graph."""
+        values = np.array(
+            [(*s.position, *s.velocity, *s.odom_position) for s in samples], dtype=np.float64
+        ).reshape(-1, 9)
+        self.loop_arrays(
+            loop,
+            t,
+            [s.uav_id for s in samples],
+            values,
+            IdLists.from_mapping(neighbours),
+            None if heard is None else IdLists.from_mapping(heard),
+        )
+
+    def loop_arrays(
+        self,
+        loop: int,
+        t: float,
+        ids: Sequence[int],
+        values: np.ndarray,
+        neighbours: IdLists,
+        heard: IdLists | None = None,
+    ) -> None:
+        """``loop`` from arrays: ``values`` (N, 9) holds the true position, true velocity and
+        odometry position of UAV ``ids[k]`` in row k (the order of ``/swarm/states``)."""
         self._check_open()
         ns = self._epoch_ns + _time_ns(t)
-        add = self._add
-        add(self._ch_states, ns, _states_json(loop, t, samples), ns, loop)
-        add(self._ch_neighbours, ns, _neighbours_json(loop, t, neighbours, heard), ns, loop)
-        known = {s.uav_id: s.position for s in samples if all(map(math.isfinite, s.position))}
-        add(self._ch_radio, ns, self._graph.loop(ns, known, neighbours, heard), ns, loop)
-        self._pending += 3
+        ids = [int(u) for u in ids]
+        point = points(values[:, 0:3])
+        finite = np.flatnonzero(np.isfinite(values[:, 0:3]).all(axis=1))
+        order = finite[np.argsort(np.asarray(ids, np.int64)[finite], kind="stable")]
+        known = np.asarray(ids, np.int64)[order]
+
+        def positions() -> dict[int, Vec3]:
+            rows = values[finite, 0:3].tolist()
+            return {ids[k]: tuple(p) for k, p in zip(finite.tolist(), rows, strict=True)}
+
+        point_of = [point[k] for k in order.tolist()]
+        graph = self._graph.loop(ns, known, point_of, neighbours, heard, positions)
+        channels = [self._ch_states, self._ch_neighbours, self._ch_radio]
+        data = [states_json(loop, t, ids, values, point),
+                neighbours_json(loop, t, neighbours, heard), graph]  # fmt: skip
         if self._uav_poses:
-            sec, nsec = divmod(ns, 1_000_000_000)
-            for s in samples:
-                channel = self._ch_poses.get(s.uav_id)
-                if channel is None:
-                    channel = self._ch_poses[s.uav_id] = self._channel(
-                        f"/uav/{s.uav_id}/pose", "foxglove.PoseInFrame"
-                    )
-                add(channel, ns, _pose_json(sec, nsec, s), ns, loop)
-            self._pending += len(samples)
+            poses = self._ch_poses
+            for uav in ids:
+                if uav not in poses:  # registered before the loop's messages: one batch
+                    poses[uav] = self._channel(f"/uav/{uav}/pose", "foxglove.PoseInFrame")
+            channels += [poses[uav] for uav in ids]
+            data += poses_json(ns, values, point)
+        self._add_many(channels, ns, data, ns, loop)
+        self._pending += len(data)
         # Flush only here, after a whole loop, so every chunk on disk holds complete loops.
         if (
             t - self._last_flush_t >= self._flush_interval_s
@@ -363,18 +307,47 @@ class RunRecorder:
         """Record an event (``collision``, ``joined``, ``lost``, ``rejected``, ...)."""
         self._check_open()
         ns = self._epoch_ns + _time_ns(t)
-        data = _dumps({"t": t, "kind": kind, "uav_id": uav_id, "detail": detail})
-        self._writer.add_message(self._ch_events, ns, data, ns)
+        self._add(self._ch_events, ns, event_json(t, kind, uav_id, detail), ns)
         self._pending += 1
         if kind == "radio":
             self._graph.event(detail)
+
+    def record_events(self, events: Sequence[dict[str, Any]]) -> None:
+        """Record the entries of a run's event list (``sim.result.event_dict``) not recorded
+        yet, and mark each ``recorded``. The list only grows by appending, so only the entries
+        since the last call are looked at: a long run costs per event, not per event and loop
+        (scanning the whole list every loop was quadratic: 70,000 events in 3 s at 1000 UAVs).
+        Events of one time go into the file in one batch (thousands a loop at take-off)."""
+        self._check_open()
+        batch: list[bytes] = []
+        batch_ns = -1
+        for e in events[self._events_seen :]:
+            if e.get("recorded"):
+                continue
+            t, kind, detail = e["t"], e["kind"], e["detail"]
+            ns = self._epoch_ns + _time_ns(t)
+            if ns != batch_ns and batch:
+                self._add_events(batch_ns, batch)
+                batch = []
+            batch_ns = ns
+            batch.append(event_json(t, kind, e["uav_id"], detail))
+            if kind == "radio":
+                self._graph.event(detail)
+            e["recorded"] = True
+        if batch:
+            self._add_events(batch_ns, batch)
+        self._events_seen = len(events)
+
+    def _add_events(self, ns: int, batch: list[bytes]) -> None:
+        self._add_many([self._ch_events] * len(batch), ns, batch, ns)
+        self._pending += len(batch)
 
     def radio_stats(self, t: float, counters: Mapping[str, int]) -> None:
         """Record the radio's counters (totals since the start) at simulated time ``t``."""
         self._check_open()
         ns = self._epoch_ns + _time_ns(t)
-        data = _dumps({"t": t, "counters": {k: int(v) for k, v in sorted(counters.items())}})
-        self._writer.add_message(self._ch_radio_stats, ns, data, ns)
+        data = dumps({"t": t, "counters": {k: int(v) for k, v in sorted(counters.items())}})
+        self._add(self._ch_radio_stats, ns, data, ns)
         self._pending += 1
 
     def close(self) -> None:

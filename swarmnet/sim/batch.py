@@ -242,7 +242,4 @@ def _record(
     hid, hb = sender_id.tolist(), heard_bounds.tolist()
     heard = {uid: tuple(hid[hb[i] : hb[i + 1]]) for i, uid in enumerate(ids)}
     recorder.loop(k, t, samples, neighbours, heard)
-    for e in events:
-        if not e.get("recorded"):
-            recorder.event(e["t"], e["kind"], e["uav_id"], e["detail"])
-            e["recorded"] = True
+    recorder.record_events(events)

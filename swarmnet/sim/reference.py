@@ -122,7 +122,4 @@ def _record(
     neighbours = {node.uav_id: tuple(sorted(node.agent.table)) for node in nodes}
     heard = {node.uav_id: node.take_heard() for node in nodes}
     recorder.loop(k, t, samples, neighbours, heard)
-    for e in events:
-        if not e.get("recorded"):
-            recorder.event(e["t"], e["kind"], e["uav_id"], e["detail"])
-            e["recorded"] = True
+    recorder.record_events(events)

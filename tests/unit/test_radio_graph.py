@@ -34,8 +34,11 @@ def update_of(graph: RadioGraph, *args: Any) -> dict[str, Any]:
 
 
 def segments(line: dict[str, Any]) -> set[tuple[tuple[float, ...], tuple[float, ...]]]:
+    """A LINE_LIST's segments: every two indices into its points (record format 3)."""
     pts = [(p["x"], p["y"], p["z"]) for p in line["points"]]
-    return {(pts[i], pts[i + 1]) for i in range(0, len(pts), 2)}
+    assert len(set(pts)) == len(pts), "each UAV is one point"
+    ends = [pts[i] for i in line["indices"]]
+    return {(ends[i], ends[i + 1]) for i in range(0, len(ends), 2)}
 
 
 def seg(a: int, b: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
@@ -157,7 +160,8 @@ def test_recorded_radio_graph_matches_neighbours_and_foxglove_schemas(tmp_path: 
         heard = {n["id"]: n["heard"] for n in nbrs["neighbours"]}
         drawn = update["entities"][0]["lines"]
         for line, pairs in zip(drawn, classify(table, heard, pos), strict=True):
-            assert len(line["points"]) == 2 * len(pairs)
+            assert len(line["indices"]) == 2 * len(pairs)
+            assert len(line["points"]) == len({uav for pair in pairs for uav in pair})
         # A UAV hears only neighbours it holds.
         assert all(set(heard[i]) <= set(table[i]) for i in table)
     # The halves never hear each other before the heal, and do after it.

@@ -199,7 +199,7 @@ def test_plain_mcap_reader_sees_json_schema_topics(tmp_path: Path) -> None:
     assert json.loads(metadata["scenario"]["json"]) == META
     assert metadata["scenario"]["name"] == "synthetic"
     assert metadata["swarmnet"] == {
-        "record_format": "2",
+        "record_format": "3",
         "time": "sim",
         "epoch_ns": str(SIM_EPOCH_NS),
     }
@@ -250,3 +250,93 @@ def test_radio_stats_and_heard_round_trip(tmp_path: Path) -> None:
     record(tmp_path / "old.mcap")
     old = read_run(tmp_path / "old.mcap")
     assert old.heard is None and old.radio_stats == []
+
+
+def test_events_in_batches_are_the_events_one_by_one(tmp_path: Path) -> None:
+    """``record_events`` (a run's growing list, a batch per time) writes the file ``event``
+    writes one call at a time, marks each entry, and records nothing twice."""
+    from swarmnet.record.loop_text import event_json
+
+    events: list[dict[str, Any]] = []
+    paths = {mode: tmp_path / f"{mode}.mcap" for mode in ("batch", "single")}
+    recs = {mode: RunRecorder(path, META) for mode, path in paths.items()}
+    for k in range(30):
+        t = k * DT
+        for n in range(k % 4):  # some loops without events, some with several
+            uav = None if n == 2 else 1 + n
+            events.append({"t": t, "kind": "joined", "uav_id": uav, "detail": f"neighbour {n}"})
+        events.append({"t": t + DT, "kind": "radio", "uav_id": None, "detail": 'x "é"\n'})
+        for rec in recs.values():
+            rec.loop(k, t + DT, [sample(1, k), sample(2, k)], {1: (2,), 2: (1,)})
+        recs["batch"].record_events(events)
+        for e in events[len(events) - (k % 4) - 1 :]:
+            recs["single"].event(e["t"], e["kind"], e["uav_id"], e["detail"])
+    recs["batch"].record_events(events)  # nothing new: nothing written
+    for rec in recs.values():
+        rec.close()
+    assert all(e["recorded"] for e in events)
+    assert paths["batch"].read_bytes() == paths["single"].read_bytes()
+    assert len(read_run(paths["batch"]).events) == len(events)
+    for t, uav, detail in ((3, None, "a"), (0.1, 7, 'q"\\\u00e9'), (2.5, None, "")):
+        want = json.dumps(
+            {"t": t, "kind": "k", "uav_id": uav, "detail": detail}, separators=(",", ":")
+        )
+        assert event_json(t, "k", uav, detail) == want.encode()
+
+
+def test_a_big_swarm_unclosed_holds_whole_loops(tmp_path: Path) -> None:
+    """400 UAVs with 40 neighbours each: chunks close at the 4 MiB cap, not only every 1 s, and
+    a file left open (a crash) still reads as whole loops up to its last chunk."""
+    path = tmp_path / "run.mcap"
+    rec = RunRecorder(path, META)
+    ids = list(range(400))
+    nbrs = {i: tuple((i + d) % 400 for d in range(1, 41)) for i in ids}
+    for k in range(12):
+        rec.loop(k, k * DT, [sample(i, k) for i in ids], nbrs, nbrs)
+    run = read_run(path)  # not closed: what a killed process leaves
+    assert 1 <= len(run.loops) < 12, "some chunk closed by size before the 1 s flush"
+    assert run.loops.tolist() == list(range(len(run.loops)))
+    assert not np.isnan(run.positions).any(), "every loop read is whole"
+    assert all(len(n) == 400 for n in run.neighbours)
+    rec.close()
+    assert len(read_run(path).loops) == 12
+
+
+def test_a_format_2_file_still_reads(tmp_path: Path) -> None:
+    """Format 2 drew the radio graph with two points per segment; ``read_run`` (and so
+    ``swarm plot`` and ``swarm replay``) reads such a file as before."""
+    from mcap.writer import Writer
+
+    from swarmnet.record import SCHEMAS
+
+    path = tmp_path / "old.mcap"
+    with path.open("wb") as f:
+        w = Writer(f)
+        w.start("", "swarmnet record format 2")
+        w.add_metadata("swarmnet", {"record_format": "2", "time": "sim", "epoch_ns": "0"})
+        w.add_metadata("scenario", {"json": json.dumps(META)})
+        ch = {}
+        for topic, schema in (("/swarm/states", "swarmnet.SwarmStates"),
+                              ("/swarm/neighbours", "swarmnet.Neighbours"),
+                              ("/swarm/radio", "foxglove.SceneUpdate")):  # fmt: skip
+            sid = w.register_schema(schema, "jsonschema", json.dumps(SCHEMAS[schema]).encode())
+            ch[topic] = w.register_channel(topic, "json", sid)
+        p = {"x": 1.0, "y": 2.0, "z": 3.0}
+        q = {"x": 4.0, "y": 2.0, "z": 3.0}
+        for k in range(3):
+            ns = SIM_EPOCH_NS + (k + 1) * 100_000_000
+            uavs = [{"id": 1, "position": p, "velocity": p, "odom_position": p},
+                    {"id": 2, "position": q, "velocity": q, "odom_position": q}]  # fmt: skip
+            state = {"loop": k, "t": (k + 1) * DT, "uavs": uavs}
+            nbrs = {"loop": k, "t": (k + 1) * DT, "neighbours": [
+                {"id": 1, "ids": [2], "count": 1}, {"id": 2, "ids": [1], "count": 1}]}  # fmt: skip
+            line = {"type": 2, "points": [p, q], "indices": []}
+            radio = {"deletions": [], "entities": [{"id": "links", "lines": [line]}]}
+            for topic, msg in (("/swarm/states", state), ("/swarm/neighbours", nbrs),
+                               ("/swarm/radio", radio)):  # fmt: skip
+                w.add_message(ch[topic], ns, json.dumps(msg).encode(), ns, k)
+        w.finish()
+    run = read_run(path)
+    assert run.loops.tolist() == [0, 1, 2] and run.uav_ids == (1, 2)
+    assert run.neighbours[2] == {1: (2,), 2: (1,)}
+    assert run.positions[1, 1].tolist() == [4.0, 2.0, 3.0]

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
+from typing import Any
 
 import pytest
 from mcap.writer import CompressionType, Writer
 
 from swarmnet.config import load_scenario
-from swarmnet.record import RunRecorder, fast_add
+from swarmnet.record import SIM_EPOCH_NS, RunRecorder, UavSample, fast_add
 from swarmnet.sim import simulate
 
 WORLDS = Path(__file__).resolve().parents[2] / "worlds"
@@ -54,7 +55,8 @@ def test_a_recorded_run_is_byte_identical_either_way(
 def test_the_neighbours_message_is_what_json_dumps_writes() -> None:
     import json
 
-    from swarmnet.record.writer import _neighbours_json
+    from swarmnet.record.graph_arrays import IdLists
+    from swarmnet.record.loop_text import neighbours_json
 
     neighbours = {5: (1, 2), 1: (), 2: (5, 1, 7)}
     for heard in (None, {5: (1,), 2: (7, 5)}):
@@ -66,4 +68,105 @@ def test_the_neighbours_message_is_what_json_dumps_writes() -> None:
             entries.append(entry)
         for t in (0.1, 3, 46.300000000000004):
             want = json.dumps({"loop": 7, "t": t, "neighbours": entries}, separators=(",", ":"))
-            assert _neighbours_json(7, t, neighbours, heard) == want.encode()
+            got = neighbours_json(
+                7,
+                t,
+                IdLists.from_mapping(neighbours),
+                None if heard is None else IdLists.from_mapping(heard),
+            )
+            assert got == want.encode()
+
+
+def _reference_messages(
+    ns: int, loop: int, t: float, samples: list[UavSample], neighbours: Any, heard: Any, graph: Any
+) -> list[bytes]:
+    """A loop's messages as the dicts they stand for, through json.dumps (what a reader sees),
+    the radio graph through ``RadioGraph`` (the definition)."""
+    import json
+    import math
+
+    def vec(v: Any) -> dict[str, float]:
+        return {"x": float(v[0]), "y": float(v[1]), "z": float(v[2])}
+
+    def dumps(obj: Any) -> bytes:
+        return json.dumps(obj, separators=(",", ":")).encode()
+
+    states = {"loop": loop, "t": t, "uavs": [
+        {"id": s.uav_id, "position": vec(s.position), "velocity": vec(s.velocity),
+         "odom_position": vec(s.odom_position)} for s in samples]}  # fmt: skip
+    entries = []
+    for uav in sorted(neighbours):
+        entry = {"id": uav, "ids": list(neighbours[uav]), "count": len(neighbours[uav])}
+        if heard is not None:
+            entry["heard"] = list(heard.get(uav, ()))
+        entries.append(entry)
+    known = {s.uav_id: s.position for s in samples}
+    out = [dumps(states), dumps({"loop": loop, "t": t, "neighbours": entries})]
+    out.append(graph.loop(ns, known, neighbours, heard))
+    sec, nsec = divmod(ns, 1_000_000_000)
+    for s in samples:
+        vx, vy = s.velocity[0], s.velocity[1]
+        q = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
+        if vx * vx + vy * vy >= 1e-12:
+            half = 0.5 * math.atan2(vy, vx)
+            q["z"], q["w"] = math.sin(half), math.cos(half)
+        pose = {"timestamp": {"sec": sec, "nsec": nsec}, "frame_id": "world",
+                "pose": {"position": vec(s.position), "orientation": q}}  # fmt: skip
+        out.append(dumps(pose))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_every_loop_message_is_what_the_dicts_make(tmp_path: Path, seed: int) -> None:
+    """Random swarms (UAVs coming and going, ids up to 9999, one-way and held links, radio
+    events): every per-loop message of the file is json.dumps of its dict and the radio graph
+    is ``RadioGraph``'s, byte for byte."""
+    import random
+
+    from mcap.reader import make_reader
+
+    from swarmnet.radio_graph import RadioGraph
+
+    rng = random.Random(seed)
+    pool = rng.sample(range(10_000), 40)
+    path = tmp_path / "run.mcap"
+    graph = RadioGraph()
+    want: list[tuple[str, bytes]] = []
+    with RunRecorder(path, {"name": "random"}) as rec:
+        topics = {}
+        for loop in range(25):
+            t = (loop + 1) * 0.1
+            ns = SIM_EPOCH_NS + round(t * 1e9)
+            alive = rng.sample(pool, rng.randint(0, len(pool)))
+            samples = [UavSample(u, *(tuple(rng.uniform(-50, 50) for _ in range(3))
+                                      for _ in range(3))) for u in alive]  # fmt: skip
+            if samples and rng.random() < 0.3:  # standing still: the pose's identity heading
+                s = samples[0]
+                samples[0] = UavSample(s.uav_id, s.position, (0.0, 0.0, 1.0), s.odom_position)
+            # Tables name UAVs without a sample too (dead ones), and themselves.
+            neighbours = {u: tuple(rng.sample(pool, rng.randint(0, 8))) for u in alive}
+            heard = None
+            if loop % 4:
+                heard = {u: tuple(i for i in ids if rng.random() < 0.6)
+                         for u, ids in neighbours.items()}  # fmt: skip
+            if loop % 7 == 3:
+                a, b = sorted(pool[:3]), sorted(pool[3:9])
+                detail = "partition [" + ",".join(map(str, a)) + "] [" + ",".join(map(str, b)) + "]"
+                for d in (detail, f"blackout UAV {pool[0]}", "heal"):
+                    rec.event(t, "radio", None, d)
+                    graph.event(d)
+            rec.loop(loop, t, samples, neighbours, heard)
+            names = ["/swarm/states", "/swarm/neighbours", "/swarm/radio"]
+            names += [f"/uav/{s.uav_id}/pose" for s in samples]
+            msgs = _reference_messages(ns, loop, t, samples, neighbours, heard, graph)
+            want += list(zip(names, msgs, strict=True))
+    with path.open("rb") as f:
+        got = [(c.topic, m.data) for _, c, m in make_reader(f).iter_messages(log_time_order=False)]
+        topics = {topic for topic, _ in got}
+    per_loop = [
+        (topic, data)
+        for topic, data in got
+        if topic not in ("/swarm/events", "/swarm/scene", "/swarm/scenario")
+    ]
+    assert "/swarm/radio" in topics
+    assert per_loop == want

@@ -1,0 +1,278 @@
+"""The recorder's radio graph (``/swarm/radio``) from id arrays: what ``RadioGraph`` writes.
+
+``swarmnet.radio_graph.RadioGraph`` is the definition (dicts of ids, sets of pairs; the replay
+and the plots use its ``links``/``classify``). At 1000 UAVs its sets of pairs cost ~230 ms a
+loop, so the recorder builds the same message from arrays: a link is one int64 key,
+``lo << 32 | hi`` for an unordered pair (smaller id first), ``src << 32 | dst`` for a
+directed one, and sorting keys sorts pairs the way ``sorted`` sorts tuples of ids. The text
+is the one ``RadioGraph.loop`` writes (``tests/property/test_record_arrays.py`` compares them
+on random graphs); radio events, rare, go through ``RadioGraph``'s own code.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from itertools import chain
+from typing import Any, Final
+
+import numpy as np
+
+from swarmnet.core.types import Vec3
+from swarmnet.radio_graph import (
+    CUT,
+    HELD,
+    MUTUAL,
+    ONE_WAY,
+    Pair,
+    RadioGraph,
+    entity,
+    line_list,
+    stamp,
+)
+
+SHIFT: Final = 32
+MAX_ID: Final = (1 << 31) - 1
+"""A link key holds two ids of 32 bits each; the transport's ids are 0..9999."""
+
+
+@dataclass(frozen=True)
+class IdLists:
+    """One id list per UAV (a neighbour table, whom it heard), flat: ``owners[k]``'s list is
+    ``ids[bounds[k]:bounds[k + 1]]``, in its own order; ``owners`` ascending, unique."""
+
+    owners: np.ndarray  # (K,) int64
+    bounds: np.ndarray  # (K + 1,) int64
+    ids: np.ndarray  # (E,) int64
+
+    @classmethod
+    def from_mapping(cls, lists: Mapping[int, Sequence[int]]) -> IdLists:
+        """The lists of ``{uav: ids}`` (keys sorted, each list kept in its order)."""
+        owners = sorted(int(u) for u in lists)
+        sizes = [len(lists[u]) for u in owners]
+        bounds = np.zeros(len(owners) + 1, np.int64)
+        np.cumsum(sizes, out=bounds[1:])
+        flat = chain.from_iterable(lists[u] for u in owners)
+        ids = np.fromiter(flat, np.int64, count=int(bounds[-1]))
+        return cls(np.asarray(owners, np.int64), bounds, ids)
+
+    def sources(self) -> np.ndarray:
+        """(E,) the owner of each entry of ``ids``."""
+        return np.repeat(self.owners, np.diff(self.bounds))
+
+    def lists(self) -> dict[int, list[int]]:
+        """Back to ``{uav: ids}``."""
+        flat, b = self.ids.tolist(), self.bounds.tolist()
+        return {u: flat[b[k] : b[k + 1]] for k, u in enumerate(self.owners.tolist())}
+
+
+DENSE_IDS: Final = 1 << 20
+"""Ids below this are ranked through a lookup table (one gather), larger ones by search."""
+
+
+class Ranks:
+    """Each id's index in ``known`` (ascending, unique ids), -1 for one not in it."""
+
+    def __init__(self, known: np.ndarray, *lookups: np.ndarray) -> None:
+        """``lookups``: the id arrays that will be ranked (their range sizes the table);
+        raises ``ValueError`` unless every id fits a link key (0..2^31 - 1)."""
+        low, top = 0, -1
+        for a in (known, *lookups):
+            if len(a):
+                low, top = min(low, int(a.min())), max(top, int(a.max()))
+        if low < 0 or top > MAX_ID:
+            raise ValueError(f"UAV ids must be 0..{MAX_ID}, got {low}..{top}")
+        self.known = known
+        self._table: np.ndarray | None = None
+        if top < DENSE_IDS:
+            self._table = np.full(top + 1, -1, np.int64)
+            self._table[known] = np.arange(len(known))
+
+    def __call__(self, ids: np.ndarray) -> np.ndarray:
+        if self._table is not None:
+            return self._table[ids]
+        at = np.searchsorted(self.known, ids)
+        found = member(ids, self.known)
+        return np.where(found, at, -1)
+
+
+def member(values: np.ndarray, sorted_unique: np.ndarray) -> np.ndarray:
+    """(len(values),) bool: which of ``values`` are in ``sorted_unique``."""
+    if len(sorted_unique) == 0:
+        return np.zeros(len(values), bool)
+    at = np.searchsorted(sorted_unique, values)
+    np.minimum(at, len(sorted_unique) - 1, out=at)
+    return sorted_unique[at] == values
+
+
+def unique(keys: np.ndarray) -> np.ndarray:
+    """Sorted unique ``keys`` (``np.unique``'s hash path is ~15x slower on these int64 keys)."""
+    keys = np.sort(keys)
+    keep = np.ones(len(keys), bool)
+    np.not_equal(keys[1:], keys[:-1], out=keep[1:])
+    return keys[keep]
+
+
+def union(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Sorted unique keys in ``a`` or ``b``."""
+    return unique(np.concatenate([a, b]))
+
+
+DENSE_PAIRS: Final = 1 << 24
+"""Up to this many rank pairs, pair keys are looked up in a bitmap (16 MB at most)."""
+
+
+def contains(keys: np.ndarray, values: np.ndarray, m: int) -> np.ndarray:
+    """Which ``values`` are in sorted unique ``keys``; both rank-pair keys of ranks < ``m``.
+    A bitmap of the m x m pairs is one scatter and one gather; a search is ~10x slower."""
+    if m * m > DENSE_PAIRS:
+        return member(values, keys)
+    bitmap = np.zeros(m * m, bool)
+    bitmap[(keys >> SHIFT) * m + (keys & MAX_ID)] = True
+    return bitmap[(values >> SHIFT) * m + (values & MAX_ID)]
+
+
+def minus(a: np.ndarray, b: np.ndarray, m: int) -> np.ndarray:
+    """The keys of sorted unique ``a`` not in sorted unique ``b`` (ranks < ``m``), sorted."""
+    return a[~contains(b, a, m)]
+
+
+def directed(lists: IdLists, rank: Ranks) -> np.ndarray:
+    """Sorted unique directed keys ``rank(i) << 32 | rank(j)``: i holds (or heard) j, both
+    known, i != j. Ranks sort as ids do, so keys sort as the pairs of ids."""
+    src, dst = rank(lists.sources()), rank(lists.ids)
+    keep = (src >= 0) & (dst >= 0) & (src != dst)
+    return unique((src[keep] << SHIFT) | dst[keep])
+
+
+def split(keys: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """(mutual, one-way) unordered keys, each sorted, of sorted unique directed ``keys`` of
+    ranks < ``m``: ``radio_graph.links``."""
+    a, b = keys >> SHIFT, keys & MAX_ID
+    both = contains(keys, (b << SHIFT) | a, m)
+    mutual = keys[both & (a < b)]
+    lo, hi = np.minimum(a, b)[~both], np.maximum(a, b)[~both]
+    return mutual, np.sort((lo << SHIFT) | hi)
+
+
+def pairs_of(keys: np.ndarray) -> list[Pair]:
+    """Unordered keys as ``(lo, hi)`` tuples."""
+    return list(zip((keys >> SHIFT).tolist(), (keys & MAX_ID).tolist(), strict=True))
+
+
+def _compact(obj: Any) -> str:
+    return json.dumps(obj, separators=(",", ":"))
+
+
+_ENCODE: Final = json.JSONEncoder(separators=(",", ":")).encode
+
+
+def _line_pieces(color: Mapping[str, float], thickness_px: float) -> tuple[str, str, str]:
+    """(up to the points, between the points and the indices, after the indices)."""
+    text = _compact(line_list((), {}, color, thickness_px))
+    head, rest = text.split('"points":[]')
+    middle, tail = rest.split('"indices":[]')
+    return head + '"points":[', "]" + middle + '"indices":', tail
+
+
+_LINES: Final = {
+    "mutual": _line_pieces(MUTUAL, 2.0),
+    "one_way": _line_pieces(ONE_WAY, 2.0),
+    "held": _line_pieces(HELD, 2.0),
+    "lost": _line_pieces(CUT, 4.0),
+}
+_MARK: Final = "\x00LINES\x00"
+
+
+def _entity_pieces(ident: str, lifetime_s: float) -> tuple[str, str, str]:
+    """(before the stamp, between the stamp and the lines, after the lines) of an entity."""
+    text = _compact(entity(0, ident, lifetime_s=lifetime_s, lines=[{}]))
+    text = text.replace('"lines":[{}]', '"lines":[' + _MARK + "]")
+    head, rest = text.split('{"sec":0,"nsec":0}', 1)
+    middle, tail = rest.split(_MARK)
+    return head, middle, tail
+
+
+class ArrayRadioGraph:
+    """``RadioGraph`` for the recorder: ``loop`` takes the known UAVs and id lists as arrays."""
+
+    def __init__(self, *, lost_lifetime_s: float = 1.0, event_lifetime_s: float = 3.0) -> None:
+        # The reference graph draws the radio events (its own text) from the same links.
+        self._reference = RadioGraph(
+            lost_lifetime_s=lost_lifetime_s, event_lifetime_s=event_lifetime_s
+        )
+        self._before = np.zeros(0, np.int64)
+        self._links = _entity_pieces("links", 0.0)
+        self._lost_lifetime_s = lost_lifetime_s
+        self._events = False
+
+    def event(self, detail: str) -> None:
+        """A radio event happened: it is drawn with the next loop's positions."""
+        self._reference.event(detail)
+        self._events = True
+
+    def loop(
+        self,
+        ns: int,
+        known: np.ndarray,
+        points: Sequence[str],
+        table: IdLists,
+        heard: IdLists | None,
+        positions: Callable[[], Mapping[int, Vec3]],
+    ) -> bytes:
+        """The ``/swarm/radio`` message of one loop at Unix time ``ns``.
+
+        ``known``: the ids with a finite position this loop, ascending and unique;
+        ``points[k]`` the JSON point (``{"x":..,"y":..,"z":..}``) of ``known[k]``; ``table``:
+        every UAV's neighbour table; ``heard``: whom each heard this loop (None: a recording
+        without it); ``positions()``: ``{id: position}`` of the known UAVs in the samples'
+        order, asked only in a loop with radio events (the order of ``RadioGraph``'s sums).
+        """
+        lookups = [table.owners, table.ids, self._before >> SHIFT, self._before & MAX_ID]
+        if heard is not None:
+            lookups += [heard.owners, heard.ids]
+        rank, m = Ranks(known, *lookups), len(known)
+        table_mutual, table_one_way = split(directed(table, rank), m)
+        if heard is None:
+            mutual, one_way, held = table_mutual, table_one_way, np.zeros(0, np.int64)
+        else:
+            mutual, one_way = split(directed(heard, rank), m)
+            held = minus(union(table_mutual, table_one_way), union(mutual, one_way), m)
+        ranked_now = union(table_mutual, table_one_way)
+        # The links of the loop before, in this loop's ranks (those of UAVs still known).
+        a, b = rank(self._before >> SHIFT), rank(self._before & MAX_ID)
+        keep = (a >= 0) & (b >= 0)
+        lost = minus((a[keep] << SHIFT) | b[keep], ranked_now, m)
+        stamp_text = _compact(stamp(ns))
+        head, middle, tail = self._links
+        lines = ",".join(
+            self._line(kind, keys, points, m)
+            for kind, keys in (("mutual", mutual), ("one_way", one_way), ("held", held))
+        )
+        text = [head, stamp_text, middle, lines, tail]
+        if len(lost):
+            lost_head, lost_middle, lost_tail = _entity_pieces(f"lost/{ns}", self._lost_lifetime_s)
+            line = self._line("lost", lost, points, m)
+            text += [",", lost_head, stamp_text, lost_middle, line, lost_tail]
+        if self._events:
+            self._events = False
+            before = set(pairs_of(self._before))
+            for e in self._reference.take_event_entities(ns, before, positions()):
+                text += [",", _compact(e)]
+        # Kept as ids: the next loop's known UAVs, and so its ranks, may differ.
+        self._before = (known[ranked_now >> SHIFT] << SHIFT) | known[ranked_now & MAX_ID]
+        return ('{"deletions":[],"entities":[' + "".join(text) + "]}").encode()
+
+    @staticmethod
+    def _line(kind: str, keys: np.ndarray, points: Sequence[str], m: int) -> str:
+        """The line list of ``kind``: each UAV of the ranked ``keys`` once (by rank, i.e.
+        ascending id), and a pair of indices into them per key (``radio_graph.line_list``)."""
+        head, middle, tail = _LINES[kind]
+        ends = np.empty(2 * len(keys), np.int64)
+        ends[0::2], ends[1::2] = keys >> SHIFT, keys & MAX_ID
+        used = np.zeros(m, bool)
+        used[ends] = True
+        local = np.cumsum(used) - 1  # rank -> index among the used ranks
+        text = ",".join([points[k] for k in np.flatnonzero(used).tolist()])
+        return head + text + middle + _ENCODE(local[ends].tolist()) + tail
