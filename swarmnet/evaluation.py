@@ -18,6 +18,7 @@ import numpy as np
 
 from swarmnet.core import liveness
 from swarmnet.core import metrics as m
+from swarmnet.core.batch_distance import nearest_distance_batch
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.pairs import close_pairs
 from swarmnet.errors import SafetyError
@@ -82,22 +83,15 @@ class SafetyCheck:
         UAV by UAV, then collisions, pair by pair. ``pairs``: this loop's
         ``core.pairs.close_pairs`` for some ``h >= 2 * uav_radius_m``, if already found.
         """
-        n = len(ids)
-        distance = np.full(n, math.inf)
         events: list[SafetyEvent] = []
-        rows = positions.tolist()
-        if len(self.field):
-            for i in range(n):
-                p = rows[i]
-                if math.isnan(p[0]):
-                    continue
-                at = (p[0], p[1], p[2])
-                distance[i] = d = self.field.nearest_distance(at, OBSTACLE_RANGE_M)
-                if d < self.radius:
-                    for hit in self.field.within(at, self.radius):
-                        if (ids[i], hit.index) not in self.penetrating:
-                            self.penetrating.add((ids[i], hit.index))
-                            events.append(SafetyEvent(t, "penetration", ids[i], hit.index))
+        # All UAVs' distances at once: FCL's numbers, about one FCL call a UAV.
+        distance = nearest_distance_batch(self.field, positions, OBSTACLE_RANGE_M)
+        for i in np.flatnonzero(distance < self.radius).tolist():
+            p = positions[i].tolist()
+            for hit in self.field.within((p[0], p[1], p[2]), self.radius):
+                if (ids[i], hit.index) not in self.penetrating:
+                    self.penetrating.add((ids[i], hit.index))
+                    events.append(SafetyEvent(t, "penetration", ids[i], hit.index))
         near_i, near_j, apart = close_pairs(positions, 2 * self.radius) if pairs is None else pairs
         close = apart < 2 * self.radius
         for i, j in zip(near_i[close].tolist(), near_j[close].tolist(), strict=True):

@@ -100,6 +100,11 @@ class ObstacleField:
     def __len__(self) -> int:
         return len(self.obstacles)
 
+    @property
+    def cell_m(self) -> float:
+        """The grid's cell, also the first radius ``nearest_distance`` searches."""
+        return self._cell
+
     def _ix(self, coordinate: float) -> int:
         return math.floor(coordinate / self._cell)
 
@@ -168,6 +173,12 @@ class ObstacleField:
                 distance, point, normal = surface_hit(obstacle, p)
                 return SurfaceHit(index, distance, point, normal)
         return self.query_fcl(index, p)
+
+    def distance_fcl(self, index: int, p: Vec3) -> float:
+        """``query_fcl(index, p).distance`` alone: the same FCL call and the same float."""
+        probe = fcl.CollisionObject(self._probe, fcl.Transform(np.array(p, dtype=float)))
+        raw = fcl.distance(probe, self._objects[index], self._request, fcl.DistanceResult())
+        return float(raw) + _PROBE_RADIUS
 
     def query_fcl(self, index: int, p: Vec3) -> SurfaceHit:
         """``query`` through FCL: the general path (the default), and the closed forms'

@@ -284,17 +284,30 @@ class BatchHits:
         ]
 
 
-def within_batch(field: ObstacleField, positions: np.ndarray, max_range: float) -> BatchHits:
-    """``field.within(p, max_range)`` for every row p of (N, 3) ``positions``.
+FCL_SLACK_M = 1e-2
+"""With ``FCL_SLACK_REL``: how much shorter than the closed form FCL may measure, at most.
+FCL's GJK stops short of the minimum, so its distance is never shorter than the exact one by
+more than about 1e-3 m + 1e-4 of the distance (``tests/property/test_obstacle_arrays.py``,
+random points and every world's obstacles; at a box's edge it is 2 % *longer*). Ten times that
+margin: a pair whose closed form exceeds a bound by more than the slack cannot come under it
+through FCL, so FCL is not asked (its answer could not change the result)."""
 
-    The same candidates pass (the AABB pre-filter written as the scalar one), the same
-    distances come out (``surface_hits`` for a ``closed_form`` field, else ``field.query``
-    pair by pair: FCL's own numbers), sorted the same way (stable by distance, index order on
-    ties).
+FCL_SLACK_REL = 1e-3
+
+
+def fcl_floor(closed_form: np.ndarray) -> np.ndarray:
+    """A lower bound on FCL's distance given the closed-form distances ``closed_form``."""
+    return closed_form - (FCL_SLACK_M + FCL_SLACK_REL * np.abs(closed_form))
+
+
+def candidate_pairs(
+    arrays: ObstacleArrays, positions: np.ndarray, max_range: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(uav row, obstacle index, squared AABB gap) of every obstacle near each position.
+
+    Every obstacle whose AABB is closer than ``max_range`` to a row is among them, each row's
+    in ascending index; the gap is ``ObstacleField``'s scalar pre-filter, the same floats.
     """
-    arrays = field.arrays
-    if arrays.size == 0 or positions.shape[0] == 0:
-        return NO_HITS
     rows, origin, shape = arrays.table(max_range)
     cell = np.floor(positions[:, :2] / arrays.cell).astype(np.int64) - origin
     inside = ((cell >= 0) & (cell < shape)).all(axis=1)
@@ -308,13 +321,30 @@ def within_batch(field: ObstacleField, positions: np.ndarray, max_range: float) 
     over = p - arrays.hi[j]
     gap = np.where(over > gap, over, gap)
     gap *= gap
-    close = np.flatnonzero(gap[:, 0] + gap[:, 1] + gap[:, 2] < max_range * max_range)
+    return ui, j, gap[:, 0] + gap[:, 1] + gap[:, 2]
+
+
+def within_batch(field: ObstacleField, positions: np.ndarray, max_range: float) -> BatchHits:
+    """``field.within(p, max_range)`` for every row p of (N, 3) ``positions``.
+
+    The same candidates pass (the AABB pre-filter written as the scalar one), the same
+    distances come out (``surface_hits`` for a ``closed_form`` field, else ``field.query``
+    pair by pair: FCL's own numbers, asked only where the closed form does not rule the pair
+    out, see ``FCL_SLACK_M``), sorted the same way (stable by distance, index order on ties).
+    """
+    arrays = field.arrays
+    if arrays.size == 0 or positions.shape[0] == 0:
+        return NO_HITS
+    ui, j, gap2 = candidate_pairs(arrays, positions, max_range)
+    close = np.flatnonzero(gap2 < max_range * max_range)
     if close.size == 0:
         return NO_HITS
-    ui, j, p = ui[close], j[close], p[close]
-    if field.closed_form:
-        d, normal = surface_hits(arrays, p, j)
-    else:
+    ui, j, p = ui[close], j[close], positions[ui[close]]
+    d, normal = surface_hits(arrays, p, j)
+    if not field.closed_form:
+        # FCL measures at least the closed form less the slack: farther pairs are no hits.
+        ask = np.flatnonzero(fcl_floor(d) < max_range)
+        ui, j, p = ui[ask], j[ask], p[ask]
         found = [field.query(k, q) for k, q in zip(j.tolist(), p.tolist(), strict=True)]
         d = np.array([h.distance for h in found])
         normal = np.array([h.normal for h in found]).reshape(-1, 3)

@@ -1,0 +1,127 @@
+"""``ObstacleField.nearest_distance`` for N points at once: the same floats, few FCL calls.
+
+The scalar query grows a search radius (the field's cell, doubled up to ``max_range``) and
+returns, at the first radius that holds it, the minimum of FCL's distances over the
+obstacles whose AABB comes within that radius. Here the candidates of all points come from
+``obstacle_arrays.candidate_pairs`` and each radius is one array step; the closed-form
+distances (``surface_hits``) decide which pairs FCL is asked about: the closed-form nearest,
+then only the pairs whose FCL distance could still be below that one's
+(``obstacle_arrays.fcl_floor``). The minimum is therefore FCL's own minimum over the same
+candidates, bit for bit (``tests/property/test_batch_distance.py``), at about one FCL call a
+point instead of one per candidate. A ``closed_form`` field takes the closed forms as they
+are (what its ``query`` gives).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.obstacle_arrays import ObstacleArrays, candidate_pairs, fcl_floor, surface_hits
+
+SMALL_N = 16
+"""Up to this many points the scalar query runs point by point (measured: 9 UAVs of
+forest9_3d 95 us a loop that way against 130 us batched; 25 UAVs 450 against 270)."""
+
+
+def nearest_distance_batch(
+    field: ObstacleField, positions: np.ndarray, max_range: float
+) -> np.ndarray:
+    """``field.nearest_distance(p, max_range)`` of every row of (N, 3) ``positions``.
+
+    A row holding a NaN (no sample) gets inf, as do rows with no obstacle within range.
+    """
+    n = positions.shape[0]
+    out = np.full(n, math.inf)
+    finite = np.flatnonzero(np.isfinite(positions).all(axis=1))
+    if not len(field) or finite.size == 0:
+        return out
+    if finite.size <= SMALL_N or not max_range < 1e6:
+        # A few UAVs: the scalar queries cost less than the array steps' overhead. An
+        # unbounded search (the scalar's last resort, every obstacle) is rare: keep it.
+        for i in finite.tolist():
+            q = positions[i].tolist()
+            out[i] = field.nearest_distance((q[0], q[1], q[2]), max_range)
+        return out
+    p = positions[finite]
+    arrays = field.arrays
+    ui, j, gap2 = candidate_pairs(arrays, p, max_range)
+    keep = np.flatnonzero(gap2 < max_range * max_range)
+    ui, j, gap2 = ui[keep], j[keep], gap2[keep]
+    if field.closed_form:
+        closed, _ = surface_hits(arrays, p[ui], j)
+        exact = closed
+    else:
+        closed = estimate(arrays, p[ui], j)
+        exact = np.full(len(j), math.nan)
+    floor = fcl_floor(closed)
+    points = p.tolist()
+    open_rows = np.ones(len(p), dtype=bool)
+    radius = min(field.cell_m, max_range)
+    while True:
+        # This radius's candidates of the rows not settled yet, row by row.
+        at = np.flatnonzero((gap2 < radius * radius) & open_rows[ui])
+        if at.size:
+            rows, first = np.unique(ui[at], return_index=True)
+            # The closed-form nearest of each row (its first minimum), then every pair whose
+            # FCL distance may come under that one's FCL distance.
+            nearest = _first_min(closed[at], first)
+            _ask(field, exact, at[nearest], ui, j, points)
+            bound = np.repeat(exact[at[nearest]], np.diff(np.append(first, at.size)))
+            _ask(field, exact, at[floor[at] <= bound], ui, j, points)
+            best = np.fmin.reduceat(exact[at], first)  # the pairs not asked are NaN
+            settled = best <= radius
+            out[finite[rows[settled]]] = best[settled]
+            open_rows[rows[settled]] = False
+        if radius >= max_range or not open_rows.any():
+            return out
+        radius = min(radius * 2.0, max_range)
+
+
+def estimate(arrays: ObstacleArrays, q: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """The closed-form distance of obstacle ``j[m]`` from ``q[m]`` in few array steps.
+
+    Not the floats of ``surface_hits`` (other roundings, no normals): only a filter for FCL,
+    whose slack (``fcl_floor``) is ten orders of magnitude wider than the difference.
+    """
+    out = np.empty(len(j))
+    cyl = arrays.cylinder[j]
+    has_cylinders, has_boxes = arrays.kinds
+    if has_cylinders:
+        c = np.flatnonzero(cyl) if has_boxes else slice(None)
+        dxy = q[c, :2] - arrays.centre[j[c]]
+        a = np.hypot(dxy[:, 0], dxy[:, 1]) - arrays.radius[j[c]]
+        b = np.maximum(arrays.z_lo[j[c]] - q[c, 2], q[c, 2] - arrays.z_hi[j[c]])
+        out[c] = np.where((a > 0.0) & (b > 0.0), np.hypot(a, b), np.maximum(a, b))
+    if has_boxes:
+        k = np.flatnonzero(~cyl) if has_cylinders else slice(None)
+        e = np.abs(q[k] - arrays.box_centre[j[k]]) - arrays.half[j[k]]
+        inner = e.max(axis=1)
+        outer = np.linalg.norm(np.maximum(e, 0.0), axis=1)
+        out[k] = np.where(inner > 0.0, outer, inner)
+    return out
+
+
+def _first_min(values: np.ndarray, starts: np.ndarray) -> np.ndarray:
+    """Index into ``values`` of each segment's minimum (segments begin at ``starts``)."""
+    lowest = np.minimum.reduceat(values, starts)
+    segment = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, len(values))))
+    hit = np.flatnonzero(values == lowest[segment])
+    return hit[np.unique(segment[hit], return_index=True)[1]]
+
+
+def _ask(
+    field: ObstacleField,
+    exact: np.ndarray,
+    pairs: np.ndarray,
+    ui: np.ndarray,
+    j: np.ndarray,
+    points: list[list[float]],
+) -> None:
+    """Fill ``exact[m]`` with FCL's distance for the pairs m not measured yet."""
+    todo = pairs[np.isnan(exact[pairs])]
+    for m, row, k in zip(todo.tolist(), ui[todo].tolist(), j[todo].tolist(), strict=True):
+        q = points[row]
+        exact[m] = field.distance_fcl(k, (q[0], q[1], q[2]))
