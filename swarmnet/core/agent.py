@@ -19,11 +19,12 @@ unchanged, ``tests/security/test_receivers.py``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from swarmnet.core.flocking import Neighbour, StepResult, swarm_step
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.params import SwarmParams
+from swarmnet.core.reach_guard import ReachGuard
 from swarmnet.core.staleness import adapt, excess_age
 from swarmnet.core.types import Odometry, Vec3
 
@@ -75,6 +76,9 @@ class SwarmAgent:
         time: their lateness, s (``swarmnet.core.staleness``; empty in ``swarm sim``)."""
         self.lag_s = 0.0
         """How far past its loop time this UAV's step starts, s (set by a realtime owner)."""
+        self.guard: ReachGuard | None = None
+        """Realtime only: shortens or holds a step that could end where another UAV may be
+        (``swarmnet.core.reach_guard``); ``None`` in ``swarm sim`` and lockstep."""
 
     def hear(self, odom: Odometry, now: float, late_s: float = 0.0) -> None:
         """Take in one neighbour's odometry (older or duplicate messages are ignored, entries
@@ -84,6 +88,8 @@ class SwarmAgent:
         """
         if odom.uav_id == self.uav_id:
             return
+        if self.guard is not None:
+            self.guard.note(odom, now)  # also what the table refuses as stale: it bounds too
         reason = self._refusal(odom, now)
         if reason is not None:
             self.rejected[reason] += 1
@@ -217,4 +223,26 @@ class SwarmAgent:
             self.sides,
         )
         self.sides = result.sides
+        if self.guard is not None:
+            result = self._guarded(result, own.position, now)
         return result
+
+    def _guarded(self, result: StepResult, position: Vec3, t: float) -> StepResult:
+        """``result`` shortened (or a hold) where the full step could end within reach of
+        another UAV's possible positions (``swarmnet.core.reach_guard``)."""
+        assert self.guard is not None
+        target = result.target
+        step = (target[0] - position[0], target[1] - position[1], target[2] - position[2])
+        share = self.guard.scale(position, step, t, self.params.loop_period_s)
+        if share == 1.0:
+            return result
+        v = result.velocity
+        return replace(
+            result,
+            target=(
+                position[0] + share * step[0],
+                position[1] + share * step[1],
+                position[2] + share * step[2],
+            ),
+            velocity=(share * v[0], share * v[1], share * v[2]),
+        )

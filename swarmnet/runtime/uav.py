@@ -28,8 +28,9 @@ realtime
     should have started is an *overrun*.
     A process that starts late joins at the current loop; one that falls more than
     ``MAX_BEHIND_LOOPS`` behind (it was suspended, say) skips ahead instead of racing
-    through the missed loops, and counts them as overruns; it publishes no truth for them
-    (its vehicle flew none).
+    through the missed loops, and counts them as overruns. Late but never stopped, its vehicle
+    holds through them and their truths say so; resumed from a stop (SIGCONT) it publishes
+    none (``swarmnet.runtime.overload``). Realtime steps go through a reach guard.
 lockstep
     per tick k (``docs/runtime.md``): wait for ``ClockTick`` k, broadcast the frame of ``t_k``,
     wait for this tick's batch from the radio (sent even when empty: it is the step trigger),
@@ -60,6 +61,7 @@ from swarmnet.radio.release import ReleaseQueue
 from swarmnet.runtime.clock import Clock, LockstepClock, RealtimeClock
 from swarmnet.runtime.inbox_guard import InboxHealth, bounded_hold, inbox_rejects
 from swarmnet.runtime.lost_link import DEAF, LinkWatch, TruthBuffer
+from swarmnet.runtime.overload import ThawWatch, held_loops, reach_guard_for
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
 from swarmnet.runtime.timing import RX_WINDOW_S, LoopTiming, step_phase_s
 from swarmnet.scenario import Scenario
@@ -165,6 +167,7 @@ class UavProcess:
         self.held = bounded_hold(self.scenario)
         self.link = LinkWatch(self.scenario.lost_link)
         self.truths = TruthBuffer(keep=round(30.0 * self.scenario.swarm.loop_rate_hz))
+        self.thaw = ThawWatch()
         self._goal = self.node.agent.goal
         self._watch = ParentWatch(self.config.watch_pid)
         if self.config.lockstep and not isinstance(self.clock, LockstepClock):
@@ -209,6 +212,11 @@ class UavProcess:
         self._write_probe()
         if self.held.late:
             _log.info("uav %d: %d entries came after their delivery time", uid, self.held.late)
+        guard = self.node.agent.guard
+        if guard is not None and guard.scaled:
+            _log.warning(
+                "uav %d: reach guard shortened %d steps (%d holds)", uid, guard.scaled, guard.held
+            )
         refused = self._inbox_rejects()
         if refused:
             _log.warning("uav %d: inbox refused %s", uid, dict(sorted(refused.items())))
@@ -228,21 +236,26 @@ class UavProcess:
         assert start.epoch is not None
         self.clock.start(start.epoch)
         self.health = "ok"
+        self.node.agent.guard = reach_guard_for(self.scenario, self.uav_id)
+        self.thaw.install()
         dt, loops = self.scenario.swarm.loop_period_s, self.scenario.loops
         stats_every = max(1, round(1.0 / dt))
         heard: list[tuple[Odometry, float]] = []
         step_after_s = step_phase_s(self.config.rx_window_s, dt, self.uav_id)
         k = max(0, math.ceil(self.clock.now() / dt - 1e-9))
         while k < loops:
+            thawed = self.thaw.take()
             behind = math.floor(self.clock.now() / dt) - k
             if behind > MAX_BEHIND_LOOPS:
                 _log.warning(
-                    "uav %d: %d loops behind at t=%.1f, skipped", self.uav_id, behind, k * dt
-                )
+                    "uav %d: %d loops behind at t=%.1f, skipped (%s)", self.uav_id, behind,
+                    k * dt, "resumed from a stop: no truths" if thawed else "late: held",
+                )  # fmt: skip
                 self.timing.overruns += behind
                 self.timing.loops += behind
-                # No truth for them: the vehicle flew none, and a made-up sample would hide the
-                # gap (a frozen UAV's loops are missing, excused by its fault: docs/runtime.md).
+                if not thawed:  # late, not stopped: its vehicle held (swarmnet.runtime.overload)
+                    for skipped in held_loops(self.node, k, behind):
+                        self._publish_truth(skipped)
                 k += behind
                 continue
             t = k * dt
