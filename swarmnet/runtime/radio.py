@@ -10,11 +10,13 @@ realtime
     ``keys.clock`` with E a moment ahead, and repeats it every second for late joiners. That
     works the same under ``swarm run`` and under docker compose, where no launcher exists.
     Then ``relay.tick(now)`` at ``rate_hz`` (100 Hz by default) of the shared simulated time:
-    one put per receiver per tick. The ticks sit half a period *off* the UAVs' loop times
+    at most one put per receiver per tick, and for entries that are late anyway (no
+    configured delay) one a loop, shortly before the receiver steps
+    (``swarmnet.radio.coalesce``, ``batch_lead_s``). The ticks sit half a period *off* the UAVs' loop times
     (``(n + 1/2) / rate``): UAVs broadcast at multiples of their loop period, so a tick at the
     same instant would race their frames and hand half of them a whole extra period of delay.
     Ticks missed under load are skipped, not bunched. A UAV whose liveliness token vanishes is
-    forgotten.
+    forgotten; one that got no batch for ``HEARTBEAT_S`` gets an empty one.
 lockstep
     a ``FrameGate`` holds tick k until a frame stamped ``t_k`` has come from every UAV the
     clock's tick lists; then ``relay.tick(t_k, always_deliver=live)``: every live UAV gets its
