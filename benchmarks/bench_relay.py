@@ -12,12 +12,17 @@ UAVs (all in range, ideal channel, so every frame goes to every other UAV) it ru
   in the receiver's handler minus the moment the frames were published (two hops each way:
   frame to the relay, batch back).
 
-Prints a markdown table.
+Prints a markdown table. ``--uavs 64 --profile`` also profiles the relay as the realtime radio
+runs it (``send_ahead``, one batch a loop, MemoryBus, every UAV in range): µs per tick and
+the cProfile table of where that goes (decide, count, encode, put).
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
+import pstats
 import threading
 import time
 
@@ -25,6 +30,7 @@ import numpy as np
 
 from swarmnet.core.types import Odometry
 from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.coalesce import OneBatchPerLoop
 from swarmnet.radio.params import RadioParams
 from swarmnet.radio.relay import RadioRelay
 from swarmnet.transport import codec, keys
@@ -124,14 +130,52 @@ def bench_zenoh(n: int, loops: int) -> tuple[float, float, float]:
     return n * (n - 1) * loops / wall, float(np.median(lat)), float(np.percentile(lat, 99))
 
 
+def profile_radio(n: int, loops: int) -> None:
+    """The realtime radio's relay (send ahead, one batch a loop) at ``n`` UAVs: CPU µs per
+    loop's frame tick and the cProfile table of ``tick``."""
+    bus = MemoryBus()
+    for i in range(n):
+        bus.subscribe(keys.rx(RUN, i), lambda _k, _p: None)
+    phases = {i: 0.03 + 0.02 * ((i * 0.618034) % 1.0) for i in range(n)}
+    rule = OneBatchPerLoop(1 / RATE_HZ, 0.01, phases)
+    relay = RadioRelay(bus, RadioChannel(RadioParams(), seed=1), RUN, send_ahead=True,
+                       coalesce=rule)  # fmt: skip
+    relay.start()
+    profiler = cProfile.Profile()
+    cpu = 0.0
+    for k in range(loops):
+        for i, payload in enumerate(_frames(n, k)):
+            bus.put(keys.tx_odom(RUN, i), payload)
+        for tick in range(10):  # 100 Hz, half a tick off the loop times
+            now = k / RATE_HZ + (tick + 0.5) / 100
+            c0 = time.process_time()
+            if k >= 5:
+                profiler.enable()
+            relay.tick(now)
+            profiler.disable()
+            cpu += time.process_time() - c0 if k >= 5 else 0.0
+    relay.close()
+    print(f"\nrealtime relay, {n} UAVs: {cpu / (loops - 5) * 1e6:,.0f} µs of CPU per loop "
+          f"(10 ticks), profiled:\n")  # fmt: skip
+    out = io.StringIO()
+    pstats.Stats(profiler, stream=out).sort_stats("tottime").print_stats(14)
+    print("\n".join(line for line in out.getvalue().splitlines() if line.strip()))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--loops", type=int, default=200)
+    parser.add_argument("--uavs", type=int, nargs="+", default=[10, 30, 50])
+    parser.add_argument("--profile", action="store_true", help="profile the realtime relay")
     args = parser.parse_args()
+    if args.profile:
+        for n in args.uavs:
+            profile_radio(n, args.loops)
+        return
     print("| UAVs | links | MemoryBus deliveries/s (1 core) | Zenoh deliveries/s | "
           "Zenoh added latency p50 (ms) | p99 (ms) |")  # fmt: skip
     print("|---:|---:|---:|---:|---:|---:|")
-    for n in (10, 30, 50):
+    for n in args.uavs:
         mem = max(bench_memory(n, args.loops) for _ in range(3))
         zen, p50, p99 = bench_zenoh(n, args.loops)
         print(f"| {n} | {n * (n - 1)} | {mem:,.0f} | {zen:,.0f} | {p50:.2f} | {p99:.2f} |")

@@ -12,9 +12,10 @@ realtime
     Then ``relay.tick(now)`` at ``rate_hz`` (100 Hz by default) of the shared simulated time:
     at most one put per receiver per tick, and for entries that are late anyway (no
     configured delay) one a loop, shortly before the receiver steps
-    (``swarmnet.radio.coalesce``, ``batch_lead_s``). The ticks sit half a period *off* the UAVs' loop times
-    (``(n + 1/2) / rate``): UAVs broadcast at multiples of their loop period, so a tick at the
-    same instant would race their frames and hand half of them a whole extra period of delay.
+    (``swarmnet.radio.coalesce``, ``batch_lead_s``). The ticks sit half a period *off* the
+    UAVs' loop times (``(n + 1/2) / rate``): UAVs broadcast at multiples of their loop
+    period, so a tick at the same instant would race their frames and hand half of them a
+    whole extra period of delay.
     Ticks missed under load are skipped, not bunched. A UAV whose liveliness token vanishes is
     forgotten; one that got no batch for ``HEARTBEAT_S`` gets an empty one.
 lockstep

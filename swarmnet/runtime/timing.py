@@ -11,6 +11,7 @@ could not give.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -92,8 +93,11 @@ class LoopTiming:
 
     def heard(self, ages_ms: Iterable[float]) -> None:
         """Count the ages (ms) of the neighbour states a loop used."""
+        # ``age_bin`` by bisection (one C call an age, same bins: bisect_right counts the
+        # edges <= age): every delivery of every loop comes through here.
+        counts, edges, lo = self.ages.counts, AGE_BIN_EDGES_MS, _LO_MS
         for a in ages_ms:
-            self.ages.add(a)
+            counts[bisect_right(edges, a) if a >= lo else 0] += 1
 
 
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0

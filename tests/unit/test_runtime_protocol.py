@@ -4,6 +4,7 @@ histograms, the wire additions (codec/keys) and the relay's lockstep options."""
 from __future__ import annotations
 
 import math
+import random
 
 import pytest
 
@@ -12,7 +13,13 @@ from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.params import RadioParams
 from swarmnet.radio.relay import RadioRelay
 from swarmnet.runtime.clock import FrameGate, LockstepClock, MockClock, RealtimeClock, TickAuthority
-from swarmnet.runtime.timing import AGE_BIN_EDGES_MS, AgeHistogram, age_bin, run_timing
+from swarmnet.runtime.timing import (
+    AGE_BIN_EDGES_MS,
+    AgeHistogram,
+    LoopTiming,
+    age_bin,
+    run_timing,
+)
 from swarmnet.transport import keys, validate
 from swarmnet.transport.base import key_matches
 from swarmnet.transport.codec import Rejected, check_sender, decode, encode
@@ -175,6 +182,18 @@ def test_age_bins_hold_their_values() -> None:
             assert lo <= age < hi, (age, i)
         else:
             assert i == 0
+
+
+def test_loop_timing_bins_every_age_as_age_bin_does() -> None:
+    rng = random.Random(5)
+    ages = [rng.lognormvariate(0.0, 5.0) for _ in range(20_000)]
+    ages += [*AGE_BIN_EDGES_MS, -1.0, 0.0, 0.00999, math.nan, math.inf, 1e5, 1e9]
+    timing, hist = LoopTiming(), AgeHistogram()
+    timing.heard(ages)
+    for age in ages:
+        hist.add(age)
+    assert timing.ages.counts == hist.counts
+    assert timing.ages.total == len(ages) and timing.ages.counts[-1] >= 2  # inf, 1e9
 
 
 def test_histogram_percentiles_within_a_bin_width() -> None:
