@@ -15,6 +15,7 @@ size: only receivers in the 27 cells around a sender are measured and drawn for,
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,18 +64,20 @@ def grid_pairs(
     order = np.argsort(linear(cr), kind="stable")
     sorted_keys = linear(cr)[order]
     out_f, out_r = [], []
+    base = linear(cs)
+    # The three cells dz = -1, 0, 1 of a (dx, dy) column are consecutive keys (z is the
+    # fastest axis and never wraps: a cell's z is 1 .. span - 2), so one search each.
     for dx in (-1, 0, 1):
         for dy in (-1, 0, 1):
-            for dz in (-1, 0, 1):
-                keys = linear(cs + np.array([dx, dy, dz]))
-                lo = np.searchsorted(sorted_keys, keys, "left")
-                n = np.searchsorted(sorted_keys, keys, "right") - lo
-                total = int(n.sum())
-                if not total:
-                    continue
-                starts = np.repeat(lo - np.cumsum(n) + n, n)
-                out_f.append(np.repeat(fs, n))
-                out_r.append(rs[order[starts + np.arange(total)]])
+            mid = base + (dx * span[1] + dy) * span[2]
+            lo = np.searchsorted(sorted_keys, mid - 1, "left")
+            n = np.searchsorted(sorted_keys, mid + 1, "right") - lo
+            total = int(n.sum())
+            if not total:
+                continue
+            starts = np.repeat(lo - np.cumsum(n) + n, n)
+            out_f.append(np.repeat(fs, n))
+            out_r.append(rs[order[starts + np.arange(total)]])
     if not out_f:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
     return np.concatenate(out_f), np.concatenate(out_r)
@@ -189,39 +192,68 @@ def decide_pairs(
     or queue has dropped: range, counter-based draws, burst and i.i.d./distance loss, delay,
     duplicates and FIFO order; steps every per-link state it touches (packet counts, burst
     chains, FIFO times), not the counters. ``depart`` (F,) is each broadcast's departure."""
-    dx = sender_pos[fi, 0] - receiver_pos[rj, 0]
-    dy = sender_pos[fi, 1] - receiver_pos[rj, 1]
-    dz = sender_pos[fi, 2] - receiver_pos[rj, 2]
-    d = np.sqrt(dx * dx + dy * dy + dz * dz)
-    inside = d <= ch._range  # NaN: False, a range drop
+    # Column by column (1-D gathers are several times quicker than rows of an (M, 3) array).
+    d = np.zeros(len(fi))
+    for axis in range(3):  # (dx*dx + dy*dy) + dz*dz, as the scalar form
+        dx = np.ascontiguousarray(sender_pos[:, axis]).take(fi)
+        dx -= np.ascontiguousarray(receiver_pos[:, axis]).take(rj)
+        dx *= dx
+        d += dx
+    np.sqrt(d, out=d)
+    inside = np.flatnonzero(d <= ch._range)  # NaN: False, a range drop
     fi, rj, d = fi[inside], rj[inside], d[inside]
     links = ch.links
-    li = links.indices(senders)[fi]
-    lj = links.indices(receivers)[rj]
-    packet = links.count[li, lj]
-    links.count[li, lj] = packet + 1
-    key = draws.packet_key_array(links.key[li, lj], packet)
-    live = np.ones(len(fi), bool)
-    burst = np.zeros(len(fi), bool)
+    li, lj = links.indices(senders), links.indices(receivers)  # may grow the arrays
+    size = links.count.shape[0]
+    # One flat index per link into the (size, size) state arrays (each link once a round).
+    flat = li[fi] * size + lj[rj]
+    counts = _flat(links.count)
+    packet = counts[flat]
+    counts[flat] = packet + 1
+    m = len(fi)
+    keys: list[np.ndarray] = []
+
+    def key_of() -> np.ndarray:
+        """The pairs' packet keys, hashed only if some draw needs them."""
+        if not keys:
+            keys.append(draws.packet_key_array(_flat(links.key)[flat], packet))
+        return keys[0]
+
+    live = np.ones(m, bool)
+    burst = np.zeros(m, bool)
     if ch._burst:
-        state = links.bad[li, lj]
+        key = key_of()
+        bad_state = _flat(links.bad)
+        state = bad_state[flat]
         bad = np.where(state < 0, draws.uniform_array(key, draws.BURST_START) < ch._bad_fraction,
                        state > 0)  # fmt: skip
         burst = draws.uniform_array(key, draws.BURST_LOSS) < np.where(
             bad, ch._loss_bad, ch._loss_good
         )
         step = np.where(bad, ch._stay_bad, ch._p_gb)
-        links.bad[li, lj] = draws.uniform_array(key, draws.BURST_STEP) < step
+        bad_state[flat] = draws.uniform_array(key, draws.BURST_STEP) < step
         live &= ~burst
-    p = _loss_probability(ch, d, key)
-    loss = live & (p > 0.0) & (draws.uniform_array(key, draws.LOSS) < p)
-    live &= ~loss
-    d, key, li, lj = d[live], key[live], li[live], lj[live]
-    t, dep = stamps[fi[live]].astype(np.float64), depart[fi[live]]
-    at = _arrival(ch, t, dep, d, key, 0)
+    loss = np.zeros(m, bool)
+    p = _loss_probability(ch, d, key_of)
+    if p is not None:
+        # A draw only where the probability is positive (a draw has no side effect).
+        chance = np.flatnonzero(live & (p > 0.0))
+        if len(chance):
+            loss[chance] = draws.uniform_array(key_of()[chance], draws.LOSS) < p[chance]
+            live &= ~loss
+    if live.all():
+        t, dep = stamps[fi].astype(np.float64), depart[fi]
+    else:
+        rows = np.flatnonzero(live)
+        d, flat, packet = d[rows], flat[rows], packet[rows]
+        if keys:
+            keys[0] = keys[0][rows]
+        t, dep = stamps[fi[rows]].astype(np.float64), depart[fi[rows]]
+    at = _arrival(ch, t, dep, d, key_of, 0)
     if ch._dup > 0.0:
+        key = key_of()
         dup = draws.uniform_array(key, draws.DUPLICATE) < ch._dup
-        at2 = np.where(dup, _arrival(ch, t, dep, d, key, 1), math.nan)
+        at2 = np.where(dup, _arrival(ch, t, dep, d, key_of, 1), math.nan)
         lo = np.where(dup, np.minimum(at, at2), at)  # NaN-free: at2 is only used where dup
         hi = np.where(dup, np.maximum(at, at2), math.nan)
         at = lo
@@ -229,11 +261,18 @@ def decide_pairs(
         dup = np.zeros(len(d), bool)
         hi = np.full(len(d), math.nan)
     if ch._fifo:
-        last = links.last_at[li, lj]
+        last_state = _flat(links.last_at)
+        last = last_state[flat]
         at = np.maximum(at, last)  # x >= last stays x: the scalar's "if first < last" clamp
         hi = np.where(dup, np.maximum(hi, last), math.nan)
-        links.last_at[li, lj] = np.where(dup, hi, at)
+        last_state[flat] = np.where(dup, hi, at)
     return PairOutcome(fi, rj, burst, loss, live, at, hi, int(dup.sum()))
+
+
+def _flat(state: np.ndarray) -> np.ndarray:
+    """A (size, size) link state array as one row: a view, so writes reach the state."""
+    assert state.flags.c_contiguous
+    return state.reshape(-1)
 
 
 def add_counters(
@@ -249,13 +288,18 @@ def add_counters(
             counters["dropped_" + reason] += int(n)
 
 
-def _loss_probability(ch: RadioChannel, d: np.ndarray, key: np.ndarray) -> np.ndarray:
-    """Per pair at distance ``d``: the i.i.d. loss combined with the model's distance loss."""
+def _loss_probability(
+    ch: RadioChannel, d: np.ndarray, key_of: Callable[[], np.ndarray]
+) -> np.ndarray | None:
+    """Per pair at distance ``d``: the i.i.d. loss combined with the model's distance loss
+    (``None``: zero for every pair, the disk model without i.i.d. loss)."""
+    if ch._iid == 0.0 and not ch._logdistance and ch.params.model not in ("quadratic", "ramp"):
+        return None
     p = np.full(len(d), ch._iid)
     if ch._logdistance:
         snr = ch._snr_d0 - ch._ten_n * np.log10(np.maximum(d, ch._d0) / ch._d0)
         if ch._shadow > 0.0:
-            snr = snr + ch._shadow * draws.normal_array(key, draws.SHADOW)
+            snr = snr + ch._shadow * draws.normal_array(key_of(), draws.SHADOW)
         p = 1.0 - (1.0 - p) * (1.0 - packet_error_rate_array(snr, ch.params.pathloss))
     elif ch.params.model == "quadratic":
         k = ch.params.loss.edge_p / ch.params.range_m**2
@@ -269,9 +313,16 @@ def _loss_probability(ch: RadioChannel, d: np.ndarray, key: np.ndarray) -> np.nd
 
 
 def _arrival(
-    ch: RadioChannel, t: np.ndarray, depart: np.ndarray, d: np.ndarray, key: np.ndarray, copy: int
+    ch: RadioChannel,
+    t: np.ndarray,
+    depart: np.ndarray,
+    d: np.ndarray,
+    key_of: Callable[[], np.ndarray],
+    copy: int,
 ) -> np.ndarray:
     delay = ch._base + d * ch._inv_c
+    if ch._jitter:
+        key = key_of()
     if ch._jitter == 1:
         delay = delay + ch._jitter_s * (
             2.0 * draws.uniform_array(key, draws.jitter_purpose(copy, 0)) - 1.0
