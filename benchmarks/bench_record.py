@@ -92,14 +92,16 @@ class Capture:
                 getattr(recorder, name)(*args)
 
 
-def median_wall(run: Callable[[], object], repeat: int) -> float:
-    """Median wall seconds of ``run()``."""
-    walls = []
+def median_times(run: Callable[[], object], repeat: int) -> tuple[float, float]:
+    """Median (wall, CPU) seconds of ``run()``: CPU time (this process) moves far less than
+    wall time with the load of a shared machine."""
+    walls, cpus = [], []
     for _ in range(repeat):
-        start = time.perf_counter()
+        wall, cpu = time.perf_counter(), time.process_time()
         run()
-        walls.append(time.perf_counter() - start)
-    return statistics.median(walls)
+        walls.append(time.perf_counter() - wall)
+        cpus.append(time.process_time() - cpu)
+    return statistics.median(walls), statistics.median(cpus)
 
 
 def recorded(scenario: Scenario, sizes: list[int]) -> Callable[[], object]:
@@ -116,14 +118,15 @@ def recorded(scenario: Scenario, sizes: list[int]) -> Callable[[], object]:
     return run
 
 
-def replayed(capture: Capture, scenario: Scenario, compression: str) -> tuple[float, int]:
-    """(wall seconds, bytes) of the captured calls replayed into a RunRecorder."""
+def replayed(capture: Capture, scenario: Scenario, compression: str) -> tuple[float, float, int]:
+    """(wall s, CPU s, bytes) of the captured calls replayed into a RunRecorder."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "run.mcap"
-        start = time.perf_counter()
+        wall, cpu = time.perf_counter(), time.process_time()
         with RunRecorder(path, scenario.meta(), compression=compression) as rec:
             capture.replay(rec)
-        return time.perf_counter() - start, path.stat().st_size
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+        return wall, cpu, path.stat().st_size
 
 
 def main() -> None:
@@ -132,33 +135,34 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[9, 100, 1000])
     parser.add_argument("--profile-lines", type=int, default=22)
     args = parser.parse_args()
-    print(f"load average {os.getloadavg()[0]:.1f} (2 shared cores)\n")
-    print("| UAVs | world | loops | simulate() s | with RunRecorder s | recording ms a loop "
-          "| share of the loop | run.mcap MB |")  # fmt: skip
+    when = time.strftime("%H:%M", time.gmtime())
+    print(f"load average {os.getloadavg()[0]:.1f} (2 shared cores), {when} UTC\n")
+    print("| UAVs | world | loops | simulate() CPU s | with RunRecorder CPU s | recording ms a "
+          "loop, CPU (wall) | share of the loop, CPU | run.mcap MB |")  # fmt: skip
     print("|---:|---|---:|---:|---:|---:|---:|---:|")
     captures: dict[int, tuple[Scenario, Capture]] = {}
     for n in args.sizes:
         sc = scenario_of(n)
         repeat = args.repeat if n < 1000 else 1
-        bare = median_wall(lambda sc=sc: simulate(sc), repeat)  # type: ignore[misc]
+        bare, bare_cpu = median_times(lambda sc=sc: simulate(sc), repeat)  # type: ignore[misc]
         sizes: list[int] = []
-        with_rec = median_wall(recorded(sc, sizes), repeat)
-        per_loop = (with_rec - bare) / sc.loops * 1e3
-        print(f"| {n} | {sc.meta()['name']} | {sc.loops} | {bare:.2f} | {with_rec:.2f} | "
-              f"{per_loop:.2f} | {(with_rec - bare) / bare:.0%} | {sizes[-1] / 1e6:.1f} |",
-              flush=True)  # fmt: skip
+        rec, rec_cpu = median_times(recorded(sc, sizes), repeat)
+        cpu_ms, wall_ms = (rec_cpu - bare_cpu) / sc.loops * 1e3, (rec - bare) / sc.loops * 1e3
+        print(f"| {n} | {sc.meta()['name']} | {sc.loops} | {bare_cpu:.2f} | {rec_cpu:.2f} | "
+              f"{cpu_ms:.2f} ({wall_ms:.2f}) | {(rec_cpu - bare_cpu) / bare_cpu:.0%} | "
+              f"{sizes[-1] / 1e6:.1f} |", flush=True)  # fmt: skip
         capture = Capture()
         simulate(sc, recorder=capture)  # type: ignore[arg-type]
         captures[n] = (sc, capture)
 
     print("\nThe recorder alone (the captured calls replayed), by chunk compression:\n")
-    print("| UAVs | compression | ms a loop | run.mcap MB |")
+    print("| UAVs | compression | ms a loop, CPU (wall) | run.mcap MB |")
     print("|---:|---|---:|---:|")
     for n, (sc, capture) in captures.items():
         for compression in ("zstd", "lz4", "none"):
-            wall, size = replayed(capture, sc, compression)
-            print(f"| {n} | {compression} | {wall / sc.loops * 1e3:.2f} | {size / 1e6:.1f} |",
-                  flush=True)  # fmt: skip
+            wall, cpu, size = replayed(capture, sc, compression)
+            print(f"| {n} | {compression} | {cpu / sc.loops * 1e3:.2f} "
+                  f"({wall / sc.loops * 1e3:.2f}) | {size / 1e6:.1f} |", flush=True)  # fmt: skip
 
     n = max(captures)
     sc, capture = captures[n]

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Sequence
+from itertools import chain
 from typing import Any
 
 from mcap.records import MessageIndex
@@ -27,6 +28,20 @@ _HEAD = struct.Struct("<BQHIQQ")
 """opcode, record length, channel id, sequence, log time, publish time."""
 _HEAD_FIELDS = 2 + 4 + 8 + 8
 _HEAD_SIZE = _HEAD.size
+_INDEX_OPCODE = 0x07
+
+
+class _PackedIndex(MessageIndex):
+    """A chunk's message index for one channel, written with one pack (the library writes
+    two packs per entry: ~0.2 s for 30 loops of 1000 UAVs). Same bytes."""
+
+    def write(self, stream: Any) -> None:
+        size = 16 * len(self.records)
+        flat = chain.from_iterable(self.records)
+        n = 2 * len(self.records)
+        stream.write(
+            struct.pack(f"<BQHI{n}Q", _INDEX_OPCODE, 6 + size, self.channel_id, size, *flat)
+        )
 
 
 class MessageAdder:
@@ -71,7 +86,7 @@ class MessageAdder:
         buffer = chunk.record_writer._buffer
         index = chunk.message_indices.get(channel)
         if not index:
-            index = chunk.message_indices[channel] = MessageIndex(channel_id=channel, records=[])
+            index = chunk.message_indices[channel] = _PackedIndex(channel_id=channel, records=[])
         index.records.append((log_time, buffer.tell()))
         chunk.num_messages += 1
         buffer.write(
@@ -124,7 +139,7 @@ class MessageAdder:
             counts[channel] += 1
             index = indices.get(channel)
             if not index:
-                index = indices[channel] = MessageIndex(channel_id=channel, records=[])
+                index = indices[channel] = _PackedIndex(channel_id=channel, records=[])
             index.records.append((log_time, offset))
             size = len(payload)
             head = pack(_MESSAGE_OPCODE, _HEAD_FIELDS + size, channel, sequence, log_time, publish)

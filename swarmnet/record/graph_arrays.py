@@ -31,6 +31,7 @@ from swarmnet.radio_graph import (
     line_list,
     stamp,
 )
+from swarmnet.record.numbers import int_text
 
 SHIFT: Final = 32
 MAX_ID: Final = (1 << 31) - 1
@@ -56,6 +57,16 @@ class IdLists:
         flat = chain.from_iterable(lists[u] for u in owners)
         ids = np.fromiter(flat, np.int64, count=int(bounds[-1]))
         return cls(np.asarray(owners, np.int64), bounds, ids)
+
+    @classmethod
+    def of_rows(cls, owners: Sequence[int], bounds: np.ndarray, ids: np.ndarray) -> IdLists:
+        """The lists of ``owners[k]``: ``ids[bounds[k]:bounds[k + 1]]``, owners in any order."""
+        owner = np.asarray(owners, np.int64)
+        bounds, ids = np.asarray(bounds, np.int64), np.asarray(ids, np.int64)
+        if len(owner) < 2 or bool((owner[1:] > owner[:-1]).all()):
+            return cls(owner, bounds, ids)
+        flat, b = ids.tolist(), bounds.tolist()
+        return cls.from_mapping({u: flat[b[k] : b[k + 1]] for k, u in enumerate(owner.tolist())})
 
     def sources(self) -> np.ndarray:
         """(E,) the owner of each entry of ``ids``."""
@@ -165,9 +176,6 @@ def _compact(obj: Any) -> str:
     return json.dumps(obj, separators=(",", ":"))
 
 
-_ENCODE: Final = json.JSONEncoder(separators=(",", ":")).encode
-
-
 def _line_pieces(color: Mapping[str, float], thickness_px: float) -> tuple[str, str, str]:
     """(up to the points, between the points and the indices, after the indices)."""
     text = _compact(line_list((), {}, color, thickness_px))
@@ -275,4 +283,5 @@ class ArrayRadioGraph:
         used[ends] = True
         local = np.cumsum(used) - 1  # rank -> index among the used ranks
         text = ",".join([points[k] for k in np.flatnonzero(used).tolist()])
-        return head + text + middle + _ENCODE(local[ends].tolist()) + tail
+        indices = int_text(local[ends])[0][:-1].decode() if len(ends) else ""
+        return head + text + middle + "[" + indices + "]" + tail

@@ -18,6 +18,7 @@ from typing import Any, Final
 import numpy as np
 
 from swarmnet.record.graph_arrays import IdLists
+from swarmnet.record.numbers import int_text
 from swarmnet.record.schema import FRAME_ID
 
 POINT_FMT: Final = '{"x":%r,"y":%r,"z":%r}'
@@ -91,30 +92,51 @@ def states_json(
 
 
 _ENCODE: Final = json.JSONEncoder(separators=(",", ":")).encode
-"""json.dumps's compact encoder, in C for lists of ints (~25 % cheaper than joining strings)."""
+"""json.dumps's compact encoder (in C)."""
+
+
+def int_lists(lists: IdLists) -> list[bytes]:
+    """Each owner's ids as JSON list items (``1,2,3``): ``lists.ids`` non-negative."""
+    text, starts = int_text(lists.ids)
+    lo = starts[lists.bounds[:-1]]
+    hi = np.maximum(starts[lists.bounds[1:]] - 1, lo)  # an empty list: empty, not [lo:-1]
+    lo, hi = lo.tolist(), hi.tolist()
+    return [text[a:b] for a, b in zip(lo, hi, strict=True)]
+
+
+def _negative(lists: IdLists | None) -> bool:
+    return lists is not None and len(lists.ids) > 0 and int(lists.ids.min()) < 0
 
 
 def neighbours_json(loop: int, t: float, table: IdLists, heard: IdLists | None) -> bytes:
     """``/swarm/neighbours``: every table owner's ids, count and (with ``heard``) whom it
     heard, by ascending id (``t`` is finite: the recorder checked it)."""
-    owners = table.owners.tolist()
-    ids, b = table.ids.tolist(), table.bounds.tolist()
+    same = heard is None or np.array_equal(heard.owners, table.owners)
+    if not same or _negative(table) or _negative(heard):
+        return _neighbours_by_dicts(loop, t, table, heard)
+    owners, counts = table.owners.tolist(), np.diff(table.bounds).tolist()
+    ids = int_lists(table)
     if heard is None:
-        entries = [
-            {"id": u, "ids": ids[b[k] : b[k + 1]], "count": b[k + 1] - b[k]}
-            for k, u in enumerate(owners)
-        ]
+        fmt = b'{"id":%d,"ids":[%b],"count":%d}'
+        entries = [fmt % e for e in zip(owners, ids, counts, strict=True)]
     else:
-        if np.array_equal(heard.owners, table.owners):
-            h, hb = heard.ids.tolist(), heard.bounds.tolist()
-            heard_of = [h[hb[k] : hb[k + 1]] for k in range(len(owners))]
-        else:
-            lists = heard.lists()
-            heard_of = [lists.get(u, []) for u in owners]
-        entries = [
-            {"id": u, "ids": ids[b[k] : b[k + 1]], "count": b[k + 1] - b[k], "heard": heard_of[k]}
-            for k, u in enumerate(owners)
-        ]
+        fmt = b'{"id":%d,"ids":[%b],"count":%d,"heard":[%b]}'
+        entries = [fmt % e for e in zip(owners, ids, counts, int_lists(heard), strict=True)]
+    head = b'{"loop":%d,"t":%b,"neighbours":[' % (int(loop), json.dumps(t).encode())
+    return head + b",".join(entries) + b"]}"
+
+
+def _neighbours_by_dicts(loop: int, t: float, table: IdLists, heard: IdLists | None) -> bytes:
+    """``neighbours_json`` through json's encoder: owners of ``heard`` other than the
+    table's, or negative ids."""
+    lists = table.lists()
+    heard_of = None if heard is None else heard.lists()
+    entries = []
+    for u, ids in lists.items():
+        entry: dict[str, Any] = {"id": u, "ids": ids, "count": len(ids)}
+        if heard_of is not None:
+            entry["heard"] = heard_of.get(u, [])
+        entries.append(entry)
     return _ENCODE({"loop": int(loop), "t": t, "neighbours": entries}).encode()
 
 

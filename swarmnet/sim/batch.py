@@ -28,7 +28,8 @@ from swarmnet.core.types import Odometry, Vec3
 from swarmnet.evaluator import Evaluator
 from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.schedule import RadioEvent
-from swarmnet.record import RunRecorder, UavSample
+from swarmnet.record import RunRecorder
+from swarmnet.record.graph_arrays import IdLists
 from swarmnet.scenario import Scenario
 from swarmnet.sim.fleet import Fleet
 from swarmnet.sim.odometry import BatchOdometry
@@ -220,14 +221,10 @@ def _record(
     accepted: np.ndarray,
     events: list[dict[str, Any]],
 ) -> None:
-    pos, vel, odom = fleet.position.tolist(), fleet.velocity.tolist(), odom_position.tolist()
-    samples = [
-        UavSample(uid, (p[0], p[1], p[2]), (v[0], v[1], v[2]), (o[0], o[1], o[2]))
-        for uid, p, v, o in zip(ids, pos, vel, odom, strict=True)
-    ]
-    nid = sorted_ids[tables.key % tables.n].tolist()
-    bounds = np.concatenate([[0], np.cumsum(counts)]).tolist()
-    neighbours = {uid: tuple(nid[bounds[i] : bounds[i + 1]]) for i, uid in enumerate(ids)}
+    values = np.concatenate([fleet.position, fleet.velocity, odom_position], axis=1)
+    bounds = np.zeros(len(ids) + 1, np.int64)
+    np.cumsum(counts, out=bounds[1:])
+    neighbours = IdLists.of_rows(ids, bounds, sorted_ids[tables.key % tables.n])
     # Whom each UAV took a frame from this loop, each sender once, in ascending id.
     rows = np.flatnonzero(accepted)
     receiver = got.receiver[rows]
@@ -239,7 +236,6 @@ def _record(
     receiver, sender_id = receiver[first], sender_id[first]
     heard_bounds = np.zeros(len(ids) + 1, np.int64)
     np.cumsum(np.bincount(receiver, minlength=len(ids)), out=heard_bounds[1:])
-    hid, hb = sender_id.tolist(), heard_bounds.tolist()
-    heard = {uid: tuple(hid[hb[i] : hb[i + 1]]) for i, uid in enumerate(ids)}
-    recorder.loop(k, t, samples, neighbours, heard)
+    heard = IdLists.of_rows(ids, heard_bounds, sender_id)
+    recorder.loop_arrays(k, t, ids, values, neighbours, heard)
     recorder.record_events(events)

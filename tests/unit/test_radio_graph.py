@@ -182,12 +182,14 @@ class _Tap(RunRecorder):
 
     counts = (0, 0, 0)
 
-    def loop(self, loop, t, samples, neighbours, heard=None):  # type: ignore[no-untyped-def]
-        pos = {s.uav_id: s.position for s in samples}
+    def loop_arrays(self, loop, t, ids, values, neighbours, heard=None):  # type: ignore[no-untyped-def]
+        # Both engines come here (RunRecorder.loop converts its dicts to these arrays).
+        pos = {u: tuple(p) for u, p in zip(ids, values[:, 0:3].tolist(), strict=True)}
         if loop > 0:
-            new = [len(pairs) for pairs in classify(neighbours, heard, pos)]
+            table, got = neighbours.lists(), None if heard is None else heard.lists()
+            new = [len(pairs) for pairs in classify(table, got, pos)]
             self.counts = tuple(a + b for a, b in zip(self.counts, new, strict=True))
-        super().loop(loop, t, samples, neighbours, heard)
+        super().loop_arrays(loop, t, ids, values, neighbours, heard)
 
 
 def test_heard_shows_the_radio_at_work() -> None:

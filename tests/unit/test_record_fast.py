@@ -170,3 +170,44 @@ def test_every_loop_message_is_what_the_dicts_make(tmp_path: Path, seed: int) ->
     ]
     assert "/swarm/radio" in topics
     assert per_loop == want
+
+
+def test_int_text_writes_what_str_writes() -> None:
+    import numpy as np
+
+    from swarmnet.record.numbers import int_text
+
+    rng = np.random.default_rng(3)
+    cases = [np.zeros(0, np.int64), np.array([0]), np.array([9, 10, 99, 100, 0, 10**12])]
+    cases += [rng.integers(0, 10 ** rng.integers(1, 8), rng.integers(1, 500)) for _ in range(20)]
+    for values in cases:
+        text, starts = int_text(values)
+        assert text == "".join(f"{v}," for v in values.tolist()).encode()
+        assert starts.tolist() == [0, *np.cumsum([len(str(v)) + 1 for v in values.tolist()])]
+
+
+def test_the_neighbours_message_of_any_lists_is_what_json_dumps_writes() -> None:
+    """Empty lists first and last, heard of other owners than the table's, negative ids."""
+    import json
+
+    from swarmnet.record.graph_arrays import IdLists
+    from swarmnet.record.loop_text import neighbours_json
+
+    cases = [
+        ({1: (), 2: (3, 1), 4: ()}, {1: (), 2: (3,), 4: ()}),
+        ({1: (), 2: (3, 1), 4: ()}, {2: (1,)}),
+        ({1: (-3,), 2: ()}, None),
+        ({}, None),
+    ]
+    for table, heard in cases:
+        entries = []
+        for uav in sorted(table):
+            entry: dict[str, Any] = {"id": uav, "ids": list(table[uav]), "count": len(table[uav])}
+            if heard is not None:
+                entry["heard"] = list(heard.get(uav, ()))
+            entries.append(entry)
+        want = json.dumps({"loop": 2, "t": 0.30000000000000004, "neighbours": entries},
+                          separators=(",", ":"))  # fmt: skip
+        got = neighbours_json(2, 0.30000000000000004, IdLists.from_mapping(table),
+                              None if heard is None else IdLists.from_mapping(heard))  # fmt: skip
+        assert got == want.encode()
