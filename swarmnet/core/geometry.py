@@ -88,7 +88,10 @@ class ObstacleField:
         """Cylinders and boxes in closed form (``obstacle_arrays``) rather than through FCL."""
         self.arrays = ObstacleArrays(obstacles, cell_m)
         """The same obstacles as arrays, for ``obstacle_arrays.within_batch``."""
-        self._probe = fcl.Sphere(_PROBE_RADIUS)
+        # One probe object moved to each query point: building a CollisionObject and its
+        # Transform per query cost half of a query (8.6 against 4.7 us), the distances are
+        # the same floats. So a field serves one thread at a time (each loop has its own).
+        self._probe = fcl.CollisionObject(fcl.Sphere(_PROBE_RADIUS), fcl.Transform())
         self._request = fcl.DistanceRequest(enable_nearest_points=True, enable_signed_distance=True)
         self._cell = cell_m
         self._grid: dict[tuple[int, int], list[int]] = {}
@@ -176,16 +179,16 @@ class ObstacleField:
 
     def distance_fcl(self, index: int, p: Vec3) -> float:
         """``query_fcl(index, p).distance`` alone: the same FCL call and the same float."""
-        probe = fcl.CollisionObject(self._probe, fcl.Transform(np.array(p, dtype=float)))
-        raw = fcl.distance(probe, self._objects[index], self._request, fcl.DistanceResult())
+        self._probe.setTranslation(np.array(p, dtype=float))
+        raw = fcl.distance(self._probe, self._objects[index], self._request, fcl.DistanceResult())
         return float(raw) + _PROBE_RADIUS
 
     def query_fcl(self, index: int, p: Vec3) -> SurfaceHit:
         """``query`` through FCL: the general path (the default), and the closed forms'
         reference."""
-        probe = fcl.CollisionObject(self._probe, fcl.Transform(np.array(p, dtype=float)))
+        self._probe.setTranslation(np.array(p, dtype=float))
         result = fcl.DistanceResult()  # fresh every time: a reused one keeps an old minimum
-        raw = fcl.distance(probe, self._objects[index], self._request, result)
+        raw = fcl.distance(self._probe, self._objects[index], self._request, result)
         q = result.nearest_points[1]
         point: Vec3 = (float(q[0]), float(q[1]), float(q[2]))
         # Outside, FCL measures from the probe's surface; inside, the depth includes it: +r both.

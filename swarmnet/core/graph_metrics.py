@@ -13,6 +13,8 @@ three against the dense forms).
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.linalg import eigh_tridiagonal
 
 LANCZOS_TOL = 1e-7
 """Lanczos stops when the Ritz residual of lambda_2 is below this times lambda_max's bound
@@ -73,12 +75,17 @@ def fiedler_value(
     if n < 2:
         return 0.0, None
     degree = (np.bincount(i, minlength=n) + np.bincount(j, minlength=n)).astype(float)
-
-    # Edge lists, not a dense adjacency: a BLAS product of (N, N) costs 11 ms at 1000 UAVs on
-    # a loaded 2-core machine (OpenBLAS threads wait on each other; 0.3 ms on one thread),
-    # these two bincounts 0.6 ms at 43,000 edges, and need no N x N memory.
-    def laplacian(x: np.ndarray) -> np.ndarray:
-        return degree * x - np.bincount(i, x[j], n) - np.bincount(j, x[i], n)
+    # The Laplacian as a sparse matrix, no N x N array: a BLAS product of (N, N) costs 11 ms at
+    # 1000 UAVs on a loaded 2-core machine (OpenBLAS threads wait on each other), two
+    # bincounts a product 0.5-1 ms at 27,000 edges, this CSR product 0.05-0.15 ms.
+    diagonal = np.arange(n)
+    laplacian = sp.csr_array(
+        (
+            np.concatenate([np.full(2 * len(i), -1.0), degree]),
+            (np.concatenate([i, j, diagonal]), np.concatenate([j, i, diagonal])),
+        ),
+        shape=(n, n),
+    )
 
     ones = np.full(n, 1.0 / np.sqrt(n))
     v = np.cos(np.arange(n) * 2.399963229728653) if start is None else start.copy()
@@ -93,7 +100,7 @@ def fiedler_value(
     scale = 2.0 * float(degree.max()) if n else 1.0  # >= lambda_max
     theta, y = 0.0, np.ones(1)
     for k in range(len(basis)):
-        w = laplacian(basis[k])
+        w = laplacian @ basis[k]
         alpha.append(float(w @ basis[k]))
         for _ in range(2):  # twice is enough (Kahan): keeps the basis orthogonal in floats
             w -= basis[: k + 1].T @ (basis[: k + 1] @ w)
@@ -101,8 +108,11 @@ def fiedler_value(
         b = float(np.linalg.norm(w))
         last = k + 1 == len(basis) or b <= LANCZOS_TOL * scale
         if k % _CHECK_EVERY == _CHECK_EVERY - 1 or last:
-            tri = np.diag(alpha) + np.diag(beta, 1) + np.diag(beta, -1)
-            values, vectors = np.linalg.eigh(tri)
+            # Only the smallest eigenpair of the tridiagonal matrix, in O(k) (a dense eigh
+            # of it took 6 ms a check at k ~ 40 on the loaded machine).
+            values, vectors = eigh_tridiagonal(
+                np.array(alpha), np.array(beta), select="i", select_range=(0, 0)
+            )
             theta, y = float(values[0]), vectors[:, 0]
             if last or b * abs(y[-1]) <= LANCZOS_TOL * scale:
                 break
