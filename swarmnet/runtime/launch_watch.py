@@ -17,6 +17,11 @@ from swarmnet.runtime.launch_state import LauncherState, uav_of
 _SETTLE_S = 0.5
 """A quiet end (an exit 0, a vanished token) counts as a loss only after this long: messages,
 tokens and exit codes travel different paths and race each other."""
+END_SETTLE_S = 3.0
+"""Realtime, once the run is past its end: how long a quiet end waits instead. On a loaded host
+the last truths and final reports reach the launcher seconds after the UAV processes ended by
+themselves (96 UAVs on 2 cores: all 96 counted lost 0.5 s after their exit 0, while every
+sample they sent arrived); it still ends before ``launch_phases.END_GRACE_S`` past the end."""
 ROUTER_RECONNECT_S = 8.0
 """After a router restart, token losses are not UAV losses for this long: clients need
 ~3.5-4 s to reconnect and re-declare their tokens (DESIGN §8), twice that on a loaded host."""
@@ -113,6 +118,11 @@ class WatchPart(LauncherState):
         # and report arrive, so a quiet end gets ``_SETTLE_S`` before it counts as a loss.
         now = self.clock.elapsed()
         last = self.scenario.loops - 1
+        settle = _SETTLE_S
+        if self.options.clock != "lockstep":
+            t = self._sim_now()
+            if t is not None and t >= self.scenario.duration_s:
+                settle = END_SETTLE_S  # the UAVs are meant to end now: their news is on its way
         for uid, st in self.uavs.items():
             if st.lost or st.done:
                 continue
@@ -125,9 +135,9 @@ class WatchPart(LauncherState):
                 st.exited_at = st.exited_at if st.exited_at is not None else now
                 if code != 0:
                     self._lose(uid, f"process {describe_exit(code)}")
-                elif now - st.exited_at > _SETTLE_S:
+                elif now - st.exited_at > settle:
                     self._lose(uid, "process ended before the last loop (exit 0)")
-            elif st.gone_at is not None and now - st.gone_at > _SETTLE_S and self._routers_up(now):
+            elif st.gone_at is not None and now - st.gone_at > settle and self._routers_up(now):
                 self._lose(uid, "liveliness token gone")
         if self._flying:
             return  # the supervisor watches the services
