@@ -6,8 +6,19 @@ stream is drawn ahead in blocks of ``BLOCK`` loops, in the same order, and the d
 noise are applied to all UAVs as arrays with the same floating-point operations, so every
 value is the sensor's to the bit.
 
-A draw is kept as ``rng.gauss(0.0, 1.0)`` = ``0.0 + z * 1.0`` = ``z`` (``-0.0`` becomes
-``0.0``, which ``0.0 + z * sigma`` turns into the same ``0.0`` the sensor gets).
+A block is drawn without calling ``random.gauss`` 6000 times a loop at 1000 UAVs: after the
+sensor's start-up draws, each UAV's Mersenne Twister state goes over to a numpy
+``RandomState``, whose ``random_sample`` gives the very doubles ``random.random`` gives (the
+same generator and the same 53-bit formula), and ``gauss``'s Box-Muller is computed for all
+of the block at once: ``*``, ``-`` and ``sqrt`` in numpy (correctly rounded, as Python's),
+``log``, ``cos`` and ``sin`` by the ``math`` functions ``random`` calls (numpy's may round
+differently). Each UAV's second value of a pair is kept for its next draw, as ``gauss``
+keeps ``gauss_next``. At start-up the twin is checked against ``random.gauss`` itself on a
+probe stream; if they ever differed (another Python's ``random``) the blocks come from
+``random.gauss`` as before.
+
+A draw is kept as ``rng.gauss(0.0, 1.0)`` = ``0.0 + z * 1.0`` (``-0.0`` becomes ``0.0``,
+which ``0.0 + z * sigma`` turns into the same ``0.0`` the sensor gets).
 """
 
 from __future__ import annotations
@@ -23,6 +34,48 @@ from swarmnet.core.params import OdometryParams
 
 BLOCK = 50
 """Loops drawn ahead per refill (6 draws per UAV and loop)."""
+_DRAWS = 6 * BLOCK
+_TWOPI = 2.0 * math.pi  # random.TWOPI
+
+
+def _numpy_stream(rng: random.Random) -> np.random.RandomState:
+    """A numpy generator in ``rng``'s Mersenne Twister state (``rng`` itself is not used
+    again)."""
+    words = rng.getstate()[1]
+    stream = np.random.RandomState()
+    stream.set_state(("MT19937", np.array(words[:624], dtype=np.uint32), int(words[624]), 0, 0.0))
+    return stream
+
+
+def _gauss_block(
+    streams: Sequence[np.random.RandomState], carry: np.ndarray, pairs: int
+) -> np.ndarray:
+    """(N, 1 + 2 * pairs) the next Gaussians of each stream: its kept ``gauss_next``
+    (``carry``) and then ``pairs`` Box-Muller pairs, as ``random.gauss`` yields them."""
+    n = len(streams)
+    u = np.empty((n, 2 * pairs))
+    for i, stream in enumerate(streams):
+        u[i] = stream.random_sample(2 * pairs)
+    x2pi = u[:, 0::2] * _TWOPI
+    log = np.fromiter(map(math.log, (1.0 - u[:, 1::2]).ravel().tolist()), float, n * pairs)
+    g2rad = np.sqrt(-2.0 * log.reshape(n, pairs))
+    angles = x2pi.ravel().tolist()
+    out = np.empty((n, 1 + 2 * pairs))
+    out[:, 0] = carry
+    out[:, 1::2] = np.fromiter(map(math.cos, angles), float, n * pairs).reshape(n, pairs) * g2rad
+    out[:, 2::2] = np.fromiter(map(math.sin, angles), float, n * pairs).reshape(n, pairs) * g2rad
+    return out
+
+
+def _twin_holds() -> bool:
+    """Whether ``_gauss_block`` repeats ``random.gauss`` on a probe stream, bit for bit."""
+    probe = random.Random(20261216)
+    want = [probe.gauss(0.0, 1.0) for _ in range(42)]
+    twin = random.Random(20261216)
+    first = twin.gauss(0.0, 1.0)
+    carry = twin.getstate()[2]
+    got = [first, *_gauss_block([_numpy_stream(twin)], np.array([carry]), 20)[0].tolist()]
+    return [0.0 + z * 1.0 for z in got] == want
 
 
 class BatchOdometry:
@@ -44,14 +97,25 @@ class BatchOdometry:
         """(N, 3) position error of the last measurement, m."""
         self._block = np.zeros((0, len(self._rngs), 6))
         self._next = 0
+        # Three start-up draws leave every stream with a kept second value of a pair.
+        carried = [r.getstate()[2] for r in self._rngs]
+        self._streams: list[np.random.RandomState] | None = None
+        if self._rngs and all(c is not None for c in carried) and _twin_holds():
+            self._carry = np.array(carried, np.float64)
+            self._streams = [_numpy_stream(r) for r in self._rngs]
 
     def _refill(self) -> None:
-        draws = []
-        for rng in self._rngs:
-            g = rng.gauss
-            draws.append([g(0.0, 1.0) for _ in range(6 * BLOCK)])
         n = len(self._rngs)
-        self._block = np.array(draws, np.float64).reshape(n, BLOCK, 6).transpose(1, 0, 2).copy()
+        if self._streams is not None:
+            # 1 kept + 2 * (DRAWS / 2) = DRAWS + 1 values: the last is kept for next time.
+            values = _gauss_block(self._streams, self._carry, _DRAWS // 2)
+            self._carry = values[:, _DRAWS].copy()
+            draws = 0.0 + values[:, :_DRAWS] * 1.0
+        else:
+            draws = np.array(
+                [[r.gauss(0.0, 1.0) for _ in range(_DRAWS)] for r in self._rngs], np.float64
+            )
+        self._block = draws.reshape(n, BLOCK, 6).transpose(1, 0, 2).copy()
         self._next = 0
 
     def measure(self, position: np.ndarray, velocity: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -156,6 +156,11 @@ class NeighbourTables:
         self.rejected["future"] += int(future.sum())
         self.rejected["stale"] += int(stale.sum())
         take = ~refused & (newer | ~known)
+        insert = take & ~known
+        new_at = where[insert] if insert.any() else np.zeros(0, np.int64)
+        if take.all() and len(new_at) and (len(keys) < 2 or bool((keys[1:] > keys[:-1]).all())):
+            self._merge(keys, at, known, columns, where, now)
+            return take, new_at
         update = take & known
         if update.any():
             rows = at[update]
@@ -165,10 +170,7 @@ class NeighbourTables:
             self.velocity[rows] = velocity[update]
             self.goal_distance[rows] = goal_distance[update]
             self.received[rows] = now
-        insert = take & ~known
-        new_at = np.zeros(0, np.int64)
-        if insert.any():
-            new_at = where[insert]
+        if len(new_at):
             order = np.argsort(keys[insert], kind="stable")
             sel = np.flatnonzero(insert)[order]
             slot = at[sel]
@@ -181,6 +183,50 @@ class NeighbourTables:
             self.received = np.insert(self.received, slot, now)
             self.order = np.insert(self.order, slot, self._inserted + where[sel])
         return take, new_at
+
+    def _merge(
+        self,
+        keys: np.ndarray,
+        at: np.ndarray,
+        known: np.ndarray,
+        columns: tuple[np.ndarray, ...],
+        where: np.ndarray,
+        now: float,
+    ) -> None:
+        """Every delivery taken in, some new: the table becomes the sorted union of the
+        entries not heard now and the deliveries (ascending ``keys``, each once), what the
+        updates and ``np.insert`` calls give, in one scatter per column."""
+        stamp, seq, position, velocity, goal_distance = columns
+        m, e = len(self.key), len(keys)
+        kept = np.ones(m, bool)
+        kept[at[known]] = False
+        # A kept entry's place: kept entries before it plus deliveries with a smaller key
+        # (at[j] <= i: keys[j] <= key[i], and never equal for a kept entry).
+        before = np.cumsum(np.bincount(at, minlength=m + 1))[:m]
+        old_rows = np.flatnonzero(kept)
+        old_dest = np.arange(len(old_rows)) + before[old_rows]
+        # A delivery's place: its rank plus the kept entries with a smaller key.
+        kept_before = np.zeros(m + 1, np.int64)
+        np.cumsum(kept, out=kept_before[1:])
+        new_dest = np.arange(e) + kept_before[at]
+        total = len(old_rows) + e
+        order = np.where(known, self.order[np.minimum(at, max(m - 1, 0))] if m else 0,
+                         self._inserted + where)  # fmt: skip
+
+        def merged(old: np.ndarray, new: np.ndarray | float) -> np.ndarray:
+            out = np.empty((total, *old.shape[1:]), old.dtype)
+            out[old_dest] = old[old_rows]
+            out[new_dest] = new
+            return out
+
+        self.key = merged(self.key, keys)
+        self.stamp = merged(self.stamp, stamp)
+        self.seq = merged(self.seq, seq)
+        self.position = merged(self.position, position)
+        self.velocity = merged(self.velocity, velocity)
+        self.goal_distance = merged(self.goal_distance, goal_distance)
+        self.received = merged(self.received, now)
+        self.order = merged(self.order, order)
 
     def end_hearing(self, entries: int) -> None:
         """After a tick's ``hear`` calls over ``entries`` positions: later inserts come after."""
