@@ -223,8 +223,37 @@ def profile_table(row: Row, lines: int = 18) -> str:
     simulate(scenario)
     profiler.disable()
     buf = io.StringIO()
-    pstats.Stats(profiler, stream=buf).sort_stats("tottime").print_stats(lines)
+    stats = pstats.Stats(profiler, stream=buf)
+    buf.write(phase_shares(stats) + "\n")
+    stats.sort_stats("tottime").print_stats(lines)
     return buf.getvalue()
+
+
+PHASES = (
+    ("odometry (BatchOdometry.measure)", "sim/odometry.py", "measure"),
+    ("radio tick (BatchRadio.tick)", "sim/radio.py", "tick"),
+    ("tables: hear", "sim/tables.py", "hear"),
+    ("tables: prune", "sim/tables.py", "prune"),
+    ("tables: neighbours", "sim/tables.py", "neighbours"),
+    ("Algorithm 1 (swarm_step_batch)", "core/batch_step.py", "swarm_step_batch"),
+    ("vehicles (Fleet.fly)", "sim/fleet.py", "fly"),
+    ("evaluator (Evaluator.loop)", "swarmnet/evaluator.py", "loop"),
+    ("recorder (RunRecorder.loop)", "record", "loop"),
+)
+"""(label, path suffix, function) of the loop's phases, for the share table."""
+
+
+def phase_shares(stats: pstats.Stats) -> str:
+    """Cumulative time of each phase of the loop and its share of the whole run."""
+    table = stats.stats  # type: ignore[attr-defined]
+    total = max((ct for (_cc, _nc, _tt, ct, _callers) in table.values()), default=0.0)
+    out = ["phase | cumulative s | share", "---|---:|---:"]
+    for label, path, func in PHASES:
+        ct = sum(v[3] for (f, _line, name), v in table.items() if name == func and path in f)
+        if ct:
+            out.append(f"{label} | {ct:.3f} | {100.0 * ct / total:.0f} %")
+    out.append(f"whole simulate() | {total:.3f} | 100 %")
+    return "\n".join(out)
 
 
 def main() -> None:

@@ -18,6 +18,7 @@ simulation's outputs reads them), live control.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -121,9 +122,17 @@ class BatchRadio:
                 self.channel, stamps, ids, pos, ids, pos
             )
             # Receiver-major, frames in order: one sort of a unique int key (each pair once),
-            # not lexsort's two passes (several times slower at 87,000 pairs).
-            by = np.argsort(rjs * n + fis)
-            fis, rjs, at, again = fis[by], rjs[by], at[by], again[by]
+            # not lexsort's two passes (several times slower at 87,000 pairs). Where every
+            # copy arrives at one time and none is duplicated (a radio without delay), the
+            # keys alone are sorted (3x quicker than their argsort) and split again.
+            pair = rjs * n + fis
+            if len(at) and (at == at[0]).all() and not (again == again).any():
+                pair.sort()
+                rjs, fis = np.divmod(pair, n)
+                at, again = np.full(len(pair), at[0]), np.full(len(pair), math.nan)
+            else:
+                by = np.argsort(pair)
+                fis, rjs, at, again = fis[by], rjs[by], at[by], again[by]
         else:
             result = decide(self.channel, stamps, ids, [seq] * n, pos, ids, pos)
             # Receiver-major, so deliveries come out grouped by receiver, in frame order.
@@ -139,17 +148,17 @@ class BatchRadio:
             order = np.concatenate([order, order[dup] + 1])
             at = np.concatenate([at, again[dup]])
         self._order += 2 * n * max(1, n)
-        senders = by_id[fis]
+        senders = by_id.take(fis)
         new = {
             "at": at,
             "order": order,
-            "receiver": by_id[rjs],
+            "receiver": by_id.take(rjs),
             "sender": senders,
             "stamp": np.full(len(fis), t),
             "seq": np.full(len(fis), seq, np.int64),
-            "position": odom_position[senders],
-            "velocity": odom_velocity[senders],
-            "goal_distance": goal_distance[senders],
+            "position": odom_position.take(senders, axis=0),
+            "velocity": odom_velocity.take(senders, axis=0),
+            "goal_distance": goal_distance.take(senders),
         }
         p = self._pending
         # Nothing held, no copies, all due now at one time (a channel without delay): in

@@ -256,18 +256,18 @@ class NeighbourTables:
         odometry is at ``own_position`` (N, 3) stamped ``own_stamp``, ``own_goal_distance``
         (N,) from the goal: (entries, offsets (M, 3), velocities in m/loop (M, 3), stalled
         (M,)). Updates the progress records."""
-        receiver = self.key // self.n
-        entries = Entries(receiver, self.key % self.n)
-        q = self.position
+        receiver, sender = np.divmod(self.key, self.n)
+        entries = Entries(receiver, sender)
+        offset = self.position - own_position.take(receiver, axis=0)
         age = own_stamp - self.stamp
-        ahead = age > 0.0
-        if ahead.any():
-            q = np.where(ahead[:, None], q + self.velocity * age[:, None], q)
-        offset = q - own_position[receiver]
+        ahead = np.flatnonzero(age > 0.0)
+        if len(ahead):  # carried forward (only the entries not heard this loop, usually)
+            q = self.position[ahead] + self.velocity[ahead] * age[ahead, None]
+            offset[ahead] = q - own_position[receiver[ahead]]
         velocity = self.velocity * self.params.loop_period_s
         stalled = np.zeros(len(receiver), bool)
         if self.goal is not None:
-            stalled = self._stalled(self.goal_distance, own_goal_distance[receiver], now)
+            stalled = self._stalled(self.goal_distance, own_goal_distance.take(receiver), now)
         return entries, offset, velocity, stalled
 
     def _stalled(self, distance: np.ndarray, mine: np.ndarray, now: float) -> np.ndarray:
@@ -276,14 +276,17 @@ class NeighbourTables:
         if keys is self._p_for:  # the same pairs as last loop (inserts and prunes copy)
             at = self._p_at
         else:
-            missing = ~np.isin(keys, self._p_key, assume_unique=True)
+            at = np.searchsorted(self._p_key, keys)
+            size = len(self._p_key)
+            missing = at == size
+            if size:
+                missing |= self._p_key[np.minimum(at, size - 1)] != keys
             if missing.any():
-                add = keys[missing]
-                slot = np.searchsorted(self._p_key, add)
+                add, slot = keys[missing], at[missing]
                 self._p_key = np.insert(self._p_key, slot, add)
                 self._p_best = np.insert(self._p_best, slot, np.inf)
                 self._p_since = np.insert(self._p_since, slot, now)
-            at = np.searchsorted(self._p_key, keys)
+                at = np.searchsorted(self._p_key, keys)
             self._p_for, self._p_at = keys, at
         best, since = self._p_best[at], self._p_since[at]
         renew = (distance <= best - c.progress_m) | (best == np.inf)
