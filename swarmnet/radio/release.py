@@ -29,6 +29,7 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 from swarmnet.core.types import Odometry
 
@@ -43,9 +44,9 @@ RELEASE_SLACK_S = 1e-9
 hold an entry to the next one (the relay's own slack, so both hand over at the same ticks)."""
 
 
-@dataclass(frozen=True, slots=True)
-class Released:
-    """One odometry handed to the application, with when it was due and when it came."""
+class Released(NamedTuple):
+    """One odometry handed to the application, with when it was due and when it came (a
+    tuple: made for every entry of every batch, it costs half what a frozen dataclass does)."""
 
     odometry: Odometry
     due: float
@@ -66,6 +67,10 @@ class ReleaseQueue:
     senders: frozenset[int] | None = None
     """The senders that exist (the scenario's UAVs); ``None`` takes any."""
     _heap: list[tuple[float, int, Released]] = field(default_factory=list)
+    _ready: list[tuple[float, int, Released]] = field(default_factory=list)
+    """Entries due by the time they arrived (every entry without a configured delay): they
+    skip the heap, since the next ``pop_due`` releases them all (sorted with what the heap
+    releases, so the order is the heap's)."""
     _order: itertools.count[int] = field(default_factory=itertools.count)
     _held_by: dict[int, int] = field(default_factory=dict)
     late: int = 0
@@ -74,7 +79,7 @@ class ReleaseQueue:
     """Entries refused on arrival, by reason (``overflow``: ``MAX_HELD`` were already held)."""
 
     def __len__(self) -> int:
-        return len(self._heap)
+        return len(self._heap) + len(self._ready)
 
     @property
     def overflow(self) -> int:
@@ -90,7 +95,7 @@ class ReleaseQueue:
         held_by, rejected = self._held_by, self.rejected
         latest = received + self.max_ahead_s
         senders, per_sender = self.senders, self.per_sender
-        heap, order, push = self._heap, self._order, heapq.heappush
+        heap, ready, order, push = self._heap, self._ready, self._order, heapq.heappush
         late = 0
         for entry_odometry, at in zip(odometry, due, strict=True):
             sender = entry_odometry.uav_id
@@ -101,27 +106,44 @@ class ReleaseQueue:
                 rejected["unknown_sender"] += 1
             elif held >= per_sender:
                 rejected["sender_full"] += 1
-            elif len(heap) >= MAX_HELD:
+            elif len(heap) + len(ready) >= MAX_HELD:
                 rejected["overflow"] += 1
             else:
-                if at < received:
-                    late += 1
                 held_by[sender] = held + 1
-                push(heap, (at, next(order), Released(entry_odometry, at, received, batch_seq)))
+                entry = (at, next(order), Released(entry_odometry, at, received, batch_seq))
+                if at <= received:
+                    late += at < received
+                    ready.append(entry)
+                else:
+                    push(heap, entry)
         self.late += late
 
     def next_due(self) -> float | None:
         """The earliest delivery time held, or ``None`` when nothing is held."""
-        return self._heap[0][0] if self._heap else None
+        heap, ready = self._heap, self._ready
+        if ready:
+            first = min(ready)[0]
+            return min(first, heap[0][0]) if heap else first
+        return heap[0][0] if heap else None
 
     def pop_due(self, now: float) -> list[Released]:
         """Every entry due by ``now``, earliest first."""
-        out: list[Released] = []
-        heap = self._heap
+        heap, ready = self._heap, self._ready
         limit = now + RELEASE_SLACK_S
-        held_by = self._held_by
+        due = []
         while heap and heap[0][0] <= limit:
-            entry = heapq.heappop(heap)[2]
+            due.append(heapq.heappop(heap))
+        if ready:
+            # Due on arrival, so by ``now`` unless the owner asks about an earlier moment.
+            if max(ready)[0] <= limit:
+                due += ready
+                self._ready = []
+            else:
+                due += [e for e in ready if e[0] <= limit]
+                self._ready = [e for e in ready if e[0] > limit]
+            due.sort()  # (time, arrival order): unique, so the entries are never compared
+        held_by = self._held_by
+        out = [entry for _at, _order, entry in due]
+        for entry in out:
             held_by[entry.odometry.uav_id] -= 1
-            out.append(entry)
         return out

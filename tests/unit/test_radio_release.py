@@ -7,6 +7,7 @@ delivery when it falls due would, at the same times, with one put per receiver p
 
 from __future__ import annotations
 
+import random
 from typing import Any
 
 import msgpack
@@ -197,3 +198,29 @@ def test_a_tick_with_more_than_a_batch_splits_it() -> None:
     assert [len(b.odometry) for b in got] == [validate.MAX_BATCH, 76]
     assert [o.seq for b in got for o in b.odometry] == list(range(validate.MAX_BATCH + 76))
     assert all(len(b.due) == len(b.odometry) for b in got)
+
+
+def test_entries_due_on_arrival_come_out_in_the_heaps_order_among_held_ones() -> None:
+    # Late entries skip the heap (``_ready``); what comes out must still be every entry due
+    # by ``now`` in (due, arrival) order, as from one heap.
+    rng = random.Random(7)
+    q = ReleaseQueue()
+    model: list[tuple[float, int, Odometry]] = []
+    arrival = 0
+    now = 0.0
+    for step in range(400):
+        now += rng.uniform(0.0, 0.01)
+        entries = [_odom(rng.randrange(5), step, now) for _ in range(rng.randrange(4))]
+        due = tuple(now + rng.choice((-0.02, -0.005, 0.0, 0.004, 0.03)) for _ in entries)
+        q.push(entries, due, step, now)
+        for o, at in zip(entries, due, strict=True):
+            model.append((at, arrival, o))
+            arrival += 1
+        asked = now + rng.choice((-0.01, 0.0, 0.002))  # sometimes earlier than the arrival
+        got = [(r.due, r.odometry) for r in q.pop_due(asked)]
+        want = sorted(e for e in model if e[0] <= asked + release.RELEASE_SLACK_S)
+        model = [e for e in model if e[0] > asked + release.RELEASE_SLACK_S]
+        assert got == [(at, o) for at, _i, o in want]
+        assert len(q) == len(model)
+        assert q.next_due() == (min(e[0] for e in model) if model else None)
+    assert q.late > 0
