@@ -2,7 +2,7 @@
 
 ``swarm radio --decision-log FILE`` writes every channel decision (sender, receiver, seq,
 stamp, ..., delivery time or drop reason) and ``swarm uav --probe-log FILE`` every odometry
-the UAV got (``uav.PROBE_COLUMNS``: when its batch reached the process and when it was
+the UAV got (``uav_truth.PROBE_COLUMNS``: when its batch reached the process and when it was
 delivered to the node). Joined on (sender, receiver, seq) they give the delay excess end to
 end, how far ahead entries reached their receiver, and proof that the transport lost nothing.
 Used by the end-to-end test (tests/integration/test_radio_runtime.py) and by

@@ -43,7 +43,6 @@ a second), when the launcher disappears, or (lockstep) when the authority drops 
 
 from __future__ import annotations
 
-import csv
 import logging
 import math
 import os
@@ -64,13 +63,14 @@ from swarmnet.runtime.lost_link import DEAF, LinkWatch, TruthBuffer
 from swarmnet.runtime.overload import ThawWatch, held_loops, reach_guard_for
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
 from swarmnet.runtime.timing import RX_WINDOW_S, LoopTiming, step_phase_s
+from swarmnet.runtime.uav_link import follow_link, truths_to_repeat
+from swarmnet.runtime.uav_truth import ProbeRow, truth_state, write_probe
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.messages import (
     ClockAck,
     ClockTick,
     RxBatch,
-    TruthState,
     TxFrame,
     UavStats,
 )
@@ -101,12 +101,6 @@ class UavConfig:
     probe_log: Path | None = None
     """Measurement: write every odometry delivered to this CSV file at exit (``PROBE_COLUMNS``,
     times in simulated seconds)."""
-
-
-PROBE_COLUMNS = ("sender", "seq", "stamp", "batch_seq", "due", "received", "delivered")
-"""``due``: the delivery time the radio decided (``received`` for a batch delivered on
-arrival); ``received``: the batch reached the Zenoh handler; ``delivered``: handed to the node's
-inbox of odometry (the held entry was released)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -154,7 +148,7 @@ class UavProcess:
     inbox_health: InboxHealth = field(default_factory=InboxHealth)
     _stats_seq: int = 0
     _watch: ParentWatch = field(init=False)
-    _probe: list[tuple[int, int, float, int, float, float, float]] | None = None
+    _probe: list[ProbeRow] | None = None
 
     def __post_init__(self) -> None:
         if self.uav_id not in self.scenario.uav_ids:
@@ -209,7 +203,8 @@ class UavProcess:
             self.health = stop.reason or "stopped"
             _log.info("uav %d stopping: %s", uid, self.health)
         self._publish_stats(final=True)
-        self._write_probe()
+        if self._probe is not None and self.config.probe_log is not None:
+            write_probe(self.config.probe_log, self._probe)
         if self.held.late:
             _log.info("uav %d: %d entries came after their delivery time", uid, self.held.late)
         guard = self.node.agent.guard
@@ -221,14 +216,6 @@ class UavProcess:
         if refused:
             _log.warning("uav %d: inbox refused %s", uid, dict(sorted(refused.items())))
         return code
-
-    def _write_probe(self) -> None:
-        if self._probe is None or self.config.probe_log is None:
-            return
-        with self.config.probe_log.open("w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow(PROBE_COLUMNS)
-            writer.writerows(self._probe)
 
     def _realtime(self) -> None:
         assert isinstance(self.clock, RealtimeClock)
@@ -380,30 +367,10 @@ class UavProcess:
 
     def _lost_link(self, t: float, k: int) -> None:
         """Realtime: turn deaf (hover or continue) without radio batches, resume with them."""
-        own = self.node.odometry
-        assert own is not None
-        change = self.link.update(t, own.position)
-        if change == "deaf":
-            _log.warning(
-                "uav %d: no radio batch for %g s at t=%.1f: deaf, %s",
-                self.uav_id, self.scenario.lost_link.timeout_s, t, self.scenario.lost_link.action,
-            )  # fmt: skip
-            if self.link.hold is not None:
-                self.node.agent.goal = self.link.hold
-        elif change == "resumed":
-            self.node.agent.goal = self._goal
-        outage_from = self.link.take_outage()
-        if outage_from is not None:
-            # A second before the last batch too: what was put as the router died is lost.
-            since = outage_from - 1.0
-            first = max(0, math.floor(since * self.scenario.swarm.loop_rate_hz))
-            again = self.truths.since(first)
-            _log.warning(
-                "uav %d: radio back at t=%.1f; %d truth(s) again", self.uav_id, t, len(again)
-            )
-            key = keys.truth(self.config.run, self.uav_id)
-            for payload in again:  # what a dead router may have swallowed
-                self.bus.put(key, payload)
+        follow_link(self.node, self.link, self.scenario.lost_link, self._goal, t)
+        key = keys.truth(self.config.run, self.uav_id)
+        for payload in truths_to_repeat(self.link, self.truths, self.scenario, self.uav_id, t):
+            self.bus.put(key, payload)  # what a dead router may have swallowed
 
     def _take_in(self, rx: _Rx) -> None:
         self.link.heard(rx.received, rx.batch.stamp)
@@ -445,39 +412,9 @@ class UavProcess:
 
     def _publish_truth(self, k: int) -> None:
         """The true state after loop ``k``."""
-        node = self.node
-        own = node.odometry
-        assert own is not None
-        table = node.agent.table
-        nearest_nb: float | None = None
-        newest = -math.inf
-        for o in table.values():
-            dx = o.position[0] - own.position[0]
-            dy = o.position[1] - own.position[1]
-            dz = o.position[2] - own.position[2]
-            d = math.sqrt(dx * dx + dy * dy + dz * dz)
-            nearest_nb = d if nearest_nb is None else min(nearest_nb, d)
-            newest = max(newest, o.stamp)
-        position = node.vehicle.position
-        nearest_ob = (
-            max(0.0, self.obstacles.nearest_distance(position)) if len(self.obstacles) else None
-        )
         dt = self.scenario.swarm.loop_period_s
-        truth = TruthState(
-            self.uav_id,
-            k,
-            (k + 1) * dt,
-            position,
-            node.vehicle.velocity,
-            neighbours=len(table),
-            nearest_neighbour_m=nearest_nb,
-            nearest_obstacle_m=nearest_ob,
-            neighbour_age_s=max(0.0, k * dt - newest) if table else None,
-            health=self.inbox_health.update(self._inbox_rejects().total(), k * dt) or self.health,
-            odom_position=own.position,
-            neighbour_ids=tuple(sorted(table)),
-            heard_ids=node.take_heard(),
-        )
+        health = self.inbox_health.update(self._inbox_rejects().total(), k * dt) or self.health
+        truth = truth_state(self.node, self.obstacles, k, dt, health)
         try:
             payload = codec.encode(truth)
         except validate.Rejected as e:  # a diverged state (NaN): say so, keep the process up
