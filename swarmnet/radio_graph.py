@@ -124,7 +124,7 @@ def line_list(
 
 
 def links(
-    neighbours: Mapping[int, Sequence[int]], positions: Mapping[int, Vec3]
+    neighbours: Mapping[int, Sequence[int]], positions: Mapping[int, object]
 ) -> tuple[list[Pair], list[Pair]]:
     """(mutual, one-way) links, sorted: ``neighbours[i]`` are the UAVs whose odometry i holds.
 
@@ -145,7 +145,7 @@ def links(
 def classify(
     neighbours: Mapping[int, Sequence[int]],
     heard: Mapping[int, Sequence[int]] | None,
-    positions: Mapping[int, Vec3],
+    positions: Mapping[int, object],
     table: tuple[list[Pair], list[Pair]] | None = None,
 ) -> tuple[list[Pair], list[Pair], list[Pair]]:
     """(heard both ways, heard one way, held but not heard) links of one loop, sorted.

@@ -27,8 +27,10 @@ from swarmnet.radio_graph import (
     ONE_WAY,
     Pair,
     RadioGraph,
+    classify,
     entity,
     line_list,
+    links,
     stamp,
 )
 from swarmnet.record.numbers import int_text
@@ -210,7 +212,8 @@ class ArrayRadioGraph:
         self._reference = RadioGraph(
             lost_lifetime_s=lost_lifetime_s, event_lifetime_s=event_lifetime_s
         )
-        self._before = np.zeros(0, np.int64)
+        # The links of the loop before, as id keys (the array path) or pairs (the small one).
+        self._before: np.ndarray | set[Pair] = np.zeros(0, np.int64)
         self._links = _entity_pieces("links", 0.0)
         self._lost_lifetime_s = lost_lifetime_s
         self._events = False
@@ -225,19 +228,25 @@ class ArrayRadioGraph:
         ns: int,
         known: np.ndarray,
         points: Sequence[str],
-        table: IdLists,
-        heard: IdLists | None,
+        table: IdLists | Mapping[int, Sequence[int]],
+        heard: IdLists | Mapping[int, Sequence[int]] | None,
         positions: Callable[[], Mapping[int, Vec3]],
     ) -> bytes:
         """The ``/swarm/radio`` message of one loop at Unix time ``ns``.
 
+        ``table`` and ``heard`` as ``IdLists`` or (a small swarm) ``{uav: ids}`` dicts.
         ``known``: the ids with a finite position this loop, ascending and unique;
         ``points[k]`` the JSON point (``{"x":..,"y":..,"z":..}``) of ``known[k]``; ``table``:
         every UAV's neighbour table; ``heard``: whom each heard this loop (None: a recording
         without it); ``positions()``: ``{id: position}`` of the known UAVs in the samples'
         order, asked only in a loop with radio events (the order of ``RadioGraph``'s sums).
         """
-        lookups = [table.owners, table.ids, self._before >> SHIFT, self._before & MAX_ID]
+        if not isinstance(table, IdLists) or not (heard is None or isinstance(heard, IdLists)):
+            assert not isinstance(table, IdLists) and not isinstance(heard, IdLists)
+            return self._small(ns, dict(zip(known.tolist(), points, strict=True)), table, heard,
+                               positions)  # fmt: skip
+        before = self._before_keys()
+        lookups = [table.owners, table.ids, before >> SHIFT, before & MAX_ID]
         if heard is not None:
             lookups += [heard.owners, heard.ids]
         rank, m = Ranks(known, *lookups), len(known)
@@ -249,7 +258,7 @@ class ArrayRadioGraph:
             held = minus(union(table_mutual, table_one_way), union(mutual, one_way), m)
         ranked_now = union(table_mutual, table_one_way)
         # The links of the loop before, in this loop's ranks (those of UAVs still known).
-        a, b = rank(self._before >> SHIFT), rank(self._before & MAX_ID)
+        a, b = rank(before >> SHIFT), rank(before & MAX_ID)
         keep = (a >= 0) & (b >= 0)
         lost = minus((a[keep] << SHIFT) | b[keep], ranked_now, m)
         stamp_text = _compact(stamp(ns))
@@ -265,11 +274,57 @@ class ArrayRadioGraph:
             text += [",", lost_head, stamp_text, lost_middle, line, lost_tail]
         if self._events:
             self._events = False
-            before = set(pairs_of(self._before))
-            for e in self._reference.take_event_entities(ns, before, positions()):
+            pairs = set(pairs_of(before))
+            for e in self._reference.take_event_entities(ns, pairs, positions()):
                 text += [",", _compact(e)]
         # Kept as ids: the next loop's known UAVs, and so its ranks, may differ.
         self._before = (known[ranked_now >> SHIFT] << SHIFT) | known[ranked_now & MAX_ID]
+        return ('{"deletions":[],"entities":[' + "".join(text) + "]}").encode()
+
+    def _before_keys(self) -> np.ndarray:
+        if isinstance(self._before, set):
+            pairs = sorted(self._before)
+            a = np.array([p[0] for p in pairs], np.int64)
+            b = np.array([p[1] for p in pairs], np.int64)
+            self._before = (a << SHIFT) | b
+        return self._before
+
+    def _before_pairs(self) -> set[Pair]:
+        if not isinstance(self._before, set):
+            self._before = set(pairs_of(self._before))
+        return self._before
+
+    def _small(
+        self,
+        ns: int,
+        point: Mapping[int, str],
+        table: Mapping[int, Sequence[int]],
+        heard: Mapping[int, Sequence[int]] | None,
+        positions: Callable[[], Mapping[int, Vec3]],
+    ) -> bytes:
+        """``loop`` of a small swarm: ``radio_graph``'s sets of pairs (``point``: the known
+        UAVs' JSON points by id); below ~30 UAVs numpy's per-call cost outweighs them."""
+        table_links = links(table, point)
+        mutual, one_way, held = classify(table, heard, point, table_links)
+        now = set(table_links[0]) | set(table_links[1])
+        before = self._before_pairs()
+        lost = sorted(p for p in before - now if p[0] in point and p[1] in point)
+        stamp_text = _compact(stamp(ns))
+        head, middle, tail = self._links
+        lines = ",".join(
+            _small_line(kind, pairs, point)
+            for kind, pairs in (("mutual", mutual), ("one_way", one_way), ("held", held))
+        )
+        text = [head, stamp_text, middle, lines, tail]
+        if lost:
+            lost_head, lost_middle, lost_tail = _entity_pieces(f"lost/{ns}", self._lost_lifetime_s)
+            line = _small_line("lost", lost, point)
+            text += [",", lost_head, stamp_text, lost_middle, line, lost_tail]
+        if self._events:
+            self._events = False
+            for e in self._reference.take_event_entities(ns, before, positions()):
+                text += [",", _compact(e)]
+        self._before = now
         return ('{"deletions":[],"entities":[' + "".join(text) + "]}").encode()
 
     @staticmethod
@@ -285,3 +340,12 @@ class ArrayRadioGraph:
         text = ",".join([points[k] for k in np.flatnonzero(used).tolist()])
         indices = int_text(local[ends])[0][:-1].decode() if len(ends) else ""
         return head + text + middle + "[" + indices + "]" + tail
+
+
+def _small_line(kind: str, pairs: Sequence[Pair], point: Mapping[int, str]) -> str:
+    """``ArrayRadioGraph._line`` for pairs of ids."""
+    head, middle, tail = _LINES[kind]
+    used = sorted({uav for pair in pairs for uav in pair})
+    at = {uav: str(k) for k, uav in enumerate(used)}
+    indices = ",".join([at[uav] for pair in pairs for uav in pair])
+    return head + ",".join([point[uav] for uav in used]) + middle + "[" + indices + "]" + tail

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any, Final
 
 import numpy as np
@@ -20,6 +20,9 @@ import numpy as np
 from swarmnet.record.graph_arrays import IdLists
 from swarmnet.record.numbers import int_text
 from swarmnet.record.schema import FRAME_ID
+
+Lists = Mapping[int, Sequence[int]]
+"""``{uav: ids}``: neighbour tables, or whom each UAV heard."""
 
 POINT_FMT: Final = '{"x":%r,"y":%r,"z":%r}'
 _UAV_FMT: Final = (
@@ -108,9 +111,15 @@ def _negative(lists: IdLists | None) -> bool:
     return lists is not None and len(lists.ids) > 0 and int(lists.ids.min()) < 0
 
 
-def neighbours_json(loop: int, t: float, table: IdLists, heard: IdLists | None) -> bytes:
+def neighbours_json(
+    loop: int, t: float, table: IdLists | Lists, heard: IdLists | Lists | None
+) -> bytes:
     """``/swarm/neighbours``: every table owner's ids, count and (with ``heard``) whom it
-    heard, by ascending id (``t`` is finite: the recorder checked it)."""
+    heard, by ascending id (``t`` is finite: the recorder checked it). ``{uav: ids}`` dicts
+    (a small swarm) or ``IdLists``, not mixed."""
+    if not isinstance(table, IdLists) or not (heard is None or isinstance(heard, IdLists)):
+        assert not isinstance(table, IdLists) and not isinstance(heard, IdLists)
+        return _neighbours_of_dicts(loop, t, table, heard)
     same = heard is None or np.array_equal(heard.owners, table.owners)
     if not same or _negative(table) or _negative(heard):
         return _neighbours_by_dicts(loop, t, table, heard)
@@ -124,6 +133,23 @@ def neighbours_json(loop: int, t: float, table: IdLists, heard: IdLists | None) 
         entries = [fmt % e for e in zip(owners, ids, counts, int_lists(heard), strict=True)]
     head = b'{"loop":%d,"t":%b,"neighbours":[' % (int(loop), json.dumps(t).encode())
     return head + b",".join(entries) + b"]}"
+
+
+def _ints(values: Sequence[int]) -> str:
+    return ",".join(map(str, map(int, values)))
+
+
+def _neighbours_of_dicts(loop: int, t: float, table: Lists, heard: Lists | None) -> bytes:
+    """``neighbours_json`` of a small swarm: f-strings, no arrays (their per-call cost is
+    most of a 9-UAV loop's)."""
+    parts = []
+    for uav in sorted(table):
+        ids = table[uav]
+        entry = f'{{"id":{int(uav)},"ids":[{_ints(ids)}],"count":{len(ids)}'
+        if heard is not None:
+            entry += f',"heard":[{_ints(heard.get(uav, ()))}]'
+        parts.append(entry + "}")
+    return f'{{"loop":{int(loop)},"t":{json.dumps(t)},"neighbours":[{",".join(parts)}]}}'.encode()
 
 
 def _neighbours_by_dicts(loop: int, t: float, table: IdLists, heard: IdLists | None) -> bytes:

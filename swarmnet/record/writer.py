@@ -57,6 +57,11 @@ COMPRESSIONS = {
 """The chunk compressions ``RunRecorder`` offers (zstd, the default: see docs/formats.md)."""
 
 
+SMALL_SWARM = 24
+"""Up to this many UAVs a loop's neighbour lists stay dicts (no arrays): numpy's per-call cost
+(~40 calls a loop) outweighs the sets of pairs there (measured: 9 UAVs 505 -> ~300 us a loop)."""
+
+
 def _time_ns(t: float) -> int:
     if not math.isfinite(t) or t < 0.0:
         raise ValueError(f"simulated time must be finite and >= 0 s, got {t!r}")
@@ -248,14 +253,13 @@ class RunRecorder:
         values = np.array(
             [(*s.position, *s.velocity, *s.odom_position) for s in samples], dtype=np.float64
         ).reshape(-1, 9)
-        self.loop_arrays(
-            loop,
-            t,
-            [s.uav_id for s in samples],
-            values,
-            IdLists.from_mapping(neighbours),
-            None if heard is None else IdLists.from_mapping(heard),
-        )
+        ids = [s.uav_id for s in samples]
+        if len(samples) <= SMALL_SWARM:
+            self._write_loop(loop, t, ids, values, neighbours, heard)
+        else:
+            table = IdLists.from_mapping(neighbours)
+            got = None if heard is None else IdLists.from_mapping(heard)
+            self._write_loop(loop, t, ids, values, table, got)
 
     def loop_arrays(
         self,
@@ -268,6 +272,21 @@ class RunRecorder:
     ) -> None:
         """``loop`` from arrays: ``values`` (N, 9) holds the true position, true velocity and
         odometry position of UAV ``ids[k]`` in row k (the order of ``/swarm/states``)."""
+        if len(ids) <= SMALL_SWARM:
+            got = None if heard is None else heard.lists()
+            self._write_loop(loop, t, ids, values, neighbours.lists(), got)
+        else:
+            self._write_loop(loop, t, ids, values, neighbours, heard)
+
+    def _write_loop(
+        self,
+        loop: int,
+        t: float,
+        ids: Sequence[int],
+        values: np.ndarray,
+        neighbours: IdLists | Mapping[int, Sequence[int]],
+        heard: IdLists | Mapping[int, Sequence[int]] | None,
+    ) -> None:
         self._check_open()
         ns = self._epoch_ns + _time_ns(t)
         ids = [int(u) for u in ids]
