@@ -339,16 +339,17 @@ class RunRecorder:
         Events of one time go into the file in one batch (thousands a loop at take-off)."""
         self._check_open()
         batch: list[bytes] = []
-        batch_ns = -1
+        batch_ns, last_t = -1, None
         for e in events[self._events_seen :]:
             if e.get("recorded"):
                 continue
             t, kind, detail = e["t"], e["kind"], e["detail"]
-            ns = self._epoch_ns + _time_ns(t)
-            if ns != batch_ns and batch:
-                self._add_events(batch_ns, batch)
-                batch = []
-            batch_ns = ns
+            if t != last_t:  # events come in runs of one time: its ns once per run
+                ns, last_t = self._epoch_ns + _time_ns(t), t
+                if ns != batch_ns and batch:
+                    self._add_events(batch_ns, batch)
+                    batch = []
+                batch_ns = ns
             batch.append(event_json(t, kind, e["uav_id"], detail))
             if kind == "radio":
                 self._graph.event(detail)
