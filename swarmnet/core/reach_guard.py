@@ -24,6 +24,12 @@ at that moment, and two that hold keep their distance. This holds for any data a
 starvation, a UAV that skipped loops (its vehicle held, speed 0) or one that runs late: old data
 only makes the ball larger and the UAV slower, so the swarm gets slower instead of colliding.
 
+A UAV that has gone *silent* while others' news gets through (``SILENT_S``) is kept as standing
+where it last was: dead, stopped or out of range, it is not flying at me (a stopped process's
+vehicle stands; its skipped loops are held), and its ball would otherwise grow over the whole
+swarm. When the radio path is late for everyone, nobody is silent against the others, and
+every ball grows.
+
 One exception keeps two UAVs with *fresh* data of each other (``fresh_s``) from holding each
 other forever once inside each other's balls: a step that does not come closer to the reported
 position of a fresh neighbour is allowed. Fresh data puts the neighbour within a few tenths of a
@@ -43,6 +49,12 @@ from swarmnet.core.types import Odometry, Vec3
 
 SCALES = (1.0, 0.5, 0.25, 0.0)
 """Shares of Algorithm 1's step tried in turn; 0 is a hold where the UAV is."""
+SILENT_S = 2.0
+"""A UAV whose newest news is this much older than the newest news of anyone is *silent*, not
+late: the radio gets through, but not from it. It is dead, stopped, or out of range; none of
+those moves it toward me (a stopped process's vehicle stands, a skipped loop is held), so it
+is kept as standing where it last was (one loop of reach) instead of a ball that grows until
+it covers the swarm and holds everyone for good (a killed UAV did that to its 4 survivors)."""
 FUTURE_TOLERANCE_S = 0.25
 """Stamps further in the future than this are not believed (as ``SwarmAgent``'s check)."""
 
@@ -85,6 +97,8 @@ class ReachGuard:
         """Newest known position of each other UAV (in id order), m."""
         self.stamps: list[float] = [0.0] * len(ids)
         """When each of ``positions`` was true (loop time), s."""
+        self.newest = 0.0
+        """The newest stamp of anyone's news, s (what "silent" is measured against)."""
         self.scaled = 0
         """Steps shortened so far (a hold included)."""
         self.held = 0
@@ -103,6 +117,8 @@ class ReachGuard:
         if odom.stamp > self.stamps[row]:
             self.stamps[row] = odom.stamp
             self.positions[row] = odom.position
+            if odom.stamp > self.newest:
+                self.newest = odom.stamp
 
     def scale(self, position: Vec3, step: Vec3, t: float, dt: float) -> float:
         """The largest of ``SCALES`` of ``step`` (m, from ``position`` at loop time ``t``) whose
@@ -113,10 +129,12 @@ class ReachGuard:
         sx, sy, sz = step
         room = clearance + math.sqrt(sx * sx + sy * sy + sz * sz)
         end = t + dt
+        standing = speed * dt
+        silent_before = self.newest - SILENT_S
         # Only UAVs that a full step could bring inside the clearance can refuse a step.
         near = []
         for (qx, qy, qz), stamp in zip(self.positions, self.stamps, strict=True):
-            reach = speed * abs(end - stamp)
+            reach = standing if stamp < silent_before else speed * abs(end - stamp)
             dx, dy, dz = qx - x, qy - y, qz - z
             d = math.sqrt(dx * dx + dy * dy + dz * dz)
             if d - reach < room:

@@ -230,6 +230,8 @@ class UavProcess:
         heard: list[tuple[Odometry, float]] = []
         step_after_s = step_phase_s(self.config.rx_window_s, dt, self.uav_id)
         k = max(0, math.ceil(self.clock.now() / dt - 1e-9))
+        if k and not self.thaw.take():
+            self._publish_held(0, min(k, loops))  # started late: it stood at its spawn point
         while k < loops:
             thawed = self.thaw.take()
             behind = math.floor(self.clock.now() / dt) - k
@@ -241,8 +243,7 @@ class UavProcess:
                 self.timing.overruns += behind
                 self.timing.loops += behind
                 if not thawed:  # late, not stopped: its vehicle held (swarmnet.runtime.overload)
-                    for skipped in held_loops(self.node, k, behind):
-                        self._publish_truth(skipped)
+                    self._publish_held(k, min(behind, loops - k))
                 k += behind
                 continue
             t = k * dt
@@ -406,6 +407,13 @@ class UavProcess:
             raise Stopped(EXIT_ORPHANED, "launcher gone")
 
     # ------------------------------------------------------------------ publishing
+
+    def _publish_held(self, first: int, count: int) -> None:
+        """The truths of loops the process was too late to decide, its vehicle holding."""
+        if self.node.odometry is None:
+            self.node.broadcast(first * self.scenario.swarm.loop_period_s)  # what a truth names
+        for skipped in held_loops(self.node, first, count):
+            self._publish_truth(skipped)
 
     def _send_frame(self, frame: TxFrame) -> None:
         self.bus.put(keys.tx_odom(self.config.run, self.uav_id), codec.encode(frame))

@@ -123,3 +123,19 @@ def test_the_agent_holds_a_step_toward_a_uav_it_no_longer_hears() -> None:
         agent.decide(Odometry(0, 14, 1.4, (0.0, 0.0, 5.0), (0.0, 0.0, 0.0)), 1.4).target[0] > 0.01
     )
     assert agent.rejected["stale"] == 1 and not agent.table
+
+
+def test_a_uav_gone_silent_while_others_are_heard_stands_where_it_was() -> None:
+    roster = {0: (0.0, 0.0, 5.0), 1: (2.0, 0.0, 5.0), 2: (-9.0, 0.0, 5.0)}
+    guard = ReachGuard(0, roster, PARAMS)
+    toward = (0.2, 0.0, 0.0)
+    guard.note(odom(1, 1.0, (2.0, 0.0, 5.0)), 1.0)  # UAV 1's last word (then it died)
+    guard.note(odom(2, 1.0, (-9.0, 0.0, 5.0)), 1.0)
+    # Everyone's news equally late (an overloaded radio path): UAV 1's ball grows, a hold.
+    assert guard.scale((0.0, 0.0, 5.0), toward, 2.0, DT) == 0.0
+    # UAV 2 heard on, UAV 1 silent for 2 s of the others' news: it stands where it was, and
+    # a step that ends 1.8 m from there (more than clearance + one loop of reach) is taken.
+    for k in range(11, 33):
+        guard.note(odom(2, k * DT, (-9.0, 0.0, 5.0), seq=k), k * DT)
+    assert guard.scale((0.0, 0.0, 5.0), toward, 3.2, DT) == 1.0
+    assert guard.scale((0.6, 0.0, 5.0), toward, 3.2, DT) < 1.0  # but not into it
