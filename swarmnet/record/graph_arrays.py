@@ -27,10 +27,8 @@ from swarmnet.radio_graph import (
     ONE_WAY,
     Pair,
     RadioGraph,
-    classify,
     entity,
     line_list,
-    links,
     stamp,
 )
 from swarmnet.record.numbers import int_text
@@ -304,9 +302,13 @@ class ArrayRadioGraph:
     ) -> bytes:
         """``loop`` of a small swarm: ``radio_graph``'s sets of pairs (``point``: the known
         UAVs' JSON points by id); below ~30 UAVs numpy's per-call cost outweighs them."""
-        table_links = links(table, point)
-        mutual, one_way, held = classify(table, heard, point, table_links)
-        now = set(table_links[0]) | set(table_links[1])
+        table_mutual, table_one_way = _small_links(table, point)
+        now = set(table_mutual) | set(table_one_way)
+        if heard is None:
+            mutual, one_way, held = table_mutual, table_one_way, []
+        else:
+            mutual, one_way = _small_links(heard, point)
+            held = sorted(now.difference(mutual, one_way))
         before = self._before_pairs()
         lost = sorted(p for p in before - now if p[0] in point and p[1] in point)
         stamp_text = _compact(stamp(ns))
@@ -349,3 +351,15 @@ def _small_line(kind: str, pairs: Sequence[Pair], point: Mapping[int, str]) -> s
     at = {uav: str(k) for k, uav in enumerate(used)}
     indices = ",".join([at[uav] for pair in pairs for uav in pair])
     return head + ",".join([point[uav] for uav in used]) + middle + "[" + indices + "]" + tail
+
+
+def _small_links(
+    lists: Mapping[int, Sequence[int]], point: Mapping[int, str]
+) -> tuple[list[Pair], list[Pair]]:
+    """``radio_graph.links`` with set operations in place of generators (the same pairs)."""
+    directed = {(i, j) for i, ids in lists.items() if i in point for j in ids if j in point}
+    directed.difference_update((i, i) for i in point)
+    reverse = {(j, i) for i, j in directed}
+    mutual = sorted([p for p in directed & reverse if p[0] < p[1]])
+    one_way = sorted([(j, i) if i > j else (i, j) for i, j in directed - reverse])
+    return mutual, one_way
