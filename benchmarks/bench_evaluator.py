@@ -1,6 +1,7 @@
 """The streaming evaluation at scale: time per loop and peak memory for N UAVs x 600 loops.
 
     .venv/bin/python benchmarks/bench_evaluator.py [--sizes 100 1000 5000] [--loops 600]
+        [--profile 1000]
 
 Each size runs in its own child process, so its peak RSS (``ru_maxrss``) is its own. The
 trajectory is synthetic (the evaluation does not care who flew it): ``nav_3d_5`` with N UAVs
@@ -8,14 +9,19 @@ at its take-off density (spread grown with sqrt(N)), all flying at 1 m/s towards
 with a small deterministic wobble, so pairs, lattice edges and radio links are those of a
 flock. Prints a markdown table; "dense" is what the whole-trajectory evaluation
 (``compute_metrics`` with every pair's distance over the run and the (T, N, N) reach graphs)
-would have to hold, for comparison.
+would have to hold, for comparison. ``--profile N`` ends with the cProfile table (by own
+time) of the evaluation of N UAVs, in this process.
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
 import json
 import math
+import os
+import pstats
 import resource
 import subprocess
 import sys
@@ -70,11 +76,14 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="+", default=[100, 1000, 5000])
     parser.add_argument("--loops", type=int, default=600)
     parser.add_argument("--child", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--profile", type=int, nargs="*", default=[], metavar="N",
+                        help="also profile the evaluation of N UAVs (cProfile)")  # fmt: skip
     args = parser.parse_args()
     if args.child is not None:
         print(json.dumps(one(args.child, args.loops)))
         return
-    print(f"nav_3d_5 synthetic flock, {args.loops} loops, one process per size\n")
+    load = ", ".join(f"{x:.1f}" for x in os.getloadavg())
+    print(f"nav_3d_5 synthetic flock, {args.loops} loops, one process per size (load {load})\n")
     print("| UAVs | ms per loop | finish s | peak RSS MB | dense evaluation would hold |")
     print("|---:|---:|---:|---:|---:|")
     for n in args.sizes:
@@ -86,6 +95,17 @@ def main() -> None:
             f"{r['peak_rss_mb']:.0f} | {r['dense_gb']:.2f} GB |",
             flush=True,
         )
+    for n in args.profile:
+        profiler = cProfile.Profile()
+        profiler.enable()
+        one(n, args.loops)
+        profiler.disable()
+        buf = io.StringIO()
+        pstats.Stats(profiler, stream=buf).sort_stats("tottime").print_stats(15)
+        print(f"\ncProfile of the evaluation of {n} UAVs, {args.loops} loops (by own time):\n")
+        print("```")
+        print(buf.getvalue().strip())
+        print("```")
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 from scipy.linalg import eigh_tridiagonal
+from scipy.sparse.csgraph import connected_components
 
 LANCZOS_TOL = 1e-7
 """Lanczos stops when the Ritz residual of lambda_2 is below this times lambda_max's bound
@@ -31,20 +32,13 @@ _MIN_SPEED = 1e-3  # as metrics._MIN_SPEED: slower UAVs have no direction to com
 
 def components(n: int, i: np.ndarray, j: np.ndarray) -> int:
     """Connected components of the graph on ``n`` nodes with edges ``(i[k], j[k])``."""
-    src, dst = np.concatenate([i, j]), np.concatenate([j, i])
-    by_src = np.argsort(src, kind="stable")
-    src, dst = src[by_src], dst[by_src]
-    nodes, starts = np.unique(src, return_index=True)
-    label = np.arange(n)
-    while True:
-        # Each node takes its smallest neighbour's label, then labels jump to their root.
-        new = label.copy()
-        if len(nodes):
-            new[nodes] = np.minimum(label[nodes], np.minimum.reduceat(label[dst], starts))
-        new = new[new]
-        if np.array_equal(new, label):
-            return int(np.count_nonzero(label == np.arange(n)))
-        label = new
+    if n == 0:
+        return 0
+    # scipy's union of the edges in one pass (exact; 8 ms a loop at 1000 UAVs as label
+    # propagation in numpy, which needs as many sweeps as the graph is wide).
+    graph = sp.csr_array((np.ones(len(i)), (i, j)), shape=(n, n))
+    count, _ = connected_components(graph, directed=False)
+    return int(count)
 
 
 def order(velocities: np.ndarray, i: np.ndarray, j: np.ndarray) -> float | None:
