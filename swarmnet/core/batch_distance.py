@@ -19,7 +19,7 @@ import math
 import numpy as np
 
 from swarmnet.core.geometry import ObstacleField
-from swarmnet.core.obstacle_arrays import ObstacleArrays, candidate_pairs, fcl_floor, surface_hits
+from swarmnet.core.obstacle_arrays import candidate_pairs, estimate, fcl_floor, surface_hits
 
 SMALL_N = 16
 """Up to this many points the scalar query runs point by point (measured: 9 UAVs of
@@ -78,30 +78,6 @@ def nearest_distance_batch(
         if radius >= max_range or not open_rows.any():
             return out
         radius = min(radius * 2.0, max_range)
-
-
-def estimate(arrays: ObstacleArrays, q: np.ndarray, j: np.ndarray) -> np.ndarray:
-    """The closed-form distance of obstacle ``j[m]`` from ``q[m]`` in few array steps.
-
-    Not the floats of ``surface_hits`` (other roundings, no normals): only a filter for FCL,
-    whose slack (``fcl_floor``) is ten orders of magnitude wider than the difference.
-    """
-    out = np.empty(len(j))
-    cyl = arrays.cylinder[j]
-    has_cylinders, has_boxes = arrays.kinds
-    if has_cylinders:
-        c = np.flatnonzero(cyl) if has_boxes else slice(None)
-        dxy = q[c, :2] - arrays.centre[j[c]]
-        a = np.hypot(dxy[:, 0], dxy[:, 1]) - arrays.radius[j[c]]
-        b = np.maximum(arrays.z_lo[j[c]] - q[c, 2], q[c, 2] - arrays.z_hi[j[c]])
-        out[c] = np.where((a > 0.0) & (b > 0.0), np.hypot(a, b), np.maximum(a, b))
-    if has_boxes:
-        k = np.flatnonzero(~cyl) if has_cylinders else slice(None)
-        e = np.abs(q[k] - arrays.box_centre[j[k]]) - arrays.half[j[k]]
-        inner = e.max(axis=1)
-        outer = np.linalg.norm(np.maximum(e, 0.0), axis=1)
-        out[k] = np.where(inner > 0.0, outer, inner)
-    return out
 
 
 def _first_min(values: np.ndarray, starts: np.ndarray) -> np.ndarray:

@@ -294,10 +294,38 @@ through FCL, so FCL is not asked (its answer could not change the result)."""
 
 FCL_SLACK_REL = 1e-3
 
+_FILTER_FROM = 16
+"""``within_batch`` filters FCL's pairs by the closed form from this many pairs on (the filter's
+array steps cost what a few FCL queries do)."""
+
 
 def fcl_floor(closed_form: np.ndarray) -> np.ndarray:
     """A lower bound on FCL's distance given the closed-form distances ``closed_form``."""
     return closed_form - (FCL_SLACK_M + FCL_SLACK_REL * np.abs(closed_form))
+
+
+def estimate(arrays: ObstacleArrays, q: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """The closed-form distance of obstacle ``j[m]`` from ``q[m]`` in few array steps.
+
+    Not the floats of ``surface_hits`` (other roundings, no normals): only a filter for FCL,
+    whose slack (``fcl_floor``) is ten orders of magnitude wider than the difference.
+    """
+    out = np.empty(len(j))
+    cyl = arrays.cylinder[j]
+    has_cylinders, has_boxes = arrays.kinds
+    if has_cylinders:
+        c = np.flatnonzero(cyl) if has_boxes else slice(None)
+        dxy = q[c, :2] - arrays.centre[j[c]]
+        a = np.hypot(dxy[:, 0], dxy[:, 1]) - arrays.radius[j[c]]
+        b = np.maximum(arrays.z_lo[j[c]] - q[c, 2], q[c, 2] - arrays.z_hi[j[c]])
+        out[c] = np.where((a > 0.0) & (b > 0.0), np.hypot(a, b), np.maximum(a, b))
+    if has_boxes:
+        k = np.flatnonzero(~cyl) if has_cylinders else slice(None)
+        e = np.abs(q[k] - arrays.box_centre[j[k]]) - arrays.half[j[k]]
+        inner = e.max(axis=1)
+        outer = np.linalg.norm(np.maximum(e, 0.0), axis=1)
+        out[k] = np.where(inner > 0.0, outer, inner)
+    return out
 
 
 def candidate_pairs(
@@ -340,11 +368,13 @@ def within_batch(field: ObstacleField, positions: np.ndarray, max_range: float) 
     if close.size == 0:
         return NO_HITS
     ui, j, p = ui[close], j[close], positions[ui[close]]
-    d, normal = surface_hits(arrays, p, j)
-    if not field.closed_form:
-        # FCL measures at least the closed form less the slack: farther pairs are no hits.
-        ask = np.flatnonzero(fcl_floor(d) < max_range)
-        ui, j, p = ui[ask], j[ask], p[ask]
+    if field.closed_form:
+        d, normal = surface_hits(arrays, p, j)
+    else:
+        if close.size > _FILTER_FROM:
+            # FCL measures at least the closed form less the slack: farther pairs are no hits.
+            ask = np.flatnonzero(fcl_floor(estimate(arrays, p, j)) < max_range)
+            ui, j, p = ui[ask], j[ask], p[ask]
         found = [field.query(k, q) for k, q in zip(j.tolist(), p.tolist(), strict=True)]
         d = np.array([h.distance for h in found])
         normal = np.array([h.normal for h in found]).reshape(-1, 3)

@@ -11,9 +11,9 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from swarmnet.config import load_scenario
-from swarmnet.core.batch_distance import SMALL_N, estimate, nearest_distance_batch
+from swarmnet.core.batch_distance import SMALL_N, nearest_distance_batch
 from swarmnet.core.geometry import ObstacleField, contains
-from swarmnet.core.obstacle_arrays import FCL_SLACK_M, FCL_SLACK_REL, aabb, surface_hits
+from swarmnet.core.obstacle_arrays import FCL_SLACK_M, FCL_SLACK_REL, aabb, estimate, surface_hits
 from swarmnet.core.types import Box, Cylinder
 
 WORLDS = sorted(Path(__file__).resolve().parents[2].joinpath("worlds").glob("*.toml"))
