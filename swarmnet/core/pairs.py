@@ -90,11 +90,13 @@ def close_pairs(positions: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray
     a, b = np.concatenate(a_parts), np.concatenate(b_parts)
     i = finite[np.minimum(a, b)]
     j = finite[np.maximum(a, b)]
-    rank = np.argsort(i * len(positions) + j, kind="stable")
-    i, j = i[rank], j[rank]
+    # Measured first, put in (i, j) order after: only the pairs within h are sorted (the
+    # candidates of 27 cells are several times more). Keys are unique: the same order.
     d = pair_distance(positions, i, j)
-    near = d < h
-    return i[near], j[near], d[near]
+    near = np.flatnonzero(d < h)
+    i, j, d = i[near], j[near], d[near]
+    rank = np.argsort(i * len(positions) + j, kind="stable")
+    return i[rank], j[rank], d[rank]
 
 
 def min_pair_distance(positions: np.ndarray, h: float) -> float:
