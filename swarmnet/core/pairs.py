@@ -93,8 +93,8 @@ def close_pairs(positions: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray
     # Measured first, put in (i, j) order after: only the pairs within h are sorted (the
     # candidates of 27 cells are several times more). Keys are unique: the same order.
     d = pair_distance(positions, i, j)
-    near = np.flatnonzero(d < h)
-    i, j, d = i[near], j[near], d[near]
+    kept = np.flatnonzero(d < h)
+    i, j, d = i[kept], j[kept], d[kept]
     rank = np.argsort(i * len(positions) + j, kind="stable")
     return i[rank], j[rank], d[rank]
 
