@@ -153,3 +153,10 @@ def test_reach_edges_by_grid_and_by_blocks_are_reach_matrix() -> None:
         want = np.argwhere(np.triu(reach_matrix(channel, p, ids), k=1))
         i, j = reach_edges(channel, p, ids)
         assert np.array_equal(np.stack([i, j], axis=1), want)
+        # With link faults: a partition and a blacked-out UAV.
+        channel.partition([ids[::2], ids[1::2]])
+        channel.blackout(ids[7])
+        want = np.argwhere(np.triu(reach_matrix(channel, p, ids), k=1))
+        assert len(want)
+        i, j = reach_edges(channel, p, ids)
+        assert np.array_equal(np.stack([i, j], axis=1), want)
