@@ -35,6 +35,7 @@ MAX_LINK_COUNTS: Final = 16
 MAX_GROUPS: Final = 64
 
 _SPEED2: Final = MAX_SPEED_MPS * MAX_SPEED_MPS
+_FLOAT_ONLY: Final = {float}
 
 # Reject reasons: short, stable strings, used as RejectCounter keys and shown on the dashboard.
 MALFORMED: Final = "malformed"  # not msgpack, or not a map, or trailing bytes
@@ -178,8 +179,16 @@ def check_due_times(due: object, entries: int, name: str) -> list[float]:
     if len(due) != entries:
         raise Rejected(RANGE, f"{name}: {len(due)} times for {entries} entries")
     # Every batch of a realtime radio carries these: plainly valid ones skip the per-value
-    # checks (a NaN fails the comparison and goes the slow way, which names it).
-    if all(type(t) is float and 0.0 <= t <= MAX_STAMP_S for t in due):
+    # checks, in C calls only (all floats; a finite sum means no NaN or infinity, so min and
+    # max are exact); anything else goes the slow way, which names the bad value.
+    if not due:
+        return []
+    if (
+        set(map(type, due)) == _FLOAT_ONLY
+        and math.isfinite(sum(due))
+        and min(due) >= 0.0
+        and max(due) <= MAX_STAMP_S
+    ):
         return list(due)
     return [check_stamp(t, f"{name}[{i}]") for i, t in enumerate(due)]
 
