@@ -67,40 +67,7 @@ class MessageAdder:
         self, channel: int, log_time: int, data: bytes, publish_time: int, sequence: int = 0
     ) -> None:
         """Append one message to the open chunk (or hand it to ``add_message``)."""
-        if not self._fast:
-            self._writer.add_message(channel, log_time, data, publish_time, sequence)
-            return
-        stats, chunk = self._stats, self._chunk
-        # The file's statistics, as Writer.add_message keeps them.
-        if stats.message_count == 0 or log_time < stats.message_start_time:
-            stats.message_start_time = log_time
-        if log_time > stats.message_end_time:
-            stats.message_end_time = log_time
-        stats.channel_message_counts[channel] += 1
-        stats.message_count += 1
-        # The chunk's times and index, as ChunkBuilder.add_message keeps them.
-        if chunk.num_messages == 0 or log_time < chunk.message_start_time:
-            chunk.message_start_time = log_time
-        if log_time > chunk.message_end_time:
-            chunk.message_end_time = log_time
-        buffer = chunk.record_writer._buffer
-        index = chunk.message_indices.get(channel)
-        if not index:
-            index = chunk.message_indices[channel] = _PackedIndex(channel_id=channel, records=[])
-        index.records.append((log_time, buffer.tell()))
-        chunk.num_messages += 1
-        buffer.write(
-            _HEAD.pack(
-                _MESSAGE_OPCODE,
-                _HEAD_FIELDS + len(data),
-                channel,
-                sequence,
-                log_time,
-                publish_time,
-            )
-        )
-        buffer.write(data)
-        self._writer._Writer__maybe_finalize_chunk()
+        self.add_many((channel,), log_time, (data,), publish_time, sequence)
 
     def add_many(
         self,
