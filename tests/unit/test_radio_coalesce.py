@@ -111,17 +111,22 @@ def test_entries_that_can_be_on_time_are_put_at_once() -> None:
     assert {u: [(t, b.odometry, b.due) for t, b in v] for u, v in coalesced.items()} == times
 
 
-def test_a_heartbeat_puts_what_is_held_and_quiet_names_who_needs_one() -> None:
+def _two_senders_heard_by_2(params: RadioParams) -> tuple[RadioRelay, list[RxBatch]]:
+    """A coalescing relay on a MemoryBus with frames of UAVs 1 and 2 sent, and UAV 2's batches."""
     bus = MemoryBus()
     rule = OneBatchPerLoop(DT, TICK, PHASES, lead_s=0.01)
-    relay = RadioRelay(bus, RadioChannel(RadioParams(), seed=1), RUN, send_ahead=True,
-                       coalesce=rule)  # fmt: skip
+    relay = RadioRelay(bus, RadioChannel(params, seed=1), RUN, send_ahead=True, coalesce=rule)
     relay.start()
     got: list[RxBatch] = []
     bus.subscribe(keys.rx(RUN, 2), lambda _k, p: got.append(decode(p, RxBatch)))
     for u in (1, 2):
         odom = Odometry(u, 0, 0.0, (float(u), 0.0, 5.0), (0.0, 0.0, 0.0))
         bus.put(keys.tx_odom(RUN, u), encode(TxFrame(odom, odom.position)))
+    return relay, got
+
+
+def test_a_heartbeat_puts_what_is_held_and_quiet_names_who_needs_one() -> None:
+    relay, got = _two_senders_heard_by_2(RadioParams())
     assert relay.quiet([1, 2, 3], since=0.0) == [1, 2, 3]
     relay.tick(0.005)  # receiver 2 steps at 0.049: held
     assert got == []
@@ -135,16 +140,7 @@ def test_a_heartbeat_puts_what_is_held_and_quiet_names_who_needs_one() -> None:
 
 def test_a_delayed_entry_late_only_because_the_tick_is_goes_at_once() -> None:
     # 50 ms of channel delay, decided by a radio tick 150 ms late: late, but not for good.
-    bus = MemoryBus()
-    rule = OneBatchPerLoop(DT, TICK, PHASES, lead_s=0.01)
-    params = RadioParams(delay=DelayParams(base_s=0.05))
-    relay = RadioRelay(bus, RadioChannel(params, seed=1), RUN, send_ahead=True, coalesce=rule)
-    relay.start()
-    got: list[RxBatch] = []
-    bus.subscribe(keys.rx(RUN, 2), lambda _k, p: got.append(decode(p, RxBatch)))
-    for u in (1, 2):
-        odom = Odometry(u, 0, 0.0, (float(u), 0.0, 5.0), (0.0, 0.0, 0.0))
-        bus.put(keys.tx_odom(RUN, u), encode(TxFrame(odom, odom.position)))
+    relay, got = _two_senders_heard_by_2(RadioParams(delay=DelayParams(base_s=0.05)))
     relay.tick(0.2)  # receiver 2 steps next at 0.249: a zero-delay entry would wait
     assert [(o.uav_id, d) for b in got for o, d in zip(b.odometry, b.due, strict=True)] == [
         (1, pytest.approx(0.05))

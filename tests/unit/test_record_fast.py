@@ -52,6 +52,17 @@ def test_a_recorded_run_is_byte_identical_either_way(
     assert files[0] == files[1]
 
 
+def _neighbour_entries(neighbours: Any, heard: Any) -> list[dict[str, Any]]:
+    """The ``/swarm/neighbours`` entries of a loop as the dicts they stand for."""
+    entries = []
+    for uav in sorted(neighbours):
+        entry = {"id": uav, "ids": list(neighbours[uav]), "count": len(neighbours[uav])}
+        if heard is not None:
+            entry["heard"] = list(heard.get(uav, ()))
+        entries.append(entry)
+    return entries
+
+
 def test_the_neighbours_message_is_what_json_dumps_writes() -> None:
     import json
 
@@ -60,12 +71,7 @@ def test_the_neighbours_message_is_what_json_dumps_writes() -> None:
 
     neighbours = {5: (1, 2), 1: (), 2: (5, 1, 7)}
     for heard in (None, {5: (1,), 2: (7, 5)}):
-        entries = []
-        for uav in sorted(neighbours):
-            entry = {"id": uav, "ids": list(neighbours[uav]), "count": len(neighbours[uav])}
-            if heard is not None:
-                entry["heard"] = list(heard.get(uav, ()))
-            entries.append(entry)
+        entries = _neighbour_entries(neighbours, heard)
         for t in (0.1, 3, 46.300000000000004):
             want = json.dumps({"loop": 7, "t": t, "neighbours": entries}, separators=(",", ":"))
             got = neighbours_json(
@@ -94,12 +100,7 @@ def _reference_messages(
     states = {"loop": loop, "t": t, "uavs": [
         {"id": s.uav_id, "position": vec(s.position), "velocity": vec(s.velocity),
          "odom_position": vec(s.odom_position)} for s in samples]}  # fmt: skip
-    entries = []
-    for uav in sorted(neighbours):
-        entry = {"id": uav, "ids": list(neighbours[uav]), "count": len(neighbours[uav])}
-        if heard is not None:
-            entry["heard"] = list(heard.get(uav, ()))
-        entries.append(entry)
+    entries = _neighbour_entries(neighbours, heard)
     known = {s.uav_id: s.position for s in samples}
     out = [dumps(states), dumps({"loop": loop, "t": t, "neighbours": entries})]
     out.append(graph.loop(ns, known, neighbours, heard))
