@@ -63,7 +63,7 @@ from swarmnet.runtime.lost_link import DEAF, LinkWatch, TruthBuffer
 from swarmnet.runtime.overload import ThawWatch, held_loops, reach_guard_for
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
 from swarmnet.runtime.timing import RX_WINDOW_S, LoopTiming, step_phase_s
-from swarmnet.runtime.uav_link import follow_link, truths_to_repeat
+from swarmnet.runtime.uav_link import TruthRepeats, follow_link
 from swarmnet.runtime.uav_truth import ProbeRow, truth_state, write_probe
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
@@ -161,6 +161,7 @@ class UavProcess:
         self.held = bounded_hold(self.scenario)
         self.link = LinkWatch(self.scenario.lost_link)
         self.truths = TruthBuffer(keep=round(30.0 * self.scenario.swarm.loop_rate_hz))
+        self.repeats = TruthRepeats()
         self.thaw = ThawWatch()
         self._goal = self.node.agent.goal
         self._watch = ParentWatch(self.config.watch_pid)
@@ -370,7 +371,7 @@ class UavProcess:
         """Realtime: turn deaf (hover or continue) without radio batches, resume with them."""
         follow_link(self.node, self.link, self.scenario.lost_link, self._goal, t)
         key = keys.truth(self.config.run, self.uav_id)
-        for payload in truths_to_repeat(self.link, self.truths, self.scenario, self.uav_id, t):
+        for payload in self.repeats.due(self.link, self.truths, self.scenario, self.uav_id, t):
             self.bus.put(key, payload)  # what a dead router may have swallowed
 
     def _take_in(self, rx: _Rx) -> None:

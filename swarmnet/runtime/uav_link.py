@@ -2,7 +2,7 @@
 
 ``follow_link`` turns the UAV deaf (hover where it is, or continue) when ``LinkWatch`` says
 no batch came for the timeout, and back to its goal when batches come again;
-``truths_to_repeat`` gives the truth messages to publish again after an outage (what a dead
+``TruthRepeats`` gives the truth messages to publish again after an outage (what a dead
 router may have swallowed). ``swarmnet.runtime.lost_link`` has the rules and the why.
 """
 
@@ -38,15 +38,37 @@ def follow_link(
         node.agent.goal = goal
 
 
-def truths_to_repeat(
-    link: LinkWatch, truths: TruthBuffer, scenario: Scenario, uav_id: int, t: float
-) -> list[bytes]:
-    """After an outage that just ended: the kept truths since a second before it (what was
-    put as the router died is lost too); otherwise none."""
-    outage_from = link.take_outage()
-    if outage_from is None:
+REPEAT_AGAIN_S = 1.5
+"""The repeat of an outage's truths goes out once more this long after the radio came back. A
+restarted router takes its clients (this UAV, its radio shard) back before its link to the rest
+of the mesh is up, so the first repeat can reach the radio's router and not the recorder's (a
+mesh run lost 11 loops of two UAVs so). The recorder keeps the first copy of a sample, so the
+second costs only its bytes."""
+
+
+class TruthRepeats:
+    """When to publish kept truths again: as the radio comes back after an outage, and once
+    more ``REPEAT_AGAIN_S`` later."""
+
+    def __init__(self) -> None:
+        self._again: tuple[float, int] | None = None
+        """(when, first loop) of the second repeat still to go out."""
+
+    def due(
+        self, link: LinkWatch, truths: TruthBuffer, scenario: Scenario, uav_id: int, t: float
+    ) -> list[bytes]:
+        """The truths to publish again at ``t`` (most calls: none)."""
+        outage_from = link.take_outage()
+        if outage_from is not None:
+            # What was put as the router died is lost too: from a second before the outage.
+            first = max(0, math.floor((outage_from - 1.0) * scenario.swarm.loop_rate_hz))
+            if self._again is not None:
+                first = min(first, self._again[1])
+            self._again = (t + REPEAT_AGAIN_S, first)
+            again = truths.since(first)
+            _log.warning("uav %d: radio back at t=%.1f; %d truth(s) again", uav_id, t, len(again))
+            return again
+        if self._again is not None and t >= self._again[0]:
+            first, self._again = self._again[1], None
+            return truths.since(first)
         return []
-    first = max(0, math.floor((outage_from - 1.0) * scenario.swarm.loop_rate_hz))
-    again = truths.since(first)
-    _log.warning("uav %d: radio back at t=%.1f; %d truth(s) again", uav_id, t, len(again))
-    return again
