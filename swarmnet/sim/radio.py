@@ -18,7 +18,6 @@ simulation's outputs reads them), live control.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -26,6 +25,7 @@ import numpy as np
 
 from swarmnet.radio.batch import DELIVERED, decide
 from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.near_pairs import NearPairs
 from swarmnet.radio.schedule import RadioEvent, ScheduleCursor, apply_event
 from swarmnet.sim import sparse_decide
 
@@ -71,6 +71,8 @@ class BatchRadio:
         self._rank = np.empty(self.n, np.int64)
         self._rank[self._by_id] = np.arange(self.n)
         self._sorted_ids = [uav_ids[i] for i in self._by_id.tolist()]
+        self._near = NearPairs()
+        """The candidate links of the sparse decisions, kept while the swarm moves little."""
         self._cursor = ScheduleCursor(schedule)
         self._on_event = on_event
         self._order = 0
@@ -118,21 +120,12 @@ class BatchRadio:
         pos = true_position[by_id]
         ids, stamps = self._sorted_ids, np.full(n, t)
         if sparse_decide.applies(self.channel, n * n):
+            # The candidates come receiver-major, frames in order (``NearPairs``), and so do
+            # the delivered pairs: no sort.
+            candidates = self._near.pairs(pos, self.channel._range)
             fis, rjs, at, again = sparse_decide.decide_delivered(
-                self.channel, stamps, ids, pos, ids, pos
+                self.channel, stamps, ids, pos, ids, pos, candidates
             )
-            # Receiver-major, frames in order: one sort of a unique int key (each pair once),
-            # not lexsort's two passes (several times slower at 87,000 pairs). Where every
-            # copy arrives at one time and none is duplicated (a radio without delay), the
-            # keys alone are sorted (3x quicker than their argsort) and split again.
-            pair = rjs * n + fis
-            if len(at) and (at == at[0]).all() and not (again == again).any():
-                pair.sort()
-                rjs, fis = np.divmod(pair, n)
-                at, again = np.full(len(pair), at[0]), np.full(len(pair), math.nan)
-            else:
-                by = np.argsort(pair)
-                fis, rjs, at, again = fis[by], rjs[by], at[by], again[by]
         else:
             result = decide(self.channel, stamps, ids, [seq] * n, pos, ids, pos)
             # Receiver-major, so deliveries come out grouped by receiver, in frame order.

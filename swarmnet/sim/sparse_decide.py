@@ -31,18 +31,25 @@ def decide_delivered(
     sender_pos: np.ndarray,
     receivers: list[int],
     receiver_pos: np.ndarray,
+    candidates: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The delivered pairs of ``decide(channel, ...)``: (frame index, receiver index, first
-    arrival, second arrival or NaN), in no particular order; state and counters as
-    ``decide`` leaves them. Only where ``applies``."""
+    arrival, second arrival or NaN), in the order of the candidate pairs (the range grid's
+    without ``candidates``); state and counters as ``decide`` leaves them. Only where
+    ``applies``. ``candidates`` (frame index, receiver index), each pair once and no sender
+    with itself, must hold every pair within range (``radio.near_pairs.NearPairs``)."""
     f_n, r_n = len(senders), len(receivers)
     s_ids, r_ids = np.asarray(senders, np.int64), np.asarray(receivers, np.int64)
     own_count = int(np.isin(s_ids, r_ids).sum()) if f_n and r_n else 0
-    fi, rj = grid_pairs(sender_pos, receiver_pos, channel._range)
-    keep = s_ids[fi] != r_ids[rj]
+    if candidates is None:
+        fi, rj = grid_pairs(sender_pos, receiver_pos, channel._range)
+        keep = s_ids[fi] != r_ids[rj]
+        fi, rj = fi[keep], rj[keep]
+    else:
+        fi, rj = candidates
     depart = stamps.astype(np.float64)  # no queue: a broadcast departs at its stamp
     out = decide_pairs(
-        channel, stamps, depart, senders, sender_pos, receivers, receiver_pos, fi[keep], rj[keep]
+        channel, stamps, depart, senders, sender_pos, receivers, receiver_pos, fi, rj
     )
     sent = f_n * r_n - own_count
     delivered = int(out.delivered.sum())
