@@ -2,12 +2,15 @@
 
 Plain script: ``.venv/bin/python benchmarks/bench_uav_cpu.py [--uavs 40] [--loops 100]``.
 
-Part 1, in one process, the work of every UAV's loop as ``swarmnet.runtime.uav`` does it,
-phase by phase, on the bytes (a relay on a MemoryBus, ``send_ahead`` as the realtime radio),
-for ``nav_3d_5`` with N UAVs after a warm-up: measure and encode the frame, decode the batch,
-hold and release it (``ReleaseQueue``), hear, Algorithm 1 + the vehicle (``node.step``;
-cProfile splits off the obstacle queries of ``swarmnet.core.geometry``), build and encode the
-truth. CPU time of this thread (``time.thread_time_ns``), per UAV-loop.
+Part 1, in one process, the work of every UAV's loop as the realtime ``swarmnet.runtime.uav``
+does it, phase by phase, on the bytes (a relay on a MemoryBus as the realtime radio runs it:
+sent ahead, one batch a loop, ten ticks a loop), for ``nav_3d_5`` with N UAVs after a warm-up:
+measure and encode the frame, decode the batch, hold and release it and bin the ages
+(``ReleaseQueue.pass_through``, else ``push`` + ``pop_due``), hear (with the reach guard's
+note), Algorithm 1 + the vehicle (``node.step``; cProfile splits off the obstacle queries of
+``swarmnet.core.geometry``), build and encode the truth. CPU time of this thread
+(``time.thread_time_ns``), per UAV-loop; then one more run under cProfile, whose table of
+functions by own time is printed too.
 
 Part 2, Zenoh in this process (a router and two client sessions on loopback): what one UAV
 loop puts and gets (its frame and truth out, its batch of N - 1 entries in, the batch's bytes
@@ -28,7 +31,7 @@ from __future__ import annotations
 
 import argparse
 import cProfile
-import math
+import os
 import pstats
 import threading
 import time
@@ -37,71 +40,68 @@ from pathlib import Path
 
 from swarmnet.config import load_scenario
 from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.types import Odometry
 from swarmnet.node import UavNode
 from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.coalesce import OneBatchPerLoop
 from swarmnet.radio.relay import RadioRelay
-from swarmnet.radio.release import ReleaseQueue
+from swarmnet.runtime.inbox_guard import bounded_hold
+from swarmnet.runtime.overload import reach_guard_for
 from swarmnet.runtime.proc import Inbox
+from swarmnet.runtime.timing import RX_WINDOW_S, LoopTiming, step_phase_s
+from swarmnet.runtime.uav_truth import truth_state
 from swarmnet.transport import codec, keys
 from swarmnet.transport.memory import MemoryBus
-from swarmnet.transport.messages import RxBatch, TruthState
+from swarmnet.transport.messages import RxBatch
 from swarmnet.transport.rejects import RejectCounter
 from swarmnet.transport.zenoh import free_tcp_port, open_client, open_router
 
 ROOT = Path(__file__).resolve().parent.parent
+TICKS = os.sysconf("SC_CLK_TCK")
 RUN = "cpu"
 PHASES = (
     "measure + encode frame",
     "decode batch",
-    "hold + release",
-    "hear",
+    "hold + release + ages",
+    "hear (reach guard note included)",
     "Algorithm 1 + vehicle (step)",
     "truth: build + encode",
 )
 
 
-def truth_of(node: UavNode, k: int, dt: float) -> TruthState:
-    own = node.odometry
-    assert own is not None
-    table = node.agent.table
-    distances = [math.dist(o.position, own.position) for o in table.values()]
-    return TruthState(
-        node.uav_id,
-        k,
-        (k + 1) * dt,
-        node.vehicle.position,
-        node.vehicle.velocity,
-        neighbours=len(table),
-        nearest_neighbour_m=min(distances) if distances else None,
-        neighbour_age_s=0.0,
-        health="ok",
-        odom_position=own.position,
-        neighbour_ids=tuple(sorted(table)),
-        heard_ids=node.take_heard(),
-    )
-
-
 def in_process(
-    n: int, warm: int, loops: int, world: str = "nav_3d_5"
-) -> tuple[dict[str, float], float, float, dict]:
-    """µs per UAV-loop by phase, the radio's µs per tick, obstacle share of step, payloads."""
+    n: int, warm: int, loops: int, world: str = "nav_3d_5", profile: bool = False
+) -> tuple[dict[str, float], float, float, dict, pstats.Stats | None]:
+    """µs per UAV-loop by phase, the radio's µs per tick, obstacle share of step, payloads,
+    and (``profile``) a cProfile of every UAV's loop work over the measured loops."""
     scenario = load_scenario(ROOT / "worlds" / f"{world}.toml", uavs=n)
     field = ObstacleField(scenario.obstacles)
     nodes = [UavNode.create(scenario, uid, field) for uid in scenario.uav_ids]
+    for node in nodes:  # a realtime UAV steps through its reach guard
+        node.agent.guard = reach_guard_for(scenario, node.uav_id)
     bus = MemoryBus()
     inbox: dict[int, list[bytes]] = defaultdict(list)
     for node in nodes:
         bus.subscribe(keys.rx(RUN, node.uav_id), lambda k, p: inbox[keys.parse_uav(k)].append(p))
-    relay = RadioRelay(bus, RadioChannel(scenario.radio, scenario.seed), RUN, send_ahead=True)
-    relay.start()
-    held = {node.uav_id: ReleaseQueue() for node in nodes}
-    rejects = RejectCounter()
     dt = scenario.swarm.loop_period_s
+    # The realtime radio's path: sent ahead, one batch a loop (the receivers' phases say when).
+    phases = {uid: step_phase_s(RX_WINDOW_S, dt, uid) for uid in scenario.uav_ids}
+    coalesce = OneBatchPerLoop(dt, 0.01, phases)
+    relay = RadioRelay(
+        bus, RadioChannel(scenario.radio, scenario.seed), RUN, send_ahead=True, coalesce=coalesce
+    )
+    relay.start()
+    held = {node.uav_id: bounded_hold(scenario) for node in nodes}
+    timing = {node.uav_id: LoopTiming() for node in nodes}
+    rejects = RejectCounter()
+    timeout = scenario.swarm.neighbour_timeout_s
     spent = dict.fromkeys(PHASES, 0)
     radio_ns = 0
     clock = time.thread_time_ns
     sizes: dict[str, int] = {}
-    profiler = cProfile.Profile()
+    step_profile = cProfile.Profile()
+    loop_profile = cProfile.Profile() if profile else None
+    ticks = round(dt / 0.01)
     for k in range(warm + loops):
         t = k * dt
         timed = k >= warm
@@ -112,46 +112,75 @@ def in_process(
                 spent[PHASES[0]] += clock() - c0
             sizes["frame"] = len(payload)
             bus.put(keys.tx_odom(RUN, node.uav_id), payload)
-        c0 = clock()
-        relay.tick(t)
-        if timed:
-            radio_ns += clock() - c0
+        for j in range(ticks):  # the radio's ticks of this loop, half a tick off the loop time
+            c0 = clock()
+            relay.tick(t + (j + 0.5) * 0.01)
+            if timed:
+                radio_ns += clock() - c0
+        if loop_profile is not None and timed:
+            loop_profile.enable()
         for node in nodes:
             uid = node.uav_id
+            now = t + phases[uid]
             c0 = clock()
             batches = [rejects.decode(keys.rx(RUN, uid), p, RxBatch) for p in inbox.pop(uid, [])]
             c1 = clock()
-            for b in batches:
-                if b is not None:
-                    held[uid].push(b.odometry, b.due, b.seq, t)
-                    sizes["batch"] = max(sizes.get("batch", 0), len(b.odometry))
-            released = held[uid].pop_due(t + dt / 2)
+            heard: list[tuple[Odometry, float]] = []
+            for b in batches:  # as UavProcess._collect_until: pass through, else hold
+                if b is None:
+                    continue
+                sizes["batch"] = max(sizes.get("batch", 0), len(b.odometry))
+                passed = held[uid].pass_through(b.odometry, b.due, now, now)
+                if passed is None:
+                    held[uid].push(b.odometry, b.due, b.seq, now)
+                    passed = [(r.odometry, r.due) for r in held[uid].pop_due(now)]
+                timing[uid].heard(
+                    (now - o.stamp) * 1e3 for o, _d in passed if now - o.stamp <= timeout
+                )
+                heard.extend([(o, now - due) for o, due in passed])
             c2 = clock()
-            node.hear((r.odometry for r in released), t)
+            node.hear_late(heard, t)
             c3 = clock()
-            if timed and uid == nodes[0].uav_id:
-                profiler.enable()
+            if timed and uid == nodes[0].uav_id and loop_profile is None:
+                step_profile.enable()
             node.step(t)
-            if timed and uid == nodes[0].uav_id:
-                profiler.disable()
+            if timed and uid == nodes[0].uav_id and loop_profile is None:
+                step_profile.disable()
             c4 = clock()
-            truth = codec.encode(truth_of(node, k, dt))
+            truth = codec.encode(truth_state(node, field, k, dt, "ok"))
             c5 = clock()
             sizes["truth"] = len(truth)
             if timed:
                 for name, a, b in zip(PHASES[1:], (c0, c1, c2, c3, c4), (c1, c2, c3, c4, c5),
                                       strict=True):  # fmt: skip
                     spent[name] += b - a
+        if loop_profile is not None and timed:
+            loop_profile.disable()
     relay.close()
     bus.close()
-    stats = pstats.Stats(profiler)
     total = own = 0.0
-    for (filename, _line, _name), row in stats.stats.items():  # type: ignore[attr-defined]
-        total += row[2]
-        if filename.endswith("core/geometry.py"):
-            own += row[2]
+    if loop_profile is None:
+        stats = pstats.Stats(step_profile)
+        for (filename, _line, _name), row in stats.stats.items():  # type: ignore[attr-defined]
+            total += row[2]
+            if filename.endswith("core/geometry.py"):
+                own += row[2]
     per = {name: ns / 1e3 / (n * loops) for name, ns in spent.items()}
-    return per, radio_ns / 1e3 / loops, own / total if total else 0.0, sizes
+    out_stats = pstats.Stats(loop_profile) if loop_profile is not None else None
+    return per, radio_ns / 1e3 / loops, own / total if total else 0.0, sizes, out_stats
+
+
+def profile_table(stats: pstats.Stats, calls_per: int, top: int = 18) -> list[str]:
+    """The ``top`` functions by own time, as markdown rows, in µs per UAV-loop."""
+    rows = sorted(stats.stats.items(), key=lambda kv: -kv[1][2])  # type: ignore[attr-defined]
+    out = [
+        "| function (cProfile, own time) | calls per UAV-loop | µs per UAV-loop |",
+        "|---|---:|---:|",
+    ]
+    for (filename, line, name), (_cc, nc, tt, _ct, _callers) in rows[:top]:
+        where = f"{Path(filename).name}:{line}" if line else filename
+        out.append(f"| {name} ({where}) | {nc / calls_per:.1f} | {tt / calls_per * 1e6:.1f} |")
+    return out
 
 
 def zenoh_loop(n: int, loops: int, sizes: dict[str, int]) -> float:
@@ -198,10 +227,42 @@ def process_class(pid: int) -> str:
     return "other"
 
 
+def thread_cpu(pids: list[int]) -> dict[tuple[int, int], tuple[str, float, int]]:
+    """Per thread of ``pids``: (name, CPU seconds, context switches)."""
+    out = {}
+    for pid in pids:
+        for task in Path(f"/proc/{pid}/task").glob("*"):
+            try:
+                stat = (task / "stat").read_text()
+                status = (task / "status").read_text()
+            except OSError:
+                continue
+            name = stat[stat.index("(") + 1 : stat.rindex(")")]
+            fields = stat.rsplit(")", 1)[1].split()
+            switches = sum(
+                int(line.split()[1]) for line in status.splitlines() if "ctxt_switches" in line
+            )
+            out[pid, int(task.name)] = (name, (int(fields[11]) + int(fields[12])) / TICKS, switches)
+    return out
+
+
+def by_thread_name(
+    a: dict[tuple[int, int], tuple[str, float, int]],
+    b: dict[tuple[int, int], tuple[str, float, int]],
+) -> dict[str, tuple[float, int]]:
+    """CPU seconds and switches per thread name between two samples (threads in both)."""
+    out: dict[str, tuple[float, int]] = {}
+    for key, (name, cpu, switches) in b.items():
+        if key in a:
+            group = "zenoh " + name.split("-")[0] if name != "python" else "main (python)"
+            c, sw = out.get(group, (0.0, 0))
+            out[group] = (c + cpu - a[key][1], sw + switches - a[key][2])
+    return out
+
+
 def real_run(n: int, duration: float) -> dict[str, float]:
     """µs of CPU per UAV-loop by process class of a realtime ``swarm run`` (radio: per tick)."""
     import contextlib
-    import os
     import signal
     import subprocess
     import sys
@@ -229,9 +290,11 @@ def real_run(n: int, duration: float) -> dict[str, float]:
         for pid in pids:
             classes[process_class(pid)].append(pid)
         c0 = {name: cpu_seconds(group) for name, group in classes.items()}
+        t0 = thread_cpu(classes["uav"])
         w0 = time.monotonic()
         time.sleep(max(1.0, duration - 6.0))
         c1 = {name: cpu_seconds(group) for name, group in classes.items()}
+        t1 = thread_cpu(classes["uav"])
         wall = time.monotonic() - w0
         proc.wait(timeout=duration + 120)
     finally:
@@ -242,6 +305,10 @@ def real_run(n: int, duration: float) -> dict[str, float]:
             proc.wait(timeout=10)
     out_ = {f"{name} (cores)": (c1[name] - c0[name]) / wall for name in classes}
     out_["uav µs per UAV-loop"] = (c1["uav"] - c0["uav"]) / (wall * 10.0 * n) * 1e6
+    loops = wall * 10.0 * n
+    for name, (cpu, switches) in sorted(by_thread_name(t0, t1).items()):
+        out_[f"uav thread {name}: µs per UAV-loop"] = cpu / loops * 1e6
+        out_[f"uav thread {name}: switches per UAV-loop"] = switches / loops
     if "radio" in classes:
         out_["radio µs per tick"] = (c1["radio"] - c0["radio"]) / (wall * 100.0) * 1e6
     return out_
@@ -258,6 +325,7 @@ def main() -> None:
     parser.add_argument("--world", default="nav_3d_5", help="parts 1-2 (forest9_3d: obstacles)")
     args = parser.parse_args()
     runs = [in_process(args.uavs, 30, args.loops, args.world) for _ in range(args.repeats)]
+    profiled = in_process(args.uavs, 30, args.loops, args.world, profile=True)[4]
     zen = [zenoh_loop(args.uavs, 20 * args.loops, runs[0][3]) for _ in range(args.repeats)]
     print(f"{args.uavs} UAVs, {args.world}, kinematic; {args.loops} loops after 30 of warm-up;")
     print(f"min–max of {args.repeats} repeats, µs of CPU per UAV-loop (shared machine)\n")
@@ -276,13 +344,23 @@ def main() -> None:
     print(f"| Zenoh: 2 puts + 1 batch callback + hand-off (router included) | "
           f"{min(zen):.0f}–{max(zen):.0f} |")  # fmt: skip
     radio = [r[1] for r in runs]
-    print(f"\nradio (relay.tick: decide + encode + put, MemoryBus): {min(radio):,.0f}–"
-          f"{max(radio):,.0f} µs per tick for {args.uavs} UAVs")  # fmt: skip
+    print(f"\nradio (relay.tick x 10 a loop, coalesced, sent ahead: decide + encode + put, "
+          f"MemoryBus): {min(radio):,.0f}–{max(radio):,.0f} µs a loop at {args.uavs}")  # fmt: skip
     print(f"payloads: {runs[0][3]}")
+    assert profiled is not None
+    print(f"\ncProfile of the UAVs' loop work (decode to truth), one more run, "
+          f"{args.loops} loops x {args.uavs} UAVs (profiler overhead included):\n")  # fmt: skip
+    print("\n".join(profile_table(profiled, args.loops * args.uavs)))
     for n in args.real:
         result = real_run(n, args.duration)
-        print(f"\nswarm run, {n} UAVs, realtime: " + ", ".join(
-            f"{name} {value:,.2f}" for name, value in sorted(result.items())))  # fmt: skip
+        print(f"\nswarm run, {n} UAVs, realtime, load average {os.getloadavg()[0]:.1f} after: "
+              + ", ".join(f"{name} {value:,.2f}" for name, value in sorted(result.items())
+                          if " thread " not in name))  # fmt: skip
+        print("\n| UAV process thread | µs per UAV-loop | switches per UAV-loop |\n|---|---:|---:|")
+        for name in sorted(k for k in result if k.endswith(": µs per UAV-loop")):
+            thread = name.removeprefix("uav thread ").removesuffix(": µs per UAV-loop")
+            switches = result[f"uav thread {thread}: switches per UAV-loop"]
+            print(f"| {thread} | {result[name]:,.0f} | {switches:.1f} |")
 
 
 if __name__ == "__main__":

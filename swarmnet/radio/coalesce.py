@@ -29,7 +29,6 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
 
 from swarmnet.core.types import Odometry
 
@@ -40,15 +39,15 @@ LEAD_S = 0.01
 
 @dataclass
 class HeldBatch:
-    """One receiver's decided entries not yet put: odometry, wire rows, delivery times, and
+    """One receiver's decided entries not yet put: odometry, wire records, delivery times, and
     the radio time from which a tick puts them."""
 
     put_at: float
     odometry: list[Odometry] = field(default_factory=list)
-    rows: list[list[Any]] = field(default_factory=list)
+    rows: list[bytes] = field(default_factory=list)
     due: list[float] = field(default_factory=list)
 
-    def add(self, odometry: list[Odometry], rows: list[list[Any]], due: tuple[float, ...]) -> None:
+    def add(self, odometry: list[Odometry], rows: list[bytes], due: tuple[float, ...]) -> None:
         """Append a tick's decisions for this receiver (in the order of their decision)."""
         self.odometry += odometry
         self.rows += rows

@@ -38,7 +38,6 @@ import heapq
 import threading
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 
@@ -57,8 +56,8 @@ from swarmnet.transport.rejects import RejectCounter
 # of ``k * dt`` must not push a zero-delay message to the next tick.
 _DUE_SLACK_S = 1e-9
 
-_NO_ROW: list[Any] = []
-"""The wire row of a frame handed over in process (never encoded)."""
+_NO_ROW = b""
+"""The wire record of a frame handed over in process (never encoded)."""
 
 LINK_KEYS = tuple(k for k in COUNTER_KEYS if k != "duplicated")
 """Per-link counters, in this order: sent, delivered, dropped_<reason> for every reason."""
@@ -71,7 +70,7 @@ older frames are stale by then); the rest are refused as ``flood``. With ``sende
 bounds the work a flood makes; batches beyond ``MAX_BATCH`` entries are split, where 1,062
 entries used to take the radio out of the run (docs/security.md)."""
 
-_Fresh = tuple[list[Odometry], list[list[Any]], tuple[float, ...], bool]
+_Fresh = tuple[list[Odometry], list[bytes], tuple[float, ...], bool]
 """One receiver's decisions of a tick: odometry, wire rows, delivery times, and whether one of
 them can still be delivered on time."""
 
@@ -91,7 +90,7 @@ class RadioRelay:
     positions: dict[int, Vec3] = field(default_factory=dict)
     """Newest true position of every UAV heard so far (the PHY header)."""
     _pending: list[TxFrame] = field(default_factory=list)
-    _due: dict[int, list[tuple[float, int, Odometry, list[Any]]]] = field(default_factory=dict)
+    _due: dict[int, list[tuple[float, int, Odometry, bytes]]] = field(default_factory=dict)
     """Per receiver: (deliver at, arrival order, odometry, its wire row), a heap."""
     _batch_seq: dict[int, int] = field(default_factory=dict)
     _order: int = 0
@@ -261,7 +260,7 @@ class RadioRelay:
         sort = np.lexsort((order, at, r_idx))
         r_idx, at, order, frame_pos = r_idx[sort], at[sort], order[sort], frame_pos[sort]
         odometry = [frame.odometry for frame in pending]
-        rows: list[list[Any]] = [_NO_ROW] * len(pending)  # wire rows of delivered frames only
+        rows: list[bytes] = [_NO_ROW] * len(pending)  # wire records of delivered frames only
         if self.hand_over is None:
             for pos in np.unique(frame_pos).tolist():
                 rows[pos] = codec.odometry_row(odometry[pos])
@@ -436,7 +435,7 @@ class RadioRelay:
         receiver: int,
         now: float,
         batch: list[Odometry],
-        rows: list[list[Any]],
+        rows: list[bytes],
         due: tuple[float, ...] = (),
     ) -> None:
         seq = self._batch_seq.get(receiver, 0)
@@ -466,7 +465,7 @@ class RadioRelay:
         for receiver in sorted(always.union(self._due)):
             queue = self._due.get(receiver, [])
             batch: list[Odometry] = []
-            rows: list[list[Any]] = []
+            rows: list[bytes] = []
             while queue and queue[0][0] <= now + _DUE_SLACK_S:
                 _at, _order, odometry, row = heapq.heappop(queue)
                 batch.append(odometry)

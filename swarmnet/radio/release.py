@@ -27,6 +27,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import math
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -54,6 +55,10 @@ class Released(NamedTuple):
     received: float
     """When its batch reached this process."""
     batch_seq: int
+
+
+def _due_of(pair: tuple[Odometry, float]) -> float:
+    return pair[1]
 
 
 @dataclass
@@ -117,6 +122,46 @@ class ReleaseQueue:
                 else:
                     push(heap, entry)
         self.late += late
+
+    def pass_through(
+        self, odometry: Sequence[Odometry], due: Sequence[float], received: float, now: float
+    ) -> list[tuple[Odometry, float]] | None:
+        """``push`` then ``pop_due(now)`` in one step, as (odometry, due) pairs, when that is
+        all those two would do: every entry due by ``now``, nothing else due, every sender
+        known and within its share. Else ``None``, and nothing happened (call ``push``).
+
+        A realtime UAV's every batch at capacity: entries with no configured delay are late
+        on arrival, so held and released by the same look; this skips the heap, the order
+        counter and a ``Released`` per entry (issue 13). Same entries, same order (by due
+        time, ties in arrival order: a stable sort), same ``late`` count.
+        """
+        n = len(odometry)
+        if not n or self._ready or n + len(self._heap) > MAX_HELD:
+            return None
+        limit = now + RELEASE_SLACK_S
+        heap = self._heap
+        if heap and heap[0][0] <= limit:
+            return None
+        if not due:
+            due = (received,) * n
+        elif len(due) != n or max(due) > min(limit, received + self.max_ahead_s):
+            return None
+        ids = [o.uav_id for o in odometry]
+        distinct = set(ids)
+        senders = self.senders
+        if senders is not None and not senders.issuperset(distinct):
+            return None
+        most = 1 if len(distinct) == n else max(Counter(ids).values())  # of one sender
+        if heap:  # the heap holds later entries of some senders: their shares are partly used
+            held_by = self._held_by
+            most += max(held_by.get(sender, 0) for sender in distinct)
+        if most > self.per_sender:
+            return None
+        self.late += sum(at < received for at in due)
+        pairs = list(zip(odometry, due, strict=True))
+        if min(due) != max(due):
+            pairs.sort(key=_due_of)
+        return pairs
 
     def next_due(self) -> float | None:
         """The earliest delivery time held, or ``None`` when nothing is held."""

@@ -56,7 +56,6 @@ from swarmnet.core.types import Odometry
 from swarmnet.errors import ConfigError
 from swarmnet.exit_codes import EXIT_INFRASTRUCTURE, EXIT_OK, EXIT_ORPHANED, Stopped
 from swarmnet.node import UavNode
-from swarmnet.radio.release import ReleaseQueue
 from swarmnet.runtime.clock import Clock, LockstepClock, RealtimeClock
 from swarmnet.runtime.inbox_guard import InboxHealth, bounded_hold, inbox_rejects
 from swarmnet.runtime.lost_link import DEAF, LinkWatch, TruthBuffer
@@ -64,6 +63,7 @@ from swarmnet.runtime.overload import ThawWatch, held_loops, reach_guard_for
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
 from swarmnet.runtime.timing import RX_WINDOW_S, LoopTiming, step_phase_s
 from swarmnet.runtime.uav_link import TruthRepeats, follow_link
+from swarmnet.runtime.uav_rx import RadioInbox, Rx
 from swarmnet.runtime.uav_truth import ProbeRow, truth_state, write_probe
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
@@ -103,13 +103,6 @@ class UavConfig:
     times in simulated seconds)."""
 
 
-@dataclass(frozen=True, slots=True)
-class _Rx:
-    batch: RxBatch
-    received: float
-    """Simulated time the batch reached the Zenoh handler."""
-
-
 def _has_epoch(tick: ClockTick) -> bool:
     return tick.epoch is not None
 
@@ -139,16 +132,13 @@ class UavProcess:
     rejects: RejectCounter = field(default_factory=RejectCounter)
     timing: LoopTiming = field(default_factory=LoopTiming)
     health: str = "starting"
-    backlog: list[_Rx] = field(default_factory=list)
+    backlog: list[Rx] = field(default_factory=list)
     """Batches that arrived while waiting for a tick (lockstep: this tick's may come early)."""
-    held: ReleaseQueue = field(init=False)
-    """Odometry received, not yet delivered: what a realtime radio sent ahead waits here for its
-    time; a lockstep batch (no delivery times) passes straight through. Bounded
-    (``inbox_guard.bounded_hold``)."""
+    radio: RadioInbox = field(init=False)
+    """What the radio sent, held until its delivery time (``swarmnet.runtime.uav_rx``)."""
     inbox_health: InboxHealth = field(default_factory=InboxHealth)
     _stats_seq: int = 0
     _watch: ParentWatch = field(init=False)
-    _probe: list[ProbeRow] | None = None
 
     def __post_init__(self) -> None:
         if self.uav_id not in self.scenario.uav_ids:
@@ -158,8 +148,15 @@ class UavProcess:
         # never lands inside a timed loop.
         self.obstacles = ObstacleField(self.scenario.obstacles)
         self.node = UavNode.create(self.scenario, self.uav_id, self.obstacles)
-        self.held = bounded_hold(self.scenario)
         self.link = LinkWatch(self.scenario.lost_link)
+        probe: list[ProbeRow] | None = [] if self.config.probe_log is not None else None
+        self.radio = RadioInbox(
+            bounded_hold(self.scenario),
+            self.link,
+            self.timing,
+            self.scenario.swarm.neighbour_timeout_s,
+            probe,
+        )
         self.truths = TruthBuffer(keep=round(30.0 * self.scenario.swarm.loop_rate_hz))
         self.repeats = TruthRepeats()
         self.thaw = ThawWatch()
@@ -167,15 +164,13 @@ class UavProcess:
         self._watch = ParentWatch(self.config.watch_pid)
         if self.config.lockstep and not isinstance(self.clock, LockstepClock):
             self.clock = LockstepClock()
-        if self.config.probe_log is not None:
-            self._probe = []
 
     # ------------------------------------------------------------------ handlers (Zenoh threads)
 
     def _on_rx(self, key: str, payload: bytes) -> None:
         batch = self.rejects.decode(key, payload, RxBatch)
         if batch is not None:
-            self.inbox.put(_Rx(batch, self.clock.now()))
+            self.inbox.put(Rx(batch, self.clock.now()))
 
     def _on_tick(self, key: str, payload: bytes) -> None:
         tick = self.rejects.decode(key, payload, ClockTick)
@@ -204,10 +199,11 @@ class UavProcess:
             self.health = stop.reason or "stopped"
             _log.info("uav %d stopping: %s", uid, self.health)
         self._publish_stats(final=True)
-        if self._probe is not None and self.config.probe_log is not None:
-            write_probe(self.config.probe_log, self._probe)
-        if self.held.late:
-            _log.info("uav %d: %d entries came after their delivery time", uid, self.held.late)
+        if self.radio.probe is not None and self.config.probe_log is not None:
+            write_probe(self.config.probe_log, self.radio.probe)
+        if self.radio.held.late:
+            late = self.radio.held.late
+            _log.info("uav %d: %d entries came after their delivery time", uid, late)
         guard = self.node.agent.guard
         if guard is not None and guard.scaled:
             _log.warning(
@@ -289,8 +285,8 @@ class UavProcess:
             self._send_frame(self.node.broadcast(tick.t))
             rx = self._wait_batch(tick.t)
             # No delivery times in lockstep: the batch is delivered as it came, in its order.
-            self._take_in(rx)
-            self.node.hear((o for o, _late in self._deliver(rx.received)), tick.t)
+            self.radio.take_in(rx)
+            self.node.hear((o for o, _late in self.radio.deliver(rx.received)), tick.t)
             self.node.step(tick.t)
             self.timing.loop_done(False)
             self._publish_truth(k)
@@ -327,11 +323,11 @@ class UavProcess:
                 self._check_dropped(item)
                 if accept(item):
                     return item
-            elif isinstance(item, _Rx):
+            elif isinstance(item, Rx):
                 self.backlog.append(item)
         raise Stopped(EXIT_ORPHANED, f"no clock tick for {timeout_s:g} s")
 
-    def _wait_batch(self, t: float) -> _Rx:
+    def _wait_batch(self, t: float) -> Rx:
         """Lockstep: this tick's batch (stamp ``t``); re-sent ticks are checked for a drop."""
         for i, rx in enumerate(self.backlog):
             if rx.batch.stamp == t:
@@ -341,7 +337,7 @@ class UavProcess:
         for item in self._inbox_items(timeout_s):
             if isinstance(item, ClockTick):
                 self._check_dropped(item)
-            elif isinstance(item, _Rx) and item.batch.stamp == t:
+            elif isinstance(item, Rx) and item.batch.stamp == t:
                 return item
             # A batch of an earlier tick cannot come after that tick's own (one publisher,
             # in order); anything else is stale and dropped.
@@ -353,17 +349,20 @@ class UavProcess:
         The wait ends early at every held entry's delivery time, so the entry reaches
         ``heard`` then (its ``delivered`` time in the probe) and not at the deadline.
         """
+        radio = self.radio
         while True:
-            due = self.held.next_due()
+            due = radio.held.next_due()
             wake = deadline if due is None else min(deadline, due)
             item = self.inbox.get_until(self.clock, wake)
-            if isinstance(item, _Rx):
-                self._take_in(item)
+            if isinstance(item, Rx):
+                if radio.pass_through(item, self.clock.now(), heard):
+                    continue
+                radio.take_in(item)
             elif isinstance(item, Stop):
                 raise Stopped(EXIT_OK, f"signal {item.reason}")
             # Realtime: later start ticks (the launcher repeats them) change nothing.
             now = self.clock.now()
-            heard.extend(self._deliver(now))
+            heard.extend(radio.deliver(now))
             if item is None and now >= deadline:
                 return
 
@@ -373,31 +372,6 @@ class UavProcess:
         key = keys.truth(self.config.run, self.uav_id)
         for payload in self.repeats.due(self.link, self.truths, self.scenario, self.uav_id, t):
             self.bus.put(key, payload)  # what a dead router may have swallowed
-
-    def _take_in(self, rx: _Rx) -> None:
-        self.link.heard(rx.received, rx.batch.stamp)
-        self.held.push(rx.batch.odometry, rx.batch.due, rx.batch.seq, rx.received)
-
-    def _deliver(self, now: float) -> list[tuple[Odometry, float]]:
-        """The held odometry due by ``now``, counted in the ages (and the probe) as delivered,
-        each with how late it is against its delivery time, s."""
-        released = self.held.pop_due(now)
-        if released:
-            # Ages of what the agent takes in: an entry older than the neighbour timeout (a
-            # frozen radio's backlog) is refused as stale by the agent, never flown on.
-            timeout = self.scenario.swarm.neighbour_timeout_s
-            self.timing.heard(
-                (now - r.odometry.stamp) * 1e3
-                for r in released
-                if now - r.odometry.stamp <= timeout
-            )
-            if self._probe is not None:
-                self._probe.extend(
-                    (r.odometry.uav_id, r.odometry.seq, r.odometry.stamp, r.batch_seq,
-                     r.due, r.received, now)
-                    for r in released
-                )  # fmt: skip
-        return [(r.odometry, now - r.due) for r in released]
 
     def _check_dropped(self, tick: ClockTick) -> None:
         if tick.live is not None and self.uav_id not in tick.live:
@@ -433,7 +407,7 @@ class UavProcess:
         self.truths.add(k, payload)
 
     def _inbox_rejects(self) -> Counter[str]:
-        return inbox_rejects(self.rejects, self.held, self.node.agent)
+        return inbox_rejects(self.rejects, self.radio.held, self.node.agent)
 
     def _publish_stats(self, *, final: bool = False) -> None:
         stats = UavStats(

@@ -2,7 +2,7 @@
 
 Every payload is a msgpack map with a common header and a per-kind body::
 
-    {"v": 1, "k": "odom", "src": 3, "seq": 42, "t": 12.5, ...body}
+    {"v": 2, "k": "odom", "src": 3, "seq": 42, "t": 12.5, ...body}
 
 ``v`` is ``SCHEMA_VERSION``, ``k`` the message kind, ``src`` the sender id, ``seq`` a
 non-negative sequence number, ``t`` a stamp in seconds. Body keys per kind are listed in
@@ -21,6 +21,8 @@ the flight-data kinds in ``swarmnet.transport.flight_kinds``, the control-plane 
 This module packs and unpacks, dispatches by kind and checks who may send what where.
 
 Floats travel as float64 on purpose: lockstep runs must reproduce ``swarm sim`` bit for bit.
+The radio's batch rows are fixed-width binary records (schema v2, ``swarmnet.transport.rx_rows``):
+the one ``bin`` the decoder admits, and only as long as a full batch.
 """
 
 from __future__ import annotations
@@ -47,6 +49,7 @@ from swarmnet.transport.messages import (
     TxFrame,
     UavStats,
 )
+from swarmnet.transport.rx_rows import MAX_ROWS_BYTES, odometry_record, pack_due
 from swarmnet.transport.validate import (  # the reasons and ``Rejected`` are codec's too
     KIND,
     MALFORMED,
@@ -58,12 +61,11 @@ from swarmnet.transport.validate import (  # the reasons and ``Rejected`` are co
     VERSION,
     Rejected,
     check_due_times,
-    check_odometry,
     check_seq,
     check_stamp,
     check_uav_id,
 )
-from swarmnet.transport.wire import SCHEMA_VERSION, Decoder, field, header, odom_row
+from swarmnet.transport.wire import SCHEMA_VERSION, Decoder, field, header
 
 M = TypeVar(
     "M", Odometry, TxFrame, RxBatch, TruthState, ClockTick, ClockAck, UavStats, RadioStats,
@@ -104,31 +106,31 @@ def encode(msg: Message) -> bytes:
     return payload
 
 
-def odometry_row(o: Odometry) -> list[Any]:
-    """The validated wire row of ``o`` inside an ``RxBatch``.
+def odometry_row(o: Odometry) -> bytes:
+    """The validated wire record of ``o`` inside an ``RxBatch`` (``rx_rows.ROW``, 72 bytes).
 
     A relay puts one frame's odometry into every receiver's batch: building (and checking)
-    its row once and passing it to ``encode_rx_rows`` saves that work N - 1 times a frame.
+    its record once and passing it to ``encode_rx_rows`` saves that work N - 1 times a frame.
     """
-    return odom_row(check_odometry(o))
+    return odometry_record(o)
 
 
 def encode_rx_rows(
     receiver: int,
     seq: int,
     stamp: float,
-    rows: Sequence[list[Any]],
+    rows: Sequence[bytes],
     due: Sequence[float] = (),
 ) -> bytes:
     """The same bytes as ``encode(RxBatch(receiver, seq, stamp, odometry, due))``, from the
-    rows ``odometry_row`` made of that odometry."""
+    records ``odometry_row`` made of that odometry."""
     if len(rows) > MAX_BATCH:
         raise Rejected(OVERSIZE, f"odometry: {len(rows)} entries > {MAX_BATCH}")
     d = header("rx", RADIO_ID, check_seq(seq), check_stamp(stamp))
     d["dst"] = check_uav_id(receiver, "receiver")
-    d["o"] = list(rows)
+    d["o"] = b"".join(rows)
     if due:
-        d["due"] = check_due_times(list(due), len(rows), "due")
+        d["due"] = pack_due(check_due_times(due, len(rows), "due"))
     payload = _pack(d)
     if len(payload) > MAX_PAYLOAD_BYTES:
         raise Rejected(OVERSIZE, f"payload {len(payload)} bytes > {MAX_PAYLOAD_BYTES}")
@@ -162,7 +164,7 @@ def _unpack(payload: bytes) -> dict[str, Any]:
             use_list=False,
             strict_map_key=True,
             max_str_len=4096,
-            max_bin_len=0,
+            max_bin_len=MAX_ROWS_BYTES,  # the radio's batch rows, the only bin on the wire
             max_ext_len=0,
             max_array_len=MAX_BATCH,
             max_map_len=64,

@@ -13,6 +13,13 @@ from typing import Any
 
 from swarmnet.core.types import Odometry
 from swarmnet.transport.messages import RADIO_ID, RxBatch, TruthState, TxFrame
+from swarmnet.transport.rx_rows import (
+    check_rows,
+    odometry_record,
+    pack_due,
+    unpack_due,
+    unpack_rows,
+)
 from swarmnet.transport.validate import (
     MAX_BATCH,
     MAX_DISTANCE_M,
@@ -20,7 +27,6 @@ from swarmnet.transport.validate import (
     MAX_STAMP_S,
     OVERSIZE,
     SENDER,
-    TYPE,
     Rejected,
     check_due_times,
     check_health,
@@ -36,7 +42,7 @@ from swarmnet.transport.validate import (
     check_velocity,
     plainly_valid_odometry,
 )
-from swarmnet.transport.wire import Decoder, field, header, odom_row
+from swarmnet.transport.wire import Decoder, field, header
 
 # ----------------------------------------------------------------------------- encoding
 
@@ -63,9 +69,9 @@ def _enc_rx(m: RxBatch) -> dict[str, Any]:
         raise Rejected(OVERSIZE, f"odometry: {len(m.odometry)} entries > {MAX_BATCH}")
     d = header("rx", RADIO_ID, check_seq(m.seq), check_stamp(m.stamp))
     d["dst"] = check_uav_id(m.receiver, "receiver")
-    d["o"] = [odom_row(check_odometry(o, f"odometry[{i}]")) for i, o in enumerate(m.odometry)]
+    d["o"] = b"".join(map(odometry_record, m.odometry))
     if m.due:
-        d["due"] = check_due_times(m.due, len(m.odometry), "due")
+        d["due"] = pack_due(check_due_times(m.due, len(m.odometry), "due"))
     return d
 
 
@@ -107,33 +113,15 @@ def _dec_tx(d: dict[str, Any], src: int, seq: int, t: float) -> TxFrame:
     return TxFrame(_dec_odometry(d, src, seq, t), check_position(field(d, "tp"), "tp"))
 
 
-def _dec_row(row: object, i: int) -> Odometry:
-    if type(row) is not tuple or len(row) != 9:
-        raise Rejected(TYPE, f"o[{i}]: expected an array of 9")
-    p, v = row[3:6], row[6:9]
-    if plainly_valid_odometry(row[0], row[1], row[2], p, v):
-        return Odometry(row[0], row[1], row[2], p, v)
-    return Odometry(
-        check_uav_id(row[0], f"o[{i}].id"),
-        check_seq(row[1], f"o[{i}].seq"),
-        check_stamp(row[2], f"o[{i}].t"),
-        check_position(row[3:6], f"o[{i}].p"),
-        check_velocity(row[6:9], f"o[{i}].vel"),
-    )
-
-
 def _dec_rx(d: dict[str, Any], src: int, seq: int, t: float) -> RxBatch:
     if src != RADIO_ID:
         raise Rejected(SENDER, f"rx batch from {src}, only the radio ({RADIO_ID}) may send it")
     rows = field(d, "o")
-    if type(rows) is not tuple:
-        raise Rejected(TYPE, f"o: expected an array, got {type(rows).__name__}")
-    if len(rows) > MAX_BATCH:
-        raise Rejected(OVERSIZE, f"o: {len(rows)} entries > {MAX_BATCH}")
-    odometry = tuple(_dec_row(row, i) for i, row in enumerate(rows))
+    n = check_rows(rows, "o")
     due = d.get("due")
-    due_times = () if due is None else tuple(check_due_times(due, len(odometry), "due"))
-    return RxBatch(check_uav_id(field(d, "dst"), "dst"), seq, t, odometry, due_times)
+    due_times = () if due is None else unpack_due(due, n, "due")
+    receiver = check_uav_id(field(d, "dst"), "dst")
+    return RxBatch(receiver, seq, t, unpack_rows(rows), due_times)  # type: ignore[arg-type]
 
 
 def _dec_truth(d: dict[str, Any], src: int, seq: int, t: float) -> TruthState:

@@ -36,6 +36,7 @@ MAX_GROUPS: Final = 64
 
 _SPEED2: Final = MAX_SPEED_MPS * MAX_SPEED_MPS
 _FLOAT_ONLY: Final = {float}
+_INT_ONLY: Final = {int}
 
 # Reject reasons: short, stable strings, used as RejectCounter keys and shown on the dashboard.
 MALFORMED: Final = "malformed"  # not msgpack, or not a map, or trailing bytes
@@ -199,6 +200,12 @@ def check_id_list(ids: object, name: str) -> tuple[int, ...]:
         raise Rejected(TYPE, f"{name}: expected an array of ids, got {type(ids).__name__}")
     if len(ids) > MAX_NEIGHBOURS:
         raise Rejected(OVERSIZE, f"{name}: {len(ids)} ids > {MAX_NEIGHBOURS}")
+    # Every truth carries two of these (63 ids each at 64 UAVs): plainly valid lists are
+    # checked in C calls; anything else goes id by id, which names the bad one.
+    if not ids:
+        return ()
+    if set(map(type, ids)) == _INT_ONLY and min(ids) >= 0 and max(ids) <= MAX_UAV_ID:
+        return tuple(ids)
     return tuple(check_uav_id(x, f"{name}[{i}]") for i, x in enumerate(ids))
 
 

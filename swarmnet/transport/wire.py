@@ -1,8 +1,8 @@
 """The envelope every wire message shares, for the codec and its per-kind bodies.
 
 Every payload is a msgpack map ``{"v": SCHEMA_VERSION, "k": kind, "src": id, "seq": n,
-"t": stamp, ...body}`` (``swarmnet.transport.codec``); this module builds that header, reads a
-required body field and lays out an odometry row of an ``RxBatch``.
+"t": stamp, ...body}`` (``swarmnet.transport.codec``); this module builds that header and reads a
+required body field.
 """
 
 from __future__ import annotations
@@ -10,10 +10,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, Final
 
-from swarmnet.core.types import Odometry
 from swarmnet.transport.validate import TYPE, Rejected
 
-SCHEMA_VERSION: Final = 1
+SCHEMA_VERSION: Final = 2
+"""2: an ``RxBatch``'s rows and delivery times are binary (``swarmnet.transport.rx_rows``); 1 sent
+them as msgpack arrays."""
 
 Decoder = Callable[[dict[str, Any], int, int, float], Any]
 """A body decoder: (the map, checked src, seq, stamp) -> the message."""
@@ -22,12 +23,6 @@ Decoder = Callable[[dict[str, Any], int, int, float], Any]
 def header(kind: str, src: int, seq: int, stamp: float) -> dict[str, Any]:
     """The common header of a ``kind`` message (the body is added to this map)."""
     return {"v": SCHEMA_VERSION, "k": kind, "src": src, "seq": seq, "t": stamp}
-
-
-def odom_row(o: Odometry) -> list[Any]:
-    """``o`` as the 9-entry row an ``RxBatch`` carries (not checked here)."""
-    p, v = o.position, o.velocity
-    return [o.uav_id, o.seq, o.stamp, p[0], p[1], p[2], v[0], v[1], v[2]]
 
 
 def field(d: dict[str, Any], key: str) -> object:

@@ -24,6 +24,7 @@ from swarmnet.transport.messages import (
     TxFrame,
 )
 from swarmnet.transport.rejects import RejectCounter
+from swarmnet.transport.rx_rows import MAX_ROWS_BYTES, ROW
 
 ODOM = Odometry(3, 41, 12.5, (1.0, -2.0, 3.5), (0.5, 0.0, -0.25))
 
@@ -119,7 +120,7 @@ def test_not_bytes() -> None:
     assert reason_of("a string") == validate.TYPE  # type: ignore[arg-type]
 
 
-@pytest.mark.parametrize("version", [2, 0, "1", True, 1.0, None])
+@pytest.mark.parametrize("version", [1, 3, 0, "2", True, 2.0, None])
 def test_wrong_version(version: object) -> None:
     assert reason_of(raw(v=version)) == validate.VERSION  # None: the field is missing
 
@@ -146,7 +147,7 @@ def test_non_finite(changes: dict[str, Any]) -> None:
 
 def test_non_finite_in_batch_entry_and_true_position() -> None:
     d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM, ODOM))))
-    d["o"][1][4] = math.nan
+    d["o"] = _with_field(d["o"], 1, 4, math.nan)  # row 1, py
     assert reason_of(msgpack.packb(d)) == validate.NONFINITE
     d = msgpack.unpackb(encode(TxFrame(ODOM, (0.0, 0.0, 0.0))))
     d["tp"] = [0.0, 0.0, math.nan]
@@ -197,24 +198,69 @@ def test_wrong_types_and_missing_fields(changes: dict[str, Any]) -> None:
     assert reason_of(raw(**changes)) == validate.TYPE
 
 
+def _with_field(rows: bytes, row: int, index: int, value: float | int) -> bytes:
+    """``rows`` (binary, ``rx_rows.ROW``) with field ``index`` of entry ``row`` replaced."""
+    fields = list(ROW.unpack_from(rows, row * ROW.size))
+    fields[index] = value
+    start = row * ROW.size
+    return rows[:start] + ROW.pack(*fields) + rows[start + ROW.size :]
+
+
 def test_wrong_types_in_batch() -> None:
     d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM,))))
-    d["o"][0] = d["o"][0][:8]
+    whole = d["o"]
+    d["o"] = whole[:-8]  # not a whole number of rows
     assert reason_of(msgpack.packb(d)) == validate.TYPE
     d["o"] = "none"
     assert reason_of(msgpack.packb(d)) == validate.TYPE
+    d["o"] = [list(ROW.unpack(whole))]  # schema v1's array of numbers
+    assert reason_of(msgpack.packb(d)) == validate.TYPE
+    d["o"], d["due"] = whole, [1.0]  # v1's array of times
+    assert reason_of(msgpack.packb(d)) == validate.TYPE
+
+
+@pytest.mark.parametrize(
+    ("index", "value", "reason", "where"),
+    [
+        (0, -1, validate.SENDER, "o[2].id"),
+        (0, MAX_UAV_ID + 1, validate.SENDER, "o[2].id"),
+        (1, -5, validate.RANGE, "o[2].seq"),
+        (2, -0.5, validate.RANGE, "o[2].t"),
+        (2, 1.0e11, validate.RANGE, "o[2].t"),
+        (2, math.inf, validate.NONFINITE, "o[2].t"),
+        (3, 2.0e5, validate.RANGE, "o[2].p[0]"),
+        (5, -math.inf, validate.NONFINITE, "o[2].p[2]"),
+        (6, 101.0, validate.RANGE, "o[2].vel[0]"),
+        (7, math.nan, validate.NONFINITE, "o[2].vel[1]"),
+    ],
+)
+def test_bad_binary_row_names_its_entry(index: int, value: float, reason: str, where: str) -> None:
+    d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM,) * 4)))
+    d["o"] = _with_field(_with_field(d["o"], 2, index, value), 3, index, value)
+    with pytest.raises(Rejected) as info:
+        decode(msgpack.packb(d), RxBatch)
+    assert info.value.reason == reason
+    assert info.value.detail.startswith(where)  # the first bad row, not the second
+
+
+def test_speed_over_the_limit_in_a_binary_row() -> None:
+    d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM,))))
+    d["o"] = _with_field(_with_field(d["o"], 0, 6, 90.0), 0, 7, 90.0)  # 127 m/s
+    assert reason_of(msgpack.packb(d), RxBatch) == validate.RANGE
 
 
 def test_huge_arrays() -> None:
-    row = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM,))))["o"][0]
+    row = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM,))))["o"]
     d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, ())))
-    d["o"] = [row] * (validate.MAX_BATCH + 1)
+    d["o"] = row * (validate.MAX_BATCH + 1)
     assert reason_of(msgpack.packb(d)) == validate.OVERSIZE
     # A 5-byte header claiming 4 billion entries must fail before anything is allocated.
     assert reason_of(b"\xdd\xff\xff\xff\xff") == validate.OVERSIZE
     assert reason_of(b"\xdf\xff\xff\xff\xff") == validate.OVERSIZE  # map32 of 4G pairs
     assert reason_of(raw(pad="x" * (validate.MAX_PAYLOAD_BYTES + 1))) == validate.OVERSIZE
-    assert reason_of(raw(blob=b"\x00" * 16)) == validate.OVERSIZE  # bin is never legitimate
+    # A bin longer than a full batch's rows is refused before it is allocated.
+    assert reason_of(raw(blob=b"\x00" * (MAX_ROWS_BYTES + 1))) == validate.OVERSIZE
+    assert reason_of(raw(p=b"\x00" * 24)) == validate.TYPE  # a bin where numbers belong
     with pytest.raises(Rejected) as info:
         encode(RxBatch(3, 1, 1.0, (ODOM,) * (validate.MAX_BATCH + 1)))
     assert info.value.reason == validate.OVERSIZE

@@ -8,6 +8,7 @@ delivery when it falls due would, at the same times, with one put per receiver p
 from __future__ import annotations
 
 import random
+import struct
 from typing import Any
 
 import msgpack
@@ -87,7 +88,7 @@ def test_due_times_round_trip_and_match_the_row_encoder() -> None:
     assert decode(payload, RxBatch) == batch
     rows = [codec.odometry_row(o) for o in odometry]
     assert codec.encode_rx_rows(5, 9, 0.305, rows, (0.35, 0.36)) == payload
-    # Without times the wire is what it always was (no "due" key at all).
+    # Without times there is no "due" key at all.
     plain = encode(RxBatch(5, 9, 0.305, odometry))
     assert b"due" not in plain and decode(plain, RxBatch).due == ()
 
@@ -95,8 +96,8 @@ def test_due_times_round_trip_and_match_the_row_encoder() -> None:
 def _raw_rx(due: object) -> bytes:
     d: dict[str, Any] = {"v": codec.SCHEMA_VERSION, "k": "rx", "src": RADIO_ID, "seq": 0, "t": 0.1}
     d["dst"] = 5
-    d["o"] = [codec.odometry_row(_odom(1, 0, 0.0))]
-    d["due"] = due
+    d["o"] = codec.odometry_row(_odom(1, 0, 0.0))
+    d["due"] = due if not isinstance(due, list) else struct.pack(f"<{len(due)}d", *due)
     out: bytes = msgpack.packb(d, use_bin_type=True)
     return out
 
@@ -108,7 +109,8 @@ def _raw_rx(due: object) -> bytes:
         ([float("nan")], validate.NONFINITE),
         ([-1.0], validate.RANGE),
         ("soon", validate.TYPE),
-        (["0.1"], validate.TYPE),
+        ((0.1,), validate.TYPE),  # an array of times (schema v1), not binary
+        (b"\x00" * 7, validate.RANGE),  # not one float64
     ],
 )
 def test_bad_due_times_are_rejected_with_a_reason(due: object, reason: str) -> None:
