@@ -13,7 +13,18 @@ from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
-from swarmnet.core.obstacle_arrays import BatchHits, ObstacleArrays
+from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.obstacle_arrays import (
+    NO_HITS,
+    BatchHits,
+    ObstacleArrays,
+    candidate_pairs,
+    estimate,
+    fcl_floor,
+    query_pairs,
+    ranked_hits,
+    within_batch,
+)
 from swarmnet.core.params import ObstacleParams
 
 Group = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
@@ -66,6 +77,57 @@ def ray_blocked_batch(
     if not has_cylinders:
         return inz & ~fail
     return inz & np.where(arrays.cylinder[index], cylinder, ~fail)
+
+
+def steering_hits(
+    field: ObstacleField,
+    position: np.ndarray,
+    heading: np.ndarray,
+    reach: np.ndarray,
+    params: ObstacleParams,
+) -> BatchHits:
+    """The hits of ``within_batch(field, position, max(range_m, lookahead_m))`` that
+    ``obstacle_force_batch`` (same ``heading``, ``reach``, ``params``) can feel, with FCL's
+    numbers: the same force and sides, bit for bit, at a fraction of the FCL calls.
+
+    A hit adds a repulsion only if nearer than ``range_m`` and a steer-around only if it
+    blocks the way ahead (``ray_blocked_batch``, a closed form that needs no distance); any
+    other hit adds exactly ``+0.0`` or ``-0.0`` to its UAV's sums, which changes no sum
+    (``_sum`` starts at ``+0.0``), and is left out. So FCL is asked only about the pairs whose
+    closed-form floor (``fcl_floor``: FCL never measures below it) is under ``range_m``, and
+    about the blocking ones under ``max(range_m, lookahead_m)``; the hits kept keep their
+    order among themselves (nearest first, index order on ties). At forest9_3d's 9 UAVs
+    about 1 pair in 5 within range is felt. A ``closed_form`` field costs no FCL call: all
+    its hits, as ``within_batch``.
+    """
+    max_range = max(params.range_m, params.lookahead_m)
+    arrays = field.arrays
+    if field.closed_form or arrays.size == 0 or position.shape[0] == 0:
+        return within_batch(field, position, max_range)
+    ui, j, gap2 = candidate_pairs(arrays, position, max_range)
+    close = np.flatnonzero(gap2 < max_range * max_range)
+    if close.size == 0:
+        return NO_HITS
+    ui, j = ui[close], j[close]
+    p = position[ui]
+    floor = fcl_floor(estimate(arrays, p, j))
+    ask = floor < params.range_m
+    if params.tangential_gain != 0.0:
+        h, h_ok = _unit2(heading, _ZERO2)
+        look = params.lookahead_m
+        length = np.where(reach < look, reach, look)
+        maybe = np.flatnonzero(~ask & (floor < max_range) & h_ok[ui])
+        if maybe.size:
+            um = ui[maybe]
+            blocked = ray_blocked_batch(
+                arrays, j[maybe], p[maybe], h[um], length[um], params.safety_distance_m
+            )
+            ask[maybe[blocked]] = True
+    at = np.flatnonzero(ask)
+    if at.size == 0:
+        return NO_HITS
+    d, normal = query_pairs(field, p[at], j[at])
+    return ranked_hits(ui[at], j[at], d, normal, max_range)
 
 
 def _unit2(v: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -19,8 +19,10 @@ and inside a batch). How the equality is kept:
   ``flocking.coincident_direction``, the function the scalar step calls.
 
 Obstacles: the hits (signed distance and outward normal of every obstacle within range) come
-from ``obstacle_arrays.within_batch``, the very numbers ``ObstacleField.within`` gives one UAV
-(FCL's pair by pair on a default field, the closed forms on arrays on a ``closed_form`` one).
+from ``batch_obstacle.steering_hits``, the very numbers ``ObstacleField.within`` gives one UAV
+(FCL's pair by pair on a default field, the closed forms on arrays on a ``closed_form`` one),
+less the hits whose terms are zero (neither within ``range_m`` nor blocking the way), which
+change no sum.
 """
 
 from __future__ import annotations
@@ -31,11 +33,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarmnet.core.batch_obstacle import Group, obstacle_force_batch
+from swarmnet.core.batch_obstacle import Group, obstacle_force_batch, steering_hits
 from swarmnet.core.flocking import Forces, Neighbour, StepResult, coincident_direction
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.neighbour_rows import NeighbourRows, RowPlan
-from swarmnet.core.obstacle_arrays import BatchHits, within_batch
+from swarmnet.core.obstacle_arrays import BatchHits
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Vec3
 
@@ -234,7 +236,8 @@ def swarm_step_batch(
     ``position`` (N, 3) and ``velocity`` (N, 3, m/loop) from each UAV's own odometry;
     ``slots`` its neighbours (as slots or as rows); ``sides[i]`` UAV i's kept steer-around
     sides (``StepResult.sides`` of its previous step). ``hits`` may be passed if already
-    computed (``within_batch(field, position, max(range_m, lookahead_m))``).
+    computed (``within_batch(field, position, max(range_m, lookahead_m))``, or
+    ``steering_hits``).
     """
     position = np.asarray(position, dtype=float)
     velocity = np.asarray(velocity, dtype=float)
@@ -291,7 +294,7 @@ def swarm_step_batch(
     if field is not None and len(field):
         o = params.obstacle
         if hits is None:
-            hits = within_batch(field, position, max(o.range_m, o.lookahead_m))
+            hits = steering_hits(field, position, to_goal, dist, o)
         if hits.width:
             lazy_goal = goal
 

@@ -375,9 +375,24 @@ def within_batch(field: ObstacleField, positions: np.ndarray, max_range: float) 
             # FCL measures at least the closed form less the slack: farther pairs are no hits.
             ask = np.flatnonzero(fcl_floor(estimate(arrays, p, j)) < max_range)
             ui, j, p = ui[ask], j[ask], p[ask]
-        found = [field.query(k, q) for k, q in zip(j.tolist(), p.tolist(), strict=True)]
-        d = np.array([h.distance for h in found])
-        normal = np.array([h.normal for h in found]).reshape(-1, 3)
+        d, normal = query_pairs(field, p, j)
+    return ranked_hits(ui, j, d, normal, max_range)
+
+
+def query_pairs(
+    field: ObstacleField, p: np.ndarray, j: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``field.query(j[m], p[m])`` of every pair m: distances (M,) and normals (M, 3)."""
+    found = [field.query(k, q) for k, q in zip(j.tolist(), p.tolist(), strict=True)]
+    d = np.array([h.distance for h in found])
+    return d, np.array([h.normal for h in found]).reshape(-1, 3)
+
+
+def ranked_hits(
+    ui: np.ndarray, j: np.ndarray, d: np.ndarray, normal: np.ndarray, max_range: float
+) -> BatchHits:
+    """The pairs (UAV ``ui``, obstacle ``j``; each UAV's in ascending ``j``) closer than
+    ``max_range``, as ``BatchHits``: UAV by UAV, nearest first, index order on ties."""
     hit = np.flatnonzero(d < max_range)
     if hit.size == 0:
         return NO_HITS
