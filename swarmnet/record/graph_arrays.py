@@ -29,7 +29,6 @@ from swarmnet.radio_graph import (
     RadioGraph,
     entity,
     line_list,
-    stamp,
 )
 from swarmnet.record.numbers import int_text
 
@@ -202,6 +201,10 @@ def _entity_pieces(ident: str, lifetime_s: float) -> tuple[str, str, str]:
     return head, middle, tail
 
 
+Lines = list[tuple[str, list[int], str]]
+"""A loop's line lists: (kind, the ranks of the UAVs drawn, ascending, the ``indices`` text)."""
+
+
 class ArrayRadioGraph:
     """``RadioGraph`` for the recorder: ``loop`` takes the known UAVs and id lists as arrays."""
 
@@ -212,9 +215,15 @@ class ArrayRadioGraph:
         )
         # The links of the loop before, as id keys (the array path) or pairs (the small one).
         self._before: np.ndarray | set[Pair] = np.zeros(0, np.int64)
+        self._lines: Lines = []
         self._links = _entity_pieces("links", 0.0)
         self._lost_lifetime_s = lost_lifetime_s
         self._events = False
+
+    @property
+    def has_events(self) -> bool:
+        """Radio events wait to be drawn with the next loop."""
+        return self._events
 
     def event(self, detail: str) -> None:
         """A radio event happened: it is drawn with the next loop's positions."""
@@ -226,7 +235,7 @@ class ArrayRadioGraph:
         ns: int,
         known: np.ndarray,
         points: Sequence[str],
-        table: IdLists | Mapping[int, Sequence[int]],
+        table: IdLists | Mapping[int, Sequence[int]] | None,
         heard: IdLists | Mapping[int, Sequence[int]] | None,
         positions: Callable[[], Mapping[int, Vec3]],
     ) -> bytes:
@@ -238,11 +247,41 @@ class ArrayRadioGraph:
         every UAV's neighbour table; ``heard``: whom each heard this loop (None: a recording
         without it); ``positions()``: ``{id: position}`` of the known UAVs in the samples'
         order, asked only in a loop with radio events (the order of ``RadioGraph``'s sums).
+        ``table`` None: the known UAVs and both lists are the loop before's (the same links,
+        none lost; only the positions are new), and no radio event waits.
         """
-        if not isinstance(table, IdLists) or not (heard is None or isinstance(heard, IdLists)):
+        sec, nsec = divmod(ns, 1_000_000_000)
+        stamp_text = f'{{"sec":{sec},"nsec":{nsec}}}'  # _compact(stamp(ns))
+        lost: tuple[list[int], str] | None = None
+        events: list[dict[str, Any]] = []
+        if table is None:
+            assert not self._events, "a loop with radio events needs its lists"
+        elif not isinstance(table, IdLists) or not (heard is None or isinstance(heard, IdLists)):
             assert not isinstance(table, IdLists) and not isinstance(heard, IdLists)
-            return self._small(ns, dict(zip(known.tolist(), points, strict=True)), table, heard,
-                               positions)  # fmt: skip
+            lost, events = self._small(ns, known, table, heard, positions)
+        else:
+            lost, events = self._arrays(ns, known, table, heard, positions)
+        head, middle, tail = self._links
+        lines = ",".join(_line_text(kind, picks, at, points) for kind, picks, at in self._lines)
+        text = [head, stamp_text, middle, lines, tail]
+        if lost is not None:
+            lost_head, lost_middle, lost_tail = _entity_pieces(f"lost/{ns}", self._lost_lifetime_s)
+            line = _line_text("lost", *lost, points)
+            text += [",", lost_head, stamp_text, lost_middle, line, lost_tail]
+        for e in events:
+            text += [",", _compact(e)]
+        return ('{"deletions":[],"entities":[' + "".join(text) + "]}").encode()
+
+    def _arrays(
+        self,
+        ns: int,
+        known: np.ndarray,
+        table: IdLists,
+        heard: IdLists | None,
+        positions: Callable[[], Mapping[int, Vec3]],
+    ) -> tuple[tuple[list[int], str] | None, list[dict[str, Any]]]:
+        """Sets the loop's lines from arrays; returns its lost links (None: none) and the
+        radio events' entities."""
         before = self._before_keys()
         lookups = [table.owners, table.ids, before >> SHIFT, before & MAX_ID]
         if heard is not None:
@@ -259,25 +298,18 @@ class ArrayRadioGraph:
         a, b = rank(before >> SHIFT), rank(before & MAX_ID)
         keep = (a >= 0) & (b >= 0)
         lost = minus((a[keep] << SHIFT) | b[keep], ranked_now, m)
-        stamp_text = _compact(stamp(ns))
-        head, middle, tail = self._links
-        lines = ",".join(
-            self._line(kind, keys, points, m)
+        self._lines = [
+            (kind, *_picks(keys, m))
             for kind, keys in (("mutual", mutual), ("one_way", one_way), ("held", held))
-        )
-        text = [head, stamp_text, middle, lines, tail]
-        if len(lost):
-            lost_head, lost_middle, lost_tail = _entity_pieces(f"lost/{ns}", self._lost_lifetime_s)
-            line = self._line("lost", lost, points, m)
-            text += [",", lost_head, stamp_text, lost_middle, line, lost_tail]
+        ]
+        events: list[dict[str, Any]] = []
         if self._events:
             self._events = False
             pairs = set(pairs_of(before))
-            for e in self._reference.take_event_entities(ns, pairs, positions()):
-                text += [",", _compact(e)]
+            events = self._reference.take_event_entities(ns, pairs, positions())
         # Kept as ids: the next loop's known UAVs, and so its ranks, may differ.
         self._before = (known[ranked_now >> SHIFT] << SHIFT) | known[ranked_now & MAX_ID]
-        return ('{"deletions":[],"entities":[' + "".join(text) + "]}").encode()
+        return (_picks(lost, m) if len(lost) else None), events
 
     def _before_keys(self) -> np.ndarray:
         if isinstance(self._before, set):
@@ -295,70 +327,65 @@ class ArrayRadioGraph:
     def _small(
         self,
         ns: int,
-        point: Mapping[int, str],
+        known: np.ndarray,
         table: Mapping[int, Sequence[int]],
         heard: Mapping[int, Sequence[int]] | None,
         positions: Callable[[], Mapping[int, Vec3]],
-    ) -> bytes:
-        """``loop`` of a small swarm: ``radio_graph``'s sets of pairs (``point``: the known
-        UAVs' JSON points by id); below ~30 UAVs numpy's per-call cost outweighs them."""
-        table_mutual, table_one_way = _small_links(table, point)
+    ) -> tuple[tuple[list[int], str] | None, list[dict[str, Any]]]:
+        """``_arrays`` of a small swarm: ``radio_graph``'s sets of pairs; below ~30 UAVs
+        numpy's per-call cost outweighs them."""
+        rank = {u: k for k, u in enumerate(known.tolist())}
+        table_mutual, table_one_way = _small_links(table, rank)
         now = set(table_mutual) | set(table_one_way)
         if heard is None:
             mutual, one_way, held = table_mutual, table_one_way, []
         else:
-            mutual, one_way = _small_links(heard, point)
+            mutual, one_way = _small_links(heard, rank)
             held = sorted(now.difference(mutual, one_way))
         before = self._before_pairs()
-        lost = sorted(p for p in before - now if p[0] in point and p[1] in point)
-        stamp_text = _compact(stamp(ns))
-        head, middle, tail = self._links
-        lines = ",".join(
-            _small_line(kind, pairs, point)
+        lost = sorted(p for p in before - now if p[0] in rank and p[1] in rank)
+        self._lines = [
+            (kind, *_small_picks(pairs, rank))
             for kind, pairs in (("mutual", mutual), ("one_way", one_way), ("held", held))
-        )
-        text = [head, stamp_text, middle, lines, tail]
-        if lost:
-            lost_head, lost_middle, lost_tail = _entity_pieces(f"lost/{ns}", self._lost_lifetime_s)
-            line = _small_line("lost", lost, point)
-            text += [",", lost_head, stamp_text, lost_middle, line, lost_tail]
+        ]
+        events: list[dict[str, Any]] = []
         if self._events:
             self._events = False
-            for e in self._reference.take_event_entities(ns, before, positions()):
-                text += [",", _compact(e)]
+            events = self._reference.take_event_entities(ns, before, positions())
         self._before = now
-        return ('{"deletions":[],"entities":[' + "".join(text) + "]}").encode()
-
-    @staticmethod
-    def _line(kind: str, keys: np.ndarray, points: Sequence[str], m: int) -> str:
-        """The line list of ``kind``: each UAV of the ranked ``keys`` once (by rank, i.e.
-        ascending id), and a pair of indices into them per key (``radio_graph.line_list``)."""
-        head, middle, tail = _LINES[kind]
-        ends = np.empty(2 * len(keys), np.int64)
-        ends[0::2], ends[1::2] = keys >> SHIFT, keys & MAX_ID
-        used = np.zeros(m, bool)
-        used[ends] = True
-        local = np.cumsum(used) - 1  # rank -> index among the used ranks
-        text = ",".join([points[k] for k in np.flatnonzero(used).tolist()])
-        indices = int_text(local[ends])[0][:-1].decode() if len(ends) else ""
-        return head + text + middle + "[" + indices + "]" + tail
+        return (_small_picks(lost, rank) if lost else None), events
 
 
-def _small_line(kind: str, pairs: Sequence[Pair], point: Mapping[int, str]) -> str:
-    """``ArrayRadioGraph._line`` for pairs of ids."""
-    head, middle, tail = _LINES[kind]
+def _picks(keys: np.ndarray, m: int) -> tuple[list[int], str]:
+    """The line list of the ranked ``keys``: each UAV once (by rank, i.e. ascending id), and a
+    pair of indices into them per key (``radio_graph.line_list``)."""
+    ends = np.empty(2 * len(keys), np.int64)
+    ends[0::2], ends[1::2] = keys >> SHIFT, keys & MAX_ID
+    used = np.zeros(m, bool)
+    used[ends] = True
+    local = np.cumsum(used) - 1  # rank -> index among the used ranks
+    indices = int_text(local[ends])[0][:-1].decode() if len(ends) else ""
+    return np.flatnonzero(used).tolist(), indices
+
+
+def _small_picks(pairs: Sequence[Pair], rank: Mapping[int, int]) -> tuple[list[int], str]:
+    """``_picks`` for pairs of ids."""
     used = sorted({uav for pair in pairs for uav in pair})
     at = {uav: str(k) for k, uav in enumerate(used)}
-    indices = ",".join([at[uav] for pair in pairs for uav in pair])
-    return head + ",".join([point[uav] for uav in used]) + middle + "[" + indices + "]" + tail
+    return [rank[uav] for uav in used], ",".join([at[uav] for pair in pairs for uav in pair])
+
+
+def _line_text(kind: str, picks: list[int], indices: str, points: Sequence[str]) -> str:
+    head, middle, tail = _LINES[kind]
+    return head + ",".join([points[k] for k in picks]) + middle + "[" + indices + "]" + tail
 
 
 def _small_links(
-    lists: Mapping[int, Sequence[int]], point: Mapping[int, str]
+    lists: Mapping[int, Sequence[int]], known: Mapping[int, int]
 ) -> tuple[list[Pair], list[Pair]]:
     """``radio_graph.links`` with set operations in place of generators (the same pairs)."""
-    directed = {(i, j) for i, ids in lists.items() if i in point for j in ids if j in point}
-    directed.difference_update((i, i) for i in point)
+    directed = {(i, j) for i, ids in lists.items() if i in known for j in ids if j in known}
+    directed.difference_update((i, i) for i in known)
     reverse = {(j, i) for i, j in directed}
     mutual = sorted([p for p in directed & reverse if p[0] < p[1]])
     one_way = sorted([(j, i) if i > j else (i, j) for i, j in directed - reverse])

@@ -13,6 +13,8 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping, Sequence
+from functools import lru_cache
+from itertools import chain
 from typing import Any, Final
 
 import numpy as np
@@ -29,10 +31,19 @@ _UAV_FMT: Final = (
     '{"id":%d,"position":%s,"velocity":{"x":%r,"y":%r,"z":%r},'
     '"odom_position":{"x":%r,"y":%r,"z":%r}}'
 )
-_POSE_FMT: Final = (
-    '{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"' + FRAME_ID + '",'
-    '"pose":{"position":%s,"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}}}'
-)
+_POSE_HEAD: Final = '{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"' + FRAME_ID + '","pose":'
+_POSE_BODY: Final = '{"position":%s,"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}}}'
+_POSE_FMT: Final = _POSE_HEAD + _POSE_BODY
+_SEP: Final = "\n"
+"""Separates the texts of a batch formatted at once: compact JSON never holds a raw newline
+(json's encoders write it as ``\\n``)."""
+
+
+@lru_cache(maxsize=256)
+def repeated(fmt: str, n: int, sep: str) -> str:
+    """``fmt`` n times joined by ``sep``: one ``%`` formats a whole batch (one call into C
+    instead of n), the swarm sizes of a run cached."""
+    return sep.join([fmt] * n)
 
 
 def finite_or_none(value: Any) -> Any:
@@ -64,15 +75,25 @@ def vec(v: Sequence[float]) -> dict[str, float]:
 def points(position: np.ndarray) -> list[str]:
     """Every row of (N, 3) ``position`` as its JSON point (a non-finite one writes ``nan``:
     use only the finite ones)."""
-    return [POINT_FMT % (x, y, z) for x, y, z in position.tolist()]
+    if not len(position):
+        return []
+    return (repeated(POINT_FMT, len(position), _SEP) % tuple(position.ravel().tolist())).split(_SEP)
 
 
 def states_json(
-    loop: int, t: float, ids: Sequence[int], values: np.ndarray, point: Sequence[str]
+    loop: int,
+    t: float,
+    ids: Sequence[int],
+    values: np.ndarray,
+    point: Sequence[str],
+    finite: bool | None = None,
 ) -> bytes:
     """``/swarm/states``: ``values`` (N, 9) is position, velocity, odometry position per row of
-    ``ids``; ``point`` the rows' positions as JSON points."""
-    if not np.isfinite(values).all():
+    ``ids``; ``point`` the rows' positions as JSON points; ``finite``: whether every value is
+    finite (None: look)."""
+    if finite is None:
+        finite = bool(np.isfinite(values).all())
+    if not finite:
         rows = values.tolist()
         return dumps(
             {
@@ -89,9 +110,12 @@ def states_json(
                 ],
             }
         )
-    fmt = _UAV_FMT
-    parts = [fmt % (u, p, *r) for u, p, r in zip(ids, point, values[:, 3:].tolist(), strict=True)]
-    return f'{{"loop":{int(loop)},"t":{float(t)!r},"uavs":[{",".join(parts)}]}}'.encode()
+    head = f'{{"loop":{int(loop)},"t":{float(t)!r},"uavs":['
+    if not len(ids):
+        return (head + "]}").encode()
+    # One format of the whole message: id, point and the six other numbers of each row.
+    rows = chain.from_iterable(zip(ids, point, *values[:, 3:9].T.tolist(), strict=True))
+    return (head + repeated(_UAV_FMT, len(ids), ",") % tuple(rows) + "]}").encode()
 
 
 _ENCODE: Final = json.JSONEncoder(separators=(",", ":")).encode
@@ -131,8 +155,13 @@ def neighbours_json(
     else:
         fmt = b'{"id":%d,"ids":[%b],"count":%d,"heard":[%b]}'
         entries = [fmt % e for e in zip(owners, ids, counts, int_lists(heard), strict=True)]
-    head = b'{"loop":%d,"t":%b,"neighbours":[' % (int(loop), json.dumps(t).encode())
-    return head + b",".join(entries) + b"]}"
+    return neighbours_head(loop, t) + b",".join(entries) + b"]}"
+
+
+def neighbours_head(loop: int, t: float) -> bytes:
+    """What every ``/swarm/neighbours`` message starts with (its body follows)."""
+    t_text = repr(t) if type(t) is float else json.dumps(t)  # what json.dumps writes
+    return b'{"loop":%d,"t":%b,"neighbours":[' % (int(loop), t_text.encode())
 
 
 def _ints(values: Sequence[int]) -> str:
@@ -149,7 +178,7 @@ def _neighbours_of_dicts(loop: int, t: float, table: Lists, heard: Lists | None)
         if heard is not None:
             entry += f',"heard":[{_ints(heard.get(uav, ()))}]'
         parts.append(entry + "}")
-    return f'{{"loop":{int(loop)},"t":{json.dumps(t)},"neighbours":[{",".join(parts)}]}}'.encode()
+    return neighbours_head(loop, t) + ",".join(parts).encode() + b"]}"
 
 
 def _neighbours_by_dicts(loop: int, t: float, table: IdLists, heard: IdLists | None) -> bytes:
@@ -188,17 +217,40 @@ def heading_quaternion(vx: float, vy: float) -> tuple[float, float]:
     return math.sin(half), math.cos(half)
 
 
-def poses_json(ns: int, values: np.ndarray, point: Sequence[str]) -> list[bytes]:
-    """One ``foxglove.PoseInFrame`` per row: true position, heading along the velocity."""
+def headings(velocity: np.ndarray) -> tuple[list[float], list[float]]:
+    """``heading_quaternion`` of every finite row (vx, vy) of ``velocity``: the same floats
+    (math's functions through ``map``, no Python call per UAV)."""
+    vx, vy = velocity[:, 0], velocity[:, 1]
+    half = [0.5 * a for a in map(math.atan2, vy.tolist(), vx.tolist())]
+    qz, qw = list(map(math.sin, half)), list(map(math.cos, half))
+    for k in np.flatnonzero(vx * vx + vy * vy < 1e-12).tolist():  # standing still
+        qz[k], qw[k] = 0.0, 1.0
+    return qz, qw
+
+
+def poses_json(
+    ns: int, values: np.ndarray, point: Sequence[str], finite: bool | None = None
+) -> list[bytes]:
+    """One ``foxglove.PoseInFrame`` per row: true position, heading along the velocity
+    (``finite``: every value is, None: look)."""
     sec, nsec = divmod(ns, 1_000_000_000)
+    if not len(point):
+        return []
+    if finite or (finite is None and np.isfinite(values[:, 0:5]).all()):
+        qz, qw = headings(values[:, 3:5])
+        body = repeated(_POSE_BODY, len(point), _SEP) % tuple(
+            chain.from_iterable(zip(point, qz, qw, strict=True))
+        )
+        head = _POSE_HEAD % (sec, nsec)
+        return (head + body.replace(_SEP, _SEP + head)).encode().split(_SEP.encode())
     out = []
-    finite = np.isfinite(values[:, 0:3]).all(axis=1).tolist()
-    for ok, p, (x, y, z, vx, vy) in zip(finite, point, values[:, 0:5].tolist(), strict=True):
-        qz, qw = heading_quaternion(vx, vy)
+    rows_ok = np.isfinite(values[:, 0:3]).all(axis=1).tolist()
+    for ok, p, (x, y, z, vx, vy) in zip(rows_ok, point, values[:, 0:5].tolist(), strict=True):
+        z_, w_ = heading_quaternion(vx, vy)
         if ok:
-            out.append((_POSE_FMT % (sec, nsec, p, qz, qw)).encode())
+            out.append((_POSE_FMT % (sec, nsec, p, z_, w_)).encode())
         else:
-            orientation = {"x": 0.0, "y": 0.0, "z": qz, "w": qw}
+            orientation = {"x": 0.0, "y": 0.0, "z": z_, "w": w_}
             pose = {"position": vec((x, y, z)), "orientation": orientation}
             out.append(dumps({"timestamp": {"sec": sec, "nsec": nsec}, "frame_id": FRAME_ID,
                               "pose": pose}))  # fmt: skip

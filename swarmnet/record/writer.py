@@ -27,6 +27,7 @@ from swarmnet.record.graph_arrays import ArrayRadioGraph, IdLists
 from swarmnet.record.loop_text import (
     dumps,
     event_json,
+    neighbours_head,
     neighbours_json,
     points,
     poses_json,
@@ -47,6 +48,7 @@ from swarmnet.record.schema import (
     TOPIC_STATES,
     UavSample,
 )
+from swarmnet.record.unchanged import Unchanged
 from swarmnet.scenario import obstacles_from_meta
 
 COMPRESSIONS = {
@@ -60,6 +62,29 @@ COMPRESSIONS = {
 SMALL_SWARM = 24
 """Up to this many UAVs a loop's neighbour lists stay dicts (no arrays): numpy's per-call cost
 (~40 calls a loop) outweighs the sets of pairs there (measured: 9 UAVs 505 -> ~300 us a loop)."""
+
+
+Lists = Mapping[int, Sequence[int]]
+
+
+def _as_dicts(table: IdLists | Lists, heard: IdLists | Lists | None) -> tuple[Lists, Lists | None]:
+    """A small swarm's lists as ``{uav: ids}`` dicts."""
+    if isinstance(table, IdLists):
+        table = table.lists()
+    if isinstance(heard, IdLists):
+        heard = heard.lists()
+    return table, heard
+
+
+def _as_arrays(
+    table: IdLists | Lists, heard: IdLists | Lists | None
+) -> tuple[IdLists, IdLists | None]:
+    """A large swarm's lists as ``IdLists``."""
+    if not isinstance(table, IdLists):
+        table = IdLists.from_mapping(table)
+    if heard is not None and not isinstance(heard, IdLists):
+        heard = IdLists.from_mapping(heard)
+    return table, heard
 
 
 def _time_ns(t: float) -> int:
@@ -203,6 +228,8 @@ class RunRecorder:
             self._ch_radio = self._channel(TOPIC_RADIO, "foxglove.SceneUpdate")
             self._ch_radio_stats = self._channel(TOPIC_RADIO_STATS, "swarmnet.RadioStats")
             self._graph = ArrayRadioGraph()
+            self._unchanged = Unchanged()
+            self._neighbours_body = b""
             self._ch_poses: dict[int, int] = {}
             t0 = self._epoch_ns
             self._writer.add_message(self._ch_scenario, t0, meta_json.encode(), t0)
@@ -253,13 +280,7 @@ class RunRecorder:
         values = np.array(
             [(*s.position, *s.velocity, *s.odom_position) for s in samples], dtype=np.float64
         ).reshape(-1, 9)
-        ids = [s.uav_id for s in samples]
-        if len(samples) <= SMALL_SWARM:
-            self._write_loop(loop, t, ids, values, neighbours, heard)
-        else:
-            table = IdLists.from_mapping(neighbours)
-            got = None if heard is None else IdLists.from_mapping(heard)
-            self._write_loop(loop, t, ids, values, table, got)
+        self._write_loop(loop, t, [s.uav_id for s in samples], values, neighbours, heard)
 
     def loop_arrays(
         self,
@@ -271,12 +292,10 @@ class RunRecorder:
         heard: IdLists | None = None,
     ) -> None:
         """``loop`` from arrays: ``values`` (N, 9) holds the true position, true velocity and
-        odometry position of UAV ``ids[k]`` in row k (the order of ``/swarm/states``)."""
-        if len(ids) <= SMALL_SWARM:
-            got = None if heard is None else heard.lists()
-            self._write_loop(loop, t, ids, values, neighbours.lists(), got)
-        else:
-            self._write_loop(loop, t, ids, values, neighbours, heard)
+        odometry position of UAV ``ids[k]`` in row k (the order of ``/swarm/states``). The
+        recorder keeps ``neighbours`` and ``heard`` until the next loop (to see whether they
+        changed): pass new arrays each loop, do not change them in place."""
+        self._write_loop(loop, t, ids, values, neighbours, heard)
 
     def _write_loop(
         self,
@@ -291,26 +310,41 @@ class RunRecorder:
         ns = self._epoch_ns + _time_ns(t)
         ids = [int(u) for u in ids]
         point = points(values[:, 0:3])
-        finite = np.flatnonzero(np.isfinite(values[:, 0:3]).all(axis=1))
-        order = finite[np.argsort(np.asarray(ids, np.int64)[finite], kind="stable")]
-        known = np.asarray(ids, np.int64)[order]
+        id_array = np.asarray(ids, np.int64)
+        finite_all = bool(np.isfinite(values).all())
+        if finite_all and (len(ids) < 2 or bool((id_array[1:] > id_array[:-1]).all())):
+            finite, known, point_of = np.arange(len(ids)), id_array, point  # the usual loop
+        else:
+            finite = np.flatnonzero(np.isfinite(values[:, 0:3]).all(axis=1))
+            order = finite[np.argsort(id_array[finite], kind="stable")]
+            known = id_array[order]
+            point_of = [point[k] for k in order.tolist()]
 
         def positions() -> dict[int, Vec3]:
             rows = values[finite, 0:3].tolist()
             return {ids[k]: tuple(p) for k, p in zip(finite.tolist(), rows, strict=True)}
 
-        point_of = [point[k] for k in order.tolist()]
-        graph = self._graph.loop(ns, known, point_of, neighbours, heard, positions)
+        small = len(ids) <= SMALL_SWARM
+        same = self._unchanged.same("dicts" if small else "arrays", known, neighbours, heard)
+        head = neighbours_head(loop, t)
+        if same and not self._graph.has_events:
+            # The lists of the loop before: their text (and the graph's lines) stand.
+            graph = self._graph.loop(ns, known, point_of, None, None, positions)
+            neighbours_text = head + self._neighbours_body
+        else:
+            table, got = _as_dicts(neighbours, heard) if small else _as_arrays(neighbours, heard)
+            graph = self._graph.loop(ns, known, point_of, table, got, positions)
+            neighbours_text = neighbours_json(loop, t, table, got)
+            self._neighbours_body = neighbours_text[len(head) :]
         channels = [self._ch_states, self._ch_neighbours, self._ch_radio]
-        data = [states_json(loop, t, ids, values, point),
-                neighbours_json(loop, t, neighbours, heard), graph]  # fmt: skip
+        data = [states_json(loop, t, ids, values, point, finite_all), neighbours_text, graph]
         if self._uav_poses:
             poses = self._ch_poses
             for uav in ids:
                 if uav not in poses:  # registered before the loop's messages: one batch
                     poses[uav] = self._channel(f"/uav/{uav}/pose", "foxglove.PoseInFrame")
             channels += [poses[uav] for uav in ids]
-            data += poses_json(ns, values, point)
+            data += poses_json(ns, values, point, finite_all)
         self._add_many(channels, ns, data, ns, loop)
         self._pending += len(data)
         # Flush only here, after a whole loop, so every chunk on disk holds complete loops.

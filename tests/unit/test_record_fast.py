@@ -212,3 +212,73 @@ def test_the_neighbours_message_of_any_lists_is_what_json_dumps_writes() -> None
         got = neighbours_json(2, 0.30000000000000004, IdLists.from_mapping(table),
                               None if heard is None else IdLists.from_mapping(heard))  # fmt: skip
         assert got == want.encode()
+
+
+@pytest.mark.parametrize(("seed", "size"), [(0, 9), (1, 9), (2, 40), (3, 40)])
+def test_loops_that_repeat_their_lists_write_what_the_dicts_make(
+    tmp_path: Path, seed: int, size: int
+) -> None:
+    """The recorder reuses the text of unchanged lists (``record.unchanged``): loops that
+    repeat the loop before's tables and heard sets with new positions, radio events on such
+    a loop, a UAV going non-finite and coming back, through both the dict (9 UAVs) and the
+    array (40) paths: every message still json.dumps of its dict and ``RadioGraph``'s."""
+    import math
+    import random
+
+    from mcap.reader import make_reader
+
+    from swarmnet.radio_graph import RadioGraph
+
+    rng = random.Random(seed)
+    pool = sorted(rng.sample(range(10_000), size))
+    path = tmp_path / "run.mcap"
+    graph = RadioGraph()
+    want: list[list[tuple[str, bytes]]] = []
+    neighbours = {u: tuple(rng.sample(pool, rng.randint(0, 8))) for u in pool}
+    heard: dict[int, tuple[int, ...]] | None = None
+    repeats = 0
+    with RunRecorder(path, {"name": "repeat"}) as rec:
+        for loop in range(40):
+            t = (loop + 1) * 0.1
+            ns = SIM_EPOCH_NS + round(t * 1e9)
+            if rng.random() < 0.3:  # new lists; otherwise the loop before's
+                neighbours = {u: tuple(rng.sample(pool, rng.randint(0, 8))) for u in pool}
+                heard = None if loop % 5 == 0 else {
+                    u: tuple(i for i in ids if rng.random() < 0.7) for u, ids in neighbours.items()
+                }  # fmt: skip
+            elif heard is not None and rng.random() < 0.25:  # the same tables, new heard sets
+                heard = {u: tuple(i for i in ids if rng.random() < 0.7)
+                         for u, ids in neighbours.items()}  # fmt: skip
+            elif rng.random() < 0.2:  # new tables, the same heard sets
+                u = rng.choice(pool)
+                neighbours = {**neighbours, u: (*neighbours[u], rng.choice(pool))}
+            elif loop not in (11, 12, 13):
+                repeats += 1
+            samples = [UavSample(u, *(tuple(rng.uniform(-50, 50) for _ in range(3))
+                                      for _ in range(3))) for u in pool]  # fmt: skip
+            if loop in (11, 12):  # a diverged UAV: no point, no links, then back
+                s = samples[2]
+                samples[2] = UavSample(s.uav_id, (math.nan, 0.0, 0.0), s.velocity, s.odom_position)
+            if loop % 9 == 4:
+                detail = f"blackout UAV {pool[1]}"
+                rec.event(t, "radio", None, detail)
+                graph.event(detail)
+            rec.loop(loop, t, samples, neighbours, heard)
+            finite = [s for s in samples if math.isfinite(s.position[0])]
+            msgs = _reference_messages(ns, loop, t, finite, neighbours, heard, graph)
+            expected = [("/swarm/neighbours", msgs[1]), ("/swarm/radio", msgs[2])]
+            if len(finite) == len(samples):  # (a NaN is null in the file, NaN in json.dumps)
+                expected.append(("/swarm/states", msgs[0]))
+                expected += [
+                    (f"/uav/{s.uav_id}/pose", m) for s, m in zip(finite, msgs[3:], strict=True)
+                ]
+            want.append(expected)
+    assert repeats >= 10
+    with path.open("rb") as f:
+        got = [(c.topic, m.log_time, m.data) for _, c, m in make_reader(f).iter_messages()]
+    by_loop: dict[int, dict[str, bytes]] = {}
+    for topic, log_time, data in got:
+        by_loop.setdefault(round((log_time - SIM_EPOCH_NS) / 1e8) - 1, {})[topic] = data
+    for loop, expected in enumerate(want):
+        for topic, data in expected:
+            assert by_loop[loop][topic] == data, (loop, topic)
