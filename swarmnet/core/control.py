@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass
 
 from swarmnet.core.dynamics import Multirotor, MultirotorParams
+from swarmnet.core.flight_kernel import Floats, control, mix
 from swarmnet.core.types import Vec3
 
 
@@ -63,26 +64,47 @@ class ControlParams:
             raise ValueError(f"max_tilt: must be in (0, 1.4) rad, got {self.max_tilt}")
 
 
+def control_constants(params: ControlParams, vehicle: MultirotorParams, yaw: float) -> Floats:
+    """``swarmnet.core.flight_kernel.control``'s constants for a held ``yaw`` heading."""
+    c, vp = params, vehicle
+    jx, jy, jz = (float(j) for j in vp.inertia)
+    wa, za = c.attitude_frequency, c.attitude_damping
+    wy, zy = c.yaw_frequency, c.yaw_damping
+    kr = (jx * wa * wa, jy * wa * wa, jz * wy * wy)
+    kw = (jx * 2.0 * za * wa, jy * 2.0 * za * wa, jz * 2.0 * zy * wy)
+    lim_xy = c.integral_limit / c.ki_xy if c.ki_xy > 0.0 else 0.0
+    lim_z = c.integral_limit / c.ki_z if c.ki_z > 0.0 else 0.0
+    arm = vp.arm_length * math.sqrt(0.5)
+    yaw_ratio = vp.torque_coefficient / vp.thrust_coefficient
+    # 2.0: the exponent of the drag feed-forward's squares, an argument so that a compiled
+    # run keeps libm's pow (see the kernel's docstring).
+    return tuple(
+        float(x)
+        for x in (
+            c.integral_zone, c.ki_xy, c.ki_z, lim_xy, lim_z, c.jerk_lead,
+            1.0 if c.drag_feedforward else 0.0, vp.drag_xy, vp.drag_z, vp.mass, vp.gravity,
+            c.kp_xy, c.kv_xy, c.kp_z, c.kv_z, 0.2 * vp.mass * vp.gravity,
+            math.tan(c.max_tilt), math.cos(yaw), math.sin(yaw), 2.0,
+            vp.thrust_min, vp.thrust_max, 4.0 * arm, 4.0 * yaw_ratio,
+            1.0 / vp.thrust_coefficient,
+            -kr[0], -kr[1], -kr[2], kw[0], kw[1], kw[2], jz - jy, jx - jz, jy - jx,
+        )
+    )  # fmt: skip
+
+
 class GeometricController:
-    """Computes motor speed commands for a :class:`Multirotor` following a reference."""
+    """Computes motor speed commands for a :class:`Multirotor` following a reference.
+
+    The arithmetic is ``swarmnet.core.flight_kernel.control`` (and ``mix``), which a
+    ``MultirotorVehicle`` calls directly and ``swarm sim`` runs compiled.
+    """
 
     def __init__(self, params: ControlParams, vehicle: MultirotorParams) -> None:
         self.params = params
         self.vehicle = vehicle
-        jx, jy, jz = vehicle.inertia
-        wa, za = params.attitude_frequency, params.attitude_damping
-        wy, zy = params.yaw_frequency, params.yaw_damping
-        self._kr = (jx * wa * wa, jy * wa * wa, jz * wy * wy)
-        self._kw = (jx * 2.0 * za * wa, jy * 2.0 * za * wa, jz * 2.0 * zy * wy)
-        self._tan_tilt = math.tan(params.max_tilt)
-        self._arm = vehicle.arm_length * math.sqrt(0.5)
-        self._yaw_ratio = vehicle.torque_coefficient / vehicle.thrust_coefficient
-        # Per-call constants, looked up once (update runs every physics step).
-        self._lim_xy = params.integral_limit / params.ki_xy if params.ki_xy > 0.0 else 0.0
-        self._lim_z = params.integral_limit / params.ki_z if params.ki_z > 0.0 else 0.0
-        self._fz_min = 0.2 * vehicle.mass * vehicle.gravity
         self._yaw_ref, self._yaw_sign = 0.0, 1.0  # the sign tells -0.0 (sin -0.0 = -0.0)
-        self._yaw_cs = (math.cos(0.0), math.sin(0.0))
+        self.constants = control_constants(params, vehicle, 0.0)
+        """``control_constants`` for the last ``yaw_ref``."""
         self.integral: Vec3 = (0.0, 0.0, 0.0)  # integral of the position error, m s
         self.last_thrust = vehicle.mass * vehicle.gravity  # N, collective after saturation
 
@@ -97,115 +119,20 @@ class GeometricController:
 
         ``reference`` is (position, velocity, acceleration, jerk) in the world frame.
         """
-        c, vp = self.params, self.vehicle
-        p_ref, v_ref, a_ref, j_ref = reference
-        m, g = vp.mass, vp.gravity
-        ex, ey, ez = body.px - p_ref[0], body.py - p_ref[1], body.pz - p_ref[2]
-        evx, evy, evz = body.vx - v_ref[0], body.vy - v_ref[1], body.vz - v_ref[2]
-
-        # Integral with clamping anti-windup: the state itself is bounded so that ki*I <= limit.
-        ix, iy, iz = self.integral
-        zone = c.integral_zone
-        if c.ki_xy > 0.0:
-            lim = self._lim_xy
-            # min(max(x, -lim), lim) as Python's min and max decide it, without the calls.
-            if abs(ex) < zone:
-                ix += ex * dt
-                ix = -lim if -lim > ix else (lim if lim < ix else ix)
-            if abs(ey) < zone:
-                iy += ey * dt
-                iy = -lim if -lim > iy else (lim if lim < iy else iy)
-        if c.ki_z > 0.0 and abs(ez) < zone:
-            lim = self._lim_z
-            iz += ez * dt
-            iz = -lim if -lim > iz else (lim if lim < iz else iz)
-        self.integral = (ix, iy, iz)
-
-        lead = c.jerk_lead
-        ffx, ffy, ffz = (
-            a_ref[0] + lead * j_ref[0],
-            a_ref[1] + lead * j_ref[1],
-            a_ref[2] + lead * j_ref[2],
-        )
-        if c.drag_feedforward:
-            speed = math.sqrt(v_ref[0] ** 2 + v_ref[1] ** 2 + v_ref[2] ** 2)
-            ffx += vp.drag_xy * speed * v_ref[0] / m
-            ffy += vp.drag_xy * speed * v_ref[1] / m
-            ffz += vp.drag_z * speed * v_ref[2] / m
-        fx = m * (ffx - c.kp_xy * ex - c.kv_xy * evx - c.ki_xy * ix)
-        fy = m * (ffy - c.kp_xy * ey - c.kv_xy * evy - c.ki_xy * iy)
-        fz = m * (ffz + g - c.kp_z * ez - c.kv_z * evz - c.ki_z * iz)
-
-        # Tilt limit: keep the vertical component (altitude first), shorten the horizontal one.
-        if self._fz_min > fz:  # fz = max(fz, fz_min)
-            fz = self._fz_min
-        fh = math.sqrt(fx * fx + fy * fy)
-        fh_max = fz * self._tan_tilt
-        if fh > fh_max:
-            fx, fy = fx * fh_max / fh, fy * fh_max / fh
-        fn = math.sqrt(fx * fx + fy * fy + fz * fz)
-        b3x, b3y, b3z = fx / fn, fy / fn, fz / fn
-
-        # Desired frame: b3 from the force, b1 as close to the yaw heading as b3 allows.
         if yaw_ref != self._yaw_ref or math.copysign(1.0, yaw_ref) != self._yaw_sign:
             self._yaw_ref, self._yaw_sign = yaw_ref, math.copysign(1.0, yaw_ref)
-            self._yaw_cs = (math.cos(yaw_ref), math.sin(yaw_ref))
-        cy, sy = self._yaw_cs
-        b2x, b2y, b2z = b3y * 0.0 - b3z * sy, b3z * cy - b3x * 0.0, b3x * sy - b3y * cy
-        n2 = math.sqrt(b2x * b2x + b2y * b2y + b2z * b2z)
-        b2x, b2y, b2z = b2x / n2, b2y / n2, b2z / n2
-        b1x, b1y, b1z = b2y * b3z - b2z * b3y, b2z * b3x - b2x * b3z, b2x * b3y - b2y * b3x
-
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = body.rotation()
-        thrust = fx * r02 + fy * r12 + fz * r22
-        # E = Rd^T R; e_R = vee(E - E^T) / 2, E[i][j] = (column i of Rd) . (column j of R).
-        e_21 = b3x * r01 + b3y * r11 + b3z * r21
-        e_12 = b2x * r02 + b2y * r12 + b2z * r22
-        e_02 = b1x * r02 + b1y * r12 + b1z * r22
-        e_20 = b3x * r00 + b3y * r10 + b3z * r20
-        e_10 = b2x * r00 + b2y * r10 + b2z * r20
-        e_01 = b1x * r01 + b1y * r11 + b1z * r21
-        erx, ery, erz = 0.5 * (e_21 - e_12), 0.5 * (e_02 - e_20), 0.5 * (e_10 - e_01)
-        jx, jy, jz = vp.inertia
-        wx, wy, wz = body.wx, body.wy, body.wz
-        kr, kw = self._kr, self._kw
-        mx = -kr[0] * erx - kw[0] * wx + (jz - jy) * wy * wz
-        my = -kr[1] * ery - kw[1] * wy + (jx - jz) * wz * wx
-        mz = -kr[2] * erz - kw[2] * wz + (jy - jx) * wx * wy
-        return self.mix(thrust, mx, my, mz)
+            self.constants = control_constants(self.params, self.vehicle, yaw_ref)
+        p, v, a, j = reference
+        ref = (p[0], v[0], a[0], p[1], v[1], a[1], p[2], v[2], a[2])
+        out = control(body.as_tuple(), ref, j, self.integral, dt, self.constants)
+        self.integral = (out[4], out[5], out[6])
+        self.last_thrust = out[7]
+        return out[0], out[1], out[2], out[3]
 
     def mix(
         self, thrust: float, mx: float, my: float, mz: float
     ) -> tuple[float, float, float, float]:
         """Motor speeds for a wrench, desaturated: roll/pitch, then thrust, then yaw."""
-        vp = self.vehicle
-        t_lo, t_hi = vp.thrust_min, vp.thrust_max
-        # Inverse of the allocation in dynamics.Multirotor._wrench (same motor order).
-        rx, ry, rz = mx / (4.0 * self._arm), my / (4.0 * self._arm), mz / (4.0 * self._yaw_ratio)
-        rp = (-rx - ry, rx + ry, rx - ry, -rx + ry)
-        yw = (-rz, -rz, rz, rz)
-        spread = max(rp) - min(rp)
-        if spread > t_hi - t_lo:
-            k = (t_hi - t_lo) / spread
-            rp = (rp[0] * k, rp[1] * k, rp[2] * k, rp[3] * k)
-        base = min(max(thrust / 4.0, t_lo - min(rp)), t_hi - max(rp))
-        # Largest yaw share s in [0, 1] keeping every motor inside its band.
-        s = 1.0
-        for r, y in zip(rp, yw, strict=True):
-            t = base + r
-            if y > 0.0 and t + y > t_hi:
-                s = min(s, (t_hi - t) / y)
-            elif y < 0.0 and t + y < t_lo:
-                s = min(s, (t_lo - t) / y)
-        s = max(s, 0.0)
+        m0, m1, m2, m3, base = mix(thrust, mx, my, mz, self.constants)
         self.last_thrust = 4.0 * base
-        inv_k = 1.0 / vp.thrust_coefficient
-        # max(t, t_lo) written as Python's max decides it (t unless t_lo > t): no call.
-        t0, t1 = base + rp[0] + s * yw[0], base + rp[1] + s * yw[1]
-        t2, t3 = base + rp[2] + s * yw[2], base + rp[3] + s * yw[3]
-        return (
-            math.sqrt((t_lo if t_lo > t0 else t0) * inv_k),
-            math.sqrt((t_lo if t_lo > t1 else t1) * inv_k),
-            math.sqrt((t_lo if t_lo > t2 else t2) * inv_k),
-            math.sqrt((t_lo if t_lo > t3 else t3) * inv_k),
-        )
+        return m0, m1, m2, m3

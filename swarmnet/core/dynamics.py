@@ -11,7 +11,9 @@ command through a first-order lag that is integrated *exactly* (it is linear), s
 carries the 13 rigid-body states and needs forces at just three instants per step.
 
 Everything is plain floats on purpose: numpy on 3-vectors costs ~10x more per step here
-(DESIGN §5), and one simulated UAV steps this 200 times per simulated second.
+(DESIGN §5), and one simulated UAV steps this 200 times per simulated second. The step's
+arithmetic is ``swarmnet.core.flight_kernel.rotor_step`` (which ``swarm sim`` also runs
+compiled).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import math
 import random
 from dataclasses import dataclass
 
+from swarmnet.core.flight_kernel import Floats, rotation, rotor_step
 from swarmnet.core.types import Vec3
 from swarmnet.core.validate import finite, non_negative, positive
 from swarmnet.errors import NumericalError
@@ -117,6 +120,21 @@ def step_constants(
     return lag_half, lag_half * lag_half, phi, wind.gust_std * math.sqrt(1.0 - phi**2)
 
 
+def rotor_constants(params: MultirotorParams, wind: WindParams, dt: float) -> Floats:
+    """``swarmnet.core.flight_kernel.rotor_step``'s constants for steps of ``dt`` seconds."""
+    lag_half, lag_full, _phi, _kick = step_constants(params, wind, dt)
+    inv_m = 1.0 / params.mass
+    jx, jy, jz = (float(j) for j in params.inertia)
+    return (
+        float(params.motor_speed_min), float(params.motor_speed_max), lag_half, lag_full,
+        inv_m, params.drag_xy * inv_m, params.drag_z * inv_m, float(params.gravity),
+        (jy - jz) / jx, (jz - jx) / jy, (jx - jy) / jz, float(params.thrust_coefficient),
+        params.arm_length * math.sqrt(0.5),
+        params.torque_coefficient / params.thrust_coefficient,
+        jx, jy, jz, dt, 0.5 * dt, dt / 6.0,
+    )  # fmt: skip
+
+
 @dataclass(frozen=True, slots=True)
 class MultirotorState:
     """A snapshot of the full state (for tests, resets and recording)."""
@@ -148,6 +166,8 @@ class Multirotor:
                                    (0.0, 0.0, 0.0), (w, w, w, w)))  # fmt: skip
         self._cached_dt = -1.0
         self._lag_half = self._lag_full = self._gust_phi = self._gust_kick = 0.0
+        self.constants: Floats = ()
+        """``rotor_constants`` of the last step's dt."""
 
     def reset(self, state: MultirotorState) -> None:
         """Replace the state (the quaternion is normalised, motor speeds are clipped)."""
@@ -177,12 +197,8 @@ class Multirotor:
 
     def rotation(self) -> tuple[Vec3, Vec3, Vec3]:
         """The attitude as a rotation matrix, row-major: ``R[i][j]``, body -> world."""
-        w, x, y, z = self.qw, self.qx, self.qy, self.qz
-        return (
-            (1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)),
-            (2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)),
-            (2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)),
-        )
+        r = rotation(self.qw, self.qx, self.qy, self.qz)
+        return (r[0], r[1], r[2]), (r[3], r[4], r[5]), (r[6], r[7], r[8])
 
     def wind(self) -> Vec3:
         """The wind velocity acting during the current step, m/s."""
@@ -208,106 +224,35 @@ class Multirotor:
         self._lag_half, self._lag_full, self._gust_phi, self._gust_kick = step_constants(
             self.params, self.wind_params, dt
         )
+        self.constants = rotor_constants(self.params, self.wind_params, dt)
+
+    def as_tuple(self) -> Floats:
+        """The body as ``swarmnet.core.flight_kernel`` takes it (17 floats)."""
+        m = self.motors
+        return (self.px, self.py, self.pz, self.vx, self.vy, self.vz, self.qw, self.qx,
+                self.qy, self.qz, self.wx, self.wy, self.wz, m[0], m[1], m[2], m[3])  # fmt: skip
+
+    def set_tuple(self, body: Floats) -> None:
+        """Take the body back from ``swarmnet.core.flight_kernel`` (17 floats, unchecked)."""
+        (self.px, self.py, self.pz, self.vx, self.vy, self.vz, self.qw, self.qx, self.qy,
+         self.qz, self.wx, self.wy, self.wz, m0, m1, m2, m3) = body  # fmt: skip
+        self.motors = (m0, m1, m2, m3)
+
+    def gust_draws(self, steps: int) -> list[float]:
+        """The random draws the next ``steps`` steps make (three a step; none without gusts),
+        in the order ``step`` would make them."""
+        if self._gust_kick <= 0.0:
+            return []
+        gauss = self._rng.gauss
+        return [gauss() for _ in range(3 * steps)]
 
     def step(self, motor_commands: tuple[float, float, float, float], dt: float) -> None:
         """Advance by ``dt`` seconds with the given motor speed commands (rad/s, saturated)."""
         if dt != self._cached_dt:
             self._prepare(dt)
-        p = self.params
-        lo, hi = p.motor_speed_min, p.motor_speed_max
-        c0, c1, c2, c3 = motor_commands
-        # min(max(c, lo), hi) as Python's min and max decide it (lo < hi), without the calls.
-        c0 = lo if lo > c0 else (hi if hi < c0 else c0)
-        c1 = lo if lo > c1 else (hi if hi < c1 else c1)
-        c2 = lo if lo > c2 else (hi if hi < c2 else c2)
-        c3 = lo if lo > c3 else (hi if hi < c3 else c3)
-        s0, s1, s2, s3 = self.motors
-        lh, lf = self._lag_half, self._lag_full
-        m_half = (c0 + (s0 - c0) * lh, c1 + (s1 - c1) * lh, c2 + (s2 - c2) * lh,
-                  c3 + (s3 - c3) * lh)  # fmt: skip
-        m_end = (c0 + (s0 - c0) * lf, c1 + (s1 - c1) * lf, c2 + (s2 - c2) * lf,
-                 c3 + (s3 - c3) * lf)  # fmt: skip
-        inv_m = 1.0 / p.mass
-        cxy, cz, g = p.drag_xy * inv_m, p.drag_z * inv_m, p.gravity
-        jx, jy, jz = p.inertia
-        ax_, ay_, az_ = (jy - jz) / jx, (jz - jx) / jy, (jx - jy) / jz
-
-        k, arm, yaw = p.thrust_coefficient, self._arm_xy, self._yaw_ratio
-
-        def forcing(m: tuple[float, float, float, float]) -> tuple[float, ...]:
-            """(f, 2 f, angular accelerations from the torques) of the wrench of ``m``: the
-            operations of ``_wrench`` followed by the divisions, in one call."""
-            t0, t1, t2, t3 = k * m[0] * m[0], k * m[1] * m[1], k * m[2] * m[2], k * m[3] * m[3]
-            f = (t0 + t1 + t2 + t3) * inv_m
-            return (
-                f,
-                f * 2.0,
-                arm * (-t0 + t1 + t2 - t3) / jx,
-                arm * (-t0 + t1 - t2 + t3) / jy,
-                yaw * (-t0 - t1 + t2 + t3) / jz,
-            )
-
-        w0, wh, w1 = forcing(self.motors), forcing(m_half), forcing(m_end)
         steady, gust = self.wind_params.steady, self.gust  # self.wind(), without the call
-        wind_x, wind_y, wind_z = steady[0] + gust[0], steady[1] + gust[1], steady[2] + gust[2]
-
-        def deriv(
-            vx: float, vy: float, vz: float, qw: float, qx: float, qy: float, qz: float,
-            wx: float, wy: float, wz: float, wr: tuple[float, ...],
-        ) -> tuple[float, ...]:  # fmt: skip
-            # The same operations as written in full: f * 2.0 * (...) - cxy * speed * r, ...
-            f, f2, tx, ty, tz = wr
-            rx, ry, rz = vx - wind_x, vy - wind_y, vz - wind_z
-            speed = math.sqrt(rx * rx + ry * ry + rz * rz)
-            drag = cxy * speed
-            return (
-                f2 * (qx * qz + qw * qy) - drag * rx,
-                f2 * (qy * qz - qw * qx) - drag * ry,
-                f * (1.0 - 2.0 * (qx * qx + qy * qy)) - cz * speed * rz - g,
-                -0.5 * (qx * wx + qy * wy + qz * wz),
-                0.5 * (qw * wx + qy * wz - qz * wy),
-                0.5 * (qw * wy + qz * wx - qx * wz),
-                0.5 * (qw * wz + qx * wy - qy * wx),
-                tx + ax_ * wy * wz,
-                ty + ay_ * wz * wx,
-                tz + az_ * wx * wy,
-            )
-
-        vx, vy, vz = self.vx, self.vy, self.vz
-        qw, qx, qy, qz = self.qw, self.qx, self.qy, self.qz
-        wx, wy, wz = self.wx, self.wy, self.wz
-        h2, h6 = 0.5 * dt, dt / 6.0
-        # Unrolled RK4: generator expressions over the 10 states cost ~40% more per step.
-        a1, b1, c1, d1, e1, f1, g1, i1, j1, l1 = deriv(vx, vy, vz, qw, qx, qy, qz, wx, wy, wz, w0)
-        a2, b2, c2, d2, e2, f2, g2, i2, j2, l2 = deriv(
-            vx + h2 * a1, vy + h2 * b1, vz + h2 * c1, qw + h2 * d1, qx + h2 * e1,
-            qy + h2 * f1, qz + h2 * g1, wx + h2 * i1, wy + h2 * j1, wz + h2 * l1, wh,
-        )  # fmt: skip
-        a3, b3, c3, d3, e3, f3, g3, i3, j3, l3 = deriv(
-            vx + h2 * a2, vy + h2 * b2, vz + h2 * c2, qw + h2 * d2, qx + h2 * e2,
-            qy + h2 * f2, qz + h2 * g2, wx + h2 * i2, wy + h2 * j2, wz + h2 * l2, wh,
-        )  # fmt: skip
-        a4, b4, c4, d4, e4, f4, g4, i4, j4, l4 = deriv(
-            vx + dt * a3, vy + dt * b3, vz + dt * c3, qw + dt * d3, qx + dt * e3,
-            qy + dt * f3, qz + dt * g3, wx + dt * i3, wy + dt * j3, wz + dt * l3, w1,
-        )  # fmt: skip
-        # Position integrates the stage velocities v, v+h/2 k1, v+h/2 k2, v+h k3.
-        self.px += dt * vx + h6 * dt * (a1 + a2 + a3)
-        self.py += dt * vy + h6 * dt * (b1 + b2 + b3)
-        self.pz += dt * vz + h6 * dt * (c1 + c2 + c3)
-        self.vx = vx + h6 * (a1 + 2.0 * (a2 + a3) + a4)
-        self.vy = vy + h6 * (b1 + 2.0 * (b2 + b3) + b4)
-        self.vz = vz + h6 * (c1 + 2.0 * (c2 + c3) + c4)
-        qw += h6 * (d1 + 2.0 * (d2 + d3) + d4)
-        qx += h6 * (e1 + 2.0 * (e2 + e3) + e4)
-        qy += h6 * (f1 + 2.0 * (f2 + f3) + f4)
-        qz += h6 * (g1 + 2.0 * (g2 + g3) + g4)
-        self.wx = wx + h6 * (i1 + 2.0 * (i2 + i3) + i4)
-        self.wy = wy + h6 * (j1 + 2.0 * (j2 + j3) + j4)
-        self.wz = wz + h6 * (l1 + 2.0 * (l2 + l3) + l4)
-        n = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-        self.qw, self.qx, self.qy, self.qz = qw * n, qx * n, qy * n, qz * n
-        self.motors = m_end
+        wind = (steady[0] + gust[0], steady[1] + gust[1], steady[2] + gust[2])
+        self.set_tuple(rotor_step(self.as_tuple(), motor_commands, wind, self.constants))
         if self._gust_kick > 0.0:
             phi, kick, gauss = self._gust_phi, self._gust_kick, self._rng.gauss
             gx, gy, gz = self.gust

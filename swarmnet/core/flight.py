@@ -10,6 +10,9 @@ Inside ``advance`` every physics step (default 200 Hz) runs, in order:
 3. one RK4 step of the dynamics (motor lag, drag, wind);
 4. the reference propagated along the MPC plan by one physics step.
 
+Steps 2-4 between two solves are ``swarmnet.core.flight_kernel.fly_steps``, plain Python
+here (what a UAV process flies) and compiled in ``swarm sim``: the same operations.
+
 Everything is seeded by the ``seed`` argument alone (the wind gusts are the only randomness),
 so the same seed and the same calls give a bit-identical trajectory.
 """
@@ -19,8 +22,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from swarmnet.core.control import ControlParams, GeometricController
+from swarmnet.core.control import ControlParams, GeometricController, control_constants
 from swarmnet.core.dynamics import Multirotor, MultirotorParams, MultirotorState, WindParams
+from swarmnet.core.flight_kernel import Floats, fly_steps
 from swarmnet.core.mpc import PRESETS, AxisPlanner, MpcParams, MpcTracker, PlannerFactory
 from swarmnet.core.types import Vec3
 
@@ -87,6 +91,20 @@ class MultirotorVehicle:
         self.dt = 1.0 / params.physics_rate_hz
         self._steps_per_mpc = round(params.physics_rate_hz / params.mpc_rate_hz)
         self.steps = 0
+        self.body._prepare(self.dt)
+        wind = params.wind
+        lims = self.mpc.limits
+        plan = (
+            params.mpc.step_s, self.dt, self.dt * self.dt / 2.0, self.dt * self.dt * self.dt / 6.0,
+            self.body._gust_phi, self.body._gust_kick, *(lim.j_max for lim in lims),
+            *(lim.v_max for lim in lims), *(lim.a_max for lim in lims), *wind.steady,
+        )  # fmt: skip
+        self.constants: tuple[Floats, Floats, Floats] = (
+            self.body.constants,
+            control_constants(params.control, params.multirotor, params.yaw),
+            tuple(float(x) for x in plan),
+        )
+        """The constants of ``fly_steps``: body, controller, plan and clock."""
         self.acceleration: Vec3 = (0.0, 0.0, 0.0)
         """True acceleration over the last physics step (velocity difference / dt), m/s^2."""
 
@@ -148,16 +166,46 @@ class MultirotorVehicle:
             raise ValueError(
                 f"duration: must be a non-negative multiple of {self.dt} s, got {duration}"
             )
-        body, mpc, ctrl, dt = self.body, self.mpc, self.controller, self.dt
-        yaw, per_mpc = self.params.yaw, self._steps_per_mpc
-        update, step, propagate = ctrl.update, body.step, mpc.propagate
-        for _ in range(n):
+        per_mpc = self._steps_per_mpc
+        while n:
             if self.steps % per_mpc == 0:
-                mpc.solve()
-            command = update(body, mpc.reference, yaw, dt)
-            vx, vy, vz = body.vx, body.vy, body.vz
-            step(command, dt)
-            propagate(dt)
-            self.steps += 1
-        if n:  # the last step's velocity change (the only one anybody reads)
-            self.acceleration = ((body.vx - vx) / dt, (body.vy - vy) / dt, (body.vz - vz) / dt)
+                self.mpc.solve()
+            chunk = min(n, per_mpc - self.steps % per_mpc)
+            self._fly(chunk)
+            n -= chunk
+
+    def kernel_inputs(self, steps: int) -> tuple[Floats, Floats, list[float], Floats, Floats,
+                                                 Floats, list[list[float]]]:  # fmt: skip
+        """``fly_steps``'s state arguments for the next ``steps`` steps: body, gust, the
+        gusts' draws (made now), integral, reference, clock and plans."""
+        body, mpc = self.body, self.mpc
+        ref, plan_age, command_age = mpc.kernel_state()
+        draws = body.gust_draws(steps)
+        clock = (plan_age, command_age, body.time)
+        return body.as_tuple(), body.gust, draws, self.controller.integral, ref, clock, mpc.plans
+
+    def kernel_outputs(
+        self, done: int, body: Floats, gust: Floats, integral: Floats, thrust: float,
+        ref: Floats, clock: Floats, v_before: Floats,
+    ) -> None:  # fmt: skip
+        """Take back ``fly_steps``'s results (``done`` steps); raises ``NumericalError`` if
+        the state became non-finite."""
+        if not done:
+            return
+        b = self.body
+        b.set_tuple(body)
+        b.gust, b.time = (gust[0], gust[1], gust[2]), clock[2]
+        self.controller.integral = (integral[0], integral[1], integral[2])
+        self.controller.last_thrust = thrust
+        self.mpc.set_kernel_state(ref, clock[0], clock[1])
+        self.steps += done
+        dt = self.dt
+        # The last step's velocity change (the only one anybody reads).
+        self.acceleration = ((b.vx - v_before[0]) / dt, (b.vy - v_before[1]) / dt,
+                             (b.vz - v_before[2]) / dt)  # fmt: skip
+        b._check_finite()
+
+    def _fly(self, steps: int) -> None:
+        """``steps`` physics steps with no MPC solve among them (``fly_steps``)."""
+        out = fly_steps(steps, *self.kernel_inputs(steps), *self.constants)
+        self.kernel_outputs(*out)

@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from swarmnet.core.flight_kernel import Floats, clipped_jerk, propagate_axis
 from swarmnet.core.mpc_axis import AxisPlanner, PlannerFactory
 from swarmnet.core.mpc_params import PRESETS, AxisLimits, MpcParams
 from swarmnet.core.types import Vec3
@@ -156,15 +157,8 @@ class MpcTracker:
 
     def _jerk(self, axis: int, index: int) -> float:
         """The clipped jerk of the plan segment ``index`` (braking law past the plan's end)."""
-        lim = self.limits[axis]
-        plan = self._plans[axis]
-        if index < len(plan):
-            j = plan[index]
-        else:
-            # Plan exhausted (many failures in a row): brake, v'' = -4 v' - 4 v.
-            _, v, a = self._state[axis]
-            j = -4.0 * a - 4.0 * v
-        return min(max(j, -lim.j_max), lim.j_max)
+        _, v, a = self._state[axis]
+        return clipped_jerk(self._plans[axis], index, v, a, self.limits[axis].j_max)
 
     def _horizontal_boxes(self) -> tuple[np.ndarray, np.ndarray]:
         """Velocity/acceleration bounds for x and y that keep the horizontal *norm* in limits.
@@ -261,10 +255,26 @@ class MpcTracker:
         self._command_age += dt
         dt2, dt3 = dt * dt / 2.0, dt * dt * dt / 6.0
         for s, j, (v_max, a_max) in zip(self._state, jerk, self._clip_va, strict=True):
-            p, v, a = s
-            s[0] = p + v * dt + a * dt2 + j * dt3
-            # min(max(x, -m), m) as Python's min and max decide it, without the calls.
-            x = v + a * dt + j * dt2
-            s[1] = -v_max if -v_max > x else (v_max if v_max < x else x)
-            x = a + j * dt
-            s[2] = -a_max if -a_max > x else (a_max if a_max < x else x)
+            s[0], s[1], s[2] = propagate_axis(s[0], s[1], s[2], j, dt, dt2, dt3, v_max, a_max)
+
+    def kernel_state(self) -> tuple[Floats, float, float]:
+        """(reference (p, v, a) of x, y, z; plan age; command age) for
+        ``swarmnet.core.flight_kernel.fly_steps``."""
+        x, y, z = self._state
+        return (
+            (x[0], x[1], x[2], y[0], y[1], y[2], z[0], z[1], z[2]),
+            self._plan_age,
+            self._command_age,
+        )
+
+    def set_kernel_state(self, ref: Floats, plan_age: float, command_age: float) -> None:
+        """Take back what ``fly_steps`` propagated (the plans themselves are unchanged)."""
+        self._state = [[ref[0], ref[1], ref[2]], [ref[3], ref[4], ref[5]],
+                       [ref[6], ref[7], ref[8]]]  # fmt: skip
+        self._plan_age, self._command_age = plan_age, command_age
+        self._jerk_index = -1  # looked up again: the same jerks
+
+    @property
+    def plans(self) -> list[list[float]]:
+        """The current plan's jerks per axis (x, y, z), one per plan step."""
+        return self._plans

@@ -5,8 +5,11 @@
 kinematic vehicle is exactly there after one loop. Here the same operations run over (N, 3)
 arrays, which gives every float the scalar code gives. Multirotors (dynamics, SE(3)
 controller, MPC) are flown together by ``MultirotorBatch``, which gives every UAV what its own
-``MultirotorVehicle`` gives, fed the same tuples; below ``BATCH_FROM_UAVS`` the vehicles fly
-one by one, which costs less there (numpy's per-call overhead on arrays this small).
+``MultirotorVehicle`` gives, fed the same tuples. With numba (``swarmnet.sim.compiled``) they
+fly as ``CompiledFlight``: the physics steps of every UAV in one compiled call of the very
+functions a UAV process runs. Without it: below ``BATCH_FROM_UAVS`` one by one, which costs
+less there (numpy's per-call overhead on arrays this small), from there as one
+``MultirotorBatch`` over numpy arrays.
 """
 
 from __future__ import annotations
@@ -17,6 +20,9 @@ from swarmnet.core.batch_flight import MultirotorBatch
 from swarmnet.core.flight import MultirotorVehicle
 from swarmnet.node import make_vehicle
 from swarmnet.scenario import Scenario
+from swarmnet.sim import flight_compiled
+from swarmnet.sim.compiled import warm
+from swarmnet.sim.flight_compiled import CompiledFlight
 
 BATCH_FROM_UAVS = 16
 """Fewest multirotors flown as one ``MultirotorBatch`` (measured crossover: ~15 on one core)."""
@@ -32,6 +38,7 @@ class Fleet:
         self.velocity = np.zeros_like(self.position)
         """(N, 3) true velocities, m/s."""
         self._batch: MultirotorBatch | None = None
+        self._compiled: CompiledFlight | None = None
         self._vehicles: list[MultirotorVehicle] | None = None
         if scenario.fidelity == "multirotor":
             vehicles = [
@@ -41,11 +48,20 @@ class Fleet:
             assert all(isinstance(v, MultirotorVehicle) for v in vehicles)
             flown: list[MultirotorVehicle] = vehicles  # type: ignore[assignment]
             self._vehicles = flown
-            if len(flown) >= BATCH_FROM_UAVS:
+            fly = flight_compiled.kernel()
+            if fly is not None:
+                self._compiled = CompiledFlight(flown, fly)
+                compiled = self._compiled
+                compiled.warm_seconds = warm("multirotor flight", lambda: compiled.call(0))
+            elif len(flown) >= BATCH_FROM_UAVS:
                 self._batch = MultirotorBatch(flown)
             self._read()
 
     def _read(self) -> None:
+        if self._compiled is not None:
+            self.position = self._compiled.position.copy()
+            self.velocity = self._compiled.velocity.copy()
+            return
         if self._batch is not None:
             self.position = np.ascontiguousarray(self._batch.position.T)
             self.velocity = np.ascontiguousarray(self._batch.state[0:3].T)
@@ -66,6 +82,13 @@ class Fleet:
             q = start + feed * dt
             self.velocity = (q - self.position) / dt
             self.position = q
+            return
+        if self._compiled is not None:
+            flight = self._compiled
+            for i, (s, f) in enumerate(zip(start.tolist(), feed.tolist(), strict=True)):
+                flight.fly_to(i, (s[0], s[1], s[2]), (f[0], f[1], f[2]))
+            flight.advance(dt)
+            self._read()
             return
         batch = self._batch
         for i, (s, f) in enumerate(zip(start.tolist(), feed.tolist(), strict=True)):

@@ -1,0 +1,116 @@
+"""Compiled twins of pure functions: the same source run by numba, for the simulator only.
+
+``twins(functions)`` hands each function's own code to ``numba.njit`` (no ``fastmath``, so
+no reassociation and no fused multiply-add: every operation rounds as in Python), with its
+globals re-bound so that a function of the family calls the others' compiled twins. The
+functions stay as they are for everybody else: a UAV process never imports numba and runs
+them interpreted. Rules for a family: call each other by bare module-level names (``from m
+import f``, not ``m.f``), use numbers, tuples and numpy arrays only, pass no constant that
+LLVM could fold into a rounding Python does not make (see ``swarmnet.core.flight_kernel`` on
+``x ** 2``), and test the twins bit for bit against the interpreted functions.
+
+Compiled code is cached on disk (``$SWARMNET_JIT_CACHE``, default ``~/.cache/swarmnet/jit``)
+under a key made of the family's source files and numba's version, so an edit to any file of
+the family (not only the caller's, which is all numba itself checks) compiles afresh; the
+first run of a family costs seconds (:func:`compile_seconds` says how many), later runs load
+it in a fraction of one. ``SWARMNET_JIT=0``, or numba not installed, turns compiling off:
+``twins`` returns None and the caller keeps the interpreted functions.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import inspect
+import os
+import time
+import types
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+_COMPILE_SECONDS: dict[str, float] = {}
+
+
+def enabled() -> bool:
+    """Whether compiling is on: numba importable and ``SWARMNET_JIT`` not ``0``."""
+    if os.environ.get("SWARMNET_JIT", "1").strip() == "0":
+        return False
+    return importlib.util.find_spec("numba") is not None
+
+
+def cache_dir() -> Path:
+    """Where compiled families are kept."""
+    env = os.environ.get("SWARMNET_JIT_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "swarmnet" / "jit"
+
+
+def family_key(functions: Sequence[Callable[..., Any]], version: str) -> str:
+    """A digest of the source files that hold ``functions`` and of numba's ``version``."""
+    digest = hashlib.sha256(version.encode())
+    for path in sorted({inspect.getfile(f) for f in functions}):
+        digest.update(path.encode())
+        digest.update(Path(path).read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def twins(
+    functions: Sequence[Callable[..., Any]], *, cache: bool = True
+) -> dict[str, Callable[..., Any]] | None:
+    """Compiled twins of ``functions`` by name, or None when compiling is off.
+
+    Nothing compiles here: each twin compiles (or loads from the cache) on its first call,
+    for the argument types of that call; :func:`warm` makes that happen at a chosen time.
+    """
+    if not enabled():
+        return None
+    import numba
+    from numba.core import config
+
+    originals: dict[str, types.FunctionType] = {}
+    for f in functions:
+        if not isinstance(f, types.FunctionType):
+            raise TypeError(f"functions: {f!r} is not a plain Python function")
+        originals[f.__name__] = f
+    if len(originals) != len(functions):
+        raise ValueError("functions: names must be distinct")
+    previous = config.CACHE_DIR  # type: ignore[attr-defined]
+    if cache:
+        # Read once per function, when numba sets up its cache below.
+        config.CACHE_DIR = str(  # type: ignore[attr-defined]
+            cache_dir() / family_key(functions, numba.__version__)
+        )
+    try:
+        compiled: dict[str, Callable[..., Any]] = {}
+        namespaces = []
+        for name, fn in originals.items():
+            namespace = dict(fn.__globals__)
+            namespaces.append(namespace)
+            copy = types.FunctionType(fn.__code__, namespace, name, fn.__defaults__, fn.__closure__)
+            copy.__qualname__, copy.__module__ = fn.__qualname__, fn.__module__
+            compiled[name] = numba.njit(cache=cache)(copy)
+    finally:
+        config.CACHE_DIR = previous  # type: ignore[attr-defined]
+    for namespace in namespaces:
+        for name, fn in originals.items():
+            if namespace.get(name) is fn:
+                namespace[name] = compiled[name]
+    return compiled
+
+
+def warm(label: str, call: Callable[[], object]) -> float:
+    """Run ``call`` (a first call of compiled twins, which compiles or loads them) and
+    remember its wall seconds under ``label``; returns them."""
+    start = time.perf_counter()
+    call()
+    seconds = time.perf_counter() - start
+    _COMPILE_SECONDS[label] = _COMPILE_SECONDS.get(label, 0.0) + seconds
+    return seconds
+
+
+def compile_seconds() -> dict[str, float]:
+    """Seconds spent compiling or loading each warmed family in this process."""
+    return dict(_COMPILE_SECONDS)
