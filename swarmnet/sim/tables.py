@@ -23,6 +23,7 @@ import numpy as np
 from swarmnet.core.agent import FUTURE_TOLERANCE_S, REJECT_REASONS, SEQ_SLACK
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Vec3
+from swarmnet.sim.pair_index import PairIndex, ProgressIndex
 
 
 @dataclass
@@ -54,20 +55,30 @@ class NeighbourTables:
         """When the entry was inserted (a dict's insertion order, per receiver)."""
         self._inserted = 0
         self.rejected = dict.fromkeys(REJECT_REASONS, 0)
+        self._index = PairIndex(n * n)
         # Per (receiver, sender) ever seen: best goal distance so far and since when.
-        self._p_key = np.zeros(0, np.int64)
+        self._progress = ProgressIndex(n * n)
         self._p_best = np.zeros(0)
         self._p_since = np.zeros(0)
         self._p_for: np.ndarray | None = None
-        """The ``key`` array ``_p_at`` (its rows' places in ``_p_key``) was found for."""
+        """The ``key`` array ``_p_at`` (its rows' records) was found for."""
         self._p_at = np.zeros(0, np.int64)
+        self._split_for: np.ndarray | None = None
+        self._split = (np.zeros(0, np.int64), np.zeros(0, np.int64))
 
     def __len__(self) -> int:
         return len(self.key)
 
     def counts(self) -> np.ndarray:
         """(N,) entries per receiver."""
-        return np.bincount(self.key // self.n, minlength=self.n)
+        return np.bincount(self.split()[0], minlength=self.n)
+
+    def split(self) -> tuple[np.ndarray, np.ndarray]:
+        """(receiver index, sender rank) of every entry (computed once per key array)."""
+        if self.key is not self._split_for:
+            self._split = np.divmod(self.key, self.n)
+            self._split_for = self.key
+        return self._split
 
     def hear(
         self,
@@ -138,9 +149,8 @@ class NeighbourTables:
             at = clipped = np.arange(m)
             known = np.ones(m, bool)
         else:
-            at = np.searchsorted(self.key, keys)
+            at, known = self._index.find(self.key, keys)
             clipped = np.minimum(at, max(m - 1, 0))
-            known = (at < m) & (self.key[clipped] == keys) if m else np.zeros(len(keys), bool)
         future = stamp > now + FUTURE_TOLERANCE_S
         stale = ~future & (now - stamp > p.neighbour_timeout_s)
         refused = future | stale
@@ -213,11 +223,21 @@ class NeighbourTables:
         order = np.where(known, self.order[np.minimum(at, max(m - 1, 0))] if m else 0,
                          self._inserted + where)  # fmt: skip
 
+        if not len(old_rows):  # every entry heard again: the deliveries are the table
+            self.key, self.stamp, self.seq = keys, stamp, seq
+            self.position, self.velocity, self.goal_distance = position, velocity, goal_distance
+            self.received, self.order = np.full(e, now), order
+            return
+        # Each place's source among the deliveries, then the kept entries: one gather per
+        # column (several times quicker than scattering into the places).
+        source = np.empty(total, np.int64)
+        source[new_dest] = np.arange(e)
+        source[old_dest] = np.arange(e, total)
+
         def merged(old: np.ndarray, new: np.ndarray | float) -> np.ndarray:
-            out = np.empty((total, *old.shape[1:]), old.dtype)
-            out[old_dest] = old[old_rows]
-            out[new_dest] = new
-            return out
+            fresh = new if isinstance(new, np.ndarray) else np.full(e, new)
+            both = np.concatenate([_rows(fresh), _rows(old).take(old_rows)])
+            return both.take(source).view(old.dtype).reshape(total, *old.shape[1:])
 
         self.key = merged(self.key, keys)
         self.stamp = merged(self.stamp, stamp)
@@ -240,11 +260,15 @@ class NeighbourTables:
         if not stale.any():
             return Entries(np.zeros(0, np.int64), np.zeros(0, np.int64))
         gone_key, gone_order = self.key[stale], self.order[stale]
-        keep = ~stale
-        self.key, self.stamp, self.seq = self.key[keep], self.stamp[keep], self.seq[keep]
-        self.position, self.velocity = self.position[keep], self.velocity[keep]
-        self.goal_distance = self.goal_distance[keep]
-        self.received, self.order = self.received[keep], self.order[keep]
+        keep = np.flatnonzero(~stale)
+
+        def kept(column: np.ndarray) -> np.ndarray:
+            return _rows(column).take(keep).view(column.dtype).reshape(-1, *column.shape[1:])
+
+        self.key, self.stamp, self.seq = kept(self.key), kept(self.stamp), kept(self.seq)
+        self.position, self.velocity = kept(self.position), kept(self.velocity)
+        self.goal_distance = kept(self.goal_distance)
+        self.received, self.order = kept(self.received), kept(self.order)
         receiver = gone_key // self.n
         by = np.lexsort((gone_order, receiver))
         return Entries(receiver[by], (gone_key % self.n)[by])
@@ -256,7 +280,7 @@ class NeighbourTables:
         odometry is at ``own_position`` (N, 3) stamped ``own_stamp``, ``own_goal_distance``
         (N,) from the goal: (entries, offsets (M, 3), velocities in m/loop (M, 3), stalled
         (M,)). Updates the progress records."""
-        receiver, sender = np.divmod(self.key, self.n)
+        receiver, sender = self.split()
         entries = Entries(receiver, sender)
         offset = self.position - own_position.take(receiver, axis=0)
         age = own_stamp - self.stamp
@@ -276,17 +300,17 @@ class NeighbourTables:
         if keys is self._p_for:  # the same pairs as last loop (inserts and prunes copy)
             at = self._p_at
         else:
-            at = np.searchsorted(self._p_key, keys)
-            size = len(self._p_key)
-            missing = at == size
-            if size:
-                missing |= self._p_key[np.minimum(at, size - 1)] != keys
-            if missing.any():
-                add, slot = keys[missing], at[missing]
-                self._p_key = np.insert(self._p_key, slot, add)
-                self._p_best = np.insert(self._p_best, slot, np.inf)
-                self._p_since = np.insert(self._p_since, slot, now)
-                at = np.searchsorted(self._p_key, keys)
+            at, new = self._progress.records(keys)
+            size = self._progress.size
+            if size > len(self._p_best):  # new records: no best yet, waiting from now
+                grown = max(size, 2 * len(self._p_best))
+                self._p_best = np.concatenate([self._p_best, np.zeros(grown - len(self._p_best))])
+                self._p_since = np.concatenate(
+                    [self._p_since, np.zeros(grown - len(self._p_since))]
+                )
+            if new.any():
+                self._p_best[at[new]] = np.inf
+                self._p_since[at[new]] = now
             self._p_for, self._p_at = keys, at
         best, since = self._p_best[at], self._p_since[at]
         renew = (distance <= best - c.progress_m) | (best == np.inf)
@@ -296,3 +320,12 @@ class NeighbourTables:
             self._p_best[at] = best
             self._p_since[at] = since
         return (now - since >= c.patience_s) & (distance - mine > c.behind_m)
+
+
+def _rows(a: np.ndarray) -> np.ndarray:
+    """A 1-D view of ``a`` with one element per row: gathers and scatters of (M, 3) rows as
+    one opaque 24-byte element each are several times quicker than numpy's 2-D indexing."""
+    if a.ndim == 1:
+        return a
+    a = np.ascontiguousarray(a)
+    return a.view(np.dtype((np.void, a.dtype.itemsize * a.shape[1]))).reshape(-1)
