@@ -101,6 +101,9 @@ ROWS = {
     "25": Row("forest9_3d, 25 UAVs", "forest9_3d", 25, 30.0, overrides=forest(25)),
     "100": Row("forest9_3d, 100 UAVs", "forest9_3d", 100, 30.0, overrides=forest(100)),
     "mr9": Row("forest9_3d, 9 UAVs, multirotor", "forest9_3d", None, 10.0, "multirotor"),
+    # The multirotor row as a user runs it: the world's own 120 s, so that start-up (imports,
+    # numba loading the compiled flight stack: ~1.2 s in all) weighs what it does in use.
+    "mr9full": Row("forest9_3d, 9 UAVs, multirotor, 120 s", "forest9_3d", None, None, "multirotor"),
     "mr30": Row(
         "forest9_3d, 30 UAVs, multirotor",
         "forest9_3d",

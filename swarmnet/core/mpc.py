@@ -67,6 +67,7 @@ class MpcTracker:
         n = params.horizon_steps
         lz = vertical
         self._z_box = np.concatenate([np.full(n, lz.v_max), np.full(n, lz.a_max)])
+        self._ones = np.ones(n)
         self._clip_va = tuple((lim.v_max, lim.a_max) for lim in self.limits)
         # The state-independent parts of the horizontal boxes (_horizontal_boxes), per step k.
         am, jm = horizontal.a_max, horizontal.j_max
@@ -210,7 +211,6 @@ class MpcTracker:
         self.solves += 1
         plans: list[list[float]] = []
         bx, by = self._horizontal_boxes()
-        n = self.params.horizon_steps
         bz = self._z_box
         feedforward, moving = self.goal_velocity, self._moving()
         target = self.setpoint  # the goal, or where a stopped/stale setpoint is held
@@ -232,7 +232,7 @@ class MpcTracker:
             if moving and feedforward is not None:
                 planner = self._track_planners[axis]
                 offsets = w * (self._command_age + planner.times)
-                velocities = np.full(n, w)
+                velocities = self._ones * w  # np.full(n, w), in one ufunc call
                 plan = planner.solve_tracking((p, v, a), self.goal[axis], offsets, velocities, box)
             else:
                 plan = self._planners[axis].solve((p, v, a), goal, box)

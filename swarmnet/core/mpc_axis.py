@@ -31,6 +31,7 @@ from swarmnet.core.mpc_params import AxisLimits, MpcParams
 from swarmnet.core.types import Vec3
 
 _USABLE = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+_ALL = np.logical_and.reduce
 
 
 @dataclass(frozen=True, eq=False)
@@ -116,6 +117,7 @@ class AxisPlanner:
         self._gain, self._rows_va = qp_.gain, qp_.rows_va
         self._exact = params.exact_when_free
         self._u_box = np.full(n, limits.j_max)
+        self._j_max = float(limits.j_max)
         self.times = qp_.times  # time of each constrained state, s
         self._qp, self._params = qp_, params
         self._solver: osqp.OSQP | None = None  # set up when first needed (see _osqp)
@@ -131,7 +133,10 @@ class AxisPlanner:
             qp_, params, n = self._qp, self._params, self._params.horizon_steps
             box = np.concatenate([np.full(n, self.limits.v_max), np.full(n, self.limits.a_max)])
             lower, upper = self._bounds(np.zeros(3), box)
-            self._solver = osqp.OSQP()
+            # The built-in algebra named, not looked for: OSQP() would try to import the
+            # CUDA and MKL back-ends at every setup (~0.25 ms each), and a run's bits must
+            # not depend on which of them happen to be installed.
+            self._solver = osqp.OSQP(algebra="builtin")
             self._solver.setup(
                 qp_.hess_upper, np.zeros(n), qp_.constraints, lower, upper,
                 eps_abs=params.eps, eps_rel=params.eps, max_iter=params.max_iter,
@@ -166,16 +171,15 @@ class AxisPlanner:
 
     def _solve(self, q: np.ndarray, x: np.ndarray, box: np.ndarray) -> list[float] | None:
         if self._exact:
-            free = self._phi_va @ x
             u = self._gain @ q
-            va = self._rows_va @ u + free
-            if (
-                (np.abs(va) <= box).all()
-                and (np.abs(u) <= self._u_box).all()
-                and np.isfinite(u).all()
-            ):
-                self.last_status = "exact"
-                return u.tolist()
+            # The jerk box first (a NaN or an inf fails it too: j_max is finite), and the
+            # velocity/acceleration rows only if it holds: the same verdict in fewer calls.
+            # (logical_and.reduce: all() without the Python-level wrapper of ndarray.all.)
+            if _ALL(np.abs(u) <= self._j_max):
+                va = self._rows_va @ u + self._phi_va @ x
+                if _ALL(np.abs(va) <= box):
+                    self.last_status = "exact"
+                    return u.tolist()
         lower, upper = self._bounds(x, box)
         solver = self._osqp()
         solver.update(q=q, l=lower, u=upper)

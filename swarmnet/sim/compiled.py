@@ -57,6 +57,17 @@ def family_key(functions: Sequence[Callable[..., Any]], version: str) -> str:
     return digest.hexdigest()[:16]
 
 
+def is_cached(functions: Sequence[Callable[..., Any]], entry: str) -> bool:
+    """Whether the family's ``entry`` function has compiled code in the cache (no numba
+    import: a caller can say beforehand that a first run compiles)."""
+    if not enabled():
+        return False
+    from importlib.metadata import version
+
+    key = family_key(functions, version("numba"))
+    return any((cache_dir() / key).glob(f"**/*.{entry}-*.nbi"))
+
+
 def twins(
     functions: Sequence[Callable[..., Any]], *, cache: bool = True
 ) -> dict[str, Callable[..., Any]] | None:

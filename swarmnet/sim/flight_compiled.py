@@ -42,6 +42,12 @@ def kernel() -> Callable[..., Any] | None:
     return _KERNEL[0]
 
 
+def compile_pending() -> bool:
+    """Whether making the kernel will compile it (seconds) rather than load it: compiling is
+    on and this machine's cache has no code for the current sources."""
+    return compiled.enabled() and not _KERNEL and not compiled.is_cached(FAMILY, "fly_fleet")
+
+
 class CompiledFlight:
     """Flies the given vehicles (equal ``FlightParams``, not yet advanced) from now on, with
     ``fly`` (``fly_fleet``, compiled or not)."""

@@ -199,6 +199,24 @@ def test_the_cache_key_follows_every_file_of_the_family(tmp_path: Path) -> None:
         sys.path.remove(str(tmp_path))
 
 
+def test_the_cache_is_where_it_says_and_tells_whether_a_family_compiled(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("SWARMNET_JIT_CACHE", str(tmp_path / "cache"))
+    (tmp_path / "fam_c.py").write_text("def triple(x):\n    return 3.0 * x\n")
+    sys.path.insert(0, str(tmp_path))
+    try:
+        import fam_c  # type: ignore[import-not-found]
+
+        assert not compiled.is_cached([fam_c.triple], "triple")
+        made = compiled.twins([fam_c.triple])
+        assert made is not None and made["triple"](2.0) == 6.0
+        assert compiled.is_cached([fam_c.triple], "triple")
+        assert (tmp_path / "cache").is_dir()
+    finally:
+        sys.path.remove(str(tmp_path))
+
+
 def test_a_uav_process_does_not_import_numba() -> None:
     code = (
         "import sys; import swarmnet.runtime.uav, swarmnet.core.flight, swarmnet.node; "
