@@ -18,7 +18,7 @@ import numpy as np
 
 from swarmnet.core import liveness
 from swarmnet.core import metrics as m
-from swarmnet.core.batch_distance import nearest_distance_batch
+from swarmnet.core.batch_distance import NearGrid, nearest_distance_batch
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.pairs import close_pairs
 from swarmnet.errors import SafetyError
@@ -69,6 +69,7 @@ class SafetyCheck:
     def __post_init__(self) -> None:
         self.field = ObstacleField(self.scenario.obstacles)
         self.radius = self.scenario.uav_radius_m
+        self._near = NearGrid(self.field, self.radius)
 
     def loop(
         self,
@@ -83,10 +84,49 @@ class SafetyCheck:
         UAV by UAV, then collisions, pair by pair. ``pairs``: this loop's
         ``core.pairs.close_pairs`` for some ``h >= 2 * uav_radius_m``, if already found.
         """
-        events: list[SafetyEvent] = []
         # All UAVs' distances at once: FCL's numbers, about one FCL call a UAV.
         distance = nearest_distance_batch(self.field, positions, OBSTACLE_RANGE_M)
-        for i in np.flatnonzero(distance < self.radius).tolist():
+        inside = np.flatnonzero(distance < self.radius)
+        return distance, self._events(t, ids, positions, inside, pairs)
+
+    def events(
+        self,
+        t: float,
+        ids: Sequence[int],
+        positions: np.ndarray,
+        pairs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+        near: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> list[SafetyEvent]:
+        """``loop``'s events alone: the same events, without every UAV's distance.
+
+        ``near``: this loop's ``near(positions)``, if already found.
+        """
+        rows, distance = self.near(positions) if near is None else near
+        return self._events(t, ids, positions, rows[distance < self.radius], pairs)
+
+    def near(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The rows of (N, 3) ``positions`` that may be within ``uav_radius_m`` of an obstacle
+        and their distances (``loop``'s numbers); every other row certainly is not.
+
+        Only the UAVs a ``NearGrid`` cannot clear (within a few cm of an obstacle's bounding
+        box: a few in a forest) get their distance measured, the same FCL query as ``loop``.
+        """
+        rows = self._near.rows(positions)
+        if not rows.size:
+            return rows, np.zeros(0)
+        return rows, nearest_distance_batch(self.field, positions[rows], OBSTACLE_RANGE_M)
+
+    def _events(
+        self,
+        t: float,
+        ids: Sequence[int],
+        positions: np.ndarray,
+        inside: np.ndarray,
+        pairs: tuple[np.ndarray, np.ndarray, np.ndarray] | None,
+    ) -> list[SafetyEvent]:
+        """The new events: penetrations of the rows ``inside`` (ascending), then collisions."""
+        events: list[SafetyEvent] = []
+        for i in inside.tolist():
             p = positions[i].tolist()
             for hit in self.field.within((p[0], p[1], p[2]), self.radius):
                 if (ids[i], hit.index) not in self.penetrating:
@@ -98,7 +138,7 @@ class SafetyCheck:
             if (ids[i], ids[j]) not in self.collided:
                 self.collided.add((ids[i], ids[j]))
                 events.append(SafetyEvent(t, "collision", ids[i], ids[j]))
-        return distance, events
+        return events
 
 
 def obstacle_distances(scenario: Scenario, positions: np.ndarray) -> tuple[np.ndarray, SafetyCheck]:

@@ -4,7 +4,9 @@
 the metrics need:
 
 - the (T, N, 3) positions and velocities and (T, N) obstacle distances and neighbour counts
-  (O(T * N): liveness, goal, side split and the trajectory hash read them at the end);
+  (O(T * N): liveness, goal, side split and the trajectory hash read them at the end); the
+  obstacle distances are measured in batches of many loops (``_measure``), a loop only asks
+  about the UAVs that may penetrate an obstacle (``SafetyCheck.near``);
 - per loop, the pairs closer than ``max(d, 2 r)`` found with a grid (``core.pairs``): their
   minimum (the all-time minimum pair distance), the pairs that collided, and, over the final
   quarter, the lattice edges (pairs within ``d``);
@@ -36,8 +38,9 @@ import numpy as np
 
 from swarmnet.core import graph_metrics as g
 from swarmnet.core import metrics as m
+from swarmnet.core.batch_distance import nearest_distance_batch
 from swarmnet.core.pairs import close_pairs, min_pair_distance, pair_distance
-from swarmnet.evaluation import SafetyCheck, SafetyEvent, metrics_dict
+from swarmnet.evaluation import OBSTACLE_RANGE_M, SafetyCheck, SafetyEvent, metrics_dict
 from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.reach import distance_loss_array
 from swarmnet.radio.schedule import ScheduleCursor, apply_event
@@ -50,6 +53,10 @@ reduced by ``core.metrics`` (exactly today's numbers); above, by ``core.graph_me
 
 _REACH_CELLS = 1 << 20
 """Pairs per block of the reach computation: its temporaries are a few times 8 MB."""
+
+_DISTANCE_ROWS = 1 << 16
+"""UAV-loops whose obstacle distances are measured in one batch (bounds its temporaries to
+some tens of MB)."""
 
 _GRID_CELLS = 16.0
 """A swarm this many radio ranges squared wide finds its links with the grid instead."""
@@ -69,6 +76,10 @@ class Evaluator:
         self.neighbour_counts = np.zeros((loops, n), dtype=np.int32)
         self.safety = SafetyCheck(scenario)
         self.loops_done = 0
+        self._measured = 0
+        """Loops before this one have their obstacle distances (``_measure``)."""
+        self._near_found: list[tuple[int, np.ndarray, np.ndarray]] = []
+        """(loop, rows, distances) measured by the safety check since the last ``_measure``."""
         self._dt = scenario.swarm.loop_period_s
         self._separation = scenario.swarm.separation.distance_m
         self._pair_h = max(self._separation, 2.0 * scenario.uav_radius_m)
@@ -81,6 +92,8 @@ class Evaluator:
         self._components: list[int] = []
         self._connectivity: list[float] = []
         self._fiedler: np.ndarray | None = None
+        self._last_graph: tuple[np.ndarray, np.ndarray, int, float] | None = None
+        """The last dense loop's reach edges (i, j), components and connectivity."""
 
     def loop(
         self,
@@ -100,17 +113,47 @@ class Evaluator:
         """
         if not self.loops_done <= k < self.scenario.loops:
             raise ValueError(f"loop {k} out of order (next {self.loops_done})")
-        cols = np.fromiter((self.column[uid] for uid in ids), dtype=np.intp, count=len(ids))
-        self.positions[k, cols] = positions
-        self.velocities[k, cols] = velocities
-        self.neighbour_counts[k, cols] = neighbour_counts
+        if ids is self.ids or (len(ids) == len(self.ids) and tuple(ids) == self.ids):
+            # Every UAV in the scenario's order (the simulator's case): rows as they come.
+            self.positions[k] = positions
+            self.velocities[k] = velocities
+            self.neighbour_counts[k] = neighbour_counts
+        else:
+            cols = np.fromiter((self.column[uid] for uid in ids), dtype=np.intp, count=len(ids))
+            self.positions[k, cols] = positions
+            self.velocities[k, cols] = velocities
+            self.neighbour_counts[k, cols] = neighbour_counts
         row = self.positions[k]
         pairs = close_pairs(row, self._pair_h)
-        self.obstacle_distance[k], events = self.safety.loop(t_end, self.ids, row, pairs)
+        near = self.safety.near(row)
+        events = self.safety.events(t_end, self.ids, row, pairs, near)
+        if near[0].size:
+            # Kept: inside an obstacle FCL need not give the same depth twice (test_batch_
+            # distance), and these are the numbers the events were decided on.
+            self._near_found.append((k, *near))
         self._pairs(k, row, pairs)
         self._reach(k, row)
         self.loops_done = k + 1
+        if (self.loops_done - self._measured) * len(self.ids) >= _DISTANCE_ROWS:
+            self._measure()
         return events
+
+    def _measure(self) -> None:
+        """The obstacle distances of the loops taken since the last call, in one batch.
+
+        ``SafetyCheck.loop``'s numbers (``nearest_distance_batch``: FCL's, row by row the
+        scalar query's), measured many loops at once: the batch's array steps are paid once
+        for thousands of rows instead of every loop (at 9 UAVs they cost more than FCL).
+        """
+        a, b = self._measured, self.loops_done
+        if b > a and len(self.safety.field):
+            rows = self.positions[a:b].reshape(-1, 3)
+            found = nearest_distance_batch(self.safety.field, rows, OBSTACLE_RANGE_M)
+            self.obstacle_distance[a:b] = found.reshape(b - a, -1)
+        for k, rows, distance in self._near_found:
+            self.obstacle_distance[k, rows] = distance
+        self._near_found.clear()
+        self._measured = b
 
     def _pairs(self, k: int, row: np.ndarray, pairs: tuple[np.ndarray, ...]) -> None:
         d = pairs[2]
@@ -138,9 +181,16 @@ class Evaluator:
         if n <= DENSE_LIMIT:
             reach = np.zeros((n, n), dtype=bool)
             reach[i, j] = reach[j, i] = True
-            self._orders.append(m.order(velocities, reach))
-            self._components.append(m.components(reach))
-            self._connectivity.append(m.connectivity(reach))
+            self._orders.append(m.order_grouped(velocities, reach))
+            last = self._last_graph
+            if last is None or not (np.array_equal(last[0], i) and np.array_equal(last[1], j)):
+                # A new graph (a flock's mostly stays the same for many loops): its
+                # components (an integer, scipy's) and lambda_2 (the dense eigensolver, up to
+                # 10 ms at 100 UAVs); the same graph gives the same numbers again.
+                last = (i, j, g.components(n, i, j), m.connectivity(reach))
+                self._last_graph = last
+            self._components.append(last[2])
+            self._connectivity.append(last[3])
             return
         self._orders.append(g.order(velocities, i, j))
         self._components.append(parts := g.components(n, i, j))
@@ -151,6 +201,7 @@ class Evaluator:
     @property
     def trajectory(self) -> m.Trajectory:
         """The states taken so far as a ``Trajectory`` (``reach`` None: it was streamed)."""
+        self._measure()
         k = self.loops_done
         return m.Trajectory(
             self.positions[:k],
@@ -167,6 +218,7 @@ class Evaluator:
         """
         if self.loops_done != self.scenario.loops:
             raise ValueError(f"{self.loops_done} of {self.scenario.loops} loops evaluated")
+        self._measure()
         n = len(self.ids)
         finite = self.obstacle_distance[np.isfinite(self.obstacle_distance)]
         edges = np.concatenate(self._edges) if self._edges else np.zeros(0)

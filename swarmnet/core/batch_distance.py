@@ -19,7 +19,15 @@ import math
 import numpy as np
 
 from swarmnet.core.geometry import ObstacleField
-from swarmnet.core.obstacle_arrays import candidate_pairs, estimate, fcl_floor, surface_hits
+from swarmnet.core.obstacle_arrays import (
+    FCL_SLACK_M,
+    FCL_SLACK_REL,
+    ObstacleArrays,
+    candidate_pairs,
+    estimate,
+    fcl_floor,
+    surface_hits,
+)
 
 SMALL_N = 16
 """Up to this many points the scalar query runs point by point (measured: 9 UAVs of
@@ -101,3 +109,44 @@ def _ask(
     for m, row, k in zip(todo.tolist(), ui[todo].tolist(), j[todo].tolist(), strict=True):
         q = points[row]
         exact[m] = field.distance_fcl(k, (q[0], q[1], q[2]))
+
+
+_NEAR_CELL_M = 1.0
+"""``NearGrid``'s cell: fine enough that a forest's trees mark a few per cent of the area."""
+
+_NEAR_MAX_CELLS = 1 << 22
+"""A wider field takes larger cells (the grid stays a few MB)."""
+
+
+class NearGrid:
+    """Which points may have an FCL distance below ``distance`` to some obstacle: a boolean
+    grid over the horizontal plane, cheap enough to ask about every UAV every loop.
+
+    A point is *near* when its cell has an obstacle whose AABB comes within ``reach`` of the
+    cell, ``reach`` chosen so that FCL's distance (never below ``fcl_floor`` of the exact one,
+    which is at least the AABB gap) cannot be below ``distance`` from farther away. Points
+    not near are certainly not within ``distance``; the near ones need the exact query.
+    """
+
+    def __init__(self, field: ObstacleField, distance: float) -> None:
+        self.reach = (max(distance, 0.0) + FCL_SLACK_M) / (1.0 - FCL_SLACK_REL) * (1.0 + 1e-9)
+        obstacles = field.obstacles
+        cell = _NEAR_CELL_M
+        if obstacles:
+            lo, hi = field.arrays.lo.min(axis=0), field.arrays.hi.max(axis=0)
+            area = float(np.prod(hi[:2] - lo[:2] + 2.0 * (self.reach + 2.0 * cell)))
+            cell = max(cell, math.sqrt(area / _NEAR_MAX_CELLS))
+        self._cell = cell
+        rows, origin, shape = ObstacleArrays(obstacles, cell).table(self.reach)
+        self._near = rows[:, 0] >= 0  # the last row (off the grid) is empty: not near
+        self._origin = origin.astype(float)
+        self._shape = shape.astype(float)
+        self._width = int(shape[1])
+
+    def rows(self, positions: np.ndarray) -> np.ndarray:
+        """Indices of the rows of (N, 3) ``positions`` that are near (NaN rows never are)."""
+        cell = np.floor(positions[:, :2] / self._cell) - self._origin
+        inside = (cell >= 0.0) & (cell < self._shape)  # NaN: False
+        inside = inside[:, 0] & inside[:, 1]
+        at = np.where(inside, cell[:, 0] * self._width + cell[:, 1], -1.0).astype(np.int64)
+        return np.flatnonzero(self._near[at])

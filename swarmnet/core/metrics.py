@@ -113,6 +113,34 @@ def order(velocities: np.ndarray, reach: np.ndarray) -> float | None:
     return float(np.mean(per_uav)) if per_uav else None
 
 
+def order_grouped(velocities: np.ndarray, reach: np.ndarray) -> float | None:
+    """``order``'s number, bit for bit, without its Python loop over the UAVs.
+
+    Each UAV's cosines are the entries of its row of ``cos`` under its mask, as ``order``
+    takes them; the rows with the same count are stacked into one C-contiguous block and
+    averaged along it, which numpy sums row by row exactly as it sums each row alone
+    (``tests/unit/test_evaluator.py`` checks the bits). A flock mostly has one or a few
+    counts, so a loop costs a few array steps instead of N means.
+    """
+    speed = np.linalg.norm(velocities, axis=1)
+    moving = speed > _MIN_SPEED
+    unit = np.where(moving[:, None], velocities / np.maximum(speed, _MIN_SPEED)[:, None], 0.0)
+    cos = unit @ unit.T
+    mask = reach & moving[None, :] & moving[:, None]
+    np.fill_diagonal(mask, False)
+    counts = mask.sum(axis=1)
+    values = cos[mask]  # row by row, each row's in column order: what cos[i, mask[i]] holds
+    starts = np.cumsum(counts) - counts
+    per_uav = np.zeros(len(counts))
+    for c in np.unique(counts).tolist():
+        if c:
+            rows = np.flatnonzero(counts == c)
+            block = values[starts[rows][:, None] + np.arange(c)]
+            per_uav[rows] = block.mean(axis=1)
+    has = counts > 0
+    return float(np.mean(per_uav[has])) if has.any() else None
+
+
 def swarm_metrics(trajectory: Trajectory) -> dict[str, float | int | None]:
     """order, union, connectivity (final 25 % means) and components (at the end)."""
     if trajectory.reach is None:

@@ -24,8 +24,10 @@ _MAX_CELLS = 1 << 20
 """Cells per axis the integer cell key can hold; a wider spread (a diverged UAV) is searched
 with a coarser grid, which finds the same pairs with more candidates."""
 
-SMALL_N = 48
-"""Up to this many positions every pair is measured (about 1100 pairs): faster than the grid."""
+SMALL_N = 128
+"""Up to this many positions every pair is measured (about 8100 pairs): faster than the grid
+(measured on a forest flock's positions, h = 3 m: 100 UAVs 198 us against the grid's 470, 150
+about even, 200 1142 against 805)."""
 
 _BLOCK = 512
 """Rows per block of the all-pairs fallback (bounds its (block, N, 3) temporary)."""

@@ -11,7 +11,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from swarmnet.config import load_scenario
-from swarmnet.core.batch_distance import SMALL_N, nearest_distance_batch
+from swarmnet.core.batch_distance import SMALL_N, NearGrid, nearest_distance_batch
 from swarmnet.core.geometry import ObstacleField, contains
 from swarmnet.core.obstacle_arrays import FCL_SLACK_M, FCL_SLACK_REL, aabb, estimate, surface_hits
 from swarmnet.core.types import Box, Cylinder
@@ -111,3 +111,36 @@ def test_unbounded_and_empty_queries() -> None:
     ]
     assert nearest_distance_batch(field, far, 10.0).tolist() == [math.inf, math.inf]
     assert nearest_distance_batch(ObstacleField(()), far, 10.0).tolist() == [math.inf] * 2
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.lists(st.one_of(cylinder, box), min_size=1, max_size=12),
+    st.integers(0, 2**32 - 1),
+    st.floats(0.05, 1.5),
+)
+def test_the_near_grid_clears_only_points_farther_than_its_distance(obs, seed, distance) -> None:  # type: ignore[no-untyped-def]
+    """Every point with FCL's distance below ``distance`` is near (points on and around the
+    surfaces, where it matters); most points some metres off are cleared."""
+    field = ObstacleField(tuple(obs))
+    rng = np.random.default_rng(seed)
+    # Points on the surfaces (FCL's nearest points of random probes) moved a little.
+    probes = around(field, 60, seed % 1000)
+    probes = probes[np.isfinite(probes).all(axis=1)]
+    surface = []
+    for q in probes.tolist():
+        k = int(rng.integers(len(obs)))
+        surface.append(field.query_fcl(k, (q[0], q[1], q[2])).point)
+    points = np.array(surface) + rng.normal(0.0, distance, (len(surface), 3))
+    points = np.concatenate([points, probes, np.full((2, 3), np.nan)])
+    grid = NearGrid(field, distance)
+    near = set(grid.rows(points).tolist())
+    for i, p in enumerate(points.tolist()):
+        if math.isnan(p[0]):
+            assert i not in near
+        elif field.nearest_distance((p[0], p[1], p[2]), 10.0) < distance:
+            assert i in near
+    far = [i for i, p in enumerate(probes.tolist())
+           if field.nearest_distance((p[0], p[1], p[2]), 10.0) > distance + 3.0]  # fmt: skip
+    cleared = [i for i in far if i + len(surface) not in near]
+    assert len(cleared) >= 0.5 * len(far)

@@ -160,3 +160,69 @@ def test_reach_edges_by_grid_and_by_blocks_are_reach_matrix() -> None:
         assert len(want)
         i, j = reach_edges(channel, p, ids)
         assert np.array_equal(np.stack([i, j], axis=1), want)
+
+
+@pytest.mark.parametrize("block", [None, 50])
+def test_streamed_obstacle_distances_are_the_safety_checks(monkeypatch, block) -> None:  # type: ignore[no-untyped-def]
+    """Measured in batches of loops (``_measure``; here also in blocks of 50 UAV-loops), the
+    (T, N) distances are ``SafetyCheck.loop``'s, loop by loop, bit for bit."""
+    import swarmnet.evaluator as evaluator
+
+    if block is not None:
+        monkeypatch.setattr(evaluator, "_DISTANCE_ROWS", block)
+    sc = replace(load_scenario(WORLDS / "forest9_3d.toml", seed=1), duration_s=30.0)
+    r = simulate(sc)
+    p, v = r.positions.copy(), r.trajectory.velocities.copy()
+    p[::7, 3] = np.nan
+    want, _ = obstacle_distances(sc, p)
+    assert np.isfinite(want).sum() > 100  # near the trees
+    ev = Evaluator(sc)
+    dt = sc.swarm.loop_period_s
+    for k in range(sc.loops):
+        ev.loop(k, (k + 1) * dt, sc.uav_ids, p[k], v[k], r.trajectory.neighbour_counts[k])
+        if k == 40:
+            assert ev.trajectory.obstacle_distance.tobytes() == want[:41].tobytes()
+    ev.finish()
+    assert ev.trajectory.obstacle_distance.tobytes() == want.tobytes()
+
+
+def test_events_alone_are_the_loops_events() -> None:
+    """``SafetyCheck.events`` (distances only where the near grid cannot clear a UAV) finds
+    the penetrations and collisions ``SafetyCheck.loop`` finds, in its order."""
+    from swarmnet.evaluation import SafetyCheck
+
+    sc = load_scenario(WORLDS / "forest9_3d.toml", seed=1)
+    trees = [o for o in sc.obstacles if hasattr(o, "radius")][:6]
+    rng = np.random.default_rng(4)
+    n, loops = 12, 60
+    # UAVs flying straight through trees' trunks (and some pairs through each other).
+    start = np.array([[t.x - 3.0, t.y + rng.uniform(-0.6, 0.6), 5.0] for t in trees] * 2)[:n]
+    start[6:] += (0.0, 0.05, 0.0)
+    step = np.array([0.1, 0.0, 0.0])
+    ids = tuple(range(1, n + 1))
+    check_loop, check_events = SafetyCheck(sc), SafetyCheck(sc)
+    found = 0
+    for k in range(loops):
+        row = start + k * step
+        row[k % n] = np.nan
+        _, want = check_loop.loop(k * 0.1, ids, row)
+        got = check_events.events(k * 0.1, ids, row)
+        assert got == want
+        found += len(want)
+    assert check_loop.penetrating == check_events.penetrating and check_loop.penetrating
+    assert check_loop.collided == check_events.collided and check_loop.collided
+    assert found
+
+
+def test_order_grouped_is_order_bit_for_bit() -> None:
+    rng = np.random.default_rng(8)
+    for _ in range(150):
+        n = int(rng.integers(1, 160))
+        v = rng.normal(size=(n, 3))
+        v[rng.random(n) < 0.1] = 0.0  # still UAVs have no direction
+        reach = rng.random((n, n)) < rng.random()
+        reach |= reach.T
+        want, got = m.order(v, reach), m.order_grouped(v, reach)
+        assert (want is None and got is None) or np.float64(want).tobytes() == np.float64(
+            got
+        ).tobytes()
