@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Sequence
-from itertools import chain
+from itertools import accumulate, chain, repeat
 from typing import Any
 
 from mcap.records import MessageIndex
@@ -27,6 +27,8 @@ _MESSAGE_OPCODE = 0x05
 _HEAD = struct.Struct("<BQHIQQ")
 """opcode, record length, channel id, sequence, log time, publish time."""
 _HEAD_FIELDS = 2 + 4 + 8 + 8
+_OPEN = struct.Struct("<BQ")
+_TAIL = struct.Struct("<HIQQ")
 _HEAD_SIZE = _HEAD.size
 _INDEX_OPCODE = 0x07
 
@@ -113,4 +115,41 @@ class MessageAdder:
             parts += (head, payload)
             offset += _HEAD_SIZE + size
         buffer.write(b"".join(parts))
+        self._writer._Writer__maybe_finalize_chunk()
+
+    def add_same(
+        self, channel: int, log_time: int, data: Sequence[bytes], publish_time: int
+    ) -> None:
+        """``add_many`` of messages all on one ``channel`` (sequence 0): a time's events. The
+        index entries and statistics in one step each, not one per message."""
+        if not self._fast:
+            self.add_many([channel] * len(data), log_time, data, publish_time)
+            return
+        if not data:
+            return
+        stats, chunk = self._stats, self._chunk
+        if stats.message_count == 0 or log_time < stats.message_start_time:
+            stats.message_start_time = log_time
+        if log_time > stats.message_end_time:
+            stats.message_end_time = log_time
+        n = len(data)
+        stats.message_count += n
+        stats.channel_message_counts[channel] += n
+        if chunk.num_messages == 0 or log_time < chunk.message_start_time:
+            chunk.message_start_time = log_time
+        if log_time > chunk.message_end_time:
+            chunk.message_end_time = log_time
+        chunk.num_messages += n
+        buffer = chunk.record_writer._buffer
+        index = chunk.message_indices.get(channel)
+        if not index:
+            index = chunk.message_indices[channel] = _PackedIndex(channel_id=channel, records=[])
+        sizes = list(map(len, data))
+        # Every head is the same but for the record length: opcode, length, then this tail.
+        tail = _TAIL.pack(channel, 0, log_time, publish_time)
+        heads = [_OPEN.pack(_MESSAGE_OPCODE, _HEAD_FIELDS + size) + tail for size in sizes]
+        start = buffer.tell()
+        offsets = accumulate((_HEAD_SIZE + size for size in sizes[:-1]), initial=start)
+        index.records.extend(zip(repeat(log_time), offsets))
+        buffer.write(b"".join(chain.from_iterable(zip(heads, data, strict=True))))
         self._writer._Writer__maybe_finalize_chunk()

@@ -117,7 +117,10 @@ def member(values: np.ndarray, sorted_unique: np.ndarray) -> np.ndarray:
 
 
 def unique(keys: np.ndarray) -> np.ndarray:
-    """Sorted unique ``keys`` (``np.unique``'s hash path is ~15x slower on these int64 keys)."""
+    """Sorted unique ``keys`` (``np.unique``'s hash path is ~15x slower on these int64 keys).
+    Keys already strictly ascending (a table's entries by owner, then id) are not sorted."""
+    if len(keys) < 2 or bool((keys[1:] > keys[:-1]).all()):
+        return keys
     keys = np.sort(keys)
     keep = np.ones(len(keys), bool)
     np.not_equal(keys[1:], keys[:-1], out=keep[1:])
@@ -288,12 +291,12 @@ class ArrayRadioGraph:
             lookups += [heard.owners, heard.ids]
         rank, m = Ranks(known, *lookups), len(known)
         table_mutual, table_one_way = split(directed(table, rank), m)
+        ranked_now = union(table_mutual, table_one_way)
         if heard is None:
             mutual, one_way, held = table_mutual, table_one_way, np.zeros(0, np.int64)
         else:
             mutual, one_way = split(directed(heard, rank), m)
-            held = minus(union(table_mutual, table_one_way), union(mutual, one_way), m)
-        ranked_now = union(table_mutual, table_one_way)
+            held = minus(ranked_now, union(mutual, one_way), m)
         # The links of the loop before, in this loop's ranks (those of UAVs still known).
         a, b = rank(before >> SHIFT), rank(before & MAX_ID)
         keep = (a >= 0) & (b >= 0)

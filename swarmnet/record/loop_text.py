@@ -255,3 +255,30 @@ def poses_json(
             out.append(dumps({"timestamp": {"sec": sec, "nsec": nsec}, "frame_id": FRAME_ID,
                               "pose": pose}))  # fmt: skip
     return out
+
+
+def events_json(events: Sequence[Mapping[str, Any]]) -> list[bytes]:
+    """``event_json`` of each entry (``t``, ``kind``, ``uav_id``, ``detail``; ``t`` finite):
+    the same bytes, without a call per event (thousands a loop at take-off)."""
+    texts: list[str] = []
+    append, string = texts.append, _STRING
+    last_t: object = None
+    head = ""
+    for e in events:
+        t, kind, uav, detail = e["t"], e["kind"], e["uav_id"], e["detail"]
+        if (
+            type(t) is not float
+            or type(kind) is not str
+            or type(detail) is not str
+            or not (uav is None or type(uav) is int)
+        ):
+            append(event_json(t, kind, uav, detail).decode())
+            continue
+        if t is not last_t:  # by identity: 0.0 and -0.0 are equal but written apart
+            head, last_t = '{"t":' + repr(t) + ',"kind":', t
+        who = "null" if uav is None else str(uav)
+        append(f'{head}{string(kind)},"uav_id":{who},"detail":{string(detail)}}}')
+    if not texts:
+        return []
+    # json's ASCII encoder writes a newline as \\n: a raw one only separates the texts.
+    return _SEP.join(texts).encode().split(_SEP.encode())

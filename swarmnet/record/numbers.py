@@ -2,20 +2,52 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
 from typing import Final
 
 import numpy as np
 
 _COMMA: Final = ord(",")
 _ZERO: Final = ord("0")
+TABLE_DIGITS: Final = 5
+"""Values below 10^5 (every UAV id, 0..9999, and every index of a radio-graph line list up to
+10^5 UAVs) are written from a table of their texts: one gather and one compress of bytes,
+~2x cheaper than digit by digit (the table is 10^5 x 6 bytes, made once)."""
+
+
+@lru_cache(maxsize=TABLE_DIGITS)
+def _table(digits: int) -> tuple[np.ndarray, np.ndarray]:
+    """(10^digits, digits + 1) uint8: row v is v's decimal text and a comma, zero-padded;
+    and each row's text length (with the comma)."""
+    top = 10**digits
+    text, starts = _digit_text(np.arange(top, dtype=np.int64))
+    lengths = np.diff(starts)
+    rows = np.zeros((top, digits + 1), np.uint8)
+    flat = np.frombuffer(text, np.uint8)
+    column = np.arange(len(flat)) - np.repeat(starts[:-1], lengths)
+    rows[np.repeat(np.arange(top), lengths), column] = flat
+    return rows, lengths
 
 
 def int_text(values: np.ndarray) -> tuple[bytes, np.ndarray]:
     """The decimal text of non-negative ``values``, each followed by a comma, in one buffer;
-    and ``starts`` (len + 1): value k's text begins at ``starts[k]``. Written digit by digit
-    for all values at once: ~3x cheaper than json's encoder for the 10^5 ids of a 1000-UAV
-    loop. The list of values k..l-1 is ``text[starts[k]:starts[l] - 1]``."""
+    and ``starts`` (len + 1): value k's text begins at ``starts[k]``. ~3-6x cheaper than json's
+    encoder for the 10^5 ids of a 1000-UAV loop. The list of values k..l-1 is
+    ``text[starts[k]:starts[l] - 1]``."""
     v = np.asarray(values, np.int64)
+    top = int(v.max(initial=0))
+    if top >= 10**TABLE_DIGITS:
+        return _digit_text(v)
+    digits = max(1, len(str(top)))
+    rows, lengths = _table(digits)
+    starts = np.zeros(len(v) + 1, np.int64)
+    np.cumsum(lengths[v], out=starts[1:])
+    flat = rows[v].ravel()
+    return flat[flat != 0].tobytes(), starts
+
+
+def _digit_text(v: np.ndarray) -> tuple[bytes, np.ndarray]:
+    """``int_text`` written digit by digit for all values at once (any size)."""
     digits = np.ones(len(v), np.int64)
     power, top = 10, int(v.max(initial=0))
     while power <= top:

@@ -27,6 +27,7 @@ from swarmnet.record.graph_arrays import ArrayRadioGraph, IdLists
 from swarmnet.record.loop_text import (
     dumps,
     event_json,
+    events_json,
     neighbours_head,
     neighbours_json,
     points,
@@ -211,7 +212,7 @@ class RunRecorder:
             )
             self._writer: Writer | TeeWriter = writer if live is None else TeeWriter(writer, live)
             adder = MessageAdder(self._writer)  # add_message's effect, cheaper
-            self._add, self._add_many = adder.add, adder.add_many
+            self._add, self._add_many, self._add_same = adder.add, adder.add_many, adder.add_same
             self._writer.start(profile="", library=f"swarmnet record format {RECORD_FORMAT}")
             self._write_metadata(meta_json)
             self._schema_ids = {
@@ -372,28 +373,29 @@ class RunRecorder:
         (scanning the whole list every loop was quadratic: 70,000 events in 3 s at 1000 UAVs).
         Events of one time go into the file in one batch (thousands a loop at take-off)."""
         self._check_open()
-        batch: list[bytes] = []
-        batch_ns, last_t = -1, None
-        for e in events[self._events_seen :]:
-            if e.get("recorded"):
-                continue
-            t, kind, detail = e["t"], e["kind"], e["detail"]
-            if t != last_t:  # events come in runs of one time: its ns once per run
-                ns, last_t = self._epoch_ns + _time_ns(t), t
-                if ns != batch_ns and batch:
-                    self._add_events(batch_ns, batch)
-                    batch = []
-                batch_ns = ns
-            batch.append(event_json(t, kind, e["uav_id"], detail))
-            if kind == "radio":
-                self._graph.event(detail)
-            e["recorded"] = True
-        if batch:
-            self._add_events(batch_ns, batch)
+        new = [e for e in events[self._events_seen :] if not e.get("recorded")]
         self._events_seen = len(events)
+        start = 0
+        while start < len(new):  # runs of one time (thousands a loop at take-off)
+            t = new[start]["t"]
+            end = start + 1
+            while end < len(new) and new[end]["t"] == t:
+                end += 1
+            ns = self._epoch_ns + _time_ns(t)
+            # Times that round to the same ns go into one batch, as one call per time did.
+            while end < len(new) and self._epoch_ns + _time_ns(new[end]["t"]) == ns:
+                end += 1
+            run = new[start:end]
+            self._add_events(ns, events_json(run))
+            for e in run:
+                if e["kind"] == "radio":
+                    self._graph.event(e["detail"])
+            start = end
+        for e in new:
+            e["recorded"] = True
 
     def _add_events(self, ns: int, batch: list[bytes]) -> None:
-        self._add_many([self._ch_events] * len(batch), ns, batch, ns)
+        self._add_same(self._ch_events, ns, batch, ns)
         self._pending += len(batch)
 
     def radio_stats(self, t: float, counters: Mapping[str, int]) -> None:

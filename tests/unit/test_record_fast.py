@@ -35,6 +35,38 @@ def test_the_fast_path_writes_what_add_message_writes() -> None:
     assert _messages(fast=True) == _messages(fast=False)
 
 
+def test_messages_of_one_channel_at_once_are_what_add_message_writes() -> None:
+    """``add_same`` (a time's events): batches of 0-40 messages, out-of-order times, empty
+    data, chunks closed by flushes between batches, the same bytes as one ``add_message``
+    each; with chunks closed by size (after a batch, never inside one), as ``add_many``."""
+    files: dict[str, bytes] = {}
+    for mode, chunk_size in (("same", 1 << 30), ("library", 1 << 30), ("same", 4096),
+                             ("many", 4096)):  # fmt: skip
+        out = io.BytesIO()
+        w = Writer(out, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        w.start("", "test")
+        schema = w.register_schema("s", "jsonschema", b"{}")
+        a, b = w.register_channel("/a", "json", schema), w.register_channel("/b", "json", schema)
+        adder = fast_add.MessageAdder(w)
+        for i in range(300):
+            channel, time = (a if i % 3 else b), 10**9 + (i * 7) % 5
+            batch = [bytes([65 + i % 26]) * ((i * j) % 200) for j in range(i % 41)]
+            if mode == "same":
+                adder.add_same(channel, time, batch, i)
+            elif mode == "many":
+                adder.add_many([channel] * len(batch), time, batch, i)
+            else:
+                for data in batch:
+                    w.add_message(channel, time, data, i)
+            if i % 7 == 6:
+                w.flush()
+        w.finish()
+        files[f"{mode} {chunk_size}"] = out.getvalue()
+    assert files[f"same {1 << 30}"] == files[f"library {1 << 30}"]
+    assert files["same 4096"] == files["many 4096"]
+    assert files["same 4096"] != files[f"same {1 << 30}"], "some chunk closed by size"
+
+
 def test_a_recorded_run_is_byte_identical_either_way(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -282,3 +314,22 @@ def test_loops_that_repeat_their_lists_write_what_the_dicts_make(
     for loop, expected in enumerate(want):
         for topic, data in expected:
             assert by_loop[loop][topic] == data, (loop, topic)
+
+
+def test_events_at_once_are_each_event_json() -> None:
+    """``events_json``: the bytes of ``event_json`` per entry, also for an int time, 0.0 then
+    -0.0 (equal, written apart), a bool or None UAV, newlines and non-ASCII in the detail."""
+    from swarmnet.record.loop_text import event_json, events_json
+
+    t = 1.5
+    entries = [{"t": t, "kind": "joined", "uav_id": 3, "detail": "neighbour 4"}] * 3
+    entries += [
+        {"t": 0.0, "kind": "lost", "uav_id": None, "detail": 'a\n"é"'},
+        {"t": -0.0, "kind": "lost", "uav_id": 2, "detail": ""},
+        {"t": 2, "kind": "radio", "uav_id": None, "detail": "heal"},
+        {"t": t, "kind": "k", "uav_id": True, "detail": "\\"},
+        {"t": 1.5000000000000002, "kind": "k\n", "uav_id": 10**12, "detail": "x"},
+    ]
+    want = [event_json(e["t"], e["kind"], e["uav_id"], e["detail"]) for e in entries]
+    assert events_json(entries) == want
+    assert events_json([]) == []
