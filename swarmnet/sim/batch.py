@@ -31,6 +31,7 @@ from swarmnet.radio.schedule import RadioEvent
 from swarmnet.record import RunRecorder
 from swarmnet.record.graph_arrays import IdLists
 from swarmnet.scenario import Scenario
+from swarmnet.sim import table_kernel
 from swarmnet.sim.fleet import Fleet
 from swarmnet.sim.odometry import BatchOdometry
 from swarmnet.sim.radio import BatchRadio, Delivered
@@ -63,7 +64,8 @@ def simulate(
     rank = radio.rank
     sorted_ids = np.asarray(ids, np.int64)[np.argsort(rank)]
     sensor = BatchOdometry(ids, scenario.odometry, scenario.seed, dt)
-    tables = NeighbourTables(n, params, goal)
+    long_run = n * loops >= table_kernel.WORTH_COMPILING_UAV_LOOPS
+    tables = NeighbourTables(n, params, goal, compiled=long_run)
     fleet = Fleet(scenario)
     sides: list[dict[int, int]] = [{} for _ in ids]
     per_loop = params.loop_period_s

@@ -27,6 +27,8 @@ class PairIndex:
         self._map = np.full(pairs if self.dense else 0, -1, np.int32)
         self._for: np.ndarray | None = None
         """The key array ``_map`` holds the rows of (replaced, never changed in place)."""
+        self._mapped = np.zeros(0, np.int64)
+        """A copy of its keys (its memory may be reused once it is replaced)."""
 
     def find(self, table: np.ndarray, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(at, known) for ``keys``: ``known`` where a key is in ``table``, ``at`` its row
@@ -49,10 +51,9 @@ class PairIndex:
     def _sync(self, table: np.ndarray) -> None:
         if table is self._for:
             return
-        if self._for is not None:
-            self._map[self._for] = -1
+        self._map[self._mapped] = -1
         self._map[table] = np.arange(len(table), dtype=np.int32)
-        self._for = table
+        self._for, self._mapped = table, table.copy()
 
 
 class ProgressIndex:

@@ -17,12 +17,14 @@ events in the table's insertion order (``order``).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from swarmnet.core.agent import FUTURE_TOLERANCE_S, REJECT_REASONS, SEQ_SLACK
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Vec3
+from swarmnet.sim import table_kernel
 from swarmnet.sim.pair_index import PairIndex, ProgressIndex
 
 
@@ -39,8 +41,12 @@ class Entries:
 class NeighbourTables:
     """The neighbour tables of N UAVs (receivers in ``uav_ids`` order)."""
 
-    def __init__(self, n: int, params: SwarmParams, goal: Vec3 | None) -> None:
+    def __init__(
+        self, n: int, params: SwarmParams, goal: Vec3 | None, *, compiled: bool = False
+    ) -> None:
         self.n = n
+        self.compiled = compiled
+        """Whether ``hear`` may run the compiled kernel (``table_kernel``) on large rounds."""
         self.params = params
         self.goal = goal
         self.key = np.zeros(0, np.int64)
@@ -64,6 +70,11 @@ class NeighbourTables:
         """The ``key`` array ``_p_at`` (its rows' records) was found for."""
         self._p_at = np.zeros(0, np.int64)
         self._split_for: np.ndarray | None = None
+        self._buffers: list[list[np.ndarray]] = [[], []]
+        """Two sets of columns the compiled passes write into, in turn (fresh arrays of
+        this size cost more in page faults than the pass itself)."""
+        self._live = -1
+        """Which set holds the table's columns now (-1: neither)."""
         self._split = (np.zeros(0, np.int64), np.zeros(0, np.int64))
 
     def __len__(self) -> int:
@@ -101,6 +112,10 @@ class NeighbourTables:
         columns = (stamp, seq, position, velocity, goal_distance)
         idx = np.arange(e_n)
         if e_n == 1 or (keys[1:] > keys[:-1]).all():  # each pair once (the usual case)
+            kernels = self._kernels(e_n)
+            same = len(self.key) == e_n and bool((self.key == keys).all())
+            if kernels is not None and not same:  # (the same pairs: no copy, see below)
+                return self._hear_compiled(kernels["hear_merge"], keys, columns, now)
             ok, new = self._hear_round(keys, columns, idx, now)
             return ok, new
         # One round per repetition of a pair: within a round each pair once, so the checks
@@ -121,6 +136,47 @@ class NeighbourTables:
                 joined.append(new)
         positions = np.sort(np.concatenate(joined)) if joined else np.zeros(0, np.int64)
         return accepted, positions
+
+    def _kernels(self, more: int) -> dict[str, Any] | None:
+        """The compiled table kernels, for a table of this size (None: the numpy passes)."""
+        if not self.compiled or len(self.key) + more < table_kernel.KERNEL_MIN_ENTRIES:
+            return None
+        return table_kernel.kernels()
+
+    def _columns(self) -> tuple[np.ndarray, ...]:
+        return (self.key, self.stamp, self.seq, self.position, self.velocity,
+                self.goal_distance, self.received, self.order)  # fmt: skip
+
+    def _spare(self, size: int) -> tuple[list[np.ndarray], int]:
+        """The set of columns not holding the table, with room for ``size`` entries."""
+        which = 1 if self._live == 0 else 0
+        if not self._buffers[which] or len(self._buffers[which][0]) < size:
+            self._buffers[which] = _room(size + size // 4)
+        return self._buffers[which], which
+
+    def _set_columns(self, columns: list[np.ndarray], size: int, which: int) -> None:
+        (self.key, self.stamp, self.seq, self.position, self.velocity, self.goal_distance,
+         self.received, self.order) = (c[:size] for c in columns)  # fmt: skip
+        self._live = which
+
+    def _hear_compiled(
+        self, merge: Any, keys: np.ndarray, columns: tuple[np.ndarray, ...], now: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``_hear_round`` of a round with each pair once in ascending key, in one compiled
+        pass (``table_kernel.hear_merge``): the same table, refusals and joined entries."""
+        p, e = self.params, len(keys)
+        out, which = self._spare(len(self.key) + e)
+        accepted, joined = np.zeros(e, bool), np.empty(e, np.int64)
+        rejected = np.zeros(len(REJECT_REASONS), np.int64)
+        size, n_joined = merge(
+            *self._columns(), keys, *columns, float(now), FUTURE_TOLERANCE_S,
+            p.neighbour_timeout_s, p.loop_period_s, float(SEQ_SLACK), self._inserted,
+            *out, accepted, joined, rejected,
+        )  # fmt: skip
+        self._set_columns(out, size, which)
+        for reason, count in zip(REJECT_REASONS, rejected.tolist(), strict=True):
+            self.rejected[reason] += count
+        return accepted, joined[:n_joined]
 
     def _hear_round(
         self,
@@ -269,9 +325,7 @@ class NeighbourTables:
         self.position, self.velocity = kept(self.position), kept(self.velocity)
         self.goal_distance = kept(self.goal_distance)
         self.received, self.order = kept(self.received), kept(self.order)
-        receiver = gone_key // self.n
-        by = np.lexsort((gone_order, receiver))
-        return Entries(receiver[by], (gone_key % self.n)[by])
+        return _by_receiver(gone_key, gone_order, self.n)
 
     def neighbours(
         self, own_position: np.ndarray, own_goal_distance: np.ndarray, own_stamp: float, now: float
@@ -320,6 +374,21 @@ class NeighbourTables:
             self._p_best[at] = best
             self._p_since[at] = since
         return (now - since >= c.patience_s) & (distance - mine > c.behind_m)
+
+
+def _room(size: int) -> list[np.ndarray]:
+    """Empty columns (key, stamp, seq, position, velocity, goal distance, received, order)
+    for ``size`` entries."""
+    return [np.empty(size, np.int64), np.empty(size), np.empty(size, np.int64),
+            np.empty((size, 3)), np.empty((size, 3)), np.empty(size), np.empty(size),
+            np.empty(size, np.int64)]  # fmt: skip
+
+
+def _by_receiver(gone_key: np.ndarray, gone_order: np.ndarray, n: int) -> Entries:
+    """Forgotten entries per receiver (ascending index), each receiver's in insertion order."""
+    receiver = gone_key // n
+    by = np.lexsort((gone_order, receiver))
+    return Entries(receiver[by], (gone_key % n)[by])
 
 
 def _rows(a: np.ndarray) -> np.ndarray:

@@ -1,0 +1,141 @@
+"""The neighbour tables' hear as a single pass, compiled for ``swarm sim``.
+
+``NeighbourTables.hear`` (``swarmnet.sim.tables``) does its work as numpy passes over every
+entry: at 1000 UAVs ~220,000 entries and deliveries a loop, about 30 passes (13 ms a loop).
+:func:`hear_merge` does the same in one pass (5 ms: the table's 21 MB are still copied once,
+into one of two sets of columns kept for it, since fresh arrays of that size cost more in page
+faults than the pass), written as a plain loop for ``swarmnet.sim.compiled.twins`` (numba,
+no fastmath): the same comparisons, the same ``np.rint`` and the same float operations in
+the same order as the numpy code, element by element, so the same table comes out
+(``tests/unit/test_sim_table_kernel.py`` checks the compiled kernel, its interpreted source
+and the numpy path against each other on rounds of known, new, stale, future and jumping
+entries). Without numba the numpy path runs.
+
+:func:`hear_merge` covers a round whose deliveries hold each pair once in ascending key (the
+usual case); the tables keep the numpy path for a round with repeated pairs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from swarmnet.sim import compiled
+
+KERNEL_MIN_ENTRIES = 20_000
+"""Below this many entries and deliveries the numpy passes are as quick."""
+
+WORTH_COMPILING_UAV_LOOPS = 400_000
+"""A run of fewer UAV-loops keeps the numpy passes: importing numba and loading the cached
+kernel cost ~2 s a process on the shared machine, and the kernel saves ~7 ms a loop at 1000
+UAVs (13 -> 5.5 ms), so it pays from about 300 loops of 1000 UAVs."""
+
+
+def hear_merge(
+    t_key: Any, t_stamp: Any, t_seq: Any, t_pos: Any, t_vel: Any, t_goal: Any, t_recv: Any,
+    t_order: Any,
+    keys: Any, stamp: Any, seq: Any, pos: Any, vel: Any, goal: Any,
+    now: float, future_tolerance: float, timeout: float, period: float, slack: float,
+    inserted: int,
+    o_key: Any, o_stamp: Any, o_seq: Any, o_pos: Any, o_vel: Any, o_goal: Any, o_recv: Any,
+    o_order: Any,
+    accepted: Any, joined: Any, rejected: Any,
+) -> tuple[int, int]:  # fmt: skip
+    """Merge deliveries (``keys`` strictly ascending) into the table (``t_*``, sorted by key)
+    as ``NeighbourTables._hear_round`` does, writing the new table into ``o_*`` (room for
+    both). Sets ``accepted`` per delivery, the joined deliveries' positions into ``joined``,
+    adds the refusals to ``rejected`` (stale, future, seq_jump); returns (entries, joined).
+
+    Each output row is written in one place (a table row kept, or a delivery taken in): no
+    helper calls, which would pass every array per row."""
+    m = len(t_key)
+    e = len(keys)
+    i = 0
+    j = 0
+    o = 0
+    nj = 0
+    horizon = now + future_tolerance
+    while i < m or j < e:
+        row = -1  # the table row to keep, if any
+        take = False
+        order = 0
+        if j >= e or (i < m and t_key[i] < keys[j]):
+            row = i
+            i += 1
+        else:
+            s = stamp[j]
+            future = s > horizon
+            stale = (not future) and (now - s > timeout)
+            if future:
+                rejected[1] += 1
+            if stale:
+                rejected[0] += 1
+            take = not (future or stale)
+            order = inserted + j
+            if i < m and t_key[i] == keys[j]:  # known
+                k_seq = t_seq[i]
+                newer = seq[j] > k_seq
+                loops = np.rint((s - t_stamp[i]) / period)
+                # np.maximum(0, loops): NaN stays NaN (and then no comparison holds).
+                most = loops if (loops > 0.0 or loops != loops) else 0.0
+                if take and newer and float(seq[j] - k_seq) > most + slack:
+                    rejected[2] += 1
+                    take = False
+                take = take and newer
+                order = t_order[i]
+                if not take:
+                    row = i
+                i += 1
+            elif take:
+                joined[nj] = j
+                nj += 1
+            if take:
+                accepted[j] = True
+                o_key[o] = keys[j]
+                o_stamp[o] = s
+                o_seq[o] = seq[j]
+                o_pos[o, 0] = pos[j, 0]
+                o_pos[o, 1] = pos[j, 1]
+                o_pos[o, 2] = pos[j, 2]
+                o_vel[o, 0] = vel[j, 0]
+                o_vel[o, 1] = vel[j, 1]
+                o_vel[o, 2] = vel[j, 2]
+                o_goal[o] = goal[j]
+                o_recv[o] = now
+                o_order[o] = order
+                o += 1
+            j += 1
+        if row >= 0:
+            o_key[o] = t_key[row]
+            o_stamp[o] = t_stamp[row]
+            o_seq[o] = t_seq[row]
+            o_pos[o, 0] = t_pos[row, 0]
+            o_pos[o, 1] = t_pos[row, 1]
+            o_pos[o, 2] = t_pos[row, 2]
+            o_vel[o, 0] = t_vel[row, 0]
+            o_vel[o, 1] = t_vel[row, 1]
+            o_vel[o, 2] = t_vel[row, 2]
+            o_goal[o] = t_goal[row]
+            o_recv[o] = t_recv[row]
+            o_order[o] = t_order[row]
+            o += 1
+    return o, nj
+
+
+FAMILY = (hear_merge,)
+_KERNELS: list[dict[str, Callable[..., Any]]] = []
+
+
+def kernels() -> dict[str, Callable[..., Any]] | None:
+    """The compiled ``hear_merge`` by name (made once per process), or None when compiling
+    is off."""
+    if not compiled.enabled():
+        return None
+    if not _KERNELS:
+        twins = compiled.twins(FAMILY)
+        if twins is None:
+            return None
+        _KERNELS.append(twins)
+    return _KERNELS[0]
