@@ -272,9 +272,8 @@ def reach_edges(
         span = (finite.max(axis=0) - finite.min(axis=0)) / params.range_m
         if float(np.prod(np.maximum(span[:2], 1.0))) >= _GRID_CELLS:
             # A range short against the swarm's extent: the grid's candidates are few.
-            i, j, _ = close_pairs(positions, float(np.nextafter(params.range_m, math.inf)))
-            delta = positions[i] - positions[j]
-            distance = np.sqrt(np.sum(delta * delta, axis=-1))
+            # close_pairs' distances are reach_matrix's: sqrt of the squares summed in order.
+            i, j, distance = close_pairs(positions, float(np.nextafter(params.range_m, math.inf)))
             linked = (distance <= params.range_m) & (
                 distance_loss_array(distance, params) <= params.reach_max_loss
             )

@@ -111,6 +111,8 @@ def test_close_pairs_are_every_pair_closer_than_h_in_combinations_order() -> Non
     for n, h in ((2, 1.0), (40, 3.0), (300, 2.5), (300, 80.0)):
         p = rng.uniform(-20, 20, (n, 3))
         p[rng.random(n) < 0.1] = np.nan
+        p[n // 2 :: 7] = p[n // 2]  # coincident UAVs (distance 0)
+        p[-1] = (1e9, 0.0, 0.0)  # a diverged one
         i, j, d = close_pairs(p, h)
         dense = m.pair_distances(p[None])[0]
         ii, jj = np.triu_indices(n, 1)
