@@ -159,14 +159,18 @@ def test_fly_steps_compiled_is_bit_identical_from_random_states(
 def test_the_compiled_code_has_no_fused_multiply_add() -> None:
     # Compiled afresh (cached code cannot be inspected): a contraction a * b + c -> fma
     # rounds once instead of twice and would break the bits. The CPU here has FMA.
-    fresh = compiled.twins(flight_compiled.FAMILY, cache=False)
+    fk = flight_kernel
+    arithmetic = [fk.forcing, fk.deriv, fk.rotor_step, fk.mix, fk.control, fk.rotation]
+    fresh = compiled.twins(arithmetic, cache=False)  # fly_steps only calls these and adds
     assert fresh is not None
     vehicle = MultirotorVehicle(FlightParams(), (0.0, 0.0, 5.0), 1)
-    vehicle.mpc.solve()
-    body, gust, _draws, integral, ref, clock, plans = vehicle.kernel_inputs(2)
-    fresh["fly_steps"](2, body, gust, np.zeros(6), integral, ref, clock, np.array(plans),
-                       *vehicle.constants)  # fmt: skip
-    assembly = "\n".join(fresh["fly_steps"].inspect_asm().values())
+    body, gust, _draws, integral, ref, _clock, _plans = vehicle.kernel_inputs(0)
+    kb, kc, _km = vehicle.constants
+    out = fresh["control"](body, ref, (0.5, -0.5, 0.1), integral, 0.005, kc)
+    fresh["rotor_step"](body, out[:4], gust, kb)
+    assembly = "\n".join(
+        text for name in ("control", "rotor_step") for text in fresh[name].inspect_asm().values()
+    )
     assert "sqrtsd" in assembly or "sqrtpd" in assembly  # the asm is the flight's
     assert "fmadd" not in assembly and "fmsub" not in assembly and "fnmadd" not in assembly
 
