@@ -63,6 +63,8 @@ def simulate(
     radio = BatchRadio(channel, ids, scenario.schedule, radio_event)
     rank = radio.rank
     sorted_ids = np.asarray(ids, np.int64)[np.argsort(rank)]
+    id_list = list(ids)
+    details = [f"neighbour {nid}" for nid in sorted_ids.tolist()]
     sensor = BatchOdometry(ids, scenario.odometry, scenario.seed, dt)
     long_run = n * loops >= table_kernel.WORTH_COMPILING_UAV_LOOPS
     tables = NeighbourTables(n, params, goal, compiled=long_run)
@@ -94,7 +96,7 @@ def simulate(
         counts = tables.counts()
         found = evaluator.loop(k, t_end, ids, fleet.position, fleet.velocity, counts)
         events.extend(e.as_dict() for e in found)
-        _neighbour_events(events, t, ids, sorted_ids, got, joined, lost)
+        _neighbour_events(events, t, id_list, rank, details, got, joined, lost)
         if recorder is not None:
             _record(recorder, k, t_end, ids, sorted_ids, fleet, odom_position, tables, counts,
                     got, accepted, events)  # fmt: skip
@@ -178,35 +180,30 @@ def _algorithm_1(
 def _neighbour_events(
     events: list[dict[str, Any]],
     t: float,
-    ids: tuple[int, ...],
-    sorted_ids: np.ndarray,
+    ids: list[int],
+    rank: np.ndarray,
+    details: list[str],
     got: Delivered,
     joined: np.ndarray,
     lost: Entries,
 ) -> None:
     """Append this loop's "joined" and "lost" events: UAV by UAV (in ``uav_ids`` order), each
-    UAV's joined ones (as it heard them) before its lost ones (as its table held them)."""
+    UAV's joined ones (as it heard them) before its lost ones (as its table held them).
+    ``details[r]`` is the text naming the neighbour of rank ``r``; the dicts are
+    ``result.event_dict``'s, written out (thousands a loop at 1000 UAVs)."""
     if not len(joined) and not len(lost.receiver):
         return
     receiver = np.concatenate([got.receiver[joined], lost.receiver])
     kind = np.concatenate([np.zeros(len(joined), np.int64), np.ones(len(lost.receiver), np.int64)])
-    neighbour = np.concatenate([sorted_ids[_rank_of(got.sender[joined], ids)],
-                                sorted_ids[lost.sender]])  # fmt: skip
+    neighbour = np.concatenate([rank[got.sender[joined]], lost.sender])
     by = np.lexsort((np.arange(len(receiver)), kind, receiver))
     names = ("joined", "lost")
     events.extend(
-        event_dict(t, names[what], ids[r], f"neighbour {nid}")
-        for r, what, nid in zip(
+        {"t": t, "kind": names[what], "uav_id": ids[r], "detail": details[nr]}
+        for r, what, nr in zip(
             receiver[by].tolist(), kind[by].tolist(), neighbour[by].tolist(), strict=True
         )
     )
-
-
-def _rank_of(index: np.ndarray, ids: tuple[int, ...]) -> np.ndarray:
-    order = np.argsort(np.asarray(ids, np.int64), kind="stable")
-    rank = np.empty(len(ids), np.int64)
-    rank[order] = np.arange(len(ids))
-    return rank[index]
 
 
 def _record(

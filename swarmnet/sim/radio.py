@@ -72,6 +72,7 @@ class BatchRadio:
         self._rank[self._by_id] = np.arange(self.n)
         self._sorted_ids = [uav_ids[i] for i in self._by_id.tolist()]
         self._near = NearPairs()
+        self._every: tuple[np.ndarray, np.ndarray] | None = None
         """The candidate links of the sparse decisions, kept while the swarm moves little."""
         self._cursor = ScheduleCursor(schedule)
         self._on_event = on_event
@@ -92,6 +93,15 @@ class BatchRadio:
     def rank(self) -> np.ndarray:
         """(N,) each UAV's place in ascending id order."""
         return self._rank
+
+    def _all_pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        """(sender, receiver) of every pair i != j, receiver-major (made once)."""
+        if self._every is None:
+            n = self.n
+            rj, fi = np.divmod(np.arange(n * n, dtype=np.int64), n)
+            other = fi != rj
+            self._every = (fi[other], rj[other])
+        return self._every
 
     def _apply(self, t: float, event: RadioEvent) -> None:
         try:
@@ -119,10 +129,14 @@ class BatchRadio:
         by_id = self._by_id
         pos = true_position[by_id]
         ids, stamps = self._sorted_ids, np.full(n, t)
-        if sparse_decide.applies(self.channel, n * n):
-            # The candidates come receiver-major, frames in order (``NearPairs``), and so do
-            # the delivered pairs: no sort.
-            candidates = self._near.pairs(pos, self.channel._range)
+        if sparse_decide.applies_to_all_pairs(self.channel):
+            # The candidates come receiver-major, frames in order (``NearPairs`` for a large
+            # swarm, every pair for a small one, the pairs ``decide`` would look at), and so
+            # do the delivered pairs: no sort, and no (F, R) arrays.
+            if sparse_decide.applies(self.channel, n * n):
+                candidates = self._near.pairs(pos, self.channel._range)
+            else:
+                candidates = self._all_pairs()
             fis, rjs, at, again = sparse_decide.decide_delivered(
                 self.channel, stamps, ids, pos, ids, pos, candidates
             )

@@ -19,9 +19,16 @@ from swarmnet.radio.channel import REASONS, RadioChannel
 
 
 def applies(channel: RadioChannel, pairs: int) -> bool:
-    """Whether ``decide_delivered`` gives ``decide``'s outcome for a round of ``pairs``."""
+    """Whether ``decide_delivered`` gives ``decide``'s outcome for a round of ``pairs``, the
+    candidates found with the range grid."""
+    return uses_grid(channel, pairs) and applies_to_all_pairs(channel)
+
+
+def applies_to_all_pairs(channel: RadioChannel) -> bool:
+    """Whether ``decide_delivered`` gives ``decide``'s outcome when given every pair as a
+    candidate (any round size): no blackout, no partition, no sender queue."""
     blackout, group = channel.link_faults()
-    return uses_grid(channel, pairs) and not channel._queued and not blackout and not group
+    return not channel._queued and not blackout and not group
 
 
 def decide_delivered(
