@@ -254,7 +254,10 @@ def by_thread_name(
     out: dict[str, tuple[float, int]] = {}
     for key, (name, cpu, switches) in b.items():
         if key in a:
-            group = "zenoh " + name.split("-")[0] if name != "python" else "main (python)"
+            if name != "python":
+                group = "zenoh " + name.split("-")[0]  # rx-0, rx-1: the rx runtime's workers
+            else:  # the main thread, or a zenoh-python thread running our callbacks
+                group = "main (the loop)" if key[0] == key[1] else "python callbacks"
             c, sw = out.get(group, (0.0, 0))
             out[group] = (c + cpu - a[key][1], sw + switches - a[key][2])
     return out
@@ -292,7 +295,7 @@ def real_run(n: int, duration: float) -> dict[str, float]:
         c0 = {name: cpu_seconds(group) for name, group in classes.items()}
         t0 = thread_cpu(classes["uav"])
         w0 = time.monotonic()
-        time.sleep(max(1.0, duration - 6.0))
+        time.sleep(max(1.0, duration / 2.0))  # well before the end, also on a loaded machine
         c1 = {name: cpu_seconds(group) for name, group in classes.items()}
         t1 = thread_cpu(classes["uav"])
         wall = time.monotonic() - w0
@@ -323,7 +326,14 @@ def main() -> None:
                         help="also run swarm run with N UAVs (part 3): --real 20 40")  # fmt: skip
     parser.add_argument("--duration", type=float, default=20.0, help="part 3 simulated s")
     parser.add_argument("--world", default="nav_3d_5", help="parts 1-2 (forest9_3d: obstacles)")
+    parser.add_argument("--real-only", action="store_true", help="part 3 only")
     args = parser.parse_args()
+    if args.real_only:
+        args.repeats = 0
+    for n in args.real if args.real_only else ():
+        real_report(n, args.duration)
+    if args.real_only:
+        return
     runs = [in_process(args.uavs, 30, args.loops, args.world) for _ in range(args.repeats)]
     profiled = in_process(args.uavs, 30, args.loops, args.world, profile=True)[4]
     zen = [zenoh_loop(args.uavs, 20 * args.loops, runs[0][3]) for _ in range(args.repeats)]
@@ -352,15 +362,21 @@ def main() -> None:
           f"{args.loops} loops x {args.uavs} UAVs (profiler overhead included):\n")  # fmt: skip
     print("\n".join(profile_table(profiled, args.loops * args.uavs)))
     for n in args.real:
-        result = real_run(n, args.duration)
-        print(f"\nswarm run, {n} UAVs, realtime, load average {os.getloadavg()[0]:.1f} after: "
-              + ", ".join(f"{name} {value:,.2f}" for name, value in sorted(result.items())
-                          if " thread " not in name))  # fmt: skip
-        print("\n| UAV process thread | µs per UAV-loop | switches per UAV-loop |\n|---|---:|---:|")
-        for name in sorted(k for k in result if k.endswith(": µs per UAV-loop")):
-            thread = name.removeprefix("uav thread ").removesuffix(": µs per UAV-loop")
-            switches = result[f"uav thread {thread}: switches per UAV-loop"]
-            print(f"| {thread} | {result[name]:,.0f} | {switches:.1f} |")
+        real_report(n, args.duration)
+
+
+def real_report(n: int, duration: float) -> None:
+    """Part 3 for ``n`` UAVs, printed: CPU by process class, then by UAV thread."""
+    load = os.getloadavg()[0]
+    result = real_run(n, duration)
+    print(f"\nswarm run, {n} UAVs, realtime, load average {load:.1f} before: "
+          + ", ".join(f"{name} {value:,.2f}" for name, value in sorted(result.items())
+                      if " thread " not in name))  # fmt: skip
+    print("\n| UAV process thread | µs per UAV-loop | switches per UAV-loop |\n|---|---:|---:|")
+    for name in sorted(k for k in result if k.endswith(": µs per UAV-loop")):
+        thread = name.removeprefix("uav thread ").removesuffix(": µs per UAV-loop")
+        switches = result[f"uav thread {thread}: switches per UAV-loop"]
+        print(f"| {thread} | {result[name]:,.0f} | {switches:.1f} |")
 
 
 if __name__ == "__main__":

@@ -49,7 +49,6 @@ import os
 from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.types import Odometry
@@ -57,21 +56,22 @@ from swarmnet.errors import ConfigError
 from swarmnet.exit_codes import EXIT_INFRASTRUCTURE, EXIT_OK, EXIT_ORPHANED, Stopped
 from swarmnet.node import UavNode
 from swarmnet.runtime.clock import Clock, LockstepClock, RealtimeClock
-from swarmnet.runtime.inbox_guard import InboxHealth, bounded_hold, inbox_rejects
+from swarmnet.runtime.inbox_guard import bounded_hold, inbox_rejects
 from swarmnet.runtime.lost_link import DEAF, LinkWatch, TruthBuffer
 from swarmnet.runtime.overload import ThawWatch, held_loops, reach_guard_for
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
-from swarmnet.runtime.timing import RX_WINDOW_S, LoopTiming, step_phase_s
+from swarmnet.runtime.timing import LoopTiming, step_phase_s
+from swarmnet.runtime.uav_config import UavConfig
 from swarmnet.runtime.uav_link import TruthRepeats, follow_link
+from swarmnet.runtime.uav_publish import UavPublisher
 from swarmnet.runtime.uav_rx import RadioInbox, Rx
-from swarmnet.runtime.uav_truth import ProbeRow, truth_state, write_probe
+from swarmnet.runtime.uav_truth import ProbeRow, write_probe
 from swarmnet.scenario import Scenario
-from swarmnet.transport import codec, keys, validate
+from swarmnet.transport import codec, keys
 from swarmnet.transport.messages import (
     ClockAck,
     ClockTick,
     RxBatch,
-    TxFrame,
     UavStats,
 )
 from swarmnet.transport.rejects import RejectCounter
@@ -82,25 +82,12 @@ _log = logging.getLogger(__name__)
 MAX_BEHIND_LOOPS = 5
 
 
-@dataclass(frozen=True)
-class UavConfig:
-    """How one ``swarm uav`` process runs: its run id, clock mode and time-outs (the CLI's
-    options; the scenario itself comes separately)."""
+@dataclass(frozen=True, slots=True)
+class _Wake:
+    """Put in the inbox by the handler: an entry is due before the loop's planned wake-up."""
 
-    run: str
-    lockstep: bool = False
-    start_timeout_s: float = 60.0
-    """How long to wait for the start tick (realtime) or tick 0 (lockstep)."""
-    silence_timeout_s: float = 30.0
-    """Lockstep: no tick or batch for this long means the authority or the radio is gone."""
-    watch_pid: int | None = None
-    """Stop when this process (the launcher) is gone."""
-    rx_window_s: float = RX_WINDOW_S
-    """Realtime: how long after its broadcast a loop collects deliveries before it steps
-    (capped at half the loop period)."""
-    probe_log: Path | None = None
-    """Measurement: write every odometry delivered to this CSV file at exit (``PROBE_COLUMNS``,
-    times in simulated seconds)."""
+
+_WAKE = _Wake()
 
 
 def _has_epoch(tick: ClockTick) -> bool:
@@ -136,8 +123,6 @@ class UavProcess:
     """Batches that arrived while waiting for a tick (lockstep: this tick's may come early)."""
     radio: RadioInbox = field(init=False)
     """What the radio sent, held until its delivery time (``swarmnet.runtime.uav_rx``)."""
-    inbox_health: InboxHealth = field(default_factory=InboxHealth)
-    _stats_seq: int = 0
     _watch: ParentWatch = field(init=False)
 
     def __post_init__(self) -> None:
@@ -158,6 +143,7 @@ class UavProcess:
             probe,
         )
         self.truths = TruthBuffer(keep=round(30.0 * self.scenario.swarm.loop_rate_hz))
+        self.publish = UavPublisher(self.bus, self.config.run, self.uav_id, self.truths)
         self.repeats = TruthRepeats()
         self.thaw = ThawWatch()
         self._goal = self.node.agent.goal
@@ -169,8 +155,13 @@ class UavProcess:
 
     def _on_rx(self, key: str, payload: bytes) -> None:
         batch = self.rejects.decode(key, payload, RxBatch)
-        if batch is not None:
-            self.inbox.put(Rx(batch, self.clock.now()))
+        if batch is None:
+            return
+        rx = Rx(batch, self.clock.now())
+        if not self.radio.live:
+            self.inbox.put(rx)
+        elif self.radio.on_batch(rx, rx.received):  # realtime: taken in here (uav_rx)
+            self.inbox.put(_WAKE)
 
     def _on_tick(self, key: str, payload: bytes) -> None:
         tick = self.rejects.decode(key, payload, ClockTick)
@@ -245,7 +236,7 @@ class UavProcess:
                 continue
             t = k * dt
             self._collect_until(t, heard)
-            self._send_frame(self.node.broadcast(t))
+            self.publish.frame(self.node.broadcast(t))
             self._collect_until(t + step_after_s, heard)
             # The latest of this loop's deliveries, also those the agent refuses as stale: a
             # backlogged radio path may deliver nothing fresh, the table empties, and only
@@ -253,13 +244,15 @@ class UavProcess:
             latest = max((late for _, late in heard), default=0.0)
             self.node.hear_late(heard, t)
             heard.clear()
-            self._lost_link(t, k)
+            with self.radio.lock:  # the link watch is the handler's too
+                self._lost_link(t, k)
+                silence = self.link.silence_s(self.clock.now())
             # Own lag for the overload rule (swarmnet.core.staleness): how late this step is,
             # how long the radio has been silent beyond its heartbeat (a starved radio
             # delivers nothing, so no entry can tell how late the data is), or how late its
             # deliveries came.
             now = self.clock.now()
-            self.node.agent.lag_s = max(now - t, self.link.silence_s(now), latest)
+            self.node.agent.lag_s = max(now - t, silence, latest)
             self.node.step(t)
             late = self.clock.now() > t + dt
             self.health = DEAF if self.link.deaf else "late" if late else "ok"
@@ -282,7 +275,7 @@ class UavProcess:
                 raise Stopped(EXIT_ORPHANED, f"clock jumped from tick {k} to {tick.tick}")
             self.health = "ok"
             self.clock.advance(tick.t)
-            self._send_frame(self.node.broadcast(tick.t))
+            self.publish.frame(self.node.broadcast(tick.t))
             rx = self._wait_batch(tick.t)
             # No delivery times in lockstep: the batch is delivered as it came, in its order.
             self.radio.take_in(rx)
@@ -350,28 +343,25 @@ class UavProcess:
         ``heard`` then (its ``delivered`` time in the probe) and not at the deadline.
         """
         radio = self.radio
+        radio.live = True  # from now on the handler takes batches in (uav_rx.RadioInbox)
         while True:
-            due = radio.held.next_due()
-            wake = deadline if due is None else min(deadline, due)
-            item = self.inbox.get_until(self.clock, wake)
-            if isinstance(item, Rx):
-                if radio.pass_through(item, self.clock.now(), heard):
-                    continue
-                radio.take_in(item)
+            item = self.inbox.get_until(self.clock, radio.plan(deadline))
+            if isinstance(item, Rx):  # came before the loop went live
+                radio.on_batch(item, self.clock.now())
             elif isinstance(item, Stop):
                 raise Stopped(EXIT_OK, f"signal {item.reason}")
-            # Realtime: later start ticks (the launcher repeats them) change nothing.
+            # Realtime: later start ticks (the launcher repeats them) change nothing; a
+            # ``_WAKE`` only says that something held is due sooner than planned.
             now = self.clock.now()
-            heard.extend(radio.deliver(now))
+            radio.collect(now, heard)
             if item is None and now >= deadline:
                 return
 
     def _lost_link(self, t: float, k: int) -> None:
         """Realtime: turn deaf (hover or continue) without radio batches, resume with them."""
         follow_link(self.node, self.link, self.scenario.lost_link, self._goal, t)
-        key = keys.truth(self.config.run, self.uav_id)
-        for payload in self.repeats.due(self.link, self.truths, self.scenario, self.uav_id, t):
-            self.bus.put(key, payload)  # what a dead router may have swallowed
+        again = self.repeats.due(self.link, self.truths, self.scenario, self.uav_id, t)
+        self.publish.truths_again(again)  # what a dead router may have swallowed
 
     def _check_dropped(self, tick: ClockTick) -> None:
         if tick.live is not None and self.uav_id not in tick.live:
@@ -390,21 +380,12 @@ class UavProcess:
         for skipped in held_loops(self.node, first, count):
             self._publish_truth(skipped)
 
-    def _send_frame(self, frame: TxFrame) -> None:
-        self.bus.put(keys.tx_odom(self.config.run, self.uav_id), codec.encode(frame))
-
     def _publish_truth(self, k: int) -> None:
         """The true state after loop ``k``."""
+        rejected = self.rejects.total + sum(self.radio.held.rejected.values())
+        rejected += sum(self.node.agent.rejected.values())  # = _inbox_rejects().total()
         dt = self.scenario.swarm.loop_period_s
-        health = self.inbox_health.update(self._inbox_rejects().total(), k * dt) or self.health
-        truth = truth_state(self.node, self.obstacles, k, dt, health)
-        try:
-            payload = codec.encode(truth)
-        except validate.Rejected as e:  # a diverged state (NaN): say so, keep the process up
-            _log.warning("uav %d: truth of loop %d not sent: %s", self.uav_id, k, e)
-            return
-        self.bus.put(keys.truth(self.config.run, self.uav_id), payload)
-        self.truths.add(k, payload)
+        self.publish.truth(self.node, self.obstacles, k, dt, self.health, rejected)
 
     def _inbox_rejects(self) -> Counter[str]:
         return inbox_rejects(self.rejects, self.radio.held, self.node.agent)
@@ -412,7 +393,7 @@ class UavProcess:
     def _publish_stats(self, *, final: bool = False) -> None:
         stats = UavStats(
             self.uav_id,
-            self._stats_seq,
+            self.publish.stats_seq,
             max(0.0, self.clock.now()),
             pid=os.getpid(),
             loops=self.timing.loops,
@@ -421,5 +402,4 @@ class UavProcess:
             rejected=self._inbox_rejects().total(),
             final=final,
         )
-        self._stats_seq += 1
-        self.bus.put(keys.uav_stats(self.config.run, self.uav_id), codec.encode(stats))
+        self.publish.stats(stats)

@@ -7,10 +7,19 @@ to the probe. A realtime batch due in full on arrival (every batch of a capacity
 configured delay) goes straight through without the hold's heap
 (``ReleaseQueue.pass_through``: the same entries in the same order, at a fraction of the
 per-entry work; issue 13).
+
+In a realtime loop (``live``) the Zenoh handler takes each batch in itself (``on_batch``,
+under ``lock``) instead of waking the loop for it: what is due on arrival is delivered then,
+into ``early``, which the loop collects when it wakes anyway; the handler wakes the loop only
+for an entry due before the loop's planned wake-up (``plan``), which the loop must deliver at
+its time. At capacity that is one wake-up a loop fewer (and a thread hand-off): the radio puts
+one batch a loop shortly before the step, all of it late on arrival.
 """
 
 from __future__ import annotations
 
+import math
+import threading
 from dataclasses import dataclass, field
 
 from swarmnet.core.types import Odometry
@@ -46,6 +55,40 @@ class RadioInbox:
     neighbour_timeout_s: float
     probe: list[ProbeRow] | None = field(default=None)
     """Measurement: every delivery (``uav_truth.PROBE_COLUMNS``), when kept."""
+    live: bool = False
+    """The realtime loop runs: batches are taken in by the handler (``on_batch``)."""
+    lock: threading.Lock = field(default_factory=threading.Lock)
+    """Held by whoever touches the hold, ``early``, the link watch or the planned wake-up
+    (the handler's thread and the loop)."""
+    early: Heard = field(default_factory=list)
+    """Delivered by the handler, not yet collected by the loop."""
+    wake_at: float = math.inf
+    """When the loop next wakes up by itself (simulated s)."""
+
+    def on_batch(self, rx: Rx, now: float) -> bool:
+        """Take ``rx`` in at ``now`` (the handler's thread); True if the loop must wake up:
+        something held is due before it would."""
+        with self.lock:
+            if self.pass_through(rx, now, self.early):
+                return False
+            self.take_in(rx)
+            due = self.held.next_due()
+            return due is not None and due < self.wake_at
+
+    def plan(self, deadline: float) -> float:
+        """When the loop waits until (its ``deadline``, or the earliest held entry's time)."""
+        with self.lock:
+            due = self.held.next_due()
+            self.wake_at = deadline if due is None else min(deadline, due)
+            return self.wake_at
+
+    def collect(self, now: float, heard: Heard) -> None:
+        """Add to ``heard`` what the handler delivered and what is due by ``now``."""
+        with self.lock:
+            if self.early:
+                heard.extend(self.early)
+                self.early.clear()
+            heard.extend(self.deliver(now))
 
     def take_in(self, rx: Rx) -> None:
         """Hold ``rx``'s entries until their delivery times."""
