@@ -36,6 +36,7 @@ _LISTS: dict[str, Any] = {
     "models": fm.ModelPrimitive,
     "points": fm.Point3,
     "colors": fm.Color,
+    "poses": fm.Pose,
 }
 
 _LINE_TYPES = {
@@ -65,4 +66,6 @@ def to_foxglove(schema_name: str, obj: dict[str, Any]) -> Any:
         return _build(fm.SceneUpdate, obj)
     if schema_name == "foxglove.PoseInFrame":
         return _build(fm.PoseInFrame, obj)
+    if schema_name == "foxglove.PosesInFrame":
+        return _build(fm.PosesInFrame, obj)
     raise KeyError(f"not a Foxglove schema this helper knows: {schema_name}")

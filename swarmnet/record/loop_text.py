@@ -32,7 +32,8 @@ _UAV_FMT: Final = (
     '"odom_position":{"x":%r,"y":%r,"z":%r}}'
 )
 _POSE_HEAD: Final = '{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"' + FRAME_ID + '","pose":'
-_POSE_BODY: Final = '{"position":%s,"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}}}'
+_POSE: Final = '{"position":%s,"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}}'
+_POSE_BODY: Final = _POSE + "}"
 _POSE_FMT: Final = _POSE_HEAD + _POSE_BODY
 _SEP: Final = "\n"
 """Separates the texts of a batch formatted at once: compact JSON never holds a raw newline
@@ -226,6 +227,29 @@ def headings(velocity: np.ndarray) -> tuple[list[float], list[float]]:
     for k in np.flatnonzero(vx * vx + vy * vy < 1e-12).tolist():  # standing still
         qz[k], qw[k] = 0.0, 1.0
     return qz, qw
+
+
+def poses_array_json(
+    ns: int, values: np.ndarray, point: Sequence[str], finite: bool | None = None
+) -> bytes:
+    """``/swarm/poses``: one ``foxglove.PosesInFrame`` of every row with a finite position, in
+    the rows' order; the pose of each as in ``poses_json`` (``finite``: every value is)."""
+    sec, nsec = divmod(ns, 1_000_000_000)
+    if finite is None:
+        finite = bool(np.isfinite(values[:, 0:5]).all())
+    if finite:
+        drawn, (qz, qw) = point, headings(values[:, 3:5])
+    else:
+        keep = np.flatnonzero(np.isfinite(values[:, 0:3]).all(axis=1)).tolist()
+        drawn = [point[k] for k in keep]
+        rows = values[keep, 3:5].tolist()
+        quaternions = [heading_quaternion(vx, vy) for vx, vy in rows]
+        qz, qw = [q[0] for q in quaternions], [q[1] for q in quaternions]
+    body = repeated(_POSE, len(drawn), ",") % tuple(
+        chain.from_iterable(zip(drawn, qz, qw, strict=True))
+    )
+    head = f'{{"timestamp":{{"sec":{sec},"nsec":{nsec}}},"frame_id":"{FRAME_ID}","poses":['
+    return (head + body + "]}").encode()
 
 
 def poses_json(

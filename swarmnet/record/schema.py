@@ -19,8 +19,10 @@ __all__ = [
     "SCHEMAS",
     "SIM_EPOCH_NS",
     "TIME_BASES",
+    "POSE_TOPICS_MAX",
     "TOPIC_EVENTS",
     "TOPIC_NEIGHBOURS",
+    "TOPIC_POSES",
     "TOPIC_RADIO_STATS",
     "TOPIC_SCENARIO",
     "TOPIC_SCENE",
@@ -29,11 +31,19 @@ __all__ = [
 ]
 """The format's names; ``swarmnet.record`` re-exports exactly these (listed once, here)."""
 
-RECORD_FORMAT = "3"
+RECORD_FORMAT = "4"
 """Bumped when a topic or a field changes meaning; stored in the ``swarmnet`` metadata record.
-3: ``/swarm/radio``'s line lists hold each UAV once and their segments as ``indices`` (2: two
-points per segment, no indices); 2: log/publish times are ``epoch_ns`` + simulated time (1:
-simulated time from 0). ``read_run`` reads all three (it does not read ``/swarm/radio``)."""
+4: a swarm of more than ``POSE_TOPICS_MAX`` UAVs has one ``/swarm/poses`` message a loop
+instead of a ``/uav/<id>/pose`` topic per UAV; 3: ``/swarm/radio``'s line lists hold each UAV
+once and their segments as ``indices`` (2: two points per segment, no indices); 2: log/publish
+times are ``epoch_ns`` + simulated time (1: simulated time from 0). ``read_run`` reads them all
+(it reads neither ``/swarm/radio`` nor the poses: ``/swarm/states`` has the positions)."""
+
+POSE_TOPICS_MAX = 64
+"""Up to this many UAVs each has its own ``/uav/<id>/pose`` topic (Foxglove's panels list and
+plot a topic per UAV); a larger swarm gets one ``foxglove.PosesInFrame`` a loop on
+``/swarm/poses`` (1000 topics were a thousand messages and index entries a loop, ~15 % of the
+recording, and a topic list no one can use)."""
 
 SIM_EPOCH_NS = 946_684_800 * 1_000_000_000
 """Time zero of a run without a wall-clock start (``swarm sim``, lockstep): 2000-01-01T00:00:00Z.
@@ -46,6 +56,7 @@ TOPIC_NEIGHBOURS = "/swarm/neighbours"
 TOPIC_EVENTS = "/swarm/events"
 TOPIC_SCENE = "/swarm/scene"
 TOPIC_RADIO_STATS = "/swarm/radio_stats"
+TOPIC_POSES = "/swarm/poses"
 FRAME_ID = "world"
 
 # --- JSON schemas -------------------------------------------------------------------------------
@@ -150,7 +161,7 @@ SCHEMAS: dict[str, dict[str, Any]] = {
         },
         "required": ["t", "counters"],
     },
-    # Foxglove recognises these two by schema name; the schemas list the fields we write.
+    # Foxglove recognises these by schema name; the schemas list the fields we write.
     "foxglove.PoseInFrame": {
         "title": "foxglove.PoseInFrame",
         "type": "object",
@@ -164,6 +175,27 @@ SCHEMAS: dict[str, dict[str, Any]] = {
                     "orientation": {
                         "type": "object",
                         "properties": {k: {"type": "number"} for k in ("x", "y", "z", "w")},
+                    },
+                },
+            },
+        },
+    },
+    "foxglove.PosesInFrame": {
+        "title": "foxglove.PosesInFrame",
+        "type": "object",
+        "properties": {
+            "timestamp": _TIME_SCHEMA,
+            "frame_id": {"type": "string"},
+            "poses": {
+                "type": "array",
+                "items": {
+                    "type": "object",
+                    "properties": {
+                        "position": _VEC3_SCHEMA,
+                        "orientation": {
+                            "type": "object",
+                            "properties": {k: {"type": "number"} for k in ("x", "y", "z", "w")},
+                        },
                     },
                 },
             },

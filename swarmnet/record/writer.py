@@ -31,18 +31,21 @@ from swarmnet.record.loop_text import (
     neighbours_head,
     neighbours_json,
     points,
+    poses_array_json,
     poses_json,
     states_json,
     vec,
 )
 from swarmnet.record.schema import (
     FRAME_ID,
+    POSE_TOPICS_MAX,
     RECORD_FORMAT,
     SCHEMAS,
     SIM_EPOCH_NS,
     TIME_BASES,
     TOPIC_EVENTS,
     TOPIC_NEIGHBOURS,
+    TOPIC_POSES,
     TOPIC_RADIO_STATS,
     TOPIC_SCENARIO,
     TOPIC_SCENE,
@@ -161,7 +164,10 @@ class RunRecorder:
     """Writes one run to an MCAP file; use as a context manager or call ``close()``.
 
     ``meta`` is the JSON-serialisable scenario description (keys in ``docs/formats.md``).
-    ``uav_poses`` adds the per-UAV ``/uav/<id>/pose`` topics for Foxglove's 3D and plot panels.
+    ``uav_poses``: the poses for Foxglove's 3D panel. None (the default): a ``/uav/<id>/pose``
+    topic per UAV for a swarm of at most ``POSE_TOPICS_MAX`` UAVs (``meta["uavs"]``, else the
+    first loop's count), one ``/swarm/poses`` message a loop for a larger one; True: the
+    topics at any size; False: no poses.
     ``epoch_ns`` is the Unix time (ns) of simulated time 0 and ``time_base`` how it was
     chosen (``TIME_BASES``): both go into the ``swarmnet`` metadata record. ``live`` streams
     every channel and message to a live view as well (``swarmnet.live``); with ``path=None``
@@ -176,7 +182,7 @@ class RunRecorder:
         *,
         flush_interval_s: float = 1.0,
         flush_messages: int = 10_000,
-        uav_poses: bool = True,
+        uav_poses: bool | None = None,
         epoch_ns: int = SIM_EPOCH_NS,
         time_base: str = "sim",
         live: LiveSink | None = None,
@@ -197,7 +203,12 @@ class RunRecorder:
         self._meta: dict[str, Any] = json.loads(meta_json)
         self._flush_interval_s = flush_interval_s
         self._flush_messages = flush_messages
-        self._uav_poses = uav_poses
+        self._uav_poses: bool | None = uav_poses  # None: decided at the first loop
+        self._pose_array = False
+        self._ch_pose_array = -1
+        if uav_poses is None and isinstance(meta.get("uavs"), int):
+            self._uav_poses = meta["uavs"] <= POSE_TOPICS_MAX
+            self._pose_array = not self._uav_poses
         self._closed = False
 
         if path is None:
@@ -339,7 +350,15 @@ class RunRecorder:
             self._neighbours_body = neighbours_text[len(head) :]
         channels = [self._ch_states, self._ch_neighbours, self._ch_radio]
         data = [states_json(loop, t, ids, values, point, finite_all), neighbours_text, graph]
-        if self._uav_poses:
+        if self._uav_poses is None:
+            self._uav_poses = len(ids) <= POSE_TOPICS_MAX
+            self._pose_array = not self._uav_poses
+        if self._pose_array:
+            if self._ch_pose_array < 0:
+                self._ch_pose_array = self._channel(TOPIC_POSES, "foxglove.PosesInFrame")
+            channels.append(self._ch_pose_array)
+            data.append(poses_array_json(ns, values, point, finite_all))
+        elif self._uav_poses:
             poses = self._ch_poses
             for uav in ids:
                 if uav not in poses:  # registered before the loop's messages: one batch

@@ -199,7 +199,7 @@ def test_plain_mcap_reader_sees_json_schema_topics(tmp_path: Path) -> None:
     assert json.loads(metadata["scenario"]["json"]) == META
     assert metadata["scenario"]["name"] == "synthetic"
     assert metadata["swarmnet"] == {
-        "record_format": "3",
+        "record_format": "4",
         "time": "sim",
         "epoch_ns": str(SIM_EPOCH_NS),
     }
