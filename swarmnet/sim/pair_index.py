@@ -3,9 +3,11 @@
 ``NeighbourTables`` keeps its entries sorted by ``key = receiver * n + rank`` and looks up a
 loop's deliveries (about every entry, 220,000 at 1000 UAVs) in it. A binary search of each
 (``np.searchsorted``) took ~4.5 ms a loop there; a dense map of every possible key to its row
-(n * n int32, 4 MB at 1000 UAVs), rewritten only for the rows whose key array changed, takes
-one gather. Above ``DENSE_MAX_PAIRS`` possible keys the map would cost too much memory and
-the binary search is used; both give the same rows (``tests/unit/test_sim_pair_index.py``).
+(n * n int32, 4 MB at 1000 UAVs), written again with one scatter when the key array changed,
+takes one gather (keys no longer in the table are left in the map and caught by checking the
+key at the row found). Above ``DENSE_MAX_PAIRS`` possible keys the map would cost too much
+memory and the binary search is used; both give the same rows
+(``tests/unit/test_sim_pair_index.py``).
 
 ``ProgressIndex`` is the same idea for the progress records that ``SwarmAgent._stalled``
 keeps per pair ever heard (never forgotten): a record number per key, records appended.
@@ -27,8 +29,6 @@ class PairIndex:
         self._map = np.full(pairs if self.dense else 0, -1, np.int32)
         self._for: np.ndarray | None = None
         """The key array ``_map`` holds the rows of (replaced, never changed in place)."""
-        self._mapped = np.zeros(0, np.int64)
-        """A copy of its keys (its memory may be reused once it is replaced)."""
 
     def find(self, table: np.ndarray, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(at, known) for ``keys``: ``known`` where a key is in ``table``, ``at`` its row
@@ -42,7 +42,9 @@ class PairIndex:
             return at, known
         self._sync(table)
         at = self._map[keys].astype(np.int64)
-        known = at >= 0
+        # A key the map does not hold any more may still point somewhere: checked.
+        known = (at >= 0) & (at < m)
+        known &= table[np.where(known, at, 0)] == keys if m else known
         if not known.all():
             missing = np.flatnonzero(~known)
             at[missing] = np.searchsorted(table, keys[missing])
@@ -51,9 +53,8 @@ class PairIndex:
     def _sync(self, table: np.ndarray) -> None:
         if table is self._for:
             return
-        self._map[self._mapped] = -1
         self._map[table] = np.arange(len(table), dtype=np.int32)
-        self._for, self._mapped = table, table.copy()
+        self._for = table
 
 
 class ProgressIndex:

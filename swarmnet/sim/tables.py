@@ -369,10 +369,10 @@ class NeighbourTables:
         best, since = self._p_best[at], self._p_since[at]
         renew = (distance <= best - c.progress_m) | (best == np.inf)
         if renew.any():
-            best = np.where(renew, distance, best)
             since = np.where(renew, now, since)
-            self._p_best[at] = best
-            self._p_since[at] = since
+            changed = at[renew]  # only these records change
+            self._p_best[changed] = distance[renew]
+            self._p_since[changed] = now
         return (now - since >= c.patience_s) & (distance - mine > c.behind_m)
 
 
