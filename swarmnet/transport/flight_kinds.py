@@ -14,11 +14,10 @@ from typing import Any
 from swarmnet.core.types import Odometry
 from swarmnet.transport.messages import RADIO_ID, RxBatch, TruthState, TxFrame
 from swarmnet.transport.rx_rows import (
-    check_rows,
+    decode_rows,
     odometry_record,
     pack_due,
     unpack_due,
-    unpack_rows,
 )
 from swarmnet.transport.validate import (
     MAX_BATCH,
@@ -116,12 +115,11 @@ def _dec_tx(d: dict[str, Any], src: int, seq: int, t: float) -> TxFrame:
 def _dec_rx(d: dict[str, Any], src: int, seq: int, t: float) -> RxBatch:
     if src != RADIO_ID:
         raise Rejected(SENDER, f"rx batch from {src}, only the radio ({RADIO_ID}) may send it")
-    rows = field(d, "o")
-    n = check_rows(rows, "o")
+    odometry = decode_rows(field(d, "o"), "o")
     due = d.get("due")
-    due_times = () if due is None else unpack_due(due, n, "due")
+    due_times = () if due is None else unpack_due(due, len(odometry), "due")
     receiver = check_uav_id(field(d, "dst"), "dst")
-    return RxBatch(receiver, seq, t, unpack_rows(rows), due_times)  # type: ignore[arg-type]
+    return RxBatch(receiver, seq, t, odometry, due_times)
 
 
 def _dec_truth(d: dict[str, Any], src: int, seq: int, t: float) -> TruthState:

@@ -6,10 +6,10 @@ batch's entries as one msgpack ``bin`` (``o``) and their delivery times, if any,
 (``due``: float64 each). Schema v1 sent a msgpack array of nine numbers per entry: the radio
 packed 63 of them per receiver per loop at 64 UAVs and every UAV unpacked and checked them
 field by field, ~2 µs an entry of Python on both ends (issue 13). Here the radio builds a
-frame's record once and joins records per receiver; a receiver checks a whole batch with a
-handful of numpy reductions over a view of the bytes (no copy) and unpacks it in one
-``struct.iter_unpack`` call. Float64 in and out, so lockstep still reproduces ``swarm sim``
-bit for bit.
+frame's record once and joins records per receiver; a receiver unpacks a batch in one
+``struct.iter_unpack`` call and checks it with a handful of numpy reductions over a view of
+the bytes (no copy; a batch of fewer than ``VECTOR_FROM`` rows row by row). Float64 in and
+out, so lockstep still reproduces ``swarm sim`` bit for bit.
 
 The checks are the v1 checks, with the same reasons: an id outside 0..9999 is ``sender``, a
 negative seq, a stamp outside 0..1e10, a position component beyond 1e5 m or a speed above
@@ -111,18 +111,31 @@ def _first_bad(blob: bytes, name: str) -> Rejected:
     return Rejected(RANGE, f"{name}: a row out of bounds")  # not reached: the checks agree
 
 
-def check_rows(blob: object, name: str = "o") -> int:
-    """How many valid entries ``blob`` holds; ``Rejected`` naming the first bad one."""
+VECTOR_FROM: Final = 24
+"""Batches of at least this many rows are checked with numpy reductions (~13 µs whatever the
+size), smaller ones row by row in one boolean expression each (~0.5 µs a row): a 1-entry
+batch decoded in 21 µs the numpy way against 6 µs in schema v1."""
+
+
+def _row_ok(r: tuple[float, ...]) -> bool:
+    """One unpacked row within bounds (ints and floats by construction of ``ROW``)."""
+    lim = MAX_ABS_POSITION_M
+    return (
+        0 <= r[0] <= MAX_UAV_ID and r[1] >= 0 and 0.0 <= r[2] <= MAX_STAMP_S
+        and -lim <= r[3] <= lim and -lim <= r[4] <= lim and -lim <= r[5] <= lim
+        and r[6] * r[6] + r[7] * r[7] + r[8] * r[8] <= _SPEED2
+    )  # fmt: skip
+
+
+def decode_rows(blob: object, name: str = "o") -> tuple[Odometry, ...]:
+    """The entries of ``blob``, in their order; ``Rejected`` naming the first bad one."""
     n = _entries(blob, name)
     assert type(blob) is bytes
-    if n and not _plainly_valid(blob, n):
+    rows = list(ROW.iter_unpack(blob))
+    valid = _plainly_valid(blob, n) if n >= VECTOR_FROM else all(map(_row_ok, rows))
+    if not valid:
         raise _first_bad(blob, name)
-    return n
-
-
-def unpack_rows(blob: bytes) -> tuple[Odometry, ...]:
-    """The entries of checked rows (``check_rows`` first), in their order."""
-    return tuple(Odometry(r[0], r[1], r[2], r[3:6], r[6:9]) for r in ROW.iter_unpack(blob))
+    return tuple(Odometry(r[0], r[1], r[2], r[3:6], r[6:9]) for r in rows)
 
 
 def unpack_due(blob: object, entries: int, name: str = "due") -> tuple[float, ...]:

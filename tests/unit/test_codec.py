@@ -24,7 +24,7 @@ from swarmnet.transport.messages import (
     TxFrame,
 )
 from swarmnet.transport.rejects import RejectCounter
-from swarmnet.transport.rx_rows import MAX_ROWS_BYTES, ROW
+from swarmnet.transport.rx_rows import MAX_ROWS_BYTES, ROW, VECTOR_FROM
 
 ODOM = Odometry(3, 41, 12.5, (1.0, -2.0, 3.5), (0.5, 0.0, -0.25))
 
@@ -234,8 +234,12 @@ def test_wrong_types_in_batch() -> None:
         (7, math.nan, validate.NONFINITE, "o[2].vel[1]"),
     ],
 )
-def test_bad_binary_row_names_its_entry(index: int, value: float, reason: str, where: str) -> None:
-    d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM,) * 4)))
+@pytest.mark.parametrize("entries", [4, 30])  # checked row by row, and with numpy
+def test_bad_binary_row_names_its_entry(
+    index: int, value: float, reason: str, where: str, entries: int
+) -> None:
+    assert (entries >= VECTOR_FROM) == (entries == 30)
+    d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM,) * entries)))
     d["o"] = _with_field(_with_field(d["o"], 2, index, value), 3, index, value)
     with pytest.raises(Rejected) as info:
         decode(msgpack.packb(d), RxBatch)
@@ -243,8 +247,9 @@ def test_bad_binary_row_names_its_entry(index: int, value: float, reason: str, w
     assert info.value.detail.startswith(where)  # the first bad row, not the second
 
 
-def test_speed_over_the_limit_in_a_binary_row() -> None:
-    d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM,))))
+@pytest.mark.parametrize("entries", [1, 30])
+def test_speed_over_the_limit_in_a_binary_row(entries: int) -> None:
+    d = msgpack.unpackb(encode(RxBatch(3, 1, 1.0, (ODOM,) * entries)))
     d["o"] = _with_field(_with_field(d["o"], 0, 6, 90.0), 0, 7, 90.0)  # 127 m/s
     assert reason_of(msgpack.packb(d), RxBatch) == validate.RANGE
 
