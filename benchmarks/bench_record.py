@@ -7,7 +7,7 @@ Per size: ``simulate()`` without a recorder and with a ``RunRecorder`` writing a
 ``run.mcap`` (median of ``--repeat`` runs, 1000 UAVs once), the difference per loop and as a
 share of the loop, and the file's size. Then the recorder alone: the run's recorder calls are
 captured once and replayed into a fresh ``RunRecorder`` (so the simulation's own time is out),
-for each chunk compression, followed by a cProfile table of the replay at the largest size.
+for each chunk compression, followed by a cProfile table of the replay at each size.
 
 Worlds: ``forest9_3d`` (9 UAVs, 60 s), the same forest grown to 100 UAVs (spread with
 sqrt(N), 10 s) and the free-space 1000-UAV swarm of ``bench_sim.py`` (20 m radio, 3 s from
@@ -133,7 +133,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--sizes", type=int, nargs="+", default=[9, 100, 1000])
-    parser.add_argument("--profile-lines", type=int, default=22)
+    parser.add_argument("--profile-lines", type=int, default=14)
     args = parser.parse_args()
     when = time.strftime("%H:%M", time.gmtime())
     print(f"load average {os.getloadavg()[0]:.1f} (2 shared cores), {when} UTC\n")
@@ -164,18 +164,20 @@ def main() -> None:
             print(f"| {n} | {compression} | {cpu / sc.loops * 1e3:.2f} "
                   f"({wall / sc.loops * 1e3:.2f}) | {size / 1e6:.1f} |", flush=True)  # fmt: skip
 
-    n = max(captures)
-    sc, capture = captures[n]
-    profile = cProfile.Profile()
-    with tempfile.TemporaryDirectory() as tmp, RunRecorder(Path(tmp) / "r.mcap", sc.meta()) as rec:
-        profile.enable()
-        capture.replay(rec)
-        profile.disable()
-    text = io.StringIO()
-    stats = pstats.Stats(profile, stream=text).sort_stats("tottime")
-    stats.print_stats(args.profile_lines)
-    print(f"\nProfile of the replay, {n} UAVs, {sc.loops} loops:\n")
-    print("```\n" + text.getvalue().strip() + "\n```")
+    for n, (sc, capture) in captures.items():
+        profile = cProfile.Profile()
+        with (
+            tempfile.TemporaryDirectory() as tmp,
+            RunRecorder(Path(tmp) / "r.mcap", sc.meta()) as rec,
+        ):
+            profile.enable()
+            capture.replay(rec)
+            profile.disable()
+        text = io.StringIO()
+        stats = pstats.Stats(profile, stream=text).sort_stats("tottime")
+        stats.print_stats(args.profile_lines)
+        print(f"\nProfile of the replay, {n} UAVs, {sc.loops} loops:\n")
+        print("```\n" + text.getvalue().strip() + "\n```")
 
 
 if __name__ == "__main__":
