@@ -48,17 +48,35 @@ def test_closed_form_agrees_with_fcl(obstacle: Obstacle, p) -> None:  # type: ig
     q = mine.point
     assert contains(obstacle, q, 1e-9) and not contains(obstacle, q, -1e-9)
     assert math.isclose(math.dist(p, q), abs(mine.distance), abs_tol=1e-9)
-    if ref.distance > 0.0:
-        # Outside: never farther than FCL, never nearer than the AABB (a lower bound).
-        assert mine.distance <= ref.distance + tol
+    if mine.distance > 0.0:
+        # Outside by the closed form's own sign: never nearer than the AABB (a lower bound).
+        # FCL's sign is no guide within its tolerance of the surface: 1.2e-7 m inside a
+        # cylinder it measures +6e-7 m (test_fcl_calls_a_point_just_inside_a_cylinder_outside).
         lo, hi = aabb(obstacle)
         gap = [max(lo[k] - p[k], 0.0, p[k] - hi[k]) for k in range(3)]
         assert mine.distance >= math.sqrt(sum(g * g for g in gap)) - 1e-12
+    if ref.distance > 0.0:
+        # Outside by FCL: never farther than FCL.
+        assert mine.distance <= ref.distance + tol
         if math.isclose(mine.distance, ref.distance, abs_tol=tol) and ref.distance > 0.05:
             for a, b in zip(mine.normal, ref.normal, strict=True):
                 assert math.isclose(a, b, abs_tol=0.05)
     else:
         assert math.isclose(mine.distance, ref.distance, abs_tol=tol)
+
+
+def test_fcl_calls_a_point_just_inside_a_cylinder_outside() -> None:
+    """The case hypothesis found: 1.2e-7 m inside a tree's surface the closed form is negative
+    and FCL positive, both within FCL's tolerance; the checks above take each sign for what it
+    is and still hold."""
+    c = Cylinder(1.3, -2.1, 0.5, 0.0, 10.0)
+    field = ObstacleField((c,), closed_form=True)
+    r = 0.5 - 1.2e-7
+    p = (1.3 + r * math.cos(0.3), -2.1 + r * math.sin(0.3), 4.0)
+    mine, ref = field.query(0, p), field.query_fcl(0, p)
+    assert mine.distance < 0.0 < ref.distance
+    assert math.isclose(mine.distance, ref.distance, abs_tol=fcl_tolerance(ref.distance))
+    test_closed_form_agrees_with_fcl.hypothesis.inner_test(c, p)
 
 
 def test_fcl_misses_the_nearest_point_of_a_box_edge() -> None:
