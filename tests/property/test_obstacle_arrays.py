@@ -59,8 +59,20 @@ def test_closed_form_agrees_with_fcl(obstacle: Obstacle, p) -> None:  # type: ig
         # Outside by FCL: never farther than FCL.
         assert mine.distance <= ref.distance + tol
         if math.isclose(mine.distance, ref.distance, abs_tol=tol) and ref.distance > 0.05:
+            # FCL's witness point may sit a distance s along the surface from the nearest
+            # point; that makes its distance longer by about s^2 / 2d (less on a convex
+            # surface) and turns its normal by about s / d, so by up to sqrt(2 * excess / d).
+            # Level with a cylinder's rim its witness is off by 0.0125 m at d = 0.12 m
+            # (test_fcl_turns_the_normal_level_with_a_rim); elsewhere it is within 0.05.
+            excess = max(ref.distance - mine.distance, 0.0)
+            turn = 0.05 + math.sqrt(2.0 * excess / ref.distance)
             for a, b in zip(mine.normal, ref.normal, strict=True):
-                assert math.isclose(a, b, abs_tol=0.05)
+                assert math.isclose(a, b, abs_tol=turn)
+    if mine.distance > 0.0:
+        # The closed form's normal is the direction from its nearest point, exactly.
+        away = [(p[k] - q[k]) / mine.distance for k in range(3)]
+        for a, b in zip(mine.normal, away, strict=True):
+            assert math.isclose(a, b, abs_tol=1e-9)
     else:
         assert math.isclose(mine.distance, ref.distance, abs_tol=tol)
 
@@ -76,6 +88,20 @@ def test_fcl_calls_a_point_just_inside_a_cylinder_outside() -> None:
     mine, ref = field.query(0, p), field.query_fcl(0, p)
     assert mine.distance < 0.0 < ref.distance
     assert math.isclose(mine.distance, ref.distance, abs_tol=fcl_tolerance(ref.distance))
+    test_closed_form_agrees_with_fcl.hypothesis.inner_test(c, p)
+
+
+def test_fcl_turns_the_normal_level_with_a_rim() -> None:
+    """The other case hypothesis found: level with the bottom rim of a tree FCL's witness point
+    is 0.0125 m round the rim from the nearest point; its distance is 8.4e-4 m long and its
+    normal 0.08 off, while the closed form's normal points straight from the rim."""
+    c = Cylinder(0.0, 0.0, 0.7421875, 0.0, 5.0)
+    p = (0.625, 0.59375, 0.0)
+    field = ObstacleField((c,), closed_form=True)
+    mine, ref = field.query(0, p), field.query_fcl(0, p)
+    assert 5e-4 < ref.distance - mine.distance < fcl_tolerance(ref.distance)
+    assert max(abs(a - b) for a, b in zip(mine.normal, ref.normal, strict=True)) > 0.05
+    assert mine.normal[2] == 0.0
     test_closed_form_agrees_with_fcl.hypothesis.inner_test(c, p)
 
 
