@@ -40,6 +40,11 @@ def fcl_tolerance(distance: float) -> float:
 @settings(max_examples=150, deadline=None)
 @given(st.one_of(cylinder, box), point)
 def test_closed_form_agrees_with_fcl(obstacle: Obstacle, p) -> None:  # type: ignore[no-untyped-def]
+    check_against_fcl(obstacle, p)
+
+
+def check_against_fcl(obstacle: Obstacle, p: tuple[float, float, float]) -> None:
+    """The closed form's distance, nearest point and normal against FCL's at point p."""
     field = ObstacleField((obstacle,), closed_form=True)
     mine, ref = field.query(0, p), field.query_fcl(0, p)
     tol = fcl_tolerance(ref.distance)
@@ -88,7 +93,7 @@ def test_fcl_calls_a_point_just_inside_a_cylinder_outside() -> None:
     mine, ref = field.query(0, p), field.query_fcl(0, p)
     assert mine.distance < 0.0 < ref.distance
     assert math.isclose(mine.distance, ref.distance, abs_tol=fcl_tolerance(ref.distance))
-    test_closed_form_agrees_with_fcl.hypothesis.inner_test(c, p)
+    check_against_fcl(c, p)
 
 
 def test_fcl_turns_the_normal_level_with_a_rim() -> None:
@@ -102,7 +107,7 @@ def test_fcl_turns_the_normal_level_with_a_rim() -> None:
     assert 5e-4 < ref.distance - mine.distance < fcl_tolerance(ref.distance)
     assert max(abs(a - b) for a, b in zip(mine.normal, ref.normal, strict=True)) > 0.05
     assert mine.normal[2] == 0.0
-    test_closed_form_agrees_with_fcl.hypothesis.inner_test(c, p)
+    check_against_fcl(c, p)
 
 
 def test_fcl_misses_the_nearest_point_of_a_box_edge() -> None:
