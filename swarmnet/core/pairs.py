@@ -14,7 +14,6 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 SMALL_N = 48
 """Up to this many positions every pair is measured (about 1100 pairs): faster than the
@@ -61,6 +60,9 @@ def close_pairs(positions: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray
     empty = np.zeros(0, dtype=np.int64)
     if finite.size < 2:
         return empty, empty, np.zeros(0)
+    # Imported here: scipy.spatial costs 0.1-0.3 s of start-up that a small swarm never needs.
+    from scipy.spatial import cKDTree
+
     # The candidates from scipy's KD-tree (its own distances, so a radius a hair longer than
     # h: no pair within h is missed), then measured and kept as above (4-5x quicker than a
     # numpy grid of 27 cells at 1000 UAVs: 0.5-1.2 against 2.6-4.9 ms for h = 3 m).
