@@ -86,18 +86,8 @@ class MessageAdder:
             return
         if not data:
             return
-        stats, chunk = self._stats, self._chunk
-        if stats.message_count == 0 or log_time < stats.message_start_time:
-            stats.message_start_time = log_time
-        if log_time > stats.message_end_time:
-            stats.message_end_time = log_time
-        counts = stats.channel_message_counts
-        stats.message_count += len(data)
-        if chunk.num_messages == 0 or log_time < chunk.message_start_time:
-            chunk.message_start_time = log_time
-        if log_time > chunk.message_end_time:
-            chunk.message_end_time = log_time
-        chunk.num_messages += len(data)
+        chunk = self._note(log_time, len(data))
+        counts = self._stats.channel_message_counts
         buffer = chunk.record_writer._buffer
         indices = chunk.message_indices
         offset = buffer.tell()
@@ -117,6 +107,22 @@ class MessageAdder:
         buffer.write(b"".join(parts))
         self._writer._Writer__maybe_finalize_chunk()
 
+    def _note(self, log_time: int, n: int) -> Any:
+        """Count ``n`` messages at ``log_time`` in the file's statistics and the open chunk's
+        times; returns the open chunk."""
+        stats, chunk = self._stats, self._chunk
+        if stats.message_count == 0 or log_time < stats.message_start_time:
+            stats.message_start_time = log_time
+        if log_time > stats.message_end_time:
+            stats.message_end_time = log_time
+        stats.message_count += n
+        if chunk.num_messages == 0 or log_time < chunk.message_start_time:
+            chunk.message_start_time = log_time
+        if log_time > chunk.message_end_time:
+            chunk.message_end_time = log_time
+        chunk.num_messages += n
+        return chunk
+
     def add_same(
         self, channel: int, log_time: int, data: Sequence[bytes], publish_time: int
     ) -> None:
@@ -127,19 +133,9 @@ class MessageAdder:
             return
         if not data:
             return
-        stats, chunk = self._stats, self._chunk
-        if stats.message_count == 0 or log_time < stats.message_start_time:
-            stats.message_start_time = log_time
-        if log_time > stats.message_end_time:
-            stats.message_end_time = log_time
         n = len(data)
-        stats.message_count += n
-        stats.channel_message_counts[channel] += n
-        if chunk.num_messages == 0 or log_time < chunk.message_start_time:
-            chunk.message_start_time = log_time
-        if log_time > chunk.message_end_time:
-            chunk.message_end_time = log_time
-        chunk.num_messages += n
+        chunk = self._note(log_time, n)
+        self._stats.channel_message_counts[channel] += n
         buffer = chunk.record_writer._buffer
         index = chunk.message_indices.get(channel)
         if not index:
