@@ -135,14 +135,9 @@ def state_sum(body: Floats) -> float:
             + body[8] + body[9] + body[10] + body[11] + body[12])  # fmt: skip
 
 
-def mix(thrust: float, mx: float, my: float, mz: float, kc: Floats) -> Floats:
-    """(Motor speeds (4), per-motor base thrust) for a wrench, desaturated: roll/pitch, then
-    thrust, then yaw (``GeometricController.mix``)."""
-    t_lo, t_hi, arm4, yaw4, inv_k = kc[20], kc[21], kc[22], kc[23], kc[24]
-    # Inverse of the allocation in dynamics.Multirotor._wrench (same motor order).
-    rx, ry, rz = mx / arm4, my / arm4, mz / yaw4
-    r0, r1, r2, r3 = -rx - ry, rx + ry, rx - ry, -rx + ry
-    # max(rp) and min(rp) as Python's builtins decide them (the first extreme is kept).
+def extremes(r0: float, r1: float, r2: float, r3: float) -> tuple[float, float]:
+    """(max, min) of four floats as Python's builtins decide them (the first extreme is
+    kept)."""
     hi = r0
     hi = r1 if r1 > hi else hi
     hi = r2 if r2 > hi else hi
@@ -151,18 +146,22 @@ def mix(thrust: float, mx: float, my: float, mz: float, kc: Floats) -> Floats:
     lo = r1 if r1 < lo else lo
     lo = r2 if r2 < lo else lo
     lo = r3 if r3 < lo else lo
+    return hi, lo
+
+
+def mix(thrust: float, mx: float, my: float, mz: float, kc: Floats) -> Floats:
+    """(Motor speeds (4), per-motor base thrust) for a wrench, desaturated: roll/pitch, then
+    thrust, then yaw (``GeometricController.mix``)."""
+    t_lo, t_hi, arm4, yaw4, inv_k = kc[20], kc[21], kc[22], kc[23], kc[24]
+    # Inverse of the allocation in dynamics.Multirotor._wrench (same motor order).
+    rx, ry, rz = mx / arm4, my / arm4, mz / yaw4
+    r0, r1, r2, r3 = -rx - ry, rx + ry, rx - ry, -rx + ry
+    hi, lo = extremes(r0, r1, r2, r3)
     spread = hi - lo
     if spread > t_hi - t_lo:
         k = (t_hi - t_lo) / spread
         r0, r1, r2, r3 = r0 * k, r1 * k, r2 * k, r3 * k
-        hi = r0
-        hi = r1 if r1 > hi else hi
-        hi = r2 if r2 > hi else hi
-        hi = r3 if r3 > hi else hi
-        lo = r0
-        lo = r1 if r1 < lo else lo
-        lo = r2 if r2 < lo else lo
-        lo = r3 if r3 < lo else lo
+        hi, lo = extremes(r0, r1, r2, r3)
     # min(max(thrust / 4, t_lo - min(rp)), t_hi - max(rp)), as the builtins decide it.
     base = thrust / 4.0
     floor = t_lo - lo

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 _COMPILE_SECONDS: dict[str, float] = {}
+_MADE: dict[tuple[Callable[..., Any], ...], dict[str, Callable[..., Any]]] = {}
 
 
 def enabled() -> bool:
@@ -110,6 +111,26 @@ def twins(
             if namespace.get(name) is fn:
                 namespace[name] = compiled[name]
     return compiled
+
+
+def twins_once(functions: Sequence[Callable[..., Any]]) -> dict[str, Callable[..., Any]] | None:
+    """:func:`twins` of ``functions`` made once per process and kept (a family compiles or
+    loads once), or None when compiling is off."""
+    if not enabled():
+        return None
+    family = tuple(functions)
+    made = _MADE.get(family)
+    if made is None:
+        made = twins(family)
+        if made is None:
+            return None
+        _MADE[family] = made
+    return made
+
+
+def made(functions: Sequence[Callable[..., Any]]) -> bool:
+    """Whether :func:`twins_once` has made this family in this process."""
+    return tuple(functions) in _MADE
 
 
 def warm(label: str, call: Callable[[], object]) -> float:

@@ -22,30 +22,27 @@ from swarmnet.sim import compiled
 from swarmnet.sim import fleet_kernel as flk
 
 FAMILY = (
-    fk.forcing, fk.deriv, fk.rotor_step, fk.state_sum, fk.mix, fk.control, fk.rotation,
-    fk.clipped_jerk, fk.propagate_axis, fk.fly_steps, flk.body_row, flk.ref_row, flk.fly_fleet,
+    fk.forcing, fk.deriv, fk.rotor_step, fk.state_sum, fk.extremes, fk.mix, fk.control,
+    fk.rotation, fk.clipped_jerk, fk.propagate_axis, fk.fly_steps,
+    flk.body_row, flk.ref_row, flk.fly_fleet,
 )  # fmt: skip
 """The functions compiled together (``fly_fleet`` and everything it calls)."""
-
-_KERNEL: list[Callable[..., Any]] = []
 
 
 def kernel() -> Callable[..., Any] | None:
     """The compiled ``fly_fleet`` (made once per process), or None when compiling is off."""
-    if not compiled.enabled():
-        return None
-    if not _KERNEL:
-        twins = compiled.twins(FAMILY)
-        if twins is None:
-            return None
-        _KERNEL.append(twins["fly_fleet"])
-    return _KERNEL[0]
+    twins = compiled.twins_once(FAMILY)
+    return None if twins is None else twins["fly_fleet"]
 
 
 def compile_pending() -> bool:
     """Whether making the kernel will compile it (seconds) rather than load it: compiling is
     on and this machine's cache has no code for the current sources."""
-    return compiled.enabled() and not _KERNEL and not compiled.is_cached(FAMILY, "fly_fleet")
+    return (
+        compiled.enabled()
+        and not compiled.made(FAMILY)
+        and not compiled.is_cached(FAMILY, "fly_fleet")
+    )
 
 
 class CompiledFlight:

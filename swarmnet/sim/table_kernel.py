@@ -125,17 +125,9 @@ def hear_merge(
 
 
 FAMILY = (hear_merge,)
-_KERNELS: list[dict[str, Callable[..., Any]]] = []
 
 
 def kernels() -> dict[str, Callable[..., Any]] | None:
     """The compiled ``hear_merge`` by name (made once per process), or None when compiling
     is off."""
-    if not compiled.enabled():
-        return None
-    if not _KERNELS:
-        twins = compiled.twins(FAMILY)
-        if twins is None:
-            return None
-        _KERNELS.append(twins)
-    return _KERNELS[0]
+    return compiled.twins_once(FAMILY)

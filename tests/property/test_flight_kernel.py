@@ -160,7 +160,7 @@ def test_the_compiled_code_has_no_fused_multiply_add() -> None:
     # Compiled afresh (cached code cannot be inspected): a contraction a * b + c -> fma
     # rounds once instead of twice and would break the bits. The CPU here has FMA.
     fk = flight_kernel
-    arithmetic = [fk.forcing, fk.deriv, fk.rotor_step, fk.mix, fk.control, fk.rotation]
+    arithmetic = [fk.forcing, fk.deriv, fk.rotor_step, fk.extremes, fk.mix, fk.control, fk.rotation]
     fresh = compiled.twins(arithmetic, cache=False)  # fly_steps only calls these and adds
     assert fresh is not None
     vehicle = MultirotorVehicle(FlightParams(), (0.0, 0.0, 5.0), 1)
