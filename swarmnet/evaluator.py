@@ -3,10 +3,13 @@
 ``Evaluator(scenario)`` takes each loop's true states as they are flown and keeps only what
 the metrics need:
 
-- the (T, N, 3) positions and velocities and (T, N) obstacle distances and neighbour counts
-  (O(T * N): liveness, goal, side split and the trajectory hash read them at the end); the
-  obstacle distances are measured in batches of many loops (``_measure``), a loop only asks
-  about the UAVs that may penetrate an obstacle (``SafetyCheck.near``);
+- the (T, N, 3) positions and velocities and neighbour counts (O(T * N): liveness, goal,
+  side split and the trajectory hash read them at the end); a loop only asks about the
+  obstacle distances of the UAVs that may penetrate an obstacle (``SafetyCheck.near``).
+  ``min_obstacle_distance_m`` is found at the end from a closed-form lower bound of every
+  UAV-loop, FCL asked only where the bound does not rule the minimum out
+  (``_min_obstacle_distance``); the (T, N) distances themselves are measured, in batches of
+  many loops (``_measure``), only if ``trajectory.obstacle_distance`` is read;
 - per loop, the pairs closer than ``max(d, 2 r)`` found with a grid (``core.pairs``): their
   minimum (the all-time minimum pair distance), the pairs that collided, and, over the final
   quarter, the lattice edges (pairs within ``d``);
@@ -38,7 +41,7 @@ import numpy as np
 
 from swarmnet.core import graph_metrics as g
 from swarmnet.core import metrics as m
-from swarmnet.core.batch_distance import nearest_distance_batch
+from swarmnet.core.batch_distance import nearest_distance_batch, nearest_floor_batch
 from swarmnet.core.pairs import close_pairs, min_pair_distance, pair_distance
 from swarmnet.evaluation import OBSTACLE_RANGE_M, SafetyCheck, SafetyEvent, metrics_dict
 from swarmnet.radio.channel import RadioChannel
@@ -57,6 +60,10 @@ _REACH_CELLS = 1 << 20
 _DISTANCE_ROWS = 1 << 16
 """UAV-loops whose obstacle distances are measured in one batch (bounds its temporaries to
 some tens of MB)."""
+
+_FIRST_ROWS = 16
+"""UAV-loops of the lowest bounds measured first by ``_min_obstacle_distance``: their least
+distance bounds the rest (in a flight, a handful of UAV-loops then remain)."""
 
 _GRID_CELLS = 16.0
 """A swarm this many radio ranges squared wide finds its links with the grid instead."""
@@ -134,12 +141,10 @@ class Evaluator:
         self._pairs(k, row, pairs)
         self._reach(k, row)
         self.loops_done = k + 1
-        if (self.loops_done - self._measured) * len(self.ids) >= _DISTANCE_ROWS:
-            self._measure()
         return events
 
     def _measure(self) -> None:
-        """The obstacle distances of the loops taken since the last call, in one batch.
+        """The obstacle distances of the loops taken since the last call, in batches.
 
         ``SafetyCheck.loop``'s numbers (``nearest_distance_batch``: FCL's, row by row the
         scalar query's), measured many loops at once: the batch's array steps are paid once
@@ -147,13 +152,71 @@ class Evaluator:
         """
         a, b = self._measured, self.loops_done
         if b > a and len(self.safety.field):
-            rows = self.positions[a:b].reshape(-1, 3)
-            found = nearest_distance_batch(self.safety.field, rows, OBSTACLE_RANGE_M)
-            self.obstacle_distance[a:b] = found.reshape(b - a, -1)
+            step = max(1, _DISTANCE_ROWS // max(1, len(self.ids)))
+            for c in range(a, b, step):
+                d = min(b, c + step)
+                rows = self.positions[c:d].reshape(-1, 3)
+                found = nearest_distance_batch(self.safety.field, rows, OBSTACLE_RANGE_M)
+                self.obstacle_distance[c:d] = found.reshape(d - c, -1)
         for k, rows, distance in self._near_found:
             self.obstacle_distance[k, rows] = distance
         self._near_found.clear()
         self._measured = b
+
+    def _min_obstacle_distance(self) -> float | None:
+        """The least finite value ``trajectory.obstacle_distance`` holds (None if none), with
+        FCL asked about few UAV-loops.
+
+        Every UAV-loop not measured yet gets its ``nearest_floor_batch`` (closed forms, no
+        FCL): its distance is never below it. The ``_FIRST_ROWS`` lowest bounds are measured;
+        their least distance ``best`` (with the near UAVs' kept ones) then rules out every
+        UAV-loop whose bound is above it, and the few left are measured too: the minimum
+        of the same numbers as the whole array, bit for bit.
+        """
+        measured = self.obstacle_distance[: self._measured]
+        finite = measured[np.isfinite(measured)]
+        best = float(finite.min()) if finite.size else math.inf
+        a, b = self._measured, self.loops_done
+        field, n = self.safety.field, len(self.ids)
+        if b == a or not len(field):
+            return best if math.isfinite(best) else None
+        for _k, _rows, distance in self._near_found:
+            if distance.size:
+                best = min(best, float(distance.min()))
+        step = max(1, _DISTANCE_ROWS // max(1, n))
+        bound = np.concatenate(
+            [
+                nearest_floor_batch(field, self.positions[c : min(b, c + step)].reshape(-1, 3),
+                                    OBSTACLE_RANGE_M)
+                for c in range(a, b, step)
+            ]
+        )  # fmt: skip
+        for k, rows, _distance in self._near_found:
+            bound[(k - a) * n + rows] = math.inf  # their kept numbers are in best already
+        order = np.argsort(bound, kind="stable")
+        first = order[:_FIRST_ROWS]
+        first = first[np.isfinite(bound[first])]
+        best = min(best, self._measured_min(first, a))
+        rest = order[_FIRST_ROWS:]
+        rest = rest[(bound[rest] <= best) & np.isfinite(bound[rest])]  # all while best is inf
+        best = min(best, self._measured_min(rest, a))
+        return best if math.isfinite(best) else None
+
+    def _measured_min(self, at: np.ndarray, a: int) -> float:
+        """The least of ``nearest_distance_batch`` over the UAV-loops ``at`` (flat indices
+        of the loops from ``a``), inf if none is finite."""
+        if at.size == 0:
+            return math.inf
+        rows = self.positions[a:].reshape(-1, 3)
+        best = math.inf
+        for c in range(0, at.size, _DISTANCE_ROWS):
+            found = nearest_distance_batch(
+                self.safety.field, rows[at[c : c + _DISTANCE_ROWS]], OBSTACLE_RANGE_M
+            )
+            found = found[np.isfinite(found)]
+            if found.size:
+                best = min(best, float(found.min()))
+        return best
 
     def _pairs(self, k: int, row: np.ndarray, pairs: tuple[np.ndarray, ...]) -> None:
         d = pairs[2]
@@ -200,13 +263,18 @@ class Evaluator:
 
     @property
     def trajectory(self) -> m.Trajectory:
-        """The states taken so far as a ``Trajectory`` (``reach`` None: it was streamed)."""
-        self._measure()
+        """The states taken so far as a ``Trajectory`` (``reach`` None: it was streamed);
+        its ``obstacle_distance`` is measured when first read."""
         k = self.loops_done
+
+        def obstacle_distance() -> np.ndarray:
+            self._measure()
+            return self.obstacle_distance[:k]
+
         return m.Trajectory(
             self.positions[:k],
             self.velocities[:k],
-            self.obstacle_distance[:k],
+            obstacle_distance,
             self.neighbour_counts[:k],
         )
 
@@ -218,9 +286,7 @@ class Evaluator:
         """
         if self.loops_done != self.scenario.loops:
             raise ValueError(f"{self.loops_done} of {self.scenario.loops} loops evaluated")
-        self._measure()
         n = len(self.ids)
-        finite = self.obstacle_distance[np.isfinite(self.obstacle_distance)]
         edges = np.concatenate(self._edges) if self._edges else np.zeros(0)
         lattice: dict[str, float | None] = {"edge_mean_m": None, "edge_std_m": None}
         if n >= 2 and edges.size:
@@ -243,7 +309,7 @@ class Evaluator:
             self.velocities,
             min_pair_distance_m=min_pair,
             collisions=len(self.safety.collided),
-            min_obstacle_distance_m=float(finite.min()) if finite.size else None,
+            min_obstacle_distance_m=self._min_obstacle_distance(),
             obstacle_penetrations=len(self.safety.penetrating),
             lattice=lattice,
             swarm=swarm,

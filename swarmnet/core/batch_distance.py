@@ -88,6 +88,40 @@ def nearest_distance_batch(
         radius = min(radius * 2.0, max_range)
 
 
+def nearest_floor_batch(
+    field: ObstacleField, positions: np.ndarray, max_range: float
+) -> np.ndarray:
+    """A lower bound on ``nearest_distance_batch(field, positions, max_range)``, row by row,
+    without any FCL call: a row's value is FCL's distance of one of its candidates (or inf),
+    never below the least ``fcl_floor`` of their closed forms (their closed forms themselves
+    on a ``closed_form`` field). inf for rows without a candidate (NaN rows included), -inf
+    for every finite row of an unbounded search (no candidates to bound it by).
+    """
+    n = positions.shape[0]
+    out = np.full(n, math.inf)
+    finite = np.flatnonzero(np.isfinite(positions).all(axis=1))
+    if not len(field) or finite.size == 0:
+        return out
+    if not max_range < 1e6:
+        out[finite] = -math.inf
+        return out
+    p = positions[finite]
+    arrays = field.arrays
+    ui, j, gap2 = candidate_pairs(arrays, p, max_range)
+    keep = np.flatnonzero(gap2 < max_range * max_range)
+    if keep.size == 0:
+        return out
+    ui, j = ui[keep], j[keep]
+    if field.closed_form:
+        floor, _ = surface_hits(arrays, p[ui], j)
+    else:
+        floor = fcl_floor(estimate(arrays, p[ui], j))
+    # candidate_pairs gives each row's pairs together, rows ascending: one minimum per run.
+    rows, first = np.unique(ui, return_index=True)
+    out[finite[rows]] = np.minimum.reduceat(floor, first)
+    return out
+
+
 def _first_min(values: np.ndarray, starts: np.ndarray) -> np.ndarray:
     """Index into ``values`` of each segment's minimum (segments begin at ``starts``)."""
     lowest = np.minimum.reduceat(values, starts)

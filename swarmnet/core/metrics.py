@@ -7,8 +7,9 @@ lambda_2(Laplacian) / N of the radio-reach graph; "final" means the final 25 % o
 
 from __future__ import annotations
 
+import functools
 import hashlib
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,13 +27,20 @@ class Trajectory:
 
     positions: np.ndarray
     velocities: np.ndarray
-    obstacle_distance: np.ndarray
-    """(T, N) signed distance from each UAV to the nearest obstacle surface (inf if none)."""
+    obstacle_distances: np.ndarray | Callable[[], np.ndarray]
+    """The (T, N) ``obstacle_distance``, or what measures it when first read (the streaming
+    evaluator's: ``metrics.json`` needs only their minimum, found without most of them)."""
     neighbour_counts: np.ndarray
     """(T, N) how many neighbours each UAV's table held."""
     reach: np.ndarray | None = None
     """(T, N, N) bool: the radio-reach graph each loop; None from the streaming evaluator
     (``swarmnet.evaluation.reach_graphs`` computes it from the positions)."""
+
+    @functools.cached_property
+    def obstacle_distance(self) -> np.ndarray:
+        """(T, N) signed distance from each UAV to the nearest obstacle surface (inf if none)."""
+        given = self.obstacle_distances
+        return given if isinstance(given, np.ndarray) else given()
 
 
 def final_slice(n_loops: int) -> slice:

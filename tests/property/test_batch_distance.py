@@ -11,7 +11,12 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from swarmnet.config import load_scenario
-from swarmnet.core.batch_distance import SMALL_N, NearGrid, nearest_distance_batch
+from swarmnet.core.batch_distance import (
+    SMALL_N,
+    NearGrid,
+    nearest_distance_batch,
+    nearest_floor_batch,
+)
 from swarmnet.core.geometry import ObstacleField, contains
 from swarmnet.core.obstacle_arrays import FCL_SLACK_M, FCL_SLACK_REL, aabb, estimate, surface_hits
 from swarmnet.core.types import Box, Cylinder
@@ -102,6 +107,36 @@ def test_batch_is_nearest_distance_on_random_fields(obs, points, max_range, cell
     assert nearest_distance_batch(field, p, max_range).tolist() == scalar(field, p, max_range)
 
 
+@settings(max_examples=120, deadline=None)
+@given(
+    st.lists(st.one_of(cylinder, box), min_size=1, max_size=12),
+    st.integers(0, 2**32 - 1),
+    st.floats(0.5, 15.0),
+    st.booleans(),
+)
+def test_the_floor_is_never_above_the_distance(obs, seed, max_range, closed_form) -> None:  # type: ignore[no-untyped-def]
+    """``nearest_floor_batch`` bounds ``nearest_distance_batch`` from below on every row (so
+    the evaluator may rule UAV-loops out of the minimum by it); on a closed-form field it
+    is the distance itself."""
+    field = ObstacleField(tuple(obs), closed_form=closed_form)
+    rng = np.random.default_rng(seed)
+    probes = around(field, 60, seed % 1000)
+    surface = [
+        field.query_fcl(int(rng.integers(len(obs))), (q[0], q[1], q[2])).point
+        for q in probes[np.isfinite(probes).all(axis=1)].tolist()
+    ]
+    points = np.concatenate([np.array(surface) + rng.normal(0.0, 0.5, (len(surface), 3)), probes])
+    outside = [not any(contains(o, q) for o in obs) for q in points.tolist()]
+    points = points[np.array(outside)]  # inside, FCL's depth is not repeatable (see above)
+    floor = nearest_floor_batch(field, points, max_range)
+    exact = nearest_distance_batch(field, points, max_range)
+    assert (floor <= exact).all()
+    assert np.isinf(floor[np.isnan(points).any(axis=1)]).all()
+    if closed_form:  # the closed forms are the numbers themselves: the bound is reached
+        finite = np.isfinite(exact)
+        assert (floor[finite] == exact[finite]).all()
+
+
 def test_unbounded_and_empty_queries() -> None:
     field = ObstacleField((Cylinder(0.0, 0.0, 1.0, 0.0, 10.0),))
     far = np.array([[300.0, 0.0, 5.0], [np.nan, 0.0, 0.0]])
@@ -111,6 +146,8 @@ def test_unbounded_and_empty_queries() -> None:
     ]
     assert nearest_distance_batch(field, far, 10.0).tolist() == [math.inf, math.inf]
     assert nearest_distance_batch(ObstacleField(()), far, 10.0).tolist() == [math.inf] * 2
+    assert nearest_floor_batch(field, far, math.inf).tolist() == [-math.inf, math.inf]
+    assert nearest_floor_batch(field, far, 10.0).tolist() == [math.inf, math.inf]
 
 
 @settings(max_examples=100, deadline=None)

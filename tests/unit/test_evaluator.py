@@ -228,3 +228,34 @@ def test_order_grouped_is_order_bit_for_bit() -> None:
         assert (want is None and got is None) or np.float64(want).tobytes() == np.float64(
             got
         ).tobytes()
+
+
+def test_the_minimum_obstacle_distance_is_found_from_few_uav_loops(monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """``finish`` gives the least of the (T, N) distances ``SafetyCheck.loop`` measures, while
+    measuring only the UAV-loops the closed-form floor cannot rule out; the distances
+    themselves are measured when the trajectory's are read."""
+    import swarmnet.evaluator as evaluator
+
+    measured = []
+    original = evaluator.nearest_distance_batch
+
+    def counting(field, positions, max_range):  # type: ignore[no-untyped-def]
+        measured.append(len(positions))
+        return original(field, positions, max_range)
+
+    monkeypatch.setattr(evaluator, "nearest_distance_batch", counting)
+    sc = replace(load_scenario(WORLDS / "forest9_3d.toml", seed=1), duration_s=30.0)
+    r = simulate(sc)
+    p, v = r.positions.copy(), r.trajectory.velocities.copy()
+    want, _ = obstacle_distances(sc, p)
+    finite = want[np.isfinite(want)]
+    assert finite.size > 1000
+    ev = Evaluator(sc)
+    dt = sc.swarm.loop_period_s
+    for k in range(sc.loops):
+        ev.loop(k, (k + 1) * dt, sc.uav_ids, p[k], v[k], r.trajectory.neighbour_counts[k])
+    measured.clear()
+    got = ev.finish()["min_obstacle_distance_m"]
+    assert got == float(finite.min())
+    assert 0 < sum(measured) < 0.05 * finite.size
+    assert ev.trajectory.obstacle_distance.tobytes() == want.tobytes()
