@@ -22,6 +22,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
+from swarmnet.core.flock_kernel import coincident_direction
 from swarmnet.core.geometry import (
     ObstacleField,
     SurfaceHit,
@@ -116,16 +117,6 @@ def separation_force(
         fy += magnitude * uy
         fz += magnitude * uz
     return (fx, fy, fz)
-
-
-def coincident_direction(uav_id: int) -> tuple[float, float]:
-    """The horizontal unit push away from a neighbour seen at my own position, by its id.
-
-    One function of the id (math.cos/sin, which numpy need not round alike), so the batched
-    step (``swarmnet.core.batch_step``) takes the very same numbers.
-    """
-    angle = 2.0 * math.pi * ((uav_id * 0.618033988749895) % 1.0)
-    return (-math.cos(angle), -math.sin(angle))
 
 
 def keep_clear(velocity: Vec3, neighbours: Sequence[Neighbour], clearance: float) -> Vec3:

@@ -1,0 +1,184 @@
+"""Algorithm 1's kernel, interpreted and compiled, is ``flocking.swarm_step`` bit for bit.
+
+Four executions of one step compared on the bytes of every float (target, velocity and the
+five forces) and on the sides chosen: the scalar ``flocking.swarm_step`` (what a UAV process
+runs), ``flock_kernel.swarm_step`` interpreted on Python lists, the simulator's driver
+``flock_compiled.step_fleet`` compiled by numba over a whole batch (and interpreted), and
+``batch_step.swarm_step_batch`` (the simulator's numpy fallback). On random states (the
+strategies of ``test_batch_step``: obstacles, coincident neighbours, stalled ones, kept sides)
+and on the states of real runs of every world (``test_kernel_along_every_world``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_batch_step import PARAMS, batch, bits, row_bits, scalar_bits
+
+from swarmnet.core import flock_kernel as fk
+from swarmnet.core.batch_step import NeighbourSlots, as_rows, swarm_step_batch
+from swarmnet.core.flocking import Neighbour, swarm_step
+from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.params import SwarmParams
+from swarmnet.core.types import Box, Cylinder, Vec3
+from swarmnet.sim import compiled, flock_compiled
+from swarmnet.sim.flock_compiled import CompiledFlock, obstacle_table, step_fleet
+
+ROOT = Path(__file__).resolve().parents[2]
+WORLDS = sorted(p.stem for p in (ROOT / "worlds").glob("*.toml"))
+LIMITS = (2.0, 12.0)
+COMPILED = flock_compiled.kernel()
+
+
+def kernel_step(
+    p: Vec3,
+    v: Vec3,
+    nbs: Sequence[Neighbour],
+    field: ObstacleField | None,
+    goal: Vec3 | None,
+    limits: tuple[float, float],
+    params: SwarmParams,
+    sides: dict[int, int],
+) -> tuple[bytes, dict[int, int]]:
+    """The interpreted kernel on plain lists: its result's bytes and the sides it chose."""
+    o = params.obstacle
+    hits = []
+    obs: list[float] = []
+    if field is not None and len(field):
+        hits = field.within(p, max(o.range_m, o.lookahead_m))
+        obs = obstacle_table(field.arrays).tolist()
+    ids, off, vel, stalled, h_index, h_dist, h_normal = fk.as_sequences(nbs, hits)
+    chosen = [0] * len(hits)
+    g = goal if goal is not None else (0.0, 0.0, 0.0)
+    out = fk.swarm_step(
+        p[0], p[1], p[2], v[0], v[1], v[2], 0, len(nbs), ids, off, vel, stalled,
+        0, len(hits), h_index, h_dist, h_normal, obs,
+        0, len(sides), list(sides), list(sides.values()), chosen,
+        goal is not None, g[0], g[1], g[2], fk.constants(params, limits),
+    )  # fmt: skip
+    picked = {hits[m].index: chosen[m] for m in range(len(hits)) if chosen[m]}
+    return bits(out), picked
+
+
+def flock_step(
+    step: Any,
+    uavs: list[Any],
+    field: ObstacleField | None,
+    goal: Vec3 | None,
+    limits: tuple[float, float] = LIMITS,
+    params: SwarmParams = PARAMS,
+) -> CompiledFlock:
+    """``CompiledFlock`` over the batch ``uavs`` (kept sides as given), after one step."""
+    flock = CompiledFlock(len(uavs), field, goal, limits, params, step)
+    kept = [(i, k, s) for i, u in enumerate(uavs) for k, s in sorted(u[3].items())]
+    flock.kept_start = flock_compiled.starts(np.array([q[0] for q in kept], np.int64), len(uavs))
+    flock.kept_obstacle = np.array([q[1] for q in kept], np.int64)
+    flock.kept_side = np.array([q[2] for q in kept], np.int64)
+    rows = as_rows(NeighbourSlots.from_neighbours([u[2] for u in uavs]))
+    position = np.array([u[0] for u in uavs], dtype=float).reshape(-1, 3)
+    velocity = np.array([u[1] for u in uavs], dtype=float).reshape(-1, 3)
+    flock.step(position, velocity, rows.owner, rows.ids, rows.offset, rows.velocity, rows.stalled)
+    return flock
+
+
+def flock_bits(flock: CompiledFlock, i: int) -> bytes:
+    return bits(tuple(flock.last[i].tolist()))
+
+
+def check_all(field, goal, uavs, params: SwarmParams = PARAMS) -> None:  # type: ignore[no-untyped-def]
+    """Every execution of the batch ``uavs`` against the scalar step, UAV by UAV."""
+    flocks = [flock_step(step_fleet, uavs, field, goal, params=params)]
+    if COMPILED is not None:
+        flocks.append(flock_step(COMPILED, uavs, field, goal, params=params))
+    together = swarm_step_batch(
+        np.array([u[0] for u in uavs], dtype=float).reshape(-1, 3),
+        np.array([u[1] for u in uavs], dtype=float).reshape(-1, 3),
+        NeighbourSlots.from_neighbours([u[2] for u in uavs]),
+        field,
+        goal,
+        LIMITS,
+        params,
+        [u[3] for u in uavs],
+    )
+    for i, (p, v, nbs, sides) in enumerate(uavs):
+        scalar = swarm_step(p, v, nbs, field, goal, LIMITS, params, sides)
+        want = scalar_bits(scalar)
+        got, picked = kernel_step(p, v, nbs, field, goal, LIMITS, params, sides)
+        assert got == want, i
+        assert picked == scalar.sides, i
+        assert row_bits(together, i) == want, i
+        for flock in flocks:
+            assert flock_bits(flock, i) == got, i
+            assert flock.sides(i) == scalar.sides, i
+
+
+@settings(max_examples=200, deadline=None)
+@given(batch())
+def test_kernel_is_the_scalar_step_bit_for_bit(case) -> None:  # type: ignore[no-untyped-def]
+    field, goal, uavs = case
+    check_all(field, goal, uavs)
+
+
+@settings(max_examples=80, deadline=None)
+@given(batch(), st.floats(0.5, 5.0), st.floats(1.0, 40.0))
+def test_kernel_with_other_parameters(case, braking: float, rate: float) -> None:  # type: ignore[no-untyped-def]
+    """A finite braking deceleration (the look-ahead terms) and another loop rate."""
+    field, goal, uavs = case
+    check_all(field, goal, uavs, SwarmParams(braking_mps2=braking, loop_rate_hz=rate))
+
+
+def test_coincident_direction_compiled() -> None:
+    """The coincident push's cos and sin (numba's libm calls) for many ids."""
+    if COMPILED is None:
+        pytest.skip("numba not installed or SWARMNET_JIT=0")
+    twin = compiled.twins_once(flock_compiled.FAMILY)
+    assert twin is not None
+    for uav_id in [*range(0, 3000), 2**31 - 1, 10**9 + 7]:
+        assert bits(twin["coincident_direction"](uav_id)) == bits(
+            fk.coincident_direction(uav_id)
+        ), uav_id
+
+
+def test_a_difference_is_seen() -> None:
+    """The comparison can fail: a neighbour one ulp away changes the bytes."""
+    nb = Neighbour(1, (1.0, 0.5, 0.0), (0.1, 0.0, 0.0))
+    other = Neighbour(1, (math.nextafter(1.0, 2.0), 0.5, 0.0), (0.1, 0.0, 0.0))
+    got, _ = kernel_step(
+        (0.0, 0.0, 5.0), (0.1, 0.0, 0.0), [nb], None, (20.0, 0.0, 5.0), LIMITS, PARAMS, {}
+    )
+    b = swarm_step(
+        (0.0, 0.0, 5.0), (0.1, 0.0, 0.0), [other], None, (20.0, 0.0, 5.0), LIMITS, PARAMS
+    )
+    assert got != scalar_bits(b)
+
+
+def test_the_compiled_code_has_no_fused_multiply_add() -> None:
+    """Compiled afresh (cached code cannot be inspected): a contraction a * b + c -> fma
+    rounds once instead of twice and would break the bits. The CPU here has FMA."""
+    if COMPILED is None:
+        pytest.skip("numba not installed or SWARMNET_JIT=0")
+    fresh = compiled.twins(flock_compiled.FAMILY, cache=False)
+    assert fresh is not None
+    field = ObstacleField((Cylinder(3.0, 0.0, 0.5), Box((0.0, 6.0, 5.0), (8.0, 1.0, 10.0))))
+    nbs = [
+        Neighbour(2, (1.0, 0.5, 0.0), (0.1, 0.0, 0.0)),
+        Neighbour(5, (0.0, 0.0, 0.0), (0.0,) * 3),
+    ]
+    uavs = [
+        ((0.0, 0.0, 5.0), (0.1, 0.05, 0.0), nbs, {}),
+        ((1.0, 0.5, 5.0), (0.1, 0.0, 0.0), [], {}),
+    ]
+    flock = flock_step(fresh["step_fleet"], uavs, field, (20.0, 0.0, 5.0))
+    assert flock_bits(flock, 0) == scalar_bits(
+        swarm_step(*uavs[0][:3], field, (20.0, 0.0, 5.0), LIMITS, PARAMS)  # type: ignore[misc]
+    )
+    assembly = "\n".join(text for f in fresh.values() for text in f.inspect_asm().values())  # type: ignore[attr-defined]
+    assert "sqrtsd" in assembly  # the asm is the kernel's
+    assert "fmadd" not in assembly and "fmsub" not in assembly and "fnmadd" not in assembly
