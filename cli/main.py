@@ -134,6 +134,12 @@ def cmd_sim(args: argparse.Namespace) -> int:
         if compile_pending():
             err.print("compiling the multirotor flight stack (first run after an install or")
             err.print("an update; 5-20 s, then cached)")
+    elif args.engine == "batch" and not args.quiet:
+        from swarmnet.sim import flock_compiled
+
+        if flock_compiled.compile_pending():
+            err.print("compiling Algorithm 1 (first run after an install or an update;")
+            err.print("3-10 s, then cached)")
     # The live view is paced at --speed x real time; a plain simulation runs flat out.
     pace = None if live is None else Pacer(scenario.swarm.loop_period_s, args.speed or 1.0)
     try:

@@ -7,7 +7,8 @@ for all UAVs at once:
 2. the radio: every broadcast decided for every receiver in one call, deliveries due by t
    handed over (``BatchRadio``) and taken into the neighbour tables (``NeighbourTables``);
 3. every table pruned, every neighbour localized, Algorithm 1 for all UAVs in one
-   ``swarm_step_batch`` call, and the vehicles flown (``Fleet``).
+   call (compiled: ``swarmnet.sim.flock_compiled``; else ``swarm_step_batch``), and the
+   vehicles flown (``Fleet``).
 
 Same floating-point operations in the same order as the objects of the reference engine,
 so the same trajectory hash, metrics and events (``tests/integration/test_sim_engines.py``).
@@ -31,7 +32,7 @@ from swarmnet.radio.schedule import RadioEvent
 from swarmnet.record import RunRecorder
 from swarmnet.record.graph_arrays import IdLists
 from swarmnet.scenario import Scenario
-from swarmnet.sim import table_kernel
+from swarmnet.sim import flock_compiled, table_kernel
 from swarmnet.sim.fleet import Fleet
 from swarmnet.sim.odometry import BatchOdometry
 from swarmnet.sim.radio import BatchRadio, Delivered
@@ -70,6 +71,8 @@ def simulate(
     tables = NeighbourTables(n, params, goal, compiled=long_run)
     fleet = Fleet(scenario)
     sides: list[dict[int, int]] = [{} for _ in ids]
+    # Algorithm 1 compiled (flock_compiled) when numba is on; else swarm_step_batch.
+    flock = flock_compiled.make(n, field_, goal, scenario.altitude, params)
     per_loop = params.loop_period_s
 
     evaluator = Evaluator(scenario)
@@ -89,7 +92,7 @@ def simulate(
         lost = tables.prune(t)
         target, velocity = _algorithm_1(
             tables, odom_position, goal_distance, odom_velocity * per_loop, t, sorted_ids, sides,
-            field_, goal, scenario.altitude, scenario,
+            field_, goal, scenario.altitude, scenario, flock,
         )  # fmt: skip
         fleet.fly(target, velocity, sensor.bias)
         t_end = (k + 1) * dt
@@ -163,13 +166,16 @@ def _algorithm_1(
     goal: Any,
     altitude: tuple[float, float],
     scenario: Scenario,
+    flock: flock_compiled.CompiledFlock | None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(N, 3) targets and new velocities (m/loop) of one Algorithm-1 step of every UAV."""
+    """(N, 3) targets and new velocities (m/loop) of one Algorithm-1 step of every UAV:
+    ``flock``'s compiled step if given, else ``swarm_step_batch`` (the same floats)."""
     entries, offset, nvel, stalled = tables.neighbours(own_position, own_goal_distance, t, t)
     # The tables' entries are sorted by receiver, then neighbour id: the rows' order.
-    rows = NeighbourRows(
-        entries.receiver, sorted_ids[entries.sender], offset, nvel, stalled, len(own_position)
-    )
+    owner, nb_ids = entries.receiver, sorted_ids[entries.sender]
+    if flock is not None:
+        return flock.step(own_position, own_velocity, owner, nb_ids, offset, nvel, stalled)
+    rows = NeighbourRows(owner, nb_ids, offset, nvel, stalled, len(own_position))
     step = swarm_step_batch(
         own_position, own_velocity, rows, field_, goal, altitude, scenario.swarm, sides
     )

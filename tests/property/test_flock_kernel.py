@@ -22,13 +22,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from test_batch_step import PARAMS, batch, bits, row_bits, scalar_bits
 
+from swarmnet.config import load_scenario
 from swarmnet.core import flock_kernel as fk
 from swarmnet.core.batch_step import NeighbourSlots, as_rows, swarm_step_batch
 from swarmnet.core.flocking import Neighbour, swarm_step
 from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.neighbour_rows import NeighbourRows
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Box, Cylinder, Vec3
-from swarmnet.sim import compiled, flock_compiled
+from swarmnet.sim import compiled, flock_compiled, simulate
 from swarmnet.sim.flock_compiled import CompiledFlock, obstacle_table, step_fleet
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -159,6 +161,91 @@ def test_a_difference_is_seen() -> None:
     assert got != scalar_bits(b)
 
 
+def _rows_as_neighbours(
+    owner: np.ndarray,
+    ids: np.ndarray,
+    off: np.ndarray,
+    vel: np.ndarray,
+    stalled: np.ndarray,
+    i: int,
+) -> list[Neighbour]:
+    at = np.flatnonzero(owner == i).tolist()
+    return [
+        Neighbour(int(ids[k]), tuple(off[k].tolist()), tuple(vel[k].tolist()), bool(stalled[k]))  # type: ignore[arg-type]
+        for k in at
+    ]
+
+
+RUNS = [(w, None, 20.0, ()) for w in WORLDS] + [
+    # Many neighbours, lost and delayed frames (stale, carried-forward rows).
+    (
+        "forest9_3d",
+        30,
+        8.0,
+        (
+            "groups.0.spread_m=9.13",
+            "forest.clear_m=14.61",
+            "radio.loss.iid_p=0.3",
+            "radio.delay.base_s=0.05",
+            "radio.delay.jitter=normal",
+            "radio.delay.jitter_s=0.03",
+        ),
+    ),  # fmt: skip
+]
+
+
+@pytest.mark.parametrize(("world", "uavs", "duration", "overrides"), RUNS)
+def test_kernel_along_every_world(
+    world: str, uavs: int | None, duration: float, overrides: tuple[str, ...], monkeypatch: Any
+) -> None:
+    """Every loop of a real run: the simulator's step (compiled when numba is on, else the
+    driver interpreted) against ``swarm_step`` UAV by UAV and ``swarm_step_batch``, on the
+    very inputs the run gave it (neighbour rows, kept sides, FCL's obstacle hits)."""
+    scenario = load_scenario(
+        ROOT / "worlds" / f"{world}.toml", uavs=uavs, duration_s=duration, overrides=list(overrides)
+    )
+    field = ObstacleField(scenario.obstacles)
+    goal = scenario.goal.position if scenario.goal else None
+    params, limits = scenario.swarm, scenario.altitude
+    checked = {"loops": 0, "sides": 0, "neighbours": 0}
+    real_step = CompiledFlock.step
+
+    def checked_step(self: CompiledFlock, position, velocity, owner, ids, off, vel, stalled):  # type: ignore[no-untyped-def]
+        n = len(position)
+        before = [self.sides(i) for i in range(n)]
+        target, velocity_out = real_step(self, position, velocity, owner, ids, off, vel, stalled)
+        after = [self.sides(i) for i in range(n)]
+        rows = NeighbourRows(owner, ids, off, vel, stalled, n)
+        together = swarm_step_batch(position, velocity, rows, field, goal, limits, params, before)
+        for i in range(n):
+            nbs = _rows_as_neighbours(owner, ids, off, vel, stalled, i)
+            p = tuple(position[i].tolist())
+            v = tuple(velocity[i].tolist())
+            scalar = swarm_step(p, v, nbs, field, goal, limits, params, before[i])  # type: ignore[arg-type]
+            want = scalar_bits(scalar)
+            assert flock_bits(self, i) == want, (world, i)
+            assert after[i] == scalar.sides, (world, i)
+            assert row_bits(together, i) == want, (world, i)
+            assert together.sides[i] == scalar.sides, (world, i)
+            checked["sides"] += bool(scalar.sides)
+            checked["neighbours"] += len(nbs)
+        checked["loops"] += 1
+        return target, velocity_out
+
+    monkeypatch.setattr(CompiledFlock, "step", checked_step)
+    step = COMPILED if COMPILED is not None else step_fleet
+
+    def make(n, field_, goal_, limits_, params_):  # type: ignore[no-untyped-def]
+        return CompiledFlock(n, field_, goal_, limits_, params_, step)
+
+    monkeypatch.setattr(flock_compiled, "make", make)
+    simulate(scenario)
+    assert checked["loops"] == scenario.loops
+    assert checked["neighbours"] > 0
+    if world.startswith(("forest", "cylinder", "wall")):  # they steer round within 20 s
+        assert checked["sides"] > 0, world
+
+
 def test_the_compiled_code_has_no_fused_multiply_add() -> None:
     """Compiled afresh (cached code cannot be inspected): a contraction a * b + c -> fma
     rounds once instead of twice and would break the bits. The CPU here has FMA."""
@@ -182,3 +269,16 @@ def test_the_compiled_code_has_no_fused_multiply_add() -> None:
     assembly = "\n".join(text for f in fresh.values() for text in f.inspect_asm().values())  # type: ignore[attr-defined]
     assert "sqrtsd" in assembly  # the asm is the kernel's
     assert "fmadd" not in assembly and "fmsub" not in assembly and "fnmadd" not in assembly
+
+
+@pytest.mark.parametrize("world", ["forest9_3d", "wall_3d_6"])
+def test_without_numba_the_simulator_keeps_the_batch_step(
+    world: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``SWARMNET_JIT=0``: no kernel, ``swarm_step_batch`` flies, the same trajectory."""
+    scenario = load_scenario(ROOT / "worlds" / f"{world}.toml", duration_s=15.0)
+    fast = simulate(scenario).metrics["trajectory_sha256"]
+    monkeypatch.setenv("SWARMNET_JIT", "0")
+    assert flock_compiled.kernel() is None
+    assert flock_compiled.make(1, None, None, LIMITS, PARAMS) is None
+    assert simulate(scenario).metrics["trajectory_sha256"] == fast
