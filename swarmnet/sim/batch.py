@@ -61,13 +61,13 @@ def simulate(
         detail = event.describe() + ("" if error is None else f" refused: {error}")
         events.append(event_dict(t, "radio", None, detail))
 
-    radio = BatchRadio(channel, ids, scenario.schedule, radio_event)
+    long_run = n * loops >= table_kernel.WORTH_COMPILING_UAV_LOOPS
+    radio = BatchRadio(channel, ids, scenario.schedule, radio_event, compiled=long_run)
     rank = radio.rank
     sorted_ids = np.asarray(ids, np.int64)[np.argsort(rank)]
     id_list = list(ids)
     details = [f"neighbour {nid}" for nid in sorted_ids.tolist()]
     sensor = BatchOdometry(ids, scenario.odometry, scenario.seed, dt)
-    long_run = n * loops >= table_kernel.WORTH_COMPILING_UAV_LOOPS
     tables = NeighbourTables(n, params, goal, compiled=long_run)
     fleet = Fleet(scenario)
     sides: list[dict[int, int]] = [{} for _ in ids]

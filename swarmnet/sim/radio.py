@@ -23,11 +23,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarmnet.radio.batch import DELIVERED, decide
-from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.batch import DELIVERED, add_counters, decide
+from swarmnet.radio.channel import REASONS, RadioChannel
 from swarmnet.radio.near_pairs import NearPairs
 from swarmnet.radio.schedule import RadioEvent, ScheduleCursor, apply_event
-from swarmnet.sim import sparse_decide
+from swarmnet.sim import radio_kernel, sparse_decide
 
 _DUE_SLACK_S = 1e-9
 """As the relay's: float rounding of ``k * dt`` must not push a delivery to the next tick."""
@@ -63,8 +63,13 @@ class BatchRadio:
         uav_ids: tuple[int, ...],
         schedule: tuple[RadioEvent, ...],
         on_event: Callable[[float, RadioEvent, str | None], None],
+        *,
+        compiled: bool = False,
     ) -> None:
         self.channel = channel
+        self._kernels = radio_kernel.kernels() if compiled else None
+        """The compiled round (``radio_kernel``), for the channels it applies to."""
+        self._out: tuple[np.ndarray, ...] = ()
         self.n = len(uav_ids)
         self._by_id = np.argsort(np.asarray(uav_ids, np.int64), kind="stable")
         """Sorted position -> index in ``uav_ids``: the relay's frame and receiver order."""
@@ -103,6 +108,39 @@ class BatchRadio:
             self._every = (fi[other], rj[other])
         return self._every
 
+    def _decide_compiled(
+        self, t: float, pos: np.ndarray, candidates: tuple[np.ndarray, np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``sparse_decide.decide_delivered`` of this tick's round (every UAV's broadcast,
+        stamped ``t``, for every other UAV) by the compiled ``radio_kernel.decide_round``: the
+        same delivered pairs, link states and counters."""
+        assert self._kernels is not None
+        ch, n = self.channel, self.n
+        fi, rj = candidates
+        if not self._out or len(self._out[0]) < len(fi):
+            room = len(fi) + len(fi) // 4
+            self._out = (np.empty(room, np.int64), np.empty(room, np.int64), np.empty(room),
+                         np.empty(room))  # fmt: skip
+        out_f, out_r, out_at, out_again = self._out
+        tallies = np.zeros(3, np.int64)
+        links = ch.links
+        li = links.indices(self._sorted_ids)  # may grow the arrays
+        delivered = self._kernels["decide_round"](
+            fi, rj, np.ascontiguousarray(pos), float(ch._range), li, links.count.shape[0],
+            links.count.reshape(-1), links.bad.reshape(-1), links.last_at.reshape(-1),
+            links.key.reshape(-1), float(t), float(t),
+            *radio_kernel.channel_arguments(ch), out_f, out_r, out_at, out_again, tallies,
+        )  # fmt: skip
+        burst, loss, duplicated = tallies.tolist()
+        sent = n * n - n
+        dropped = {"range": sent - delivered - burst - loss, "burst": burst, "loss": loss}
+        add_counters(
+            ch, sent, delivered, duplicated, np.array([dropped.get(r, 0) for r in REASONS])
+        )
+        # Copies: the buffers are written again next tick, the deliveries may be held.
+        return (out_f[:delivered].copy(), out_r[:delivered].copy(), out_at[:delivered].copy(),
+                out_again[:delivered].copy())  # fmt: skip
+
     def _apply(self, t: float, event: RadioEvent) -> None:
         try:
             apply_event(self.channel, event)
@@ -137,9 +175,12 @@ class BatchRadio:
                 candidates = self._near.pairs(pos, self.channel._range)
             else:
                 candidates = self._all_pairs()
-            fis, rjs, at, again = sparse_decide.decide_delivered(
-                self.channel, stamps, ids, pos, ids, pos, candidates
-            )
+            if self._kernels is not None and radio_kernel.applies(self.channel):
+                fis, rjs, at, again = self._decide_compiled(t, pos, candidates)
+            else:
+                fis, rjs, at, again = sparse_decide.decide_delivered(
+                    self.channel, stamps, ids, pos, ids, pos, candidates
+                )
         else:
             result = decide(self.channel, stamps, ids, [seq] * n, pos, ids, pos)
             # Receiver-major, so deliveries come out grouped by receiver, in frame order.
