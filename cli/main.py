@@ -113,15 +113,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def cmd_sim(args: argparse.Namespace) -> int:
     """``swarm sim``: simulate in this process; metrics.json and run.mcap with --out."""
-    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-
     from cli.live_opts import Pacer, open_foxglove
     from swarmnet.evaluation import check_safety
     from swarmnet.record import RunRecorder
     from swarmnet.sim import simulate
 
     scenario = load_scenario_args(args)
-    live = open_foxglove(args, err.print)
+    live = open_foxglove(args, lambda text: err.print(text))  # rich only if it speaks
     recorder = None
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
@@ -147,6 +145,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
             paced = None if pace is None else _paced(pace)
             result = simulate(scenario, recorder=recorder, progress=paced, engine=args.engine)
         else:
+            from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
             with Progress(
                 TextColumn(f"[bold]{scenario.name}[/] seed {scenario.seed}"),
                 BarColumn(),

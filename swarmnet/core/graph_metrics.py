@@ -13,9 +13,10 @@ three against the dense forms).
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.linalg import eigh_tridiagonal
-from scipy.sparse.csgraph import connected_components
+
+# scipy (sparse, csgraph, linalg) is imported in the functions that use it: a small swarm's
+# run never does (its components below, its lambda_2 dense in core.metrics), and importing
+# it costs `swarm sim` ~0.15 s of start-up.
 
 LANCZOS_TOL = 1e-7
 """Lanczos stops when the Ritz residual of lambda_2 is below this times lambda_max's bound
@@ -29,16 +30,43 @@ _CHECK_EVERY = 8
 
 _MIN_SPEED = 1e-3  # as metrics._MIN_SPEED: slower UAVs have no direction to compare
 
+SMALL_GRAPH = 64
+"""Up to this many nodes ``components`` unites the edges in plain Python (no scipy import)."""
+
 
 def components(n: int, i: np.ndarray, j: np.ndarray) -> int:
     """Connected components of the graph on ``n`` nodes with edges ``(i[k], j[k])``."""
     if n == 0:
         return 0
+    if n <= SMALL_GRAPH:
+        return _components_small(n, i.tolist(), j.tolist())
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
     # scipy's union of the edges in one pass (exact; 8 ms a loop at 1000 UAVs as label
     # propagation in numpy, which needs as many sweeps as the graph is wide).
     graph = sp.csr_array((np.ones(len(i)), (i, j)), shape=(n, n))
     count, _ = connected_components(graph, directed=False)
     return int(count)
+
+
+def _components_small(n: int, i: list[int], j: list[int]) -> int:
+    """``components`` by union-find (the same count: it is exact either way)."""
+    root = list(range(n))
+
+    def find(a: int) -> int:
+        while root[a] != a:
+            root[a] = root[root[a]]
+            a = root[a]
+        return a
+
+    count = n
+    for a, b in zip(i, j, strict=True):
+        ra, rb = find(a), find(b)
+        if ra != rb:
+            root[ra] = rb
+            count -= 1
+    return count
 
 
 def order(velocities: np.ndarray, i: np.ndarray, j: np.ndarray) -> float | None:
@@ -68,6 +96,9 @@ def fiedler_value(
     """
     if n < 2:
         return 0.0, None
+    import scipy.sparse as sp
+    from scipy.linalg import eigh_tridiagonal
+
     degree = (np.bincount(i, minlength=n) + np.bincount(j, minlength=n)).astype(float)
     # The Laplacian as a sparse matrix, no N x N array: a BLAS product of (N, N) costs 11 ms at
     # 1000 UAVs on a loaded 2-core machine (OpenBLAS threads wait on each other), two

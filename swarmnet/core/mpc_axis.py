@@ -22,15 +22,20 @@ from __future__ import annotations
 import functools
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import osqp
-import scipy.sparse as sp
 
 from swarmnet.core.mpc_params import AxisLimits, MpcParams
 from swarmnet.core.types import Vec3
 
-_USABLE = (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+if TYPE_CHECKING:
+    import osqp
+    import scipy.sparse as sp
+
+# osqp and scipy.sparse are imported where a multirotor's planner first needs them: every
+# scenario imports this module (FlightParams), and a kinematic run or UAV process never
+# solves a QP (the two cost ~0.2 s of `swarm sim`'s start-up).
 _ALL = np.logical_and.reduce
 
 
@@ -54,6 +59,8 @@ class _Condensed:
 
 @functools.lru_cache(maxsize=16)
 def _condensed(n: int, dt: float, weights: tuple[float, float, float, float]) -> _Condensed:
+    import scipy.sparse as sparse
+
     a = np.array([[1.0, dt, dt * dt / 2.0], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
     b = np.array([dt**3 / 6.0, dt * dt / 2.0, dt])
     phi = np.zeros((n, 3, 3))  # phi[k] = A^(k+1): state k+1 from x0
@@ -76,8 +83,8 @@ def _condensed(n: int, dt: float, weights: tuple[float, float, float, float]) ->
     # numbers small however far from the origin the UAV flies (fx's p column is fr).
     rows_va = np.vstack([gv, ga])
     return _Condensed(
-        hess_upper=sp.csc_matrix(np.triu(hess)),
-        constraints=sp.csc_matrix(np.vstack([rows_va, np.eye(n)])),
+        hess_upper=sparse.csc_matrix(np.triu(hess)),
+        constraints=sparse.csc_matrix(np.vstack([rows_va, np.eye(n)])),
         # q = fx @ x0 - fr * goal (the goal is held constant over the horizon).
         fx=2.0
         * (
@@ -136,6 +143,8 @@ class AxisPlanner:
             # The built-in algebra named, not looked for: OSQP() would try to import the
             # CUDA and MKL back-ends at every setup (~0.25 ms each), and a run's bits must
             # not depend on which of them happen to be installed.
+            import osqp
+
             self._solver = osqp.OSQP(algebra="builtin")
             self._solver.setup(
                 qp_.hess_upper, np.zeros(n), qp_.constraints, lower, upper,
@@ -188,12 +197,20 @@ class AxisPlanner:
         # "Solved inaccurate" (tolerance not met within max_iter, typically with a constraint
         # active to within eps) is still a usable plan: the jerk is clipped when applied and
         # the reference state is kept inside the box. Anything else is a failure.
-        if result.info.status_val not in _USABLE:
+        if result.info.status_val not in _usable():
             return None
         sol = result.x
         if sol is None or not np.all(np.isfinite(sol)):
             return None
         return [float(j) for j in sol]
+
+
+@functools.cache
+def _usable() -> tuple[int, ...]:
+    """OSQP's statuses of a usable solution."""
+    import osqp
+
+    return (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
 
 
 PlannerFactory = Callable[

@@ -53,6 +53,7 @@ from swarmnet.record.schema import (
     UavSample,
 )
 from swarmnet.record.unchanged import Unchanged
+from swarmnet.record.zstd_level import use_level
 from swarmnet.scenario import obstacles_from_meta
 
 COMPRESSIONS = {
@@ -196,6 +197,8 @@ class RunRecorder:
             raise ValueError(f"need epoch_ns >= 0 and time_base in {TIME_BASES}")
         self._epoch_ns = int(epoch_ns)
         self._time_base = time_base
+        if compression == "zstd":
+            use_level()  # level 1, a compressor kept: half the cost (record.zstd_level)
         try:
             meta_json = json.dumps(dict(meta), sort_keys=True, allow_nan=False)
         except (TypeError, ValueError) as exc:

@@ -1,0 +1,78 @@
+"""``swarm sim`` imports only what the run uses: its start-up is most of a short run's time.
+
+A kinematic run never solves a QP (osqp, scipy.sparse), a swarm of 9 needs neither the
+KD-tree nor the sparse graph algorithms (scipy), ``--quiet`` draws nothing (rich), and a
+plain run has no figures (matplotlib), no bus (zenoh) and no live view (foxglove). Each module
+is ~20-300 ms of start-up (``benchmarks/bench_cli_sim.py``). With compiling on (the default)
+the run loads Algorithm 1 compiled, so numba, and numba itself imports ``scipy.linalg``
+(``numba.np.arraymath`` checks for BLAS when it is imported); with ``SWARMNET_JIT=0``
+neither is imported.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+# Runs `swarm sim` in this fresh interpreter, then prints the top-level packages it imported.
+PROBE = """
+import json, sys
+import cli.main
+code = cli.main.main(sys.argv[1:])
+print(json.dumps({"code": code, "modules": sorted(sys.modules)}))
+"""
+
+NEVER_FOR_A_KINEMATIC_RUN = {"osqp", "scipy.sparse", "rich", "matplotlib", "zenoh", "foxglove"}
+
+
+def imported(*args: str, jit: bool = True) -> set[str]:
+    """Modules and top-level packages a ``swarm`` process with ``args`` imported (it must
+    exit 0)."""
+    env = dict(os.environ)
+    if not jit:
+        env["SWARMNET_JIT"] = "0"
+    proc = subprocess.run(
+        [sys.executable, "-c", PROBE, *args],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        start_new_session=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert report["code"] == 0
+    names = set(report["modules"])
+    return names | {m.partition(".")[0] for m in names}
+
+
+@pytest.mark.parametrize("jit", [False, True])
+def test_kinematic_sim_imports_no_heavy_module_it_does_not_use(tmp_path: Path, jit: bool) -> None:
+    out = tmp_path / "run"
+    modules = imported(
+        "sim", "forest9_3d", "--duration", "2", "--quiet", "--out", str(out), jit=jit
+    )
+    assert {"numpy", "fcl", "mcap", "zstandard"} <= modules  # what it does use
+    assert (out / "run.mcap").stat().st_size > 0
+    assert modules.isdisjoint(NEVER_FOR_A_KINEMATIC_RUN), modules & NEVER_FOR_A_KINEMATIC_RUN
+    if not jit:
+        assert modules.isdisjoint({"numba", "scipy"}), modules & {"numba", "scipy"}
+
+
+@pytest.mark.slow
+def test_multirotor_sim_imports_the_mpc_solver(tmp_path: Path) -> None:
+    """The lazy imports still load what a run needs: the multirotor's planners use OSQP."""
+    modules = imported(
+        "sim", "forest9_3d", "--fidelity", "multirotor", "--duration", "2", "--quiet",
+        "--engine", "reference",
+    )  # fmt: skip
+    assert {"osqp", "scipy.sparse"} <= modules
+    assert modules.isdisjoint({"rich", "matplotlib", "zenoh", "foxglove"})
