@@ -131,7 +131,12 @@ class Evaluator:
             self.velocities[k, cols] = velocities
             self.neighbour_counts[k, cols] = neighbour_counts
         row = self.positions[k]
-        pairs = close_pairs(row, self._pair_h)
+        h = self._pair_h
+        if k < self._final and self._min_pair < h:
+            # Before the final quarter (no lattice edges) only pairs that collide or come
+            # closer than any pair has can change a number: 1.6 -> 0.4 ms at 1000 UAVs.
+            h = max(2.0 * self.scenario.uav_radius_m, self._min_pair)
+        pairs = close_pairs(row, h)
         near = self.safety.near(row)
         events = self.safety.events(t_end, self.ids, row, pairs, near)
         if near[0].size:

@@ -45,7 +45,14 @@ def components(n: int, i: np.ndarray, j: np.ndarray) -> int:
 
     # scipy's union of the edges in one pass (exact; 8 ms a loop at 1000 UAVs as label
     # propagation in numpy, which needs as many sweeps as the graph is wide).
-    graph = sp.csr_array((np.ones(len(i)), (i, j)), shape=(n, n))
+    if len(i) > 1 and not (i[1:] >= i[:-1]).all():
+        graph = sp.csr_array((np.ones(len(i)), (i, j)), shape=(n, n))
+    else:
+        # Edges by ascending i (the evaluator's): the CSR rows as they come, no COO sort
+        # (1.7 -> 1.2 ms at 127,000 edges).
+        indptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(i, minlength=n), out=indptr[1:])
+        graph = sp.csr_array((np.ones(len(i)), j, indptr), shape=(n, n))
     count, _ = connected_components(graph, directed=False)
     return int(count)
 
@@ -75,9 +82,15 @@ def order(velocities: np.ndarray, i: np.ndarray, j: np.ndarray) -> float | None:
     speed = np.linalg.norm(velocities, axis=1)
     moving = speed > _MIN_SPEED
     unit = np.where(moving[:, None], velocities / np.maximum(speed, _MIN_SPEED)[:, None], 0.0)
-    both = moving[i] & moving[j]
-    a, b = i[both], j[both]
-    cos = np.sum(unit[a] * unit[b], axis=1)
+    if moving.all():
+        a, b = i, j
+    else:
+        both = moving[i] & moving[j]
+        a, b = i[both], j[both]
+    # sum(unit[a] * unit[b], axis=1) as column adds: numpy sums the three left to right, so
+    # the same floats, from contiguous columns (5.9 -> 1.7 ms at 127,000 edges).
+    ux, uy, uz = np.ascontiguousarray(unit.T)
+    cos = (ux[a] * ux[b] + uy[a] * uy[b]) + uz[a] * uz[b]
     total = np.bincount(a, cos, n) + np.bincount(b, cos, n)
     count = np.bincount(a, minlength=n) + np.bincount(b, minlength=n)
     has = count > 0

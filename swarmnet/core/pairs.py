@@ -23,6 +23,9 @@ KD-tree (measured on a forest flock, h = 3 m: 40 UAVs 41 against 44 us, 100 UAVs
 _BLOCK = 512
 """Rows per block of the all-pairs fallback (bounds its (block, N, 3) temporary)."""
 
+_COLUMNS_FROM = 1024
+"""From this many pairs ``pair_distance`` gathers column by column (fewer array steps below)."""
+
 
 @functools.lru_cache(maxsize=8)
 def _all_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -37,9 +40,15 @@ def pair_distance(positions: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.nda
     written as column adds it is the same floats (``tests/unit/test_evaluator.py``) at a
     quarter of the time (numpy's reduction over a length-3 axis runs a loop per row).
     """
-    delta = positions[i] - positions[j]
-    sq = delta * delta
-    return np.sqrt((sq[:, 0] + sq[:, 1]) + sq[:, 2])
+    if len(i) < _COLUMNS_FROM:
+        delta = positions[i] - positions[j]
+        sq = delta * delta
+        return np.sqrt((sq[:, 0] + sq[:, 1]) + sq[:, 2])
+    # Many pairs: gathers from each coordinate's own column (contiguous) and the same
+    # operations per pair, so the same floats (3.1 -> 1.1 ms at 127,000 pairs).
+    x, y, z = np.ascontiguousarray(positions.T)
+    dx, dy, dz = x[i] - x[j], y[i] - y[j], z[i] - z[j]
+    return np.sqrt((dx * dx + dy * dy) + dz * dz)
 
 
 def close_pairs(positions: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -259,3 +259,31 @@ def test_the_minimum_obstacle_distance_is_found_from_few_uav_loops(monkeypatch) 
     assert got == float(finite.min())
     assert 0 < sum(measured) < 0.05 * finite.size
     assert ev.trajectory.obstacle_distance.tobytes() == want.tobytes()
+
+
+def test_edge_list_order_and_components_keep_their_numbers() -> None:
+    """``graph_metrics.order`` from contiguous columns is the row-wise sum's number bit for
+    bit (some UAVs still, and all moving); ``components`` the same from edges in any order."""
+    rng = np.random.default_rng(8)
+    n = 600
+    p = rng.uniform(0, 100, (n, 3)) * (1, 1, 0.2)
+    i, j, _ = close_pairs(p, 12.0)
+    assert len(i) > 5000
+    for still in (0, 5):
+        v = rng.normal(size=(n, 3))
+        v[:still] = 0.0
+        speed = np.linalg.norm(v, axis=1)
+        moving = speed > 1e-3
+        unit = np.where(moving[:, None], v / np.maximum(speed, 1e-3)[:, None], 0.0)
+        both = moving[i] & moving[j]
+        a, b = i[both], j[both]
+        cos = np.sum(unit[a] * unit[b], axis=1)
+        total = np.bincount(a, cos, n) + np.bincount(b, cos, n)
+        count = np.bincount(a, minlength=n) + np.bincount(b, minlength=n)
+        assert g.order(v, i, j) == float(np.mean(total[count > 0] / count[count > 0]))
+    i, j, _ = close_pairs(p, 5.0)
+    reach = np.zeros((n, n), dtype=bool)
+    reach[i, j] = reach[j, i] = True
+    shuffled = rng.permutation(len(i))
+    assert g.components(n, i[shuffled], j[shuffled]) == g.components(n, i, j) > 1
+    assert g.components(n, i, j) == m.components(reach)
