@@ -32,7 +32,7 @@ from swarmnet.radio.schedule import RadioEvent
 from swarmnet.record import RunRecorder
 from swarmnet.record.graph_arrays import IdLists
 from swarmnet.scenario import Scenario
-from swarmnet.sim import flock_compiled, table_kernel
+from swarmnet.sim import flock_compiled
 from swarmnet.sim.fleet import Fleet
 from swarmnet.sim.odometry import BatchOdometry
 from swarmnet.sim.radio import BatchRadio, Delivered
@@ -61,18 +61,19 @@ def simulate(
         detail = event.describe() + ("" if error is None else f" refused: {error}")
         events.append(event_dict(t, "radio", None, detail))
 
-    long_run = n * loops >= table_kernel.WORTH_COMPILING_UAV_LOOPS
-    radio = BatchRadio(channel, ids, scenario.schedule, radio_event, compiled=long_run)
+    # Algorithm 1 compiled (flock_compiled) when numba is on; else swarm_step_batch.
+    flock = flock_compiled.make(n, field_, goal, scenario.altitude, params)
+    # With numba loaded for it, the radio's and the tables' kernels load in ~10 ms more.
+    jit = flock is not None
+    radio = BatchRadio(channel, ids, scenario.schedule, radio_event, compiled=jit)
     rank = radio.rank
     sorted_ids = np.asarray(ids, np.int64)[np.argsort(rank)]
     id_list = list(ids)
     details = [f"neighbour {nid}" for nid in sorted_ids.tolist()]
     sensor = BatchOdometry(ids, scenario.odometry, scenario.seed, dt)
-    tables = NeighbourTables(n, params, goal, compiled=long_run)
+    tables = NeighbourTables(n, params, goal, compiled=jit)
     fleet = Fleet(scenario)
     sides: list[dict[int, int]] = [{} for _ in ids]
-    # Algorithm 1 compiled (flock_compiled) when numba is on; else swarm_step_batch.
-    flock = flock_compiled.make(n, field_, goal, scenario.altitude, params)
     per_loop = params.loop_period_s
 
     evaluator = Evaluator(scenario)

@@ -27,12 +27,6 @@ from swarmnet.sim import compiled
 KERNEL_MIN_ENTRIES = 20_000
 """Below this many entries and deliveries the numpy passes are as quick."""
 
-WORTH_COMPILING_UAV_LOOPS = 100_000
-"""A run of fewer UAV-loops keeps the numpy passes (the tables' and the radio's,
-``swarmnet.sim.radio_kernel``): importing numba and loading the cached kernels cost ~0.5-1 s
-of CPU a process, and at 1000 UAVs the two save ~11 ms a loop (13.1 -> 10.7 s of CPU for
-200 loops at load 4.5, the loading included), so they pay from about 70 loops of 1000 UAVs."""
-
 
 def hear_merge(
     t_key: Any, t_stamp: Any, t_seq: Any, t_pos: Any, t_vel: Any, t_goal: Any, t_recv: Any,

@@ -102,7 +102,7 @@ def test_not_for_transcendental_draws() -> None:
 
 @pytest.mark.skipif(not compiled.enabled(), reason="numba is not installed or SWARMNET_JIT=0")
 def test_a_run_is_the_same_with_the_compiled_radio(monkeypatch: pytest.MonkeyPatch) -> None:
-    from swarmnet.sim import simulate, table_kernel
+    from swarmnet.sim import simulate
 
     more = ["groups.0.spread_m=12", "forest.clear_m=20", "radio.loss.iid_p=0.2",
             "radio.burst.bad_fraction=0.2", "radio.delay.base_s=0.02",
@@ -110,8 +110,9 @@ def test_a_run_is_the_same_with_the_compiled_radio(monkeypatch: pytest.MonkeyPat
             "radio.duplicate_p=0.1", "radio.delay.fifo=true"]  # fmt: skip
     scenario = load_scenario(ROOT / "worlds" / "forest9_3d.toml", uavs=40, duration_s=5.0,
                              overrides=more)  # fmt: skip
-    numpy_path = simulate(scenario)
-    monkeypatch.setattr(table_kernel, "WORTH_COMPILING_UAV_LOOPS", 0)
+    with monkeypatch.context() as off:
+        off.setenv("SWARMNET_JIT", "0")  # every compiled path off: the numpy passes
+        numpy_path = simulate(scenario)
     kernel_path = simulate(scenario)
     assert kernel_path.metrics == numpy_path.metrics
     assert kernel_path.events == numpy_path.events

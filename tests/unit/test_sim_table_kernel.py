@@ -90,8 +90,9 @@ def test_a_run_is_the_same_with_the_compiled_hear(monkeypatch: pytest.MonkeyPatc
     path = Path(__file__).resolve().parents[2] / "worlds" / "forest9_3d.toml"
     more = ["groups.0.spread_m=12", "forest.clear_m=20", "radio.loss.iid_p=0.3"]
     scenario = load_scenario(path, uavs=60, duration_s=6.0, overrides=more)
-    numpy_path = simulate(scenario)
-    monkeypatch.setattr(table_kernel, "WORTH_COMPILING_UAV_LOOPS", 0)
+    with monkeypatch.context() as off:
+        off.setenv("SWARMNET_JIT", "0")  # every compiled path off: the numpy passes
+        numpy_path = simulate(scenario)
     monkeypatch.setattr(table_kernel, "KERNEL_MIN_ENTRIES", 0)
     kernel_path = simulate(scenario)
     assert kernel_path.metrics == numpy_path.metrics
