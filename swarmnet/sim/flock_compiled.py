@@ -4,10 +4,10 @@
 (the twin of ``flocking.swarm_step``, which every UAV process runs) on its rows of the loop's
 arrays: the neighbour rows of the tables (grouped by UAV, each UAV's in ascending id), the
 obstacle hits of ``batch_obstacle.steering_hits`` (grouped by UAV, nearest first) and the
-sides each UAV kept from its previous step. Compiled with the kernel as one family
-(``swarmnet.sim.compiled``, no fastmath); also correct, if slow, when interpreted (the tests
-run it so too). Without numba, or with ``SWARMNET_JIT=0``, :func:`kernel` is None and the
-simulator keeps ``batch_step.swarm_step_batch``.
+sides each UAV kept from its previous step (arrays kept between loops). Compiled with the
+kernel as one family (``swarmnet.sim.compiled``, no fastmath); also correct, if slow, when
+interpreted (the tests run it so too). Without numba, or with ``SWARMNET_JIT=0``,
+:func:`kernel` is None and the simulator keeps ``batch_step.swarm_step_batch``.
 """
 
 from __future__ import annotations
@@ -30,32 +30,58 @@ OUT_WIDTH = 21
 """Floats per UAV that :func:`step_fleet` writes (``flock_kernel.swarm_step``'s result)."""
 
 
+def rows_of(owner: Any, start: int, i: int) -> int:
+    """The end of owner ``i``'s rows that begin at ``start`` (``owner`` non-decreasing)."""
+    end = start
+    while end < len(owner) and owner[end] == i:
+        end += 1
+    return end
+
+
 def step_fleet(
-    position: Any, velocity: Any, row_start: Any, ids: Any, off: Any, vel: Any, stalled: Any,
-    hit_start: Any, hit_index: Any, hit_dist: Any, hit_normal: Any, obs: Any,
-    kept_start: Any, kept_obstacle: Any, kept_side: Any, chosen: Any,
+    position: Any, velocity: Any, owner: Any, ids: Any, off: Any, vel: Any, stalled: Any,
+    hit_owner: Any, hit_index: Any, hit_dist: Any, hit_normal: Any, obs: Any,
+    kept_owner: Any, kept_obstacle: Any, kept_side: Any, chosen: Any,
     has_goal: bool, gx: float, gy: float, gz: float, kp: Floats, out: Any,
-) -> None:  # fmt: skip
-    """``flock_kernel.swarm_step`` of every UAV i (rows ``row_start[i]:row_start[i + 1]``
-    of the neighbour arrays, ``hit_start[i]:...`` of the hits, ``kept_start[i]:...`` of the
-    kept sides); row i of ``out`` (N, ``OUT_WIDTH``) gets its result, ``chosen`` (one per
-    hit) the sides chosen."""
+    new_owner: Any, new_obstacle: Any, new_side: Any,
+) -> int:  # fmt: skip
+    """``flock_kernel.swarm_step`` of every UAV i: its neighbour rows (those with ``owner``
+    i), its hits (``hit_owner`` i) and its kept sides (``kept_owner`` i), each grouped by a
+    non-decreasing owner. Row i of ``out`` (N, ``OUT_WIDTH``) gets its result, ``chosen``
+    (one per hit) the side chosen (0: none); the sides to keep are written, grouped by UAV,
+    into ``new_owner``, ``new_obstacle``, ``new_side`` (room for one per hit); returns how
+    many."""
+    lo = 0
+    h_lo = 0
+    s_lo = 0
+    kept = 0
     for i in range(position.shape[0]):
+        hi = rows_of(owner, lo, i)
+        h_hi = rows_of(hit_owner, h_lo, i)
+        s_hi = rows_of(kept_owner, s_lo, i)
         r = swarm_step(
             position[i, 0], position[i, 1], position[i, 2],
             velocity[i, 0], velocity[i, 1], velocity[i, 2],
-            row_start[i], row_start[i + 1], ids, off, vel, stalled,
-            hit_start[i], hit_start[i + 1], hit_index, hit_dist, hit_normal, obs,
-            kept_start[i], kept_start[i + 1], kept_obstacle, kept_side, chosen,
+            lo, hi, ids, off, vel, stalled,
+            h_lo, h_hi, hit_index, hit_dist, hit_normal, obs,
+            s_lo, s_hi, kept_obstacle, kept_side, chosen,
             has_goal, gx, gy, gz, kp,
         )  # fmt: skip
         for c in range(OUT_WIDTH):
             out[i, c] = r[c]
+        for m in range(h_lo, h_hi):
+            if chosen[m] != 0:
+                new_owner[kept] = i
+                new_obstacle[kept] = hit_index[m]
+                new_side[kept] = chosen[m]
+                kept += 1
+        lo, h_lo, s_lo = hi, h_hi, s_hi
+    return kept
 
 
 FAMILY = (
     fk.coincident_direction, fk.limit3, fk.separation, fk.keep_clear, fk.ray_blocked,
-    fk.group_of, fk.alignment, fk.cohesion, fk.obstacle, fk.swarm_step, step_fleet,
+    fk.group_of, fk.alignment, fk.cohesion, fk.obstacle, fk.swarm_step, rows_of, step_fleet,
 )  # fmt: skip
 """The functions compiled together (``step_fleet`` and everything it calls)."""
 
@@ -106,14 +132,6 @@ def obstacle_table(arrays: ObstacleArrays) -> np.ndarray:
     return table.reshape(-1)
 
 
-def starts(owner: np.ndarray, n: int) -> np.ndarray:
-    """(N + 1,) CSR bounds of rows grouped by a non-decreasing ``owner``."""
-    bounds = np.zeros(n + 1, np.int64)
-    if len(owner):
-        np.cumsum(np.bincount(owner, minlength=n), out=bounds[1:])
-    return bounds
-
-
 _NO_INTS = np.zeros(0, np.int64)
 
 
@@ -137,7 +155,8 @@ class CompiledFlock:
         self._params = params
         self._kp = fk.constants(params, altitude_limits)
         self._step = step
-        self.kept_start = np.zeros(n + 1, np.int64)
+        self.kept_owner = _NO_INTS
+        """The kept sides: UAV (non-decreasing), obstacle, side (+1 / -1)."""
         self.kept_obstacle = _NO_INTS
         self.kept_side = _NO_INTS
         self.last: np.ndarray = np.zeros((n, OUT_WIDTH))
@@ -146,8 +165,8 @@ class CompiledFlock:
     def warm(self) -> float:
         """Call the kernel once on no UAVs (compiles or loads it); its wall seconds."""
         empty = np.zeros((0, 3))
-        saved = self._n, self.kept_start
-        self._n, self.kept_start = 0, np.zeros(1, np.int64)
+        saved = self._n
+        self._n = 0
         try:
             return compiled.warm(
                 "flocking",
@@ -156,7 +175,7 @@ class CompiledFlock:
                 ),
             )
         finally:
-            self._n, self.kept_start = saved
+            self._n = saved
 
     def step(
         self,
@@ -180,24 +199,27 @@ class CompiledFlock:
         goal = self._goal
         if hits is None:
             hits = self._hits(position, velocity)
-        chosen = np.zeros(len(hits.index), np.int64)
+        p = len(hits.index)
+        chosen = np.zeros(p, np.int64)
+        new_owner, new_obstacle, new_side = (np.empty(p, np.int64) for _ in range(3))
         out = np.empty((n, OUT_WIDTH))
         gx, gy, gz = (0.0, 0.0, 0.0) if goal is None else (goal[0], goal[1], goal[2])
-        self._step(
-            position, velocity, starts(owner, n), np.ascontiguousarray(ids, np.int64),
+        kept = self._step(
+            position, velocity, np.ascontiguousarray(owner, np.int64),
+            np.ascontiguousarray(ids, np.int64),
             np.ascontiguousarray(offset, np.float64).reshape(-1),
             np.ascontiguousarray(nb_velocity, np.float64).reshape(-1),
             np.ascontiguousarray(stalled, np.bool_),
-            starts(hits.uav, n), np.ascontiguousarray(hits.index, np.int64),
+            np.ascontiguousarray(hits.uav, np.int64), np.ascontiguousarray(hits.index, np.int64),
             np.ascontiguousarray(hits.distance, np.float64),
             np.ascontiguousarray(hits.normal, np.float64).reshape(-1), self._obs,
-            self.kept_start, self.kept_obstacle, self.kept_side, chosen,
+            self.kept_owner, self.kept_obstacle, self.kept_side, chosen,
             goal is not None, float(gx), float(gy), float(gz), self._kp, out,
+            new_owner, new_obstacle, new_side,
         )  # fmt: skip
-        kept = np.flatnonzero(chosen)
-        self.kept_start = starts(hits.uav[kept], n)
-        self.kept_obstacle = hits.index[kept].astype(np.int64)
-        self.kept_side = chosen[kept]
+        self.kept_owner = new_owner[:kept]
+        self.kept_obstacle = new_obstacle[:kept]
+        self.kept_side = new_side[:kept]
         self.last = out
         return out[:, 0:3], out[:, 3:6]
 
@@ -215,7 +237,7 @@ class CompiledFlock:
 
     def sides(self, i: int) -> dict[int, int]:
         """UAV ``i``'s kept sides as ``StepResult.sides``."""
-        lo, hi = int(self.kept_start[i]), int(self.kept_start[i + 1])
+        mine = self.kept_owner == i
         return dict(
-            zip(self.kept_obstacle[lo:hi].tolist(), self.kept_side[lo:hi].tolist(), strict=True)
+            zip(self.kept_obstacle[mine].tolist(), self.kept_side[mine].tolist(), strict=True)
         )

@@ -80,7 +80,7 @@ def flock_step(
     """``CompiledFlock`` over the batch ``uavs`` (kept sides as given), after one step."""
     flock = CompiledFlock(len(uavs), field, goal, limits, params, step)
     kept = [(i, k, s) for i, u in enumerate(uavs) for k, s in sorted(u[3].items())]
-    flock.kept_start = flock_compiled.starts(np.array([q[0] for q in kept], np.int64), len(uavs))
+    flock.kept_owner = np.array([q[0] for q in kept], np.int64)
     flock.kept_obstacle = np.array([q[1] for q in kept], np.int64)
     flock.kept_side = np.array([q[2] for q in kept], np.int64)
     rows = as_rows(NeighbourSlots.from_neighbours([u[2] for u in uavs]))
