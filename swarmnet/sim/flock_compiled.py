@@ -25,6 +25,7 @@ from swarmnet.core.obstacle_arrays import NO_HITS, BatchHits, ObstacleArrays
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Vec3
 from swarmnet.sim import compiled
+from swarmnet.sim import hit_kernel as hk
 
 OUT_WIDTH = 21
 """Floats per UAV that :func:`step_fleet` writes (``flock_kernel.swarm_step``'s result)."""
@@ -82,14 +83,27 @@ def step_fleet(
 FAMILY = (
     fk.coincident_direction, fk.limit3, fk.separation, fk.keep_clear, fk.ray_blocked,
     fk.group_of, fk.alignment, fk.cohesion, fk.obstacle, fk.swarm_step, rows_of, step_fleet,
+    hk.estimate, hk.select_pairs, hk.rank_hits,
 )  # fmt: skip
-"""The functions compiled together (``step_fleet`` and everything it calls)."""
+"""The functions compiled together (``step_fleet`` and everything it calls, and the hits'
+selection of ``swarmnet.sim.hit_kernel``)."""
+
+HitKernels = tuple[Callable[..., Any], Callable[..., Any]]
+"""``hit_kernel.select_pairs`` and ``rank_hits`` (compiled or not)."""
+
+INTERPRETED_HITS: HitKernels = (hk.select_pairs, hk.rank_hits)
 
 
 def kernel() -> Callable[..., Any] | None:
     """The compiled ``step_fleet`` (made once per process), or None when compiling is off."""
     twins = compiled.twins_once(FAMILY)
     return None if twins is None else twins["step_fleet"]
+
+
+def hit_kernels() -> HitKernels | None:
+    """The compiled ``select_pairs`` and ``rank_hits``, or None when compiling is off."""
+    twins = compiled.twins_once(FAMILY)
+    return None if twins is None else (twins["select_pairs"], twins["rank_hits"])
 
 
 def compile_pending() -> bool:
@@ -110,10 +124,10 @@ def make(
 ) -> CompiledFlock | None:
     """A ``CompiledFlock`` of ``n`` UAVs with the compiled kernel, warmed (compiled or
     loaded), or None when compiling is off."""
-    step = kernel()
-    if step is None:
+    step, hits = kernel(), hit_kernels()
+    if step is None or hits is None:
         return None
-    flock = CompiledFlock(n, field, goal, altitude_limits, params, step)
+    flock = CompiledFlock(n, field, goal, altitude_limits, params, step, hits)
     flock.warm()
     return flock
 
@@ -137,7 +151,9 @@ _NO_INTS = np.zeros(0, np.int64)
 
 class CompiledFlock:
     """Algorithm 1 of a swarm loop after loop with ``step`` (``step_fleet``, compiled or
-    not); keeps each UAV's steer-around sides between loops as arrays."""
+    not); keeps each UAV's steer-around sides between loops as arrays. The obstacle hits of
+    an FCL field come from ``hits`` (``hit_kernel``'s, compiled or not) if given, else (and
+    on a closed-form field) from ``steering_hits``."""
 
     def __init__(
         self,
@@ -147,6 +163,7 @@ class CompiledFlock:
         altitude_limits: tuple[float, float],
         params: SwarmParams,
         step: Callable[..., Any],
+        hits: HitKernels | None = None,
     ) -> None:
         self._n = n
         self._field = field if field is not None and len(field) else None
@@ -155,6 +172,9 @@ class CompiledFlock:
         self._params = params
         self._kp = fk.constants(params, altitude_limits)
         self._step = step
+        self._hit_kernels = (
+            hits if self._field is not None and not self._field.closed_form else None
+        )
         self.kept_owner = _NO_INTS
         """The kept sides: UAV (non-decreasing), obstacle, side (+1 / -1)."""
         self.kept_obstacle = _NO_INTS
@@ -224,16 +244,56 @@ class CompiledFlock:
         return out[:, 0:3], out[:, 3:6]
 
     def _hits(self, position: np.ndarray, velocity: np.ndarray) -> BatchHits:
-        """``steering_hits`` with the heading and reach ``swarm_step_batch`` gives it."""
-        if self._field is None or not len(position):
+        """The hits ``steering_hits`` gives ``swarm_step_batch`` (ranks left at 0: the step
+        needs only their order), or only those of them that add a term (``hit_kernel``)."""
+        field = self._field
+        if field is None or not len(position):
             return NO_HITS
+        if self._hit_kernels is not None:
+            return self._fcl_hits(field, position, velocity, *self._hit_kernels)
         if self._goal is not None:
             to_goal = np.asarray(self._goal, dtype=float) - position
             sq = to_goal * to_goal
             reach = np.sqrt(sq[:, 0] + sq[:, 1] + sq[:, 2])
         else:
             to_goal, reach = velocity, np.full(len(position), np.inf)
-        return steering_hits(self._field, position, to_goal, reach, self._params.obstacle)
+        return steering_hits(field, position, to_goal, reach, self._params.obstacle)
+
+    def _fcl_hits(
+        self,
+        field: ObstacleField,
+        position: np.ndarray,
+        velocity: np.ndarray,
+        select: Callable[..., Any],
+        rank: Callable[..., Any],
+    ) -> BatchHits:
+        """``hit_kernel``'s pairs, FCL's distances and normals for them, nearest first."""
+        o = self._params.obstacle
+        max_range = max(o.range_m, o.lookahead_m)
+        arrays = field.arrays
+        rows, origin, shape = arrays.table(max_range)
+        cap = len(position) * rows.shape[1]
+        uav, index = np.empty(cap, np.int64), np.empty(cap, np.int64)
+        g = self._goal if self._goal is not None else (0.0, 0.0, 0.0)
+        count = select(
+            position, velocity, rows, int(origin[0]), int(origin[1]), int(shape[0]),
+            int(shape[1]), float(arrays.cell), arrays.lo, arrays.hi, self._obs,
+            self._goal is not None, float(g[0]), float(g[1]), float(g[2]), self._kp, uav, index,
+        )  # fmt: skip
+        if count == 0:
+            return NO_HITS
+        uav, index = uav[:count], index[:count]
+        points = position.tolist()
+        found = [
+            field.query(j, points[i]) for i, j in zip(uav.tolist(), index.tolist(), strict=True)
+        ]
+        dist = np.array([h.distance for h in found])
+        normal = np.array([h.normal for h in found], np.float64).reshape(-1, 3)
+        out = (np.empty(count, np.int64), np.empty(count, np.int64), np.empty(count),
+               np.empty((count, 3)))  # fmt: skip
+        kept = rank(uav, index, dist, normal, max_range, *out)
+        hit_uav, hit_index, hit_dist, hit_normal = (a[:kept] for a in out)
+        return BatchHits(hit_uav, np.zeros(kept, np.int64), hit_index, hit_dist, hit_normal, 0)
 
     def sides(self, i: int) -> dict[int, int]:
         """UAV ``i``'s kept sides as ``StepResult.sides``."""

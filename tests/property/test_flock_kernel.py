@@ -31,7 +31,12 @@ from swarmnet.core.neighbour_rows import NeighbourRows
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Box, Cylinder, Vec3
 from swarmnet.sim import compiled, flock_compiled, simulate
-from swarmnet.sim.flock_compiled import CompiledFlock, obstacle_table, step_fleet
+from swarmnet.sim.flock_compiled import (
+    INTERPRETED_HITS,
+    CompiledFlock,
+    obstacle_table,
+    step_fleet,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 WORLDS = sorted(p.stem for p in (ROOT / "worlds").glob("*.toml"))
@@ -71,6 +76,7 @@ def kernel_step(
 
 def flock_step(
     step: Any,
+    hits: flock_compiled.HitKernels | None,
     uavs: list[Any],
     field: ObstacleField | None,
     goal: Vec3 | None,
@@ -78,7 +84,7 @@ def flock_step(
     params: SwarmParams = PARAMS,
 ) -> CompiledFlock:
     """``CompiledFlock`` over the batch ``uavs`` (kept sides as given), after one step."""
-    flock = CompiledFlock(len(uavs), field, goal, limits, params, step)
+    flock = CompiledFlock(len(uavs), field, goal, limits, params, step, hits)
     kept = [(i, k, s) for i, u in enumerate(uavs) for k, s in sorted(u[3].items())]
     flock.kept_owner = np.array([q[0] for q in kept], np.int64)
     flock.kept_obstacle = np.array([q[1] for q in kept], np.int64)
@@ -96,9 +102,11 @@ def flock_bits(flock: CompiledFlock, i: int) -> bytes:
 
 def check_all(field, goal, uavs, params: SwarmParams = PARAMS) -> None:  # type: ignore[no-untyped-def]
     """Every execution of the batch ``uavs`` against the scalar step, UAV by UAV."""
-    flocks = [flock_step(step_fleet, uavs, field, goal, params=params)]
+    flocks = [flock_step(step_fleet, INTERPRETED_HITS, uavs, field, goal, params=params)]
     if COMPILED is not None:
-        flocks.append(flock_step(COMPILED, uavs, field, goal, params=params))
+        # The hits chosen by the compiled hit_kernel, and by steering_hits.
+        for hits in (flock_compiled.hit_kernels(), None):
+            flocks.append(flock_step(COMPILED, hits, uavs, field, goal, params=params))
     together = swarm_step_batch(
         np.array([u[0] for u in uavs], dtype=float).reshape(-1, 3),
         np.array([u[1] for u in uavs], dtype=float).reshape(-1, 3),
@@ -234,9 +242,10 @@ def test_kernel_along_every_world(
 
     monkeypatch.setattr(CompiledFlock, "step", checked_step)
     step = COMPILED if COMPILED is not None else step_fleet
+    hits = flock_compiled.hit_kernels() or INTERPRETED_HITS
 
     def make(n, field_, goal_, limits_, params_):  # type: ignore[no-untyped-def]
-        return CompiledFlock(n, field_, goal_, limits_, params_, step)
+        return CompiledFlock(n, field_, goal_, limits_, params_, step, hits)
 
     monkeypatch.setattr(flock_compiled, "make", make)
     simulate(scenario)
@@ -262,7 +271,8 @@ def test_the_compiled_code_has_no_fused_multiply_add() -> None:
         ((0.0, 0.0, 5.0), (0.1, 0.05, 0.0), nbs, {}),
         ((1.0, 0.5, 5.0), (0.1, 0.0, 0.0), [], {}),
     ]
-    flock = flock_step(fresh["step_fleet"], uavs, field, (20.0, 0.0, 5.0))
+    kernels = (fresh["select_pairs"], fresh["rank_hits"])
+    flock = flock_step(fresh["step_fleet"], kernels, uavs, field, (20.0, 0.0, 5.0))
     assert flock_bits(flock, 0) == scalar_bits(
         swarm_step(*uavs[0][:3], field, (20.0, 0.0, 5.0), LIMITS, PARAMS)  # type: ignore[misc]
     )
