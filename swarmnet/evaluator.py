@@ -42,7 +42,7 @@ import numpy as np
 from swarmnet.core import graph_metrics as g
 from swarmnet.core import metrics as m
 from swarmnet.core.batch_distance import nearest_distance_batch, nearest_floor_batch
-from swarmnet.core.pairs import close_pairs, min_pair_distance, pair_distance
+from swarmnet.core.pairs import all_pairs, close_pairs, min_pair_distance, pair_distance
 from swarmnet.evaluation import OBSTACLE_RANGE_M, SafetyCheck, SafetyEvent, metrics_dict
 from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.reach import distance_loss_array
@@ -64,6 +64,10 @@ some tens of MB)."""
 _FIRST_ROWS = 16
 """UAV-loops of the lowest bounds measured first by ``_min_obstacle_distance``: their least
 distance bounds the rest (in a flight, a handful of UAV-loops then remain)."""
+
+_PAIRS_UP_TO = 1024
+"""Up to this many UAVs ``reach_edges`` measures the N (N - 1) / 2 pairs as one list (its
+index arrays, kept by ``pairs.all_pairs``, are 8 MB at 1024); above, in row blocks."""
 
 _GRID_CELLS = 16.0
 """A swarm this many radio ranges squared wide finds its links with the grid instead."""
@@ -351,6 +355,19 @@ def reach_edges(
             if faults:
                 linked &= on[i] & on[j] & (group[i] == group[j])
             return i[linked], j[linked]
+    if n <= _PAIRS_UP_TO:
+        # Every pair i < j once, in reach_matrix's (row-major) order: half the block's
+        # distances, the channel's loss only for those within range, no triangle mask.
+        i, j = all_pairs(n)
+        distance = pair_distance(positions, i, j)
+        with np.errstate(invalid="ignore"):
+            near = np.flatnonzero(distance <= params.range_m)  # NaN: False
+        near = near[distance_loss_array(distance[near], params) <= params.reach_max_loss]
+        i, j = i[near], j[near]
+        if faults:
+            kept = on[i] & on[j] & (group[i] == group[j])
+            i, j = i[kept], j[kept]
+        return i, j
     rows = max(1, _REACH_CELLS // max(n, 1))
     i_parts, j_parts = [], []
     for a in range(0, n, rows):

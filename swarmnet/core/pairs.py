@@ -28,7 +28,8 @@ _COLUMNS_FROM = 1024
 
 
 @functools.lru_cache(maxsize=8)
-def _all_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+def all_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every pair i < j of ``n`` rows, i then j ascending (``triu_indices``), kept per ``n``."""
     i, j = np.triu_indices(n, k=1)
     return i.astype(np.int64), j.astype(np.int64)
 
@@ -61,7 +62,7 @@ def close_pairs(positions: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray
     n = len(positions)
     if n <= SMALL_N:
         # A few UAVs: every pair at once is cheaper than the grid (and gives the same pairs).
-        i, j = _all_pairs(n)
+        i, j = all_pairs(n)
         d = pair_distance(positions, i, j)
         near = d < h  # NaN compares False
         return i[near], j[near], d[near]

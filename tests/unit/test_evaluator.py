@@ -140,14 +140,19 @@ def test_edge_list_reductions_match_the_dense_ones() -> None:
         assert value == pytest.approx(m.connectivity(reach), rel=1e-8, abs=1e-15)
 
 
-def test_reach_edges_by_grid_and_by_blocks_are_reach_matrix() -> None:
+@pytest.mark.parametrize("pairs_up_to", [1024, 0])
+def test_reach_edges_by_grid_by_pairs_and_by_blocks_are_reach_matrix(
+    monkeypatch, pairs_up_to: int
+) -> None:  # type: ignore[no-untyped-def]
+    import swarmnet.evaluator as evaluator
     from swarmnet.evaluator import reach_edges
     from swarmnet.radio.channel import RadioChannel
     from swarmnet.radio.reach import reach_matrix
 
+    monkeypatch.setattr(evaluator, "_PAIRS_UP_TO", pairs_up_to)
     sc = load_scenario(WORLDS / "nav_3d_5.toml", seed=1)
     rng = np.random.default_rng(11)
-    for width in (60.0, 2000.0):  # blocks (range covers much), grid (range short)
+    for width in (60.0, 2000.0):  # all pairs or blocks (range covers much), grid (short)
         p = rng.uniform(0, width, (DENSE_LIMIT + 40, 3)) * (1, 1, 0.01)
         p[:5] = np.nan
         ids = list(range(len(p)))
