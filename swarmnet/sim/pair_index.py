@@ -68,6 +68,12 @@ class ProgressIndex:
         self.size = 0
         """Records handed out so far (numbered 0 .. size - 1 in order of first sight)."""
 
+    @property
+    def map(self) -> np.ndarray:
+        """The dense map (key -> record, -1 for none yet; empty unless ``dense``):
+        ``table_kernel.neighbours_pass`` hands out records through it as ``records`` does."""
+        return self._map
+
     def records(self, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(record of each of ``keys`` (each once), mask of the keys seen for the first
         time, whose records are new, numbered in the order of ``keys``)."""

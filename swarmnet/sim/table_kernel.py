@@ -17,6 +17,7 @@ usual case); the tables keep the numpy path for a round with repeated pairs.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -119,10 +120,62 @@ def hear_merge(
     return o, nj
 
 
-FAMILY = (hear_merge,)
+def neighbours_pass(
+    key: Any, position: Any, velocity: Any, stamp: Any, goal_distance: Any, n: int,
+    own_position: Any, own_goal: Any, own_stamp: float, now: float, period: float,
+    with_goal: bool, p_map: Any, p_best: Any, p_since: Any, size: int,
+    progress_m: float, patience_s: float, behind_m: float,
+    o_receiver: Any, o_sender: Any, o_offset: Any, o_velocity: Any, o_stalled: Any,
+) -> int:  # fmt: skip
+    """``NeighbourTables.neighbours`` over every entry in one pass: each entry's receiver
+    and sender rank (``key``'s quotient and remainder by ``n``), its offset from its
+    receiver's own position (carried forward by its age when older than ``own_stamp``), its
+    velocity in m/loop and (``with_goal``) whether it is stalled, stepping the progress
+    records (``p_map``: record of each key or -1; ``p_best``, ``p_since``: room for a new
+    record per entry) as ``_stalled`` does. Returns the number of records after the pass."""
+    inf = math.inf
+    for i in range(len(key)):
+        k = key[i]
+        r = k // n
+        o_receiver[i] = r
+        o_sender[i] = k - r * n
+        age = own_stamp - stamp[i]
+        if age > 0.0:
+            o_offset[i, 0] = (position[i, 0] + velocity[i, 0] * age) - own_position[r, 0]
+            o_offset[i, 1] = (position[i, 1] + velocity[i, 1] * age) - own_position[r, 1]
+            o_offset[i, 2] = (position[i, 2] + velocity[i, 2] * age) - own_position[r, 2]
+        else:
+            o_offset[i, 0] = position[i, 0] - own_position[r, 0]
+            o_offset[i, 1] = position[i, 1] - own_position[r, 1]
+            o_offset[i, 2] = position[i, 2] - own_position[r, 2]
+        o_velocity[i, 0] = velocity[i, 0] * period
+        o_velocity[i, 1] = velocity[i, 1] * period
+        o_velocity[i, 2] = velocity[i, 2] * period
+        stalled = False
+        if with_goal:
+            rec = p_map[k]
+            if rec < 0:
+                rec = size
+                p_map[k] = size
+                size += 1
+                p_best[rec] = inf
+                p_since[rec] = now
+            best = p_best[rec]
+            since = p_since[rec]
+            distance = goal_distance[i]
+            if distance <= best - progress_m or best == inf:
+                since = now
+                p_best[rec] = distance
+                p_since[rec] = now
+            stalled = now - since >= patience_s and distance - own_goal[r] > behind_m
+        o_stalled[i] = stalled
+    return size
+
+
+FAMILY = (hear_merge, neighbours_pass)
 
 
 def kernels() -> dict[str, Callable[..., Any]] | None:
-    """The compiled ``hear_merge`` by name (made once per process), or None when compiling
-    is off."""
+    """The compiled ``hear_merge`` and ``neighbours_pass`` by name (made once per process),
+    or None when compiling is off."""
     return compiled.twins_once(FAMILY)

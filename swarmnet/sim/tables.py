@@ -334,6 +334,12 @@ class NeighbourTables:
         odometry is at ``own_position`` (N, 3) stamped ``own_stamp``, ``own_goal_distance``
         (N,) from the goal: (entries, offsets (M, 3), velocities in m/loop (M, 3), stalled
         (M,)). Updates the progress records."""
+        if self.compiled and (self.goal is None or self._progress.dense):
+            kernels = table_kernel.kernels()
+            if kernels is not None:
+                return self._neighbours_compiled(
+                    kernels["neighbours_pass"], own_position, own_goal_distance, own_stamp, now
+                )
         receiver, sender = self.split()
         entries = Entries(receiver, sender)
         offset = self.position - own_position.take(receiver, axis=0)
@@ -347,6 +353,35 @@ class NeighbourTables:
         if self.goal is not None:
             stalled = self._stalled(self.goal_distance, own_goal_distance.take(receiver), now)
         return entries, offset, velocity, stalled
+
+    def _neighbours_compiled(
+        self,
+        kernel: Any,
+        own_position: np.ndarray,
+        own_goal_distance: np.ndarray,
+        own_stamp: float,
+        now: float,
+    ) -> tuple[Entries, np.ndarray, np.ndarray, np.ndarray]:
+        """``neighbours`` in one compiled pass (``table_kernel.neighbours_pass``): the same
+        entries, offsets, velocities, stalled flags and progress records."""
+        m, c = len(self.key), self.params.cohesion
+        grown = self._progress.size + m
+        if grown > len(self._p_best):  # room for a new record per entry
+            more = np.zeros(max(grown, 2 * len(self._p_best)) - len(self._p_best))
+            self._p_best = np.concatenate([self._p_best, more])
+            self._p_since = np.concatenate([self._p_since, more])
+        receiver, sender = np.empty(m, np.int64), np.empty(m, np.int64)
+        offset, velocity, stalled = np.empty((m, 3)), np.empty((m, 3)), np.empty(m, bool)
+        self._progress.size = kernel(
+            self.key, self.position, self.velocity, self.stamp, self.goal_distance, self.n,
+            np.ascontiguousarray(own_position), np.ascontiguousarray(own_goal_distance),
+            float(own_stamp), float(now), self.params.loop_period_s, self.goal is not None,
+            self._progress.map, self._p_best, self._p_since, self._progress.size,
+            c.progress_m, c.patience_s, c.behind_m, receiver, sender, offset, velocity, stalled,
+        )  # fmt: skip
+        self._p_for = None  # the records of the numpy path's cache may have moved on
+        self._split, self._split_for = (receiver, sender), self.key
+        return Entries(receiver, sender), offset, velocity, stalled
 
     def _stalled(self, distance: np.ndarray, mine: np.ndarray, now: float) -> np.ndarray:
         c = self.params.cohesion

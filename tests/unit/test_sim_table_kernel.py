@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from swarmnet.core.params import SwarmParams
+from swarmnet.core.params import CohesionParams, SwarmParams
 from swarmnet.sim import compiled, table_kernel
 from swarmnet.sim.tables import NeighbourTables
 
@@ -97,3 +97,44 @@ def test_a_run_is_the_same_with_the_compiled_hear(monkeypatch: pytest.MonkeyPatc
     kernel_path = simulate(scenario)
     assert kernel_path.metrics == numpy_path.metrics
     assert kernel_path.events == numpy_path.events
+
+
+def localize(kernel: Callable[..., Any] | None, seed: int) -> list[Any]:
+    """Every round's ``neighbours`` (entries, offsets, velocities, stalled) of tables with a
+    goal, with ``kernel`` as the compiled pass (None: the numpy passes)."""
+    params = SwarmParams(cohesion=CohesionParams(patience_s=1.0))
+    tables = NeighbourTables(N, params, (40.0, 0.0, 5.0))
+    tables._kernels = lambda more: None  # type: ignore[method-assign]
+    rng = np.random.default_rng(seed + 100)
+    seen: list[Any] = []
+    for now, delivery in rounds(seed, 40):
+        tables.hear(*delivery, now)
+        tables.end_hearing(len(delivery[0]))
+        tables.prune(now)
+        own = rng.normal(0.0, 10.0, (N, 3))
+        mine = rng.uniform(0.0, 50.0, N)
+        stamp = now + rng.choice([0.0, 0.1])  # some entries carried forward by their age
+        if kernel is None:
+            entries, offset, velocity, stalled = tables.neighbours(own, mine, stamp, now)
+        else:
+            tables.compiled = True
+            table_kernel.kernels = lambda: {"neighbours_pass": kernel}  # type: ignore[assignment]
+            entries, offset, velocity, stalled = tables.neighbours(own, mine, stamp, now)
+        seen.append((entries.receiver, entries.sender, offset, velocity, stalled))
+    return seen
+
+
+def test_the_neighbours_pass_localizes_as_the_numpy_passes(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    numpy_path = localize(None, 5)
+    made = table_kernel.kernels()
+    kernel_paths = [table_kernel.neighbours_pass]
+    if made is not None:
+        kernel_paths.append(made["neighbours_pass"])
+    for kernel in kernel_paths:
+        with monkeypatch.context() as patch:
+            patch.setattr(table_kernel, "kernels", table_kernel.kernels)  # restored after
+            assert_same(localize(kernel, 5), numpy_path)
+    stalled = np.concatenate([s[4] for s in numpy_path])
+    assert 0 < int(stalled.sum()) < len(stalled)  # some stalled, some not: the test can fail
