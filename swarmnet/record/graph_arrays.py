@@ -156,17 +156,27 @@ def directed(lists: IdLists, rank: Ranks) -> np.ndarray:
     known, i != j. Ranks sort as ids do, so keys sort as the pairs of ids."""
     src, dst = rank(lists.sources()), rank(lists.ids)
     keep = (src >= 0) & (dst >= 0) & (src != dst)
-    return unique((src[keep] << SHIFT) | dst[keep])
+    if not keep.all():  # usually every entry is kept: no copies then
+        src, dst = src[keep], dst[keep]
+    return unique((src << SHIFT) | dst)
 
 
 def split(keys: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
     """(mutual, one-way) unordered keys, each sorted, of sorted unique directed ``keys`` of
     ranks < ``m``: ``radio_graph.links``."""
     a, b = keys >> SHIFT, keys & MAX_ID
-    both = contains(keys, (b << SHIFT) | a, m)
+    if m * m > DENSE_PAIRS:
+        both = member((b << SHIFT) | a, keys)
+    else:  # contains() on the ranks themselves: fewer passes over the (E,) arrays
+        bitmap = np.zeros(m * m, bool)
+        bitmap[a * m + b] = True
+        both = bitmap[b * m + a]
     mutual = keys[both & (a < b)]
-    lo, hi = np.minimum(a, b)[~both], np.maximum(a, b)[~both]
-    return mutual, np.sort((lo << SHIFT) | hi)
+    one_way = ~both
+    if not one_way.any():  # a symmetric graph (every link heard both ways): the usual loop
+        return mutual, np.zeros(0, np.int64)
+    a, b = a[one_way], b[one_way]
+    return mutual, np.sort((np.minimum(a, b) << SHIFT) | np.maximum(a, b))
 
 
 def pairs_of(keys: np.ndarray) -> list[Pair]:
@@ -366,8 +376,9 @@ def _picks(keys: np.ndarray, m: int) -> tuple[list[int], str]:
     ends[0::2], ends[1::2] = keys >> SHIFT, keys & MAX_ID
     used = np.zeros(m, bool)
     used[ends] = True
-    local = np.cumsum(used) - 1  # rank -> index among the used ranks
-    indices = int_text(local[ends])[0][:-1].decode() if len(ends) else ""
+    # rank -> index among the used ranks (itself when every UAV has a link of this kind)
+    local = ends if used.all() else (np.cumsum(used) - 1)[ends]
+    indices = int_text(local, starts=False)[0][:-1].decode() if len(ends) else ""
     return np.flatnonzero(used).tolist(), indices
 
 

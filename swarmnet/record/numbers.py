@@ -29,21 +29,22 @@ def _table(digits: int) -> tuple[np.ndarray, np.ndarray]:
     return rows, lengths
 
 
-def int_text(values: np.ndarray) -> tuple[bytes, np.ndarray]:
+def int_text(values: np.ndarray, *, starts: bool = True) -> tuple[bytes, np.ndarray]:
     """The decimal text of non-negative ``values``, each followed by a comma, in one buffer;
     and ``starts`` (len + 1): value k's text begins at ``starts[k]``. ~3-6x cheaper than json's
     encoder for the 10^5 ids of a 1000-UAV loop. The list of values k..l-1 is
-    ``text[starts[k]:starts[l] - 1]``."""
+    ``text[starts[k]:starts[l] - 1]``. ``starts=False``: only the text (``starts`` empty)."""
     v = np.asarray(values, np.int64)
     top = int(v.max(initial=0))
     if top >= 10**TABLE_DIGITS:
         return _digit_text(v)
     digits = max(1, len(str(top)))
     rows, lengths = _table(digits)
-    starts = np.zeros(len(v) + 1, np.int64)
-    np.cumsum(lengths[v], out=starts[1:])
+    at = np.zeros(len(v) + 1 if starts else 0, np.int64)
+    if starts:
+        np.cumsum(lengths[v], out=at[1:])
     flat = rows[v].ravel()
-    return flat[flat != 0].tobytes(), starts
+    return flat[flat != 0].tobytes(), at
 
 
 def _digit_text(v: np.ndarray) -> tuple[bytes, np.ndarray]:
