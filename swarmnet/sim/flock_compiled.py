@@ -179,6 +179,7 @@ class CompiledFlock:
         """The kept sides: UAV (non-decreasing), obstacle, side (+1 / -1)."""
         self.kept_obstacle = _NO_INTS
         self.kept_side = _NO_INTS
+        self._table: tuple[float, np.ndarray, tuple[int, int, int, int, float]] | None = None
         self.last: np.ndarray = np.zeros((n, OUT_WIDTH))
         """The last loop's results (N, ``OUT_WIDTH``)."""
 
@@ -259,6 +260,19 @@ class CompiledFlock:
             to_goal, reach = velocity, np.full(len(position), np.inf)
         return steering_hits(field, position, to_goal, reach, self._params.obstacle)
 
+    def _grid(
+        self, field: ObstacleField
+    ) -> tuple[float, np.ndarray, tuple[int, int, int, int, float]]:
+        """The look-ahead range, ``ObstacleArrays.table``'s candidates per cell for it and
+        its grid (origin x, y, shape x, y, cell), found once."""
+        if self._table is None:
+            o = self._params.obstacle
+            max_range = max(o.range_m, o.lookahead_m)
+            rows, origin, shape = field.arrays.table(max_range)
+            grid = (int(origin[0]), int(origin[1]), int(shape[0]), int(shape[1]))
+            self._table = (max_range, rows, (*grid, float(field.arrays.cell)))
+        return self._table
+
     def _fcl_hits(
         self,
         field: ObstacleField,
@@ -268,16 +282,13 @@ class CompiledFlock:
         rank: Callable[..., Any],
     ) -> BatchHits:
         """``hit_kernel``'s pairs, FCL's distances and normals for them, nearest first."""
-        o = self._params.obstacle
-        max_range = max(o.range_m, o.lookahead_m)
-        arrays = field.arrays
-        rows, origin, shape = arrays.table(max_range)
+        max_range, rows, grid = self._grid(field)
         cap = len(position) * rows.shape[1]
         uav, index = np.empty(cap, np.int64), np.empty(cap, np.int64)
         g = self._goal if self._goal is not None else (0.0, 0.0, 0.0)
+        arrays = field.arrays
         count = select(
-            position, velocity, rows, int(origin[0]), int(origin[1]), int(shape[0]),
-            int(shape[1]), float(arrays.cell), arrays.lo, arrays.hi, self._obs,
+            position, velocity, rows, *grid, arrays.lo, arrays.hi, self._obs,
             self._goal is not None, float(g[0]), float(g[1]), float(g[2]), self._kp, uav, index,
         )  # fmt: skip
         if count == 0:
