@@ -241,6 +241,7 @@ PHASES = (
     ("Algorithm 1 (swarm_step_batch)", "core/batch_step.py", "swarm_step_batch"),
     ("Algorithm 1 compiled (CompiledFlock.step)", "sim/flock_compiled.py", "step"),
     ("  of which obstacle hits (steering_hits)", "core/batch_obstacle.py", "steering_hits"),
+    ("  of which obstacle hits (hit_kernel, FCL)", "sim/flock_compiled.py", "_fcl_hits"),
     ("  of which the compiled call (step_fleet)", "sim/flock_compiled.py", "step_fleet"),
     ("vehicles (Fleet.fly)", "sim/fleet.py", "fly"),
     ("evaluator (Evaluator.loop)", "swarmnet/evaluator.py", "loop"),
