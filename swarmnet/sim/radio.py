@@ -69,7 +69,6 @@ class BatchRadio:
         self.channel = channel
         self._kernels = radio_kernel.kernels() if compiled else None
         """The compiled round (``radio_kernel``), for the channels it applies to."""
-        self._out: tuple[np.ndarray, ...] = ()
         self.n = len(uav_ids)
         self._by_id = np.argsort(np.asarray(uav_ids, np.int64), kind="stable")
         """Sorted position -> index in ``uav_ids``: the relay's frame and receiver order."""
@@ -117,11 +116,9 @@ class BatchRadio:
         assert self._kernels is not None
         ch, n = self.channel, self.n
         fi, rj = candidates
-        if not self._out or len(self._out[0]) < len(fi):
-            room = len(fi) + len(fi) // 4
-            self._out = (np.empty(room, np.int64), np.empty(room, np.int64), np.empty(room),
-                         np.empty(room))  # fmt: skip
-        out_f, out_r, out_at, out_again = self._out
+        m = len(fi)  # fresh outputs: the deliveries may be held (views of them, no copies)
+        out_f, out_r, out_at, out_again = (np.empty(m, np.int64), np.empty(m, np.int64),
+                                           np.empty(m), np.empty(m))  # fmt: skip
         tallies = np.zeros(3, np.int64)
         links = ch.links
         li = links.indices(self._sorted_ids)  # may grow the arrays
@@ -137,9 +134,35 @@ class BatchRadio:
         add_counters(
             ch, sent, delivered, duplicated, np.array([dropped.get(r, 0) for r in REASONS])
         )
-        # Copies: the buffers are written again next tick, the deliveries may be held.
-        return (out_f[:delivered].copy(), out_r[:delivered].copy(), out_at[:delivered].copy(),
-                out_again[:delivered].copy())  # fmt: skip
+        return out_f[:delivered], out_r[:delivered], out_at[:delivered], out_again[:delivered]
+
+    def _delivered_now(
+        self,
+        t: float,
+        seq: int,
+        fis: np.ndarray,
+        rjs: np.ndarray,
+        odom_position: np.ndarray,
+        odom_velocity: np.ndarray,
+        goal_distance: np.ndarray,
+    ) -> Delivered:
+        """The hand-over of delivered pairs (sorted places ``fis``, ``rjs``) all due now."""
+        m = len(fis)
+        stamp, seqs = np.full(m, t), np.full(m, seq, np.int64)
+        if self._kernels is None:
+            senders = self._by_id.take(fis)
+            return Delivered(
+                self._by_id.take(rjs), senders, stamp, seqs, odom_position.take(senders, axis=0),
+                odom_velocity.take(senders, axis=0), goal_distance.take(senders),
+            )  # fmt: skip
+        got = Delivered(np.empty(m, np.int64), np.empty(m, np.int64), stamp, seqs,
+                        np.empty((m, 3)), np.empty((m, 3)), np.empty(m))  # fmt: skip
+        self._kernels["gather_deliveries"](
+            fis, rjs, self._by_id, np.ascontiguousarray(odom_position),
+            np.ascontiguousarray(odom_velocity), np.ascontiguousarray(goal_distance),
+            got.receiver, got.sender, got.position, got.velocity, got.goal_distance,
+        )  # fmt: skip
+        return got
 
     def _apply(self, t: float, event: RadioEvent) -> None:
         try:
@@ -187,9 +210,17 @@ class BatchRadio:
             rjs, fis = np.nonzero(np.ascontiguousarray(result.code.T) == DELIVERED)
             at = result.first[fis, rjs]
             again = result.second[fis, rjs]
-        order = self._order + 2 * (fis * n + rjs)
         dup = again == again  # a duplicate (NaN otherwise)
         duplicated = bool(dup.any())
+        p = self._pending
+        # Nothing held, no copies, all due now at one time (a channel without delay): in
+        # (receiver, time, order) order already.
+        held = len(p["at"]) > 0
+        if not held and not duplicated and (not len(at) or (at == at[0]).all() and at[0] <= t):
+            self._order += 2 * n * max(1, n)
+            return self._delivered_now(t, seq, fis, rjs, odom_position, odom_velocity,
+                                       goal_distance)  # fmt: skip
+        order = self._order + 2 * (fis * n + rjs)
         if duplicated:
             fis = np.concatenate([fis, fis[dup]])
             rjs = np.concatenate([rjs, rjs[dup]])
@@ -208,13 +239,7 @@ class BatchRadio:
             "velocity": odom_velocity.take(senders, axis=0),
             "goal_distance": goal_distance.take(senders),
         }
-        p = self._pending
-        # Nothing held, no copies, all due now at one time (a channel without delay): in
-        # (receiver, time, order) order already.
-        held = len(p["at"]) > 0
-        if not held and not duplicated and (not len(at) or (at == at[0]).all() and at[0] <= t):
-            return Delivered(*(new[k] for k in _FIELDS[2:]))
-        if len(p["at"]):
+        if held:
             new = {k: np.concatenate([p[k], new[k]]) for k in _FIELDS}
         due = new["at"] <= t + _DUE_SLACK_S
         if due.all():

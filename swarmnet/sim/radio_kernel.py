@@ -82,6 +82,9 @@ def decide_round(
     a duplicate) and adds (burst drops, loss drops, duplicated) to ``tallies``; returns how
     many were delivered."""
     n_out = 0
+    # The packet key (a random read of the link's key and a hash) only for a draw.
+    keyed = burst_on or loss_kind != LOSS_NONE or jitter_on or dup_p > 0.0
+    key = np.uint64(0)
     for c in range(len(fi)):
         f = fi[c]
         r = rj[c]
@@ -94,7 +97,8 @@ def decide_round(
         flat = li[f] * size + li[r]
         packet = count[flat]
         count[flat] = packet + 1
-        key = mix(link_key[flat] ^ np.uint64(packet))
+        if keyed:
+            key = mix(link_key[flat] ^ np.uint64(packet))
         if burst_on:
             state = bad_state[flat]
             bad = uniform(key, _BURST_START) < bad_fraction if state < 0 else state > 0
@@ -150,7 +154,27 @@ def decide_round(
     return n_out
 
 
-FAMILY = (mix, uniform, decide_round)
+def gather_deliveries(
+    fi: Any, rj: Any, by_id: Any, position: Any, velocity: Any, goal_distance: Any,
+    o_receiver: Any, o_sender: Any, o_position: Any, o_velocity: Any, o_goal: Any,
+) -> None:  # fmt: skip
+    """The delivered pairs' receiver and sender (``uav_ids`` order: ``by_id`` of the sorted
+    places ``rj``, ``fi``) and the sender's odometry position, velocity and goal distance,
+    copied row by row (numpy's ``take`` of (M, 3) rows is several times slower)."""
+    for i in range(len(fi)):
+        s = by_id[fi[i]]
+        o_receiver[i] = by_id[rj[i]]
+        o_sender[i] = s
+        o_position[i, 0] = position[s, 0]
+        o_position[i, 1] = position[s, 1]
+        o_position[i, 2] = position[s, 2]
+        o_velocity[i, 0] = velocity[s, 0]
+        o_velocity[i, 1] = velocity[s, 1]
+        o_velocity[i, 2] = velocity[s, 2]
+        o_goal[i] = goal_distance[s]
+
+
+FAMILY = (mix, uniform, decide_round, gather_deliveries)
 
 
 def kernels() -> dict[str, Callable[..., Any]] | None:

@@ -100,14 +100,19 @@ def test_not_for_transcendental_draws() -> None:
     assert compiled.enabled() or radio_kernel.kernels() is None
 
 
+LOSSY = ["radio.loss.iid_p=0.2", "radio.burst.bad_fraction=0.2", "radio.delay.base_s=0.02",
+         'radio.delay.jitter="uniform"', "radio.delay.jitter_s=0.015", "radio.duplicate_p=0.1",
+         "radio.delay.fifo=true"]  # fmt: skip
+
+
 @pytest.mark.skipif(not compiled.enabled(), reason="numba is not installed or SWARMNET_JIT=0")
-def test_a_run_is_the_same_with_the_compiled_radio(monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("lossy", [True, False])
+def test_a_run_is_the_same_with_the_compiled_radio(
+    monkeypatch: pytest.MonkeyPatch, lossy: bool
+) -> None:
     from swarmnet.sim import simulate
 
-    more = ["groups.0.spread_m=12", "forest.clear_m=20", "radio.loss.iid_p=0.2",
-            "radio.burst.bad_fraction=0.2", "radio.delay.base_s=0.02",
-            'radio.delay.jitter="uniform"', "radio.delay.jitter_s=0.015",
-            "radio.duplicate_p=0.1", "radio.delay.fifo=true"]  # fmt: skip
+    more = ["groups.0.spread_m=12", "forest.clear_m=20", *(LOSSY if lossy else [])]
     scenario = load_scenario(ROOT / "worlds" / "forest9_3d.toml", uavs=40, duration_s=5.0,
                              overrides=more)  # fmt: skip
     with monkeypatch.context() as off:
@@ -116,5 +121,6 @@ def test_a_run_is_the_same_with_the_compiled_radio(monkeypatch: pytest.MonkeyPat
     kernel_path = simulate(scenario)
     assert kernel_path.metrics == numpy_path.metrics
     assert kernel_path.events == numpy_path.events
-    assert numpy_path.metrics["radio"]["dropped_loss"] > 0
-    assert numpy_path.metrics["radio"]["duplicated"] > 0
+    assert (numpy_path.metrics["radio"]["dropped_loss"] > 0) == lossy
+    assert (numpy_path.metrics["radio"]["duplicated"] > 0) == lossy
+    assert numpy_path.metrics["radio"]["delivered"] > 0
