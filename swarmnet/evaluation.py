@@ -31,6 +31,8 @@ OBSTACLE_RANGE_M = 10.0
 """Obstacle distances are tracked up to this far; beyond, a UAV counts as clear (inf), and
 ``min_obstacle_distance_m`` is null if no UAV ever came this close (docs/metrics.md)."""
 
+_NO_ROWS = np.zeros(0, dtype=np.int64)
+
 _REACH_BLOCK = 256
 """Loops per vectorized reach computation (bounds the (loops, N, N, 3) temporary)."""
 
@@ -111,6 +113,8 @@ class SafetyCheck:
         Only the UAVs a ``NearGrid`` cannot clear (within a few cm of an obstacle's bounding
         box: a few in a forest) get their distance measured, the same FCL query as ``loop``.
         """
+        if not len(self.field):  # free space: no grid lookup (0.1 ms a loop at 1000 UAVs)
+            return _NO_ROWS, np.zeros(0)
         rows = self._near.rows(positions)
         if not rows.size:
             return rows, np.zeros(0)

@@ -42,20 +42,12 @@ import numpy as np
 from swarmnet.core import graph_metrics as g
 from swarmnet.core import metrics as m
 from swarmnet.core.batch_distance import nearest_distance_batch, nearest_floor_batch
-from swarmnet.core.pairs import all_pairs, close_pairs, min_pair_distance, pair_distance
+from swarmnet.core.pairs import close_pairs, min_pair_distance, pair_distance
 from swarmnet.evaluation import OBSTACLE_RANGE_M, SafetyCheck, SafetyEvent, metrics_dict
 from swarmnet.radio.channel import RadioChannel
-from swarmnet.radio.reach import distance_loss_array
 from swarmnet.radio.schedule import ScheduleCursor, apply_event
+from swarmnet.reach_edges import DENSE_LIMIT, ReachCandidates, reach_edges
 from swarmnet.scenario import Scenario
-
-DENSE_LIMIT = 256
-"""Up to this many UAVs a final-quarter loop's reach is also built as an (N, N) matrix and
-reduced by ``core.metrics`` (exactly today's numbers); above, by ``core.graph_metrics``."""
-
-
-_REACH_CELLS = 1 << 20
-"""Pairs per block of the reach computation: its temporaries are a few times 8 MB."""
 
 _DISTANCE_ROWS = 1 << 16
 """UAV-loops whose obstacle distances are measured in one batch (bounds its temporaries to
@@ -64,13 +56,6 @@ some tens of MB)."""
 _FIRST_ROWS = 16
 """UAV-loops of the lowest bounds measured first by ``_min_obstacle_distance``: their least
 distance bounds the rest (in a flight, a handful of UAV-loops then remain)."""
-
-_PAIRS_UP_TO = 1024
-"""Up to this many UAVs ``reach_edges`` measures the N (N - 1) / 2 pairs as one list (its
-index arrays, kept by ``pairs.all_pairs``, are 8 MB at 1024); above, in row blocks."""
-
-_GRID_CELLS = 16.0
-"""A swarm this many radio ranges squared wide finds its links with the grid instead."""
 
 
 class Evaluator:
@@ -103,6 +88,7 @@ class Evaluator:
         self._components: list[int] = []
         self._connectivity: list[float] = []
         self._fiedler: np.ndarray | None = None
+        self._reach_candidates = ReachCandidates()
         self._last_graph: tuple[np.ndarray, np.ndarray, int, float] | None = None
         """The last dense loop's reach edges (i, j), components and connectivity."""
 
@@ -247,7 +233,7 @@ class Evaluator:
                     apply_event(self._channel, event)
         if k < self._final:
             return
-        i, j = reach_edges(self._channel, row, self.ids)
+        i, j = reach_edges(self._channel, row, self.ids, self._reach_candidates)
         n = len(self.ids)
         velocities = self.velocities[k]
         if n <= DENSE_LIMIT:
@@ -323,75 +309,6 @@ class Evaluator:
             lattice=lattice,
             swarm=swarm,
         )
-
-
-def reach_edges(
-    channel: RadioChannel, positions: np.ndarray, ids: Sequence[int]
-) -> tuple[np.ndarray, np.ndarray]:
-    """Edges (i < j) of ``radio.reach.reach_matrix`` for one loop, in row blocks or by grid.
-
-    The same operations on the same pairs as ``reach_matrix`` (so the same edges, bit for
-    bit), ``_REACH_CELLS`` pairs at a time: a radio range often covers much of a swarm, so
-    its links are nearly N^2 / 2 anyway; the memory stays O(N * block). A large swarm at
-    least ``_GRID_CELLS`` ranges squared wide takes its candidates from the grid instead.
-    """
-    params = channel.params
-    n = len(positions)
-    blacked, groups = channel.link_faults()
-    faults = bool(blacked or groups)
-    if faults:
-        on = np.array([uid not in blacked for uid in ids])
-        group = np.array([groups.get(uid, -1) for uid in ids])
-    finite = positions[np.isfinite(positions).all(axis=1)]
-    if n > DENSE_LIMIT and len(finite):
-        span = (finite.max(axis=0) - finite.min(axis=0)) / params.range_m
-        if float(np.prod(np.maximum(span[:2], 1.0))) >= _GRID_CELLS:
-            # A range short against the swarm's extent: the grid's candidates are few.
-            # close_pairs' distances are reach_matrix's: sqrt of the squares summed in order.
-            i, j, distance = close_pairs(positions, float(np.nextafter(params.range_m, math.inf)))
-            linked = (distance <= params.range_m) & (
-                distance_loss_array(distance, params) <= params.reach_max_loss
-            )
-            if faults:
-                linked &= on[i] & on[j] & (group[i] == group[j])
-            return i[linked], j[linked]
-    if n <= _PAIRS_UP_TO:
-        # Every pair i < j once, in reach_matrix's (row-major) order: half the block's
-        # distances, the channel's loss only for those within range, no triangle mask.
-        i, j = all_pairs(n)
-        distance = pair_distance(positions, i, j)
-        with np.errstate(invalid="ignore"):
-            near = np.flatnonzero(distance <= params.range_m)  # NaN: False
-        near = near[distance_loss_array(distance[near], params) <= params.reach_max_loss]
-        i, j = i[near], j[near]
-        if faults:
-            kept = on[i] & on[j] & (group[i] == group[j])
-            i, j = i[kept], j[kept]
-        return i, j
-    rows = max(1, _REACH_CELLS // max(n, 1))
-    i_parts, j_parts = [], []
-    for a in range(0, n, rows):
-        b = min(n, a + rows)
-        # Rows a..b against columns a.. only: the pairs with j > i, and the block's own
-        # lower triangle masked off below.
-        delta = positions[a:b, None, :] - positions[None, a:, :]
-        delta *= delta
-        # reach_matrix's sqrt(sum(delta * delta, axis=-1)): numpy sums the three squares left
-        # to right, so column adds are the same floats (pairs.pair_distance), 4x quicker.
-        distance = np.sqrt((delta[..., 0] + delta[..., 1]) + delta[..., 2])
-        with np.errstate(invalid="ignore"):
-            linked = distance <= params.range_m  # NaN: False
-            linked &= distance_loss_array(distance, params) <= params.reach_max_loss
-        if faults:
-            linked &= on[a:b, None] & on[None, a:] & (group[a:b, None] == group[None, a:])
-        linked[:, : b - a] &= np.triu(np.ones((b - a, b - a), dtype=bool), k=1)
-        i, j = np.nonzero(linked)
-        i_parts.append(i + a)
-        j_parts.append(j + a)
-    if not i_parts:
-        empty = np.zeros(0, dtype=np.intp)
-        return empty, empty
-    return np.concatenate(i_parts), np.concatenate(j_parts)
 
 
 __all__ = ["DENSE_LIMIT", "Evaluator", "pair_distance", "reach_edges"]

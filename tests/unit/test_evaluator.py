@@ -144,12 +144,12 @@ def test_edge_list_reductions_match_the_dense_ones() -> None:
 def test_reach_edges_by_grid_by_pairs_and_by_blocks_are_reach_matrix(
     monkeypatch, pairs_up_to: int
 ) -> None:  # type: ignore[no-untyped-def]
-    import swarmnet.evaluator as evaluator
+    import swarmnet.reach_edges as module
     from swarmnet.evaluator import reach_edges
     from swarmnet.radio.channel import RadioChannel
     from swarmnet.radio.reach import reach_matrix
 
-    monkeypatch.setattr(evaluator, "_PAIRS_UP_TO", pairs_up_to)
+    monkeypatch.setattr(module, "_PAIRS_UP_TO", pairs_up_to)
     sc = load_scenario(WORLDS / "nav_3d_5.toml", seed=1)
     rng = np.random.default_rng(11)
     for width in (60.0, 2000.0):  # all pairs or blocks (range covers much), grid (short)
@@ -292,3 +292,35 @@ def test_edge_list_order_and_components_keep_their_numbers() -> None:
     shuffled = rng.permutation(len(i))
     assert g.components(n, i[shuffled], j[shuffled]) == g.components(n, i, j) > 1
     assert g.components(n, i, j) == m.components(reach)
+
+
+def test_reach_candidates_kept_from_loop_to_loop_give_the_grids_edges() -> None:
+    """A swarm many ranges wide moving loop by loop (slowly, then a jump; a UAV losing its
+    sample and coming back; the range changed): the kept candidates give exactly the edges
+    of a fresh grid search, and spare most searches while the UAVs move little."""
+    from swarmnet.evaluator import reach_edges
+    from swarmnet.radio.channel import RadioChannel
+    from swarmnet.reach_edges import ReachCandidates
+
+    sc = load_scenario(WORLDS / "nav_3d_5.toml", seed=1)
+    channel = RadioChannel(sc.radio, 1)
+    rng = np.random.default_rng(4)
+    n = DENSE_LIMIT + 200
+    p = rng.uniform(0, 12 * sc.radio.range_m, (n, 3)) * (1, 1, 0.01)
+    v = rng.normal(0.0, 0.005 * sc.radio.range_m, (n, 3))
+    ids = list(range(n))
+    kept = ReachCandidates()
+    for k in range(40):
+        p = p + v
+        q = p.copy()
+        if k == 20:
+            q += rng.normal(0.0, sc.radio.range_m, (n, 3))  # a jump: a new search
+        if 10 <= k < 14:
+            q[3] = np.nan
+        if k == 30:
+            channel.update(range_m=channel.params.range_m * 0.7)
+        want = reach_edges(channel, q, ids)
+        got = reach_edges(channel, q, ids, kept)
+        assert len(want[0]) > 100
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+    assert 4 <= kept.searches <= 20

@@ -30,6 +30,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
         "swarmnet.node",
         "swarmnet.evaluation",
         "swarmnet.evaluator",
+        "swarmnet.reach_edges",
         "swarmnet.record",
         "swarmnet.segments",
         "swarmnet.radio_graph",
