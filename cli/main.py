@@ -42,8 +42,15 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_BAD_INPUT)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The ``swarm`` argument parser with every sub-command."""
+OWN_COMMANDS = ("sim", "check", "plot")
+"""The sub-commands this module defines (the others come from the modules ``build_parser``
+registers)."""
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The ``swarm`` argument parser with every sub-command; ``only`` one of ``OWN_COMMANDS``:
+    that one's parser alone, without importing the other commands' modules (~50 ms of
+    ``swarm sim``'s start-up)."""
     parser = _Parser(
         prog="swarm",
         description=(
@@ -98,6 +105,8 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="T",
         help="loops t at which to show positions and velocity arrows",
     )
+    if only in OWN_COMMANDS:
+        return parser
     # Sub-commands of the distributed runtime and of the tools live in their own modules,
     # each adding its sub-parsers and handlers.
     from cli import fault_cmd, runtime_cmds, tool_cmds
@@ -223,7 +232,9 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``swarm`` command; the exit code (``swarmnet.exit_codes``) by kind of failure."""
-    args = build_parser().parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    only = argv[0] if argv and argv[0] in OWN_COMMANDS else None
+    args = build_parser(only).parse_args(argv)
     try:
         return COMMANDS[args.command](args)
     except ConfigError as exc:

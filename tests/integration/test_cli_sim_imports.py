@@ -11,6 +11,7 @@ neither is imported.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import subprocess
@@ -65,6 +66,26 @@ def test_kinematic_sim_imports_no_heavy_module_it_does_not_use(tmp_path: Path, j
     assert modules.isdisjoint(NEVER_FOR_A_KINEMATIC_RUN), modules & NEVER_FOR_A_KINEMATIC_RUN
     if not jit:
         assert modules.isdisjoint({"numba", "scipy"}), modules & {"numba", "scipy"}
+    # The other commands' parsers and modules are not built for `swarm sim` (cli.main).
+    assert modules.isdisjoint({"cli.runtime_cmds", "cli.sweep_cmd", "cli.replay_cmd"})
+
+
+def test_the_sim_parser_alone_is_the_full_parser_s_sim() -> None:
+    from cli.main import OWN_COMMANDS, build_parser
+
+    argv = ["sim", "forest9_3d", "--uavs", "12", "--set", "radio.range_m=20", "--quiet"]
+    assert vars(build_parser("sim").parse_args(argv)) == vars(build_parser().parse_args(argv))
+    for name in OWN_COMMANDS:
+        full, alone = build_parser(), build_parser(name)
+        assert _sub(alone, name).format_help() == _sub(full, name).format_help()
+
+
+def _sub(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            sub: argparse.ArgumentParser = action.choices[name]
+            return sub
+    raise AssertionError(name)
 
 
 @pytest.mark.slow
