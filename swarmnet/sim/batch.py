@@ -30,12 +30,12 @@ from swarmnet.evaluator import Evaluator
 from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.schedule import RadioEvent
 from swarmnet.record import RunRecorder
-from swarmnet.record.graph_arrays import IdLists
 from swarmnet.scenario import Scenario
 from swarmnet.sim import flock_compiled
 from swarmnet.sim.fleet import Fleet
 from swarmnet.sim.odometry import BatchOdometry
 from swarmnet.sim.radio import BatchRadio, Delivered
+from swarmnet.sim.record_lists import RecordLists
 from swarmnet.sim.result import Progress, SimResult, event_dict, radio_counters, t_axis
 from swarmnet.sim.tables import Entries, NeighbourTables
 from swarmnet.transport import codec, validate
@@ -77,6 +77,7 @@ def simulate(
     per_loop = params.loop_period_s
 
     evaluator = Evaluator(scenario)
+    record_lists = RecordLists(ids, sorted_ids)  # the recorder's id lists (sim.record_lists)
     stats_every = max(1, round(1.0 / dt))
     for k in range(loops):
         t = k * dt
@@ -102,7 +103,7 @@ def simulate(
         events.extend(e.as_dict() for e in found)
         _neighbour_events(events, t, id_list, rank, details, got, joined, lost)
         if recorder is not None:
-            _record(recorder, k, t_end, ids, sorted_ids, fleet, odom_position, tables, counts,
+            _record(recorder, k, t_end, ids, record_lists, fleet, odom_position, tables, counts,
                     got, accepted, events)  # fmt: skip
             if (k + 1) % stats_every == 0 or k + 1 == loops:
                 recorder.radio_stats(t_end, radio_counters(channel, 0))
@@ -218,7 +219,7 @@ def _record(
     k: int,
     t: float,
     ids: tuple[int, ...],
-    sorted_ids: np.ndarray,
+    lists: RecordLists,
     fleet: Fleet,
     odom_position: np.ndarray,
     tables: NeighbourTables,
@@ -228,20 +229,8 @@ def _record(
     events: list[dict[str, Any]],
 ) -> None:
     values = np.concatenate([fleet.position, fleet.velocity, odom_position], axis=1)
-    bounds = np.zeros(len(ids) + 1, np.int64)
-    np.cumsum(counts, out=bounds[1:])
-    neighbours = IdLists.of_rows(ids, bounds, sorted_ids[tables.key % tables.n])
-    # Whom each UAV took a frame from this loop, each sender once, in ascending id.
-    rows = np.flatnonzero(accepted)
-    receiver = got.receiver[rows]
-    sender_id = np.asarray(ids, np.int64)[got.sender[rows]]
-    by = np.lexsort((sender_id, receiver))
-    receiver, sender_id = receiver[by], sender_id[by]
-    first = np.ones(len(by), bool)
-    first[1:] = (receiver[1:] != receiver[:-1]) | (sender_id[1:] != sender_id[:-1])
-    receiver, sender_id = receiver[first], sender_id[first]
-    heard_bounds = np.zeros(len(ids) + 1, np.int64)
-    np.cumsum(np.bincount(receiver, minlength=len(ids)), out=heard_bounds[1:])
-    heard = IdLists.of_rows(ids, heard_bounds, sender_id)
+    neighbours, heard = lists.of_loop(
+        tables.key, tables.n, counts, got.receiver, got.sender, accepted
+    )
     recorder.loop_arrays(k, t, ids, values, neighbours, heard)
     recorder.record_events(events)
