@@ -135,18 +135,15 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if args.out is not None or live is not None:
         path = None if args.out is None else args.out / "run.mcap"
         recorder = RunRecorder(path, scenario.meta(), live=live)
-    if scenario.fidelity == "multirotor" and args.engine == "batch" and not args.quiet:
-        from swarmnet.sim.flight_compiled import compile_pending
+    if args.engine == "batch" and not args.quiet:
+        from swarmnet.sim import flight_compiled, flock_compiled
 
-        if compile_pending():
-            err.print("compiling the multirotor flight stack (first run after an install or")
-            err.print("an update; 5-20 s, then cached)")
-    elif args.engine == "batch" and not args.quiet:
-        from swarmnet.sim import flock_compiled
-
-        if flock_compiled.compile_pending():
-            err.print("compiling Algorithm 1 (first run after an install or an update;")
-            err.print("3-10 s, then cached)")
+        # Algorithm 1's kernel brings the radio's and the tables' with it (sim/batch.py).
+        if flock_compiled.compile_pending() or (
+            scenario.fidelity == "multirotor" and flight_compiled.compile_pending()
+        ):
+            err.print("compiling the simulator's kernels (first run after an install or an")
+            err.print("update; 10-30 s, then cached)")
     # The live view is paced at --speed x real time; a plain simulation runs flat out.
     pace = None if live is None else Pacer(scenario.swarm.loop_period_s, args.speed or 1.0)
     try:

@@ -184,19 +184,28 @@ class CompiledFlock:
         """The last loop's results (N, ``OUT_WIDTH``)."""
 
     def warm(self) -> float:
-        """Call the kernel once on no UAVs (compiles or loads it); its wall seconds."""
+        """Call the kernels once on no UAVs (compiles or loads them); their wall seconds."""
         empty = np.zeros((0, 3))
-        saved = self._n
-        self._n = 0
-        try:
-            return compiled.warm(
-                "flocking",
-                lambda: self.step(
-                    empty, empty, _NO_INTS, _NO_INTS, empty, empty, np.zeros(0, bool)
-                ),
-            )
-        finally:
-            self._n = saved
+
+        def call() -> None:
+            saved = self._n
+            self._n = 0
+            try:
+                self.step(empty, empty, _NO_INTS, _NO_INTS, empty, empty, np.zeros(0, bool))
+            finally:
+                self._n = saved
+            if self._hit_kernels is not None and self._field is not None:
+                select, rank = self._hit_kernels
+                max_range, rows, grid = self._grid(self._field)
+                arrays = self._field.arrays
+                select(
+                    empty, empty, rows, *grid, arrays.lo, arrays.hi, self._obs, False,
+                    0.0, 0.0, 0.0, self._kp, _NO_INTS, _NO_INTS,
+                )  # fmt: skip
+                rank(_NO_INTS, _NO_INTS, np.zeros(0), empty, max_range, _NO_INTS, _NO_INTS,
+                     np.zeros(0), np.zeros((0, 3)))  # fmt: skip
+
+        return compiled.warm("flocking", call)
 
     def step(
         self,
