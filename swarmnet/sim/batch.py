@@ -88,7 +88,7 @@ def simulate(
         got = radio.tick(t, k, odom_position, odom_velocity, true_position, goal_distance)
         accepted, joined = tables.hear(
             got.receiver, rank[got.sender], got.stamp, got.seq, got.position, got.velocity,
-            got.goal_distance, t,
+            got.goal_distance, t, then_prune=True,
         )  # fmt: skip
         tables.end_hearing(len(got.receiver))
         lost = tables.prune(t)

@@ -38,11 +38,16 @@ def hear_merge(
     o_key: Any, o_stamp: Any, o_seq: Any, o_pos: Any, o_vel: Any, o_goal: Any, o_recv: Any,
     o_order: Any,
     accepted: Any, joined: Any, rejected: Any,
-) -> tuple[int, int]:  # fmt: skip
+    prune: bool, g_key: Any, g_order: Any,
+) -> tuple[int, int, int]:  # fmt: skip
     """Merge deliveries (``keys`` strictly ascending) into the table (``t_*``, sorted by key)
     as ``NeighbourTables._hear_round`` does, writing the new table into ``o_*`` (room for
     both). Sets ``accepted`` per delivery, the joined deliveries' positions into ``joined``,
-    adds the refusals to ``rejected`` (stale, future, seq_jump); returns (entries, joined).
+    adds the refusals to ``rejected`` (stale, future, seq_jump). With ``prune`` it also
+    does ``NeighbourTables.prune(now)``'s work: a kept row older than the timeout (by stamp
+    or receive time) is not written but its key and order go to ``g_key``, ``g_order`` (a
+    row taken in now is never stale: its stamp passed the same check, its receive time is
+    ``now``). Returns (entries, joined, forgotten).
 
     Each output row is written in one place (a table row kept, or a delivery taken in): no
     helper calls, which would pass every array per row."""
@@ -52,6 +57,7 @@ def hear_merge(
     j = 0
     o = 0
     nj = 0
+    ng = 0
     horizon = now + future_tolerance
     while i < m or j < e:
         row = -1  # the table row to keep, if any
@@ -103,7 +109,11 @@ def hear_merge(
                 o_order[o] = order
                 o += 1
             j += 1
-        if row >= 0:
+        if row >= 0 and prune and (now - t_stamp[row] > timeout or now - t_recv[row] > timeout):
+            g_key[ng] = t_key[row]
+            g_order[ng] = t_order[row]
+            ng += 1
+        elif row >= 0:
             o_key[o] = t_key[row]
             o_stamp[o] = t_stamp[row]
             o_seq[o] = t_seq[row]
@@ -117,7 +127,7 @@ def hear_merge(
             o_recv[o] = t_recv[row]
             o_order[o] = t_order[row]
             o += 1
-    return o, nj
+    return o, nj, ng
 
 
 def neighbours_pass(

@@ -76,6 +76,8 @@ class NeighbourTables:
         self._live = -1
         """Which set holds the table's columns now (-1: neither)."""
         self._split = (np.zeros(0, np.int64), np.zeros(0, np.int64))
+        self._pruned: tuple[float, np.ndarray, np.ndarray] | None = None
+        """(now, keys, orders) of the entries the compiled hear forgot for ``prune(now)``."""
 
     def __len__(self) -> int:
         return len(self.key)
@@ -101,9 +103,13 @@ class NeighbourTables:
         velocity: np.ndarray,
         goal_distance: np.ndarray,
         now: float,
+        *,
+        then_prune: bool = False,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Take in E deliveries at ``now``, in the order given (per receiver the order of its
-        batch); returns (taken-in mask (E,), positions of the entries that joined, in order)."""
+        batch); returns (taken-in mask (E,), positions of the entries that joined, in order).
+        ``then_prune``: the caller calls ``prune(now)`` next, so the compiled pass may do its
+        work (the same table and forgotten entries after both)."""
         e_n = len(receiver)
         accepted = np.zeros(e_n, bool)
         if not e_n:
@@ -115,7 +121,8 @@ class NeighbourTables:
             kernels = self._kernels(e_n)
             same = len(self.key) == e_n and bool((self.key == keys).all())
             if kernels is not None and not same:  # (the same pairs: no copy, see below)
-                return self._hear_compiled(kernels["hear_merge"], keys, columns, now)
+                merge = kernels["hear_merge"]
+                return self._hear_compiled(merge, keys, columns, now, then_prune)
             ok, new = self._hear_round(keys, columns, idx, now)
             return ok, new
         # One round per repetition of a pair: within a round each pair once, so the checks
@@ -160,7 +167,12 @@ class NeighbourTables:
         self._live = which
 
     def _hear_compiled(
-        self, merge: Any, keys: np.ndarray, columns: tuple[np.ndarray, ...], now: float
+        self,
+        merge: Any,
+        keys: np.ndarray,
+        columns: tuple[np.ndarray, ...],
+        now: float,
+        prune: bool,
     ) -> tuple[np.ndarray, np.ndarray]:
         """``_hear_round`` of a round with each pair once in ascending key, in one compiled
         pass (``table_kernel.hear_merge``): the same table, refusals and joined entries."""
@@ -168,12 +180,16 @@ class NeighbourTables:
         out, which = self._spare(len(self.key) + e)
         accepted, joined = np.zeros(e, bool), np.empty(e, np.int64)
         rejected = np.zeros(len(REJECT_REASONS), np.int64)
-        size, n_joined = merge(
+        m = len(self.key) if prune else 0
+        gone_key, gone_order = np.empty(m, np.int64), np.empty(m, np.int64)
+        size, n_joined, n_gone = merge(
             *self._columns(), keys, *columns, float(now), FUTURE_TOLERANCE_S,
             p.neighbour_timeout_s, p.loop_period_s, float(SEQ_SLACK), self._inserted,
-            *out, accepted, joined, rejected,
+            *out, accepted, joined, rejected, prune, gone_key, gone_order,
         )  # fmt: skip
         self._set_columns(out, size, which)
+        if prune:
+            self._pruned = (now, gone_key[:n_gone], gone_order[:n_gone])
         for reason, count in zip(REJECT_REASONS, rejected.tolist(), strict=True):
             self.rejected[reason] += count
         return accepted, joined[:n_joined]
@@ -311,6 +327,9 @@ class NeighbourTables:
     def prune(self, now: float) -> Entries:
         """Forget entries older than the timeout (by stamp or by receive time); returns the
         forgotten pairs, per receiver in insertion order (receivers in ascending index)."""
+        pruned, self._pruned = self._pruned, None
+        if pruned is not None and pruned[0] == now:  # done by the compiled hear
+            return _by_receiver(pruned[1], pruned[2], self.n)
         timeout = self.params.neighbour_timeout_s
         stale = (now - self.stamp > timeout) | (now - self.received > timeout)
         if not stale.any():

@@ -34,9 +34,9 @@ def rounds(seed: int, count: int) -> list[tuple[float, tuple[np.ndarray, ...]]]:
     return out
 
 
-def fly(hear: Callable[..., Any] | None, seed: int) -> list[Any]:
+def fly(hear: Callable[..., Any] | None, seed: int, then_prune: bool = False) -> list[Any]:
     """Every round's outcome and the tables afterwards, with ``hear`` as the kernel (None:
-    the numpy passes)."""
+    the numpy passes), pruning in its pass with ``then_prune``."""
     tables = NeighbourTables(N, SwarmParams(), None)
     seen: list[Any] = []
     for now, delivery in rounds(seed, 40):
@@ -44,7 +44,7 @@ def fly(hear: Callable[..., Any] | None, seed: int) -> list[Any]:
             tables._kernels = lambda more: None  # type: ignore[method-assign]
         else:
             tables._kernels = lambda more: {"hear_merge": hear}  # type: ignore[method-assign]
-        accepted, joined = tables.hear(*delivery, now)
+        accepted, joined = tables.hear(*delivery, now, then_prune=then_prune)
         tables.end_hearing(len(delivery[0]))
         lost = tables.prune(now)
         seen.append((accepted, joined, lost.receiver, lost.sender, dict(tables.rejected)))
@@ -66,6 +66,7 @@ def assert_same(a: list[Any], b: list[Any]) -> None:
 def test_the_interpreted_kernel_keeps_the_numpy_table(seed: int) -> None:
     numpy_path = fly(None, seed)
     assert_same(fly(table_kernel.hear_merge, seed), numpy_path)
+    assert_same(fly(table_kernel.hear_merge, seed, then_prune=True), numpy_path)
     outcomes = [x for x in numpy_path[0::2]]
     assert sum(int(o[0].sum()) for o in outcomes) > 0  # taken in
     assert sum(int((~o[0]).sum()) for o in outcomes) > 0  # refused or older
@@ -78,6 +79,7 @@ def test_the_compiled_kernel_keeps_the_numpy_table() -> None:
     kernels = table_kernel.kernels()
     assert kernels is not None
     assert_same(fly(kernels["hear_merge"], 4), fly(None, 4))
+    assert_same(fly(kernels["hear_merge"], 4, then_prune=True), fly(None, 4))
 
 
 @pytest.mark.skipif(not compiled.enabled(), reason="numba is not installed or SWARMNET_JIT=0")
