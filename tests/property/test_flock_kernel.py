@@ -28,7 +28,7 @@ from swarmnet.core.batch_step import NeighbourSlots, as_rows, swarm_step_batch
 from swarmnet.core.flocking import Neighbour, swarm_step
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.neighbour_rows import NeighbourRows
-from swarmnet.core.params import SwarmParams
+from swarmnet.core.params import ObstacleParams, SwarmParams
 from swarmnet.core.types import Box, Cylinder, Vec3
 from swarmnet.sim import compiled, flock_compiled, simulate
 from swarmnet.sim.flock_compiled import (
@@ -136,12 +136,22 @@ def test_kernel_is_the_scalar_step_bit_for_bit(case) -> None:  # type: ignore[no
     check_all(field, goal, uavs)
 
 
+OBSTACLE_PARAMS = (
+    ObstacleParams(),
+    ObstacleParams(tangential_gain=0.0),  # no steer-around: repulsion only
+    ObstacleParams(lookahead_m=2.0),  # the look-ahead shorter than the range
+    ObstacleParams(range_m=6.0, follow_speed_m=0.0, tie_band_m=3.0),
+)
+
+
 @settings(max_examples=80, deadline=None)
-@given(batch(), st.floats(0.5, 5.0), st.floats(1.0, 40.0))
-def test_kernel_with_other_parameters(case, braking: float, rate: float) -> None:  # type: ignore[no-untyped-def]
-    """A finite braking deceleration (the look-ahead terms) and another loop rate."""
+@given(batch(), st.floats(0.5, 5.0), st.floats(1.0, 40.0), st.sampled_from(OBSTACLE_PARAMS))
+def test_kernel_with_other_parameters(case, braking: float, rate: float, obstacle) -> None:  # type: ignore[no-untyped-def]
+    """A finite braking deceleration (the look-ahead terms), another loop rate and other
+    obstacle parameters."""
     field, goal, uavs = case
-    check_all(field, goal, uavs, SwarmParams(braking_mps2=braking, loop_rate_hz=rate))
+    params = SwarmParams(braking_mps2=braking, loop_rate_hz=rate, obstacle=obstacle)
+    check_all(field, goal, uavs, params)
 
 
 def test_coincident_direction_compiled() -> None:
