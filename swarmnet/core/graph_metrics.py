@@ -12,6 +12,8 @@ three against the dense forms).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 # scipy (sparse, csgraph, linalg) is imported in the functions that use it: a small swarm's
@@ -109,21 +111,13 @@ def fiedler_value(
     """
     if n < 2:
         return 0.0, None
-    import scipy.sparse as sp
     from scipy.linalg import eigh_tridiagonal
 
     degree = (np.bincount(i, minlength=n) + np.bincount(j, minlength=n)).astype(float)
     # The Laplacian as a sparse matrix, no N x N array: a BLAS product of (N, N) costs 11 ms at
     # 1000 UAVs on a loaded 2-core machine (OpenBLAS threads wait on each other), two
     # bincounts a product 0.5-1 ms at 27,000 edges, this CSR product 0.05-0.15 ms.
-    diagonal = np.arange(n)
-    laplacian = sp.csr_array(
-        (
-            np.concatenate([np.full(2 * len(i), -1.0), degree]),
-            (np.concatenate([i, j, diagonal]), np.concatenate([j, i, diagonal])),
-        ),
-        shape=(n, n),
-    )
+    laplacian = _laplacian(n, i, j, degree)
 
     ones = np.full(n, 1.0 / np.sqrt(n))
     v = np.cos(np.arange(n) * 2.399963229728653) if start is None else start.copy()
@@ -158,6 +152,30 @@ def fiedler_value(
         basis[k + 1] = w / b
     vector = basis[: len(y)].T @ y
     return theta, vector
+
+
+def _laplacian(n: int, i: np.ndarray, j: np.ndarray, degree: np.ndarray) -> Any:
+    """The graph Laplacian as the canonical CSR (each row's columns ascending) scipy makes
+    from its COO entries: the same arrays (so the same products, bit for bit), without
+    scipy's COO conversion and index sort (19 -> 6 ms at 230,000 edges). Edges must be
+    distinct pairs i != j (scipy would sum a repeated one)."""
+    import scipy.sparse as sp
+
+    key = i * n + j
+    if len(i) > 1 and not (key[1:] > key[:-1]).all():
+        order = np.argsort(key, kind="stable")  # the evaluator's edges come sorted
+        i, j = i[order], j[order]
+    # Each row r holds, columns ascending: the edges (k, r) with k < r (ascending k, as the
+    # sorted edges list them), the diagonal, the edges (r, k) with k > r: a stable sort of
+    # that sequence by row alone (a radix sort on 16-bit rows) puts every entry in place.
+    rows = np.concatenate([j, np.arange(n), i])
+    cols = np.concatenate([i, np.arange(n), j])
+    small = rows.astype(np.uint16) if n <= 1 << 16 else rows
+    order = np.argsort(small, kind="stable")
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
+    data = np.concatenate([np.full(len(i), -1.0), degree, np.full(len(i), -1.0)])[order]
+    return sp.csr_array((data, cols[order], indptr), shape=(n, n))
 
 
 def connectivity(

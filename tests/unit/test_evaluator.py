@@ -324,3 +324,31 @@ def test_reach_candidates_kept_from_loop_to_loop_give_the_grids_edges() -> None:
         assert len(want[0]) > 100
         assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
     assert 4 <= kept.searches <= 20
+
+
+def test_the_laplacian_is_scipys_canonical_csr() -> None:
+    """``graph_metrics._laplacian`` holds the very arrays scipy's COO -> CSR gives (so
+    lambda_2's products are the same floats), from sorted and from shuffled edges."""
+    import scipy.sparse as sp
+
+    from swarmnet.core.graph_metrics import _laplacian
+
+    rng = np.random.default_rng(9)
+    for n, radius in ((300, 15.0), (700, 30.0)):
+        p = rng.uniform(0, 100, (n, 3)) * (1, 1, 0.2)
+        i, j, _ = close_pairs(p, radius)
+        degree = (np.bincount(i, minlength=n) + np.bincount(j, minlength=n)).astype(float)
+        d = np.arange(n)
+        want = sp.csr_array(
+            (
+                np.concatenate([np.full(2 * len(i), -1.0), degree]),
+                (np.concatenate([i, j, d]), np.concatenate([j, i, d])),
+            ),
+            shape=(n, n),
+        )
+        shuffled = rng.permutation(len(i))
+        for a, b in ((i, j), (i[shuffled], j[shuffled])):
+            got = _laplacian(n, a, b, degree)
+            assert np.array_equal(got.indptr, want.indptr)
+            assert np.array_equal(got.indices, want.indices)
+            assert got.data.tobytes() == want.data.tobytes()
