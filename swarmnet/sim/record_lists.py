@@ -17,6 +17,9 @@ import numpy as np
 
 from swarmnet.record.graph_arrays import IdLists
 
+_SHIFT = 32
+_LOW = (1 << _SHIFT) - 1  # ids are 0..9999 (transport), receivers indices below 2^31
+
 CHECK_ENTRIES = 20_000
 """Up to this many neighbour-table entries (100 UAVs all in range: 9,900) a loop's inputs are
 compared with the loop before's."""
@@ -54,15 +57,18 @@ class RecordLists:
         bounds = np.zeros(len(ids) + 1, np.int64)
         np.cumsum(counts, out=bounds[1:])
         neighbours = IdLists.of_rows(ids, bounds, self._sorted_ids[key % n])
-        # Whom each UAV took a frame from this loop, each sender once, in ascending id.
+        # Whom each UAV took a frame from this loop, each sender once, in ascending id: the
+        # pairs as one key each, (receiver, sender id) in order. Frames come by receiver and
+        # mostly in sender order already, so the keys are seldom sorted (a lexsort of the
+        # two columns was 10 ms a loop at 1000 UAVs, 207,000 frames).
         rows = np.flatnonzero(accepted)
-        to = receiver[rows]
-        sender_id = self._id_array[sender[rows]]
-        by = np.lexsort((sender_id, to))
-        to, sender_id = to[by], sender_id[by]
-        first = np.ones(len(by), bool)
-        first[1:] = (to[1:] != to[:-1]) | (sender_id[1:] != sender_id[:-1])
-        to, sender_id = to[first], sender_id[first]
+        pair = (receiver[rows].astype(np.int64) << _SHIFT) | self._id_array[sender[rows]]
+        if len(pair) > 1 and not bool((pair[1:] >= pair[:-1]).all()):
+            pair = np.sort(pair)
+        first = np.ones(len(pair), bool)
+        np.not_equal(pair[1:], pair[:-1], out=first[1:])
+        pair = pair[first]
+        to, sender_id = pair >> _SHIFT, pair & _LOW
         heard_bounds = np.zeros(len(ids) + 1, np.int64)
         np.cumsum(np.bincount(to, minlength=len(ids)), out=heard_bounds[1:])
         heard = IdLists.of_rows(ids, heard_bounds, sender_id)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from swarmnet.config import load_scenario
@@ -60,3 +61,27 @@ def test_reused_lists_record_what_fresh_ones_do(
         assert counts[0] > 0.9 * scenario.loops  # a lossless flock: nearly every loop
     else:
         assert counts[0] < scenario.loops - 20  # lists that change are built again
+
+
+def test_heard_lists_are_the_lexsorted_unique_pairs() -> None:
+    """Whom each UAV heard: every accepted (receiver, sender) once, by receiver then sender
+    id, in any order of arrival (what ``np.lexsort`` and a unique pass gave)."""
+    rng = np.random.default_rng(7)
+    for n in (1, 5, 40, 300):
+        ids = sorted(rng.choice(10_000, n, replace=False).tolist())
+        lists = record_lists.RecordLists(ids, np.asarray(ids, np.int64))
+        for ordered in (True, False):
+            m = int(rng.integers(0, 4 * n * n // 3 + 2))
+            receiver = np.sort(rng.integers(0, n, m)) if ordered else rng.integers(0, n, m)
+            sender = rng.integers(0, n, m)
+            if ordered:  # by receiver, then sender (what a lossless radio delivers)
+                by = np.lexsort((sender, receiver))
+                receiver, sender = receiver[by], sender[by]
+            accepted = rng.random(m) < 0.8
+            key, counts = np.zeros(0, np.int64), np.zeros(n, np.int64)
+            _, heard = lists.of_loop(key, n, counts, receiver, sender, accepted)
+            want: dict[int, list[int]] = {u: [] for u in ids}
+            for r, s in sorted({(int(r), ids[s]) for r, s, a in
+                                zip(receiver, sender, accepted, strict=True) if a}):  # fmt: skip
+                want[ids[r]].append(s)
+            assert heard.lists() == want
