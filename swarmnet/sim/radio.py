@@ -20,11 +20,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from swarmnet.radio.batch import DELIVERED, add_counters, decide
-from swarmnet.radio.channel import REASONS, RadioChannel
+from swarmnet.radio.batch import DELIVERED, decide
+from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.near_pairs import NearPairs
 from swarmnet.radio.schedule import RadioEvent, ScheduleCursor, apply_event
 from swarmnet.sim import radio_kernel, sparse_decide
@@ -69,6 +70,12 @@ class BatchRadio:
         self.channel = channel
         self._kernels = radio_kernel.kernels() if compiled else None
         """The compiled round (``radio_kernel``), for the channels it applies to."""
+        self._links_for: np.ndarray | None = None
+        self._links: tuple[Any, ...] = ()
+        """The kernel's link arguments (indices, size, flat states), kept while the link
+        arrays are the same (they are replaced when they grow)."""
+        self._params_for: object = None
+        self._channel_args: tuple[Any, ...] = ()
         self.n = len(uav_ids)
         self._by_id = np.argsort(np.asarray(uav_ids, np.int64), kind="stable")
         """Sorted position -> index in ``uav_ids``: the relay's frame and receiver order."""
@@ -121,19 +128,29 @@ class BatchRadio:
                                            np.empty(m), np.empty(m))  # fmt: skip
         tallies = np.zeros(3, np.int64)
         links = ch.links
-        li = links.indices(self._sorted_ids)  # may grow the arrays
+        if self._links_for is not links.count:  # first tick, or the arrays grew
+            li = links.indices(self._sorted_ids)  # may grow the arrays
+            flat = (links.count.reshape(-1), links.bad.reshape(-1), links.last_at.reshape(-1),
+                    links.key.reshape(-1))  # fmt: skip
+            self._links = (li, links.count.shape[0], *flat)
+            self._links_for = links.count
+        if self._params_for is not ch.params:  # the parameters in force (``update`` replaces)
+            self._channel_args = radio_kernel.channel_arguments(ch)
+            self._params_for = ch.params
         delivered = self._kernels["decide_round"](
-            fi, rj, np.ascontiguousarray(pos), float(ch._range), li, links.count.shape[0],
-            links.count.reshape(-1), links.bad.reshape(-1), links.last_at.reshape(-1),
-            links.key.reshape(-1), float(t), float(t),
-            *radio_kernel.channel_arguments(ch), out_f, out_r, out_at, out_again, tallies,
+            fi, rj, np.ascontiguousarray(pos), float(ch._range), *self._links, float(t),
+            float(t), *self._channel_args, out_f, out_r, out_at, out_again, tallies,
         )  # fmt: skip
         burst, loss, duplicated = tallies.tolist()
         sent = n * n - n
-        dropped = {"range": sent - delivered - burst - loss, "burst": burst, "loss": loss}
-        add_counters(
-            ch, sent, delivered, duplicated, np.array([dropped.get(r, 0) for r in REASONS])
-        )
+        counters = ch.counters  # as add_counters adds them
+        counters["sent"] += sent
+        counters["delivered"] += delivered
+        counters["duplicated"] += duplicated
+        for reason, count in (("range", sent - delivered - burst - loss), ("loss", loss),
+                              ("burst", burst)):  # fmt: skip
+            if count:
+                counters["dropped_" + reason] += count
         return out_f[:delivered], out_r[:delivered], out_at[:delivered], out_again[:delivered]
 
     def _delivered_now(
