@@ -329,6 +329,8 @@ class NeighbourTables:
         forgotten pairs, per receiver in insertion order (receivers in ascending index)."""
         pruned, self._pruned = self._pruned, None
         if pruned is not None and pruned[0] == now:  # done by the compiled hear
+            if not len(pruned[1]):
+                return Entries(pruned[1], pruned[2])
             return _by_receiver(pruned[1], pruned[2], self.n)
         timeout = self.params.neighbour_timeout_s
         stale = (now - self.stamp > timeout) | (now - self.received > timeout)
