@@ -155,19 +155,26 @@ class ObstacleArrays:
         fhi = np.floor(self.hi[:, :2] / size).astype(np.int64) + grow
         origin = flo.min(axis=0, initial=0)
         shape = fhi.max(axis=0, initial=0) - origin + 1
-        cells: list[list[int]] = [[] for _ in range(int(shape[0] * shape[1]) + 1)]
-        for j in range(self.size):
-            lo, hi = self.lo[j], self.hi[j]
-            for ix in range(int(flo[j, 0]), int(fhi[j, 0]) + 1):
-                gx = max(lo[0] - (ix + 1) * size, 0.0, ix * size - hi[0])
-                for iy in range(int(flo[j, 1]), int(fhi[j, 1]) + 1):
-                    gy = max(lo[1] - (iy + 1) * size, 0.0, iy * size - hi[1])
-                    if gx * gx + gy * gy <= reach * reach:
-                        cells[(ix - origin[0]) * shape[1] + (iy - origin[1])].append(j)
-        width = max(1, max(len(c) for c in cells))
-        rows = np.full((len(cells), width), -1, dtype=np.int64)
-        for r, c in enumerate(cells):
-            rows[r, : len(c)] = c
+        # Every (obstacle, cell) of each obstacle's range of cells, obstacle by obstacle,
+        # then x, then y: the gaps of the scalar rule max(lo - cell's far side, 0, cell's
+        # near side - hi) per axis, the same floats, kept where within reach.
+        nx, ny = fhi[:, 0] - flo[:, 0] + 1, fhi[:, 1] - flo[:, 1] + 1
+        per = nx * ny
+        j = np.repeat(np.arange(self.size), per)
+        k = np.arange(int(per.sum())) - np.repeat(np.cumsum(per) - per, per)
+        ix = flo[j, 0] + k // ny[j]
+        iy = flo[j, 1] + k % ny[j]
+        gx = np.maximum(np.maximum(self.lo[j, 0] - (ix + 1) * size, 0.0), ix * size - self.hi[j, 0])
+        gy = np.maximum(np.maximum(self.lo[j, 1] - (iy + 1) * size, 0.0), iy * size - self.hi[j, 1])
+        keep = gx * gx + gy * gy <= reach * reach
+        cell = ((ix - origin[0]) * shape[1] + (iy - origin[1]))[keep]
+        j = j[keep]
+        by = np.argsort(cell, kind="stable")  # each cell's obstacles stay ascending
+        cell, j = cell[by], j[by]
+        count = np.bincount(cell, minlength=int(shape[0] * shape[1]) + 1)
+        rank = np.arange(len(cell)) - (np.cumsum(count) - count)[cell]
+        rows = np.full((len(count), max(1, int(count.max(initial=0)))), -1, dtype=np.int64)
+        rows[cell, rank] = j
         found = (rows, origin, shape)
         self._tables[radius] = found
         return found

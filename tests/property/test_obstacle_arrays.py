@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from swarmnet.core.batch_obstacle import ray_blocked_batch
 from swarmnet.core.geometry import ObstacleField, contains, ray_blocked
-from swarmnet.core.obstacle_arrays import aabb, within_batch
+from swarmnet.core.obstacle_arrays import ObstacleArrays, aabb, within_batch
 from swarmnet.core.types import Box, Cylinder, Obstacle
 
 coord = st.floats(-25, 25, allow_nan=False, allow_infinity=False)
@@ -187,3 +187,42 @@ def test_ray_blocked_batch_is_ray_blocked(obs, rays, clearance: float) -> None: 
         clearance,
     )
     assert got.tolist() == expected
+
+
+def table_by_loops(arrays: ObstacleArrays, radius: float) -> list[list[int]]:
+    """``ObstacleArrays.table``'s cells as the scalar rule gives them, cell by cell."""
+    size = arrays.cell
+    reach = radius * (1.0 + 1e-9) + 1e-9
+    grow = math.ceil(reach / size) + 1
+    flo = np.floor(arrays.lo[:, :2] / size).astype(np.int64) - grow
+    fhi = np.floor(arrays.hi[:, :2] / size).astype(np.int64) + grow
+    origin = flo.min(axis=0, initial=0)
+    shape = fhi.max(axis=0, initial=0) - origin + 1
+    cells: list[list[int]] = [[] for _ in range(int(shape[0] * shape[1]) + 1)]
+    for j in range(arrays.size):
+        lo, hi = arrays.lo[j], arrays.hi[j]
+        for ix in range(int(flo[j, 0]), int(fhi[j, 0]) + 1):
+            gx = max(lo[0] - (ix + 1) * size, 0.0, ix * size - hi[0])
+            for iy in range(int(flo[j, 1]), int(fhi[j, 1]) + 1):
+                gy = max(lo[1] - (iy + 1) * size, 0.0, iy * size - hi[1])
+                if gx * gx + gy * gy <= reach * reach:
+                    cells[(ix - origin[0]) * shape[1] + (iy - origin[1])].append(j)
+    return cells
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.one_of(cylinder, box), min_size=0, max_size=14),
+    st.floats(0.5, 8.0),
+    st.floats(0.0, 12.0),
+)
+def test_the_cell_table_is_the_scalar_rules(obstacles, cell, radius) -> None:  # type: ignore[no-untyped-def]
+    """The array-built table lists, cell by cell and in ascending index, the obstacles the
+    scalar loop over each obstacle's cells keeps (padded with -1)."""
+    arrays = ObstacleArrays(tuple(obstacles), cell)
+    rows, _origin, _shape = arrays.table(radius)
+    want = table_by_loops(arrays, radius)
+    assert len(rows) == len(want)
+    assert rows.shape[1] == max(1, max(len(c) for c in want))
+    for r, c in zip(rows.tolist(), want, strict=True):
+        assert r == c + [-1] * (len(r) - len(c))
