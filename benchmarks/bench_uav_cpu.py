@@ -5,9 +5,10 @@ Plain script: ``.venv/bin/python benchmarks/bench_uav_cpu.py [--uavs 40] [--loop
 Part 1, in one process, the work of every UAV's loop as the realtime ``swarmnet.runtime.uav``
 does it, phase by phase, on the bytes (a relay on a MemoryBus as the realtime radio runs it:
 sent ahead, one batch a loop, ten ticks a loop), for ``nav_3d_5`` with N UAVs after a warm-up:
-measure and encode the frame, decode the batch, hold and release it and bin the ages
-(``ReleaseQueue.pass_through``, else ``push`` + ``pop_due``), hear (with the reach guard's
-note), Algorithm 1 + the vehicle (``node.step``; cProfile splits off the obstacle queries of
+measure and encode the frame, decode the batch (as columns from ``COLUMNS_FROM_UAVS`` UAVs,
+as the realtime UAV does), hold and release it and bin the ages (``RadioInbox``: pass
+through, else hold), hear (``hear_all``, with the reach guard's note), Algorithm 1 + the
+vehicle (``node.step``; cProfile splits off the obstacle queries of
 ``swarmnet.core.geometry``), build and encode the truth. CPU time of this thread
 (``time.thread_time_ns``), per UAV-loop; then one more run under cProfile, whose table of
 functions by own time is printed too.
@@ -39,16 +40,19 @@ from collections import defaultdict
 from pathlib import Path
 
 from swarmnet.config import load_scenario
+from swarmnet.core.column_agent import COLUMNS_FROM_UAVS, ColumnAgent
 from swarmnet.core.geometry import ObstacleField
-from swarmnet.core.types import Odometry
+from swarmnet.core.reach_guard_columns import ColumnGuard
 from swarmnet.node import UavNode
 from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.coalesce import OneBatchPerLoop
 from swarmnet.radio.relay import RadioRelay
 from swarmnet.runtime.inbox_guard import bounded_hold
+from swarmnet.runtime.lost_link import LinkWatch
 from swarmnet.runtime.overload import reach_guard_for
 from swarmnet.runtime.proc import Inbox
 from swarmnet.runtime.timing import RX_WINDOW_S, LoopTiming, step_phase_s
+from swarmnet.runtime.uav_rx import Chunk, RadioInbox, Rx, hear_all
 from swarmnet.runtime.uav_truth import truth_state
 from swarmnet.transport import codec, keys
 from swarmnet.transport.memory import MemoryBus
@@ -77,8 +81,13 @@ def in_process(
     scenario = load_scenario(ROOT / "worlds" / f"{world}.toml", uavs=n)
     field = ObstacleField(scenario.obstacles)
     nodes = [UavNode.create(scenario, uid, field) for uid in scenario.uav_ids]
+    columns = n >= COLUMNS_FROM_UAVS  # as swarmnet.runtime.uav chooses
     for node in nodes:  # a realtime UAV steps through its reach guard
-        node.agent.guard = reach_guard_for(scenario, node.uav_id)
+        guard = reach_guard_for(scenario, node.uav_id)
+        if columns:
+            node.agent = ColumnAgent.like(node.agent)
+            guard = ColumnGuard.like(guard)
+        node.agent.guard = guard
     bus = MemoryBus()
     inbox: dict[int, list[bytes]] = defaultdict(list)
     for node in nodes:
@@ -91,10 +100,16 @@ def in_process(
         bus, RadioChannel(scenario.radio, scenario.seed), RUN, send_ahead=True, coalesce=coalesce
     )
     relay.start()
-    held = {node.uav_id: bounded_hold(scenario) for node in nodes}
-    timing = {node.uav_id: LoopTiming() for node in nodes}
-    rejects = RejectCounter()
     timeout = scenario.swarm.neighbour_timeout_s
+    radios = {
+        node.uav_id: RadioInbox(
+            bounded_hold(scenario), LinkWatch(scenario.lost_link), LoopTiming(), timeout
+        )
+        for node in nodes
+    }
+    for radio in radios.values():
+        radio.live = True
+    rejects = RejectCounter()
     spent = dict.fromkeys(PHASES, 0)
     radio_ns = 0
     clock = time.thread_time_ns
@@ -123,23 +138,22 @@ def in_process(
             uid = node.uav_id
             now = t + phases[uid]
             c0 = clock()
-            batches = [rejects.decode(keys.rx(RUN, uid), p, RxBatch) for p in inbox.pop(uid, [])]
+            key = keys.rx(RUN, uid)
+            batches = [
+                rejects.decode_rx_rows(key, p) if columns else rejects.decode(key, p, RxBatch)
+                for p in inbox.pop(uid, [])
+            ]
             c1 = clock()
-            heard: list[tuple[Odometry, float]] = []
-            for b in batches:  # as UavProcess._collect_until: pass through, else hold
+            heard: list[Chunk] = []
+            radio = radios[uid]
+            for b in batches:  # as the realtime handler and loop: pass through, else hold
                 if b is None:
                     continue
-                sizes["batch"] = max(sizes.get("batch", 0), len(b.odometry))
-                passed = held[uid].pass_through(b.odometry, b.due, now, now)
-                if passed is None:
-                    held[uid].push(b.odometry, b.due, b.seq, now)
-                    passed = [(r.odometry, r.due) for r in held[uid].pop_due(now)]
-                timing[uid].heard(
-                    (now - o.stamp) * 1e3 for o, _d in passed if now - o.stamp <= timeout
-                )
-                heard.extend([(o, now - due) for o, due in passed])
+                sizes["batch"] = max(sizes.get("batch", 0), len(b.rows if columns else b.odometry))
+                radio.on_batch(Rx(b, now), now)
+            radio.collect(now, heard)
             c2 = clock()
-            node.hear_late(heard, t)
+            hear_all(node, heard, t, columns=columns)
             c3 = clock()
             if timed and uid == nodes[0].uav_id and loop_profile is None:
                 step_profile.enable()

@@ -11,10 +11,14 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from swarmnet.core.agent import SwarmAgent
+from swarmnet.core.column_agent import ColumnAgent
 from swarmnet.core.flocking import StepResult
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.odometry import OdometrySensor, stream_seed
+from swarmnet.core.odometry_rows import OdometryRows
 from swarmnet.core.types import Odometry, Vec3
 from swarmnet.core.vehicle import KinematicVehicle, Vehicle
 from swarmnet.scenario import Scenario
@@ -92,6 +96,14 @@ class UavNode:
             self.agent.hear(odom, now, late_s)
             if table.get(odom.uav_id) is not before:
                 self.heard.add(odom.uav_id)
+
+    def hear_rows(self, rows: OdometryRows, now: float, late: np.ndarray) -> None:
+        """``hear_late`` for a batch as columns (a ``ColumnAgent`` takes them as they are)."""
+        agent = self.agent
+        if isinstance(agent, ColumnAgent):
+            self.heard.update(agent.hear_rows(rows, now, late).tolist())
+        else:
+            self.hear_late(zip(rows.odometry(), late.tolist(), strict=True), now)
 
     def take_heard(self) -> tuple[int, ...]:
         """Who was heard since the last call (sorted), and start over."""

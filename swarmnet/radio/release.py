@@ -32,6 +32,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
+import numpy as np
+
 from swarmnet.core.types import Odometry
 
 MAX_HELD = 65_536
@@ -162,6 +164,43 @@ class ReleaseQueue:
         if min(due) != max(due):
             pairs.sort(key=_due_of)
         return pairs
+
+    def pass_through_rows(
+        self, ids: np.ndarray, due: np.ndarray, received: float, now: float
+    ) -> tuple[np.ndarray | None, np.ndarray] | None:
+        """``pass_through`` for a batch as columns (senders ``ids``, delivery times ``due``,
+        empty for "on arrival"): ``None`` as there, else the release order (``None``: as
+        they came) and the delivery times in that order (issue 13: a realtime UAV's batch
+        without an ``Odometry`` per entry). Same conditions, same ``late`` count."""
+        n = len(ids)
+        if not n or self._ready or n + len(self._heap) > MAX_HELD:
+            return None
+        limit = now + RELEASE_SLACK_S
+        heap = self._heap
+        if heap and heap[0][0] <= limit:
+            return None
+        if not len(due):
+            due = np.full(n, received)
+        elif len(due) != n or due.max() > min(limit, received + self.max_ahead_s):
+            return None
+        id_list = ids.tolist()
+        distinct = set(id_list)
+        senders = self.senders
+        if senders is not None and not senders.issuperset(distinct):
+            return None
+        most = 1 if len(distinct) == n else max(Counter(id_list).values())  # of one sender
+        if heap:
+            held_by = self._held_by
+            most += max(held_by.get(sender, 0) for sender in distinct)
+        if most > self.per_sender:
+            return None
+        first, last = float(due.min()), float(due.max())
+        if first < received:
+            self.late += int(np.count_nonzero(due < received))
+        if first != last:
+            order = np.argsort(due, kind="stable")  # list.sort by due is stable too
+            return order, due[order]
+        return None, due
 
     def next_due(self) -> float | None:
         """The earliest delivery time held, or ``None`` when nothing is held."""

@@ -16,6 +16,8 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from swarmnet.transport.messages import UavStats
 
 _LO_MS, _HI_MS, _BINS = 0.01, 100_000.0, 160
@@ -25,6 +27,7 @@ AGE_BIN_EDGES_MS: tuple[float, ...] = tuple(
 """Log-spaced edges, 0.01 ms to 100 s (~10.6 % wide bins); bin 0 holds ages below the first
 edge, bin ``i`` ages in ``[edge[i-1], edge[i])``, the last bin everything above."""
 N_AGE_BINS = _BINS + 1
+_EDGES = np.array(AGE_BIN_EDGES_MS)
 
 
 def age_bin(age_ms: float) -> int:
@@ -98,6 +101,18 @@ class LoopTiming:
         counts, edges, lo = self.ages.counts, AGE_BIN_EDGES_MS, _LO_MS
         for a in ages_ms:
             counts[bisect_right(edges, a) if a >= lo else 0] += 1
+
+    def heard_array(self, ages_ms: np.ndarray) -> None:
+        """``heard`` for an array of ages (the same bins: ``searchsorted`` to the right is
+        ``bisect_right``)."""
+        if not len(ages_ms):
+            return
+        bins = np.searchsorted(_EDGES, ages_ms, side="right")
+        if not ages_ms.min() >= _LO_MS:  # also NaN: bin 0, as ``heard``
+            bins[~(ages_ms >= _LO_MS)] = 0
+        counts = self.ages.counts
+        for i in bins.tolist():
+            counts[i] += 1
 
 
 _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0

@@ -50,8 +50,9 @@ from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
+from swarmnet.core.column_agent import COLUMNS_FROM_UAVS, ColumnAgent
 from swarmnet.core.geometry import ObstacleField
-from swarmnet.core.types import Odometry
+from swarmnet.core.reach_guard_columns import ColumnGuard
 from swarmnet.errors import ConfigError
 from swarmnet.exit_codes import EXIT_INFRASTRUCTURE, EXIT_OK, EXIT_ORPHANED, Stopped
 from swarmnet.node import UavNode
@@ -64,7 +65,7 @@ from swarmnet.runtime.timing import LoopTiming, step_phase_s
 from swarmnet.runtime.uav_config import UavConfig
 from swarmnet.runtime.uav_link import TruthRepeats, follow_link
 from swarmnet.runtime.uav_publish import UavPublisher
-from swarmnet.runtime.uav_rx import RadioInbox, Rx
+from swarmnet.runtime.uav_rx import Chunk, RadioInbox, Rx, hear_all
 from swarmnet.runtime.uav_truth import ProbeRow, write_probe
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys
@@ -75,6 +76,7 @@ from swarmnet.transport.messages import (
     UavStats,
 )
 from swarmnet.transport.rejects import RejectCounter
+from swarmnet.transport.rx_rows import RxRows
 from swarmnet.transport.zenoh import ZenohBus
 
 _log = logging.getLogger(__name__)
@@ -133,6 +135,10 @@ class UavProcess:
         # never lands inside a timed loop.
         self.obstacles = ObstacleField(self.scenario.obstacles)
         self.node = UavNode.create(self.scenario, self.uav_id, self.obstacles)
+        self.columns = not self.config.lockstep and len(self.scenario.uav_ids) >= COLUMNS_FROM_UAVS
+        """A realtime UAV of a large swarm hears batches as columns (``ColumnAgent``)."""
+        if self.columns:
+            self.node.agent = ColumnAgent.like(self.node.agent)
         self.link = LinkWatch(self.scenario.lost_link)
         probe: list[ProbeRow] | None = [] if self.config.probe_log is not None else None
         self.radio = RadioInbox(
@@ -154,7 +160,11 @@ class UavProcess:
     # ------------------------------------------------------------------ handlers (Zenoh threads)
 
     def _on_rx(self, key: str, payload: bytes) -> None:
-        batch = self.rejects.decode(key, payload, RxBatch)
+        batch: RxBatch | RxRows | None = (
+            self.rejects.decode_rx_rows(key, payload)  # no ``Odometry`` per entry (issue 13)
+            if self.columns
+            else self.rejects.decode(key, payload, RxBatch)
+        )
         if batch is None:
             return
         rx = Rx(batch, self.clock.now())
@@ -211,11 +221,12 @@ class UavProcess:
         assert start.epoch is not None
         self.clock.start(start.epoch)
         self.health = "ok"
-        self.node.agent.guard = reach_guard_for(self.scenario, self.uav_id)
+        guard = reach_guard_for(self.scenario, self.uav_id)
+        self.node.agent.guard = ColumnGuard.like(guard) if self.columns else guard
         self.thaw.install()
         dt, loops = self.scenario.swarm.loop_period_s, self.scenario.loops
         stats_every = max(1, round(1.0 / dt))
-        heard: list[tuple[Odometry, float]] = []
+        heard: list[Chunk] = []
         step_after_s = step_phase_s(self.config.rx_window_s, dt, self.uav_id)
         k = max(0, math.ceil(self.clock.now() / dt - 1e-9))
         if k and not self.thaw.take():
@@ -241,9 +252,7 @@ class UavProcess:
             # The latest of this loop's deliveries, also those the agent refuses as stale: a
             # backlogged radio path may deliver nothing fresh, the table empties, and only
             # this says how old the UAV's picture of its neighbours is.
-            latest = max((late for _, late in heard), default=0.0)
-            self.node.hear_late(heard, t)
-            heard.clear()
+            latest = hear_all(self.node, heard, t, columns=self.columns)
             with self.radio.lock:  # the link watch is the handler's too
                 self._lost_link(t, k)
                 silence = self.link.silence_s(self.clock.now())
@@ -336,7 +345,7 @@ class UavProcess:
             # in order); anything else is stale and dropped.
         raise Stopped(EXIT_ORPHANED, f"no radio batch for t={t:g} in {timeout_s:g} s")
 
-    def _collect_until(self, deadline: float, heard: list[tuple[Odometry, float]]) -> None:
+    def _collect_until(self, deadline: float, heard: list[Chunk]) -> None:
         """Realtime: take in batches and deliver held odometry at its time, until ``deadline``.
 
         The wait ends early at every held entry's delivery time, so the entry reaches

@@ -22,22 +22,80 @@ import math
 import threading
 from dataclasses import dataclass, field
 
+import numpy as np
+
+from swarmnet.core.odometry_rows import OdometryRows
 from swarmnet.core.types import Odometry
+from swarmnet.node import UavNode
 from swarmnet.radio.release import ReleaseQueue
 from swarmnet.runtime.lost_link import LinkWatch
 from swarmnet.runtime.timing import LoopTiming
 from swarmnet.runtime.uav_truth import ProbeRow
 from swarmnet.transport.messages import RxBatch
+from swarmnet.transport.rx_rows import RxRows
 
 Heard = list[tuple[Odometry, float]]
 """Delivered odometry, each with how much later than its delivery time it came, s."""
+Chunk = tuple[OdometryRows, np.ndarray] | Heard
+"""Delivered odometry as columns with each entry's lateness against its delivery time, s (a
+batch passed through), or as pairs (released from the hold, a few at each wake-up)."""
+
+
+def as_columns(heard: list[Chunk]) -> tuple[OdometryRows, np.ndarray] | None:
+    """Everything in ``heard``, in its order, as one batch of columns (``None``: nothing).
+
+    Pairs released at successive wake-ups become columns together, in one go (per wake-up,
+    numpy's per-call cost made a 20-UAV loop's hearing 9 times slower)."""
+    rows: list[OdometryRows] = []
+    late: list[np.ndarray] = []
+    pairs: Heard = []
+    for chunk in heard:
+        if isinstance(chunk, tuple):
+            if pairs:
+                _add_pairs(pairs, rows, late)
+                pairs = []
+            rows.append(chunk[0])
+            late.append(chunk[1])
+        else:
+            pairs.extend(chunk)
+    if pairs:
+        _add_pairs(pairs, rows, late)
+    if not rows:
+        return None
+    return OdometryRows.concat(rows), late[0] if len(late) == 1 else np.concatenate(late)
+
+
+def hear_all(node: UavNode, heard: list[Chunk], t: float, *, columns: bool) -> float:
+    """The node takes in a realtime loop's deliveries at ``t`` (and ``heard`` empties): as one
+    batch of columns (``columns``: a ``ColumnAgent``), else entry by entry. Returns the largest
+    lateness among them, s (0 without any)."""
+    if columns:
+        batch = as_columns(heard)
+        heard.clear()
+        if batch is None:
+            return 0.0
+        rows, lateness = batch
+        node.hear_rows(rows, t, lateness)
+        return float(lateness.max())
+    pairs: Heard = []
+    for chunk in heard:  # pairs only: a small swarm's batches are decoded as objects
+        assert isinstance(chunk, list)
+        pairs.extend(chunk)
+    heard.clear()
+    node.hear_late(pairs, t)
+    return max((late for _, late in pairs), default=0.0)
+
+
+def _add_pairs(pairs: Heard, rows: list[OdometryRows], late: list[np.ndarray]) -> None:
+    rows.append(OdometryRows.of([o for o, _l in pairs]))
+    late.append(np.array([late_s for _o, late_s in pairs], np.float64))
 
 
 @dataclass(frozen=True, slots=True)
 class Rx:
-    """A batch as it reached the process."""
+    """A batch as it reached the process (realtime: as columns, ``RxRows``)."""
 
-    batch: RxBatch
+    batch: RxBatch | RxRows
     received: float
     """Simulated time the batch reached the Zenoh handler."""
 
@@ -60,7 +118,7 @@ class RadioInbox:
     lock: threading.Lock = field(default_factory=threading.Lock)
     """Held by whoever touches the hold, ``early``, the link watch or the planned wake-up
     (the handler's thread and the loop)."""
-    early: Heard = field(default_factory=list)
+    early: list[Chunk] = field(default_factory=list)
     """Delivered by the handler, not yet collected by the loop."""
     wake_at: float = math.inf
     """When the loop next wakes up by itself (simulated s)."""
@@ -82,23 +140,55 @@ class RadioInbox:
             self.wake_at = deadline if due is None else min(deadline, due)
             return self.wake_at
 
-    def collect(self, now: float, heard: Heard) -> None:
+    def collect(self, now: float, heard: list[Chunk]) -> None:
         """Add to ``heard`` what the handler delivered and what is due by ``now``."""
         with self.lock:
             if self.early:
                 heard.extend(self.early)
                 self.early.clear()
-            heard.extend(self.deliver(now))
+            released = self.deliver(now)
+            if released:
+                heard.append(released)  # as columns at the step (as_columns), not per wake-up
 
     def take_in(self, rx: Rx) -> None:
         """Hold ``rx``'s entries until their delivery times."""
-        self.link.heard(rx.received, rx.batch.stamp)
-        self.held.push(rx.batch.odometry, rx.batch.due, rx.batch.seq, rx.received)
+        batch = rx.batch
+        self.link.heard(rx.received, batch.stamp)
+        if isinstance(batch, RxRows):
+            odometry, due = batch.batch()
+            self.held.push(odometry, due, batch.seq, rx.received)
+        else:
+            self.held.push(batch.odometry, batch.due, batch.seq, rx.received)
 
-    def pass_through(self, rx: Rx, now: float, heard: Heard) -> bool:
+    def pass_through(self, rx: Rx, now: float, heard: list[Chunk]) -> bool:
         """Deliver ``rx`` into ``heard`` at once if it is due in full by ``now`` and nothing
         else held is (then as ``take_in`` + ``deliver(now)`` would); False: ``take_in`` it."""
         batch = rx.batch
+        if not isinstance(batch, RxRows):
+            return self._pass_objects(rx, batch, now, heard)
+        rows = batch.rows
+        passed = self.held.pass_through_rows(rows.ids, batch.due, rx.received, now)
+        if passed is None:
+            return False
+        order, due = passed
+        if order is not None:
+            rows = rows.take(order)
+        self.link.heard(rx.received, batch.stamp)
+        age = now - rows.stamp
+        self.timing.heard_array(age[age <= self.neighbour_timeout_s] * 1e3)
+        if self.probe is not None:
+            self.probe.extend(
+                (u, q, st, batch.seq, d, rx.received, now)
+                for u, q, st, d in zip(
+                    rows.ids.tolist(), rows.seq.tolist(), rows.stamp.tolist(), due.tolist(),
+                    strict=True,
+                )
+            )  # fmt: skip
+        heard.append((rows, now - due))
+        return True
+
+    def _pass_objects(self, rx: Rx, batch: RxBatch, now: float, heard: list[Chunk]) -> bool:
+        """``pass_through`` for a batch of ``Odometry`` objects (a small one)."""
         passed = self.held.pass_through(batch.odometry, batch.due, rx.received, now)
         if passed is None:
             return False
@@ -108,7 +198,7 @@ class RadioInbox:
             self.probe.extend(
                 (o.uav_id, o.seq, o.stamp, batch.seq, due, rx.received, now) for o, due in passed
             )
-        heard.extend([(o, now - due) for o, due in passed])
+        heard.append([(o, now - due) for o, due in passed])
         return True
 
     def deliver(self, now: float) -> Heard:

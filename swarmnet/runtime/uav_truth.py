@@ -13,6 +13,9 @@ import math
 from collections.abc import Iterable
 from pathlib import Path
 
+import numpy as np
+
+from swarmnet.core.column_agent import ColumnAgent
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.node import UavNode
 from swarmnet.transport.messages import TruthState
@@ -31,16 +34,27 @@ def truth_state(
     """The true state of ``node`` after loop ``k`` (loop period ``dt``), with ``health``."""
     own = node.odometry
     assert own is not None
-    table = node.agent.table
+    agent = node.agent
     nearest_nb: float | None = None
     newest = -math.inf
-    for o in table.values():
-        dx = o.position[0] - own.position[0]
-        dy = o.position[1] - own.position[1]
-        dz = o.position[2] - own.position[2]
-        d = math.sqrt(dx * dx + dy * dy + dz * dz)
-        nearest_nb = d if nearest_nb is None else min(nearest_nb, d)
-        newest = max(newest, o.stamp)
+    if isinstance(agent, ColumnAgent):
+        rows = agent.rows
+        count, ids = len(rows), tuple(rows.ids.tolist())
+        if count:
+            off = rows.position - np.asarray(own.position, np.float64)
+            ox, oy, oz = off[:, 0], off[:, 1], off[:, 2]
+            nearest_nb = float(np.sqrt(ox * ox + oy * oy + oz * oz).min())  # as math.sqrt
+            newest = float(rows.stamp.max())
+    else:
+        table = agent.table
+        count, ids = len(table), tuple(sorted(table))
+        for o in table.values():
+            dx = o.position[0] - own.position[0]
+            dy = o.position[1] - own.position[1]
+            dz = o.position[2] - own.position[2]
+            d = math.sqrt(dx * dx + dy * dy + dz * dz)
+            nearest_nb = d if nearest_nb is None else min(nearest_nb, d)
+            newest = max(newest, o.stamp)
     position = node.vehicle.position
     nearest_ob = max(0.0, obstacles.nearest_distance(position)) if len(obstacles) else None
     return TruthState(
@@ -49,13 +63,13 @@ def truth_state(
         (k + 1) * dt,
         position,
         node.vehicle.velocity,
-        neighbours=len(table),
+        neighbours=count,
         nearest_neighbour_m=nearest_nb,
         nearest_obstacle_m=nearest_ob,
-        neighbour_age_s=max(0.0, k * dt - newest) if table else None,
+        neighbour_age_s=max(0.0, k * dt - newest) if count else None,
         health=health,
         odom_position=own.position,
-        neighbour_ids=tuple(sorted(table)),
+        neighbour_ids=ids,
         heard_ids=node.take_heard(),
     )
 

@@ -49,7 +49,7 @@ from swarmnet.transport.messages import (
     TxFrame,
     UavStats,
 )
-from swarmnet.transport.rx_rows import MAX_ROWS_BYTES, odometry_record, pack_due
+from swarmnet.transport.rx_rows import MAX_ROWS_BYTES, RxRows, odometry_record, pack_due
 from swarmnet.transport.validate import (  # the reasons and ``Rejected`` are codec's too
     KIND,
     MALFORMED,
@@ -189,6 +189,22 @@ def decode(payload: bytes, expected_kind: type[M] | None = None) -> Message:
 
     ``expected_kind`` (a message class) rejects any other kind with reason ``kind``.
     """
+    d, dec, src, seq, t = _envelope(payload, expected_kind)
+    msg: Message = dec(d, src, seq, t)
+    return msg
+
+
+def decode_rx_rows(payload: bytes) -> RxRows:
+    """``decode(payload, RxBatch)`` with the entries as columns (``rx_rows.RxRows``, no
+    ``Odometry`` per entry): the same checks and rejections, in the same order."""
+    d, _dec, src, seq, t = _envelope(payload, RxBatch)
+    return flight_kinds.dec_rx_rows(d, src, seq, t)
+
+
+def _envelope(
+    payload: bytes, expected_kind: type[M] | None
+) -> tuple[dict[str, Any], Callable[..., Any], int, int, float]:
+    """The checked header of ``payload``: its fields, the kind's decoder, src, seq, stamp."""
     d = _unpack(payload)
     version = d.get("v")
     if version != SCHEMA_VERSION or type(version) is not int:
@@ -205,8 +221,7 @@ def decode(payload: bytes, expected_kind: type[M] | None = None) -> Message:
         src = check_uav_id(src, "src")
     elif type(src) is not int:  # radio/clock kinds: the decoder checks the exact reserved id
         raise Rejected(TYPE, f"src: expected an int, got {type(src).__name__}")
-    msg: Message = dec(d, src, check_seq(field(d, "seq")), check_stamp(field(d, "t"), "t"))
-    return msg
+    return d, dec, src, check_seq(field(d, "seq")), check_stamp(field(d, "t"), "t")
 
 
 def kind_of(msg: Message) -> str:
@@ -235,7 +250,16 @@ def check_sender(key: str, msg: Message) -> None:
         if key_uav is not None:
             raise Rejected(SENDER, f"{kind_of(msg)} message on uav key {key!r}")
         return
+    _check_owner(key, key_uav, kind_of(msg), owner_id(msg))
+
+
+def check_receiver(key: str, rx: RxRows) -> None:
+    """``check_sender`` for a batch decoded as columns: addressed to ``key``'s uav."""
+    _check_owner(key, parse_uav(key), "rx", rx.receiver)
+
+
+def _check_owner(key: str, key_uav: int | None, kind: str, owner: int) -> None:
     if key_uav is None:
-        raise Rejected(SENDER, f"{kind_of(msg)} message on key {key!r} without a uav chunk")
-    if owner_id(msg) != key_uav:
-        raise Rejected(SENDER, f"id {owner_id(msg)} on key {key!r} of uav {key_uav}")
+        raise Rejected(SENDER, f"{kind} message on key {key!r} without a uav chunk")
+    if owner != key_uav:
+        raise Rejected(SENDER, f"id {owner} on key {key!r} of uav {key_uav}")

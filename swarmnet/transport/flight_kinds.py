@@ -11,10 +11,15 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+import numpy as np
+
 from swarmnet.core.types import Odometry
 from swarmnet.transport.messages import RADIO_ID, RxBatch, TruthState, TxFrame
 from swarmnet.transport.rx_rows import (
+    RxRows,
+    decode_columns,
     decode_rows,
+    due_column,
     odometry_record,
     pack_due,
     unpack_due,
@@ -120,6 +125,20 @@ def _dec_rx(d: dict[str, Any], src: int, seq: int, t: float) -> RxBatch:
     due_times = () if due is None else unpack_due(due, len(odometry), "due")
     receiver = check_uav_id(field(d, "dst"), "dst")
     return RxBatch(receiver, seq, t, odometry, due_times)
+
+
+def dec_rx_rows(d: dict[str, Any], src: int, seq: int, t: float) -> RxRows:
+    """``_dec_rx`` with the entries as columns (``rx_rows.RxRows``): same checks, same order."""
+    if src != RADIO_ID:
+        raise Rejected(SENDER, f"rx batch from {src}, only the radio ({RADIO_ID}) may send it")
+    rows = decode_columns(field(d, "o"), "o")
+    due = d.get("due")
+    due_times = _NO_DUE if due is None else due_column(due, len(rows), "due")
+    receiver = check_uav_id(field(d, "dst"), "dst")
+    return RxRows(receiver, seq, t, rows, due_times)
+
+
+_NO_DUE = np.zeros(0)
 
 
 def _dec_truth(d: dict[str, Any], src: int, seq: int, t: float) -> TruthState:

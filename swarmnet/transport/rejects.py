@@ -6,8 +6,9 @@ import threading
 from typing import overload
 
 from swarmnet.errors import CodecError
-from swarmnet.transport.codec import M, check_sender, decode
+from swarmnet.transport.codec import M, check_receiver, check_sender, decode, decode_rx_rows
 from swarmnet.transport.messages import Message
+from swarmnet.transport.rx_rows import RxRows
 from swarmnet.transport.validate import MALFORMED, Rejected
 
 
@@ -50,6 +51,16 @@ class RejectCounter:
             self.record(e, key)
             return None
         return msg
+
+    def decode_rx_rows(self, key: str, payload: bytes) -> RxRows | None:
+        """``decode(key, payload, RxBatch)`` with the entries as columns (``RxRows``)."""
+        try:
+            rx = decode_rx_rows(payload)
+            check_receiver(key, rx)
+        except CodecError as e:
+            self.record(e, key)
+            return None
+        return rx
 
     @property
     def total(self) -> int:

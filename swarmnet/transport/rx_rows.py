@@ -23,10 +23,12 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Final
 
 import numpy as np
 
+from swarmnet.core.odometry_rows import OdometryRows
 from swarmnet.core.types import Odometry
 from swarmnet.transport.messages import MAX_UAV_ID
 from swarmnet.transport.validate import (
@@ -136,6 +138,51 @@ def decode_rows(blob: object, name: str = "o") -> tuple[Odometry, ...]:
     if not valid:
         raise _first_bad(blob, name)
     return tuple(Odometry(r[0], r[1], r[2], r[3:6], r[6:9]) for r in rows)
+
+
+def decode_columns(blob: object, name: str = "o") -> OdometryRows:
+    """``decode_rows`` as columns (views of ``blob``'s bytes, no ``Odometry`` per entry): the
+    same checks, reasons and values."""
+    n = _entries(blob, name)
+    assert type(blob) is bytes
+    if n >= VECTOR_FROM:
+        valid = _plainly_valid(blob, n)
+    else:
+        valid = all(map(_row_ok, ROW.iter_unpack(blob)))
+    if not valid:
+        raise _first_bad(blob, name)
+    ints = np.frombuffer(blob, "<i8").reshape(n, _FIELDS)
+    floats = np.frombuffer(blob, "<f8").reshape(n, _FIELDS)
+    return OdometryRows(ints[:, 0], ints[:, 1], floats[:, 2], floats[:, 3:6], floats[:, 6:9])
+
+
+def due_column(blob: object, entries: int, name: str = "due") -> np.ndarray:
+    """``unpack_due`` as one float64 array (a view of ``blob``)."""
+    if type(blob) is not bytes:
+        raise Rejected(TYPE, f"{name}: expected binary times, got {type(blob).__name__}")
+    if len(blob) != 8 * entries:
+        raise Rejected(RANGE, f"{name}: {len(blob)} bytes for {entries} entries")
+    times = np.frombuffer(blob, "<f8")
+    if entries and not (times.min() >= 0.0 and times.max() <= MAX_STAMP_S):
+        for i, t in enumerate(times.tolist()):
+            check_stamp(t, f"{name}[{i}]")
+    return times
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class RxRows:
+    """An ``RxBatch`` as a realtime UAV takes it in: its entries as columns."""
+
+    receiver: int
+    seq: int
+    stamp: float
+    rows: OdometryRows
+    due: np.ndarray
+    """(N,) delivery times, or (0,) for "on arrival" (``RxBatch.due`` empty)."""
+
+    def batch(self) -> tuple[tuple[Odometry, ...], tuple[float, ...]]:
+        """The entries and delivery times as ``RxBatch`` holds them (the slow path)."""
+        return self.rows.odometry(), tuple(self.due.tolist())
 
 
 def unpack_due(blob: object, entries: int, name: str = "due") -> tuple[float, ...]:

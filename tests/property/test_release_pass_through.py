@@ -3,13 +3,15 @@
 The realtime UAV hands every batch to ``pass_through`` first (issue 13: at capacity every
 entry is due on arrival) and falls back to ``push`` when it declines; so for any hold state and
 any batch, what it returns must be what the two calls would have released, in the same order,
-with the same ``late`` count, and the hold left as it was. Checked against a twin queue.
+with the same ``late`` count, and the hold left as it was. Checked against a twin queue; and
+``pass_through_rows`` (the same on columns) against ``pass_through``.
 """
 
 from __future__ import annotations
 
 import copy
 
+import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -43,7 +45,16 @@ def test_pass_through_is_push_then_pop(
         slow.push(odometry, due, b, received)
         expected = [(r.odometry, r.due) for r in slow.pop_due(now)]
         before = copy.deepcopy(fast)
+        columns = copy.deepcopy(fast)  # the realtime UAV's variant on columns must agree
+        by_rows = columns.pass_through_rows(
+            np.array([o.uav_id for o in odometry], np.int64), np.array(due), received, now
+        )
         got = fast.pass_through(odometry, due, received, now)
+        assert (by_rows is None) == (got is None) and columns.late == fast.late
+        if by_rows is not None and got is not None:
+            order, due_sorted = by_rows
+            ordered = odometry if order is None else [odometry[i] for i in order.tolist()]
+            assert list(zip(ordered, due_sorted.tolist(), strict=True)) == got
         if got is None:
             assert (fast._heap, fast.late, fast.rejected) == (
                 before._heap, before.late, before.rejected
