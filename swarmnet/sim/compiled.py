@@ -23,6 +23,7 @@ import hashlib
 import importlib.util
 import inspect
 import os
+import sys
 import time
 import types
 from collections.abc import Callable, Sequence
@@ -30,6 +31,15 @@ from pathlib import Path
 from typing import Any
 
 _COMPILE_SECONDS: dict[str, float] = {}
+
+UNUSED_BY_FAMILIES = ("scipy", "cffi")
+"""Packages numba imports when it first compiles or loads anything, for features no family
+uses: BLAS through ``scipy.linalg`` (``np.dot``, ``np.linalg``) and cffi functions. A
+``swarm sim`` that needs neither (scipy only past 256 UAVs) paid them: forest9_3d, CPU
+seconds, ``import numba`` 0.14, its registries 0.33 with them and 0.13 without, the six
+cached kernels 0.02. :func:`numba_ready` hides them while numba loads, as if not installed
+(numba then leaves BLAS and cffi out: a family that used them would fail to compile in its
+tests, not change a float)."""
 _MADE: dict[tuple[Callable[..., Any], ...], dict[str, Callable[..., Any]]] = {}
 
 
@@ -69,6 +79,29 @@ def is_cached(functions: Sequence[Callable[..., Any]], entry: str) -> bool:
     return any((cache_dir() / key).glob(f"**/*.{entry}-*.nbi"))
 
 
+def numba_ready() -> None:
+    """Import numba and load its compiler's registries (what its first compile or cache load
+    would do) without the packages of :data:`UNUSED_BY_FAMILIES` that are not imported yet;
+    they stay importable afterwards."""
+    if _READY:
+        return
+    hidden = [name for name in UNUSED_BY_FAMILIES if name not in sys.modules]
+    for name in hidden:
+        sys.modules[name] = None  # type: ignore[assignment]  # ImportError while numba loads
+    try:
+        from numba.core.registry import cpu_target
+
+        cpu_target.target_context.refresh()
+    finally:
+        for name in hidden:
+            if name in sys.modules and sys.modules[name] is None:
+                del sys.modules[name]
+    _READY.append(True)
+
+
+_READY: list[bool] = []
+
+
 def twins(
     functions: Sequence[Callable[..., Any]], *, cache: bool = True
 ) -> dict[str, Callable[..., Any]] | None:
@@ -79,6 +112,7 @@ def twins(
     """
     if not enabled():
         return None
+    numba_ready()
     import numba
     from numba.core import config
 

@@ -4,9 +4,9 @@ A kinematic run never solves a QP (osqp, scipy.sparse), a swarm of 9 needs neith
 KD-tree nor the sparse graph algorithms (scipy), ``--quiet`` draws nothing (rich), and a
 plain run has no figures (matplotlib), no bus (zenoh) and no live view (foxglove). Each module
 is ~20-300 ms of start-up (``benchmarks/bench_cli_sim.py``). With compiling on (the default)
-the run loads Algorithm 1 compiled, so numba, and numba itself imports ``scipy.linalg``
-(``numba.np.arraymath`` checks for BLAS when it is imported); with ``SWARMNET_JIT=0``
-neither is imported.
+the run loads Algorithm 1 compiled, so numba, but not the ``scipy.linalg`` and cffi that
+numba would import for BLAS and cffi functions (``swarmnet.sim.compiled.numba_ready``); with
+``SWARMNET_JIT=0`` numba is not imported either.
 """
 
 from __future__ import annotations
@@ -64,8 +64,9 @@ def test_kinematic_sim_imports_no_heavy_module_it_does_not_use(tmp_path: Path, j
     assert {"numpy", "fcl", "mcap", "zstandard"} <= modules  # what it does use
     assert (out / "run.mcap").stat().st_size > 0
     assert modules.isdisjoint(NEVER_FOR_A_KINEMATIC_RUN), modules & NEVER_FOR_A_KINEMATIC_RUN
+    assert modules.isdisjoint({"scipy", "cffi"}), modules & {"scipy", "cffi"}
     if not jit:
-        assert modules.isdisjoint({"numba", "scipy"}), modules & {"numba", "scipy"}
+        assert "numba" not in modules
     # The other commands' parsers and modules are not built for `swarm sim` (cli.main).
     assert modules.isdisjoint({"cli.runtime_cmds", "cli.sweep_cmd", "cli.replay_cmd"})
 
