@@ -33,8 +33,8 @@ if TYPE_CHECKING:
     import osqp
     import scipy.sparse as sp
 
-# osqp and scipy.sparse are imported where a multirotor's planner first needs them: every
-# scenario imports this module (FlightParams), and a kinematic run or UAV process never
+# osqp and scipy.sparse are imported when the first planner is made (a multirotor's start):
+# every scenario imports this module (FlightParams), and a kinematic run or UAV process never
 # solves a QP (the two cost ~0.2 s of `swarm sim`'s start-up).
 _ALL = np.logical_and.reduce
 
@@ -127,6 +127,10 @@ class AxisPlanner:
         self._j_max = float(limits.j_max)
         self.times = qp_.times  # time of each constrained state, s
         self._qp, self._params = qp_, params
+        # Imported with the first planner, not at its first solve: a realtime UAV process
+        # must not pay the import (~0.2 s) inside a loop.
+        import osqp  # noqa: F401
+
         self._solver: osqp.OSQP | None = None  # set up when first needed (see _osqp)
         if not self._exact:
             self._osqp()

@@ -98,3 +98,26 @@ def test_multirotor_sim_imports_the_mpc_solver(tmp_path: Path) -> None:
     )  # fmt: skip
     assert {"osqp", "scipy.sparse"} <= modules
     assert modules.isdisjoint({"rich", "matplotlib", "zenoh", "foxglove"})
+
+
+def test_a_planner_brings_the_solver_when_it_is_made() -> None:
+    """osqp comes with the first MPC planner (a multirotor's start), never at a first solve
+    inside a realtime loop; importing the flight stack alone does not bring it."""
+    probe = (
+        "import sys\n"
+        "from swarmnet.core.mpc_axis import AxisPlanner\n"
+        "from swarmnet.core.mpc_params import AxisLimits, MpcParams\n"
+        "before = 'osqp' in sys.modules\n"
+        "AxisPlanner(MpcParams(), AxisLimits(2.0, 3.0, 5.0))\n"
+        "print(before, 'osqp' in sys.modules)\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", probe],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        start_new_session=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["False", "True"]
