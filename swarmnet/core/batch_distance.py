@@ -173,14 +173,37 @@ class NearGrid:
         self._cell = cell
         rows, origin, shape = ObstacleArrays(obstacles, cell).table(self.reach)
         self._near = rows[:, 0] >= 0  # the last row (off the grid) is empty: not near
+        self._near_list: list[bool] = self._near.tolist()
         self._origin = origin.astype(float)
         self._shape = shape.astype(float)
         self._width = int(shape[1])
 
     def rows(self, positions: np.ndarray) -> np.ndarray:
         """Indices of the rows of (N, 3) ``positions`` that are near (NaN rows never are)."""
+        if len(positions) <= SMALL_N:
+            return self._rows_one_by_one(positions)
         cell = np.floor(positions[:, :2] / self._cell) - self._origin
         inside = (cell >= 0.0) & (cell < self._shape)  # NaN: False
         inside = inside[:, 0] & inside[:, 1]
         at = np.where(inside, cell[:, 0] * self._width + cell[:, 1], -1.0).astype(np.int64)
         return np.flatnonzero(self._near[at])
+
+    def _rows_one_by_one(self, positions: np.ndarray) -> np.ndarray:
+        """``rows`` for a few points in plain floats: the same divisions, floors and cell
+        numbers (a few UAVs' ten array steps cost more than the loop)."""
+        size, (ox, oy), (sx, sy), width = (
+            self._cell,
+            self._origin.tolist(),
+            self._shape.tolist(),
+            self._width,
+        )
+        near = self._near_list
+        found = []
+        for i, p in enumerate(positions.tolist()):
+            x, y = p[0], p[1]
+            if not (math.isfinite(x) and math.isfinite(y)):
+                continue  # off the grid, as the array path's comparisons make it
+            cx, cy = math.floor(x / size) - ox, math.floor(y / size) - oy
+            if 0.0 <= cx < sx and 0.0 <= cy < sy and near[int(cx * width + cy)]:
+                found.append(i)
+        return np.array(found, dtype=np.int64)

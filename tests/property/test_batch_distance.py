@@ -172,6 +172,11 @@ def test_the_near_grid_clears_only_points_farther_than_its_distance(obs, seed, d
     points = np.concatenate([points, probes, np.full((2, 3), np.nan)])
     grid = NearGrid(field, distance)
     near = set(grid.rows(points).tolist())
+    # A few points go one by one in plain floats: the same rows as the array steps.
+    odd = np.concatenate([points, [[np.inf, 0.0, 0.0], [0.0, -np.inf, 1.0], [1e300, 0.0, 0.0]]])
+    assert len(odd) > SMALL_N
+    assert grid._rows_one_by_one(odd).tolist() == grid.rows(odd).tolist()
+    assert set(grid.rows(points[:SMALL_N]).tolist()) == {i for i in near if i < SMALL_N}
     for i, p in enumerate(points.tolist()):
         if math.isnan(p[0]):
             assert i not in near
