@@ -38,7 +38,7 @@ from pathlib import Path
 
 from swarmnet.config import load_scenario
 from swarmnet.scenario import Scenario
-from swarmnet.sim import simulate
+from swarmnet.sim import flock_compiled, simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 WORLDS = ROOT / "worlds"
@@ -292,11 +292,13 @@ def main() -> None:
         ref = f"{sim_s / timed(row, 'reference', repeat)[0]:.1f}x" if row.reference else "-"
         wall, sim_outcome = timed(row, "batch", repeat)
         per = wall / (scenario.loops * n) * 1e6
+        # Which Algorithm 1 the batch engine ran (sim/flock_compiled.worth_compiling).
+        ran = "compiled" if flock_compiled.worth_compiling(scenario) else "interpreted"
         cli, peak, outcome = ("-", "-", f"simulate(): {sim_outcome}")
         if not args.no_cli:
             cli_wall, peak_mb, outcome = timed_cli(row)
             cli, peak = f"{sim_s / cli_wall:.1f}x", f"{peak_mb:.0f}"
-        print(f"| {row.label} | {sim_s:.0f} | {ref} | {sim_s / wall:.1f}x | {per:.0f} | "
+        print(f"| {row.label} | {sim_s:.0f} | {ref} | {sim_s / wall:.1f}x ({ran}) | {per:.0f} | "
               f"{cli} | {peak} | {outcome} |", flush=True)  # fmt: skip
     if args.scaling:
         scaling_table(args.scaling, args.scaling_duration)

@@ -139,7 +139,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
         from swarmnet.sim import flight_compiled, flock_compiled
 
         # Algorithm 1's kernel brings the radio's and the tables' with it (sim/batch.py).
-        if flock_compiled.compile_pending() or (
+        if flock_compiled.compile_pending(scenario) or (
             scenario.fidelity == "multirotor" and flight_compiled.compile_pending()
         ):
             err.print("compiling the simulator's kernels (first run after an install or an")

@@ -23,6 +23,10 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 
+# The suite's runs are short: compiled anyway (as a long run is), so that every lockstep ==
+# sim and engine test also holds the compiled path (sim/flock_compiled.worth_compiling).
+os.environ.setdefault("SWARMNET_JIT", "1")
+
 
 def descendants(pid: int) -> list[int]:
     """Every live descendant of ``pid`` (Linux ``/proc``), children first."""

@@ -61,8 +61,13 @@ def simulate(
         detail = event.describe() + ("" if error is None else f" refused: {error}")
         events.append(event_dict(t, "radio", None, detail))
 
-    # Algorithm 1 compiled (flock_compiled) when numba is on; else swarm_step_batch.
-    flock = flock_compiled.make(n, field_, goal, scenario.altitude, params)
+    # Algorithm 1 compiled (flock_compiled) when numba is on and the run repays loading it;
+    # else swarm_step_batch.
+    flock = (
+        flock_compiled.make(n, field_, goal, scenario.altitude, params)
+        if flock_compiled.worth_compiling(scenario)
+        else None
+    )
     # With numba loaded for it, the radio's and the tables' kernels load in ~10 ms more.
     jit = flock is not None
     radio = BatchRadio(channel, ids, scenario.schedule, radio_event, compiled=jit)

@@ -14,7 +14,9 @@ under a key made of the family's source files and numba's version, so an edit to
 the family (not only the caller's, which is all numba itself checks) compiles afresh; the
 first run of a family costs seconds (:func:`compile_seconds` says how many), later runs load
 it in a fraction of one. ``SWARMNET_JIT=0``, or numba not installed, turns compiling off:
-``twins`` returns None and the caller keeps the interpreted functions.
+``twins`` returns None and the caller keeps the interpreted functions. ``SWARMNET_JIT=1``
+(:func:`forced`) compiles every run; unset, a caller may leave a run too short to repay
+numba's loading interpreted (``flock_compiled.worth_compiling``).
 """
 
 from __future__ import annotations
@@ -48,6 +50,11 @@ def enabled() -> bool:
     if os.environ.get("SWARMNET_JIT", "1").strip() == "0":
         return False
     return importlib.util.find_spec("numba") is not None
+
+
+def forced() -> bool:
+    """Whether ``SWARMNET_JIT=1`` asks for compiled code on every run, however short."""
+    return enabled() and os.environ.get("SWARMNET_JIT", "").strip() == "1"
 
 
 def cache_dir() -> Path:

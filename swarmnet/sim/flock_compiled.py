@@ -7,13 +7,14 @@ obstacle hits of ``batch_obstacle.steering_hits`` (grouped by UAV, nearest first
 sides each UAV kept from its previous step (arrays kept between loops). Compiled with the
 kernel as one family (``swarmnet.sim.compiled``, no fastmath); also correct, if slow, when
 interpreted (the tests run it so too). Without numba, or with ``SWARMNET_JIT=0``,
-:func:`kernel` is None and the simulator keeps ``batch_step.swarm_step_batch``.
+:func:`kernel` is None and the simulator keeps ``batch_step.swarm_step_batch``; so does a
+kinematic run too short to repay loading numba (:func:`worth_compiling`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -26,6 +27,9 @@ from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Vec3
 from swarmnet.sim import compiled
 from swarmnet.sim import hit_kernel as hk
+
+if TYPE_CHECKING:
+    from swarmnet.scenario import Scenario
 
 OUT_WIDTH = 21
 """Floats per UAV that :func:`step_fleet` writes (``flock_kernel.swarm_step``'s result)."""
@@ -106,10 +110,33 @@ def hit_kernels() -> HitKernels | None:
     return None if twins is None else (twins["select_pairs"], twins["rank_hits"])
 
 
-def compile_pending() -> bool:
-    """Whether making the kernel will compile it (seconds) rather than load it."""
+COMPILED_FROM_UAV_LOOPS = 10_000
+"""UAVs x loops from which a kinematic run is compiled. Measured (CPU s, ``swarm sim WORLD
+--out``, cache warm, 3 runs each, load 37-75 on the shared 2 cores): loading numba and the
+run's kernels costs 0.26-0.30 s (``compiled.numba_ready`` 0.27, the kernels 0.02); the
+compiled loop saves 30-51 us per UAV-loop (boids_3d_4 30, split_merge 31, forest9_3d 36,
+nav_3d_5 39, cylinder_3d_5 44, wall_planar_6 51), so it repays the loading from 5,900-9,200
+UAV-loops. From 10,000 (above every break-even measured) a run saves at least what it loads;
+below, interpreted, a run is never slower for numba being installed."""
+
+
+def worth_compiling(scenario: Scenario) -> bool:
+    """Whether the batch engine runs ``scenario`` compiled: compiling on, and
+    ``SWARMNET_JIT=1``, or multirotor (its flight kernel loads numba anyway, and saves
+    milliseconds a UAV-loop), or at least :data:`COMPILED_FROM_UAV_LOOPS` UAV-loops."""
+    if not compiled.enabled():
+        return False
+    if compiled.forced() or scenario.fidelity == "multirotor":
+        return True
+    return len(scenario.uav_ids) * scenario.loops >= COMPILED_FROM_UAV_LOOPS
+
+
+def compile_pending(scenario: Scenario | None = None) -> bool:
+    """Whether making the kernel (for ``scenario``, if given: only if it is
+    :func:`worth_compiling`) will compile it (seconds) rather than load it."""
     return (
-        compiled.enabled()
+        (scenario is None or worth_compiling(scenario))
+        and compiled.enabled()
         and not compiled.made(FAMILY)
         and not compiled.is_cached(FAMILY, "step_fleet")
     )

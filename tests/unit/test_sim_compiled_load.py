@@ -46,3 +46,67 @@ def test_numba_loads_its_kernels_without_scipy_and_cffi() -> None:
     assert proc.returncode == 0, proc.stderr
     report = json.loads(proc.stdout.strip().splitlines()[-1])
     assert report == {"made": True, "loaded": [], "after": True}
+
+
+def test_the_engine_is_chosen_by_the_run_s_size(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Unset ``SWARMNET_JIT``: a kinematic run below ``COMPILED_FROM_UAV_LOOPS`` UAV-loops is
+    interpreted, one above it compiled, a multirotor one always; ``1`` compiles and ``0``
+    interprets whatever the size."""
+    from swarmnet.config import load_scenario
+    from swarmnet.scenario import Scenario
+    from swarmnet.sim import flock_compiled
+
+    def scenario(uavs: int, duration_s: float, fidelity: str = "kinematic") -> Scenario:
+        return load_scenario(
+            ROOT / "worlds" / "boids_3d_4.toml", uavs=uavs, duration_s=duration_s,
+            fidelity=fidelity,
+        )  # fmt: skip
+
+    small, large = scenario(4, 20.0), scenario(12, 120.0)
+    limit = flock_compiled.COMPILED_FROM_UAV_LOOPS
+    assert len(small.uav_ids) * small.loops < limit <= len(large.uav_ids) * large.loops
+    worth = flock_compiled.worth_compiling
+    monkeypatch.delenv("SWARMNET_JIT", raising=False)
+    on = compiled.enabled()
+    assert not worth(small) and worth(large) is on
+    assert worth(scenario(4, 20.0, "multirotor")) is on
+    monkeypatch.setenv("SWARMNET_JIT", "1")
+    assert worth(small) is on
+    monkeypatch.setenv("SWARMNET_JIT", "0")
+    assert not worth(large) and not worth(scenario(4, 20.0, "multirotor"))
+
+
+SMALL_RUN = """
+import json, sys
+from swarmnet.config import load_scenario
+from swarmnet.sim import simulate
+result = simulate(load_scenario("worlds/forest9_3d.toml", duration_s=10.0))
+print(json.dumps({"numba": "numba" in sys.modules, "sha": result.metrics["trajectory_sha256"]}))
+"""
+
+
+def _small_run(jit: str | None) -> dict[str, object]:
+    env = {k: v for k, v in os.environ.items() if k != "SWARMNET_JIT"}
+    if jit is not None:
+        env["SWARMNET_JIT"] = jit
+    proc = subprocess.run(
+        [sys.executable, "-c", SMALL_RUN],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        start_new_session=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+    report: dict[str, object] = json.loads(proc.stdout.strip().splitlines()[-1])
+    return report
+
+
+@pytest.mark.skipif(not compiled.enabled(), reason="numba is not installed or SWARMNET_JIT=0")
+def test_a_small_run_does_not_load_numba_and_flies_the_same() -> None:
+    """forest9_3d for 10 s (900 UAV-loops): interpreted, numba never imported, and the same
+    trajectory as the run compiled with ``SWARMNET_JIT=1``."""
+    auto, forced = _small_run(None), _small_run("1")
+    assert auto["numba"] is False and forced["numba"] is True
+    assert auto["sha"] == forced["sha"]
