@@ -114,11 +114,15 @@ class ReachGuard:
         row = self._row.get(odom.uav_id)
         if row is None or odom.stamp > now + FUTURE_TOLERANCE_S:
             return
-        if odom.stamp > self.stamps[row]:
-            self.stamps[row] = odom.stamp
-            self.positions[row] = odom.position
-            if odom.stamp > self.newest:
-                self.newest = odom.stamp
+        self._take(row, odom.stamp, odom.position)
+
+    def _take(self, row: int, stamp: float, position: Vec3) -> None:
+        """Keep ``position`` at ``stamp`` as record ``row`` if it is newer than the record."""
+        if stamp > self.stamps[row]:
+            self.stamps[row] = stamp
+            self.positions[row] = position
+            if stamp > self.newest:
+                self.newest = stamp
 
     def scale(self, position: Vec3, step: Vec3, t: float, dt: float) -> float:
         """The largest of ``SCALES`` of ``step`` (m, from ``position`` at loop time ``t``) whose

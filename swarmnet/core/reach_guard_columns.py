@@ -17,7 +17,7 @@ import numpy as np
 
 from swarmnet.core.odometry_rows import OdometryRows
 from swarmnet.core.reach_guard import FUTURE_TOLERANCE_S, SCALES, SILENT_S, ReachGuard
-from swarmnet.core.types import Odometry, Vec3
+from swarmnet.core.types import Vec3
 
 
 class ColumnGuard(ReachGuard):
@@ -59,21 +59,13 @@ class ColumnGuard(ReachGuard):
         """Only ``__init__`` of the base class sets it (the columns are the record)."""
         self._stamps = np.array(value, np.float64).reshape(len(value))
 
-    def note(self, odom: Odometry, now: float) -> None:
-        """Take a delivered odometry as the newest position of its sender, if it is newer.
-
-        Also entries the agent refuses as too old: an old position still bounds where the
-        sender can be. Stamps far in the future are not believed (a lying sender would
-        otherwise pin a record forever).
-        """
-        row = self._row.get(odom.uav_id)
-        if row is None or odom.stamp > now + FUTURE_TOLERANCE_S:
-            return
-        if odom.stamp > self._stamps[row]:
-            self._stamps[row] = odom.stamp
-            self._positions[row] = odom.position
-            if odom.stamp > self.newest:
-                self.newest = odom.stamp
+    def _take(self, row: int, stamp: float, position: Vec3) -> None:
+        """``ReachGuard._take`` on the columns."""
+        if stamp > self._stamps[row]:
+            self._stamps[row] = stamp
+            self._positions[row] = position
+            if stamp > self.newest:
+                self.newest = stamp
 
     def note_rows(self, rows: OdometryRows, now: float) -> None:
         """``note`` for every row, in order."""
@@ -88,13 +80,7 @@ class ColumnGuard(ReachGuard):
         where = at[ok]
         if len(set(where.tolist())) != len(where):  # a sender twice: the first newest wins
             for i in np.flatnonzero(ok).tolist():
-                self.note(
-                    Odometry(
-                        int(rows.ids[i]), 0, float(rows.stamp[i]),
-                        tuple(rows.position[i].tolist()), (0.0, 0.0, 0.0),
-                    ),
-                    now,
-                )  # fmt: skip
+                self._take(int(at[i]), float(rows.stamp[i]), tuple(rows.position[i].tolist()))
             return
         stamps = rows.stamp[ok]
         self._stamps[where] = stamps
