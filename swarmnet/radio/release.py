@@ -125,6 +125,32 @@ class ReleaseQueue:
                     push(heap, entry)
         self.late += late
 
+    def _may_pass(
+        self, ids: list[int], latest_due: float | None, received: float, now: float
+    ) -> bool:
+        """Whether a batch from senders ``ids`` may skip the heap (``pass_through``'s
+        conditions): room, nothing held due by ``now``, every delivery (the latest at
+        ``latest_due``; ``None``: on arrival) due by then and not too far ahead, every sender
+        known and within its share."""
+        n = len(ids)
+        if not n or self._ready or n + len(self._heap) > MAX_HELD:
+            return False
+        limit = now + RELEASE_SLACK_S
+        heap = self._heap
+        if heap and heap[0][0] <= limit:
+            return False
+        if latest_due is not None and latest_due > min(limit, received + self.max_ahead_s):
+            return False
+        distinct = set(ids)
+        senders = self.senders
+        if senders is not None and not senders.issuperset(distinct):
+            return False
+        most = 1 if len(distinct) == n else max(Counter(ids).values())  # of one sender
+        if heap:  # the heap holds later entries of some senders: their shares are partly used
+            held_by = self._held_by
+            most += max(held_by.get(sender, 0) for sender in distinct)
+        return most <= self.per_sender
+
     def pass_through(
         self, odometry: Sequence[Odometry], due: Sequence[float], received: float, now: float
     ) -> list[tuple[Odometry, float]] | None:
@@ -138,27 +164,13 @@ class ReleaseQueue:
         time, ties in arrival order: a stable sort), same ``late`` count.
         """
         n = len(odometry)
-        if not n or self._ready or n + len(self._heap) > MAX_HELD:
+        if due and len(due) != n:
             return None
-        limit = now + RELEASE_SLACK_S
-        heap = self._heap
-        if heap and heap[0][0] <= limit:
+        ids = [o.uav_id for o in odometry]
+        if not self._may_pass(ids, max(due) if due else None, received, now):
             return None
         if not due:
             due = (received,) * n
-        elif len(due) != n or max(due) > min(limit, received + self.max_ahead_s):
-            return None
-        ids = [o.uav_id for o in odometry]
-        distinct = set(ids)
-        senders = self.senders
-        if senders is not None and not senders.issuperset(distinct):
-            return None
-        most = 1 if len(distinct) == n else max(Counter(ids).values())  # of one sender
-        if heap:  # the heap holds later entries of some senders: their shares are partly used
-            held_by = self._held_by
-            most += max(held_by.get(sender, 0) for sender in distinct)
-        if most > self.per_sender:
-            return None
         self.late += sum(at < received for at in due)
         pairs = list(zip(odometry, due, strict=True))
         if min(due) != max(due):
@@ -173,27 +185,13 @@ class ReleaseQueue:
         they came) and the delivery times in that order (issue 13: a realtime UAV's batch
         without an ``Odometry`` per entry). Same conditions, same ``late`` count."""
         n = len(ids)
-        if not n or self._ready or n + len(self._heap) > MAX_HELD:
+        if len(due) and len(due) != n:
             return None
-        limit = now + RELEASE_SLACK_S
-        heap = self._heap
-        if heap and heap[0][0] <= limit:
+        latest = float(due.max()) if len(due) else None
+        if not self._may_pass(ids.tolist(), latest, received, now):
             return None
         if not len(due):
             due = np.full(n, received)
-        elif len(due) != n or due.max() > min(limit, received + self.max_ahead_s):
-            return None
-        id_list = ids.tolist()
-        distinct = set(id_list)
-        senders = self.senders
-        if senders is not None and not senders.issuperset(distinct):
-            return None
-        most = 1 if len(distinct) == n else max(Counter(id_list).values())  # of one sender
-        if heap:
-            held_by = self._held_by
-            most += max(held_by.get(sender, 0) for sender in distinct)
-        if most > self.per_sender:
-            return None
         first, last = float(due.min()), float(due.max())
         if first < received:
             self.late += int(np.count_nonzero(due < received))
