@@ -1,7 +1,7 @@
 """What recording ``run.mcap`` costs ``swarm sim``, at 9, 100 and 1000 UAVs (one core).
 
     flock /work/bench.lock .venv/bin/python benchmarks/bench_record.py [--repeat 3]
-        [--sizes 9 100 1000]
+        [--sizes 9 100 1000] [--gathered 30]
 
 Per size: ``simulate()`` without a recorder and with a ``RunRecorder`` writing a temporary
 ``run.mcap`` (median of ``--repeat`` runs, 1000 UAVs once), the difference per loop and as a
@@ -11,7 +11,10 @@ for each chunk compression, followed by a cProfile table of the replay at each s
 
 Worlds: ``forest9_3d`` (9 UAVs, 60 s), the same forest grown to 100 UAVs (spread with
 sqrt(N), 10 s) and the free-space 1000-UAV swarm of ``bench_sim.py`` (20 m radio, 3 s from
-take-off, when every UAV joins its neighbours: the most events a loop). Prints markdown.
+take-off, when every UAV joins its neighbours: the most events a loop). ``--gathered T``
+(0: not run) adds the same 1000-UAV swarm flown T + 3 s, its recorder calls captured from
+t = T s on, once gathered (~270 neighbours a UAV at 30 s, the most ids a loop), to the
+recorder-alone tables and profiles. Prints markdown.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import statistics
 import tempfile
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -55,32 +59,42 @@ def scenario_of(n: int) -> Scenario:
 
 
 class Capture:
-    """Stands in for a ``RunRecorder`` and keeps every call, to replay into a real one."""
+    """Stands in for a ``RunRecorder`` and keeps every call, to replay into a real one;
+    with ``start_t``, only the calls from simulated time ``start_t`` on."""
 
-    def __init__(self) -> None:
+    def __init__(self, start_t: float = 0.0) -> None:
         self.calls: list[tuple[str, tuple[Any, ...]]] = []
         self._seen = 0
+        self._start_t = start_t - 1e-9
 
     def loop(self, *args: Any) -> None:
-        self.calls.append(("loop", args))
+        if args[1] >= self._start_t:
+            self.calls.append(("loop", args))
 
     def loop_arrays(self, *args: Any) -> None:
-        self.calls.append(
-            ("loop_arrays", tuple(a.copy() if hasattr(a, "copy") else a for a in args))
-        )
+        if args[1] >= self._start_t:
+            copies = tuple(a.copy() if hasattr(a, "copy") else a for a in args)
+            self.calls.append(("loop_arrays", copies))
 
     def event(self, *args: Any) -> None:
-        self.calls.append(("event", args))
+        if args[0] >= self._start_t:
+            self.calls.append(("event", args))
 
     def record_events(self, events: list[dict[str, Any]]) -> None:
         new = [dict(e) for e in events[self._seen :] if not e.get("recorded")]
         for e in events[self._seen :]:
             e["recorded"] = True
         self._seen = len(events)
+        new = [e for e in new if e["t"] >= self._start_t]
         self.calls.append(("record_events", (new,)))
 
     def radio_stats(self, *args: Any) -> None:
-        self.calls.append(("radio_stats", args))
+        if args[0] >= self._start_t:
+            self.calls.append(("radio_stats", args))
+
+    @property
+    def loops(self) -> int:
+        return sum(name.startswith("loop") for name, _ in self.calls)
 
     def replay(self, recorder: RunRecorder) -> None:
         events: list[dict[str, Any]] = []  # the run's list, grown as it grew
@@ -133,6 +147,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--sizes", type=int, nargs="+", default=[9, 100, 1000])
+    parser.add_argument("--gathered", type=float, default=30.0)
     parser.add_argument("--profile-lines", type=int, default=14)
     args = parser.parse_args()
     when = time.strftime("%H:%M", time.gmtime())
@@ -140,7 +155,7 @@ def main() -> None:
     print("| UAVs | world | loops | simulate() CPU s | with RunRecorder CPU s | recording ms a "
           "loop, CPU (wall) | share of the loop, CPU | run.mcap MB |")  # fmt: skip
     print("|---:|---|---:|---:|---:|---:|---:|---:|")
-    captures: dict[int, tuple[Scenario, Capture]] = {}
+    captures: dict[str, tuple[Scenario, Capture]] = {}
     for n in args.sizes:
         sc = scenario_of(n)
         repeat = args.repeat if n < 1000 else 1
@@ -153,7 +168,12 @@ def main() -> None:
               f"{sizes[-1] / 1e6:.1f} |", flush=True)  # fmt: skip
         capture = Capture()
         simulate(sc, recorder=capture)  # type: ignore[arg-type]
-        captures[n] = (sc, capture)
+        captures[str(n)] = (sc, capture)
+    if args.gathered > 0:
+        sc = replace(scenario_of(1000), duration_s=args.gathered + 3.0)
+        capture = Capture(start_t=args.gathered)
+        simulate(sc, recorder=capture)  # type: ignore[arg-type]
+        captures[f"1000, gathered ({args.gathered:g}-{args.gathered + 3:g} s)"] = (sc, capture)
 
     print("\nThe recorder alone (the captured calls replayed), by chunk compression:\n")
     print("| UAVs | compression | ms a loop, CPU (wall) | run.mcap MB |")
@@ -161,8 +181,9 @@ def main() -> None:
     for n, (sc, capture) in captures.items():
         for compression in ("zstd", "lz4", "none"):
             wall, cpu, size = replayed(capture, sc, compression)
-            print(f"| {n} | {compression} | {cpu / sc.loops * 1e3:.2f} "
-                  f"({wall / sc.loops * 1e3:.2f}) | {size / 1e6:.1f} |", flush=True)  # fmt: skip
+            loops = capture.loops
+            print(f"| {n} | {compression} | {cpu / loops * 1e3:.2f} "
+                  f"({wall / loops * 1e3:.2f}) | {size / 1e6:.1f} |", flush=True)  # fmt: skip
 
     for n, (sc, capture) in captures.items():
         profile = cProfile.Profile()
@@ -176,7 +197,7 @@ def main() -> None:
         text = io.StringIO()
         stats = pstats.Stats(profile, stream=text).sort_stats("tottime")
         stats.print_stats(args.profile_lines)
-        print(f"\nProfile of the replay, {n} UAVs, {sc.loops} loops:\n")
+        print(f"\nProfile of the replay, {n} UAVs, {capture.loops} loops:\n")
         print("```\n" + text.getvalue().strip() + "\n```")
 
 

@@ -2,9 +2,8 @@
 
 ``swarmnet.radio_graph.RadioGraph`` is the definition (dicts of ids, sets of pairs; the replay
 and the plots use its ``links``/``classify``). At 1000 UAVs its sets of pairs cost ~230 ms a
-loop, so the recorder builds the same message from arrays: a link is one int64 key,
-``lo << 32 | hi`` for an unordered pair (smaller id first), ``src << 32 | dst`` for a
-directed one, and sorting keys sorts pairs the way ``sorted`` sorts tuples of ids. The text
+loop, so the recorder builds the same message from arrays of link keys
+(``swarmnet.record.link_keys``). The text
 is the one ``RadioGraph.loop`` writes (``tests/property/test_record_arrays.py`` compares them
 on random graphs); radio events, rare, go through ``RadioGraph``'s own code.
 """
@@ -13,8 +12,6 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
-from itertools import chain
 from typing import Any, Final
 
 import numpy as np
@@ -30,158 +27,18 @@ from swarmnet.radio_graph import (
     entity,
     line_list,
 )
+from swarmnet.record.link_keys import (
+    MAX_ID,
+    SHIFT,
+    IdLists,
+    Ranks,
+    directed,
+    minus,
+    pairs_of,
+    split,
+    union,
+)
 from swarmnet.record.numbers import int_text
-
-SHIFT: Final = 32
-MAX_ID: Final = (1 << 31) - 1
-"""A link key holds two ids of 32 bits each; the transport's ids are 0..9999."""
-
-
-@dataclass(frozen=True)
-class IdLists:
-    """One id list per UAV (a neighbour table, whom it heard), flat: ``owners[k]``'s list is
-    ``ids[bounds[k]:bounds[k + 1]]``, in its own order; ``owners`` ascending, unique."""
-
-    owners: np.ndarray  # (K,) int64
-    bounds: np.ndarray  # (K + 1,) int64
-    ids: np.ndarray  # (E,) int64
-
-    @classmethod
-    def from_mapping(cls, lists: Mapping[int, Sequence[int]]) -> IdLists:
-        """The lists of ``{uav: ids}`` (keys sorted, each list kept in its order)."""
-        owners = sorted(int(u) for u in lists)
-        sizes = [len(lists[u]) for u in owners]
-        bounds = np.zeros(len(owners) + 1, np.int64)
-        np.cumsum(sizes, out=bounds[1:])
-        flat = chain.from_iterable(lists[u] for u in owners)
-        ids = np.fromiter(flat, np.int64, count=int(bounds[-1]))
-        return cls(np.asarray(owners, np.int64), bounds, ids)
-
-    @classmethod
-    def of_rows(cls, owners: Sequence[int], bounds: np.ndarray, ids: np.ndarray) -> IdLists:
-        """The lists of ``owners[k]``: ``ids[bounds[k]:bounds[k + 1]]``, owners in any order."""
-        owner = np.asarray(owners, np.int64)
-        bounds, ids = np.asarray(bounds, np.int64), np.asarray(ids, np.int64)
-        if len(owner) < 2 or bool((owner[1:] > owner[:-1]).all()):
-            return cls(owner, bounds, ids)
-        flat, b = ids.tolist(), bounds.tolist()
-        return cls.from_mapping({u: flat[b[k] : b[k + 1]] for k, u in enumerate(owner.tolist())})
-
-    def sources(self) -> np.ndarray:
-        """(E,) the owner of each entry of ``ids``."""
-        return np.repeat(self.owners, np.diff(self.bounds))
-
-    def lists(self) -> dict[int, list[int]]:
-        """Back to ``{uav: ids}``."""
-        flat, b = self.ids.tolist(), self.bounds.tolist()
-        return {u: flat[b[k] : b[k + 1]] for k, u in enumerate(self.owners.tolist())}
-
-
-DENSE_IDS: Final = 1 << 20
-"""Ids below this are ranked through a lookup table (one gather), larger ones by search."""
-
-
-class Ranks:
-    """Each id's index in ``known`` (ascending, unique ids), -1 for one not in it."""
-
-    def __init__(self, known: np.ndarray, *lookups: np.ndarray) -> None:
-        """``lookups``: the id arrays that will be ranked (their range sizes the table);
-        raises ``ValueError`` unless every id fits a link key (0..2^31 - 1)."""
-        low, top = 0, -1
-        for a in (known, *lookups):
-            if len(a):
-                low, top = min(low, int(a.min())), max(top, int(a.max()))
-        if low < 0 or top > MAX_ID:
-            raise ValueError(f"UAV ids must be 0..{MAX_ID}, got {low}..{top}")
-        self.known = known
-        self._table: np.ndarray | None = None
-        if top < DENSE_IDS:
-            self._table = np.full(top + 1, -1, np.int64)
-            self._table[known] = np.arange(len(known))
-
-    def __call__(self, ids: np.ndarray) -> np.ndarray:
-        if self._table is not None:
-            return self._table[ids]
-        at = np.searchsorted(self.known, ids)
-        found = member(ids, self.known)
-        return np.where(found, at, -1)
-
-
-def member(values: np.ndarray, sorted_unique: np.ndarray) -> np.ndarray:
-    """(len(values),) bool: which of ``values`` are in ``sorted_unique``."""
-    if len(sorted_unique) == 0:
-        return np.zeros(len(values), bool)
-    at = np.searchsorted(sorted_unique, values)
-    np.minimum(at, len(sorted_unique) - 1, out=at)
-    return sorted_unique[at] == values
-
-
-def unique(keys: np.ndarray) -> np.ndarray:
-    """Sorted unique ``keys`` (``np.unique``'s hash path is ~15x slower on these int64 keys).
-    Keys already strictly ascending (a table's entries by owner, then id) are not sorted."""
-    if len(keys) < 2 or bool((keys[1:] > keys[:-1]).all()):
-        return keys
-    keys = np.sort(keys)
-    keep = np.ones(len(keys), bool)
-    np.not_equal(keys[1:], keys[:-1], out=keep[1:])
-    return keys[keep]
-
-
-def union(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Sorted unique keys in ``a`` or ``b``."""
-    return unique(np.concatenate([a, b]))
-
-
-DENSE_PAIRS: Final = 1 << 24
-"""Up to this many rank pairs, pair keys are looked up in a bitmap (16 MB at most)."""
-
-
-def contains(keys: np.ndarray, values: np.ndarray, m: int) -> np.ndarray:
-    """Which ``values`` are in sorted unique ``keys``; both rank-pair keys of ranks < ``m``.
-    A bitmap of the m x m pairs is one scatter and one gather; a search is ~10x slower."""
-    if m * m > DENSE_PAIRS:
-        return member(values, keys)
-    bitmap = np.zeros(m * m, bool)
-    bitmap[(keys >> SHIFT) * m + (keys & MAX_ID)] = True
-    return bitmap[(values >> SHIFT) * m + (values & MAX_ID)]
-
-
-def minus(a: np.ndarray, b: np.ndarray, m: int) -> np.ndarray:
-    """The keys of sorted unique ``a`` not in sorted unique ``b`` (ranks < ``m``), sorted."""
-    return a[~contains(b, a, m)]
-
-
-def directed(lists: IdLists, rank: Ranks) -> np.ndarray:
-    """Sorted unique directed keys ``rank(i) << 32 | rank(j)``: i holds (or heard) j, both
-    known, i != j. Ranks sort as ids do, so keys sort as the pairs of ids."""
-    src, dst = rank(lists.sources()), rank(lists.ids)
-    keep = (src >= 0) & (dst >= 0) & (src != dst)
-    if not keep.all():  # usually every entry is kept: no copies then
-        src, dst = src[keep], dst[keep]
-    return unique((src << SHIFT) | dst)
-
-
-def split(keys: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
-    """(mutual, one-way) unordered keys, each sorted, of sorted unique directed ``keys`` of
-    ranks < ``m``: ``radio_graph.links``."""
-    a, b = keys >> SHIFT, keys & MAX_ID
-    if m * m > DENSE_PAIRS:
-        both = member((b << SHIFT) | a, keys)
-    else:  # contains() on the ranks themselves: fewer passes over the (E,) arrays
-        bitmap = np.zeros(m * m, bool)
-        bitmap[a * m + b] = True
-        both = bitmap[b * m + a]
-    mutual = keys[both & (a < b)]
-    one_way = ~both
-    if not one_way.any():  # a symmetric graph (every link heard both ways): the usual loop
-        return mutual, np.zeros(0, np.int64)
-    a, b = a[one_way], b[one_way]
-    return mutual, np.sort((np.minimum(a, b) << SHIFT) | np.maximum(a, b))
-
-
-def pairs_of(keys: np.ndarray) -> list[Pair]:
-    """Unordered keys as ``(lo, hi)`` tuples."""
-    return list(zip((keys >> SHIFT).tolist(), (keys & MAX_ID).tolist(), strict=True))
 
 
 def _compact(obj: Any) -> str:
@@ -261,7 +118,9 @@ class ArrayRadioGraph:
         without it); ``positions()``: ``{id: position}`` of the known UAVs in the samples'
         order, asked only in a loop with radio events (the order of ``RadioGraph``'s sums).
         ``table`` None: the known UAVs and both lists are the loop before's (the same links,
-        none lost; only the positions are new), and no radio event waits.
+        none lost; only the positions are new), and no radio event waits. ``heard is table``
+        (the recorder passes it so when the two are equal): every link of the tables was
+        heard, none is held.
         """
         sec, nsec = divmod(ns, 1_000_000_000)
         stamp_text = f'{{"sec":{sec},"nsec":{nsec}}}'  # _compact(stamp(ns))
@@ -302,7 +161,7 @@ class ArrayRadioGraph:
         rank, m = Ranks(known, *lookups), len(known)
         table_mutual, table_one_way = split(directed(table, rank), m)
         ranked_now = union(table_mutual, table_one_way)
-        if heard is None:
+        if heard is None or heard is table:  # heard every neighbour: the table's links
             mutual, one_way, held = table_mutual, table_one_way, np.zeros(0, np.int64)
         else:
             mutual, one_way = split(directed(heard, rank), m)

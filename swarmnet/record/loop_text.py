@@ -19,7 +19,7 @@ from typing import Any, Final
 
 import numpy as np
 
-from swarmnet.record.graph_arrays import IdLists
+from swarmnet.record.link_keys import IdLists
 from swarmnet.record.numbers import int_text
 from swarmnet.record.schema import FRAME_ID
 
@@ -155,7 +155,8 @@ def neighbours_json(
         entries = [fmt % e for e in zip(owners, ids, counts, strict=True)]
     else:
         fmt = b'{"id":%d,"ids":[%b],"count":%d,"heard":[%b]}'
-        entries = [fmt % e for e in zip(owners, ids, counts, int_lists(heard), strict=True)]
+        heard_ids = ids if heard is table else int_lists(heard)
+        entries = [fmt % e for e in zip(owners, ids, counts, heard_ids, strict=True)]
     return neighbours_head(loop, t) + b",".join(entries) + b"]}"
 
 

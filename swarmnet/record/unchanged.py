@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from swarmnet.record.graph_arrays import IdLists
+from swarmnet.record.link_keys import IdLists
 
 Lists = IdLists | Mapping[int, Sequence[int]] | None
 
@@ -29,13 +29,7 @@ def _snapshot(lists: Lists) -> Any:
 
 def _equal(a: Any, b: Any) -> bool:
     if isinstance(a, IdLists) and isinstance(b, IdLists):
-        # Bytes compare sizes first, then memcmp: cheaper than array_equal at every size.
-        return (
-            a.ids.shape == b.ids.shape
-            and a.bounds.tobytes() == b.bounds.tobytes()
-            and a.owners.tobytes() == b.owners.tobytes()
-            and a.ids.tobytes() == b.ids.tobytes()
-        )
+        return a.equals(b)
     if isinstance(a, IdLists) or isinstance(b, IdLists):
         return False
     return bool(a == b)

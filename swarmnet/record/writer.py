@@ -19,11 +19,12 @@ from typing import IO, Any
 import numpy as np
 from mcap.writer import CompressionType, Writer
 
-from swarmnet.core.types import Cylinder, Vec3
+from swarmnet.core.types import Vec3
 from swarmnet.live.tee import LiveSink, NullFile, TeeWriter
 from swarmnet.radio_graph import TOPIC_RADIO
 from swarmnet.record.fast_add import MessageAdder
-from swarmnet.record.graph_arrays import ArrayRadioGraph, IdLists
+from swarmnet.record.graph_arrays import ArrayRadioGraph
+from swarmnet.record.link_keys import IdLists, as_arrays, as_dicts
 from swarmnet.record.loop_text import (
     dumps,
     event_json,
@@ -34,10 +35,9 @@ from swarmnet.record.loop_text import (
     poses_array_json,
     poses_json,
     states_json,
-    vec,
 )
+from swarmnet.record.scene import scene_update
 from swarmnet.record.schema import (
-    FRAME_ID,
     POSE_TOPICS_MAX,
     RECORD_FORMAT,
     SCHEMAS,
@@ -54,7 +54,6 @@ from swarmnet.record.schema import (
 )
 from swarmnet.record.unchanged import Unchanged
 from swarmnet.record.zstd_level import use_level
-from swarmnet.scenario import obstacles_from_meta
 
 COMPRESSIONS = {
     "zstd": CompressionType.ZSTD,
@@ -69,96 +68,10 @@ SMALL_SWARM = 24
 (~40 calls a loop) outweighs the sets of pairs there (measured: 9 UAVs 505 -> ~300 us a loop)."""
 
 
-Lists = Mapping[int, Sequence[int]]
-
-
-def _as_dicts(table: IdLists | Lists, heard: IdLists | Lists | None) -> tuple[Lists, Lists | None]:
-    """A small swarm's lists as ``{uav: ids}`` dicts."""
-    if isinstance(table, IdLists):
-        table = table.lists()
-    if isinstance(heard, IdLists):
-        heard = heard.lists()
-    return table, heard
-
-
-def _as_arrays(
-    table: IdLists | Lists, heard: IdLists | Lists | None
-) -> tuple[IdLists, IdLists | None]:
-    """A large swarm's lists as ``IdLists``."""
-    if not isinstance(table, IdLists):
-        table = IdLists.from_mapping(table)
-    if heard is not None and not isinstance(heard, IdLists):
-        heard = IdLists.from_mapping(heard)
-    return table, heard
-
-
 def _time_ns(t: float) -> int:
     if not math.isfinite(t) or t < 0.0:
         raise ValueError(f"simulated time must be finite and >= 0 s, got {t!r}")
     return round(t * 1e9)
-
-
-def _stamp(ns: int) -> dict[str, int]:
-    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-
-
-def _scene_update(meta: Mapping[str, Any], stamp_ns: int) -> dict[str, Any]:
-    """Obstacles (grey) and goal (green) as one Foxglove scene entity that never expires."""
-    identity = {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}
-    grey = {"r": 0.45, "g": 0.45, "b": 0.45, "a": 0.6}
-    cylinders: list[dict[str, Any]] = []
-    cubes: list[dict[str, Any]] = []
-    spheres: list[dict[str, Any]] = []
-    for ob in obstacles_from_meta(meta):
-        if isinstance(ob, Cylinder):
-            h = ob.z_max - ob.z_min
-            pos = {"x": ob.x, "y": ob.y, "z": ob.z_min + h / 2}
-            size = {"x": 2 * ob.radius, "y": 2 * ob.radius, "z": h}
-            cylinders.append(
-                {
-                    "pose": {"position": pos, "orientation": identity},
-                    "size": size,
-                    "bottom_scale": 1.0,
-                    "top_scale": 1.0,
-                    "color": grey,
-                }
-            )
-        else:
-            cubes.append(
-                {
-                    "pose": {"position": vec(ob.center), "orientation": identity},
-                    "size": vec(ob.size),
-                    "color": grey,
-                }
-            )
-    goal = meta.get("goal")
-    if isinstance(goal, list | tuple) and len(goal) >= 2:
-        z = float(goal[2]) if len(goal) > 2 else 0.0
-        d = 2 * float(meta.get("goal_tolerance") or 0.5)
-        spheres.append(
-            {
-                "pose": {"position": {"x": goal[0], "y": goal[1], "z": z}, "orientation": identity},
-                "size": {"x": d, "y": d, "z": d},
-                "color": {"r": 0.1, "g": 0.7, "b": 0.2, "a": 0.5},
-            }
-        )
-    entity = {
-        "timestamp": _stamp(stamp_ns),
-        "frame_id": FRAME_ID,
-        "id": "world",
-        "lifetime": {"sec": 0, "nsec": 0},
-        "frame_locked": False,
-        "metadata": [],
-        "arrows": [],
-        "cubes": cubes,
-        "spheres": spheres,
-        "cylinders": cylinders,
-        "lines": [],
-        "triangles": [],
-        "texts": [],
-        "models": [],
-    }
-    return {"deletions": [], "entities": [entity]}
 
 
 class RunRecorder:
@@ -248,7 +161,7 @@ class RunRecorder:
             self._ch_poses: dict[int, int] = {}
             t0 = self._epoch_ns
             self._writer.add_message(self._ch_scenario, t0, meta_json.encode(), t0)
-            scene = dumps(_scene_update(self._meta, t0))
+            scene = dumps(scene_update(self._meta, t0))
             self._writer.add_message(self._ch_scene, t0, scene, t0)
             # First flush at once: schemas, channels and scenario survive even an early crash.
             self._writer.flush()
@@ -347,7 +260,7 @@ class RunRecorder:
             graph = self._graph.loop(ns, known, point_of, None, None, positions)
             neighbours_text = head + self._neighbours_body
         else:
-            table, got = _as_dicts(neighbours, heard) if small else _as_arrays(neighbours, heard)
+            table, got = as_dicts(neighbours, heard) if small else as_arrays(neighbours, heard)
             graph = self._graph.loop(ns, known, point_of, table, got, positions)
             neighbours_text = neighbours_json(loop, t, table, got)
             self._neighbours_body = neighbours_text[len(head) :]

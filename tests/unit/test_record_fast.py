@@ -98,7 +98,7 @@ def _neighbour_entries(neighbours: Any, heard: Any) -> list[dict[str, Any]]:
 def test_the_neighbours_message_is_what_json_dumps_writes() -> None:
     import json
 
-    from swarmnet.record.graph_arrays import IdLists
+    from swarmnet.record.link_keys import IdLists
     from swarmnet.record.loop_text import neighbours_json
 
     neighbours = {5: (1, 2), 1: (), 2: (5, 1, 7)}
@@ -182,6 +182,8 @@ def test_every_loop_message_is_what_the_dicts_make(tmp_path: Path, seed: int) ->
             if loop % 4:
                 heard = {u: tuple(i for i in ids if rng.random() < 0.6)
                          for u, ids in neighbours.items()}  # fmt: skip
+            if loop % 8 == 2:  # every neighbour heard: the recorder's shared-lists path
+                heard = dict(neighbours)
             if loop % 7 == 3:
                 a, b = sorted(pool[:3]), sorted(pool[3:9])
                 detail = "partition [" + ",".join(map(str, a)) + "] [" + ",".join(map(str, b)) + "]"
@@ -223,7 +225,7 @@ def test_the_neighbours_message_of_any_lists_is_what_json_dumps_writes() -> None
     """Empty lists first and last, heard of other owners than the table's, negative ids."""
     import json
 
-    from swarmnet.record.graph_arrays import IdLists
+    from swarmnet.record.link_keys import IdLists
     from swarmnet.record.loop_text import neighbours_json
 
     cases = [

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from swarmnet.radio_graph import RadioGraph
-from swarmnet.record.graph_arrays import ArrayRadioGraph, IdLists
+from swarmnet.record.graph_arrays import ArrayRadioGraph
+from swarmnet.record.link_keys import IdLists, as_arrays
 from swarmnet.record.loop_text import points
 
 
@@ -20,8 +21,8 @@ def test_a_flock_graph_is_what_radio_graph_writes(seed: int) -> None:
     n = 60
     ids = sorted(rng.sample(range(5000), n))
     position = np.array([[rng.uniform(0, 40), rng.uniform(0, 40), 5.0] for _ in ids])
-    reference, arrays = RadioGraph(), ArrayRadioGraph()
-    kinds = set()
+    reference, arrays, shared = RadioGraph(), ArrayRadioGraph(), ArrayRadioGraph()
+    kinds, heard_all = set(), 0
     for loop in range(12):
         position += np.array([[rng.uniform(-1, 1), rng.uniform(-1, 1), 0.0] for _ in ids])
         close = np.linalg.norm(position[:, None] - position[None], axis=2) < 15.0
@@ -45,6 +46,19 @@ def test_a_flock_graph_is_what_radio_graph_writes(seed: int) -> None:
             lambda known=known: known,
         )
         assert got == want, loop
+        # As the recorder passes them: heard equal to the table is the table itself.
+        table_lists, heard_lists = as_arrays(table, heard)
+        heard_all += heard_lists is table_lists
+        got = shared.loop(
+            ns,
+            np.asarray(ids, np.int64),
+            points(position),
+            table_lists,
+            heard_lists,
+            lambda known=known: known,
+        )
+        assert got == want, loop
         for e in json.loads(got)["entities"]:
             kinds |= {len(line["indices"]) > 0 for line in e["lines"]}
     assert kinds == {True, False}  # some line lists were empty, some drawn
+    assert 0 < heard_all < 12  # both paths taken
