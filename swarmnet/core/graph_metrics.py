@@ -35,6 +35,11 @@ _MIN_SPEED = 1e-3  # as metrics._MIN_SPEED: slower UAVs have no direction to com
 SMALL_GRAPH = 64
 """Up to this many nodes ``components`` unites the edges in plain Python (no scipy import)."""
 
+MID_GRAPH = 256
+"""Up to this many nodes (the evaluator's dense limit) ``components`` hooks and jumps in numpy
+(no scipy import: 0.14-0.18 s of a 100-UAV ``swarm sim``'s start-up); above, scipy's single
+pass over the CSR rows (a few hook rounds over 100,000s of edges cost more)."""
+
 
 def components(n: int, i: np.ndarray, j: np.ndarray) -> int:
     """Connected components of the graph on ``n`` nodes with edges ``(i[k], j[k])``."""
@@ -42,6 +47,8 @@ def components(n: int, i: np.ndarray, j: np.ndarray) -> int:
         return 0
     if n <= SMALL_GRAPH:
         return _components_small(n, i.tolist(), j.tolist())
+    if n <= MID_GRAPH:
+        return _components_hooked(n, np.asarray(i, np.int64), np.asarray(j, np.int64))
     import scipy.sparse as sp
     from scipy.sparse.csgraph import connected_components
 
@@ -76,6 +83,29 @@ def _components_small(n: int, i: list[int], j: list[int]) -> int:
             root[ra] = rb
             count -= 1
     return count
+
+
+def _components_hooked(n: int, i: np.ndarray, j: np.ndarray) -> int:
+    """``components`` by hooking and pointer jumping (exact, a few numpy rounds).
+
+    Every node points at a node of lower or equal index (its label); each round every root
+    that an edge joins to another root is hooked under the least such root, then every
+    label jumps to its root. Labels only ever point lower, so there are no cycles, and each
+    round hooks at least one root while an edge joins two: the count of roots left is the
+    count of components."""
+    label = np.arange(n, dtype=np.int64)
+    while True:
+        a, b = label[i], label[j]
+        apart = a != b
+        if not apart.any():
+            return int(np.count_nonzero(label == np.arange(n)))
+        a, b = a[apart], b[apart]
+        np.minimum.at(label, np.maximum(a, b), np.minimum(a, b))
+        while True:
+            jumped = label[label]
+            if np.array_equal(jumped, label):
+                break
+            label = jumped
 
 
 def order(velocities: np.ndarray, i: np.ndarray, j: np.ndarray) -> float | None:

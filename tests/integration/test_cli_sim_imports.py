@@ -1,6 +1,6 @@
 """``swarm sim`` imports only what the run uses: its start-up is most of a short run's time.
 
-A kinematic run never solves a QP (osqp, scipy.sparse), a swarm of 9 needs neither the
+A kinematic run never solves a QP (osqp, scipy.sparse), a swarm of up to 256 needs neither a
 KD-tree nor the sparse graph algorithms (scipy), ``--quiet`` draws nothing (rich), and a
 plain run has no figures (matplotlib), no bus (zenoh) and no live view (foxglove). Each module
 is ~20-300 ms of start-up (``benchmarks/bench_cli_sim.py``). With compiling on (the default)
@@ -69,6 +69,20 @@ def test_kinematic_sim_imports_no_heavy_module_it_does_not_use(tmp_path: Path, j
         assert "numba" not in modules
     # The other commands' parsers and modules are not built for `swarm sim` (cli.main).
     assert modules.isdisjoint({"cli.runtime_cmds", "cli.sweep_cmd", "cli.replay_cmd"})
+
+
+def test_a_swarm_of_100_imports_no_scipy(tmp_path: Path) -> None:
+    """Its close pairs come from our grid (``core.pairs``), its reach graph's components from
+    numpy's hooking (``graph_metrics``): scipy's KD-tree and csgraph were 0.14-0.18 s of a
+    100-UAV ``swarm sim``'s start-up. 5 s: the final quarter's reach graphs are reduced."""
+    modules = imported(
+        "sim", "forest9_3d", "--uavs", "100", "--duration", "5", "--set",
+        "groups.0.spread_m=16.67", "--set", "forest.clear_m=26.67", "--quiet",
+        "--out", str(tmp_path / "run"),
+    )  # fmt: skip
+    assert "numpy" in modules
+    assert modules.isdisjoint({"scipy", "cffi"}), modules & {"scipy", "cffi"}
+    assert modules.isdisjoint(NEVER_FOR_A_KINEMATIC_RUN), modules & NEVER_FOR_A_KINEMATIC_RUN
 
 
 def test_the_sim_parser_alone_is_the_full_parser_s_sim() -> None:
