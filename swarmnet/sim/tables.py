@@ -12,6 +12,10 @@ same floating-point operations: ``hear`` (the refusal checks, newer ``seq`` only
 velocities per loop, the stalled tracking of ``SwarmAgent._stalled``). Order matters where
 the agent's dicts keep it: "joined" events in the order entries were taken in, "lost"
 events in the table's insertion order (``order``).
+
+The progress records behind "stalled" are ``swarmnet.sim.stall_records``; the columns' sorted
+merge and row gathers, which know nothing of hearing, ``swarmnet.sim.table_columns``; the
+compiled passes of large rounds ``swarmnet.sim.table_kernel``.
 """
 
 from __future__ import annotations
@@ -25,7 +29,9 @@ from swarmnet.core.agent import FUTURE_TOLERANCE_S, REJECT_REASONS, SEQ_SLACK
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Vec3
 from swarmnet.sim import table_kernel
-from swarmnet.sim.pair_index import PairIndex, ProgressIndex
+from swarmnet.sim.pair_index import PairIndex
+from swarmnet.sim.stall_records import StallRecords
+from swarmnet.sim.table_columns import by_receiver, empty_columns, merge_sorted, row_view
 
 
 @dataclass
@@ -62,13 +68,8 @@ class NeighbourTables:
         self._inserted = 0
         self.rejected = dict.fromkeys(REJECT_REASONS, 0)
         self._index = PairIndex(n * n)
-        # Per (receiver, sender) ever seen: best goal distance so far and since when.
-        self._progress = ProgressIndex(n * n)
-        self._p_best = np.zeros(0)
-        self._p_since = np.zeros(0)
-        self._p_for: np.ndarray | None = None
-        """The ``key`` array ``_p_at`` (its rows' records) was found for."""
-        self._p_at = np.zeros(0, np.int64)
+        self._stall = StallRecords(n * n)
+        """Per (receiver, sender) ever seen: best goal distance so far and since when."""
         self._split_for: np.ndarray | None = None
         self._buffers: list[list[np.ndarray]] = [[], []]
         """Two sets of columns the compiled passes write into, in turn (fresh arrays of
@@ -158,7 +159,7 @@ class NeighbourTables:
         """The set of columns not holding the table, with room for ``size`` entries."""
         which = 1 if self._live == 0 else 0
         if not self._buffers[which] or len(self._buffers[which][0]) < size:
-            self._buffers[which] = _room(size + size // 4)
+            self._buffers[which] = empty_columns(size + size // 4)
         return self._buffers[which], which
 
     def _set_columns(self, columns: list[np.ndarray], size: int, which: int) -> None:
@@ -241,7 +242,10 @@ class NeighbourTables:
         insert = take & ~known
         new_at = where[insert] if insert.any() else np.zeros(0, np.int64)
         if take.all() and len(new_at) and (len(keys) < 2 or bool((keys[1:] > keys[:-1]).all())):
-            self._merge(keys, at, known, columns, where, now)
+            merged = merge_sorted(self._columns(), keys, at, known, columns, where, now,
+                                  self._inserted)  # fmt: skip
+            (self.key, self.stamp, self.seq, self.position, self.velocity, self.goal_distance,
+             self.received, self.order) = merged  # fmt: skip
             return take, new_at
         update = take & known
         if update.any():
@@ -266,60 +270,6 @@ class NeighbourTables:
             self.order = np.insert(self.order, slot, self._inserted + where[sel])
         return take, new_at
 
-    def _merge(
-        self,
-        keys: np.ndarray,
-        at: np.ndarray,
-        known: np.ndarray,
-        columns: tuple[np.ndarray, ...],
-        where: np.ndarray,
-        now: float,
-    ) -> None:
-        """Every delivery taken in, some new: the table becomes the sorted union of the
-        entries not heard now and the deliveries (ascending ``keys``, each once), what the
-        updates and ``np.insert`` calls give, in one scatter per column."""
-        stamp, seq, position, velocity, goal_distance = columns
-        m, e = len(self.key), len(keys)
-        kept = np.ones(m, bool)
-        kept[at[known]] = False
-        # A kept entry's place: kept entries before it plus deliveries with a smaller key
-        # (at[j] <= i: keys[j] <= key[i], and never equal for a kept entry).
-        before = np.cumsum(np.bincount(at, minlength=m + 1))[:m]
-        old_rows = np.flatnonzero(kept)
-        old_dest = np.arange(len(old_rows)) + before[old_rows]
-        # A delivery's place: its rank plus the kept entries with a smaller key.
-        kept_before = np.zeros(m + 1, np.int64)
-        np.cumsum(kept, out=kept_before[1:])
-        new_dest = np.arange(e) + kept_before[at]
-        total = len(old_rows) + e
-        order = np.where(known, self.order[np.minimum(at, max(m - 1, 0))] if m else 0,
-                         self._inserted + where)  # fmt: skip
-
-        if not len(old_rows):  # every entry heard again: the deliveries are the table
-            self.key, self.stamp, self.seq = keys, stamp, seq
-            self.position, self.velocity, self.goal_distance = position, velocity, goal_distance
-            self.received, self.order = np.full(e, now), order
-            return
-        # Each place's source among the deliveries, then the kept entries: one gather per
-        # column (several times quicker than scattering into the places).
-        source = np.empty(total, np.int64)
-        source[new_dest] = np.arange(e)
-        source[old_dest] = np.arange(e, total)
-
-        def merged(old: np.ndarray, new: np.ndarray | float) -> np.ndarray:
-            fresh = new if isinstance(new, np.ndarray) else np.full(e, new)
-            both = np.concatenate([_rows(fresh), _rows(old).take(old_rows)])
-            return both.take(source).view(old.dtype).reshape(total, *old.shape[1:])
-
-        self.key = merged(self.key, keys)
-        self.stamp = merged(self.stamp, stamp)
-        self.seq = merged(self.seq, seq)
-        self.position = merged(self.position, position)
-        self.velocity = merged(self.velocity, velocity)
-        self.goal_distance = merged(self.goal_distance, goal_distance)
-        self.received = merged(self.received, now)
-        self.order = merged(self.order, order)
-
     def end_hearing(self, entries: int) -> None:
         """After a tick's ``hear`` calls over ``entries`` positions: later inserts come after."""
         self._inserted += entries
@@ -331,7 +281,7 @@ class NeighbourTables:
         if pruned is not None and pruned[0] == now:  # done by the compiled hear
             if not len(pruned[1]):
                 return Entries(pruned[1], pruned[2])
-            return _by_receiver(pruned[1], pruned[2], self.n)
+            return Entries(*by_receiver(pruned[1], pruned[2], self.n))
         timeout = self.params.neighbour_timeout_s
         stale = (now - self.stamp > timeout) | (now - self.received > timeout)
         if not stale.any():
@@ -340,13 +290,13 @@ class NeighbourTables:
         keep = np.flatnonzero(~stale)
 
         def kept(column: np.ndarray) -> np.ndarray:
-            return _rows(column).take(keep).view(column.dtype).reshape(-1, *column.shape[1:])
+            return row_view(column).take(keep).view(column.dtype).reshape(-1, *column.shape[1:])
 
         self.key, self.stamp, self.seq = kept(self.key), kept(self.stamp), kept(self.seq)
         self.position, self.velocity = kept(self.position), kept(self.velocity)
         self.goal_distance = kept(self.goal_distance)
         self.received, self.order = kept(self.received), kept(self.order)
-        return _by_receiver(gone_key, gone_order, self.n)
+        return Entries(*by_receiver(gone_key, gone_order, self.n))
 
     def neighbours(
         self, own_position: np.ndarray, own_goal_distance: np.ndarray, own_stamp: float, now: float
@@ -355,7 +305,7 @@ class NeighbourTables:
         odometry is at ``own_position`` (N, 3) stamped ``own_stamp``, ``own_goal_distance``
         (N,) from the goal: (entries, offsets (M, 3), velocities in m/loop (M, 3), stalled
         (M,)). Updates the progress records."""
-        if self.compiled and (self.goal is None or self._progress.dense):
+        if self.compiled and (self.goal is None or self._stall.dense):
             kernels = table_kernel.kernels()
             if kernels is not None:
                 return self._neighbours_compiled(
@@ -372,7 +322,10 @@ class NeighbourTables:
         velocity = self.velocity * self.params.loop_period_s
         stalled = np.zeros(len(receiver), bool)
         if self.goal is not None:
-            stalled = self._stalled(self.goal_distance, own_goal_distance.take(receiver), now)
+            mine = own_goal_distance.take(receiver)
+            stalled = self._stall.stalled(
+                self.key, self.goal_distance, mine, now, self.params.cohesion
+            )
         return entries, offset, velocity, stalled
 
     def _neighbours_compiled(
@@ -385,72 +338,17 @@ class NeighbourTables:
     ) -> tuple[Entries, np.ndarray, np.ndarray, np.ndarray]:
         """``neighbours`` in one compiled pass (``table_kernel.neighbours_pass``): the same
         entries, offsets, velocities, stalled flags and progress records."""
-        m, c = len(self.key), self.params.cohesion
-        grown = self._progress.size + m
-        if grown > len(self._p_best):  # room for a new record per entry
-            more = np.zeros(max(grown, 2 * len(self._p_best)) - len(self._p_best))
-            self._p_best = np.concatenate([self._p_best, more])
-            self._p_since = np.concatenate([self._p_since, more])
+        m, c, records = len(self.key), self.params.cohesion, self._stall
+        records.room_for(m)
         receiver, sender = np.empty(m, np.int64), np.empty(m, np.int64)
         offset, velocity, stalled = np.empty((m, 3)), np.empty((m, 3)), np.empty(m, bool)
-        self._progress.size = kernel(
+        records.index.size = kernel(
             self.key, self.position, self.velocity, self.stamp, self.goal_distance, self.n,
             np.ascontiguousarray(own_position), np.ascontiguousarray(own_goal_distance),
             float(own_stamp), float(now), self.params.loop_period_s, self.goal is not None,
-            self._progress.map, self._p_best, self._p_since, self._progress.size,
+            records.index.map, records.best, records.since, records.index.size,
             c.progress_m, c.patience_s, c.behind_m, receiver, sender, offset, velocity, stalled,
         )  # fmt: skip
-        self._p_for = None  # the records of the numpy path's cache may have moved on
+        records.moved_on()
         self._split, self._split_for = (receiver, sender), self.key
         return Entries(receiver, sender), offset, velocity, stalled
-
-    def _stalled(self, distance: np.ndarray, mine: np.ndarray, now: float) -> np.ndarray:
-        c = self.params.cohesion
-        keys = self.key
-        if keys is self._p_for:  # the same pairs as last loop (inserts and prunes copy)
-            at = self._p_at
-        else:
-            at, new = self._progress.records(keys)
-            size = self._progress.size
-            if size > len(self._p_best):  # new records: no best yet, waiting from now
-                grown = max(size, 2 * len(self._p_best))
-                self._p_best = np.concatenate([self._p_best, np.zeros(grown - len(self._p_best))])
-                self._p_since = np.concatenate(
-                    [self._p_since, np.zeros(grown - len(self._p_since))]
-                )
-            if new.any():
-                self._p_best[at[new]] = np.inf
-                self._p_since[at[new]] = now
-            self._p_for, self._p_at = keys, at
-        best, since = self._p_best[at], self._p_since[at]
-        renew = (distance <= best - c.progress_m) | (best == np.inf)
-        if renew.any():
-            since = np.where(renew, now, since)
-            changed = at[renew]  # only these records change
-            self._p_best[changed] = distance[renew]
-            self._p_since[changed] = now
-        return (now - since >= c.patience_s) & (distance - mine > c.behind_m)
-
-
-def _room(size: int) -> list[np.ndarray]:
-    """Empty columns (key, stamp, seq, position, velocity, goal distance, received, order)
-    for ``size`` entries."""
-    return [np.empty(size, np.int64), np.empty(size), np.empty(size, np.int64),
-            np.empty((size, 3)), np.empty((size, 3)), np.empty(size), np.empty(size),
-            np.empty(size, np.int64)]  # fmt: skip
-
-
-def _by_receiver(gone_key: np.ndarray, gone_order: np.ndarray, n: int) -> Entries:
-    """Forgotten entries per receiver (ascending index), each receiver's in insertion order."""
-    receiver = gone_key // n
-    by = np.lexsort((gone_order, receiver))
-    return Entries(receiver[by], (gone_key % n)[by])
-
-
-def _rows(a: np.ndarray) -> np.ndarray:
-    """A 1-D view of ``a`` with one element per row: gathers and scatters of (M, 3) rows as
-    one opaque 24-byte element each are several times quicker than numpy's 2-D indexing."""
-    if a.ndim == 1:
-        return a
-    a = np.ascontiguousarray(a)
-    return a.view(np.dtype((np.void, a.dtype.itemsize * a.shape[1]))).reshape(-1)
