@@ -29,8 +29,9 @@ import numpy as np
 import swarmnet.core.agent as agent_module
 from swarmnet.config import load_scenario
 from swarmnet.core.batch_step import NeighbourSlots, swarm_step_batch
-from swarmnet.core.flocking import Neighbour, swarm_step
+from swarmnet.core.flocking import swarm_step
 from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.neighbour_forces import Neighbour
 from swarmnet.core.obstacle_arrays import within_batch
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Cylinder

@@ -21,8 +21,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-from swarmnet.core.flocking import Neighbour, StepResult, swarm_step
+from swarmnet.core.flocking import StepResult, swarm_step
 from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.neighbour_forces import Neighbour
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.reach_guard import ReachGuard
 from swarmnet.core.staleness import adapt, excess_age

@@ -1,4 +1,4 @@
-"""``flocking.obstacle_force`` for N UAVs at once, bit for bit (see ``batch_step``).
+"""``obstacle_steering.obstacle_force`` for N UAVs at once, bit for bit (see ``batch_step``).
 
 Per UAV the hits come nearest first (``BatchHits``); hit h adds its repulsion, then its
 steer-around term, and the sum runs hit by hit in that order, as the scalar loop does. The
@@ -28,7 +28,7 @@ from swarmnet.core.obstacle_arrays import (
 from swarmnet.core.params import ObstacleParams
 
 Group = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
-"""``flocking.Group`` of N UAVs: centroid (N, 2), horizontal radius (N,), neighbours' mean
+"""``obstacle_steering.Group`` of N UAVs: centroid (N, 2), horizontal radius (N,), neighbours' mean
 velocity (N, 3), heading (N, 2), members (N,)."""
 
 
@@ -131,7 +131,7 @@ def steering_hits(
 
 
 def _unit2(v: np.ndarray, fallback: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``flocking._horizontal_unit`` of rows of ``v`` (x, y), ``fallback`` where too short;
+    """``obstacle_steering._horizontal_unit`` of rows of ``v`` (x, y), ``fallback`` where too short;
     also whether it was long enough."""
     sq = v[:, :2] * v[:, :2]
     n = np.sqrt(sq[:, 0] + sq[:, 1])

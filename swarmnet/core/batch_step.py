@@ -34,8 +34,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmnet.core.batch_obstacle import Group, obstacle_force_batch, steering_hits
-from swarmnet.core.flocking import Forces, Neighbour, StepResult, coincident_direction
+from swarmnet.core.flock_kernel import coincident_direction
+from swarmnet.core.flocking import Forces, StepResult
 from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.neighbour_forces import Neighbour
 from swarmnet.core.neighbour_rows import NeighbourRows, RowPlan
 from swarmnet.core.obstacle_arrays import BatchHits
 from swarmnet.core.params import SwarmParams
@@ -164,9 +166,9 @@ def as_rows(slots: NeighbourSlots | NeighbourRows) -> NeighbourRows:
 def keep_clear_rows(
     velocity: np.ndarray, rows: NeighbourRows, r: np.ndarray, clearance: float
 ) -> np.ndarray:
-    """``flocking.keep_clear`` per UAV: the step scaled by the smallest ``allowed / closing``
-    over the neighbours it closes on past the clearance (a minimum, so in any order);
-    ``r`` (M,) the rows' distances."""
+    """``neighbour_forces.keep_clear`` per UAV: the step scaled by the smallest ``allowed /
+    closing`` over the neighbours it closes on past the clearance (a minimum, so in any
+    order); ``r`` (M,) the rows' distances."""
     if clearance <= 0.0 or not len(r):
         return velocity
     # Only a neighbour nearer than clearance + 2 |v| can bind (closing <= |v| < allowed
@@ -194,7 +196,7 @@ def keep_clear_rows(
 def _separation(
     rows: NeighbourRows, r: np.ndarray, velocity: np.ndarray, params: SwarmParams, braking: float
 ) -> np.ndarray:
-    """``flocking.separation_force`` for every UAV. Rows beyond ``distance_m`` (most of
+    """``neighbour_forces.separation_force`` for every UAV. Rows beyond ``distance_m`` (most of
     them) add nothing, so only the near rows are computed and summed, in their order."""
     p = params.separation
     d, s = p.distance_m, p.safety_distance_m
@@ -299,7 +301,8 @@ def swarm_step_batch(
             lazy_goal = goal
 
             def group() -> Group:
-                """``flocking.group_of``: centroid, radius, mean velocity, heading, size."""
+                """``obstacle_steering.group_of``: centroid, radius, mean velocity, heading,
+                size."""
                 size = count + 1
                 centroid = position[:, :2] + sxy / size[:, None].astype(float)
                 gd = position[:, :2] - centroid

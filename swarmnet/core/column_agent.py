@@ -23,8 +23,8 @@ from collections.abc import Iterator, Mapping
 import numpy as np
 
 from swarmnet.core.agent import NeighbourEvent, SwarmAgent
-from swarmnet.core.flocking import Neighbour
 from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.neighbour_forces import Neighbour
 from swarmnet.core.neighbour_table import NeighbourTable
 from swarmnet.core.odometry_rows import OdometryRows
 from swarmnet.core.params import SwarmParams

@@ -26,7 +26,7 @@ class SeparationParams:
     moving the free-space equilibrium (which lies beyond ``safety_distance_m``).
 
     ``clearance_m``: after the forces, a step that would close on a neighbour by more than
-    half of what its distance leaves above ``clearance_m`` is shortened (``flocking.
+    half of what its distance leaves above ``clearance_m`` is shortened (``neighbour_forces.
     keep_clear``), so two UAVs that both obey it stay ``clearance_m`` apart whatever pushes
     them; 0 turns it off. The forces alone could not promise that in a planar crowd: a UAV
     caught between a tree's barrier and a neighbour was pushed onto the neighbour.
@@ -129,7 +129,7 @@ class ObstacleParams:
     plus ``safety_gain * (s - dist) / s`` closer than ``safety_distance_m`` (a barrier that
     neighbours pressing from behind cannot overcome). Steer-around: when the way ahead is
     blocked, ``tangential_gain`` times the ramp, sideways along the surface, so pure repulsion
-    cannot deadlock in front of a wall (which side: see ``flocking.obstacle_force``).
+    cannot deadlock in front of a wall (which side: see ``obstacle_steering.obstacle_force``).
     """
 
     range_m: float = 3.0

@@ -14,8 +14,9 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from swarmnet.core.batch_step import BatchStep, NeighbourSlots, swarm_step_batch
-from swarmnet.core.flocking import Neighbour, StepResult, swarm_step
+from swarmnet.core.flocking import StepResult, swarm_step
 from swarmnet.core.geometry import ObstacleField, contains
+from swarmnet.core.neighbour_forces import Neighbour
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Box, Cylinder, Vec3
 

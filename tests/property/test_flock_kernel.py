@@ -25,8 +25,9 @@ from test_batch_step import PARAMS, batch, bits, row_bits, scalar_bits
 from swarmnet.config import load_scenario
 from swarmnet.core import flock_kernel as fk
 from swarmnet.core.batch_step import NeighbourSlots, as_rows, swarm_step_batch
-from swarmnet.core.flocking import Neighbour, swarm_step
+from swarmnet.core.flocking import swarm_step
 from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.neighbour_forces import Neighbour
 from swarmnet.core.neighbour_rows import NeighbourRows
 from swarmnet.core.params import ObstacleParams, SwarmParams
 from swarmnet.core.types import Box, Cylinder, Vec3

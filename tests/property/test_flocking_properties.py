@@ -7,8 +7,9 @@ import math
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from swarmnet.core.flocking import Neighbour, separation_force, swarm_step
+from swarmnet.core.flocking import swarm_step
 from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.neighbour_forces import Neighbour, separation_force
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Cylinder, norm
 

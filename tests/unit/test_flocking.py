@@ -6,15 +6,15 @@ import math
 
 import pytest
 
-from swarmnet.core.flocking import (
+from swarmnet.core.flocking import swarm_step
+from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.neighbour_forces import (
     Neighbour,
     alignment_force,
     cohesion_force,
     navigation_force,
     separation_force,
-    swarm_step,
 )
-from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.params import (
     CohesionParams,
     NavigationParams,

@@ -6,7 +6,8 @@ import math
 
 import pytest
 
-from swarmnet.core.flocking import Neighbour, keep_clear, swarm_step
+from swarmnet.core.flocking import swarm_step
+from swarmnet.core.neighbour_forces import Neighbour, keep_clear
 from swarmnet.core.params import SeparationParams, SwarmParams
 from swarmnet.core.types import Vec3, add, scale, sub
 
