@@ -34,10 +34,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarmnet.core.batch_obstacle import Group, obstacle_force_batch, steering_hits
-from swarmnet.core.flock_kernel import coincident_direction
 from swarmnet.core.flocking import Forces, StepResult
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.neighbour_forces import Neighbour
+from swarmnet.core.neighbour_kernel import coincident_direction
 from swarmnet.core.neighbour_rows import NeighbourRows, RowPlan
 from swarmnet.core.obstacle_arrays import BatchHits
 from swarmnet.core.params import SwarmParams

@@ -14,7 +14,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from swarmnet.core.flock_kernel import coincident_direction
+from swarmnet.core.neighbour_kernel import coincident_direction
 from swarmnet.core.params import CohesionParams, NavigationParams, SeparationParams
 from swarmnet.core.types import ZERO3, Vec3, limit, scale, sub
 

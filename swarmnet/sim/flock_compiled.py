@@ -19,6 +19,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from swarmnet.core import flock_kernel as fk
+from swarmnet.core import neighbour_kernel as nk
+from swarmnet.core import obstacle_kernel as ok
 from swarmnet.core.batch_obstacle import steering_hits
 from swarmnet.core.flock_kernel import Floats, swarm_step
 from swarmnet.core.geometry import ObstacleField
@@ -85,8 +87,8 @@ def step_fleet(
 
 
 FAMILY = (
-    fk.coincident_direction, fk.limit3, fk.separation, fk.keep_clear, fk.ray_blocked,
-    fk.group_of, fk.alignment, fk.cohesion, fk.obstacle, fk.swarm_step, rows_of, step_fleet,
+    nk.coincident_direction, nk.limit3, nk.separation, nk.keep_clear, ok.ray_blocked,
+    ok.group_of, nk.alignment, nk.cohesion, ok.obstacle, fk.swarm_step, rows_of, step_fleet,
     hk.estimate, hk.select_pairs, hk.rank_hits,
 )  # fmt: skip
 """The functions compiled together (``step_fleet`` and everything it calls, and the hits'
@@ -162,7 +164,7 @@ def make(
 def obstacle_table(arrays: ObstacleArrays) -> np.ndarray:
     """The obstacles as ``flock_kernel``'s flat table (``OBSTACLE_WIDTH`` floats each): the
     very numbers ``geometry`` takes from the obstacles (``half`` is ``size / 2``)."""
-    table = np.zeros((arrays.size, fk.OBSTACLE_WIDTH))
+    table = np.zeros((arrays.size, ok.OBSTACLE_WIDTH))
     table[:, 0] = arrays.cylinder
     table[:, 1:3] = arrays.centre
     table[:, 3] = arrays.radius

@@ -17,8 +17,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from swarmnet.core.flock_kernel import OBSTACLE_WIDTH, ray_blocked
 from swarmnet.core.obstacle_arrays import FCL_SLACK_M, FCL_SLACK_REL
+from swarmnet.core.obstacle_kernel import OBSTACLE_WIDTH, ray_blocked
 
 
 def estimate(px: float, py: float, pz: float, obs: Any, j: int) -> float:

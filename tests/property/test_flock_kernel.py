@@ -24,6 +24,7 @@ from test_batch_step import PARAMS, batch, bits, row_bits, scalar_bits
 
 from swarmnet.config import load_scenario
 from swarmnet.core import flock_kernel as fk
+from swarmnet.core import neighbour_kernel as nk
 from swarmnet.core.batch_step import NeighbourSlots, as_rows, swarm_step_batch
 from swarmnet.core.flocking import swarm_step
 from swarmnet.core.geometry import ObstacleField
@@ -163,7 +164,7 @@ def test_coincident_direction_compiled() -> None:
     assert twin is not None
     for uav_id in [*range(0, 3000), 2**31 - 1, 10**9 + 7]:
         assert bits(twin["coincident_direction"](uav_id)) == bits(
-            fk.coincident_direction(uav_id)
+            nk.coincident_direction(uav_id)
         ), uav_id
 
 
