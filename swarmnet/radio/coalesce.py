@@ -32,6 +32,10 @@ from dataclasses import dataclass, field
 
 from swarmnet.core.types import Odometry
 
+Fresh = tuple[list[Odometry], list[bytes], tuple[float, ...], bool]
+"""One receiver's decisions of a tick: odometry, wire rows, delivery times, and whether one of
+them can still be delivered on time."""
+
 LEAD_S = 0.01
 """Default transport allowance: a batch goes out at least this long before its receiver steps
 (at 100 Hz ticks, 10-20 ms before it)."""
@@ -92,3 +96,28 @@ class OneBatchPerLoop:
         if on_time:
             return -math.inf
         return self.next_step(receiver, now) - self.tick_period_s - self.lead_s
+
+
+def coalesced(
+    rule: OneBatchPerLoop,
+    held: dict[int, HeldBatch],
+    now: float,
+    fresh: dict[int, Fresh],
+    always: set[int],
+) -> dict[int, Fresh]:
+    """What the tick at ``now`` puts: the ``held`` batches whose time has come (or whose
+    receiver gets a batch anyway, ``always``), this tick's decisions (``fresh``) added to
+    them first; the batches put leave ``held``."""
+    for receiver, (batch, rows, due, ahead) in fresh.items():
+        put_at = rule.put_at(receiver, now, ahead)
+        waiting = held.get(receiver)
+        if waiting is None:
+            waiting = held[receiver] = HeldBatch(put_at)
+        else:
+            waiting.put_at = min(waiting.put_at, put_at)
+        waiting.add(batch, rows, due)
+    out: dict[int, Fresh] = {}
+    for receiver in [r for r, w in held.items() if w.put_at <= now or r in always]:
+        w = held.pop(receiver)
+        out[receiver] = (w.odometry, w.rows, tuple(w.due), False)
+    return out

@@ -30,6 +30,11 @@ control (``apply``) takes effect at the next tick.
 Per-link counters (``links``): for every directed link (sender, receiver) the relay counts
 ``sent``, ``delivered`` and each drop reason, the same keys as ``RadioChannel.counters``; their
 sums are the channel's totals when the relay is the channel's only user.
+
+The deciding itself (floods bounded, rounds of one frame per sender against every receiver,
+the per-link counts) is ``swarmnet.radio.relay_decide``; when held entries go out with
+``coalesce``, ``swarmnet.radio.coalesce``. This module takes frames in and hands deliveries
+over.
 """
 
 from __future__ import annotations
@@ -42,10 +47,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from swarmnet.core.types import Odometry, Vec3
-from swarmnet.radio.batch import DELIVERED, SELF, Decisions, decide
-from swarmnet.radio.channel import COUNTER_KEYS, REASONS, Delivery, RadioChannel
-from swarmnet.radio.coalesce import HeldBatch, OneBatchPerLoop
+from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.coalesce import Fresh, HeldBatch, OneBatchPerLoop, coalesced
 from swarmnet.radio.links import LinkCounts
+from swarmnet.radio.relay_decide import LINK_KEYS, DecisionHook, decide_segment, without_floods
 from swarmnet.radio.schedule import RadioEvent, ScheduleCursor, apply_event
 from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.base import Bus, Subscription
@@ -59,20 +64,12 @@ _DUE_SLACK_S = 1e-9
 _NO_ROW = b""
 """The wire record of a frame handed over in process (never encoded)."""
 
-LINK_KEYS = tuple(k for k in COUNTER_KEYS if k != "duplicated")
-"""Per-link counters, in this order: sent, delivered, dropped_<reason> for every reason."""
-_LINK_INDEX = {k: i for i, k in enumerate(LINK_KEYS)}
-
 MAX_FRAMES_PER_TICK = 32
 """Frames one sender may have decided in one tick, the newest (an honest UAV broadcasts once a
 loop and the radio ticks several times a loop; 32 covers a radio stalled for 32 loops, whose
 older frames are stale by then); the rest are refused as ``flood``. With ``senders`` this
 bounds the work a flood makes; batches beyond ``MAX_BATCH`` entries are split, where 1,062
 entries used to take the radio out of the run (docs/security.md)."""
-
-_Fresh = tuple[list[Odometry], list[bytes], tuple[float, ...], bool]
-"""One receiver's decisions of a tick: odometry, wire rows, delivery times, and whether one of
-them can still be delivered on time."""
 
 RadioEventHook = Callable[[float, RadioEvent, str | None, str], None]
 """Called as ``hook(t, event, error, source)`` after an event was applied (``error`` None) or
@@ -102,7 +99,7 @@ class RadioRelay:
     """Scheduled radio events (``Scenario.schedule``), applied by frame stamp."""
     on_event: RadioEventHook | None = field(default=None, kw_only=True)
     """Called on the tick's thread for every scheduled or live event applied (or refused)."""
-    on_decision: Callable[[TxFrame, int, Delivery], None] | None = field(default=None, kw_only=True)
+    on_decision: DecisionHook | None = field(default=None, kw_only=True)
     """Called as ``on_decision(frame, receiver, delivery)`` for every decision (measurements)."""
     on_put: Callable[[RxBatch], None] | None = field(default=None, kw_only=True)
     """Called after every batch put (measurements)."""
@@ -230,7 +227,7 @@ class RadioRelay:
         for event, source in live:
             self._apply(now, event, source)
         pending.sort(key=lambda f: (f.stamp, f.uav_id, f.seq))
-        pending = self._without_floods(pending)
+        pending = without_floods(pending, self.frames_per_tick, self.rejects)
         for frame in pending:
             self.positions[frame.uav_id] = frame.true_position
         share = self.receivers
@@ -269,7 +266,7 @@ class RadioRelay:
         ends = [*bounds.tolist(), len(r_idx)]
         at_list, order_list, pos_list = at.tolist(), order.tolist(), frame_pos.tolist()
         ahead = self._urgent(now, at, frame_pos, pending, starts)
-        fresh: dict[int, _Fresh] = {}
+        fresh: dict[int, Fresh] = {}
         for i, (start, end) in enumerate(zip(starts, ends, strict=True)):
             if start == end:
                 continue
@@ -298,88 +295,17 @@ class RadioRelay:
         receivers: list[int],
         receiver_pos: np.ndarray,
     ) -> list[tuple[np.ndarray, ...]]:
-        """Decide ``frames[segment]`` for every receiver, in rounds of one frame per sender;
-        returns the deliveries as arrays (receiver index, time, order, frame position), order
-        numbers as if decided frame by frame, receiver by receiver, copy by copy."""
-        rounds: list[list[int]] = []
-        seen: dict[int, int] = {}
-        for pos in segment:
-            n = seen[frames[pos].uav_id] = seen.get(frames[pos].uav_id, -1) + 1
-            if n == len(rounds):
-                rounds.append([])
-            rounds[n].append(pos)
-        stride = max(1, len(receivers))
-        out: list[tuple[np.ndarray, ...]] = []
-        for members in rounds:
-            chosen = [frames[pos] for pos in members]
-            result = decide(
-                self.channel,
-                np.array([f.stamp for f in chosen], np.float64),
-                [f.uav_id for f in chosen],
-                [f.seq for f in chosen],
-                np.array([f.true_position for f in chosen], np.float64).reshape(-1, 3),
-                receivers,
-                receiver_pos,
-            )
-            self._count(chosen, receivers, result)
-            if self.on_decision is not None:
-                self._report(chosen, receivers, result)
-            fis, rjs = np.nonzero(result.code == DELIVERED)
-            frame_of = np.asarray(members, np.int64)[fis]
-            order = self._order + 2 * (frame_of * stride + rjs)
-            out.append((rjs, result.first[fis, rjs], order, frame_of))
-            again = result.second[fis, rjs]
-            dup = again == again  # a duplicate (NaN otherwise)
-            if dup.any():
-                out.append((rjs[dup], again[dup], order[dup] + 1, frame_of[dup]))
-        return out
-
-    def _count(self, frames: list[TxFrame], receivers: list[int], result: Decisions) -> None:
-        state = self.channel.links
-        code = result.code
-        rows = np.zeros((*code.shape, len(LINK_KEYS)), np.int64)
-        rows[:, :, 0] = code != SELF
-        rows[:, :, 1:] = code[:, :, None] == np.arange(DELIVERED, len(REASONS), dtype=np.int8)
-        li = state.indices(f.uav_id for f in frames)
-        self._counts.add(li, state.indices(receivers), rows)
-
-    def _report(self, frames: list[TxFrame], receivers: list[int], result: Decisions) -> None:
-        assert self.on_decision is not None
-        for f, frame in enumerate(frames):
-            for r, receiver in enumerate(receivers):
-                c = int(result.code[f, r])
-                if c == SELF:
-                    continue
-                if c == DELIVERED:
-                    times = (float(result.first[f, r]), float(result.second[f, r]))
-                    delivery = Delivery(tuple(t for t in times if t == t))
-                else:
-                    delivery = Delivery((), REASONS[c])
-                self.on_decision(frame, receiver, delivery)
-
-    def _without_floods(self, pending: list[TxFrame]) -> list[TxFrame]:
-        """``pending`` (sorted) with at most ``frames_per_tick`` frames per sender, the
-        newest."""
-        bound = self.frames_per_tick
-        if bound is None or len(pending) <= bound:
-            return pending
-        per_sender: dict[int, int] = {}
-        kept = []
-        for frame in reversed(pending):
-            n = per_sender[frame.uav_id] = per_sender.get(frame.uav_id, 0) + 1
-            if n <= bound:
-                kept.append(frame)
-            else:
-                why = validate.Rejected("flood", f"UAV {frame.uav_id}: {n}+ frames in a tick")
-                self.rejects.record(why)
-        kept.reverse()
-        return kept
+        """``relay_decide.decide_segment`` of ``frames[segment]``, counted on this relay's
+        links, its order numbers following the previous ticks'."""
+        return decide_segment(self.channel, self._counts, frames, segment, receivers,
+                              receiver_pos, self._order, self.on_decision)  # fmt: skip
 
     def _send_ahead(
-        self, now: float, fresh: dict[int, _Fresh], always_deliver: Iterable[int]
+        self, now: float, fresh: dict[int, Fresh], always_deliver: Iterable[int]
     ) -> int:
         always = self._mine(always_deliver)
-        out = self._coalesced(now, fresh, always) if self.coalesce is not None else fresh
+        rule = self.coalesce
+        out = fresh if rule is None else coalesced(rule, self._held, now, fresh, always)
         puts = 0
         for receiver in sorted(always.union(out)):
             batch, rows, due, _ahead = out.get(receiver, ([], [], (), False))
@@ -408,27 +334,6 @@ class RadioRelay:
         stamps = np.array([f.stamp for f in frames], np.float64)[frame_pos]
         urgent = (at > now + _DUE_SLACK_S) | (at - stamps > rule.held_delay_s)
         return (np.maximum.reduceat(urgent, starts)).tolist()
-
-    def _coalesced(
-        self, now: float, fresh: dict[int, _Fresh], always: set[int]
-    ) -> dict[int, _Fresh]:
-        """What this tick puts with ``coalesce``: the held batches whose time has come (or
-        whose receiver gets a batch anyway), this tick's decisions added to them first."""
-        rule, held = self.coalesce, self._held
-        assert rule is not None
-        for receiver, (batch, rows, due, ahead) in fresh.items():
-            put_at = rule.put_at(receiver, now, ahead)
-            waiting = held.get(receiver)
-            if waiting is None:
-                waiting = held[receiver] = HeldBatch(put_at)
-            else:
-                waiting.put_at = min(waiting.put_at, put_at)
-            waiting.add(batch, rows, due)
-        out: dict[int, _Fresh] = {}
-        for receiver in [r for r, w in held.items() if w.put_at <= now or r in always]:
-            w = held.pop(receiver)
-            out[receiver] = (w.odometry, w.rows, tuple(w.due), False)
-        return out
 
     def _put(
         self,

@@ -181,7 +181,7 @@ class RadioStats:
     final: bool = False
     links: tuple[tuple[int, int, tuple[int, ...]], ...] = ()
     """Per-link counters ``(sender, receiver, counts)``, counts in
-    ``swarmnet.radio.relay.LINK_KEYS`` order (sent, delivered, dropped_<reason>...); at most
+    ``swarmnet.radio.relay_decide.LINK_KEYS`` order (sent, delivered, dropped_<reason>...); at most
     ``validate.MAX_BATCH`` links."""
 
     @property

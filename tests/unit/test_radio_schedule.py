@@ -8,7 +8,8 @@ from swarmnet.core.types import Odometry
 from swarmnet.errors import ConfigError
 from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.params import RadioParams
-from swarmnet.radio.relay import LINK_KEYS, RadioRelay
+from swarmnet.radio.relay import RadioRelay
+from swarmnet.radio.relay_decide import LINK_KEYS
 from swarmnet.radio.schedule import RadioEvent, ScheduleCursor, parse_schedule
 from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.memory import MemoryBus
