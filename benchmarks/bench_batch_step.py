@@ -32,7 +32,7 @@ from swarmnet.core.batch_step import NeighbourSlots, swarm_step_batch
 from swarmnet.core.flocking import swarm_step
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.neighbour_forces import Neighbour
-from swarmnet.core.obstacle_arrays import within_batch
+from swarmnet.core.obstacle_hits import within_batch
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Cylinder
 from swarmnet.sim import simulate

@@ -6,7 +6,7 @@ obstacles whose AABB comes within that radius. Here the candidates of all points
 ``obstacle_arrays.candidate_pairs`` and each radius is one array step; the closed-form
 distances (``surface_hits``) decide which pairs FCL is asked about: the closed-form nearest,
 then only the pairs whose FCL distance could still be below that one's
-(``obstacle_arrays.fcl_floor``). The minimum is therefore FCL's own minimum over the same
+(``obstacle_hits.fcl_floor``). The minimum is therefore FCL's own minimum over the same
 candidates, bit for bit (``tests/property/test_batch_distance.py``), at about one FCL call a
 point instead of one per candidate. A ``closed_form`` field takes the closed forms as they
 are (what its ``query`` gives).
@@ -19,15 +19,8 @@ import math
 import numpy as np
 
 from swarmnet.core.geometry import ObstacleField
-from swarmnet.core.obstacle_arrays import (
-    FCL_SLACK_M,
-    FCL_SLACK_REL,
-    ObstacleArrays,
-    candidate_pairs,
-    estimate,
-    fcl_floor,
-    surface_hits,
-)
+from swarmnet.core.obstacle_arrays import ObstacleArrays, candidate_pairs, surface_hits
+from swarmnet.core.obstacle_hits import FCL_SLACK_M, FCL_SLACK_REL, estimate, fcl_floor
 
 SMALL_N = 16
 """Up to this many points the scalar query runs point by point (measured: 9 UAVs of

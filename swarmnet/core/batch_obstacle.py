@@ -14,11 +14,10 @@ from collections.abc import Callable, Mapping, Sequence
 import numpy as np
 
 from swarmnet.core.geometry import ObstacleField
-from swarmnet.core.obstacle_arrays import (
+from swarmnet.core.obstacle_arrays import ObstacleArrays, candidate_pairs
+from swarmnet.core.obstacle_hits import (
     NO_HITS,
     BatchHits,
-    ObstacleArrays,
-    candidate_pairs,
     estimate,
     fcl_floor,
     query_pairs,

@@ -39,7 +39,7 @@ from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.neighbour_forces import Neighbour
 from swarmnet.core.neighbour_kernel import coincident_direction
 from swarmnet.core.neighbour_rows import NeighbourRows, RowPlan
-from swarmnet.core.obstacle_arrays import BatchHits
+from swarmnet.core.obstacle_hits import BatchHits
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Vec3
 

@@ -87,7 +87,7 @@ class ObstacleField:
         self.closed_form = closed_form
         """Cylinders and boxes in closed form (``obstacle_arrays``) rather than through FCL."""
         self.arrays = ObstacleArrays(obstacles, cell_m)
-        """The same obstacles as arrays, for ``obstacle_arrays.within_batch``."""
+        """The same obstacles as arrays, for ``obstacle_hits.within_batch``."""
         # One probe object moved to each query point: building a CollisionObject and its
         # Transform per query cost half of a query (8.6 against 4.7 us), the distances are
         # the same floats. So a field serves one thread at a time (each loop has its own).

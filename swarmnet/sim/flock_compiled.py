@@ -24,7 +24,8 @@ from swarmnet.core import obstacle_kernel as ok
 from swarmnet.core.batch_obstacle import steering_hits
 from swarmnet.core.flock_kernel import Floats, swarm_step
 from swarmnet.core.geometry import ObstacleField
-from swarmnet.core.obstacle_arrays import NO_HITS, BatchHits, ObstacleArrays
+from swarmnet.core.obstacle_arrays import ObstacleArrays
+from swarmnet.core.obstacle_hits import NO_HITS, BatchHits
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Vec3
 from swarmnet.sim import compiled

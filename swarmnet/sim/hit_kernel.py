@@ -4,7 +4,7 @@ The compiled twin of ``batch_obstacle.steering_hits`` for ``swarmnet.sim.flock_c
 (an FCL field): :func:`select_pairs` finds, per UAV, the obstacles that pass the scalar
 ``ObstacleField.within`` pre-filter (the AABB gap, the same floats) and that can add a term
 to ``flock_kernel.obstacle``: a closed-form distance whose FCL floor
-(``obstacle_arrays.fcl_floor``'s slack) is under ``range_m``, or under the look-ahead range
+(``obstacle_hits.fcl_floor``'s slack) is under ``range_m``, or under the look-ahead range
 and blocking the way (``flock_kernel.ray_blocked`` with the kernel's own heading floats, so
 exactly the pairs the kernel finds blocking). Python asks FCL about those (the same calls as
 the scalar ``within``); :func:`rank_hits` keeps the hits nearer than the look-ahead range and
@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from swarmnet.core.obstacle_arrays import FCL_SLACK_M, FCL_SLACK_REL
+from swarmnet.core.obstacle_hits import FCL_SLACK_M, FCL_SLACK_REL
 from swarmnet.core.obstacle_kernel import OBSTACLE_WIDTH, ray_blocked
 
 

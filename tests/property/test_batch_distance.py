@@ -18,7 +18,8 @@ from swarmnet.core.batch_distance import (
     nearest_floor_batch,
 )
 from swarmnet.core.geometry import ObstacleField, contains
-from swarmnet.core.obstacle_arrays import FCL_SLACK_M, FCL_SLACK_REL, aabb, estimate, surface_hits
+from swarmnet.core.obstacle_arrays import aabb, surface_hits
+from swarmnet.core.obstacle_hits import FCL_SLACK_M, FCL_SLACK_REL, estimate
 from swarmnet.core.types import Box, Cylinder
 
 WORLDS = sorted(Path(__file__).resolve().parents[2].joinpath("worlds").glob("*.toml"))

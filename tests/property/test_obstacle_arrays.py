@@ -10,7 +10,8 @@ from hypothesis import strategies as st
 
 from swarmnet.core.batch_obstacle import ray_blocked_batch
 from swarmnet.core.geometry import ObstacleField, contains, ray_blocked
-from swarmnet.core.obstacle_arrays import ObstacleArrays, aabb, within_batch
+from swarmnet.core.obstacle_arrays import ObstacleArrays, aabb
+from swarmnet.core.obstacle_hits import within_batch
 from swarmnet.core.types import Box, Cylinder, Obstacle
 
 coord = st.floats(-25, 25, allow_nan=False, allow_infinity=False)

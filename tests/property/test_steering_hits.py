@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from swarmnet.core.batch_obstacle import obstacle_force_batch, steering_hits
 from swarmnet.core.geometry import ObstacleField, contains
-from swarmnet.core.obstacle_arrays import within_batch
+from swarmnet.core.obstacle_hits import within_batch
 from swarmnet.core.params import ObstacleParams
 from swarmnet.core.types import Box, Cylinder
 
