@@ -1,8 +1,15 @@
-"""Shared fixtures for tests that start real processes.
+"""Shared fixtures for tests that start real processes, and the suite's hypothesis profiles.
 
 Every process is started in a new session, killed and waited for in ``finally`` (its whole
 tree: ``swarm run`` starts its children in sessions of their own, so a process-group kill
 would miss them), and every wait has a timeout.
+
+Hypothesis: with ``CI`` set (any value but empty, ``0`` or ``false``) the ``ci`` profile is
+loaded: derandomized (every CI run draws the same examples, so a red CI is a real regression
+and not a new random case), no example database, no deadline and no ``too_slow`` health check
+(a loaded 2-core machine must not fail a test for its speed); a failure prints its
+reproduction blob. Without ``CI`` the default profile stays random, so a developer's runs keep
+finding new cases. ``HYPOTHESIS_PROFILE=ci`` (or ``default``) chooses explicitly.
 """
 
 from __future__ import annotations
@@ -14,14 +21,38 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 ROOT = Path(__file__).resolve().parent.parent
+
+settings.register_profile(
+    "ci",
+    derandomize=True,
+    database=None,
+    deadline=None,
+    print_blob=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+
+
+def hypothesis_profile(environ: Mapping[str, str]) -> str:
+    """The hypothesis profile for an environment: ``HYPOTHESIS_PROFILE`` if set, else ``ci``
+    when ``CI`` is set (CI services set ``CI=true``), else ``default``."""
+    chosen = environ.get("HYPOTHESIS_PROFILE", "").strip()
+    if chosen:
+        return chosen
+    ci = environ.get("CI", "").strip().lower()
+    return "ci" if ci not in ("", "0", "false", "no") else "default"
+
+
+# Loaded before any test module is imported, so every @settings(...) inherits from it.
+settings.load_profile(hypothesis_profile(os.environ))
 
 # The suite's runs are short: compiled anyway (as a long run is), so that every lockstep ==
 # sim and engine test also holds the compiled path (sim/flock_compiled.worth_compiling).
