@@ -284,7 +284,33 @@ def poses_json(
 
 def events_json(events: Sequence[Mapping[str, Any]]) -> list[bytes]:
     """``event_json`` of each entry (``t``, ``kind``, ``uav_id``, ``detail``; ``t`` finite):
-    the same bytes, without a call per event (thousands a loop at take-off)."""
+    the same bytes, without a call per event (thousands a loop at take-off, ~2,600 a loop in
+    a gathered 1000-UAV swarm): one ``%`` of the repeated format over the whole batch."""
+    if not events:
+        return []
+    ts = [e["t"] for e in events]
+    kinds = [e["kind"] for e in events]
+    uavs = [e["uav_id"] for e in events]
+    details = [e["detail"] for e in events]
+    str_type, float_type, int_type = str, float, int
+    plain = (
+        all([type(t) is float_type for t in ts])
+        and all([type(k) is str_type for k in kinds])
+        and all([type(d) is str_type for d in details])
+        and all([u is None or type(u) is int_type for u in uavs])
+    )
+    if not plain:
+        return _events_one_by_one(events)
+    who = ["null" if u is None else str(u) for u in uavs] if None in uavs else map(str, uavs)
+    fields = zip(map(repr, ts), map(_STRING, kinds), who, map(_STRING, details), strict=True)
+    # json's ASCII encoder writes a newline as \n: a raw one only separates the texts.
+    text = _SEP.join([_EVENT_FMT] * len(events)) % tuple(chain.from_iterable(fields))
+    return text.encode().split(_SEP.encode())
+
+
+def _events_one_by_one(events: Sequence[Mapping[str, Any]]) -> list[bytes]:
+    """``events_json`` of a batch holding an entry that is not plain (an int time, a bool
+    UAV id, ...): each plain one by its f-string, the others through ``event_json``."""
     texts: list[str] = []
     append, string = texts.append, _STRING
     last_t: object = None

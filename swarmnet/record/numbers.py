@@ -29,6 +29,17 @@ def _table(digits: int) -> tuple[np.ndarray, np.ndarray]:
     return rows, lengths
 
 
+@lru_cache(maxsize=TABLE_DIGITS)
+def _words(digits: int) -> np.ndarray:
+    """``_table(digits)``'s rows zero-padded to 4 or 8 bytes, one uint32 / uint64 each: a
+    gather of whole words is ~2x cheaper than one of (n, digits + 1) byte rows."""
+    rows, _ = _table(digits)
+    width = 4 if rows.shape[1] <= 4 else 8
+    padded = np.zeros((len(rows), width), np.uint8)
+    padded[:, : rows.shape[1]] = rows
+    return padded.view(np.uint32 if width == 4 else np.uint64).ravel()
+
+
 def int_text(values: np.ndarray, *, starts: bool = True) -> tuple[bytes, np.ndarray]:
     """The decimal text of non-negative ``values``, each followed by a comma, in one buffer;
     and ``starts`` (len + 1): value k's text begins at ``starts[k]``. ~3-6x cheaper than json's
@@ -39,11 +50,11 @@ def int_text(values: np.ndarray, *, starts: bool = True) -> tuple[bytes, np.ndar
     if top >= 10**TABLE_DIGITS:
         return _digit_text(v)
     digits = max(1, len(str(top)))
-    rows, lengths = _table(digits)
+    _, lengths = _table(digits)
     at = np.zeros(len(v) + 1 if starts else 0, np.int64)
     if starts:
         np.cumsum(lengths[v], out=at[1:])
-    flat = rows[v].ravel()
+    flat = _words(digits)[v].view(np.uint8)
     return flat[flat != 0].tobytes(), at
 
 

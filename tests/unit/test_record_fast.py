@@ -219,6 +219,7 @@ def test_int_text_writes_what_str_writes() -> None:
         text, starts = int_text(values)
         assert text == "".join(f"{v}," for v in values.tolist()).encode()
         assert starts.tolist() == [0, *np.cumsum([len(str(v)) + 1 for v in values.tolist()])]
+        assert int_text(values, starts=False)[0] == text
 
 
 def test_the_neighbours_message_of_any_lists_is_what_json_dumps_writes() -> None:
@@ -335,3 +336,8 @@ def test_events_at_once_are_each_event_json() -> None:
     want = [event_json(e["t"], e["kind"], e["uav_id"], e["detail"]) for e in entries]
     assert events_json(entries) == want
     assert events_json([]) == []
+    # A batch of plain entries only (float times, int or None ids) takes the one-format path.
+    plain = [k for k, e in enumerate(entries) if type(e["t"]) is float and e["uav_id"] is not True]
+    assert len(plain) == 6
+    assert events_json([entries[k] for k in plain]) == [want[k] for k in plain]
+    assert events_json([entries[0]]) == [want[0]]
