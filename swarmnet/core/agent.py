@@ -23,18 +23,12 @@ from dataclasses import dataclass, replace
 
 from swarmnet.core.flocking import StepResult, swarm_step
 from swarmnet.core.geometry import ObstacleField
+from swarmnet.core.hearing_rules import FUTURE_TOLERANCE_S, REJECT_REASONS, SEQ_SLACK
 from swarmnet.core.neighbour_forces import Neighbour
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.reach_guard import ReachGuard
 from swarmnet.core.staleness import adapt, excess_age
 from swarmnet.core.types import Odometry, Vec3
-
-FUTURE_TOLERANCE_S = 0.25
-"""How far past the receiver's ``now`` a stamp may be: realtime processes run the same epoch,
-but a receiver can be a loop or two behind its neighbours (a late loop)."""
-SEQ_SLACK = 2
-"""Extra ``seq`` steps allowed beyond one per loop of stamp time (rounding of stamps)."""
-REJECT_REASONS = ("stale", "future", "seq_jump")
 
 
 @dataclass(frozen=True, slots=True)

@@ -22,10 +22,24 @@ A killed process leaves a file without summary or footer; ``read_run`` reads eve
 CRC checks and stops there (``swarmnet.record.writer`` says how often the writer flushes).
 """
 
+from typing import TYPE_CHECKING, Any
+
 from swarmnet.record import schema
-from swarmnet.record.reader import RunData, read_run
 from swarmnet.record.schema import *  # noqa: F403 (the format's names: schema.__all__)
 from swarmnet.record.writer import RunRecorder
 
+if TYPE_CHECKING:
+    from swarmnet.record.reader import RunData, read_run
+
 __all__ = ["RunData", "RunRecorder", "read_run"]
 __all__ += schema.__all__
+
+
+def __getattr__(name: str) -> Any:
+    """The reader on first use: a run that only records (``swarm sim --out``) never imports
+    it or mcap's reader (~10 ms of start-up)."""
+    if name in ("RunData", "read_run"):
+        from swarmnet.record import reader
+
+        return getattr(reader, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -21,11 +21,9 @@ from typing import Any
 
 import numpy as np
 
-from swarmnet.core.batch_step import swarm_step_batch
 from swarmnet.core.exact import dist_to
 from swarmnet.core.geometry import ObstacleField
-from swarmnet.core.neighbour_rows import NeighbourRows
-from swarmnet.core.types import Odometry, Vec3
+from swarmnet.core.types import Vec3
 from swarmnet.evaluator import Evaluator
 from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.schedule import RadioEvent
@@ -38,8 +36,10 @@ from swarmnet.sim.radio import BatchRadio, Delivered
 from swarmnet.sim.record_lists import RecordLists
 from swarmnet.sim.result import Progress, SimResult, event_dict, radio_counters, t_axis
 from swarmnet.sim.tables import Entries, NeighbourTables
-from swarmnet.transport import codec, validate
-from swarmnet.transport.messages import TxFrame
+from swarmnet.transport import validate
+
+# Imported where used: the codec (with the wire messages) only for a frame that fails its
+# check, the interpreted Algorithm 1 (batch_step, flocking) only when it is not compiled.
 
 
 def simulate(
@@ -155,6 +155,10 @@ def _check_frames(
         and 0.0 <= t <= validate.MAX_STAMP_S
     ):
         return
+    from swarmnet.core.types import Odometry
+    from swarmnet.transport import codec
+    from swarmnet.transport.messages import TxFrame
+
     for i in range(len(ids)):
         p, v, tp = position[i].tolist(), velocity[i].tolist(), true_position[i].tolist()
         odom = Odometry(ids[i], seq, t, (p[0], p[1], p[2]), (v[0], v[1], v[2]))
@@ -182,6 +186,9 @@ def _algorithm_1(
     owner, nb_ids = entries.receiver, sorted_ids[entries.sender]
     if flock is not None:
         return flock.step(own_position, own_velocity, owner, nb_ids, offset, nvel, stalled)
+    from swarmnet.core.batch_step import swarm_step_batch
+    from swarmnet.core.neighbour_rows import NeighbourRows
+
     rows = NeighbourRows(owner, nb_ids, offset, nvel, stalled, len(own_position))
     step = swarm_step_batch(
         own_position, own_velocity, rows, field_, goal, altitude, scenario.swarm, sides

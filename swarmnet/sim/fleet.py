@@ -14,15 +14,18 @@ less there (numpy's per-call overhead on arrays this small), from there as one
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from swarmnet.core.batch_flight import MultirotorBatch
-from swarmnet.core.flight import MultirotorVehicle
-from swarmnet.node import make_vehicle
 from swarmnet.scenario import Scenario
-from swarmnet.sim import flight_compiled
-from swarmnet.sim.compiled import warm
-from swarmnet.sim.flight_compiled import CompiledFlight
+
+if TYPE_CHECKING:
+    # The flight stack is imported by a multirotor fleet only (a kinematic swarm sim never
+    # needs it, nor the UAV node and agents make_vehicle comes with: ~20 ms of start-up).
+    from swarmnet.core.batch_flight import MultirotorBatch
+    from swarmnet.core.flight import MultirotorVehicle
+    from swarmnet.sim.flight_compiled import CompiledFlight
 
 BATCH_FROM_UAVS = 16
 """Fewest multirotors flown as one ``MultirotorBatch`` (measured crossover: ~15 on one core)."""
@@ -41,6 +44,13 @@ class Fleet:
         self._compiled: CompiledFlight | None = None
         self._vehicles: list[MultirotorVehicle] | None = None
         if scenario.fidelity == "multirotor":
+            from swarmnet.core.batch_flight import MultirotorBatch
+            from swarmnet.core.flight import MultirotorVehicle
+            from swarmnet.node import make_vehicle
+            from swarmnet.sim import flight_compiled
+            from swarmnet.sim.compiled import warm
+            from swarmnet.sim.flight_compiled import CompiledFlight
+
             vehicles = [
                 make_vehicle(scenario, uid, p)
                 for uid, p in zip(scenario.uav_ids, scenario.initial_positions, strict=True)

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from swarmnet.core.agent import FUTURE_TOLERANCE_S, REJECT_REASONS, SEQ_SLACK
+from swarmnet.core.hearing_rules import FUTURE_TOLERANCE_S, REJECT_REASONS, SEQ_SLACK
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Vec3
 from swarmnet.sim import table_kernel

@@ -32,6 +32,17 @@ print(json.dumps({"code": code, "modules": sorted(sys.modules)}))
 
 NEVER_FOR_A_KINEMATIC_RUN = {"osqp", "scipy.sparse", "rich", "matplotlib", "zenoh", "foxglove"}
 
+SWARMNET_NOT_FOR_A_KINEMATIC_RUN = {
+    "swarmnet.node",  # the UAV process's node and agents: the batch engine has its tables
+    "swarmnet.core.agent",
+    "swarmnet.core.column_agent",
+    "swarmnet.core.batch_flight",  # the flight stack's arrays and kernels: multirotor only
+    "swarmnet.sim.flight_compiled",
+    "swarmnet.transport.codec",  # only for a frame that fails its check
+    "swarmnet.record.reader",  # a run that records does not read
+}
+"""swarmnet's own modules a kinematic ``swarm sim --out`` leaves alone (~1-2 ms each)."""
+
 
 def imported(*args: str, jit: bool = True) -> set[str]:
     """Modules and top-level packages a ``swarm`` process with ``args`` imported (it must
@@ -65,6 +76,9 @@ def test_kinematic_sim_imports_no_heavy_module_it_does_not_use(tmp_path: Path, j
     assert (out / "run.mcap").stat().st_size > 0
     assert modules.isdisjoint(NEVER_FOR_A_KINEMATIC_RUN), modules & NEVER_FOR_A_KINEMATIC_RUN
     assert modules.isdisjoint({"scipy", "cffi"}), modules & {"scipy", "cffi"}
+    assert modules.isdisjoint(SWARMNET_NOT_FOR_A_KINEMATIC_RUN), (
+        modules & SWARMNET_NOT_FOR_A_KINEMATIC_RUN
+    )
     if not jit:
         assert "numba" not in modules
     # The other commands' parsers and modules are not built for `swarm sim` (cli.main).
