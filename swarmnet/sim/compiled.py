@@ -42,6 +42,9 @@ seconds, ``import numba`` 0.14, its registries 0.33 with them and 0.13 without, 
 cached kernels 0.02. :func:`numba_ready` hides them while numba loads, as if not installed
 (numba then leaves BLAS and cffi out: a family that used them would fail to compile in its
 tests, not change a float)."""
+NUMBA_CONFIG_FILE = ".numba_config.yaml"
+"""The working directory's numba config file, the one thing numba parses YAML for: without it
+:func:`numba_ready` hides ``yaml`` too."""
 _MADE: dict[tuple[Callable[..., Any], ...], dict[str, Callable[..., Any]]] = {}
 
 
@@ -93,6 +96,9 @@ def numba_ready() -> None:
     if _READY:
         return
     hidden = [name for name in UNUSED_BY_FAMILIES if name not in sys.modules]
+    if "yaml" not in sys.modules and not os.path.isfile(NUMBA_CONFIG_FILE):
+        # numba reads YAML only for a config file in the working directory (~5 ms of import).
+        hidden.append("yaml")
     for name in hidden:
         sys.modules[name] = None  # type: ignore[assignment]  # ImportError while numba loads
     try:

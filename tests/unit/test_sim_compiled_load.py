@@ -1,7 +1,8 @@
 """Loading numba for the simulator's families costs a short run only what they use.
 
 numba's first compile or cache load imports ``scipy.linalg`` (for BLAS) and cffi's parser,
-which no family uses (``swarmnet.sim.compiled.UNUSED_BY_FAMILIES``): ``numba_ready`` loads
+which no family uses (``swarmnet.sim.compiled.UNUSED_BY_FAMILIES``), and YAML, which it
+parses only for a ``.numba_config.yaml`` in the working directory: ``numba_ready`` loads
 numba without them, and they stay importable afterwards.
 """
 
@@ -25,8 +26,8 @@ import numpy as np
 from swarmnet.core.params import SwarmParams
 from swarmnet.sim import flock_compiled
 flock = flock_compiled.make(3, None, None, (0.0, 50.0), SwarmParams())
-loaded = sorted(m for m in ("scipy", "cffi") if m in sys.modules)
-import scipy.linalg, cffi  # still importable after numba loaded without them
+loaded = sorted(m for m in ("scipy", "cffi", "yaml") if m in sys.modules)
+import scipy.linalg, cffi, yaml  # still importable after numba loaded without them
 after = sys.modules["scipy"] is not None
 print(json.dumps({"made": flock is not None, "loaded": loaded, "after": after}))
 """
