@@ -18,12 +18,18 @@ loop puts and gets (its frame and truth out, its batch of N - 1 entries in, the 
 handed from Zenoh's callback thread to a waiting main thread as the UAV's inbox does), CPU of
 the whole process per loop (router forwarding included, so an upper bound for the UAV side).
 
+Part 1 is run again with the caches cold (``--cold MB``, default 16: that many MB written
+between two UAVs' turns, untimed), which is what a real run's other processes do to each one.
+
 Part 3 (``--real N``), the real thing: ``swarm run nav_3d_5 --uavs N`` realtime, headless;
 CPU of every process of the run by class (UAV, radio, router, recorder, launcher, from
 ``/proc``) between the swarm being airborne and near the end: µs per UAV-loop of the UAV
-processes, and the radio's µs per tick (100 Hz). Parts 1 and 2 sum to less than part 3's UAV
-figure; the difference is the interpreter and Zenoh runtime of each process (its threads
-waking up), which no in-process measurement sees.
+processes, and the radio's µs per tick (100 Hz); then a table of the UAV processes' threads
+(main loop, zenoh-python's callback thread, Zenoh's runtimes) and of each service, per
+UAV-loop: CPU in user and kernel mode, voluntary and involuntary context switches, and time
+spent runnable but waiting for a CPU (``/proc/<pid>/task/<tid>/schedstat``). Parts 1 and 2 sum
+to less than part 3's UAV figure; the difference is what 64 interpreters taking turns on 2
+cores cost each other (every phase 3-4x its hot figure, as in the cold column).
 
 The radio's decide + encode per tick is part 1's relay. The machine may be shared: repeat it.
 """
@@ -37,7 +43,10 @@ import pstats
 import threading
 import time
 from collections import defaultdict
+from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from swarmnet.config import load_scenario
 from swarmnet.core.column_agent import COLUMNS_FROM_UAVS, ColumnAgent
@@ -74,7 +83,12 @@ PHASES = (
 
 
 def in_process(
-    n: int, warm: int, loops: int, world: str = "nav_3d_5", profile: bool = False
+    n: int,
+    warm: int,
+    loops: int,
+    world: str = "nav_3d_5",
+    profile: bool = False,
+    cold_mb: int = 0,
 ) -> tuple[dict[str, float], float, float, dict, pstats.Stats | None]:
     """µs per UAV-loop by phase, the radio's µs per tick, obstacle share of step, payloads,
     and (``profile``) a cProfile of every UAV's loop work over the measured loops."""
@@ -117,10 +131,12 @@ def in_process(
     step_profile = cProfile.Profile()
     loop_profile = cProfile.Profile() if profile else None
     ticks = round(dt / 0.01)
+    evict = CacheSweep(cold_mb << 20)
     for k in range(warm + loops):
         t = k * dt
         timed = k >= warm
         for node in nodes:
+            evict()
             c0 = clock()
             payload = codec.encode(node.broadcast(t))
             if timed:
@@ -137,6 +153,7 @@ def in_process(
         for node in nodes:
             uid = node.uav_id
             now = t + phases[uid]
+            evict()
             c0 = clock()
             key = keys.rx(RUN, uid)
             batches = [
@@ -182,6 +199,20 @@ def in_process(
     per = {name: ns / 1e3 / (n * loops) for name, ns in spent.items()}
     out_stats = pstats.Stats(loop_profile) if loop_profile is not None else None
     return per, radio_ns / 1e3 / loops, own / total if total else 0.0, sizes, out_stats
+
+
+class CacheSweep:
+    """Writes a buffer of ``size`` bytes, one byte a cache line, when called (untimed): what the
+    other processes of a real run do to this one's caches between its turns (``--cold``)."""
+
+    def __init__(self, size: int) -> None:
+        self.buffer = np.zeros(size, np.uint8)
+        self.calls = 0
+
+    def __call__(self) -> None:
+        if self.buffer.size:
+            self.calls += 1
+            self.buffer[::64] = self.calls & 0xFF
 
 
 def profile_table(stats: pstats.Stats, calls_per: int, top: int = 18) -> list[str]:
@@ -241,45 +272,120 @@ def process_class(pid: int) -> str:
     return "other"
 
 
-def thread_cpu(pids: list[int]) -> dict[tuple[int, int], tuple[str, float, int]]:
-    """Per thread of ``pids``: (name, CPU seconds, context switches)."""
+@dataclass(frozen=True)
+class ThreadSample:
+    """One thread's counters from ``/proc/<pid>/task/<tid>``: CPU in user and kernel mode (s),
+    voluntary and involuntary context switches (``status``), time on a CPU and waiting in the
+    run queue (s) and time slices (``schedstat``)."""
+
+    name: str
+    user_s: float
+    sys_s: float
+    voluntary: int
+    involuntary: int
+    run_s: float
+    wait_s: float
+    slices: int
+
+    def minus(self, before: ThreadSample) -> ThreadSample:
+        return ThreadSample(
+            self.name,
+            self.user_s - before.user_s,
+            self.sys_s - before.sys_s,
+            self.voluntary - before.voluntary,
+            self.involuntary - before.involuntary,
+            self.run_s - before.run_s,
+            self.wait_s - before.wait_s,
+            self.slices - before.slices,
+        )
+
+    def plus(self, other: ThreadSample) -> ThreadSample:
+        return ThreadSample(
+            self.name,
+            self.user_s + other.user_s,
+            self.sys_s + other.sys_s,
+            self.voluntary + other.voluntary,
+            self.involuntary + other.involuntary,
+            self.run_s + other.run_s,
+            self.wait_s + other.wait_s,
+            self.slices + other.slices,
+        )
+
+
+def thread_samples(pids: list[int]) -> dict[tuple[int, int], ThreadSample]:
+    """Every thread of ``pids``, by (pid, tid)."""
     out = {}
     for pid in pids:
         for task in Path(f"/proc/{pid}/task").glob("*"):
             try:
                 stat = (task / "stat").read_text()
                 status = (task / "status").read_text()
+                sched = (task / "schedstat").read_text().split()
             except OSError:
                 continue
             name = stat[stat.index("(") + 1 : stat.rindex(")")]
             fields = stat.rsplit(")", 1)[1].split()
-            switches = sum(
-                int(line.split()[1]) for line in status.splitlines() if "ctxt_switches" in line
+            switches = {
+                key: int(value)
+                for key, value in (line.split(":") for line in status.splitlines())
+                if key.endswith("ctxt_switches")
+            }
+            out[pid, int(task.name)] = ThreadSample(
+                name,
+                int(fields[11]) / TICKS,
+                int(fields[12]) / TICKS,
+                switches["voluntary_ctxt_switches"],
+                switches["nonvoluntary_ctxt_switches"],
+                int(sched[0]) / 1e9,
+                int(sched[1]) / 1e9,
+                int(sched[2]),
             )
-            out[pid, int(task.name)] = (name, (int(fields[11]) + int(fields[12])) / TICKS, switches)
     return out
 
 
-def by_thread_name(
-    a: dict[tuple[int, int], tuple[str, float, int]],
-    b: dict[tuple[int, int], tuple[str, float, int]],
-) -> dict[str, tuple[float, int]]:
-    """CPU seconds and switches per thread name between two samples (threads in both)."""
-    out: dict[str, tuple[float, int]] = {}
-    for key, (name, cpu, switches) in b.items():
+def thread_group(pid: int, tid: int, name: str) -> str:
+    """What a UAV process's thread is: its main thread (the loop), the zenoh-python thread
+    that runs our subscription callbacks, or one of Zenoh's runtimes (rx-0 and rx-1: the rx
+    runtime's workers; "Watchdog Confir": the shared-memory watchdog)."""
+    if name == "python":
+        return "main (the loop)" if pid == tid else "python callbacks"
+    return "zenoh " + name.split("-")[0].split()[0]
+
+
+def by_thread_group(
+    a: dict[tuple[int, int], ThreadSample], b: dict[tuple[int, int], ThreadSample]
+) -> dict[str, ThreadSample]:
+    """The counters between two samples, summed by ``thread_group`` (threads in both)."""
+    out: dict[str, ThreadSample] = {}
+    for key, after in b.items():
         if key in a:
-            if name != "python":
-                group = "zenoh " + name.split("-")[0]  # rx-0, rx-1: the rx runtime's workers
-            else:  # the main thread, or a zenoh-python thread running our callbacks
-                group = "main (the loop)" if key[0] == key[1] else "python callbacks"
-            c, sw = out.get(group, (0.0, 0))
-            out[group] = (c + cpu - a[key][1], sw + switches - a[key][2])
+            group = thread_group(*key, after.name)
+            delta = after.minus(a[key])
+            out[group] = out[group].plus(delta) if group in out else delta
     return out
 
 
-def real_run(n: int, duration: float) -> dict[str, float]:
-    """µs of CPU per UAV-loop by process class of a realtime ``swarm run`` (radio: per tick)."""
+@dataclass(frozen=True)
+class RealRun:
+    """Part 3's figures: cores by process class while flying, µs of UAV CPU per UAV-loop, the
+    radio's µs per tick, the counters of the UAV processes' threads by ``thread_group`` and of
+    each service's process (all its threads), over ``loops`` UAV-loops of wall time, and the
+    run's own loop overrun and odometry age p99 (``metrics.json``)."""
+
+    cores: dict[str, float]
+    uav_us: float
+    radio_us_per_tick: float | None
+    threads: dict[str, ThreadSample]
+    services: dict[str, ThreadSample]
+    loops: float
+    overrun: float | None
+    age_p99_ms: float | None
+
+
+def real_run(n: int, duration: float, extra: tuple[str, ...] = ()) -> RealRun:
+    """A realtime ``swarm run`` of ``n`` UAVs, sampled between airborne and near the end."""
     import contextlib
+    import json
     import signal
     import subprocess
     import sys
@@ -292,7 +398,7 @@ def real_run(n: int, duration: float) -> dict[str, float]:
     argv = [
         sys.executable, "-m", "cli", "run", "nav_3d_5", "--uavs", str(n), "--clock", "realtime",
         "--headless", "--duration", f"{duration:g}", "--set", f"groups.0.spread_m={spread:.1f}",
-        "--out", str(out),
+        "--out", str(out), *extra,
     ]  # fmt: skip
     proc = subprocess.Popen(argv, cwd=ROOT, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)  # fmt: skip
@@ -307,11 +413,11 @@ def real_run(n: int, duration: float) -> dict[str, float]:
         for pid in pids:
             classes[process_class(pid)].append(pid)
         c0 = {name: cpu_seconds(group) for name, group in classes.items()}
-        t0 = thread_cpu(classes["uav"])
+        t0 = thread_samples(pids)
         w0 = time.monotonic()
         time.sleep(max(1.0, duration / 2.0))  # well before the end, also on a loaded machine
         c1 = {name: cpu_seconds(group) for name, group in classes.items()}
-        t1 = thread_cpu(classes["uav"])
+        t1 = thread_samples(pids)
         wall = time.monotonic() - w0
         proc.wait(timeout=duration + 120)
     finally:
@@ -320,15 +426,32 @@ def real_run(n: int, duration: float) -> dict[str, float]:
                 with contextlib.suppress(ProcessLookupError):
                     os.kill(pid, signal.SIGKILL)
             proc.wait(timeout=10)
-    out_ = {f"{name} (cores)": (c1[name] - c0[name]) / wall for name in classes}
-    out_["uav µs per UAV-loop"] = (c1["uav"] - c0["uav"]) / (wall * 10.0 * n) * 1e6
     loops = wall * 10.0 * n
-    for name, (cpu, switches) in sorted(by_thread_name(t0, t1).items()):
-        out_[f"uav thread {name}: µs per UAV-loop"] = cpu / loops * 1e6
-        out_[f"uav thread {name}: switches per UAV-loop"] = switches / loops
-    if "radio" in classes:
-        out_["radio µs per tick"] = (c1["radio"] - c0["radio"]) / (wall * 100.0) * 1e6
-    return out_
+    uavs = set(classes["uav"])
+    services: dict[str, ThreadSample] = {}
+    for key, after in t1.items():
+        name = process_class(key[0]) if key[0] not in uavs else "uav"
+        if key in t0 and key[0] not in uavs:
+            cls = next((c for c, group in classes.items() if key[0] in group), name)
+            delta = after.minus(t0[key])
+            services[cls] = services[cls].plus(delta) if cls in services else delta
+    threads = by_thread_group({k: v for k, v in t0.items() if k[0] in uavs},
+                              {k: v for k, v in t1.items() if k[0] in uavs})  # fmt: skip
+    timing: dict[str, float] = {}
+    with contextlib.suppress(OSError, ValueError):
+        timing = json.loads((out / "metrics.json").read_text()).get("timing", {})
+    return RealRun(
+        cores={name: (c1[name] - c0[name]) / wall for name in classes},
+        uav_us=(c1["uav"] - c0["uav"]) / loops * 1e6,
+        radio_us_per_tick=(c1["radio"] - c0["radio"]) / (wall * 100.0) * 1e6
+        if "radio" in classes
+        else None,
+        threads=threads,
+        services=services,
+        loops=loops,
+        overrun=timing.get("loop_overrun_ratio"),
+        age_p99_ms=timing.get("odom_age_p99_ms"),
+    )
 
 
 def main() -> None:
@@ -341,6 +464,9 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=20.0, help="part 3 simulated s")
     parser.add_argument("--world", default="nav_3d_5", help="parts 1-2 (forest9_3d: obstacles)")
     parser.add_argument("--real-only", action="store_true", help="part 3 only")
+    parser.add_argument("--cold", type=int, default=16, metavar="MB",
+                        help="part 1 again, this many MB written between two UAVs' turns "
+                        "(what a real run's other processes do to the caches; 0: not)")  # fmt: skip
     args = parser.parse_args()
     if args.real_only:
         args.repeats = 0
@@ -349,22 +475,29 @@ def main() -> None:
     if args.real_only:
         return
     runs = [in_process(args.uavs, 30, args.loops, args.world) for _ in range(args.repeats)]
+    colds = [in_process(args.uavs, 30, args.loops, args.world, cold_mb=args.cold)
+             for _ in range(args.repeats if args.cold else 0)]  # fmt: skip
     profiled = in_process(args.uavs, 30, args.loops, args.world, profile=True)[4]
     zen = [zenoh_loop(args.uavs, 20 * args.loops, runs[0][3]) for _ in range(args.repeats)]
     print(f"{args.uavs} UAVs, {args.world}, kinematic; {args.loops} loops after 30 of warm-up;")
     print(f"min–max of {args.repeats} repeats, µs of CPU per UAV-loop (shared machine)\n")
-    print("| phase | µs per UAV-loop |")
-    print("|---|---:|")
+    cold = f" | caches cold ({args.cold} MB written between turns)" if colds else ""
+    print(f"| phase | µs per UAV-loop{cold} |")
+    print("|---|---:|" + ("---:|" if colds else ""))
     for name in PHASES:
         values = [r[0][name] for r in runs]
-        print(f"| {name} | {min(values):.0f}–{max(values):.0f} |")
+        cold_values = [r[0][name] for r in colds]
+        print(f"| {name} | {min(values):.0f}–{max(values):.0f} |"
+              + (f" {min(cold_values):.0f}–{max(cold_values):.0f} |" if colds else ""))  # fmt: skip
     share = [r[2] for r in runs]
     step = [r[0][PHASES[4]] for r in runs]
     print(f"| … of which obstacle queries (cProfile) | {min(share):.0%}–{max(share):.0%} of step, "
           f"{min(s * f for s, f in zip(step, share, strict=True)):.0f}–"
           f"{max(s * f for s, f in zip(step, share, strict=True)):.0f} |")  # fmt: skip
     sums = [sum(r[0].values()) for r in runs]
-    print(f"| **sum of the loop's own work** | {min(sums):.0f}–{max(sums):.0f} |")
+    cold_sums = [sum(r[0].values()) for r in colds]
+    print(f"| **sum of the loop's own work** | {min(sums):.0f}–{max(sums):.0f} |"
+          + (f" {min(cold_sums):.0f}–{max(cold_sums):.0f} |" if colds else ""))  # fmt: skip
     print(f"| Zenoh: 2 puts + 1 batch callback + hand-off (router included) | "
           f"{min(zen):.0f}–{max(zen):.0f} |")  # fmt: skip
     radio = [r[1] for r in runs]
@@ -380,17 +513,45 @@ def main() -> None:
 
 
 def real_report(n: int, duration: float) -> None:
-    """Part 3 for ``n`` UAVs, printed: CPU by process class, then by UAV thread."""
+    """Part 3 for ``n`` UAVs, printed: CPU by process class, then by UAV thread and service."""
     load = os.getloadavg()[0]
-    result = real_run(n, duration)
-    print(f"\nswarm run, {n} UAVs, realtime, load average {load:.1f} before: "
-          + ", ".join(f"{name} {value:,.2f}" for name, value in sorted(result.items())
-                      if " thread " not in name))  # fmt: skip
-    print("\n| UAV process thread | µs per UAV-loop | switches per UAV-loop |\n|---|---:|---:|")
-    for name in sorted(k for k in result if k.endswith(": µs per UAV-loop")):
-        thread = name.removeprefix("uav thread ").removesuffix(": µs per UAV-loop")
-        switches = result[f"uav thread {thread}: switches per UAV-loop"]
-        print(f"| {thread} | {result[name]:,.0f} | {switches:.1f} |")
+    run = real_run(n, duration)
+    radio = f", radio {run.radio_us_per_tick:,.0f} µs per tick" if run.radio_us_per_tick else ""
+    overrun = f"{run.overrun:.2%}" if run.overrun is not None else "-"
+    age = f"{run.age_p99_ms:.0f} ms" if run.age_p99_ms is not None else "-"
+    print(f"\nswarm run, {n} UAVs, realtime, load average {load:.1f} before; loop overrun "
+          f"{overrun}, odometry age p99 {age}; UAV processes {run.uav_us:,.0f} µs of CPU per "
+          f"UAV-loop{radio}; cores: " + ", ".join(
+              f"{name} {value:.2f}" for name, value in sorted(run.cores.items())))  # fmt: skip
+    print(thread_table(run))
+
+
+def thread_table(run: RealRun) -> str:
+    """The UAV processes' threads and the services, per UAV-loop: CPU in user / kernel mode,
+    voluntary (it waited) and involuntary (preempted) context switches, time waiting in the
+    run queue for a CPU (``schedstat``)."""
+    rows = [
+        "| thread (UAV processes) or service | user µs | kernel µs | voluntary switches | "
+        "involuntary switches | run-queue wait µs |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    total = None
+    named = [*sorted(run.threads.items()), *((f"service: {k}", v)
+             for k, v in sorted(run.services.items()))]  # fmt: skip
+    for name, t in named:
+        if not name.startswith("service"):
+            total = t if total is None else total.plus(t)
+        rows.append(_thread_row(name, t, run.loops))
+    if total is not None:
+        rows.insert(2 + len(run.threads), _thread_row("**all UAV threads**", total, run.loops))
+    return "\n".join(rows)
+
+
+def _thread_row(name: str, t: ThreadSample, loops: float) -> str:
+    per = 1e6 / loops
+    return (f"| {name} | {t.user_s * per:,.0f} | {t.sys_s * per:,.0f} | "
+            f"{t.voluntary / loops:.2f} | {t.involuntary / loops:.2f} | "
+            f"{t.wait_s * per:,.0f} |")  # fmt: skip
 
 
 if __name__ == "__main__":
