@@ -126,6 +126,7 @@ def cmd_radio(args: argparse.Namespace) -> int:
 def cmd_uav(args: argparse.Namespace) -> int:
     """``swarm uav``: one UAV process."""
     from swarmnet.runtime.uav import UavConfig, UavProcess
+    from swarmnet.transport.zenoh import NO_SHARED_MEMORY
 
     inbox, scenario = _start_process(args, f"uav{args.id}")
     config = UavConfig(
@@ -136,9 +137,10 @@ def cmd_uav(args: argparse.Namespace) -> int:
         probe_log=args.probe_log,
     )
     # "block": a truth or ack message lost to congestion would leave a hole in the record
-    # (or stall lockstep); on loopback a put only waits if the router falls behind.
+    # (or stall lockstep); on loopback a put only waits if the router falls behind. No shared
+    # memory: its threads cost a realtime UAV ~8 % of its CPU (zenoh.NO_SHARED_MEMORY).
     return _serve(
-        client_bus(args, user=f"uav{args.id}", congestion="block"),
+        client_bus(args, user=f"uav{args.id}", congestion="block", extra=NO_SHARED_MEMORY),
         lambda bus: UavProcess(scenario, args.id, bus, config, inbox=inbox),
     )
 

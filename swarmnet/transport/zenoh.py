@@ -19,6 +19,11 @@ Facts this module is built around (DESIGN §4, re-checked on zenoh 1.10.2):
   SIGSTOPped one only after the lease (``lease_ms``, Zenoh's default 10 s).
 - ``put`` on a declared publisher costs ~2 µs vs ~4 µs for ``Session.put``: publishers are
   declared once per key and cached.
+- Shared memory is on by default, and a payload over 3 kB (``transport/shared_memory/
+  transport_optimization/message_size_threshold``) between two processes of one host goes
+  through it: the receiver then runs a "Watchdog Confirmator" thread that wakes ~20 times a
+  second, and its ``net`` runtime wakes as often. ``NO_SHARED_MEMORY`` turns it off for a
+  session (``swarm uav``; issue 13).
 """
 
 from __future__ import annotations
@@ -55,6 +60,13 @@ _exit_watcher: list[threading.Thread] = []
 _exit_watcher_lock = threading.Lock()
 
 _CONGESTION = {"drop": zenoh.CongestionControl.DROP, "block": zenoh.CongestionControl.BLOCK}
+
+NO_SHARED_MEMORY: dict[str, str] = {"transport/shared_memory/enabled": "false"}
+"""``ZenohBus(extra=...)`` of a session that takes no payload through shared memory. A UAV
+process's radio batch is over 3 kB from ~45 UAVs on (72 bytes an entry), and with shared memory
+its two extra threads woke ~4 times a loop: at 64 realtime UAV processes on 2 cores, 1.63-1.84
+ms of CPU a UAV-loop without it (5 runs) against 1.84-1.87 ms with it (2), loop overrun
+0.37-0.55 % in 4 of the 5 against 0.58-1.16 % (docs/benchmarks.md, issue 13)."""
 
 LivelinessHandler = Callable[[str], None]
 """Called with the token's key expression when a token appears (PUT) or disappears (DELETE)."""
