@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from cli.common import (
     err,
@@ -228,8 +230,37 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the ``swarm`` command; the exit code (``swarmnet.exit_codes``) by kind of failure."""
-    argv = sys.argv[1:] if argv is None else list(argv)
+    """Run the ``swarm`` command; the exit code (``swarmnet.exit_codes``) by kind of failure.
+
+    Called by the installed ``swarm`` script (no ``argv``), the process then ends as
+    ``python -m cli`` ends (:func:`end_process`), without the interpreter's finalization."""
+    console = argv is None and is_console_script()
+    code = _run(sys.argv[1:] if argv is None else list(argv))
+    if console:
+        end_process(code)
+    return code
+
+
+def is_console_script() -> bool:
+    """Whether this process is the installed ``swarm`` script (its ``__main__``)."""
+    script = getattr(sys.modules.get("__main__"), "__file__", None) or ""
+    return Path(script).name.removesuffix(".exe") == "swarm"
+
+
+def end_process(code: int) -> NoReturn:
+    """End the process with ``code`` once the output is flushed, skipping the interpreter's
+    finalization: every file, session and child is closed explicitly by then, and the
+    finalization only costs time. Measured after ``swarm sim forest9_3d --quiet --out``
+    returned (6 runs, load 4): 0.23-0.35 s with numba loaded (its and LLVM's teardown),
+    0.28-0.66 s multirotor, 0.05-0.09 s interpreted; under ``swarm run`` after a router
+    restart, Zenoh's runtime threads could hold it over 2 s (the launcher's end grace)."""
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
+def _run(argv: list[str]) -> int:
     only = argv[0] if argv and argv[0] in OWN_COMMANDS else None
     args = build_parser(only).parse_args(argv)
     try:
