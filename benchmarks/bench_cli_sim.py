@@ -19,11 +19,19 @@ process goes to exactly one phase (the innermost running):
 
 ``--profile`` adds a cProfile table of one run of each row (the whole command, imports
 included). Prints markdown: the table of docs/benchmarks.md.
+
+The project's bytecode is brought up to date first (``compileall``, as ``scripts/_venv.sh``
+does and as any run without ``PYTHONDONTWRITEBYTECODE`` leaves it); ``--source`` measures
+without it (the modules of swarmnet and cli compiled from source at every start, as an
+editable checkout with ``PYTHONDONTWRITEBYTECODE=1`` and no bytecode runs; the other
+packages keep their bytecode).
+The child ends with ``cli.main.end_process``, as the installed ``swarm`` script does.
 """
 
 from __future__ import annotations
 
 import argparse
+import compileall
 import cProfile
 import functools
 import importlib
@@ -98,6 +106,21 @@ def _patch(clock: PhaseClock, module: str, owner: str | None, name: str, phase: 
     setattr(target, name, clock.timed(phase, getattr(target, name)))
 
 
+def _compile_from_source(root: str) -> None:
+    """Modules under ``root`` compiled from their source at import, their bytecode unread."""
+    from importlib.machinery import SourceFileLoader
+
+    cached = SourceFileLoader.get_code
+
+    def get_code(self: Any, fullname: str) -> Any:
+        path = self.get_filename(fullname)
+        if path.startswith(root):
+            return self.source_to_code(self.get_data(path), path)
+        return cached(self, fullname)
+
+    SourceFileLoader.get_code = get_code  # type: ignore[method-assign]
+
+
 def child(argv: list[str], report: Path, profile: Path | None) -> None:
     """Run ``swarm`` with ``argv`` under the phase timers; write the phases to ``report``
     (and with ``profile``, a cProfile of it all there)."""
@@ -117,6 +140,8 @@ def child(argv: list[str], report: Path, profile: Path | None) -> None:
             clock.pop()
 
     bootstrap._find_and_load = timed_import  # what the import statement calls, each time
+    if os.environ.get("BENCH_CLI_SOURCE"):
+        _compile_from_source(str(ROOT))
     import cli.main
 
     # Patched where the command looks them up (cli.main imports inside cmd_sim).
@@ -149,14 +174,19 @@ def child(argv: list[str], report: Path, profile: Path | None) -> None:
     report.write_text(json.dumps(totals))
 
 
-def run_once(args: list[str], profile: Path | None = None) -> dict[str, float]:
+def run_once(
+    args: list[str], profile: Path | None = None, source: bool = False
+) -> dict[str, float]:
     """One ``swarm`` process under the timers: its phases in seconds (with ``interpreter``)."""
     with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ)
+        if source:
+            env["BENCH_CLI_SOURCE"] = "1"
         report = Path(tmp) / "phases.json"
         command = [sys.executable, str(Path(__file__).resolve()), "--child", str(report)]
         command.append("-" if profile is None else str(profile))
         started = time.perf_counter()
-        proc = subprocess.Popen([*command, "--", *args], cwd=ROOT, start_new_session=True)
+        proc = subprocess.Popen([*command, "--", *args], cwd=ROOT, env=env, start_new_session=True)
         try:
             code = proc.wait(timeout=1800)
         finally:
@@ -191,10 +221,17 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--profile", action="store_true", help="add a cProfile table per row")
     parser.add_argument("--profile-lines", type=int, default=25)
+    parser.add_argument(
+        "--source", action="store_true", help="swarmnet and cli compiled from source each start"
+    )
     args = parser.parse_args()
+    for package in ("swarmnet", "cli"):
+        compileall.compile_dir(str(ROOT / package), quiet=1)
+    bytecode = "from source at every start" if args.source else "bytecode cached"
     when = time.strftime("%H:%M", time.gmtime())
     print(f"load average {os.getloadavg()[0]:.1f} (2 shared cores), {when} UTC, "
-          f"median of {args.repeat} processes a row, wall seconds\n")  # fmt: skip
+          f"median of {args.repeat} processes a row, wall seconds; swarmnet and cli: "
+          f"{bytecode}\n")  # fmt: skip
     print("| row | sim s | wall s | sim s / wall s | " + " | ".join(PHASES) + " |")
     print("|---|---:|---:|---:|" + "---:|" * len(PHASES))
     packages: dict[str, dict[str, float]] = {}
@@ -204,7 +241,7 @@ def main() -> None:
         runs = []
         for _ in range(args.repeat):
             with tempfile.TemporaryDirectory() as out:
-                runs.append(run_once(row.cli(Path(out))[3:]))
+                runs.append(run_once(row.cli(Path(out))[3:], source=args.source))
         wall = statistics.median(r["_wall"] for r in runs)
         cells = [f"{statistics.median(phase_of(r, p) for r in runs):.3f}" for p in PHASES]
         print(f"| {row.label} | {sim_s:g} | {wall:.2f} | {sim_s / wall:.1f}x | "

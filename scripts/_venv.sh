@@ -19,5 +19,10 @@ if [ "$(cat "$stamp" 2>/dev/null || true)" != "$want" ]; then
   fi
   echo "$want" > "$stamp"
 fi
+# The project's bytecode, written now if missing or stale (~0.1 s when up to date): with
+# PYTHONDONTWRITEBYTECODE=1 (set on some machines and in python images) an editable install
+# would otherwise compile its ~100 modules from source at every start, 0.15-0.2 s of each
+# `swarm sim` (docs/benchmarks.md, "swarm sim's start-up").
+"$venv/bin/python" -m compileall -q "$root/swarmnet" "$root/cli" >/dev/null || true
 export PATH="$venv/bin:$PATH"
 cd "$root"
