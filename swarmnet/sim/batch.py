@@ -209,8 +209,7 @@ def _neighbour_events(
 ) -> None:
     """Append this loop's "joined" and "lost" events: UAV by UAV (in ``uav_ids`` order), each
     UAV's joined ones (as it heard them) before its lost ones (as its table held them).
-    ``details[r]`` is the text naming the neighbour of rank ``r``; the dicts are
-    ``result.event_dict``'s, written out (thousands a loop at 1000 UAVs)."""
+    ``details[r]`` is the text naming the neighbour of rank ``r``."""
     if not len(joined) and not len(lost.receiver):
         return
     receiver = np.concatenate([got.receiver[joined], lost.receiver])
@@ -219,7 +218,7 @@ def _neighbour_events(
     by = np.lexsort((np.arange(len(receiver)), kind, receiver))
     names = ("joined", "lost")
     events.extend(
-        {"t": t, "kind": names[what], "uav_id": ids[r], "detail": details[nr]}
+        event_dict(t, names[what], ids[r], details[nr])
         for r, what, nr in zip(
             receiver[by].tolist(), kind[by].tolist(), neighbour[by].tolist(), strict=True
         )
