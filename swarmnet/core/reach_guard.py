@@ -58,6 +58,10 @@ it covers the swarm and holds everyone for good (a killed UAV did that to its 4 
 FUTURE_TOLERANCE_S = 0.25
 """Stamps further in the future than this are not believed (as ``SwarmAgent``'s check)."""
 
+Near = tuple[float, float, float, float, float, bool]
+"""Another UAV a full step could bring inside the clearance: its position x, y, z, how far it
+may have moved by the step's end (m), its distance now (m) and whether its data is fresh."""
+
 
 @dataclass(frozen=True)
 class GuardParams:
@@ -136,7 +140,7 @@ class ReachGuard:
         standing = speed * dt
         silent_before = self.newest - SILENT_S
         # Only UAVs that a full step could bring inside the clearance can refuse a step.
-        near = []
+        near: list[Near] = []
         for (qx, qy, qz), stamp in zip(self.positions, self.stamps, strict=True):
             reach = standing if stamp < silent_before else speed * abs(end - stamp)
             dx, dy, dz = qx - x, qy - y, qz - z
@@ -145,6 +149,16 @@ class ReachGuard:
                 near.append((qx, qy, qz, reach, d, abs(t - stamp) <= fresh_s))
         if not near:
             return 1.0
+        return self._largest_share(position, step, near, clearance)
+
+    def _largest_share(
+        self, position: Vec3, step: Vec3, near: list[Near], clearance: float
+    ) -> float:
+        """The largest of ``SCALES`` of ``step`` whose end keeps ``clearance`` from the reach
+        of every ``near`` UAV (a fresh one may also be passed by a step that does not close
+        on it); counts a shortened step and a hold. ``near`` is not empty."""
+        x, y, z = position
+        sx, sy, sz = step
         for share in SCALES[:-1]:
             ex, ey, ez = x + share * sx, y + share * sy, z + share * sz
             for qx, qy, qz, reach, d, fresh in near:

@@ -16,7 +16,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from swarmnet.core.odometry_rows import OdometryRows
-from swarmnet.core.reach_guard import FUTURE_TOLERANCE_S, SCALES, SILENT_S, ReachGuard
+from swarmnet.core.reach_guard import FUTURE_TOLERANCE_S, SILENT_S, ReachGuard
 from swarmnet.core.types import Vec3
 
 
@@ -119,17 +119,4 @@ class ColumnGuard(ReachGuard):
                 strict=True,
             )
         ]
-        for share in SCALES[:-1]:
-            ex, ey, ez = x + share * sx, y + share * sy, z + share * sz
-            for qx, qy, qz, reach, d, fresh in near:
-                dx_, dy_, dz_ = qx - ex, qy - ey, qz - ez
-                after = math.sqrt(dx_ * dx_ + dy_ * dy_ + dz_ * dz_)
-                if after - reach < clearance and not (fresh and after >= d):
-                    break
-            else:
-                if share < 1.0:
-                    self.scaled += 1
-                return share
-        self.scaled += 1
-        self.held += 1
-        return 0.0
+        return self._largest_share(position, step, near, clearance)
