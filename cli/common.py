@@ -55,13 +55,22 @@ out = _LazyConsole(highlight=False, soft_wrap=True)
 def scenario_options(p: argparse.ArgumentParser) -> None:
     """SCENARIO and the options that change it: --seed --uavs --duration --fidelity --set --out."""
     p.add_argument("scenario", help="scenario file, e.g. worlds/forest9_3d.toml (or its name)")
-    p.add_argument("--seed", type=int, help="scenario seed (spawn positions, noise, radio)")
-    p.add_argument("--uavs", type=int, help="number of UAVs (single-group scenarios)")
-    p.add_argument("--duration", type=float, metavar="S", help="simulated seconds")
+    p.add_argument(
+        "--seed",
+        type=int,
+        help="scenario seed (spawn positions, noise, radio; default: the scenario's)",
+    )
+    p.add_argument(
+        "--uavs", type=int, help="number of UAVs (single-group scenarios; default: the scenario's)"
+    )
+    p.add_argument(
+        "--duration", type=float, metavar="S", help="simulated seconds (default: the scenario's)"
+    )
     p.add_argument(
         "--fidelity",
         choices=("kinematic", "multirotor"),
-        help="kinematic: ideal tracker; multirotor: dynamics + SE(3) + MPC per UAV",
+        help="kinematic: ideal tracker; multirotor: dynamics + SE(3) + MPC per UAV (default: the "
+        "scenario's)",
     )
     add_set_option(p, ", e.g. --set swarm.separation.distance_m=5 (repeatable)")
     p.add_argument(
@@ -166,7 +175,11 @@ def link_options(p: argparse.ArgumentParser) -> None:
     from cli import security_opts
 
     p.add_argument(
-        "--connect", required=True, metavar="ENDPOINT", help="router endpoint, tcp/HOST:PORT"
+        "--connect",
+        required=True,
+        type=endpoint,
+        metavar="ENDPOINT",
+        help="router endpoint, tcp/HOST:PORT",
     )
     p.add_argument("--run", required=True, metavar="RUN", help="run id (key space swarm/RUN/**)")
     watch_option(p)
@@ -174,11 +187,33 @@ def link_options(p: argparse.ArgumentParser) -> None:
 
 
 def parse_tcp(endpoint: str) -> tuple[str, int | None]:
-    """``tcp/HOST:PORT`` (or ``tls/``) as (host, port); port ``None`` if not that form."""
+    """``tcp/HOST:PORT`` (or ``tls/``) as (host, port); port ``None`` if not that form (or
+    not a port, 1..65535)."""
     if not endpoint.startswith(("tcp/", "tls/")):
         return "", None
     host, _, port = endpoint[4:].rpartition(":")
-    return (host, int(port)) if host and port.isdigit() else (host, None)
+    ok = bool(host) and port.isdigit() and 1 <= int(port) <= 65535
+    return (host, int(port)) if ok else (host, None)
+
+
+def endpoint(text: str) -> str:
+    """An argparse type: a Zenoh endpoint ``tcp/HOST:PORT`` or ``tls/HOST:PORT`` (checked here,
+    so a typo is bad input, exit 2, not a failure to connect)."""
+    if parse_tcp(text)[1] is None:
+        raise argparse.ArgumentTypeError(
+            f"expected tcp/HOST:PORT or tls/HOST:PORT (port 1..65535), got {text!r}"
+        )
+    return text
+
+
+def output_dir(path: Path, option: str = "--out") -> Path:
+    """``path`` made (with its parents) as a command's output folder; a folder that cannot be
+    made is bad input naming ``option`` and the path."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"{option}: cannot create {str(path)!r}: {exc.strerror}") from exc
+    return path
 
 
 def client_bus(

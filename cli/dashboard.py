@@ -32,18 +32,26 @@ def cmd_dash(args: argparse.Namespace) -> int:
 
 def add_dash_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """The ``swarm dash`` sub-parser (registered by ``cli.tool_cmds``)."""
+    from cli.common import endpoint, positive
+
     p = sub.add_parser(
         "dash",
         help="attach a live dashboard to a running swarm",
         description="Show a live dashboard of run RUN through the Zenoh router at ENDPOINT "
         "(Ctrl-C to leave; the swarm keeps running).",
     )
-    p.add_argument("--connect", required=True, metavar="ENDPOINT", help="e.g. tcp/127.0.0.1:7447")
+    p.add_argument(
+        "--connect",
+        required=True,
+        type=endpoint,
+        metavar="ENDPOINT",
+        help="e.g. tcp/127.0.0.1:7447",
+    )
     p.add_argument("--run", required=True, help="run id of the swarm (its key prefix)")
     p.add_argument(
         "--scenario", metavar="FILE", help="scenario file: obstacles, goal and expected UAVs"
     )
-    p.add_argument("--refresh", type=_positive, default=4.0, metavar="HZ", help="default 4")
+    p.add_argument("--refresh", type=positive, default=4.0, metavar="HZ", help="default 4")
     p.add_argument(
         "--wait",
         type=_non_negative,
@@ -54,13 +62,6 @@ def add_dash_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     from cli import security_opts
 
     security_opts.add_options(p)
-
-
-def _positive(text: str) -> float:
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-    return value
 
 
 def _non_negative(text: str) -> float:

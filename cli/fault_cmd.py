@@ -21,6 +21,7 @@ Handler = Callable[[argparse.Namespace], int]
 def register(sub: Any) -> dict[str, Handler]:
     """Add the ``fault`` sub-parser to ``sub``; return its handler."""
     from cli import security_opts
+    from cli.common import endpoint
     from swarmnet.faults import ACTIONS
 
     p = sub.add_parser(
@@ -34,7 +35,9 @@ def register(sub: Any) -> dict[str, Handler]:
         ),
         epilog="Exit codes: 0 applied, 1 no answer from the launcher, 2 bad input or refused.",
     )
-    p.add_argument("--connect", required=True, metavar="ENDPOINT", help="router, tcp/HOST:PORT")
+    p.add_argument(
+        "--connect", required=True, type=endpoint, metavar="ENDPOINT", help="router, tcp/HOST:PORT"
+    )
     p.add_argument("--run", required=True, metavar="RUN", help="run id (printed by swarm run)")
     security_opts.add_options(p)
     p.add_argument("action", choices=ACTIONS, help="what to do")

@@ -22,10 +22,12 @@ from cli.common import (
     escape,
     load_scenario_args,
     out,
+    output_dir,
     resolve_scenario_path,
     scenario_options,
     summary_table,
 )
+from cli.help_text import finish_help
 from swarmnet.errors import ConfigError, SafetyError, SwarmError
 from swarmnet.exit_codes import (
     EXIT_BAD_INPUT,
@@ -61,7 +63,9 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         ),
         epilog=(
             "Exit codes: 0 ok, 1 collision or penetration, 2 bad input, "
-            "3 infrastructure failure, 130 interrupted."
+            "3 infrastructure failure, 130 interrupted.\n\n"
+            "Examples:\n  swarm sim forest9_3d --out out/f9\n  swarm run nav_3d_5 --out out/run\n"
+            "  swarm COMMAND --help"
         ),
     )
     sub = parser.add_subparsers(
@@ -108,6 +112,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         help="loops t at which to show positions and velocity arrows",
     )
     if only in OWN_COMMANDS:
+        finish_help(parser)
         return parser
     # Sub-commands of the distributed runtime and of the tools live in their own modules,
     # each adding its sub-parsers and handlers.
@@ -119,6 +124,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     from cli import sweep_cmd
 
     COMMANDS.update(sweep_cmd.register(sub))
+    finish_help(parser)
     return parser
 
 
@@ -133,7 +139,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     live = open_foxglove(args, lambda text: err.print(text))  # rich only if it speaks
     recorder = None
     if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
+        output_dir(args.out)
     if args.out is not None or live is not None:
         path = None if args.out is None else args.out / "run.mcap"
         recorder = RunRecorder(path, scenario.meta(), live=live)

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from cli.common import client_bus, err, link_options, out, positive
+from cli.help_text import RADIO_CTL_EXAMPLES, with_examples
 
 
 def ctl_parser(parser_class: type[argparse.ArgumentParser]) -> argparse.ArgumentParser:
@@ -40,6 +41,7 @@ def ctl_parser(parser_class: type[argparse.ArgumentParser]) -> argparse.Argument
     actions.add_parser("heal", help="remove every partition and blackout")
     set_ = actions.add_parser("set", help="change [radio] parameters, e.g. loss.iid_p=0.3")
     set_.add_argument("changes", nargs="+", metavar="KEY=VALUE", help="dotted [radio] keys")
+    with_examples(ctl, RADIO_CTL_EXAMPLES)
     return ctl
 
 

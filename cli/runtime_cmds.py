@@ -16,7 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from cli.common import link_options, positive, watch_option
+from cli.common import endpoint, link_options, positive, watch_option
 from cli.radio_ctl import ctl_parser, route_ctl
 from cli.runtime_handlers import cmd_clock, cmd_radio, cmd_record, cmd_router, cmd_run, cmd_uav
 
@@ -102,6 +102,7 @@ def register(
     router.add_argument(
         "--listen",
         default=DEFAULT_LISTEN,
+        type=endpoint,
         metavar="ENDPOINT",
         help=f"endpoint to listen on, tcp/HOST:PORT (default {DEFAULT_LISTEN})",
     )
@@ -109,6 +110,7 @@ def register(
         "--connect",
         action="append",
         default=[],
+        type=endpoint,
         metavar="ENDPOINT",
         help="another router of the mesh to connect to (repeat; docs/scale-out.md)",
     )

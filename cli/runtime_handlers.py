@@ -13,7 +13,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
-from cli.common import client_bus, load_scenario_args, parse_tcp, setup_logging
+from cli.common import client_bus, load_scenario_args, output_dir, setup_logging
 
 if TYPE_CHECKING:  # the commands import what they run only when they run
     from swarmnet.runtime.proc import Inbox
@@ -53,14 +53,7 @@ def cmd_router(args: argparse.Namespace) -> int:
     from swarmnet.transport.zenoh import ZenohBus
 
     setup_logging("router")
-    _host, port = parse_tcp(args.listen)
-    if port is None:
-        raise ConfigError(f"--listen: expected tcp/HOST:PORT or tls/HOST:PORT, got {args.listen!r}")
-    for endpoint in args.connect:
-        if parse_tcp(endpoint)[1] is None:
-            raise ConfigError(
-                f"--connect: expected tcp/HOST:PORT or tls/HOST:PORT, got {endpoint!r}"
-            )
+    # --listen and --connect are checked by their argparse type (cli.common.endpoint).
     if args.name is not None and not is_router_user(args.name):
         raise ConfigError(f"--name: expected router<r> (router0, router1, ...), got {args.name!r}")
     security = router_config(args)
@@ -125,10 +118,11 @@ def cmd_radio(args: argparse.Namespace) -> int:
 
 def cmd_uav(args: argparse.Namespace) -> int:
     """``swarm uav``: one UAV process."""
-    from swarmnet.runtime.uav import UavConfig, UavProcess
+    from swarmnet.runtime.uav import UavConfig, UavProcess, check_uav_id
     from swarmnet.transport.zenoh import NO_SHARED_MEMORY
 
     inbox, scenario = _start_process(args, f"uav{args.id}")
+    check_uav_id(scenario, args.id)  # bad input before connecting
     config = UavConfig(
         run=args.run,
         lockstep=args.clock == "lockstep",
@@ -173,6 +167,8 @@ def cmd_record(args: argparse.Namespace) -> int:
         from swarmnet.errors import ConfigError
 
         raise ConfigError("--out: required (or --foxglove for a live view without a file)")
+    if args.out is not None:
+        output_dir(Path(args.out))  # bad input before connecting
     config = RecordConfig(
         run=args.run,
         out=None if args.out is None else Path(args.out),
@@ -203,6 +199,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"uavs: swarm run starts one process per UAV, at most {MAX_PROCESS_UAVS}, "
             f"got {len(scenario.uav_ids)} (swarm sim flies up to the loader's limit)"
         )
+    if args.out is not None:
+        output_dir(args.out)  # bad input before any process starts
     path = resolve_scenario_path(args.scenario).resolve()
     # Every child loads the same scenario: same file, the launcher's resolved seed and
     # fidelity, and the same overrides.

@@ -107,7 +107,7 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``swarm sweep``: fly every cell not yet in ``results.csv``, then write and print the summary;
     the exit code."""
-    from cli.common import err, out
+    from cli.common import err, out, output_dir
 
     spec = spec_from_args(args)
     if args.jobs is not None and args.jobs < 1:
@@ -115,7 +115,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.cluster is not None and not args.cluster.startswith("tcp://"):
         raise ConfigError(f"--cluster: expected tcp://HOST:PORT, got {args.cluster!r}")
     grid = check(spec)
-    args.out.mkdir(parents=True, exist_ok=True)
+    output_dir(args.out)
     _claim_folder(args.out, spec)
     results = ResultsFile(args.out / "results.csv")
     todo = [c for c in grid if not results.done(c)]

@@ -79,7 +79,6 @@ def register(
     compose.add_argument(
         "--radio-shards",
         type=int,
-        default=0,
         metavar="K",
         help="with --hosts: K radio shards, shard k on host k mod H (default: one per host)",
     )
@@ -99,7 +98,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _cmd_compose(args: argparse.Namespace) -> int:
-    from cli.common import err, resolve_scenario_path
+    from cli.common import err, output_dir, resolve_scenario_path
     from cli.compose import compose_spec, write_compose
     from swarmnet.exit_codes import EXIT_BAD_INPUT, EXIT_OK
 
@@ -121,7 +120,7 @@ def _cmd_compose(args: argparse.Namespace) -> int:
         if getattr(args, option):
             err.print(f"[bold red]error:[/] --{option.replace('_', '-')}: needs --hosts")
             return EXIT_BAD_INPUT
-    written = write_compose(spec, args.out)
+    written = write_compose(spec, output_dir(Path(args.out)))
     for path in written:
         private = "/ (the run's credentials, mode 0600: keep them private)"
         err.print(f"wrote {path}{private if path.is_dir() else ''}")
@@ -131,7 +130,7 @@ def _cmd_compose(args: argparse.Namespace) -> int:
 
 def _compose_hosts(args: argparse.Namespace, spec: Any) -> int:
     """``swarm compose --hosts H``: one folder per host (``cli.compose_hosts``)."""
-    from cli.common import err
+    from cli.common import err, output_dir
     from cli.compose_hosts import HostsSpec, write_hosts
     from swarmnet.exit_codes import EXIT_BAD_INPUT, EXIT_OK
 
@@ -148,11 +147,14 @@ def _compose_hosts(args: argparse.Namespace, spec: Any) -> int:
     else:
         names = tuple(f"host-{h}" for h in range(args.hosts))
     try:
-        hosts = HostsSpec(spec, names, args.router_port, args.radio_shards)
+        shards = args.radio_shards
+        if shards is not None and shards < 1:  # HostsSpec's 0 is "one per host": not a choice
+            raise ValueError(f"--radio-shards: must be >= 1, got {shards}")
+        hosts = HostsSpec(spec, names, args.router_port, shards or 0)
     except ValueError as e:
         err.print(f"[bold red]error:[/] {e}")
         return EXIT_BAD_INPUT
-    for path in write_hosts(hosts, args.out):
+    for path in write_hosts(hosts, output_dir(Path(args.out))):
         err.print(f"wrote {path} (and its Dockerfile, secrets/: keep them private)")
     err.print("up: on every host, docker compose up --build in its folder (docs/scale-out.md)")
     return EXIT_OK

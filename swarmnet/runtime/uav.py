@@ -104,6 +104,13 @@ class _TickAtLeast:
         return tick.tick >= self.k
 
 
+def check_uav_id(scenario: Scenario, uav_id: int) -> None:
+    """``ConfigError`` naming ``--id`` unless ``uav_id`` is one of the scenario's UAVs."""
+    if uav_id not in scenario.uav_ids:
+        ids = list(scenario.uav_ids)
+        raise ConfigError(f"--id: UAV {uav_id} is not in the scenario (ids {ids})")
+
+
 @dataclass
 class UavProcess:
     """One UAV as an OS process: its ``UavNode`` flown loop by loop over Zenoh, hearing the
@@ -128,9 +135,7 @@ class UavProcess:
     _watch: ParentWatch = field(init=False)
 
     def __post_init__(self) -> None:
-        if self.uav_id not in self.scenario.uav_ids:
-            ids = list(self.scenario.uav_ids)
-            raise ConfigError(f"--id: UAV {self.uav_id} is not in the scenario (ids {ids})")
+        check_uav_id(self.scenario, self.uav_id)
         # Build the node (and its MPC solvers) before announcing ourselves, so start-up work
         # never lands inside a timed loop.
         self.obstacles = ObstacleField(self.scenario.obstacles)
