@@ -159,6 +159,11 @@ def main() -> None:
     for n in args.sizes:
         sc = scenario_of(n)
         repeat = args.repeat if n < 1000 else 1
+        # The capture first: it also warms what a first run loads (numba's cache above 10,000
+        # UAV-loops), which made the 1000-UAV row's one bare run the slower one.
+        capture = Capture()
+        simulate(sc, recorder=capture)  # type: ignore[arg-type]
+        captures[str(n)] = (sc, capture)
         bare, bare_cpu = median_times(lambda sc=sc: simulate(sc), repeat)  # type: ignore[misc]
         sizes: list[int] = []
         rec, rec_cpu = median_times(recorded(sc, sizes), repeat)
@@ -166,9 +171,6 @@ def main() -> None:
         print(f"| {n} | {sc.meta()['name']} | {sc.loops} | {bare_cpu:.2f} | {rec_cpu:.2f} | "
               f"{cpu_ms:.2f} ({wall_ms:.2f}) | {(rec_cpu - bare_cpu) / bare_cpu:.0%} | "
               f"{sizes[-1] / 1e6:.1f} |", flush=True)  # fmt: skip
-        capture = Capture()
-        simulate(sc, recorder=capture)  # type: ignore[arg-type]
-        captures[str(n)] = (sc, capture)
     if args.gathered > 0:
         sc = replace(scenario_of(1000), duration_s=args.gathered + 3.0)
         capture = Capture(start_t=args.gathered)
