@@ -85,7 +85,9 @@ with 96 UAV processes on 2 cores the radio got its 1/100 share, its inbox grew, 
 the 1.07 M odometry deliveries of a 25 s flight reached their UAV more than a second old (the
 neighbour timeout: refused as stale), so the swarm flew blind and collided. At nice 10 a UAV
 weighs 110 against the services' 1024 (the kernel's table): the services are served first and
-an overloaded host shows up as the UAVs' own loop overruns, which they act on."""
+an overloaded host shows up as the UAVs' own loop overruns, which they act on. Only where the
+kernel does not group processes by session (autogroups, docs/runtime.md "Priorities"): with
+them every child is a group of its own and its nice orders nothing against the services."""
 
 
 @dataclass
