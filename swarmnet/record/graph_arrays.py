@@ -83,8 +83,11 @@ class ArrayRadioGraph:
         self._reference = RadioGraph(
             lost_lifetime_s=lost_lifetime_s, event_lifetime_s=event_lifetime_s
         )
-        # The links of the loop before, as id keys (the array path) or pairs (the small one).
-        self._before: np.ndarray | set[Pair] = np.zeros(0, np.int64)
+        # The links of the loop before, as id keys (the array path) or pairs (the small one);
+        # None: they are ``_ranked``'s (the known ids, the keys in their ranks), made id keys
+        # only when asked (a loop of the same known UAVs uses the ranks as they are).
+        self._before: np.ndarray | set[Pair] | None = np.zeros(0, np.int64)
+        self._ranked: tuple[np.ndarray, np.ndarray] = (np.zeros(0, np.int64),) * 2
         self._lines: Lines = []
         self._links = _entity_pieces("links", 0.0)
         self._lost_lifetime_s = lost_lifetime_s
@@ -154,8 +157,15 @@ class ArrayRadioGraph:
     ) -> tuple[tuple[list[int], str] | None, list[dict[str, Any]]]:
         """Sets the loop's lines from arrays; returns its lost links (None: none) and the
         radio events' entities."""
-        before = self._before_keys()
-        lookups = [table.owners, table.ids, before >> SHIFT, before & MAX_ID]
+        ranked_before: np.ndarray | None = None
+        lookups = [table.owners, table.ids]
+        last_known = self._ranked[0]
+        same_uavs = last_known.shape == known.shape and last_known.tobytes() == known.tobytes()
+        if self._before is None and same_uavs:  # the same known UAVs: the same ranks
+            ranked_before = self._ranked[1]
+        if ranked_before is None:
+            before = self._before_keys()
+            lookups += [before >> SHIFT, before & MAX_ID]
         if heard is not None:
             lookups += [heard.owners, heard.ids]
         rank, m = Ranks(known, *lookups), len(known)
@@ -167,9 +177,11 @@ class ArrayRadioGraph:
             mutual, one_way = split(directed(heard, rank), m)
             held = minus(ranked_now, union(mutual, one_way), m)
         # The links of the loop before, in this loop's ranks (those of UAVs still known).
-        a, b = rank(before >> SHIFT), rank(before & MAX_ID)
-        keep = (a >= 0) & (b >= 0)
-        lost = minus((a[keep] << SHIFT) | b[keep], ranked_now, m)
+        if ranked_before is None:
+            a, b = rank(before >> SHIFT), rank(before & MAX_ID)
+            keep = (a >= 0) & (b >= 0)
+            ranked_before = (a[keep] << SHIFT) | b[keep]
+        lost = minus(ranked_before, ranked_now, m)
         self._lines = [
             (kind, *_picks(keys, m))
             for kind, keys in (("mutual", mutual), ("one_way", one_way), ("held", held))
@@ -177,13 +189,17 @@ class ArrayRadioGraph:
         events: list[dict[str, Any]] = []
         if self._events:
             self._events = False
-            pairs = set(pairs_of(before))
+            pairs = set(pairs_of(self._before_keys()))
             events = self._reference.take_event_entities(ns, pairs, positions())
-        # Kept as ids: the next loop's known UAVs, and so its ranks, may differ.
-        self._before = (known[ranked_now >> SHIFT] << SHIFT) | known[ranked_now & MAX_ID]
+        # Kept in ranks with the known ids: made id keys (the next loop's known UAVs, and so
+        # its ranks, may differ) only when the next loop's known UAVs are not these.
+        self._before, self._ranked = None, (known, ranked_now)
         return (_picks(lost, m) if len(lost) else None), events
 
     def _before_keys(self) -> np.ndarray:
+        if self._before is None:
+            known, ranked = self._ranked
+            self._before = (known[ranked >> SHIFT] << SHIFT) | known[ranked & MAX_ID]
         if isinstance(self._before, set):
             pairs = sorted(self._before)
             a = np.array([p[0] for p in pairs], np.int64)
@@ -193,7 +209,7 @@ class ArrayRadioGraph:
 
     def _before_pairs(self) -> set[Pair]:
         if not isinstance(self._before, set):
-            self._before = set(pairs_of(self._before))
+            self._before = set(pairs_of(self._before_keys()))
         return self._before
 
     def _small(
