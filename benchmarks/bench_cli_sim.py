@@ -106,15 +106,18 @@ def _patch(clock: PhaseClock, module: str, owner: str | None, name: str, phase: 
     setattr(target, name, clock.timed(phase, getattr(target, name)))
 
 
-def _compile_from_source(root: str) -> None:
-    """Modules under ``root`` compiled from their source at import, their bytecode unread."""
+def _compile_from_source(root: Path) -> None:
+    """swarmnet's and cli's modules (under ``root``) compiled from their source at import,
+    their bytecode unread (the virtualenv's packages, which may sit under ``root`` too, keep
+    theirs)."""
     from importlib.machinery import SourceFileLoader
 
     cached = SourceFileLoader.get_code
+    ours = tuple(str(root / package) + os.sep for package in ("swarmnet", "cli"))
 
     def get_code(self: Any, fullname: str) -> Any:
         path = self.get_filename(fullname)
-        if path.startswith(root):
+        if path.startswith(ours):
             return self.source_to_code(self.get_data(path), path)
         return cached(self, fullname)
 
@@ -141,7 +144,7 @@ def child(argv: list[str], report: Path, profile: Path | None) -> None:
 
     bootstrap._find_and_load = timed_import  # what the import statement calls, each time
     if os.environ.get("BENCH_CLI_SOURCE"):
-        _compile_from_source(str(ROOT))
+        _compile_from_source(ROOT)
     import cli.main
 
     # Patched where the command looks them up (cli.main imports inside cmd_sim).
