@@ -59,6 +59,30 @@ settings.load_profile(hypothesis_profile(os.environ))
 os.environ.setdefault("SWARMNET_JIT", "1")
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _run_credentials_under_the_session_tmp(
+    tmp_path_factory: pytest.TempPathFactory,
+) -> Iterator[None]:
+    """Every ``swarm run`` a test starts keeps its run's credentials in this session's
+    temporary folder (``XDG_RUNTIME_DIR``, which ``credentials.runs_root`` reads first), not
+    in the machine's ``/tmp/swarmnet-<uid>``: a launcher that a test kills at teardown
+    (SIGKILL) cannot remove its run's folder, and 80 such folders had piled up there
+    (``ptysec-<pid>`` of test_dashboard_pty, ``nav_3d_5-<pid>``). Set for the whole session,
+    so that a process a test starts by other means (a pseudo-terminal, ``subprocess``) finds
+    the same runs as the launcher."""
+    runtime = tmp_path_factory.mktemp("xdg-runtime")
+    runtime.chmod(0o700)
+    before = os.environ.get("XDG_RUNTIME_DIR")
+    os.environ["XDG_RUNTIME_DIR"] = str(runtime)
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop("XDG_RUNTIME_DIR", None)
+        else:
+            os.environ["XDG_RUNTIME_DIR"] = before
+
+
 def descendants(pid: int) -> list[int]:
     """Every live descendant of ``pid`` (Linux ``/proc``), children first."""
     out: list[int] = []
