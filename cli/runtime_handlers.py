@@ -74,7 +74,8 @@ def cmd_radio(args: argparse.Namespace) -> int:
         from cli.radio_ctl import cmd_radio_ctl
 
         return cmd_radio_ctl(args)
-    from swarmnet.runtime.radio import RadioConfig, RadioProcess
+    from swarmnet.runtime.radio import RadioProcess
+    from swarmnet.runtime.radio_config import RadioConfig
 
     inbox, scenario = _start_process(args, "radio")
     lockstep = args.clock == "lockstep"

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Literal
 
 from swarmnet.runtime.credentials import RunSecurity
-from swarmnet.runtime.radio import shard_token
+from swarmnet.runtime.radio_config import shard_token
 
 ClockMode = Literal["realtime", "lockstep"]
 MAX_ROUTERS = 64

@@ -51,27 +51,29 @@ start tick. Each shard publishes its own counters on ``radio/stats/<k>`` (reader
 only shard 0 publishes radio events, which every shard applies alike.
 
 Measurements: with ``decision_log`` the radio writes every decision (sender, receiver, seq,
-stamp, scheduled delivery time or drop reason) to a CSV file at exit; tests join it with the
-UAVs' ``probe_log`` to measure delay excess and to prove Zenoh lost nothing.
+stamp, scheduled delivery time or drop reason) to a CSV file at exit
+(``swarmnet.runtime.radio_decision_log``); tests join it with the UAVs' ``probe_log`` to
+measure delay excess and to prove Zenoh lost nothing. The options and the shards' share of
+receivers are in ``swarmnet.runtime.radio_config``.
 """
 
 from __future__ import annotations
 
-import csv
 import logging
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED, Stopped
-from swarmnet.radio.channel import Delivery, RadioChannel
-from swarmnet.radio.coalesce import LEAD_S, OneBatchPerLoop
+from swarmnet.radio.channel import RadioChannel
+from swarmnet.radio.coalesce import OneBatchPerLoop
 from swarmnet.radio.relay import MAX_FRAMES_PER_TICK, RadioRelay
 from swarmnet.radio.schedule import RadioEvent
 from swarmnet.runtime.clock import FrameGate, RealtimeClock
 from swarmnet.runtime.lost_link import HEARTBEAT_S
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
-from swarmnet.runtime.timing import RX_WINDOW_S, step_phase_s
+from swarmnet.runtime.radio_config import RadioConfig, shard_share, shard_token
+from swarmnet.runtime.radio_decision_log import DecisionLog
+from swarmnet.runtime.timing import step_phase_s
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
 from swarmnet.transport.messages import (
@@ -79,75 +81,12 @@ from swarmnet.transport.messages import (
     RadioControl,
     RadioStats,
     RunEvent,
-    RxBatch,
     TxFrame,
 )
 from swarmnet.transport.rejects import RejectCounter
 from swarmnet.transport.zenoh import ZenohBus
 
 _log = logging.getLogger(__name__)
-
-
-RELEASE_AT = ("receiver", "radio")
-
-
-@dataclass(frozen=True)
-class RadioConfig:
-    """How a radio process runs (``swarm radio`` options)."""
-
-    run: str
-    lockstep: bool = False
-    rate_hz: float = 100.0
-    """Realtime emulator tick rate."""
-    stats_period_s: float = 1.0
-    linger_s: float = 1.0
-    """Realtime: keep relaying this long past the scenario's end (late frames)."""
-    start_timeout_s: float = 60.0
-    """Realtime: start without the missing processes after this long; lockstep: give up."""
-    start_delay_s: float = 0.5
-    """Realtime: the epoch lies this far after the start decision (the tick must arrive)."""
-    await_services: tuple[str, ...] = ()
-    """Realtime: service tokens (``keys.service_alive``) to wait for besides the UAVs."""
-    silence_timeout_s: float = 30.0
-    """Lockstep: no tick and no frame for this long means the run is gone."""
-    watch_pid: int | None = None
-    decision_log: Path | None = None
-    """Write every channel decision to this CSV file at exit (measurement mode)."""
-    epoch: float | None = None
-    """Realtime: the run's epoch, known already (a radio restarted by the supervisor): tick on
-    that timeline at once instead of waiting for the UAVs and starting a run."""
-    release_at: str = "receiver"
-    """Realtime: ``"receiver"`` sends deliveries ahead with their times for the UAV to hold;
-    ``"radio"`` puts each when it falls due (see the module docstring)."""
-    shard: int = 0
-    shards: int = 1
-    """This process is shard ``shard`` of ``shards`` (see the module docstring)."""
-    batch_lead_s: float | None = LEAD_S
-    """Realtime, ``release_at="receiver"``: put a receiver's late entries once a loop, this
-    long (plus up to a tick) before it steps (``swarmnet.radio.coalesce``); ``None``: every
-    tick's decisions at once."""
-    uav_rx_window_s: float = RX_WINDOW_S
-    """The UAVs' ``--rx-window`` (their step phases follow from it)."""
-
-    def __post_init__(self) -> None:
-        if not 1 <= self.shards <= 1024:
-            raise ValueError(f"shards: must be in 1..1024, got {self.shards}")
-        if not 0 <= self.shard < self.shards:
-            raise ValueError(f"shard: must be in 0..{self.shards - 1}, got {self.shard}")
-        if not 0 < self.rate_hz <= 10_000:
-            raise ValueError(f"rate_hz: must be in (0, 10000], got {self.rate_hz}")
-        if self.release_at not in RELEASE_AT:
-            raise ValueError(f"release_at: must be receiver or radio, got {self.release_at!r}")
-
-
-def shard_share(uav_ids: tuple[int, ...], shard: int, shards: int) -> frozenset[int]:
-    """The receivers shard ``shard`` of ``shards`` decides for: every ``shards``-th UAV."""
-    return frozenset(uav for i, uav in enumerate(uav_ids) if i % shards == shard)
-
-
-def shard_token(shard: int, shards: int) -> str:
-    """The service token of a radio shard: ``radio`` unsharded, ``radio<k>`` sharded."""
-    return "radio" if shards == 1 else f"radio{shard}"
 
 
 @dataclass(frozen=True, slots=True)
@@ -183,19 +122,18 @@ class RadioProcess:
     _last_sim_t: float = 0.0
     _tick_rejects: RejectCounter = field(default_factory=RejectCounter)
     _event_seq: int = 0
-    _decisions: list[tuple[int, int, int, float, float, float, str]] = field(default_factory=list)
     _listeners: set[int] = field(default_factory=set)
     """Realtime: the UAVs that get a heartbeat batch (every UAV of the run, minus the gone)."""
-    _arrived: dict[tuple[int, int], float] = field(default_factory=dict)
-    _puts: list[tuple[int, int, float, float]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         cfg = self.config
         self._mine = shard_share(self.scenario.uav_ids, cfg.shard, cfg.shards)
         """The UAVs this process decides for and delivers to (all of them unless sharded)."""
         self.channel = RadioChannel(self.scenario.radio, self.scenario.seed)
-        measuring = self.config.decision_log is not None
-        hook = self._on_frame if self.config.lockstep or measuring else None
+        path = self.config.decision_log
+        self._measure = None if path is None else DecisionLog(path, self.clock)
+        measure = self._measure
+        hook = self._on_frame if self.config.lockstep or measure is not None else None
         send_ahead = not self.config.lockstep and self.config.release_at == "receiver"
         self.relay = RadioRelay(
             self.bus,
@@ -204,8 +142,8 @@ class RadioProcess:
             on_frame=hook,
             schedule=self.scenario.schedule,
             on_event=self._on_radio_event,
-            on_decision=self._on_decision if measuring else None,
-            on_put=self._on_put if measuring else None,
+            on_decision=None if measure is None else measure.on_decision,
+            on_put=None if measure is None else measure.on_put,
             send_ahead=send_ahead,
             coalesce=self._coalesce() if send_ahead else None,
             senders=frozenset(self.scenario.uav_ids),
@@ -228,9 +166,8 @@ class RadioProcess:
     # ------------------------------------------------------------------ handlers (Zenoh threads)
 
     def _on_frame(self, frame: TxFrame) -> None:
-        if self.config.decision_log is not None:
-            # Measurement: when the frame reached the radio (handler time, simulated clock).
-            self._arrived[(frame.uav_id, frame.seq)] = self.clock.now()
+        if self._measure is not None:
+            self._measure.on_frame(frame)
         if self.config.lockstep:
             self.inbox.put(_Frame(frame.uav_id, frame.stamp))
 
@@ -278,32 +215,6 @@ class RadioProcess:
         self._event_seq += 1
         self.bus.put(keys.events(self.config.run), codec.encode(msg))
 
-    def _on_decision(self, frame: TxFrame, receiver: int, d: Delivery) -> None:
-        outcome = " ".join(repr(at) for at in d.deliver_at) if d.reason is None else d.reason
-        arrived = self._arrived.get((frame.uav_id, frame.seq), math.nan)
-        now = self.clock.now()
-        self._decisions.append(
-            (frame.uav_id, receiver, frame.seq, frame.stamp, arrived, now, outcome)
-        )
-
-    def _on_put(self, batch: RxBatch) -> None:
-        self._puts.append((batch.receiver, batch.seq, batch.stamp, self.clock.now()))
-
-    def _write_decisions(self) -> None:
-        path = self.config.decision_log
-        if path is None:
-            return
-        with path.open("w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow(
-                ["sender", "receiver", "seq", "stamp", "arrived", "decided", "deliver_at_or_reason"]
-            )
-            writer.writerows(self._decisions)
-        with path.with_suffix(".puts.csv").open("w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow(["receiver", "batch_seq", "tick", "put_done"])
-            writer.writerows(self._puts)
-
     def _on_alive(self, key: str) -> None:
         name = keys.token_name(key)
         if name is not None:
@@ -335,7 +246,8 @@ class RadioProcess:
             _log.info("radio stopping: %s", stop)
         finally:
             self.relay.close()
-            self._write_decisions()
+            if self._measure is not None:
+                self._measure.write()
         self._publish_stats(final=True)
         return code
 

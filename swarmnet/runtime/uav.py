@@ -47,14 +47,13 @@ import logging
 import math
 import os
 from collections import Counter
-from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 from swarmnet.core.column_agent import COLUMNS_FROM_UAVS, ColumnAgent
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.reach_guard_columns import ColumnGuard
 from swarmnet.errors import ConfigError
-from swarmnet.exit_codes import EXIT_INFRASTRUCTURE, EXIT_OK, EXIT_ORPHANED, Stopped
+from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED, Stopped
 from swarmnet.node import UavNode
 from swarmnet.runtime.clock import Clock, LockstepClock, RealtimeClock
 from swarmnet.runtime.inbox_guard import bounded_hold, inbox_rejects
@@ -67,6 +66,7 @@ from swarmnet.runtime.uav_link import TruthRepeats, follow_link
 from swarmnet.runtime.uav_publish import UavPublisher
 from swarmnet.runtime.uav_rx import Chunk, RadioInbox, Rx, hear_all
 from swarmnet.runtime.uav_truth import ProbeRow, write_probe
+from swarmnet.runtime.uav_waits import TickAtLeast, UavWaits, has_epoch
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys
 from swarmnet.transport.messages import (
@@ -92,18 +92,6 @@ class _Wake:
 _WAKE = _Wake()
 
 
-def _has_epoch(tick: ClockTick) -> bool:
-    return tick.epoch is not None
-
-
-@dataclass(frozen=True)
-class _TickAtLeast:
-    k: int
-
-    def __call__(self, tick: ClockTick) -> bool:
-        return tick.tick >= self.k
-
-
 def check_uav_id(scenario: Scenario, uav_id: int) -> None:
     """``ConfigError`` naming ``--id`` unless ``uav_id`` is one of the scenario's UAVs."""
     if uav_id not in scenario.uav_ids:
@@ -112,7 +100,7 @@ def check_uav_id(scenario: Scenario, uav_id: int) -> None:
 
 
 @dataclass
-class UavProcess:
+class UavProcess(UavWaits):
     """One UAV as an OS process: its ``UavNode`` flown loop by loop over Zenoh, hearing the
     radio's batches, publishing odometry, truth and health, until the flight ends or the
     launcher is gone (``run`` returns the exit code)."""
@@ -222,7 +210,7 @@ class UavProcess:
 
     def _realtime(self) -> None:
         assert isinstance(self.clock, RealtimeClock)
-        start = self._wait_tick(_has_epoch, self.config.start_timeout_s)
+        start = self._wait_tick(has_epoch, self.config.start_timeout_s)
         assert start.epoch is not None
         self.clock.start(start.epoch)
         self.health = "ok"
@@ -283,7 +271,7 @@ class UavProcess:
         stats_every = max(1, round(self.scenario.swarm.loop_rate_hz))
         timeout = self.config.start_timeout_s
         for k in range(loops):
-            tick = self._wait_tick(_TickAtLeast(k), timeout)
+            tick = self._wait_tick(TickAtLeast(k), timeout)
             timeout = self.config.silence_timeout_s
             if tick.tick != k:
                 raise Stopped(EXIT_ORPHANED, f"clock jumped from tick {k} to {tick.tick}")
@@ -306,49 +294,6 @@ class UavProcess:
                 self._check_parent()
 
     # ------------------------------------------------------------------ waiting
-
-    def _inbox_items(self, timeout_s: float) -> Iterator[object]:
-        """What arrives, until ``timeout_s`` of waiting in vain in all; a stop signal raises.
-
-        The launcher is checked every 0.25 s of quiet.
-        """
-        waited = 0.0
-        while waited < timeout_s:
-            item = self.inbox.get(min(0.25, timeout_s - waited))
-            if item is None:
-                waited += 0.25
-                self._check_parent()
-            elif isinstance(item, Stop):
-                raise Stopped(EXIT_OK, f"signal {item.reason}")
-            else:
-                yield item
-
-    def _wait_tick(self, accept: Callable[[ClockTick], bool], timeout_s: float) -> ClockTick:
-        """The next tick ``accept`` takes; batches that arrive meanwhile are kept for later."""
-        for item in self._inbox_items(timeout_s):
-            if isinstance(item, ClockTick):
-                self._check_dropped(item)
-                if accept(item):
-                    return item
-            elif isinstance(item, Rx):
-                self.backlog.append(item)
-        raise Stopped(EXIT_ORPHANED, f"no clock tick for {timeout_s:g} s")
-
-    def _wait_batch(self, t: float) -> Rx:
-        """Lockstep: this tick's batch (stamp ``t``); re-sent ticks are checked for a drop."""
-        for i, rx in enumerate(self.backlog):
-            if rx.batch.stamp == t:
-                del self.backlog[: i + 1]
-                return rx
-        timeout_s = self.config.silence_timeout_s
-        for item in self._inbox_items(timeout_s):
-            if isinstance(item, ClockTick):
-                self._check_dropped(item)
-            elif isinstance(item, Rx) and item.batch.stamp == t:
-                return item
-            # A batch of an earlier tick cannot come after that tick's own (one publisher,
-            # in order); anything else is stale and dropped.
-        raise Stopped(EXIT_ORPHANED, f"no radio batch for t={t:g} in {timeout_s:g} s")
 
     def _collect_until(self, deadline: float, heard: list[Chunk]) -> None:
         """Realtime: take in batches and deliver held odometry at its time, until ``deadline``.
@@ -376,14 +321,6 @@ class UavProcess:
         follow_link(self.node, self.link, self.scenario.lost_link, self._goal, t)
         again = self.repeats.due(self.link, self.truths, self.scenario, self.uav_id, t)
         self.publish.truths_again(again)  # what a dead router may have swallowed
-
-    def _check_dropped(self, tick: ClockTick) -> None:
-        if tick.live is not None and self.uav_id not in tick.live:
-            raise Stopped(EXIT_INFRASTRUCTURE, f"dropped by the clock at tick {tick.tick}")
-
-    def _check_parent(self) -> None:
-        if self._watch.gone():
-            raise Stopped(EXIT_ORPHANED, "launcher gone")
 
     # ------------------------------------------------------------------ publishing
 

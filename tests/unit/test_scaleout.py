@@ -20,7 +20,7 @@ from swarmnet.radio.params import BurstParams, DelayParams, LossParams, QueuePar
 from swarmnet.radio.relay import RadioRelay
 from swarmnet.runtime.credentials import RunSecurity, create_run_credentials, load_identity
 from swarmnet.runtime.layout import LaunchOptions, RunLayout, check_layout
-from swarmnet.runtime.radio import shard_share, shard_token
+from swarmnet.runtime.radio_config import shard_share, shard_token
 from swarmnet.runtime.radio_totals import RadioTotals
 from swarmnet.transport import keys
 from swarmnet.transport.codec import decode, encode
