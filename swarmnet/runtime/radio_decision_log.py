@@ -29,10 +29,12 @@ class DecisionLog:
     _puts: list[tuple[int, int, float, float]] = field(default_factory=list)
 
     def on_frame(self, frame: TxFrame) -> None:
+        """The relay heard ``frame`` (on Zenoh's thread)."""
         # Measurement: when the frame reached the radio (handler time, simulated clock).
         self._arrived[(frame.uav_id, frame.seq)] = self.clock.now()
 
     def on_decision(self, frame: TxFrame, receiver: int, d: Delivery) -> None:
+        """The channel decided ``frame`` for ``receiver``: delivery times or drop reason."""
         outcome = " ".join(repr(at) for at in d.deliver_at) if d.reason is None else d.reason
         arrived = self._arrived.get((frame.uav_id, frame.seq), math.nan)
         now = self.clock.now()
@@ -41,9 +43,11 @@ class DecisionLog:
         )
 
     def on_put(self, batch: RxBatch) -> None:
+        """The relay put ``batch`` on Zenoh."""
         self._puts.append((batch.receiver, batch.seq, batch.stamp, self.clock.now()))
 
     def write(self) -> None:
+        """Both CSV files (at exit)."""
         path = self.path
         with path.open("w", newline="") as f:
             writer = csv.writer(f)

@@ -19,11 +19,14 @@ from swarmnet.transport.messages import ClockTick
 
 
 def has_epoch(tick: ClockTick) -> bool:
+    """A start tick (realtime: the run's epoch)."""
     return tick.epoch is not None
 
 
 @dataclass(frozen=True)
 class TickAtLeast:
+    """Lockstep: a tick numbered ``k`` or later."""
+
     k: int
 
     def __call__(self, tick: ClockTick) -> bool:
