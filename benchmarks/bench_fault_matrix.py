@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -135,13 +136,17 @@ def main() -> int:
     args = parser.parse_args()
     base = args.out or Path(tempfile.mkdtemp(prefix="fault-matrix-"))
     base.mkdir(parents=True, exist_ok=True)
-    print("| fault | survived (outcome) | collisions | goal reached | recording lost | exit |")
-    print("|---|---|---|---|---|---|")
-    for i, (name, sets) in enumerate(ROWS):
-        out = base / f"row{i}"
-        code = _run(out, args.duration, sets)
-        print(_row(name, out, code), flush=True)
-    print(_launcher_kill(base / "launcher", args.duration), flush=True)
+    try:
+        print("| fault | survived (outcome) | collisions | goal reached | recording lost | exit |")
+        print("|---|---|---|---|---|---|")
+        for i, (name, sets) in enumerate(ROWS):
+            out = base / f"row{i}"
+            code = _run(out, args.duration, sets)
+            print(_row(name, out, code), flush=True)
+        print(_launcher_kill(base / "launcher", args.duration), flush=True)
+    finally:
+        if args.out is None:  # only --out keeps the run folders
+            shutil.rmtree(base, ignore_errors=True)
     return 0
 
 

@@ -386,6 +386,7 @@ def real_run(n: int, duration: float, extra: tuple[str, ...] = ()) -> RealRun:
     """A realtime ``swarm run`` of ``n`` UAVs, sampled between airborne and near the end."""
     import contextlib
     import json
+    import shutil
     import signal
     import subprocess
     import sys
@@ -420,12 +421,16 @@ def real_run(n: int, duration: float, extra: tuple[str, ...] = ()) -> RealRun:
         t1 = thread_samples(pids)
         wall = time.monotonic() - w0
         proc.wait(timeout=duration + 120)
+        timing: dict[str, float] = {}
+        with contextlib.suppress(OSError, ValueError):
+            timing = json.loads((out / "metrics.json").read_text()).get("timing", {})
     finally:
         if proc.poll() is None:
             for pid in [proc.pid, *descendants(proc.pid)]:
                 with contextlib.suppress(ProcessLookupError):
                     os.kill(pid, signal.SIGKILL)
             proc.wait(timeout=10)
+        shutil.rmtree(out, ignore_errors=True)  # the run folder (recording, logs): not kept
     loops = wall * 10.0 * n
     uavs = set(classes["uav"])
     services: dict[str, ThreadSample] = {}
@@ -437,9 +442,6 @@ def real_run(n: int, duration: float, extra: tuple[str, ...] = ()) -> RealRun:
             services[cls] = services[cls].plus(delta) if cls in services else delta
     threads = by_thread_group({k: v for k, v in t0.items() if k[0] in uavs},
                               {k: v for k, v in t1.items() if k[0] in uavs})  # fmt: skip
-    timing: dict[str, float] = {}
-    with contextlib.suppress(OSError, ValueError):
-        timing = json.loads((out / "metrics.json").read_text()).get("timing", {})
     return RealRun(
         cores={name: (c1[name] - c0[name]) / wall for name in classes},
         uav_us=(c1["uav"] - c0["uav"]) / loops * 1e6,
