@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from swarmnet.record.graph_arrays import IdLists
+from swarmnet.record.link_keys import IdLists
 
 _SHIFT = 32
 _LOW = (1 << _SHIFT) - 1  # ids are 0..9999 (transport), receivers indices below 2^31
