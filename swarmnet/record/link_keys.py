@@ -17,6 +17,7 @@ from typing import Final
 import numpy as np
 
 from swarmnet.radio_graph import Pair
+from swarmnet.record import text_compiled
 
 SHIFT: Final = 32
 MAX_ID: Final = (1 << 31) - 1
@@ -159,7 +160,13 @@ def directed(lists: IdLists, rank: Ranks) -> np.ndarray:
 
 def split(keys: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
     """(mutual, one-way) unordered keys, each sorted, of sorted unique directed ``keys`` of
-    ranks < ``m``: ``radio_graph.links``."""
+    ranks < ``m``: ``radio_graph.links``. A large graph in a run that loaded numba: the
+    compiled twin (``text_compiled.split_links``, the same keys)."""
+    if m * m <= DENSE_PAIRS and len(keys) >= text_compiled.MIN_COMPILED:
+        twin = text_compiled.kernel("split_links")
+        if twin is not None:
+            mutual, one_way = twin(keys, m)
+            return mutual, one_way
     a, b = keys >> SHIFT, keys & MAX_ID
     if m * m > DENSE_PAIRS:
         both = member((b << SHIFT) | a, keys)

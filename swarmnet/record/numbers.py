@@ -7,6 +7,8 @@ from typing import Final
 
 import numpy as np
 
+from swarmnet.record import text_compiled
+
 _COMMA: Final = ord(",")
 _ZERO: Final = ord("0")
 TABLE_DIGITS: Final = 5
@@ -50,7 +52,12 @@ def int_text(values: np.ndarray, *, starts: bool = True) -> tuple[bytes, np.ndar
     if top >= 10**TABLE_DIGITS:
         return _digit_text(v)
     digits = max(1, len(str(top)))
-    _, lengths = _table(digits)
+    rows, lengths = _table(digits)
+    if len(v) >= text_compiled.MIN_COMPILED:
+        twin = text_compiled.kernel("table_text")
+        if twin is not None:  # a large run that loaded numba: one pass, the same bytes
+            text, at = twin(v, rows, lengths, starts)
+            return text.tobytes(), at
     at = np.zeros(len(v) + 1 if starts else 0, np.int64)
     if starts:
         np.cumsum(lengths[v], out=at[1:])

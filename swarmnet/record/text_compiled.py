@@ -1,0 +1,100 @@
+"""Compiled twins of the recorder's two costliest array passes, for runs that loaded numba.
+
+:func:`split_links` is ``link_keys.split`` (its bitmap case) and :func:`table_text`
+``numbers.int_text`` (its table case) written as plain loops: one pass over the keys or the
+ids instead of numpy's several (shifts, masks, scatter, gather, compress, each a temporary).
+They are compiled by numba as one family through ``swarmnet.sim.compiled`` (no fastmath;
+integers only, so nothing rounds), and only in a process that has already imported numba (a
+large ``swarm sim`` run, whose flocking kernels load it): a recording never pays numba's
+loading itself, and a UAV process or a small run keeps the numpy path, which stays the
+reference (``tests/unit/test_record_compiled.py`` holds the two equal byte for byte) and the
+fallback with ``SWARMNET_JIT=0``. Arrays shorter than :data:`MIN_COMPILED` keep numpy too: a
+9-UAV multirotor run (numba loaded) never compiles these for a few dozen ids.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from typing import Any, Final
+
+import numpy as np
+
+SHIFT: Final = 32
+LOW_BITS: Final = (1 << 31) - 1
+"""``link_keys.SHIFT`` and ``MAX_ID`` (a key's two ids), repeated: this module imports nothing
+of the recorder's, so its source alone keys the compiled cache."""
+
+MIN_COMPILED: Final = 4096
+"""Arrays shorter than this keep the numpy path (a 100-UAV loop's ids are ~1,000)."""
+
+
+def split_links(keys: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """``link_keys.split(keys, m)`` for ``m * m <= DENSE_PAIRS``: (mutual, one-way) unordered
+    keys, each sorted, of sorted unique directed ``keys`` of ranks < ``m``."""
+    n = len(keys)
+    bitmap = np.zeros(m * m, np.bool_)
+    for k in range(n):
+        bitmap[(keys[k] >> SHIFT) * m + (keys[k] & LOW_BITS)] = True
+    mutual = np.empty(n, np.int64)
+    one_way = np.empty(n, np.int64)
+    n_mutual = 0
+    n_one_way = 0
+    for k in range(n):
+        a = keys[k] >> SHIFT
+        b = keys[k] & LOW_BITS
+        if bitmap[b * m + a]:
+            if a < b:  # a mutual link once, from its smaller end (keys sorted: mutual is)
+                mutual[n_mutual] = keys[k]
+                n_mutual += 1
+        else:
+            lo, hi = (a, b) if a < b else (b, a)
+            one_way[n_one_way] = (lo << SHIFT) | hi
+            n_one_way += 1
+    return mutual[:n_mutual].copy(), np.sort(one_way[:n_one_way])
+
+
+def table_text(
+    values: np.ndarray, rows: np.ndarray, lengths: np.ndarray, starts: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """``numbers.int_text``'s table case: the uint8 text of ``values`` (each its row of
+    ``rows``, ``lengths[v]`` bytes with the comma) and, with ``starts``, where each begins."""
+    n = len(values)
+    width = rows.shape[1]
+    total = 0
+    for k in range(n):
+        total += lengths[values[k]]
+    # Every row written whole (a fixed-length copy the compiler unrolls), the next one over
+    # its zero padding: ``width`` bytes of slack at the end, cut off.
+    text = np.empty(total + width, np.uint8)
+    at = np.zeros(n + 1 if starts else 0, np.int64)
+    end = 0
+    for k in range(n):
+        v = values[k]
+        for j in range(width):
+            text[end + j] = rows[v, j]
+        end += lengths[v]
+        if starts:
+            at[k + 1] = end
+    return text[:total], at
+
+
+FAMILY: Final = (split_links, table_text)
+_KERNELS: dict[str, Callable[..., Any]] = {}
+
+
+def kernel(name: str) -> Callable[..., Any] | None:
+    """The compiled twin ``name`` of this family, or None: numba not imported by the run (yet),
+    or compiling off (``SWARMNET_JIT=0``)."""
+    made = _KERNELS.get(name)
+    if made is not None:
+        return made
+    if "numba" not in sys.modules:  # the run did not load numba: not worth loading it here
+        return None
+    from swarmnet.sim import compiled  # only in a run that has the simulator loaded
+
+    twins = compiled.twins_once(FAMILY)
+    if twins is None:
+        return None
+    _KERNELS.update(twins)
+    return _KERNELS[name]
