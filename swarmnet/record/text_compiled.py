@@ -3,19 +3,19 @@
 :func:`split_links` is ``link_keys.split`` (its bitmap case) and :func:`table_text`
 ``numbers.int_text`` (its table case) written as plain loops: one pass over the keys or the
 ids instead of numpy's several (shifts, masks, scatter, gather, compress, each a temporary).
-They are compiled by numba as one family through ``swarmnet.sim.compiled`` (no fastmath;
-integers only, so nothing rounds), and only in a process that has already imported numba (a
-large ``swarm sim`` run, whose flocking kernels load it): a recording never pays numba's
-loading itself, and a UAV process or a small run keeps the numpy path, which stays the
-reference (``tests/unit/test_record_compiled.py`` holds the two equal byte for byte) and the
-fallback with ``SWARMNET_JIT=0``. Arrays shorter than :data:`MIN_COMPILED` keep numpy too: a
-9-UAV multirotor run (numba loaded) never compiles these for a few dozen ids.
+The simulator compiles them as one family through ``swarmnet.sim.compiled`` (no fastmath;
+integers only, so nothing rounds) and hands them over (:func:`install`) only in a run that
+loaded numba for its own kernels (a large ``swarm sim``; the recorder, a layer below, imports
+neither): a recording never pays numba's loading itself, and a UAV process, ``swarm record``
+or a small run keeps the numpy path, which stays the reference
+(``tests/unit/test_record_compiled.py`` holds the two equal byte for byte) and the fallback
+with ``SWARMNET_JIT=0``. Arrays shorter than :data:`MIN_COMPILED` keep numpy too: a 9-UAV
+multirotor run (numba loaded) never runs these for a few dozen ids.
 """
 
 from __future__ import annotations
 
-import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any, Final
 
 import numpy as np
@@ -83,18 +83,17 @@ FAMILY: Final = (split_links, table_text)
 _KERNELS: dict[str, Callable[..., Any]] = {}
 
 
-def kernel(name: str) -> Callable[..., Any] | None:
-    """The compiled twin ``name`` of this family, or None: numba not imported by the run (yet),
-    or compiling off (``SWARMNET_JIT=0``)."""
-    made = _KERNELS.get(name)
-    if made is not None:
-        return made
-    if "numba" not in sys.modules:  # the run did not load numba: not worth loading it here
-        return None
-    from swarmnet.sim import compiled  # only in a run that has the simulator loaded
+def install(twins: Mapping[str, Callable[..., Any]]) -> None:
+    """Take ``twins`` (this family compiled, by name) for the rest of the process: the
+    simulator calls it (``swarmnet.sim.record_compiled``) in a run that loaded numba."""
+    _KERNELS.update({name: twins[name] for name in (f.__name__ for f in FAMILY)})
 
-    twins = compiled.twins_once(FAMILY)
-    if twins is None:
-        return None
-    _KERNELS.update(twins)
-    return _KERNELS[name]
+
+def uninstall() -> None:
+    """Back to the numpy path (tests)."""
+    _KERNELS.clear()
+
+
+def kernel(name: str) -> Callable[..., Any] | None:
+    """The compiled twin ``name``, or None (not installed: the numpy path)."""
+    return _KERNELS.get(name)

@@ -29,7 +29,7 @@ from swarmnet.radio.channel import RadioChannel
 from swarmnet.radio.schedule import RadioEvent
 from swarmnet.record import RunRecorder
 from swarmnet.scenario import Scenario
-from swarmnet.sim import flock_compiled
+from swarmnet.sim import flock_compiled, record_compiled
 from swarmnet.sim.fleet import Fleet
 from swarmnet.sim.odometry import BatchOdometry
 from swarmnet.sim.radio import BatchRadio, Delivered
@@ -70,6 +70,8 @@ def simulate(
     )
     # With numba loaded for it, the radio's and the tables' kernels load in ~10 ms more.
     jit = flock is not None
+    if jit and recorder is not None:  # the recorder's twins with numba loaded (engineer B)
+        record_compiled.install()
     radio = BatchRadio(channel, ids, scenario.schedule, radio_event, compiled=jit)
     rank = radio.rank
     sorted_ids = np.asarray(ids, np.int64)[np.argsort(rank)]

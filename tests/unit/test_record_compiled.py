@@ -1,19 +1,20 @@
 """The recorder's compiled twins (``swarmnet.record.text_compiled``) write what the numpy path
 writes, byte for byte: the graph's link split and the ids' text, on the arrays a large loop
 has (symmetric tables, a few one-way links, ids up to 4 and 5 digits, empty lists), and the
-recorder takes them only in a process that loaded numba."""
+recorder takes them only when the simulator installs them."""
 
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
 
 from swarmnet.record import link_keys, numbers, text_compiled
-from swarmnet.sim import compiled
+from swarmnet.sim import compiled, record_compiled
 
 pytestmark = pytest.mark.skipif(
     not compiled.enabled(), reason="numba is not installed or SWARMNET_JIT=0"
@@ -22,6 +23,13 @@ pytestmark = pytest.mark.skipif(
 
 def _numpy_only(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(text_compiled, "kernel", lambda name: None)
+
+
+@pytest.fixture(autouse=True)
+def _twins_installed() -> Iterator[None]:
+    assert record_compiled.install()
+    yield
+    text_compiled.uninstall()
 
 
 def _directed_keys(rng: np.random.Generator, m: int, e: int, one_way: float) -> np.ndarray:
@@ -63,9 +71,8 @@ def test_ids_text_twin_is_the_numpy_text(
     rng = np.random.default_rng(seed)
     values = rng.integers(0, top, 20_000)
     values[:3] = (0, top - 1, 0)
-    assert compiled.twins_once(text_compiled.FAMILY) is not None  # numba imported
     got = numbers.int_text(values, starts=starts)
-    assert text_compiled.kernel("table_text") is not None  # numba imported: the twin ran
+    assert text_compiled.kernel("table_text") is not None  # the twin ran
     _numpy_only(monkeypatch)
     want = numbers.int_text(values, starts=starts)
     assert got[0] == want[0]
@@ -74,8 +81,8 @@ def test_ids_text_twin_is_the_numpy_text(
 
 
 def test_the_recorder_takes_the_twins_only_where_numba_is_loaded() -> None:
-    """A fresh process that never imports numba: ``kernel`` is None (the numpy path), and
-    numba is still not imported after asking."""
+    """A fresh process (a UAV process, ``swarm record``, a small run): ``kernel`` is None
+    (the numpy path) until the simulator installs the twins, and numba is not imported."""
     code = (
         "import sys\n"
         "from swarmnet.record import text_compiled\n"
