@@ -96,6 +96,11 @@ class Ranks:
             self._table = np.full(top + 1, -1, np.int64)
             self._table[known] = np.arange(len(known))
 
+    @property
+    def table(self) -> np.ndarray | None:
+        """The dense lookup table (id -> rank, -1: not known), or None (ids too large)."""
+        return self._table
+
     def __call__(self, ids: np.ndarray) -> np.ndarray:
         if self._table is not None:
             return self._table[ids]
@@ -138,6 +143,11 @@ def contains(keys: np.ndarray, values: np.ndarray, m: int) -> np.ndarray:
     A bitmap of the m x m pairs is one scatter and one gather; a search is ~10x slower."""
     if m * m > DENSE_PAIRS:
         return member(values, keys)
+    if len(keys) + len(values) >= text_compiled.MIN_COMPILED:
+        twin = text_compiled.kernel("contains_dense")
+        if twin is not None:
+            found: np.ndarray = twin(keys, values, m)
+            return found
     bitmap = np.zeros(m * m, bool)
     bitmap[(keys >> SHIFT) * m + (keys & MAX_ID)] = True
     return bitmap[(values >> SHIFT) * m + (values & MAX_ID)]
@@ -151,6 +161,11 @@ def minus(a: np.ndarray, b: np.ndarray, m: int) -> np.ndarray:
 def directed(lists: IdLists, rank: Ranks) -> np.ndarray:
     """Sorted unique directed keys ``rank(i) << 32 | rank(j)``: i holds (or heard) j, both
     known, i != j. Ranks sort as ids do, so keys sort as the pairs of ids."""
+    if rank.table is not None and len(lists.ids) >= text_compiled.MIN_COMPILED:
+        twin = text_compiled.kernel("directed_keys")
+        if twin is not None:
+            keys: np.ndarray = twin(lists.owners, lists.bounds, lists.ids, rank.table)
+            return keys
     src, dst = rank(lists.sources()), rank(lists.ids)
     keep = (src >= 0) & (dst >= 0) & (src != dst)
     if not keep.all():  # usually every entry is kept: no copies then

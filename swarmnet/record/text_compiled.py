@@ -1,8 +1,10 @@
-"""Compiled twins of the recorder's two costliest array passes, for runs that loaded numba.
+"""Compiled twins of the recorder's costliest array passes, for runs that loaded numba.
 
-:func:`split_links` is ``link_keys.split`` (its bitmap case) and :func:`table_text`
-``numbers.int_text`` (its table case) written as plain loops: one pass over the keys or the
-ids instead of numpy's several (shifts, masks, scatter, gather, compress, each a temporary).
+:func:`split_links` is ``link_keys.split`` (its bitmap case), :func:`directed_keys`
+``link_keys.directed`` (dense ranks), :func:`contains_dense` ``link_keys.contains`` (bitmap
+case) and :func:`table_text` ``numbers.int_text`` (its table case), written as plain loops:
+one pass over the keys or the ids instead of numpy's several (shifts, masks, scatter,
+gather, compress, each a temporary).
 The simulator compiles them as one family through ``swarmnet.sim.compiled`` (no fastmath;
 integers only, so nothing rounds) and hands them over (:func:`install`) only in a run that
 loaded numba for its own kernels (a large ``swarm sim``; the recorder, a layer below, imports
@@ -79,7 +81,52 @@ def table_text(
     return text[:total], at
 
 
-FAMILY: Final = (split_links, table_text)
+def directed_keys(
+    owners: np.ndarray, bounds: np.ndarray, ids: np.ndarray, table: np.ndarray
+) -> np.ndarray:
+    """``link_keys.directed`` through a dense rank ``table`` (``Ranks.table``): sorted unique
+    keys ``rank(i) << 32 | rank(j)`` of i holding j, both known, i != j."""
+    keys = np.empty(len(ids), np.int64)
+    n = 0
+    ascending = True
+    last = -1
+    for k in range(len(owners)):
+        src = table[owners[k]]
+        if src < 0:
+            continue
+        for e in range(bounds[k], bounds[k + 1]):
+            dst = table[ids[e]]
+            if dst < 0 or dst == src:
+                continue
+            key = (src << SHIFT) | dst
+            if key <= last:
+                ascending = False
+            last = key
+            keys[n] = key
+            n += 1
+    if ascending:  # a table's entries by owner, then id: the usual loop, no sort
+        return keys[:n].copy()
+    ordered = np.sort(keys[:n])
+    kept = 0
+    for k in range(n):
+        if k == 0 or ordered[k] != ordered[k - 1]:
+            ordered[kept] = ordered[k]
+            kept += 1
+    return ordered[:kept].copy()
+
+
+def contains_dense(keys: np.ndarray, values: np.ndarray, m: int) -> np.ndarray:
+    """``link_keys.contains`` for ``m * m <= DENSE_PAIRS``: which ``values`` are in ``keys``."""
+    bitmap = np.zeros(m * m, np.bool_)
+    for k in range(len(keys)):
+        bitmap[(keys[k] >> SHIFT) * m + (keys[k] & LOW_BITS)] = True
+    found = np.empty(len(values), np.bool_)
+    for k in range(len(values)):
+        found[k] = bitmap[(values[k] >> SHIFT) * m + (values[k] & LOW_BITS)]
+    return found
+
+
+FAMILY: Final = (split_links, table_text, directed_keys, contains_dense)
 _KERNELS: dict[str, Callable[..., Any]] = {}
 
 

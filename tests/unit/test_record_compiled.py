@@ -99,3 +99,32 @@ def test_the_recorder_takes_the_twins_only_where_numba_is_loaded() -> None:
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["True", "False"]
+
+
+@pytest.mark.parametrize(("seed", "shuffled", "unknown"), [(0, False, 0.0), (1, True, 0.05)])
+def test_directed_and_contains_twins_are_the_numpy_ones(
+    seed: int, shuffled: bool, unknown: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    rng = np.random.default_rng(seed)
+    known = np.unique(rng.integers(0, 5000, 900))
+    owners = np.union1d(known[::2], rng.integers(0, 5000, 100))  # some not known
+    lists = {}
+    for u in owners.tolist():
+        ids = rng.choice(known, rng.integers(0, 60), replace=False)
+        ids = ids if shuffled else np.sort(ids)
+        extra = rng.integers(5000, 6000, int(unknown * len(ids)))  # ids not known
+        lists[u] = [*ids.tolist(), *extra.tolist(), u]  # and itself: dropped
+    table = link_keys.IdLists.from_mapping(lists)
+    rank = link_keys.Ranks(known, table.owners, table.ids)
+    m = len(known)
+    got = link_keys.directed(table, rank)
+    values = _directed_keys(rng, m, 30_000, 0.2)
+    got_in = link_keys.contains(got, values, m)
+    assert text_compiled.kernel("directed_keys") is not None
+    _numpy_only(monkeypatch)
+    want = link_keys.directed(table, rank)
+    assert len(want) > text_compiled.MIN_COMPILED
+    assert got.dtype == want.dtype and got.tobytes() == want.tobytes()
+    want_in = link_keys.contains(want, values, m)
+    assert got_in.dtype == want_in.dtype and got_in.tobytes() == want_in.tobytes()
+    assert 0 < want_in.sum() < len(values)
