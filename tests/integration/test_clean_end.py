@@ -15,7 +15,10 @@ from pathlib import Path
 import pytest
 from conftest import SwarmProcess, cmdline, descendants, read_json, wait_gone
 
-pytestmark = [pytest.mark.multiprocess, pytest.mark.slow]
+# ``timing``: run alone, after the rest (scripts/test.sh). Its 64 UAV processes, each its own
+# session and so its own scheduling group, starting at once take the 2 cores from everything
+# beside them for ~15 s: a dashboard test's Ctrl-C beside it measured over 3 s to exit.
+pytestmark = [pytest.mark.multiprocess, pytest.mark.slow, pytest.mark.timing]
 
 SwarmCli = Callable[..., SwarmProcess]
 UAVS = 64
