@@ -153,6 +153,10 @@ def sim_times(text: str) -> list[float]:
     return [float(t) for t in re.findall(r"· t (\d+\.\d) s ·", text)]
 
 
+# ``timing``: these two measure how fast Ctrl-C ends `swarm dash` (3 s), so they run alone after
+# the rest (scripts/test.sh); in two clean-clone runs of the whole suite both took over 3 s beside
+# the other worker's tests, and passed alone, beside 3 busy loops and in a -v run of the suite.
+@pytest.mark.timing
 def test_swarm_dash_attaches_updates_and_exits_on_ctrl_c() -> None:
     with feeder("ptyrun") as port:
         term = Pty(
@@ -211,6 +215,10 @@ def test_a_normal_run_ends_with_every_uav_done_and_none_lost() -> None:
         term.kill()
 
 
+# ``timing``: these two measure how fast Ctrl-C ends `swarm dash` (3 s), so they run alone after
+# the rest (scripts/test.sh); in two clean-clone runs of the whole suite both took over 3 s beside
+# the other worker's tests, and passed alone, beside 3 busy loops and in a -v run of the suite.
+@pytest.mark.timing
 def test_swarm_dash_attaches_to_a_secure_swarm_run_by_its_run_id_alone(
     swarm_cli: Callable[..., SwarmProcess],
 ) -> None:
