@@ -6,7 +6,8 @@ import argparse
 
 
 def cmd_dash(args: argparse.Namespace) -> int:
-    """``swarm dash --connect ENDPOINT --run RUN [--scenario FILE]``: attach until Ctrl-C."""
+    """``swarm dash --connect ENDPOINT --run RUN [--scenario FILE]``: attach until Ctrl-C
+    (SIGINT) or SIGTERM, either of which ends it with 0 (``cli.leave_signals``)."""
     from cli.common import err, resolve_scenario_path
     from swarmnet.config import load_scenario
     from swarmnet.dashboard.live import run_dashboard
@@ -16,16 +17,22 @@ def cmd_dash(args: argparse.Namespace) -> int:
     scenario = None
     if args.scenario is not None:
         scenario = load_scenario(resolve_scenario_path(args.scenario))
+    from cli.leave_signals import interrupt_on_sigint_and_sigterm
     from cli.security_opts import client_config
 
     security = client_config(args, "monitor")  # read-only: it may put nothing
-    bus = ZenohBus(mode="client", connect=[args.connect], open_timeout_s=args.wait, extra=security)
-    try:
-        run_dashboard(bus, args.run, scenario, refresh_hz=args.refresh)
-    except KeyboardInterrupt:
-        pass  # the way to leave: a clean exit, not an error
-    finally:
-        bus.close()
+    # Ctrl-C must leave even where the dashboard inherited SIGINT ignored (a background job of
+    # a script: it then drew on after Ctrl-C until killed); also while it waits for the router.
+    with interrupt_on_sigint_and_sigterm():
+        bus = ZenohBus(
+            mode="client", connect=[args.connect], open_timeout_s=args.wait, extra=security
+        )
+        try:
+            run_dashboard(bus, args.run, scenario, refresh_hz=args.refresh)
+        except KeyboardInterrupt:
+            pass  # the way to leave: a clean exit, not an error
+        finally:
+            bus.close()
     err.print("dashboard closed")
     return EXIT_OK
 

@@ -17,7 +17,8 @@ from conftest import SwarmProcess, cmdline, descendants, read_json, wait_gone
 
 # ``timing``: run alone, after the rest (scripts/test.sh). Its 64 UAV processes, each its own
 # session and so its own scheduling group, starting at once take the 2 cores from everything
-# beside them for ~15 s: a dashboard test's Ctrl-C beside it measured over 3 s to exit.
+# beside them for ~15 s. (The dashboard tests' Ctrl-C that was late beside it was not its load:
+# `swarm dash` had inherited SIGINT ignored, see test_dashboard_pty.py.)
 pytestmark = [pytest.mark.multiprocess, pytest.mark.slow, pytest.mark.timing]
 
 SwarmCli = Callable[..., SwarmProcess]

@@ -65,14 +65,29 @@ FEEDER = textwrap.dedent(
 )
 
 
-class Pty:
-    """A process on a 100x30 pseudo-terminal whose output is collected as plain text."""
+# Sets SIGINT's disposition (argv[1]: SIG_DFL or SIG_IGN), then becomes the command: an ignored
+# signal stays ignored across exec, as in a background job that a script started (POSIX).
+WITH_SIGINT = (
+    "import os, signal, sys; signal.signal(signal.SIGINT, getattr(signal, sys.argv[1])); "
+    "os.execv(sys.executable, [sys.executable, *sys.argv[2:]])"
+)
 
-    def __init__(self, argv: list[str]) -> None:
+
+class Pty:
+    """A process on a 100x30 pseudo-terminal whose output is collected as plain text.
+
+    ``sigint``: the SIGINT disposition it starts with (``SIG_DFL`` as from an interactive
+    shell, ``SIG_IGN`` as a script's background job has it); ``None``: this process's own.
+    """
+
+    def __init__(self, argv: list[str], sigint: str | None = None) -> None:
         self.master, slave = os.openpty()
         fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 30, 100, 0, 0))
         env = {**os.environ, "TERM": "xterm-256color", "COLUMNS": "100", "LINES": "30"}
         env.pop("NO_COLOR", None)
+        if sigint is not None:
+            assert argv[0] == sys.executable, argv
+            argv = [sys.executable, "-c", WITH_SIGINT, sigint, *argv[1:]]
         self.proc = subprocess.Popen(
             argv,
             stdin=slave,
@@ -113,8 +128,10 @@ class Pty:
                 return pred(self.text)
         return False
 
-    def interrupt(self, timeout: float) -> int | None:
-        os.killpg(self.proc.pid, signal.SIGINT)
+    def interrupt(self, timeout: float, signum: int = signal.SIGINT) -> int | None:
+        """Send ``signum`` (Ctrl-C's SIGINT by default) to its group; its exit code, or None
+        if it is still running ``timeout`` seconds later."""
+        os.killpg(self.proc.pid, signum)
         deadline = time.monotonic() + timeout
         while self.proc.poll() is None and time.monotonic() < deadline:
             self.read_for(0.1)
@@ -153,11 +170,16 @@ def sim_times(text: str) -> list[float]:
     return [float(t) for t in re.findall(r"· t (\d+\.\d) s ·", text)]
 
 
-# ``timing``: these two measure how fast Ctrl-C ends `swarm dash` (3 s), so they run alone after
-# the rest (scripts/test.sh); in two clean-clone runs of the whole suite both took over 3 s beside
-# the other worker's tests, and passed alone, beside 3 busy loops and in a -v run of the suite.
-@pytest.mark.timing
-def test_swarm_dash_attaches_updates_and_exits_on_ctrl_c() -> None:
+# Started with SIGINT ignored (as every process of a suite run as a script's background job is),
+# `swarm dash` used to draw on after Ctrl-C: 3 of 4 clean-clone suite runs failed both Ctrl-C
+# tests here ("not gone 3 s after SIGINT"), which passed whenever started from a terminal.
+# SIGTERM leaves the same clean way (cli.leave_signals).
+@pytest.mark.parametrize(
+    ("sigint", "signum"),
+    [("SIG_DFL", signal.SIGINT), ("SIG_IGN", signal.SIGINT), ("SIG_DFL", signal.SIGTERM)],
+    ids=["ctrl-c", "ctrl-c-where-sigint-was-ignored", "sigterm"],
+)
+def test_swarm_dash_attaches_updates_and_exits_on_ctrl_c(sigint: str, signum: int) -> None:
     with feeder("ptyrun") as port:
         term = Pty(
             [
@@ -170,7 +192,8 @@ def test_swarm_dash_attaches_updates_and_exits_on_ctrl_c() -> None:
                 "--scenario",
                 "worlds/nav_planar_5.toml",
                 "--insecure",  # the feeder poses as three UAVs from one session
-            ]
+            ],
+            sigint=sigint,
         )
         try:
             # The table fills in: three UAVs alive (liveliness + truth), two still waiting.
@@ -180,7 +203,7 @@ def test_swarm_dash_attaches_updates_and_exits_on_ctrl_c() -> None:
             text = term.text
             assert re.search(r"^\s*2\s+\d+\.\d\s+4\.0\s+5\.0", text, re.M)  # uav 2's row
             assert re.search(r"sent\s+\d+", text) and "uav0 joined" in text
-            assert term.interrupt(timeout=3.0) == 0, term.text[-2000:]
+            assert term.interrupt(timeout=3.0, signum=signum) == 0, term.text[-2000:]
             assert "dashboard closed" in term.text and "Traceback" not in term.text
         finally:
             term.kill()
@@ -215,10 +238,6 @@ def test_a_normal_run_ends_with_every_uav_done_and_none_lost() -> None:
         term.kill()
 
 
-# ``timing``: these two measure how fast Ctrl-C ends `swarm dash` (3 s), so they run alone after
-# the rest (scripts/test.sh); in two clean-clone runs of the whole suite both took over 3 s beside
-# the other worker's tests, and passed alone, beside 3 busy loops and in a -v run of the suite.
-@pytest.mark.timing
 def test_swarm_dash_attaches_to_a_secure_swarm_run_by_its_run_id_alone(
     swarm_cli: Callable[..., SwarmProcess],
 ) -> None:
