@@ -197,6 +197,12 @@ def _neighbours_by_dicts(loop: int, t: float, table: IdLists, heard: IdLists | N
     return _ENCODE({"loop": int(loop), "t": t, "neighbours": entries}).encode()
 
 
+def event_dict(t: float, kind: str, uav_id: int | None, detail: str) -> dict[str, Any]:
+    """One event as every run keeps it: an entry of ``SimResult.events``, of the launcher's
+    events and of the recording's ``/swarm/events`` (``event_json`` writes it)."""
+    return {"t": t, "kind": kind, "uav_id": uav_id, "detail": detail}
+
+
 _EVENT_FMT: Final = '{"t":%s,"kind":%s,"uav_id":%s,"detail":%s}'
 _STRING: Final = json.encoder.encode_basestring_ascii
 
@@ -207,7 +213,7 @@ def event_json(t: float, kind: str, uav_id: int | None, detail: str) -> bytes:
     if plain and (uav_id is None or type(uav_id) is int):
         who = "null" if uav_id is None else str(uav_id)
         return (_EVENT_FMT % (repr(t), _STRING(kind), who, _STRING(detail))).encode()
-    return dumps({"t": t, "kind": kind, "uav_id": uav_id, "detail": detail})
+    return dumps(event_dict(t, kind, uav_id, detail))
 
 
 def heading_quaternion(vx: float, vy: float) -> tuple[float, float]:

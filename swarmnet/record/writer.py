@@ -302,7 +302,7 @@ class RunRecorder:
             self._graph.event(detail)
 
     def record_events(self, events: Sequence[dict[str, Any]]) -> None:
-        """Record the entries of a run's event list (``sim.result.event_dict``) not recorded
+        """Record the entries of a run's event list (``loop_text.event_dict``) not recorded
         yet, and mark each ``recorded``. The list only grows by appending, so only the entries
         since the last call are looked at: a long run costs per event, not per event and loop
         (scanning the whole list every loop was quadratic: 70,000 events in 3 s at 1000 UAVs).

@@ -13,6 +13,7 @@ import sys
 from dataclasses import dataclass
 from typing import Any
 
+from swarmnet.record.loop_text import event_dict
 from swarmnet.runtime.assemble import TrajectoryAssembler
 from swarmnet.runtime.backfill import TruthArchive
 from swarmnet.runtime.children import Child
@@ -138,7 +139,7 @@ class LauncherState:
             # Realtime: the shared clock, which runs on while no truth arrives (a dead router).
             now = self._sim_now() if self.options.clock == "realtime" else None
             t = self._sim_time() if now is None else min(max(0.0, now), self.scenario.duration_s)
-        self.events.append({"t": t, "kind": kind, "uav_id": uid, "detail": detail})
+        self.events.append(event_dict(t, kind, uid, detail))
         who = f"UAV {uid}" if uid is not None else "run"
         print(f"[{kind}] {who}: {detail} (t={t:.1f} s)", file=sys.stderr, flush=True)
         if self._bus is not None:

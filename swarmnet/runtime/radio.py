@@ -1,60 +1,14 @@
 """``swarm radio``: the radio emulator process, a ``RadioRelay`` on a ``ZenohBus``.
 
 The relay and its seeded ``RadioChannel`` are the ones ``swarm sim`` uses; this module only
-decides *when* the relay ticks:
-
-realtime
-    the radio is the run's *start authority*: once every UAV of the scenario (and every
-    service named in ``await_services``, e.g. the recorder) has its liveliness token up, or
-    ``start_timeout_s`` has passed, it publishes ``ClockTick(0, 0.0, epoch=E)`` on
-    ``keys.clock`` with E a moment ahead, and repeats it every second for late joiners. That
-    works the same under ``swarm run`` and under docker compose, where no launcher exists.
-    Then ``relay.tick(now)`` at ``rate_hz`` (100 Hz by default) of the shared simulated time:
-    at most one put per receiver per tick, and for entries that are late anyway (no
-    configured delay) one a loop, shortly before the receiver steps
-    (``swarmnet.radio.coalesce``, ``batch_lead_s``). The ticks sit half a period *off* the
-    UAVs' loop times (``(n + 1/2) / rate``): UAVs broadcast at multiples of their loop
-    period, so a tick at the same instant would race their frames and hand half of them a
-    whole extra period of delay.
-    Ticks missed under load are skipped, not bunched. A UAV whose liveliness token vanishes is
-    forgotten; one that got no batch for ``HEARTBEAT_S`` gets an empty one.
-lockstep
-    a ``FrameGate`` holds tick k until a frame stamped ``t_k`` has come from every UAV the
-    clock's tick lists; then ``relay.tick(t_k, always_deliver=live)``: every live UAV gets its
-    batch, empty or not, which is its cue to step.
-
-Where the delay is applied (``release_at``, realtime only): by default (``"receiver"``) every
-tick sends each receiver what was just decided, with the delivery times, and the UAV process
-holds each entry until its time (``swarmnet.radio.release``): one put per receiver per tick, and
-the two Zenoh hops and the scheduling of the processes in between no longer add to the
-configured delay. With ``"radio"`` the radio keeps the deliveries and wakes up whenever one
-falls due (``RadioRelay.next_due``), putting it then, so the transport adds to the delay
-(what a receiver that cannot hold messages needs). Lockstep always delivers at the tick.
-
-Radio events: the scenario's ``radio_schedule`` is applied by the relay (by frame stamp, as in
-``swarm sim``); live ``RadioControl`` messages on ``keys.radio_ctl`` (``swarm radio ctl``) are
-applied at the next tick (realtime: within one tick period of receipt; lockstep: the next
-decided tick). Every event applied or refused is published as a ``RunEvent`` (kind ``radio``)
-on ``keys.events``, the recorder and the dashboard's event log show it; the answer to a control
-message starts with ``ctl <seq>:``.
-
-Stats (``RadioStats``: channel counters, reject counts and per-link counters) go out on
-``keys.radio_stats`` about once a second of simulated time and once more, marked final, when
-the process ends.
-
-Sharded (``shards`` K > 1, ``swarm run --radio-shards K``, ``docs/scale-out.md``): shard k
-hears every frame but decides and delivers only for its share of receivers, the UAVs at
-positions k, k + K, k + 2K, ... of the scenario's ids; per-link state and counter-based draws
-make the K shards' decisions those of one radio. Shard 0 is the start authority (it waits for
-the other shards' tokens, ``radio<k>``, through ``await_services``); the others take its
-start tick. Each shard publishes its own counters on ``radio/stats/<k>`` (readers sum them);
-only shard 0 publishes radio events, which every shard applies alike.
-
-Measurements: with ``decision_log`` the radio writes every decision (sender, receiver, seq,
-stamp, scheduled delivery time or drop reason) to a CSV file at exit
-(``swarmnet.runtime.radio_decision_log``); tests join it with the UAVs' ``probe_log`` to
-measure delay excess and to prove Zenoh lost nothing. The options and the shards' share of
-receivers are in ``swarmnet.runtime.radio_config``.
+decides *when* the relay ticks: in realtime it is the run's start authority and ticks at
+``rate_hz``, half a period off the UAVs' loop times; in lockstep a ``FrameGate`` holds tick k
+until every UAV the tick lists has sent its frame of ``t_k``. It also applies radio events
+(the schedule and live ``RadioControl``), publishes ``RadioStats`` and, sharded, decides for
+its share of the receivers. docs/radio.md ("The radio process") has the design: the start, the
+tick grid, where the delay is applied, events, stats, shards and the decision log. Options and
+the shards' share: ``swarmnet.runtime.radio_config``; the decision log:
+``swarmnet.runtime.radio_decision_log``.
 """
 
 from __future__ import annotations

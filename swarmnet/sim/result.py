@@ -10,6 +10,7 @@ import numpy as np
 
 from swarmnet.core import metrics as m
 from swarmnet.radio.channel import RadioChannel
+from swarmnet.record.loop_text import event_dict as event_dict  # the engines import it here
 from swarmnet.scenario import Scenario
 
 RUN_ID = "sim"
@@ -46,11 +47,6 @@ def radio_counters(channel: RadioChannel, rejected: int) -> dict[str, int]:
     counters = dict(sorted(channel.counters.items()))
     counters["rejected"] = rejected
     return counters
-
-
-def event_dict(t: float, kind: str, uav_id: int | None, detail: str) -> dict[str, Any]:
-    """One entry of ``SimResult.events`` (and of the recording's ``/swarm/events``)."""
-    return {"t": t, "kind": kind, "uav_id": uav_id, "detail": detail}
 
 
 Progress = Callable[[int, int], None]
