@@ -38,9 +38,9 @@ from __future__ import annotations
 
 import argparse
 import cProfile
+import gc
 import os
 import pstats
-import threading
 import time
 from collections import defaultdict
 from dataclasses import dataclass
@@ -59,7 +59,7 @@ from swarmnet.radio.relay import RadioRelay
 from swarmnet.runtime.inbox_guard import bounded_hold
 from swarmnet.runtime.lost_link import LinkWatch
 from swarmnet.runtime.overload import reach_guard_for
-from swarmnet.runtime.proc import Inbox
+from swarmnet.runtime.proc import Inbox, freeze_heap
 from swarmnet.runtime.timing import RX_WINDOW_S, LoopTiming, step_phase_s
 from swarmnet.runtime.uav_rx import Chunk, RadioInbox, Rx, hear_all
 from swarmnet.runtime.uav_truth import truth_state
@@ -89,9 +89,11 @@ def in_process(
     world: str = "nav_3d_5",
     profile: bool = False,
     cold_mb: int = 0,
-) -> tuple[dict[str, float], float, float, dict, pstats.Stats | None]:
+) -> tuple[dict[str, float], float, float, dict, pstats.Stats | None, tuple[float, ...]]:
     """µs per UAV-loop by phase, the radio's µs per tick, obstacle share of step, payloads,
-    and (``profile``) a cProfile of every UAV's loop work over the measured loops."""
+    (``profile``) a cProfile of every UAV's loop work over the measured loops, and the
+    garbage collector's collections per UAV-loop by generation and µs in it per UAV-loop
+    (the UAV process freezes its start-up heap, ``proc.freeze_heap``: so does this)."""
     scenario = load_scenario(ROOT / "worlds" / f"{world}.toml", uavs=n)
     field = ObstacleField(scenario.obstacles)
     nodes = [UavNode.create(scenario, uid, field) for uid in scenario.uav_ids]
@@ -132,9 +134,13 @@ def in_process(
     loop_profile = cProfile.Profile() if profile else None
     ticks = round(dt / 0.01)
     evict = CacheSweep(cold_mb << 20)
+    collector = GcCount()
     for k in range(warm + loops):
         t = k * dt
         timed = k >= warm
+        if k == warm:
+            freeze_heap()
+            collector.start()
         for node in nodes:
             evict()
             c0 = clock()
@@ -187,6 +193,7 @@ def in_process(
                     spent[name] += b - a
         if loop_profile is not None and timed:
             loop_profile.disable()
+    collector.stop()
     relay.close()
     bus.close()
     total = own = 0.0
@@ -198,7 +205,32 @@ def in_process(
                 own += row[2]
     per = {name: ns / 1e3 / (n * loops) for name, ns in spent.items()}
     out_stats = pstats.Stats(loop_profile) if loop_profile is not None else None
-    return per, radio_ns / 1e3 / loops, own / total if total else 0.0, sizes, out_stats
+    gc_per = (*(c / (n * loops) for c in collector.counts), collector.ns / 1e3 / (n * loops))
+    return per, radio_ns / 1e3 / loops, own / total if total else 0.0, sizes, out_stats, gc_per
+
+
+class GcCount:
+    """Counts the cyclic collector's runs by generation and the time inside them
+    (``gc.callbacks``) between ``start`` and ``stop``."""
+
+    def __init__(self) -> None:
+        self.counts = [0, 0, 0]
+        self.ns = 0
+        self._t0 = 0
+
+    def __call__(self, phase: str, info: dict[str, int]) -> None:
+        if phase == "start":
+            self._t0 = time.perf_counter_ns()
+        else:
+            self.counts[info["generation"]] += 1
+            self.ns += time.perf_counter_ns() - self._t0
+
+    def start(self) -> None:
+        gc.callbacks.append(self)
+
+    def stop(self) -> None:
+        if self in gc.callbacks:
+            gc.callbacks.remove(self)
 
 
 class CacheSweep:
@@ -228,8 +260,10 @@ def profile_table(stats: pstats.Stats, calls_per: int, top: int = 18) -> list[st
     return out
 
 
-def zenoh_loop(n: int, loops: int, sizes: dict[str, int]) -> float:
-    """CPU µs per UAV loop of puts, one batch's callback and the hand-off to the main thread."""
+def zenoh_loop(n: int, loops: int, sizes: dict[str, int], *, polled: bool = False) -> float:
+    """CPU µs per UAV loop of puts, one batch's callback and the hand-off to the main thread;
+    ``polled``: the batch waits in Zenoh until the main thread drains it after a short wait, as
+    a realtime UAV of a radio without delay does (``swarmnet.runtime.uav_poll``)."""
     scenario = load_scenario(ROOT / "worlds" / "nav_3d_5.toml", uavs=n)
     field = ObstacleField(scenario.obstacles)
     nodes = [UavNode.create(scenario, uid, field) for uid in scenario.uav_ids[:n]]
@@ -243,15 +277,22 @@ def zenoh_loop(n: int, loops: int, sizes: dict[str, int]) -> float:
     radio = open_client(port, open_timeout_s=10.0)
     inbox = Inbox()
     try:
-        uav.subscribe(keys.rx(RUN, 0), lambda _k, p: inbox.put(p))
+        sub = uav.subscribe_polled(keys.rx(RUN, 0)) if polled else None
+        if sub is None:
+            uav.subscribe(keys.rx(RUN, 0), lambda _k, p: inbox.put(p))
         time.sleep(0.5)
-        got = threading.Event()
         c0, w0 = time.process_time(), time.perf_counter()
         for _ in range(loops):
             uav.put(keys.tx_odom(RUN, 0), frame)
             radio.put(keys.rx(RUN, 0), batch)
-            item = inbox.get(1.0)  # the UAV's main thread waits, Zenoh's thread wakes it
-            got.set() if item is not None else got.clear()
+            # The loop's own timed wait (5 ms slices here, the same wall time both ways: Zenoh's
+            # threads cost CPU by the second too), then it takes what came: from the handler
+            # (which ran on zenoh-python's thread when the batch came) or from the channel.
+            deadline = time.monotonic() + 1.0
+            while time.monotonic() < deadline:
+                time.sleep(0.005)
+                if (inbox.get(0) is not None) if sub is None else sub.drain():
+                    break
             uav.put(keys.truth(RUN, 0), truth)
         cpu = time.process_time() - c0
         _wall = time.perf_counter() - w0
@@ -481,6 +522,8 @@ def main() -> None:
              for _ in range(args.repeats if args.cold else 0)]  # fmt: skip
     profiled = in_process(args.uavs, 30, args.loops, args.world, profile=True)[4]
     zen = [zenoh_loop(args.uavs, 20 * args.loops, runs[0][3]) for _ in range(args.repeats)]
+    zen_polled = [zenoh_loop(args.uavs, 20 * args.loops, runs[0][3], polled=True)
+                  for _ in range(args.repeats)]  # fmt: skip
     print(f"{args.uavs} UAVs, {args.world}, kinematic; {args.loops} loops after 30 of warm-up;")
     print(f"min–max of {args.repeats} repeats, µs of CPU per UAV-loop (shared machine)\n")
     cold = f" | caches cold ({args.cold} MB written between turns)" if colds else ""
@@ -502,6 +545,12 @@ def main() -> None:
           + (f" {min(cold_sums):.0f}–{max(cold_sums):.0f} |" if colds else ""))  # fmt: skip
     print(f"| Zenoh: 2 puts + 1 batch callback + hand-off (router included) | "
           f"{min(zen):.0f}–{max(zen):.0f} |")  # fmt: skip
+    print(f"| Zenoh: 2 puts + 1 batch polled by the main thread (router included) | "
+          f"{min(zen_polled):.0f}–{max(zen_polled):.0f} |")  # fmt: skip
+    gcs = [r[5] for r in runs]
+    print("| garbage collector: collections gen0 / gen1 / gen2 per UAV-loop, µs in it | "
+          + " ; ".join(f"{g[0]:.2f} / {g[1]:.3f} / {g[2]:.4f}, {g[3]:.0f} µs" for g in gcs)
+          + " |")  # fmt: skip
     radio = [r[1] for r in runs]
     print(f"\nradio (relay.tick x 10 a loop, coalesced, sent ahead: decide + encode + put, "
           f"MemoryBus): {min(radio):,.0f}–{max(radio):,.0f} µs a loop at {args.uavs}")  # fmt: skip

@@ -63,12 +63,14 @@ from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
 from swarmnet.runtime.timing import LoopTiming, step_phase_s
 from swarmnet.runtime.uav_config import UavConfig
 from swarmnet.runtime.uav_link import TruthRepeats, follow_link
+from swarmnet.runtime.uav_poll import polls_radio
 from swarmnet.runtime.uav_publish import UavPublisher
 from swarmnet.runtime.uav_rx import Chunk, RadioInbox, Rx, hear_all
 from swarmnet.runtime.uav_truth import ProbeRow, write_probe
 from swarmnet.runtime.uav_waits import TickAtLeast, UavWaits, has_epoch
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys
+from swarmnet.transport.base import PolledSubscription
 from swarmnet.transport.messages import (
     ClockAck,
     ClockTick,
@@ -121,6 +123,9 @@ class UavProcess(UavWaits):
     radio: RadioInbox = field(init=False)
     """What the radio sent, held until its delivery time (``swarmnet.runtime.uav_rx``)."""
     _watch: ParentWatch = field(init=False)
+    polled: PolledSubscription | None = field(default=None, init=False)
+    """The radio's batches, kept in Zenoh until the loop drains them (``uav_poll``), or
+    ``None``: a handler takes them in (``_on_rx``)."""
 
     def __post_init__(self) -> None:
         check_uav_id(self.scenario, self.uav_id)
@@ -152,12 +157,15 @@ class UavProcess(UavWaits):
 
     # ------------------------------------------------------------------ handlers (Zenoh threads)
 
-    def _on_rx(self, key: str, payload: bytes) -> None:
-        batch: RxBatch | RxRows | None = (
+    def _decode_rx(self, key: str, payload: bytes) -> RxBatch | RxRows | None:
+        return (
             self.rejects.decode_rx_rows(key, payload)  # no ``Odometry`` per entry (issue 13)
             if self.columns
             else self.rejects.decode(key, payload, RxBatch)
         )
+
+    def _on_rx(self, key: str, payload: bytes) -> None:
+        batch = self._decode_rx(key, payload)
         if batch is None:
             return
         rx = Rx(batch, self.clock.now())
@@ -176,7 +184,10 @@ class UavProcess(UavWaits):
     def run(self) -> int:
         """Fly the scenario; returns the process exit code. The caller closes the bus."""
         run, uid = self.config.run, self.uav_id
-        self.bus.subscribe(keys.rx(run, uid), self._on_rx)
+        if polls_radio(self.scenario, lockstep=self.config.lockstep):
+            self.polled = self.bus.subscribe_polled(keys.rx(run, uid))  # uav_poll
+        else:
+            self.bus.subscribe(keys.rx(run, uid), self._on_rx)
         self.bus.subscribe(keys.clock(run), self._on_tick)
         # Token last: whoever sees it may rely on our subscriptions being in place.
         self.bus.declare_alive(keys.alive(run, uid))
@@ -312,9 +323,26 @@ class UavProcess(UavWaits):
             # Realtime: later start ticks (the launcher repeats them) change nothing; a
             # ``_WAKE`` only says that something held is due sooner than planned.
             now = self.clock.now()
+            if self.polled is not None:
+                self._take_polled(now)
             radio.collect(now, heard)
             if item is None and now >= deadline:
                 return
+
+    def _take_polled(self, now: float) -> None:
+        """Take in the batches waiting in the polled subscription (``uav_poll``), as the
+        handler would have on their arrival; if one has to be held (the radio sends ahead: a
+        delay set live), batches come through the handler from now on, to wake the loop."""
+        assert self.polled is not None
+        for key, payload in self.polled.drain():
+            batch = self._decode_rx(key, payload)
+            if batch is not None:
+                self.radio.on_batch(Rx(batch, now), now)
+        if self.radio.held.next_due() is not None:
+            _log.info("uav %d: the radio sends ahead, batches through a handler now", self.uav_id)
+            self.polled.close()
+            self.polled = None
+            self.bus.subscribe(keys.rx(self.config.run, self.uav_id), self._on_rx)
 
     def _lost_link(self, t: float, k: int) -> None:
         """Realtime: turn deaf (hover or continue) without radio batches, resume with them."""

@@ -17,7 +17,9 @@ Contract details both buses honour (tests/integration/test_bus_contract.py):
   (shutdown races between a loop and a callback must not crash);
 - ``subscribe`` after ``close`` raises ``TransportError``;
 - ``Subscription.close`` and ``Bus.close`` are idempotent; after ``Subscription.close``
-  returns the handler is not called again.
+  returns the handler is not called again;
+- a polled subscription (``subscribe_polled``) keeps samples, in order, until ``drain``
+  takes them; a full one drops its oldest; after close ``drain`` returns nothing.
 Delivery differs and code must not rely on either: MemoryBus calls handlers synchronously
 inside ``put`` (and lets their exceptions propagate, so bugs surface in tests); ZenohBus calls
 them later on Zenoh's threads (and logs and counts their exceptions).
@@ -40,6 +42,14 @@ class Subscription(Protocol):
         """Stop delivering to the handler; idempotent."""
 
 
+class PolledSubscription(Subscription, Protocol):
+    """A subscription without a handler: samples wait until the subscriber takes them."""
+
+    def drain(self) -> list[tuple[str, bytes]]:
+        """Every ``(key, payload)`` received since the last call, oldest first; never blocks;
+        ``[]`` once closed."""
+
+
 class Bus(Protocol):
     """The transport contract both runners use: put, subscribe, close (docs/formats.md)."""
 
@@ -51,6 +61,11 @@ class Bus(Protocol):
 
         Handlers must not block: on ZenohBus they run on the library's threads.
         """
+
+    def subscribe_polled(self, key_expr: str, capacity: int = 256) -> PolledSubscription:
+        """Keep every later matching sample (the newest ``capacity``; the oldest is dropped
+        when full) until the caller's ``drain``: no handler and, on ZenohBus, no Python
+        thread per sample (the realtime UAV's radio batches, issue 13)."""
 
     def close(self) -> None:
         """Release every subscription and the session; idempotent."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 from swarmnet.errors import TransportError
@@ -20,6 +21,21 @@ class _MemorySubscription:
             self.closed = True
             self.bus._subscriptions.remove(self)
             self.bus._routes.clear()
+
+
+@dataclass(eq=False)
+class _MemoryPolled(_MemorySubscription):
+    """A polled subscription: ``put`` appends to a ring that ``drain`` empties."""
+
+    ring: deque[tuple[str, bytes]] = field(default_factory=deque)
+
+    def drain(self) -> list[tuple[str, bytes]]:
+        """Every sample put since the last call, oldest first; ``[]`` once closed."""
+        if self.closed:
+            return []
+        out = list(self.ring)
+        self.ring.clear()
+        return out
 
 
 @dataclass
@@ -51,6 +67,18 @@ class MemoryBus:
         if self._closed:
             raise TransportError(f"subscribe({key_expr!r}) on a closed MemoryBus")
         sub = _MemorySubscription(self, key_expr, handler)
+        self._subscriptions.append(sub)
+        self._routes.clear()
+        return sub
+
+    def subscribe_polled(self, key_expr: str, capacity: int = 256) -> _MemoryPolled:
+        """Keep every put matching ``key_expr`` (the last ``capacity``) until ``drain``."""
+        if capacity < 1:
+            raise ValueError(f"capacity must be >= 1, got {capacity}")
+        if self._closed:
+            raise TransportError(f"subscribe_polled({key_expr!r}) on a closed MemoryBus")
+        ring: deque[tuple[str, bytes]] = deque(maxlen=capacity)
+        sub = _MemoryPolled(self, key_expr, lambda k, p: ring.append((k, p)), ring=ring)
         self._subscriptions.append(sub)
         self._routes.clear()
         return sub

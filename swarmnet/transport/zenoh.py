@@ -36,7 +36,7 @@ import time
 import weakref
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import zenoh
 
@@ -46,6 +46,9 @@ from swarmnet.transport.zenoh_config import NO_SHARED_MEMORY as NO_SHARED_MEMORY
 from swarmnet.transport.zenoh_config import Mode, make_config
 from swarmnet.transport.zenoh_config import free_tcp_port as free_tcp_port
 from swarmnet.transport.zenoh_config import loopback_endpoint as loopback_endpoint
+
+if TYPE_CHECKING:
+    from swarmnet.transport.zenoh_polled import ZenohPolledSubscription
 
 _log = logging.getLogger(__name__)
 
@@ -229,6 +232,22 @@ class ZenohBus:
 
         sub._subscriber = self._declare(
             lambda s: s.declare_subscriber(key_expr, on_sample), f"subscribe {key_expr!r}"
+        )
+        self._remember(sub)
+        return sub
+
+    def subscribe_polled(self, key_expr: str, capacity: int = 256) -> ZenohPolledSubscription:
+        """Keep each matching sample in Zenoh (a ring of ``capacity``, the oldest dropped when
+        full; 256 is Zenoh's default channel size) until the caller's ``drain``: no handler, no
+        Python thread (``swarmnet.transport.zenoh_polled``)."""
+        from swarmnet.transport.zenoh_polled import ZenohPolledSubscription
+
+        if capacity < 1:
+            raise ValueError(f"capacity must be >= 1, got {capacity}")
+        sub = ZenohPolledSubscription(self, key_expr)
+        sub._subscriber = self._declare(
+            lambda s: s.declare_subscriber(key_expr, zenoh.handlers.RingChannel(capacity)),
+            f"subscribe (polled) {key_expr!r}",
         )
         self._remember(sub)
         return sub

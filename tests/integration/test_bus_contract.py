@@ -25,7 +25,7 @@ from hypothesis import strategies as st
 
 from swarmnet.errors import TransportError
 from swarmnet.transport import keys
-from swarmnet.transport.base import Bus, key_matches
+from swarmnet.transport.base import Bus, PolledSubscription, key_matches
 from swarmnet.transport.memory import MemoryBus
 from swarmnet.transport.zenoh import ZenohBus, free_tcp_port, open_client, open_router
 
@@ -366,3 +366,70 @@ def test_process_that_forgets_close_still_exits() -> None:
         if child.poll() is None:
             os.killpg(child.pid, signal.SIGKILL)
             child.communicate(timeout=10)
+
+
+def _drain_until(sub: PolledSubscription, last: bytes) -> list[tuple[str, bytes]]:
+    """Everything ``sub`` received up to the sample ``last`` (with a deadline)."""
+    got: list[tuple[str, bytes]] = []
+
+    def arrived() -> bool:
+        got.extend(sub.drain())
+        return any(p == last for _, p in got)
+
+    assert wait_until(arrived), got
+    return got
+
+
+def _ready_polled(pair: Pair, sub: PolledSubscription, key: str) -> None:
+    """Wait until puts on ``key`` reach the polled ``sub`` (routing takes a moment), then
+    drop the probes."""
+    for attempt in range(int(WAIT_S / 0.05)):
+        marker = b"probe%d" % attempt
+        pair.pub.put(key, marker)
+        if wait_until(lambda m=marker: any(p == m for _, p in sub.drain()), 0.05):
+            return
+    pytest.fail(f"polled subscription for {key} never became ready")
+
+
+def test_polled_subscription_keeps_bytes_order_and_keys(pair: Pair) -> None:
+    sub = pair.sub.subscribe_polled("t/poll/*")
+    _ready_polled(pair, sub, "t/poll/probe")
+    sub.drain()
+    payloads = [b"%d" % i for i in range(100)] + [bytes(range(256)), b"", b"\x00" * 50_000]
+    for i, p in enumerate(payloads):
+        pair.pub.put(f"t/poll/{i % 2}", p)
+    pair.pub.put("t/poll/end", b"end")
+    got = [(k, p) for k, p in _drain_until(sub, b"end") if not p.startswith(b"probe")]
+    expected = [(f"t/poll/{i % 2}", p) for i, p in enumerate(payloads)]
+    assert got == [*expected, ("t/poll/end", b"end")]
+    assert sub.drain() == []  # drained: nothing twice
+
+
+def test_polled_subscription_drops_its_oldest_when_full(pair: Pair) -> None:
+    sub = pair.sub.subscribe_polled("t/ring", capacity=4)
+    _ready_polled(pair, sub, "t/ring")
+    # A handler on the same key says when the last sample is in: the session fills the ring
+    # in the same pass that queues the sample for the handler's thread.
+    seen = Inbox()
+    pair.sub.subscribe("t/ring", seen)
+    pair.ready(seen, "t/ring")
+    sub.drain()
+    for i in range(10):
+        pair.pub.put("t/ring", b"%d" % i)
+    assert seen.wait_payload(b"9")
+    assert [p for _, p in _drain_until(sub, b"9")] == [b"6", b"7", b"8", b"9"]
+
+
+def test_polled_subscription_close_and_capacity(pair: Pair) -> None:
+    sub = pair.sub.subscribe_polled("t/pc")
+    _ready_polled(pair, sub, "t/pc")
+    pair.pub.put("t/pc", b"kept")
+    sub.close()
+    sub.close()  # idempotent
+    pair.pub.put("t/pc", b"after")
+    assert sub.drain() == []
+    with pytest.raises(ValueError, match="capacity"):
+        pair.sub.subscribe_polled("t/pc", capacity=0)
+    pair.sub.close()
+    with pytest.raises(TransportError):
+        pair.sub.subscribe_polled("t/pc")
