@@ -12,15 +12,10 @@ numba would import for BLAS and cffi functions (``swarmnet.sim.compiled.numba_re
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
+from probes import probe, probe_json
 
 # Runs `swarm sim` in this fresh interpreter, then prints the top-level packages it imported.
 PROBE = """
@@ -47,20 +42,7 @@ SWARMNET_NOT_FOR_A_KINEMATIC_RUN = {
 def imported(*args: str, jit: bool = True) -> set[str]:
     """Modules and top-level packages a ``swarm`` process with ``args`` imported (it must
     exit 0)."""
-    env = dict(os.environ)
-    if not jit:
-        env["SWARMNET_JIT"] = "0"
-    proc = subprocess.run(
-        [sys.executable, "-c", PROBE, *args],
-        cwd=ROOT,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        start_new_session=True,
-    )
-    assert proc.returncode == 0, proc.stderr
-    report = json.loads(proc.stdout.strip().splitlines()[-1])
+    report = probe_json(PROBE, *args, env=None if jit else {"SWARMNET_JIT": "0"}, timeout=120)
     assert report["code"] == 0
     names = set(report["modules"])
     return names | {m.partition(".")[0] for m in names}
@@ -131,7 +113,7 @@ def test_multirotor_sim_imports_the_mpc_solver(tmp_path: Path) -> None:
 def test_a_planner_brings_the_solver_when_it_is_made() -> None:
     """osqp comes with the first MPC planner (a multirotor's start), never at a first solve
     inside a realtime loop; importing the flight stack alone does not bring it."""
-    probe = (
+    code = (
         "import sys\n"
         "from swarmnet.core.mpc_axis import AxisPlanner\n"
         "from swarmnet.core.mpc_params import AxisLimits, MpcParams\n"
@@ -139,13 +121,4 @@ def test_a_planner_brings_the_solver_when_it_is_made() -> None:
         "AxisPlanner(MpcParams(), AxisLimits(2.0, 3.0, 5.0))\n"
         "print(before, 'osqp' in sys.modules)\n"
     )
-    proc = subprocess.run(
-        [sys.executable, "-c", probe],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=60,
-        start_new_session=True,
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.split() == ["False", "True"]
+    assert probe(code).split() == ["False", "True"]

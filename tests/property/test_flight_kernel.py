@@ -13,9 +13,7 @@ from __future__ import annotations
 
 import functools
 import math
-import os
 import struct
-import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -24,6 +22,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from probes import probe
 
 from swarmnet.config import load_scenario
 from swarmnet.core import flight_kernel
@@ -228,9 +227,4 @@ def test_a_uav_process_does_not_import_numba() -> None:
         "v = MultirotorVehicle(FlightParams(), (0.0, 0.0, 5.0), 1); v.advance(0.1); "
         "print('numba' in sys.modules)"
     )
-    env = {**os.environ, "SWARMNET_JIT": "1"}
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, env=env,
-        start_new_session=True, check=True,
-    )  # fmt: skip
-    assert out.stdout.strip() == "False"
+    assert probe(code, env={"SWARMNET_JIT": "1"}).strip() == "False"

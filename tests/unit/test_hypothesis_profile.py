@@ -2,16 +2,9 @@
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
-from pathlib import Path
-
 from conftest import hypothesis_profile
 from hypothesis import settings
-
-ROOT = Path(__file__).resolve().parents[2]
+from probes import probe_json
 
 
 def test_ci_is_chosen_by_the_ci_variable_and_can_be_overridden() -> None:
@@ -43,15 +36,9 @@ def loaded_profile(ci: str | None) -> dict[str, object]:
         "print(json.dumps([settings.default.derandomize, s.derandomize, s.max_examples,"
         " s.database is None]))"
     )
-    env = {k: v for k, v in os.environ.items() if k not in ("CI", "HYPOTHESIS_PROFILE")}
-    if ci is not None:
-        env["CI"] = ci
-    proc = subprocess.run(
-        [sys.executable, "-c", script], cwd=ROOT, env=env, capture_output=True, text=True,
-        timeout=60,
-    )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    default, per_test, examples, no_db = json.loads(proc.stdout)
+    default, per_test, examples, no_db = probe_json(
+        script, env={"CI": ci, "HYPOTHESIS_PROFILE": None}
+    )
     return {"default": default, "per_test": per_test, "examples": examples, "no_db": no_db}
 
 

@@ -8,13 +8,11 @@ reaches a higher layer, that the packages form no cycle, and that a UAV process 
 from __future__ import annotations
 
 import ast
-import json
-import subprocess
-import sys
 from collections.abc import Iterable
 from pathlib import Path
 
 import pytest
+from probes import probe_json
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -211,12 +209,5 @@ def test_a_uav_process_loads_no_recorder_plot_or_dashboard_library(
     from swarmnet.runtime.credentials import create_run_credentials
 
     identity = create_run_credentials(tmp_path / "credentials", "x", [0]).identity_path("uav0")
-    proc = subprocess.run(
-        [sys.executable, "-c", _UAV_IMPORTS % (HEAVY,), str(identity), "--fidelity", fidelity],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout.strip().splitlines()[-1]) == []
+    imported = probe_json(_UAV_IMPORTS % (HEAVY,), str(identity), "--fidelity", fidelity)
+    assert imported == []

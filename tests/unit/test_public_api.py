@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import ast
-import json
-import subprocess
-import sys
 from pathlib import Path
+
+from probes import probe_json
 
 import swarmnet
 
@@ -30,11 +29,7 @@ def test_importing_the_core_does_not_load_the_runners() -> None:
         "print(json.dumps(sorted(m for m in sys.modules"
         " if m.split('.')[0] == 'mcap' or m in ('swarmnet.sim', 'swarmnet.record'))))"
     )
-    proc = subprocess.run(
-        [sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=60
-    )
-    assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout) == []
+    assert probe_json(script) == []
 
 
 def test_py_typed_is_shipped() -> None:

@@ -10,14 +10,11 @@ from __future__ import annotations
 import contextlib
 import io
 import math
-import os
 import random
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+from probes import probe
 from radio_points import ORIGIN, at_x
 
 from swarmnet.radio import channel as model
@@ -230,19 +227,10 @@ print(hashlib.sha256(repr(out).encode()).hexdigest())
 
 
 def test_decisions_are_identical_across_processes_and_hash_seeds() -> None:
-    root = Path(model.__file__).resolve().parents[2]
-    digests = set()
-    for hash_seed in ("0", "12345"):
-        env = {**os.environ, "PYTHONHASHSEED": hash_seed, "PYTHONPATH": str(root)}
-        result = subprocess.run(
-            [sys.executable, "-c", _DIGEST_SCRIPT],
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=60,
-            check=True,
-        )
-        digests.add(result.stdout.strip())
+    digests = {
+        probe(_DIGEST_SCRIPT, env={"PYTHONHASHSEED": hash_seed}).strip()
+        for hash_seed in ("0", "12345")
+    }
     assert len(digests) == 1
     namespace: dict[str, object] = {}
     with contextlib.redirect_stdout(io.StringIO()) as here:

@@ -5,13 +5,11 @@ recorder takes them only when the simulator installs them."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from collections.abc import Iterator
 
 import numpy as np
 import pytest
+from probes import probe
 
 from swarmnet.record import link_keys, numbers, text_compiled
 from swarmnet.sim import compiled, record_compiled
@@ -88,17 +86,7 @@ def test_the_recorder_takes_the_twins_only_where_numba_is_loaded() -> None:
         "from swarmnet.record import text_compiled\n"
         "print(text_compiled.kernel('split_links') is None, 'numba' in sys.modules)\n"
     )
-    env = dict(os.environ)
-    out = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=60,
-        start_new_session=True,
-    )
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["True", "False"]
+    assert probe(code).split() == ["True", "False"]
 
 
 @pytest.mark.parametrize(("seed", "shuffled", "unknown"), [(0, False, 0.0), (1, True, 0.05)])

@@ -8,13 +8,10 @@ numba without them, and they stay importable afterwards.
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from probes import probe_json
 
 from swarmnet.sim import compiled
 
@@ -35,17 +32,7 @@ print(json.dumps({"made": flock is not None, "loaded": loaded, "after": after}))
 
 @pytest.mark.skipif(not compiled.enabled(), reason="numba is not installed or SWARMNET_JIT=0")
 def test_numba_loads_its_kernels_without_scipy_and_cffi() -> None:
-    proc = subprocess.run(
-        [sys.executable, "-c", PROBE],
-        cwd=ROOT,
-        env=dict(os.environ),
-        capture_output=True,
-        text=True,
-        timeout=300,
-        start_new_session=True,
-    )
-    assert proc.returncode == 0, proc.stderr
-    report = json.loads(proc.stdout.strip().splitlines()[-1])
+    report = probe_json(PROBE, timeout=300)
     assert report == {"made": True, "loaded": [], "after": True}
 
 
@@ -87,20 +74,7 @@ print(json.dumps({"numba": "numba" in sys.modules, "sha": result.metrics["trajec
 
 
 def _small_run(jit: str | None) -> dict[str, object]:
-    env = {k: v for k, v in os.environ.items() if k != "SWARMNET_JIT"}
-    if jit is not None:
-        env["SWARMNET_JIT"] = jit
-    proc = subprocess.run(
-        [sys.executable, "-c", SMALL_RUN],
-        cwd=ROOT,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-        start_new_session=True,
-    )
-    assert proc.returncode == 0, proc.stderr
-    report: dict[str, object] = json.loads(proc.stdout.strip().splitlines()[-1])
+    report: dict[str, object] = probe_json(SMALL_RUN, env={"SWARMNET_JIT": jit}, timeout=300)
     return report
 
 
