@@ -33,7 +33,7 @@ def register(sub: Any) -> dict[str, Handler]:
             "SIGCONT), restart (a service: SIGTERM and start again), cpu_hog (target host: one "
             "busy process per core for --duration)."
         ),
-        epilog="Exit codes: 0 applied, 1 no answer from the launcher, 2 bad input or refused.",
+        epilog="Exit codes: 0 applied, 2 bad input or refused, 3 no answer from the launcher.",
     )
     p.add_argument(
         "--connect", required=True, type=endpoint, metavar="ENDPOINT", help="router, tcp/HOST:PORT"
