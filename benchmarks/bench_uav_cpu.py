@@ -15,8 +15,12 @@ functions by own time is printed too.
 
 Part 2, Zenoh in this process (a router and two client sessions on loopback): what one UAV
 loop puts and gets (its frame and truth out, its batch of N - 1 entries in, the batch's bytes
-handed from Zenoh's callback thread to a waiting main thread as the UAV's inbox does), CPU of
-the whole process per loop (router forwarding included, so an upper bound for the UAV side).
+handed from Zenoh's callback thread to the main thread through an inbox, and again polled by
+the main thread after its wait, as a realtime UAV of a radio without delay takes it,
+``swarmnet.runtime.uav_poll``), CPU of the whole process per loop (router forwarding
+included, so an upper bound for the UAV side). Part 1 also counts the garbage collector's runs
+per UAV-loop by generation and the time in it (``gc.callbacks``; the start-up heap frozen as
+the UAV process does).
 
 Part 1 is run again with the caches cold (``--cold MB``, default 16: that many MB written
 between two UAVs' turns, untimed), which is what a real run's other processes do to each one.
