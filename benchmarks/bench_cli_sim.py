@@ -12,7 +12,8 @@ process goes to exactly one phase (the innermost running):
 - *imports*: every module import, wherever it happens (``importlib``'s ``_find_and_load``),
   also split by top-level package;
 - *world load*: parsing and checking the scenario; *recorder open*: ``RunRecorder()``;
-- *compile / cache load*: numba making the compiled twins (``swarmnet.sim.compiled``);
+- *compile / cache load*: numba making the compiled twins (``swarmnet.sim.compiled``), or
+  loading the modules built ahead of time (``swarmnet.sim.aot``);
 - *the loop*: ``simulate()`` less everything below; *recording*: the recorder's calls in
   the loop; *final metrics*: ``Evaluator.finish``; *close*: ``RunRecorder.close``;
 - *the end*: the rest of the command (``metrics.json``, the summary, the safety check).
@@ -166,6 +167,7 @@ def child(argv: list[str], report: Path, profile: Path | None) -> None:
     _patch(clock, "swarmnet.evaluator", "Evaluator", "finish", "final metrics")
     _patch(clock, "swarmnet.sim.compiled", None, "twins", "compile / cache load")
     _patch(clock, "swarmnet.sim.compiled", None, "warm", "compile / cache load")
+    _patch(clock, "swarmnet.sim.aot", None, "load", "compile / cache load")
     code = cli.main.main(argv)
     clock.pop()  # "the end"
     if profiler is not None and profile is not None:

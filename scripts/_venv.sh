@@ -24,5 +24,9 @@ fi
 # would otherwise compile its ~100 modules from source at every start, 0.15-0.2 s of each
 # `swarm sim` (docs/benchmarks.md, "swarm sim's start-up").
 "$venv/bin/python" -m compileall -q "$root/swarmnet" "$root/cli" >/dev/null || true
+# swarm sim's kernels compiled ahead of time, once per source (~1 min; ~0.2 s when up to
+# date): a run then loads them without numba's ~0.3 s. Without a C compiler, or on a failure,
+# it says so in one line and swarm sim uses numba's JIT as before (docs/design.md).
+"$venv/bin/python" -m swarmnet.sim.aot_build || true
 export PATH="$venv/bin:$PATH"
 cd "$root"

@@ -14,9 +14,12 @@ under a key made of the family's source files and numba's version, so an edit to
 the family (not only the caller's, which is all numba itself checks) compiles afresh; the
 first run of a family costs seconds (:func:`compile_seconds` says how many), later runs load
 it in a fraction of one. ``SWARMNET_JIT=0``, or numba not installed, turns compiling off:
-``twins`` returns None and the caller keeps the interpreted functions. ``SWARMNET_JIT=1``
-(:func:`forced`) compiles every run; unset, a caller may leave a run too short to repay
-numba's loading interpreted (``flock_compiled.worth_compiling``).
+``twins`` returns None and the caller keeps the interpreted functions. A family built ahead
+of time for its current sources (``swarmnet.sim.aot``; ``scripts/_venv.sh`` builds them) is
+what :func:`twins_once` returns instead of numba's twins, with no numba imported;
+``SWARMNET_JIT=jit`` asks for numba's JIT twins even so (and, as ``1``, on every run).
+``SWARMNET_JIT=1`` (:func:`forced`) compiles every run; unset, a caller may leave a run too
+short to repay numba's loading interpreted (``flock_compiled.worth_compiling``).
 """
 
 from __future__ import annotations
@@ -31,6 +34,8 @@ import types
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
+
+from swarmnet.sim import aot
 
 _COMPILE_SECONDS: dict[str, float] = {}
 
@@ -52,12 +57,18 @@ def enabled() -> bool:
     """Whether compiling is on: numba importable and ``SWARMNET_JIT`` not ``0``."""
     if os.environ.get("SWARMNET_JIT", "1").strip() == "0":
         return False
-    return importlib.util.find_spec("numba") is not None
+    if not _INSTALLED:  # looked up once: a search of sys.path while numba is not imported
+        _INSTALLED.append(importlib.util.find_spec("numba") is not None)
+    return _INSTALLED[0]
+
+
+_INSTALLED: list[bool] = []
 
 
 def forced() -> bool:
-    """Whether ``SWARMNET_JIT=1`` asks for compiled code on every run, however short."""
-    return enabled() and os.environ.get("SWARMNET_JIT", "").strip() == "1"
+    """Whether ``SWARMNET_JIT=1`` (or ``jit``: numba's twins, not those built ahead of
+    time) asks for compiled code on every run, however short."""
+    return enabled() and os.environ.get("SWARMNET_JIT", "").strip().lower() in ("1", "jit")
 
 
 def cache_dir() -> Path:
@@ -79,10 +90,13 @@ def family_key(functions: Sequence[Callable[..., Any]], version: str) -> str:
 
 
 def is_cached(functions: Sequence[Callable[..., Any]], entry: str) -> bool:
-    """Whether the family's ``entry`` function has compiled code in the cache (no numba
-    import: a caller can say beforehand that a first run compiles)."""
+    """Whether the family's ``entry`` function has compiled code in the cache, or the
+    family is built ahead of time (no numba import: a caller can say beforehand that a
+    first run compiles)."""
     if not enabled():
         return False
+    if aot.available(functions):
+        return True
     from importlib.metadata import version
 
     key = family_key(functions, version("numba"))
@@ -168,7 +182,8 @@ def twins_once(functions: Sequence[Callable[..., Any]]) -> dict[str, Callable[..
     family = tuple(functions)
     made = _MADE.get(family)
     if made is None:
-        made = twins(family)
+        # Built ahead of time for these sources (swarmnet.sim.aot): no numba to load.
+        made = aot.load(family) or twins(family)
         if made is None:
             return None
         _MADE[family] = made

@@ -28,7 +28,7 @@ from swarmnet.core.obstacle_arrays import ObstacleArrays
 from swarmnet.core.obstacle_hits import NO_HITS, BatchHits
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Vec3
-from swarmnet.sim import compiled
+from swarmnet.sim import aot, compiled
 from swarmnet.sim import hit_kernel as hk
 
 if TYPE_CHECKING:
@@ -126,11 +126,12 @@ below, interpreted, a run is never slower for numba being installed."""
 def worth_compiling(scenario: Scenario) -> bool:
     """Whether the batch engine runs ``scenario`` compiled: compiling on, and
     ``SWARMNET_JIT=1``, or multirotor (its flight kernel loads numba anyway, and saves
-    milliseconds a UAV-loop), or at least :data:`COMPILED_FROM_UAV_LOOPS` UAV-loops."""
+    milliseconds a UAV-loop), or the kernel built ahead of time (``swarmnet.sim.aot``), or
+    at least :data:`COMPILED_FROM_UAV_LOOPS` UAV-loops."""
     if not compiled.enabled():
         return False
-    if compiled.forced() or scenario.fidelity == "multirotor":
-        return True
+    if compiled.forced() or scenario.fidelity == "multirotor" or aot.available(FAMILY):
+        return True  # built ahead of time: no numba to load, every run gains
     return len(scenario.uav_ids) * scenario.loops >= COMPILED_FROM_UAV_LOOPS
 
 

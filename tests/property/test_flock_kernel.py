@@ -160,7 +160,7 @@ def test_coincident_direction_compiled() -> None:
     """The coincident push's cos and sin (numba's libm calls) for many ids."""
     if COMPILED is None:
         pytest.skip("numba not installed or SWARMNET_JIT=0")
-    twin = compiled.twins_once(flock_compiled.FAMILY)
+    twin = compiled.twins(flock_compiled.FAMILY)  # numba's (those built ahead export less)
     assert twin is not None
     for uav_id in [*range(0, 3000), 2**31 - 1, 10**9 + 7]:
         assert bits(twin["coincident_direction"](uav_id)) == bits(

@@ -8,12 +8,13 @@ numba without them, and they stay importable afterwards.
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 from probes import probe_json
 
-from swarmnet.sim import compiled
+from swarmnet.sim import aot, compiled
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -32,14 +33,17 @@ print(json.dumps({"made": flock is not None, "loaded": loaded, "after": after}))
 
 @pytest.mark.skipif(not compiled.enabled(), reason="numba is not installed or SWARMNET_JIT=0")
 def test_numba_loads_its_kernels_without_scipy_and_cffi() -> None:
-    report = probe_json(PROBE, timeout=300)
+    # numba's twins, not those built ahead of time
+    report = probe_json(PROBE, env={"SWARMNET_JIT": "jit"}, timeout=300)
     assert report == {"made": True, "loaded": [], "after": True}
 
 
-def test_the_engine_is_chosen_by_the_run_s_size(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_engine_is_chosen_by_the_run_s_size(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
     """Unset ``SWARMNET_JIT``: a kinematic run below ``COMPILED_FROM_UAV_LOOPS`` UAV-loops is
     interpreted, one above it compiled, a multirotor one always; ``1`` compiles and ``0``
-    interprets whatever the size."""
+    interprets whatever the size; with the kernel built ahead of time every run is compiled."""
     from swarmnet.config import load_scenario
     from swarmnet.scenario import Scenario
     from swarmnet.sim import flock_compiled
@@ -50,6 +54,9 @@ def test_the_engine_is_chosen_by_the_run_s_size(monkeypatch: pytest.MonkeyPatch)
             fidelity=fidelity,
         )  # fmt: skip
 
+    # Without modules built ahead of time (swarmnet.sim.aot): numba's loading to repay.
+    monkeypatch.setenv("SWARMNET_AOT_DIR", str(tmp_path))
+    aot.forget()
     small, large = scenario(4, 20.0), scenario(12, 120.0)
     limit = flock_compiled.COMPILED_FROM_UAV_LOOPS
     assert len(small.uav_ids) * small.loops < limit <= len(large.uav_ids) * large.loops
@@ -62,6 +69,11 @@ def test_the_engine_is_chosen_by_the_run_s_size(monkeypatch: pytest.MonkeyPatch)
     assert worth(small) is on
     monkeypatch.setenv("SWARMNET_JIT", "0")
     assert not worth(large) and not worth(scenario(4, 20.0, "multirotor"))
+    # Built ahead of time: nothing to load, every run compiled (unless SWARMNET_JIT=0).
+    monkeypatch.setattr(aot, "available", lambda functions: True)
+    monkeypatch.delenv("SWARMNET_JIT")
+    assert worth(small) is on
+    aot.forget()
 
 
 SMALL_RUN = """
@@ -74,14 +86,17 @@ print(json.dumps({"numba": "numba" in sys.modules, "sha": result.metrics["trajec
 
 
 def _small_run(jit: str | None) -> dict[str, object]:
-    report: dict[str, object] = probe_json(SMALL_RUN, env={"SWARMNET_JIT": jit}, timeout=300)
+    # numba's JIT only: no modules built ahead of time
+    env = {"SWARMNET_JIT": jit, "SWARMNET_AOT_DIR": os.devnull}
+    report: dict[str, object] = probe_json(SMALL_RUN, env=env, timeout=300)
     return report
 
 
 @pytest.mark.skipif(not compiled.enabled(), reason="numba is not installed or SWARMNET_JIT=0")
 def test_a_small_run_does_not_load_numba_and_flies_the_same() -> None:
     """forest9_3d for 10 s (900 UAV-loops): interpreted, numba never imported, and the same
-    trajectory as the run compiled with ``SWARMNET_JIT=1``."""
-    auto, forced = _small_run(None), _small_run("1")
+    trajectory as the run compiled by numba's JIT (``SWARMNET_JIT=jit``); without modules
+    built ahead of time (``swarmnet.sim.aot``, which would compile it with no numba)."""
+    auto, forced = _small_run(None), _small_run("jit")
     assert auto["numba"] is False and forced["numba"] is True
     assert auto["sha"] == forced["sha"]
