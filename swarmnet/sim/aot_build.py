@@ -85,6 +85,7 @@ def build(family: str) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Build every stale family; 0 whatever happens (a failure leaves numba's JIT path)."""
     parser = argparse.ArgumentParser(
         description="Compile swarm sim's kernels ahead of time (numba pycc), once per source."
     )
