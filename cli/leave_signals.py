@@ -1,14 +1,14 @@
 """SIGINT and SIGTERM as ``KeyboardInterrupt``, whatever the process inherited.
 
-For a command whose way to leave is Ctrl-C (``swarm dash``). A process inherits its signals'
-*ignored* state across ``exec``, and Python installs its own SIGINT handler (the one that
-raises ``KeyboardInterrupt``) only where SIGINT was at its default: a shell without job control
-(a script, ``bash -c 'cmd &'``) starts every background job with SIGINT and SIGQUIT ignored
-(POSIX), and so does everything that job starts. Measured: a whole test suite started that way
-ran ``swarm dash`` with SIGINT ignored (``/proc/PID/status`` SigIgn 0x1001006), so its Ctrl-C
-did nothing and the dashboard drew on, 30 s later still in its refresh loop (py-spy), where a
-dashboard started from a foreground shell left in 0.02-0.65 s (load 15-48). ``cli.sweep_cmd``
-takes SIGINT back the same way.
+For a command whose way to leave is Ctrl-C (``swarm dash``, ``swarm replay``). A process
+inherits its signals' *ignored* state across ``exec``, and Python installs its own SIGINT
+handler (the one that raises ``KeyboardInterrupt``) only where SIGINT was at its default: a
+shell without job control (a script, ``bash -c 'cmd &'``) starts every background job with
+SIGINT and SIGQUIT ignored (POSIX), and so does everything that job starts. Measured: a whole
+test suite started that way ran ``swarm dash`` with SIGINT ignored (``/proc/PID/status`` SigIgn
+0x1001006), so its Ctrl-C did nothing and the dashboard drew on, 30 s later still in its
+refresh loop (py-spy), where a dashboard started from a foreground shell left in 0.02-0.65 s
+(load 15-48). ``cli.sweep_cmd`` takes SIGINT back the same way.
 
 SIGTERM leaves the same way, so that ``kill PID`` or ``docker compose stop`` restores the
 terminal (the live display hides the cursor) and closes the Zenoh session instead of dying

@@ -150,13 +150,16 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     from cli.common import err
+    from cli.leave_signals import interrupt_on_sigint_and_sigterm
     from swarmnet.exit_codes import EXIT_OK
 
     recording = Recording.load(args.dir)
     player = Player.of(recording, args.speed)
     fd = sys.stdin.fileno() if sys.stdin.isatty() else None
     console = Console(highlight=False)
-    with suppress(KeyboardInterrupt):  # a way to leave, like q
+    # Ctrl-C leaves even where the replay inherited SIGINT ignored (a script's background job),
+    # and SIGTERM the same clean way (cursor shown again, terminal mode restored).
+    with interrupt_on_sigint_and_sigterm(), suppress(KeyboardInterrupt):  # a way to leave, like q
         player = play(recording, player, console=console, fd=fd, hold=args.hold)
     err.print(f"replay stopped at t {player.t:.1f} s of {recording.end_s:.1f} s")
     return EXIT_OK

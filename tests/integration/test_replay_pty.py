@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import re
+import signal
 import time
 from pathlib import Path
 
@@ -87,6 +88,23 @@ def test_replay_ends_by_itself_at_the_end(recorded: Path) -> None:
         assert term.wait_exit(timeout=30.0) == 0, term.text[-2000:]
         assert "replay end · 32x · t 30.0 / 30.0 s" in term.text
         assert "replay stopped at t 30.0 s of 30.0 s" in term.text
+    finally:
+        term.kill()
+
+
+# Ctrl-C (or SIGTERM) leaves a playing replay with 0 and its closing line, also where it
+# started with SIGINT ignored, as every process of a script's background job does.
+@pytest.mark.parametrize(
+    ("sigint", "signum"),
+    [("SIG_DFL", signal.SIGINT), ("SIG_IGN", signal.SIGINT), ("SIG_DFL", signal.SIGTERM)],
+    ids=["ctrl-c", "ctrl-c-where-sigint-was-ignored", "sigterm"],
+)
+def test_replay_leaves_on_ctrl_c_and_sigterm(recorded: Path, sigint: str, signum: int) -> None:
+    term = KeyPty([*SWARM, "replay", str(recorded), "--hold"], sigint=sigint)
+    try:
+        assert term.wait_for(lambda t: "replay playing · 1x" in t, timeout=30), term.text[-2000:]
+        assert term.interrupt(timeout=3.0, signum=signum) == 0, term.text[-2000:]
+        assert "replay stopped at t " in term.text and "Traceback" not in term.text
     finally:
         term.kill()
 
