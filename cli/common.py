@@ -223,8 +223,10 @@ def client_bus(
     congestion: str,
     express: bool = False,
     extra: dict[str, str] | None = None,
+    open_timeout_s: float = 30.0,  # a router on a loaded machine may take a while
 ) -> Any:
-    """A client session of ``args.connect`` presenting ``user``'s identity (see security_opts)."""
+    """A client session of ``args.connect`` presenting ``user``'s identity (see security_opts),
+    retrying the connection for ``open_timeout_s`` seconds."""
     from cli.security_opts import client_config
     from swarmnet.transport.zenoh import ZenohBus
 
@@ -233,7 +235,7 @@ def client_bus(
         connect=[args.connect],
         congestion=congestion,  # type: ignore[arg-type]
         express=express,
-        open_timeout_s=30.0,  # a router on a loaded machine may take a while
+        open_timeout_s=open_timeout_s,
         extra={**(extra or {}), **client_config(args, user)},
     )
 

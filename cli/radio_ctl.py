@@ -144,7 +144,10 @@ def cmd_radio_ctl(args: argparse.Namespace) -> int:
             answers.put(event.detail[len(prefix) :].strip())
 
     clock = RealtimeClock()
-    bus = client_bus(args, user="controller", congestion="block")
+    # --timeout bounds the whole command, the connection included: an unreachable router
+    # used to hold it for the session's own 30 s before --timeout began.
+    start = clock.elapsed()
+    bus = client_bus(args, user="controller", congestion="block", open_timeout_s=args.timeout)
     try:
         bus.subscribe(keys.events(args.run), on_event)
 
@@ -155,7 +158,7 @@ def cmd_radio_ctl(args: argparse.Namespace) -> int:
 
         radios = f"{keys.ALIVE_ROOT}/{args.run}/svc/radio$*/alive"
         bus.subscribe_alive(radios, on_radio, lambda _k: None)
-        deadline = clock.elapsed() + args.timeout
+        deadline = start + args.timeout
         try:
             radio_up.get(timeout=max(0.0, deadline - clock.elapsed()))
         except queue.Empty:
