@@ -43,7 +43,7 @@ import zenoh
 from swarmnet.errors import TransportError
 from swarmnet.transport.base import Handler, check_concrete
 from swarmnet.transport.zenoh_config import NO_SHARED_MEMORY as NO_SHARED_MEMORY
-from swarmnet.transport.zenoh_config import Mode, make_config
+from swarmnet.transport.zenoh_config import Mode, make_config, zenoh_error_text
 from swarmnet.transport.zenoh_config import free_tcp_port as free_tcp_port
 from swarmnet.transport.zenoh_config import loopback_endpoint as loopback_endpoint
 
@@ -193,7 +193,7 @@ class ZenohBus:
         except zenoh.ZError as e:
             if self._closed:  # lost a race with close(): same as put after close
                 return
-            raise TransportError(f"put on {key!r}: {e}") from e
+            raise TransportError(f"put on {key!r}: {zenoh_error_text(e)}") from e
 
     def _declare_publisher(self, key: str) -> Any:
         with self._lock:
@@ -208,7 +208,7 @@ class ZenohBus:
                         express=self.express,
                     )
                 except zenoh.ZError as e:
-                    raise TransportError(f"declare publisher {key!r}: {e}") from e
+                    raise TransportError(f"declare publisher {key!r}: {zenoh_error_text(e)}") from e
                 self._publishers[key] = publisher
             return publisher
 
@@ -269,7 +269,7 @@ class ZenohBus:
         try:
             self._session.close()
         except zenoh.ZError as e:
-            raise TransportError(f"close {self._describe()}: {e}") from e
+            raise TransportError(f"close {self._describe()}: {zenoh_error_text(e)}") from e
 
     def __enter__(self) -> ZenohBus:
         return self
@@ -335,7 +335,7 @@ class ZenohBus:
         try:
             return declare(self._session)
         except zenoh.ZError as e:
-            raise TransportError(f"{what}: {e}") from e
+            raise TransportError(f"{what}: {zenoh_error_text(e)}") from e
 
     def _remember(self, sub: ZenohSubscription) -> None:
         with self._lock:
@@ -373,7 +373,7 @@ def _open_with_retry(conf: Any, timeout_s: float, what: str) -> Any:
             return zenoh.open(conf)
         except zenoh.ZError as e:
             if time.monotonic() >= deadline:
-                raise TransportError(f"cannot open {what}: {e}") from e
+                raise TransportError(f"cannot open {what}: {zenoh_error_text(e)}") from e
         time.sleep(0.02)
 
 

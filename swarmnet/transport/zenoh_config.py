@@ -8,6 +8,7 @@ use with the bus (``free_tcp_port``, ``loopback_endpoint``, ``NO_SHARED_MEMORY``
 
 from __future__ import annotations
 
+import re
 import socket
 from collections.abc import Sequence
 from typing import Any, Literal
@@ -72,8 +73,18 @@ def make_config(
         for path, value in (extra or {}).items():
             conf.insert_json5(path, value)
     except zenoh.ZError as e:
-        raise TransportError(f"invalid zenoh config: {e}") from e
+        raise TransportError(f"invalid zenoh config: {zenoh_error_text(e)}") from e
     return conf
+
+
+# zenoh-python's errors end with the Rust source line that raised them ("... at
+# /root/.cargo/git/checkouts/zenoh-.../orchestrator.rs:447."): noise in a one-line CLI error.
+_RUST_SOURCE = re.compile(r"\s+at \S+\.rs:\d+\.?\s*$")
+
+
+def zenoh_error_text(error: BaseException) -> str:
+    """A Zenoh error's message without the Rust source location it ends with."""
+    return _RUST_SOURCE.sub("", str(error))
 
 
 def _json_list(items: Sequence[str]) -> str:

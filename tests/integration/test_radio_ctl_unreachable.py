@@ -26,3 +26,4 @@ def test_radio_ctl_gives_up_on_an_unreachable_router_within_its_timeout() -> Non
     assert proc.returncode == 3, proc.stderr  # EXIT_INFRASTRUCTURE
     assert "cannot open zenoh client session" in proc.stderr and "Traceback" not in proc.stderr
     assert took < 15.0, f"{took:.1f} s for --timeout 2"  # the interpreter's start included
+    assert ".rs:" not in proc.stderr  # Zenoh's Rust source location is left out of the line
