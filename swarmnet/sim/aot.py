@@ -131,14 +131,25 @@ def mode() -> str:
     return os.environ.get("SWARMNET_JIT", "").strip().lower()
 
 
-def aot_dir() -> Path:
-    """Where the built modules are kept (``$SWARMNET_AOT_DIR``, default beside numba's
-    cache: ``~/.cache/swarmnet/aot``)."""
-    env = os.environ.get("SWARMNET_AOT_DIR")
+def allowed() -> bool:
+    """Whether ``SWARMNET_JIT`` lets a run take the families built ahead of time."""
+    return mode() not in ("0", "jit")
+
+
+def cache_path(variable: str, leaf: str) -> Path:
+    """``$variable`` if set, else ``swarmnet/<leaf>`` in the user's cache folder
+    (``$XDG_CACHE_HOME`` or ``~/.cache``): where compiled code is kept."""
+    env = os.environ.get(variable)
     if env:
         return Path(env)
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "swarmnet" / "aot"
+    return Path(base) / "swarmnet" / leaf
+
+
+def aot_dir() -> Path:
+    """Where the built modules are kept (``$SWARMNET_AOT_DIR``, default beside numba's
+    cache: ``~/.cache/swarmnet/aot``)."""
+    return cache_path("SWARMNET_AOT_DIR", "aot")
 
 
 def numba_version() -> str:
@@ -199,7 +210,7 @@ def family_of(functions: Sequence[Callable[..., Any]]) -> str | None:
 def available(functions: Sequence[Callable[..., Any]]) -> bool:
     """Whether ``functions`` (a family's ``FAMILY``) has a built module for its current
     sources and ``SWARMNET_JIT`` allows it (no import)."""
-    if mode() in ("0", "jit"):
+    if not allowed():
         return False
     family = family_of(functions)
     return family is not None and (
@@ -210,7 +221,7 @@ def available(functions: Sequence[Callable[..., Any]]) -> bool:
 def load(functions: Sequence[Callable[..., Any]]) -> dict[str, Callable[..., Any]] | None:
     """The family's entry points compiled ahead of time and guarded, by name, or None (no
     module for the current sources, ``SWARMNET_JIT`` says otherwise, or it fails to load)."""
-    if mode() in ("0", "jit"):
+    if not allowed():
         return None
     family = family_of(functions)
     if family is None:

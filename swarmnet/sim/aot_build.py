@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         description="Compile swarm sim's kernels ahead of time (numba pycc), once per source."
     )
     parser.parse_args(argv)  # --help only; nothing is said when every module is up to date
-    if aot.mode() in ("0", "jit"):
+    if not aot.allowed():
         return 0
     try:
         todo = stale()

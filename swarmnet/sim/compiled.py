@@ -24,6 +24,7 @@ short to repay numba's loading interpreted (``flock_compiled.worth_compiling``).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import inspect
@@ -55,29 +56,26 @@ _MADE: dict[tuple[Callable[..., Any], ...], dict[str, Callable[..., Any]]] = {}
 
 def enabled() -> bool:
     """Whether compiling is on: numba importable and ``SWARMNET_JIT`` not ``0``."""
-    if os.environ.get("SWARMNET_JIT", "1").strip() == "0":
-        return False
-    if not _INSTALLED:  # looked up once: a search of sys.path while numba is not imported
-        _INSTALLED.append(importlib.util.find_spec("numba") is not None)
-    return _INSTALLED[0]
+    return aot.mode() != "0" and _numba_installed()
 
 
-_INSTALLED: list[bool] = []
+@functools.cache
+def _numba_installed() -> bool:
+    # Looked up once: ``find_spec`` searches sys.path each time while numba is not imported
+    # (a run with the families built ahead of time never imports it).
+    return importlib.util.find_spec("numba") is not None
 
 
 def forced() -> bool:
     """Whether ``SWARMNET_JIT=1`` (or ``jit``: numba's twins, not those built ahead of
     time) asks for compiled code on every run, however short."""
-    return enabled() and os.environ.get("SWARMNET_JIT", "").strip().lower() in ("1", "jit")
+    return enabled() and aot.mode() in ("1", "jit")
 
 
 def cache_dir() -> Path:
-    """Where compiled families are kept."""
-    env = os.environ.get("SWARMNET_JIT_CACHE")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "swarmnet" / "jit"
+    """Where compiled families are kept (``$SWARMNET_JIT_CACHE``, default
+    ``~/.cache/swarmnet/jit``)."""
+    return aot.cache_path("SWARMNET_JIT_CACHE", "jit")
 
 
 def family_key(functions: Sequence[Callable[..., Any]], version: str) -> str:
