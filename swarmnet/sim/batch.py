@@ -61,16 +61,17 @@ def simulate(
         detail = event.describe() + ("" if error is None else f" refused: {error}")
         events.append(event_dict(t, "radio", None, detail))
 
-    # Algorithm 1 compiled (flock_compiled) when numba is on and the run repays loading it;
-    # else swarm_step_batch.
+    # Algorithm 1 compiled (flock_compiled: built ahead of time, or numba's JIT when the run
+    # repays loading it); else swarm_step_batch.
     flock = (
         flock_compiled.make(n, field_, goal, scenario.altitude, params)
         if flock_compiled.worth_compiling(scenario)
         else None
     )
-    # With numba loaded for it, the radio's and the tables' kernels load in ~10 ms more.
+    # Once Algorithm 1 is compiled, the radio's, the tables' and the recorder's kernels load
+    # in ~10 ms more (none of them alone repays loading numba).
     jit = flock is not None
-    if jit and recorder is not None:  # the recorder's twins with numba loaded (engineer B)
+    if jit and recorder is not None:
         record_compiled.install()
     radio = BatchRadio(channel, ids, scenario.schedule, radio_event, compiled=jit)
     rank = radio.rank

@@ -1,9 +1,9 @@
-"""The recorder's compiled twins (``swarmnet.record.text_compiled``) for a run that loaded numba.
+"""The recorder's compiled twins (``swarmnet.record.text_compiled``) for a compiled run.
 
-The recorder sits a layer below the simulator and never imports numba; the simulator, once it
-has loaded numba for its own kernels (``flock_compiled.worth_compiling``), hands the recorder
-its family compiled the same way (``compiled.twins_once``: numba's cache, no fastmath), and
-nothing without numba or with ``SWARMNET_JIT=0``.
+The recorder sits a layer below the simulator and compiles nothing itself; the simulator, once
+its own kernels are compiled (``flock_compiled.worth_compiling``), hands the recorder its
+family compiled the same way (``compiled.twins_once``: built ahead of time, else numba's
+cache; no fastmath), and nothing without numba or with ``SWARMNET_JIT=0``.
 """
 
 from __future__ import annotations
