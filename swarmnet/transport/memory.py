@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 from swarmnet.errors import TransportError
 from swarmnet.transport.base import Handler, check_concrete, key_matches
@@ -38,6 +39,9 @@ class _MemoryPolled(_MemorySubscription):
         return out
 
 
+_Sub = TypeVar("_Sub", bound=_MemorySubscription)
+
+
 @dataclass
 class MemoryBus:
     """A bus inside one process: ``put`` calls every matching handler before it returns."""
@@ -64,23 +68,21 @@ class MemoryBus:
 
     def subscribe(self, key_expr: str, handler: Handler) -> _MemorySubscription:
         """Call ``handler(key, payload)`` for every put matching ``key_expr``."""
-        if self._closed:
-            raise TransportError(f"subscribe({key_expr!r}) on a closed MemoryBus")
-        sub = _MemorySubscription(self, key_expr, handler)
-        self._subscriptions.append(sub)
-        self._routes.clear()
-        return sub
+        return self._add(_MemorySubscription(self, key_expr, handler), "subscribe")
 
     def subscribe_polled(self, key_expr: str, capacity: int = 256) -> _MemoryPolled:
         """Keep every put matching ``key_expr`` (the last ``capacity``) until ``drain``."""
         if capacity < 1:
             raise ValueError(f"capacity must be >= 1, got {capacity}")
-        if self._closed:
-            raise TransportError(f"subscribe_polled({key_expr!r}) on a closed MemoryBus")
         ring: deque[tuple[str, bytes]] = deque(maxlen=capacity)
-        sub = _MemoryPolled(self, key_expr, lambda k, p: ring.append((k, p)), ring=ring)
+        polled = _MemoryPolled(self, key_expr, lambda k, p: ring.append((k, p)), ring=ring)
+        return self._add(polled, "subscribe_polled")
+
+    def _add(self, sub: _Sub, what: str) -> _Sub:
+        if self._closed:
+            raise TransportError(f"{what}({sub.key_expr!r}) on a closed MemoryBus")
         self._subscriptions.append(sub)
-        self._routes.clear()
+        self._routes.clear()  # the routes are matched again with it
         return sub
 
     def close(self) -> None:
