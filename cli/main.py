@@ -41,9 +41,21 @@ from swarmnet.exit_codes import (
 class _Parser(argparse.ArgumentParser):
     """argparse that exits with code 2 and one clear line (its default is 2 as well)."""
 
-    def error(self, message: str) -> None:  # type: ignore[override]
-        err.print(f"[bold red]error:[/] {message}  (see: {self.prog} --help)")
+    def error(self, message: str, prog: str | None = None) -> None:  # type: ignore[override]
+        err.print(f"[bold red]error:[/] {message}  (see: {prog or self.prog} --help)")
         raise SystemExit(EXIT_BAD_INPUT)
+
+    def parse_args(  # type: ignore[override]
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> argparse.Namespace:
+        # argparse reports a sub-command's unknown options from the top parser, whose help
+        # does not list them; point at the sub-command's own.
+        parsed, extras = self.parse_known_args(args, namespace)
+        if extras:
+            command = getattr(parsed, "command", None)
+            prog = f"{self.prog} {command}" if command else self.prog
+            self.error(f"unrecognized arguments: {' '.join(extras)}", prog)
+        return parsed
 
 
 OWN_COMMANDS = ("sim", "check", "plot")

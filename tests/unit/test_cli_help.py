@@ -116,3 +116,24 @@ def test_a_uav_not_in_the_scenario_is_bad_input_before_connecting() -> None:
     assert proc.stderr.strip().splitlines() == [
         "error: --id: UAV 99 is not in the scenario (ids [0, 1, 2, 3, 4])"
     ]
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["sim", "nav_3d_5"],
+        ["run", "nav_3d_5"],
+        ["sweep", "nav_3d_5", "--out", "/proc/unused"],
+        ["compose", "nav_3d_5"],
+        ["radio", "nav_3d_5", "--connect", "tcp/127.0.0.1:1", "--run", "r"],
+    ],
+)
+def test_an_unknown_option_points_at_the_sub_commands_help(
+    argv: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    """argparse reports it from the top parser; the line names the option and the help of
+    the sub-command that does not know it."""
+    code, err = answer([*argv, "--no-such-option", "7"], capsys)
+    assert code == EXIT_BAD_INPUT, err
+    (line,) = err.strip().splitlines()
+    assert "--no-such-option 7" in line and f"(see: swarm {argv[0]} --help)" in line, line
