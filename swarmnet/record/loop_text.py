@@ -19,6 +19,7 @@ from typing import Any, Final
 
 import numpy as np
 
+from swarmnet.record.float_text import reprs
 from swarmnet.record.link_keys import IdLists
 from swarmnet.record.numbers import int_text
 from swarmnet.record.schema import FRAME_ID
@@ -26,13 +27,15 @@ from swarmnet.record.schema import FRAME_ID
 Lists = Mapping[int, Sequence[int]]
 """``{uav: ids}``: neighbour tables, or whom each UAV heard."""
 
-POINT_FMT: Final = '{"x":%r,"y":%r,"z":%r}'
+POINT_FMT: Final = '{"x":%s,"y":%s,"z":%s}'
+"""A JSON point of three float texts (``float_text.reprs``: what ``%r`` writes, cheaper)."""
 _UAV_FMT: Final = (
-    '{"id":%d,"position":%s,"velocity":{"x":%r,"y":%r,"z":%r},'
-    '"odom_position":{"x":%r,"y":%r,"z":%r}}'
+    '{"id":%d,"position":%s,"velocity":{"x":%s,"y":%s,"z":%s},'
+    '"odom_position":{"x":%s,"y":%s,"z":%s}}'
 )
 _POSE_HEAD: Final = '{"timestamp":{"sec":%d,"nsec":%d},"frame_id":"' + FRAME_ID + '","pose":'
-_POSE: Final = '{"position":%s,"orientation":{"x":0.0,"y":0.0,"z":%r,"w":%r}}'
+_POSE: Final = '{"position":%s,"orientation":{"x":0.0,"y":0.0,"z":%s,"w":%s}}'
+"""A pose of its point's text and its heading's two float texts."""
 _POSE_BODY: Final = _POSE + "}"
 _POSE_FMT: Final = _POSE_HEAD + _POSE_BODY
 _SEP: Final = "\n"
@@ -78,7 +81,7 @@ def points(position: np.ndarray) -> list[str]:
     use only the finite ones)."""
     if not len(position):
         return []
-    return (repeated(POINT_FMT, len(position), _SEP) % tuple(position.ravel().tolist())).split(_SEP)
+    return (repeated(POINT_FMT, len(position), _SEP) % tuple(reprs(position))).split(_SEP)
 
 
 def states_json(
@@ -115,7 +118,9 @@ def states_json(
     if not len(ids):
         return (head + "]}").encode()
     # One format of the whole message: id, point and the six other numbers of each row.
-    rows = chain.from_iterable(zip(ids, point, *values[:, 3:9].T.tolist(), strict=True))
+    rest = reprs(values[:, 3:9])
+    columns = [rest[c::6] for c in range(6)]
+    rows = chain.from_iterable(zip(ids, point, *columns, strict=True))
     return (head + repeated(_UAV_FMT, len(ids), ",") % tuple(rows) + "]}").encode()
 
 
@@ -236,6 +241,12 @@ def headings(velocity: np.ndarray) -> tuple[list[float], list[float]]:
     return qz, qw
 
 
+def _texts(qz: list[float], qw: list[float]) -> tuple[list[str], list[str]]:
+    """The headings' float texts (``float_text.reprs``)."""
+    both = reprs(np.array(qz + qw, np.float64))
+    return both[: len(qz)], both[len(qz) :]
+
+
 def poses_array_json(
     ns: int, values: np.ndarray, point: Sequence[str], finite: bool | None = None
 ) -> bytes:
@@ -253,7 +264,7 @@ def poses_array_json(
         quaternions = [heading_quaternion(vx, vy) for vx, vy in rows]
         qz, qw = [q[0] for q in quaternions], [q[1] for q in quaternions]
     body = repeated(_POSE, len(drawn), ",") % tuple(
-        chain.from_iterable(zip(drawn, qz, qw, strict=True))
+        chain.from_iterable(zip(drawn, *_texts(qz, qw), strict=True))
     )
     head = f'{{"timestamp":{{"sec":{sec},"nsec":{nsec}}},"frame_id":"{FRAME_ID}","poses":['
     return (head + body + "]}").encode()
@@ -270,7 +281,7 @@ def poses_json(
     if finite or (finite is None and np.isfinite(values[:, 0:5]).all()):
         qz, qw = headings(values[:, 3:5])
         body = repeated(_POSE_BODY, len(point), _SEP) % tuple(
-            chain.from_iterable(zip(point, qz, qw, strict=True))
+            chain.from_iterable(zip(point, *_texts(qz, qw), strict=True))
         )
         head = _POSE_HEAD % (sec, nsec)
         return (head + body.replace(_SEP, _SEP + head)).encode().split(_SEP.encode())
@@ -279,7 +290,7 @@ def poses_json(
     for ok, p, (x, y, z, vx, vy) in zip(rows_ok, point, values[:, 0:5].tolist(), strict=True):
         z_, w_ = heading_quaternion(vx, vy)
         if ok:
-            out.append((_POSE_FMT % (sec, nsec, p, z_, w_)).encode())
+            out.append((_POSE_FMT % (sec, nsec, p, repr(z_), repr(w_))).encode())
         else:
             orientation = {"x": 0.0, "y": 0.0, "z": z_, "w": w_}
             pose = {"position": vec((x, y, z)), "orientation": orientation}
