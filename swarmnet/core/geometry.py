@@ -14,7 +14,13 @@ shapes. Pitfalls handled here (DESIGN §5):
 * in penetration the nearest-point difference points *into* the obstacle, so the sign of the
   distance decides which way is out;
 * a reused ``DistanceResult`` keeps an older, smaller minimum, so every query gets a fresh one;
-* Halfspace/Plane distance crashes, so walls are thin boxes.
+* Halfspace/Plane distance crashes, so walls are thin boxes;
+* inside a cylinder near its axis, where the side is the nearest surface (or nearly so),
+  every direction round the axis is nearly as near as the nearest and FCL's EPA is slow to
+  settle: 0.55 ms at 1e-2 of the radius
+  from the axis, 3 ms at 1e-3, 0.1-0.4 s at 1e-5, 1-6 s within 1e-6 (against 5-70 us
+  elsewhere), so there (``near_axis``) the closed form answers instead, in 2-3 us: exact,
+  and FCL's own floats everywhere else.
 
 A cheap axis-aligned pre-filter keeps FCL calls to the obstacles that can be within range.
 """
@@ -32,6 +38,14 @@ from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
 
 # The query point is a sphere this small; its radius is added back to the distance.
 _PROBE_RADIUS = 1e-4
+
+AXIS_ZONE_REL = 1e-2
+"""``near_axis``'s zone, in radii: closer than this to a cylinder's axis (and not nearer a cap
+by more than this), inside it, FCL is not asked. Measured (``benchmarks/bench_fcl_axis.py``,
+a tree of radius 1 m): FCL takes 0.55 ms at the zone's edge, 1.4 ms at 3e-3 radii, 18 ms at
+1e-4, 92 ms at 1e-5, 1 s at 1e-6 and 3.7 s on the axis; on the axis with a cap nearer by 1e-4
+m, 4.7 ms, by 1e-6 m, 3 s. Its distance there is the exact one less 5e-7 m (its EPA's
+tolerance); the closed form is exact."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,6 +98,7 @@ class ObstacleField:
         self.obstacles = obstacles
         self._objects = [_fcl_object(o) for o in obstacles]
         self._boxes = [aabb(o) for o in obstacles]
+        self._axis_zones = [axis_zone(o) for o in obstacles]
         self.closed_form = closed_form
         """Cylinders and boxes in closed form (``obstacle_arrays``) rather than through FCL."""
         self.arrays = ObstacleArrays(obstacles, cell_m)
@@ -179,13 +194,20 @@ class ObstacleField:
 
     def distance_fcl(self, index: int, p: Vec3) -> float:
         """``query_fcl(index, p).distance`` alone: the same FCL call and the same float."""
+        zone = self._axis_zones[index]
+        if zone is not None and near_axis(zone, p):
+            return surface_hit(self.obstacles[index], p)[0]
         self._probe.setTranslation(np.array(p, dtype=float))
         raw = fcl.distance(self._probe, self._objects[index], self._request, fcl.DistanceResult())
         return float(raw) + _PROBE_RADIUS
 
     def query_fcl(self, index: int, p: Vec3) -> SurfaceHit:
         """``query`` through FCL: the general path (the default), and the closed forms'
-        reference."""
+        reference. Near a cylinder's axis inside it (``near_axis``), where FCL takes up to
+        seconds, the closed form (``obstacle_arrays.surface_hit``) instead."""
+        zone = self._axis_zones[index]
+        if zone is not None and near_axis(zone, p):
+            return SurfaceHit(index, *surface_hit(self.obstacles[index], p))
         self._probe.setTranslation(np.array(p, dtype=float))
         result = fcl.DistanceResult()  # fresh every time: a reused one keeps an old minimum
         raw = fcl.distance(self._probe, self._objects[index], self._request, result)
@@ -203,6 +225,35 @@ class ObstacleField:
             dx, dy, dz = p[0] - c[0], p[1] - c[1], 0.0
             n = math.hypot(dx, dy) or 1.0
         return SurfaceHit(index, distance, point, (dx / n, dy / n, dz / n))
+
+
+AxisZone = tuple[float, float, float, float, float, float]
+"""A cylinder's ``(x, y, radius, z_min, z_max, width)``: what ``near_axis`` compares."""
+
+
+def axis_zone(obstacle: Obstacle) -> AxisZone | None:
+    """What ``near_axis`` needs of a cylinder (None for a box: FCL is fast in every box)."""
+    if not isinstance(obstacle, Cylinder):
+        return None
+    o = obstacle
+    return (o.x, o.y, o.radius, o.z_min, o.z_max, AXIS_ZONE_REL * o.radius)
+
+
+def near_axis(zone: AxisZone, p: Vec3) -> bool:
+    """Whether ``p`` is in a cylinder's degenerate zone for FCL: inside it, within ``width``
+    (``AXIS_ZONE_REL`` radii) of its axis, and its side no farther than the nearer cap plus
+    ``width``. There every direction round the axis is within a hair of the nearest, and
+    FCL's EPA takes milliseconds to seconds (``AXIS_ZONE_REL``). NaN: False.
+    """
+    x, y, radius, z_min, z_max, width = zone
+    dx, dy = p[0] - x, p[1] - y
+    rho2 = dx * dx + dy * dy
+    if not rho2 < width * width:
+        return False
+    cap_depth = min(p[2] - z_min, z_max - p[2])
+    # The side's depth is radius - rho; within the zone it is above radius - 2 * width > 0,
+    # so this also says that p is between the caps.
+    return cap_depth > radius - math.sqrt(rho2) - width
 
 
 def contains(obstacle: Obstacle, p: Vec3, margin: float = 0.0) -> bool:

@@ -100,7 +100,8 @@ def test_batch_is_nearest_distance_on_random_fields(obs, points, max_range, cell
     """More points than ``SMALL_N``, so the array path runs (below it, the scalar one).
 
     Outside every obstacle: inside, FCL's EPA does not repeat itself on degenerate points (on
-    a cylinder's axis it gives another depth from call to call), so no two runs agree there.
+    a cylinder's axis it gave another depth from call to call, before that zone went to the
+    closed form, ``geometry.near_axis``), so no two runs agreed there.
     """
     assume(not any(contains(o, q) for o in obs for q in points))
     field = ObstacleField(tuple(obs), cell_m=cell)
