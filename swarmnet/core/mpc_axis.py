@@ -26,16 +26,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from swarmnet.core import mpc_osqp
 from swarmnet.core.mpc_params import AxisLimits, MpcParams
 from swarmnet.core.types import Vec3
 
 if TYPE_CHECKING:
-    import osqp
-    import scipy.sparse as sp
+    from types import ModuleType
 
-# osqp and scipy.sparse are imported when the first planner is made (a multirotor's start):
-# every scenario imports this module (FlightParams), and a kinematic run or UAV process never
-# solves a QP (the two cost ~0.2 s of `swarm sim`'s start-up).
+# OSQP's extension is loaded when the first planner is made (a multirotor's start): every
+# scenario imports this module (FlightParams), and a kinematic run never solves a QP. It is
+# driven directly (``mpc_osqp``): the osqp package's own layer would import scipy.sparse and
+# jinja2 (~50 ms of `swarm sim`'s start-up) for what are small dense matrices.
 _ALL = np.logical_and.reduce
 
 
@@ -43,8 +44,8 @@ _ALL = np.logical_and.reduce
 class _Condensed:
     """The constant matrices of one axis's condensed QP (shared by every UAV's planner)."""
 
-    hess_upper: sp.csc_matrix
-    constraints: sp.csc_matrix
+    hess_upper: mpc_osqp.Csc
+    constraints: mpc_osqp.Csc
     fx: np.ndarray
     fr: np.ndarray
     fp: np.ndarray
@@ -59,8 +60,6 @@ class _Condensed:
 
 @functools.lru_cache(maxsize=16)
 def _condensed(n: int, dt: float, weights: tuple[float, float, float, float]) -> _Condensed:
-    import scipy.sparse as sparse
-
     a = np.array([[1.0, dt, dt * dt / 2.0], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
     b = np.array([dt**3 / 6.0, dt * dt / 2.0, dt])
     phi = np.zeros((n, 3, 3))  # phi[k] = A^(k+1): state k+1 from x0
@@ -83,8 +82,8 @@ def _condensed(n: int, dt: float, weights: tuple[float, float, float, float]) ->
     # numbers small however far from the origin the UAV flies (fx's p column is fr).
     rows_va = np.vstack([gv, ga])
     return _Condensed(
-        hess_upper=sparse.csc_matrix(np.triu(hess)),
-        constraints=sparse.csc_matrix(np.vstack([rows_va, np.eye(n)])),
+        hess_upper=mpc_osqp.Csc.from_dense(np.triu(hess)),
+        constraints=mpc_osqp.Csc.from_dense(np.vstack([rows_va, np.eye(n)])),
         # q = fx @ x0 - fr * goal (the goal is held constant over the horizon).
         fx=2.0
         * (
@@ -118,6 +117,7 @@ class AxisPlanner:
         if weights is None:
             weights = (params.weight_position, params.weight_velocity,
                        params.weight_acceleration, params.weight_jerk)  # fmt: skip
+        self._weights = weights
         qp_ = _condensed(n, params.step_s, weights)
         self._fx, self._fr, self._fp, self._fv = qp_.fx, qp_.fr, qp_.fp, qp_.fv
         self._phi_va = qp_.phi_va
@@ -127,34 +127,37 @@ class AxisPlanner:
         self._j_max = float(limits.j_max)
         self.times = qp_.times  # time of each constrained state, s
         self._qp, self._params = qp_, params
-        # Imported with the first planner, not at its first solve: a realtime UAV process
-        # must not pay the import (~0.2 s) inside a loop.
-        import osqp  # noqa: F401
-
-        self._solver: osqp.OSQP | None = None  # set up when first needed (see _osqp)
+        self._settings: dict[str, float | int | bool] = {
+            "eps_abs": params.eps, "eps_rel": params.eps, "max_iter": params.max_iter,
+            "warm_starting": True, "polishing": False, "verbose": False,
+            "check_termination": 5,
+        }  # fmt: skip
+        # Loaded with the first planner, not at its first solve: a realtime UAV process must
+        # not pay the import inside a loop.
+        self._ext = _solver_module()
+        self._solver: _Solver | None = None  # set up when first needed (see _osqp)
         if not self._exact:
             self._osqp()
 
-    def _osqp(self) -> osqp.OSQP:
+    def _osqp(self) -> _Solver:
         """The axis's OSQP solver, set up on first use: with the exact optimum most planners
         never need it (a 9-UAV run set up 54 and used a few). Setting it up just before its
         first solve rather than at construction gives the same solves, bit for bit: nothing
         touches a solver between its setup and its first update."""
         if self._solver is None:
-            qp_, params, n = self._qp, self._params, self._params.horizon_steps
+            qp_, n = self._qp, self._params.horizon_steps
             box = np.concatenate([np.full(n, self.limits.v_max), np.full(n, self.limits.a_max)])
             lower, upper = self._bounds(np.zeros(3), box)
-            # The built-in algebra named, not looked for: OSQP() would try to import the
-            # CUDA and MKL back-ends at every setup (~0.25 ms each), and a run's bits must
-            # not depend on which of them happen to be installed.
-            import osqp
-
-            self._solver = osqp.OSQP(algebra="builtin")
-            self._solver.setup(
-                qp_.hess_upper, np.zeros(n), qp_.constraints, lower, upper,
-                eps_abs=params.eps, eps_rel=params.eps, max_iter=params.max_iter,
-                warm_starting=True, polishing=False, verbose=False, check_termination=5,
-            )  # fmt: skip
+            # The built-in algebra, always: a run's bits must not depend on which of OSQP's
+            # CUDA and MKL back-ends happen to be installed.
+            settings = self._settings
+            q0 = np.zeros(n)
+            if self._ext is not None:
+                self._solver = mpc_osqp.BuiltinSolver(
+                    self._ext, qp_.hess_upper, q0, qp_.constraints, lower, upper, settings
+                )
+            else:
+                self._solver = _PackageSolver(qp_, q0, lower, upper, settings)
         return self._solver
 
     def _bounds(self, x0: np.ndarray, box: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -195,26 +198,58 @@ class AxisPlanner:
                     return u.tolist()
         lower, upper = self._bounds(x, box)
         solver = self._osqp()
-        solver.update(q=q, l=lower, u=upper)
-        result = solver.solve(raise_error=False)
-        self.last_status = str(result.info.status)
+        solver.update(q, lower, upper)
+        status, self.last_status, sol = solver.solve()
         # "Solved inaccurate" (tolerance not met within max_iter, typically with a constraint
         # active to within eps) is still a usable plan: the jerk is clipped when applied and
         # the reference state is kept inside the box. Anything else is a failure.
-        if result.info.status_val not in _usable():
+        if status not in _USABLE:
             return None
-        sol = result.x
         if sol is None or not np.all(np.isfinite(sol)):
             return None
         return [float(j) for j in sol]
 
 
-@functools.cache
-def _usable() -> tuple[int, ...]:
-    """OSQP's statuses of a usable solution."""
-    import osqp
+_USABLE = (1, 2)
+"""OSQP's status values of a usable solution: solved, solved inaccurate (osqp_status_type;
+``mpc_osqp.solved_statuses`` reads them from the extension, a test holds them equal)."""
 
-    return (osqp.SolverStatus.OSQP_SOLVED, osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+
+@functools.cache
+def _solver_module() -> ModuleType | None:
+    """OSQP's built-in extension loaded alone, or None: ``osqp.OSQP`` then (same numbers)."""
+    return mpc_osqp.extension()
+
+
+class _PackageSolver:
+    """``osqp.OSQP`` behind ``mpc_osqp.BuiltinSolver``'s three calls (the fallback)."""
+
+    def __init__(
+        self,
+        qp_: _Condensed,
+        q: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        settings: dict[str, float | int | bool],
+    ) -> None:
+        import osqp
+        import scipy.sparse as sparse
+
+        def csc(m: mpc_osqp.Csc) -> sparse.csc_matrix:
+            return sparse.csc_matrix((m.data, m.indices, m.indptr), shape=m.shape)
+
+        self._solver = osqp.OSQP(algebra="builtin")
+        self._solver.setup(csc(qp_.hess_upper), q, csc(qp_.constraints), lower, upper, **settings)
+
+    def update(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+        self._solver.update(q=q, l=lower, u=upper)
+
+    def solve(self) -> tuple[int, str, np.ndarray]:
+        result = self._solver.solve(raise_error=False)
+        return int(result.info.status_val), str(result.info.status), result.x
+
+
+_Solver = mpc_osqp.BuiltinSolver | _PackageSolver
 
 
 PlannerFactory = Callable[

@@ -1,9 +1,11 @@
 """``swarm sim`` imports only what the run uses: its start-up is most of a short run's time.
 
-A kinematic run never solves a QP (osqp, scipy.sparse), a swarm of up to 256 needs neither a
-KD-tree nor the sparse graph algorithms (scipy), ``--quiet`` draws nothing (rich), and a
-plain run has no figures (matplotlib), no bus (zenoh) and no live view (foxglove). Each module
-is ~20-300 ms of start-up (``benchmarks/bench_cli_sim.py``). With compiling on (the default)
+A kinematic run never solves a QP (osqp), a multirotor run loads only OSQP's extension (not
+scipy.sparse and jinja2, which the osqp package's Python layer imports), a swarm of up to 256
+needs neither a KD-tree nor the sparse graph algorithms (scipy), ``--quiet`` draws nothing
+(rich), and a plain run has no figures (matplotlib), no bus (zenoh) and no live view
+(foxglove). Each module is ~20-300 ms of start-up (``benchmarks/bench_cli_sim.py``).
+With compiling on (the default)
 the run loads Algorithm 1 compiled, so numba, but not the ``scipy.linalg`` and cffi that
 numba would import for BLAS and cffi functions (``swarmnet.sim.compiled.numba_ready``); with
 ``SWARMNET_JIT=0`` numba is not imported either.
@@ -99,6 +101,27 @@ def _sub(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
     raise AssertionError(name)
 
 
+NEVER_FOR_A_MULTIROTOR_RUN = {
+    "scipy", "jinja2", "osqp.interface", "rich", "matplotlib", "zenoh", "foxglove", "numba",
+}  # fmt: skip
+"""The planners load OSQP's extension alone (``swarmnet.core.mpc_osqp``): the osqp package's
+Python layer would bring scipy.sparse and jinja2 (~50 ms of a 10 s run's ~0.5 s)."""
+
+
+def test_multirotor_sim_imports_the_solver_s_extension_alone(tmp_path: Path) -> None:
+    """A multirotor ``swarm sim --out`` as a user runs it (the batch engine, the flight kernel
+    built ahead of time): OSQP's extension, none of scipy, jinja2 or the osqp package."""
+    out = tmp_path / "run"
+    modules = imported(
+        "sim", "forest9_3d", "--fidelity", "multirotor", "--duration", "2", "--quiet",
+        "--out", str(out),
+    )  # fmt: skip
+    assert {"numpy", "fcl", "mcap", "osqp.ext_builtin", "swarmnet.sim.flight_compiled"} <= modules
+    assert (out / "run.mcap").stat().st_size > 0
+    assert modules.isdisjoint(NEVER_FOR_A_MULTIROTOR_RUN), modules & NEVER_FOR_A_MULTIROTOR_RUN
+    assert modules.isdisjoint({"cli.runtime_cmds", "cli.sweep_cmd", "cli.replay_cmd"})
+
+
 @pytest.mark.slow
 def test_multirotor_sim_imports_the_mpc_solver(tmp_path: Path) -> None:
     """The lazy imports still load what a run needs: the multirotor's planners use OSQP."""
@@ -106,19 +129,19 @@ def test_multirotor_sim_imports_the_mpc_solver(tmp_path: Path) -> None:
         "sim", "forest9_3d", "--fidelity", "multirotor", "--duration", "2", "--quiet",
         "--engine", "reference",
     )  # fmt: skip
-    assert {"osqp", "scipy.sparse"} <= modules
-    assert modules.isdisjoint({"rich", "matplotlib", "zenoh", "foxglove"})
+    assert "osqp.ext_builtin" in modules
+    assert modules.isdisjoint(NEVER_FOR_A_MULTIROTOR_RUN), modules & NEVER_FOR_A_MULTIROTOR_RUN
 
 
 def test_a_planner_brings_the_solver_when_it_is_made() -> None:
-    """osqp comes with the first MPC planner (a multirotor's start), never at a first solve
-    inside a realtime loop; importing the flight stack alone does not bring it."""
+    """OSQP's extension comes with the first MPC planner (a multirotor's start), never at a
+    first solve inside a realtime loop; importing the flight stack alone does not bring it."""
     code = (
         "import sys\n"
         "from swarmnet.core.mpc_axis import AxisPlanner\n"
         "from swarmnet.core.mpc_params import AxisLimits, MpcParams\n"
-        "before = 'osqp' in sys.modules\n"
+        "before = 'osqp.ext_builtin' in sys.modules\n"
         "AxisPlanner(MpcParams(), AxisLimits(2.0, 3.0, 5.0))\n"
-        "print(before, 'osqp' in sys.modules)\n"
+        "print(before, 'osqp.ext_builtin' in sys.modules)\n"
     )
     assert probe(code).split() == ["False", "True"]
