@@ -87,6 +87,7 @@ class Csc:
 
     @property
     def nnz(self) -> int:
+        """The number of stored entries."""
         return int(self.data.size)
 
     @classmethod
@@ -170,6 +171,8 @@ class BuiltinSolver:
             raise RuntimeError(f"OSQP setup failed: {error}") from None
 
     def update(self, q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> None:
+        """The next solve's linear term and bounds (clipped to OSQP's infinity, as
+        ``osqp.OSQP.update`` does)."""
         self._solver.update_data_vec(
             q=q, l=np.maximum(lower, -self._infinity), u=np.minimum(upper, self._infinity)
         )
