@@ -24,7 +24,6 @@ from __future__ import annotations
 import functools
 import importlib.machinery
 import importlib.util
-import os
 import sys
 from dataclasses import dataclass
 from types import ModuleType
@@ -48,21 +47,24 @@ def extension() -> ModuleType | None:
     spec = importlib.util.find_spec("osqp")  # finds the package without importing it
     if spec is None or not spec.submodule_search_locations:
         return None
-    for folder in spec.submodule_search_locations:
-        for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-            path = os.path.join(folder, "ext_builtin" + suffix)
-            if os.path.exists(path):
-                loader = importlib.machinery.ExtensionFileLoader(EXTENSION, path)
-                ext_spec = importlib.util.spec_from_file_location(EXTENSION, path, loader=loader)
-                if ext_spec is None:
-                    continue
-                module = importlib.util.module_from_spec(ext_spec)
-                loader.exec_module(module)
-                if not _usable_extension(module):
-                    return None
-                sys.modules[EXTENSION] = module
-                return module
-    return None
+    found = importlib.machinery.PathFinder.find_spec(
+        "ext_builtin", list(spec.submodule_search_locations)
+    )
+    if found is None or not isinstance(found.loader, importlib.machinery.ExtensionFileLoader):
+        return None
+    ext_spec = importlib.util.spec_from_file_location(
+        EXTENSION,
+        found.origin,
+        loader=importlib.machinery.ExtensionFileLoader(EXTENSION, str(found.origin)),
+    )
+    if ext_spec is None or ext_spec.loader is None:
+        return None
+    module = importlib.util.module_from_spec(ext_spec)
+    ext_spec.loader.exec_module(module)
+    if not _usable_extension(module):
+        return None
+    sys.modules[EXTENSION] = module
+    return module
 
 
 def _usable_extension(module: ModuleType) -> bool:

@@ -21,6 +21,9 @@ ALLOWED: dict[str, set[str]] = {
     "node.py": {"swarmnet.transport.messages"},
     # A scenario remembers the file it came from (a ``Path`` field; it opens nothing).
     "scenario.py": {"pathlib"},
+    # The planners' OSQP extension, loaded without the osqp package, goes into sys.modules
+    # (an import: it opens nothing itself).
+    "mpc_osqp.py": {"sys"},
 }
 
 FORBIDDEN_MODULES = {
