@@ -38,7 +38,7 @@ _POSE: Final = '{"position":%s,"orientation":{"x":0.0,"y":0.0,"z":%s,"w":%s}}'
 """A pose of its point's text and its heading's two float texts."""
 _POSE_BODY: Final = _POSE + "}"
 _POSE_FMT: Final = _POSE_HEAD + _POSE_BODY
-_SEP: Final = "\n"
+SEP: Final = "\n"
 """Separates the texts of a batch formatted at once: compact JSON never holds a raw newline
 (json's encoders write it as ``\\n``)."""
 
@@ -81,7 +81,7 @@ def points(position: np.ndarray) -> list[str]:
     use only the finite ones)."""
     if not len(position):
         return []
-    return (repeated(POINT_FMT, len(position), _SEP) % tuple(reprs(position))).split(_SEP)
+    return (repeated(POINT_FMT, len(position), SEP) % tuple(reprs(position))).split(SEP)
 
 
 def states_json(
@@ -91,10 +91,12 @@ def states_json(
     values: np.ndarray,
     point: Sequence[str],
     finite: bool | None = None,
+    rest: Sequence[Sequence[str]] | None = None,
 ) -> bytes:
     """``/swarm/states``: ``values`` (N, 9) is position, velocity, odometry position per row of
     ``ids``; ``point`` the rows' positions as JSON points; ``finite``: whether every value is
-    finite (None: look)."""
+    finite (None: look); ``rest``: the texts of columns 3-8 when already written
+    (``loop_floats``)."""
     if finite is None:
         finite = bool(np.isfinite(values).all())
     if not finite:
@@ -118,9 +120,10 @@ def states_json(
     if not len(ids):
         return (head + "]}").encode()
     # One format of the whole message: id, point and the six other numbers of each row.
-    rest = reprs(values[:, 3:9])
-    columns = [rest[c::6] for c in range(6)]
-    rows = chain.from_iterable(zip(ids, point, *columns, strict=True))
+    if rest is None:
+        texts = reprs(values[:, 3:9])
+        rest = [texts[c::6] for c in range(6)]
+    rows = chain.from_iterable(zip(ids, point, *rest, strict=True))
     return (head + repeated(_UAV_FMT, len(ids), ",") % tuple(rows) + "]}").encode()
 
 
@@ -247,8 +250,16 @@ def _texts(qz: list[float], qw: list[float]) -> tuple[list[str], list[str]]:
     return both[: len(qz)], both[len(qz) :]
 
 
+Headings = tuple[Sequence[str], Sequence[str]]
+"""The texts of every row's heading (z, w), when already written (``loop_floats``)."""
+
+
 def poses_array_json(
-    ns: int, values: np.ndarray, point: Sequence[str], finite: bool | None = None
+    ns: int,
+    values: np.ndarray,
+    point: Sequence[str],
+    finite: bool | None = None,
+    heading: Headings | None = None,
 ) -> bytes:
     """``/swarm/poses``: one ``foxglove.PosesInFrame`` of every row with a finite position, in
     the rows' order; the pose of each as in ``poses_json`` (``finite``: every value is)."""
@@ -256,35 +267,39 @@ def poses_array_json(
     if finite is None:
         finite = bool(np.isfinite(values[:, 0:5]).all())
     if finite:
-        drawn, (qz, qw) = point, headings(values[:, 3:5])
+        drawn, (qz, qw) = point, heading or _texts(*headings(values[:, 3:5]))
     else:
         keep = np.flatnonzero(np.isfinite(values[:, 0:3]).all(axis=1)).tolist()
         drawn = [point[k] for k in keep]
         rows = values[keep, 3:5].tolist()
         quaternions = [heading_quaternion(vx, vy) for vx, vy in rows]
-        qz, qw = [q[0] for q in quaternions], [q[1] for q in quaternions]
+        qz, qw = _texts([q[0] for q in quaternions], [q[1] for q in quaternions])
     body = repeated(_POSE, len(drawn), ",") % tuple(
-        chain.from_iterable(zip(drawn, *_texts(qz, qw), strict=True))
+        chain.from_iterable(zip(drawn, qz, qw, strict=True))
     )
     head = f'{{"timestamp":{{"sec":{sec},"nsec":{nsec}}},"frame_id":"{FRAME_ID}","poses":['
     return (head + body + "]}").encode()
 
 
 def poses_json(
-    ns: int, values: np.ndarray, point: Sequence[str], finite: bool | None = None
+    ns: int,
+    values: np.ndarray,
+    point: Sequence[str],
+    finite: bool | None = None,
+    heading: Headings | None = None,
 ) -> list[bytes]:
     """One ``foxglove.PoseInFrame`` per row: true position, heading along the velocity
-    (``finite``: every value is, None: look)."""
+    (``finite``: every value is, None: look; ``heading``: its texts, when written)."""
     sec, nsec = divmod(ns, 1_000_000_000)
     if not len(point):
         return []
     if finite or (finite is None and np.isfinite(values[:, 0:5]).all()):
-        qz, qw = headings(values[:, 3:5])
-        body = repeated(_POSE_BODY, len(point), _SEP) % tuple(
-            chain.from_iterable(zip(point, *_texts(qz, qw), strict=True))
+        qz, qw = heading or _texts(*headings(values[:, 3:5]))
+        body = repeated(_POSE_BODY, len(point), SEP) % tuple(
+            chain.from_iterable(zip(point, qz, qw, strict=True))
         )
         head = _POSE_HEAD % (sec, nsec)
-        return (head + body.replace(_SEP, _SEP + head)).encode().split(_SEP.encode())
+        return (head + body.replace(SEP, SEP + head)).encode().split(SEP.encode())
     out = []
     rows_ok = np.isfinite(values[:, 0:3]).all(axis=1).tolist()
     for ok, p, (x, y, z, vx, vy) in zip(rows_ok, point, values[:, 0:5].tolist(), strict=True):
@@ -321,8 +336,8 @@ def events_json(events: Sequence[Mapping[str, Any]]) -> list[bytes]:
     who = ["null" if u is None else str(u) for u in uavs] if None in uavs else map(str, uavs)
     fields = zip(map(repr, ts), map(_STRING, kinds), who, map(_STRING, details), strict=True)
     # json's ASCII encoder writes a newline as \n: a raw one only separates the texts.
-    text = _SEP.join([_EVENT_FMT] * len(events)) % tuple(chain.from_iterable(fields))
-    return text.encode().split(_SEP.encode())
+    text = SEP.join([_EVENT_FMT] * len(events)) % tuple(chain.from_iterable(fields))
+    return text.encode().split(SEP.encode())
 
 
 def _events_one_by_one(events: Sequence[Mapping[str, Any]]) -> list[bytes]:
@@ -349,4 +364,4 @@ def _events_one_by_one(events: Sequence[Mapping[str, Any]]) -> list[bytes]:
     if not texts:
         return []
     # json's ASCII encoder writes a newline as \\n: a raw one only separates the texts.
-    return _SEP.join(texts).encode().split(_SEP.encode())
+    return SEP.join(texts).encode().split(SEP.encode())

@@ -25,6 +25,7 @@ from swarmnet.radio_graph import TOPIC_RADIO
 from swarmnet.record.fast_add import MessageAdder
 from swarmnet.record.graph_arrays import ArrayRadioGraph
 from swarmnet.record.link_keys import IdLists, as_arrays, as_dicts
+from swarmnet.record.loop_floats import loop_floats
 from swarmnet.record.loop_text import (
     dumps,
     event_json,
@@ -237,9 +238,17 @@ class RunRecorder:
         self._check_open()
         ns = self._epoch_ns + _time_ns(t)
         ids = [int(u) for u in ids]
-        point = points(values[:, 0:3])
         id_array = np.asarray(ids, np.int64)
         finite_all = bool(np.isfinite(values).all())
+        if self._uav_poses is None:
+            self._uav_poses = len(ids) <= POSE_TOPICS_MAX
+            self._pose_array = not self._uav_poses
+        posed = self._pose_array or bool(self._uav_poses)
+        # Every float text of the loop in one call (the finite loop); else each message's own.
+        floats = loop_floats(values, posed) if finite_all else None
+        point = points(values[:, 0:3]) if floats is None else floats.point
+        rest = None if floats is None else floats.rest
+        heading = None if floats is None else floats.heading
         if finite_all and (len(ids) < 2 or bool((id_array[1:] > id_array[:-1]).all())):
             finite, known, point_of = np.arange(len(ids)), id_array, point  # the usual loop
         else:
@@ -265,22 +274,19 @@ class RunRecorder:
             neighbours_text = neighbours_json(loop, t, table, got)
             self._neighbours_body = neighbours_text[len(head) :]
         channels = [self._ch_states, self._ch_neighbours, self._ch_radio]
-        data = [states_json(loop, t, ids, values, point, finite_all), neighbours_text, graph]
-        if self._uav_poses is None:
-            self._uav_poses = len(ids) <= POSE_TOPICS_MAX
-            self._pose_array = not self._uav_poses
+        data = [states_json(loop, t, ids, values, point, finite_all, rest), neighbours_text, graph]
         if self._pose_array:
             if self._ch_pose_array < 0:
                 self._ch_pose_array = self._channel(TOPIC_POSES, "foxglove.PosesInFrame")
             channels.append(self._ch_pose_array)
-            data.append(poses_array_json(ns, values, point, finite_all))
+            data.append(poses_array_json(ns, values, point, finite_all, heading))
         elif self._uav_poses:
             poses = self._ch_poses
             for uav in ids:
                 if uav not in poses:  # registered before the loop's messages: one batch
                     poses[uav] = self._channel(f"/uav/{uav}/pose", "foxglove.PoseInFrame")
             channels += [poses[uav] for uav in ids]
-            data += poses_json(ns, values, point, finite_all)
+            data += poses_json(ns, values, point, finite_all, heading)
         self._add_many(channels, ns, data, ns, loop)
         self._pending += len(data)
         # Flush only here, after a whole loop, so every chunk on disk holds complete loops.

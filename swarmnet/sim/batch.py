@@ -124,8 +124,9 @@ def simulate(
     return SimResult(scenario, evaluator.trajectory, t_axis(scenario), result_metrics, events)
 
 
-SMALL = 64
-"""Up to this many UAVs ``math.dist`` one by one is quicker than its array form."""
+SMALL = 1000
+"""Up to this many UAVs ``math.dist`` one by one is quicker than its array form (measured,
+one core: 100 UAVs 18 against 93 us, 300: 73 against 139 us, 1000: 253 against 264 us)."""
 
 
 def _goal_distances(position: np.ndarray, goal: Vec3 | None) -> np.ndarray:
