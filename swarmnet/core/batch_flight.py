@@ -21,6 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from swarmnet.core import mpc_batch
 from swarmnet.core.batch_control import BatchController
 from swarmnet.core.batch_dynamics import BatchDynamics
 from swarmnet.core.flight import MultirotorVehicle
@@ -89,11 +90,18 @@ class MultirotorBatch:
         """Every tracker plans from the reference state of the arrays (its schedule is ours)."""
         p, v, a = (r.tolist() for r in self._ref)
         plan_age, command_age = self._plan_age.tolist(), self._command_age.tolist()
-        for i, tracker in enumerate(self._trackers):
+        trackers = self._trackers
+        for i, tracker in enumerate(trackers):
             tracker._state = [[p[k][i], v[k][i], a[k][i]] for k in range(3)]
             tracker._plan_age, tracker._command_age = plan_age[i], command_age[i]
-            if tracker.solve():
-                self._plans[:, i, :] = tracker._plans
+        # All at once when they are plain trackers (the same plans bit for bit, mpc_batch).
+        if mpc_batch.batchable(trackers):
+            solved = mpc_batch.solve_all(trackers)
+        else:
+            solved = [tracker.solve() for tracker in trackers]
+        for i, ok in enumerate(solved):
+            if ok:
+                self._plans[:, i, :] = trackers[i]._plans
                 self._plan_age[i] = 0.0
 
     def _jerk(self) -> np.ndarray:

@@ -196,6 +196,10 @@ class AxisPlanner:
                 if _ALL(np.abs(va) <= box):
                     self.last_status = "exact"
                     return u.tolist()
+        return self._solve_osqp(q, x, box)
+
+    def _solve_osqp(self, q: np.ndarray, x: np.ndarray, box: np.ndarray) -> list[float] | None:
+        """The plan from OSQP (warm started), or None if it did not succeed."""
         lower, upper = self._bounds(x, box)
         solver = self._osqp()
         solver.update(q, lower, upper)

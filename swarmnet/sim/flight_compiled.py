@@ -1,11 +1,12 @@
 """Multirotors flown by the compiled twin of ``fly_steps``: what ``swarm sim`` flies.
 
-Each loop: every vehicle's ``fly_to`` and, when due, its MPC solve run in Python on its own
-``MpcTracker`` (OSQP stays per UAV), then one compiled call flies every UAV's physics steps
-(``swarmnet.sim.fleet_kernel.fly_fleet`` over ``swarmnet.core.flight_kernel.fly_steps``,
-the function each UAV process runs interpreted). The state lives in arrays between loops; the
-trackers get their reference state before a solve and give their plans back after it. The
-vehicles' bodies and controllers are read once at the start and then left behind.
+Each loop: every vehicle's ``fly_to`` and, when due, the MPC solves of every UAV's own
+``MpcTracker`` at once (``swarmnet.core.mpc_batch``; OSQP stays per UAV and axis), then one
+compiled call flies every UAV's physics steps (``swarmnet.sim.fleet_kernel.fly_fleet`` over
+``swarmnet.core.flight_kernel.fly_steps``, the function each UAV process runs interpreted).
+The state lives in arrays between loops; the trackers get their reference state before a
+solve and give their plans back after it. The vehicles' bodies and controllers are read once
+at the start and then left behind.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from swarmnet.core import flight_kernel as fk
+from swarmnet.core import mpc_batch
 from swarmnet.core.flight import MultirotorVehicle
 from swarmnet.errors import NumericalError
 from swarmnet.sim import compiled
@@ -85,10 +87,18 @@ class CompiledFlight:
 
     def _solve(self) -> None:
         refs, clocks = self.refs.tolist(), self.clocks.tolist()
-        for i, tracker in enumerate(self._trackers):
+        trackers = self._trackers
+        for i, tracker in enumerate(trackers):
             tracker.set_kernel_state(refs[i], clocks[i][0], clocks[i][1])
-            if tracker.solve():
-                self.plans[i] = tracker.plans
+        # All trackers' solves at once (the same plans bit for bit, mpc_batch); one by one
+        # when a tracker is not the plain one (a test's failing planner).
+        if mpc_batch.batchable(trackers):
+            solved = mpc_batch.solve_all(trackers)
+        else:
+            solved = [tracker.solve() for tracker in trackers]
+        for i, ok in enumerate(solved):
+            if ok:
+                self.plans[i] = trackers[i].plans
                 self.clocks[i, 0] = 0.0
 
     def call(self, steps: int) -> None:
