@@ -11,10 +11,19 @@ process per UAV, plus router, radio, recorder) and reports, as a markdown table:
 - loop overrun ratio and odometry age p50/p99 (``metrics.json``'s ``timing``), collisions,
   penetrations, UAVs lost, and the machine's load average (it is shared);
 - the exit code, and for a run that failed why (the launcher's infrastructure failures,
-  children it had to signal at the end).
+  children it had to signal at the end);
+- how fast the host itself was, to tell a bad run from a slow host (issue 13: the 64-UAV runs
+  of the same code were bimodal on a quiet machine): a fixed pure-Python workload
+  (:func:`calibrate`, the interpreter work a UAV loop is made of) timed alone just before and
+  just after the run, µs of CPU and of wall time (the best of a few repeats), and the
+  hypervisor's steal time over the measured part of the run (``/proc/stat``'s ``steal``
+  column, in cores: time a virtual CPU was ready but the host ran something else).
+
+``--tree PATH`` runs another checkout's ``swarm`` (its own ``.venv``) with this script, so
+main and a branch alternate under the same measurement.
 
 Usage: ``.venv/bin/python benchmarks/bench_runtime.py [--uavs 10 30 50] [--duration 30]
-[--fidelity kinematic] [--repeats 1]``. Linux only (reads ``/proc``).
+[--fidelity kinematic] [--repeats 1] [--tree PATH]``. Linux only (reads ``/proc``).
 """
 
 from __future__ import annotations
@@ -31,6 +40,8 @@ import tempfile
 import time
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 TICKS = os.sysconf("SC_CLK_TCK")
@@ -73,9 +84,57 @@ def machine_busy_s() -> float:
     return (sum(fields[:8]) - idle) / TICKS
 
 
+def machine_steal_s() -> float:
+    """CPU seconds the hypervisor took from this machine's virtual CPUs since boot, all cores
+    (``/proc/stat``'s eighth column, ``steal``)."""
+    fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]
+    return int(fields[7]) / TICKS if len(fields) > 7 else 0.0
+
+
+def _calibration_work() -> float:
+    """A fixed piece of interpreter work: float arithmetic, tuples, small dicts and lists, the
+    operations a UAV loop is made of (~3 ms on this machine)."""
+    total = 0.0
+    table: dict[int, tuple[float, float, float]] = {}
+    for i in range(20_000):
+        p = (i * 0.5, i * 0.25, 1.0)
+        table[i & 63] = p
+        total += p[0] * p[1] - p[2]
+    rows = [v for v in table.values() if v[0] > 1.0]
+    return total + len(rows)
+
+
+_SWEEP = np.zeros(32 << 20, np.uint8)
+"""32 MB, more than the caches: one byte a cache line read is memory's speed."""
+
+
+def calibrate(repeats: int = 7) -> tuple[float, float, float]:
+    """The best of ``repeats`` timings of ``_calibration_work`` (CPU µs, wall µs) and of a
+    read of one byte a cache line of 32 MB (wall µs). Best of a few, so that a preemption
+    inside one timing does not count; what is left is the speed of the core and of the memory
+    this process got (a slow or contended host shows here, the run's own load not)."""
+    cpu, wall, memory = [], [], []
+    for _ in range(repeats):
+        c0, w0 = time.thread_time_ns(), time.perf_counter_ns()
+        _calibration_work()
+        cpu.append(time.thread_time_ns() - c0)
+        wall.append(time.perf_counter_ns() - w0)
+        m0 = time.perf_counter_ns()
+        int(_SWEEP[::64].sum())
+        memory.append(time.perf_counter_ns() - m0)
+    return min(cpu) / 1e3, min(wall) / 1e3, min(memory) / 1e3
+
+
 def used_between(a: dict[int, float], b: dict[int, float], pids: list[int]) -> float:
     """CPU seconds ``pids`` used from sample ``a`` to ``b`` (only those alive at both)."""
     return sum(b[p] - a[p] for p in pids if p in a and p in b)
+
+
+def python_of(tree: Path) -> str:
+    """``tree``'s virtualenv interpreter (this one's for this checkout)."""
+    if tree.resolve() == ROOT.resolve():
+        return sys.executable
+    return str(tree / ".venv" / "bin" / "python")
 
 
 def process_class(pid: int) -> str:
@@ -100,25 +159,66 @@ def recorded_loops(mcap: Path) -> int:
         return 0
 
 
+Sample = tuple[dict[int, float], float, float, float]
+"""CPU seconds by pid, the machine's busy and steal seconds, ``time.monotonic()``."""
+
+
+def sample(pids: list[int]) -> Sample:
+    return cpu_by_pid(pids), machine_busy_s(), machine_steal_s(), time.monotonic()
+
+
+def host_during(
+    seconds: float, pids: list[int], every_s: float = 1.0
+) -> tuple[list[float], Sample]:
+    """Sleep ``seconds``, timing ``_calibration_work`` (CPU µs, best of 3) every ``every_s``
+    meanwhile: the core's speed while the run flies (~1 % of one core; the run's processes
+    pollute the caches, so it reads higher than alone, the same way in every run). Also the
+    last :func:`sample` of ``pids`` taken while all of them were alive: on a loaded machine
+    the recording (by which the end is planned) lags, and a sample after the run's end would
+    count none of its processes (the last one with 90 % of them still there)."""
+    out: list[float] = []
+    end = time.monotonic() + seconds
+    last = sample(pids)
+    alive = len(last[0])
+    while True:
+        left = end - time.monotonic()
+        if left <= 0.0:
+            return out, last
+        time.sleep(min(every_s, left))
+        now = sample(pids)
+        if len(now[0]) < 0.9 * alive:
+            return out, last  # the run is ending: keep the sample before
+        last = now
+        if end - time.monotonic() > 0.05:
+            out.append(calibrate(3)[0])
+
+
 def bench(
-    n: int, duration: float, fidelity: str, out: Path, extra: tuple[str, ...] = ()
+    n: int,
+    duration: float,
+    fidelity: str,
+    out: Path,
+    extra: tuple[str, ...] = (),
+    tree: Path = ROOT,
 ) -> dict[str, Any]:
-    """One run; ``extra`` is added to its command line (``--insecure``, say).
+    """One run of ``tree``'s ``swarm``; ``extra`` is added to its command line (``--insecure``,
+    say).
 
     A run that fails (exit 3: truth samples missing, a service dead) is a row too, with
     ``reason`` saying why (``metrics.json``'s ``infrastructure``, the children the launcher had
     to signal at the end); only a run that leaves no report at all has no figures."""
     spread = max(5.0, 2.0 * n ** (1 / 3) * 1.5)
     argv = [
-        sys.executable, "-m", "cli", "run", "nav_3d_5", "--uavs", str(n), "--clock", "realtime",
+        python_of(tree), "-m", "cli", "run", "nav_3d_5", "--uavs", str(n), "--clock", "realtime",
         "--headless", "--fidelity", fidelity, "--duration", f"{duration:g}",
         "--set", f"groups.0.spread_m={spread:.1f}", "--out", str(out), *extra,
     ]  # fmt: skip
     load = os.getloadavg()[0]  # before the run: the others' share (the run's own comes on top)
+    host_before = calibrate()
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.monotonic()
     proc = subprocess.Popen(
-        argv, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        argv, cwd=tree, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
         start_new_session=True,
     )  # fmt: skip
     try:
@@ -138,9 +238,8 @@ def bench(
         # The flight is this far along (the recorder lags ~1 s): measure until ~3 s before
         # its end, while every process is still there.
         left = duration - recorded_loops(out / "run.mcap") / loop_rate - 3.0
-        a, m0, w0 = cpu_by_pid(pids), machine_busy_s(), time.monotonic()
-        time.sleep(max(1.0, left))
-        b, m1, w1 = cpu_by_pid(pids), machine_busy_s(), time.monotonic()
+        a, m0, s0, w0 = sample(pids)
+        during, (b, m1, s1, w1) = host_during(max(1.0, left), pids)
         _, stderr = proc.communicate(timeout=duration + 120)
     finally:
         if proc.poll() is None:
@@ -150,10 +249,16 @@ def bench(
             proc.wait(timeout=10)
     wall = time.monotonic() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    host_after = calibrate()
     row: dict[str, Any] = {
         "uavs": n,
         "exit": proc.returncode,
         "load": load,
+        "host_cpu_us": (host_before[0], host_after[0]),
+        "host_wall_us": (host_before[1], host_after[1]),
+        "host_memory_us": (host_before[2], host_after[2]),
+        "steal_cores": (s1 - s0) / (w1 - w0),
+        "host_during_us": (min(during), float(np.median(during))) if during else (0.0, 0.0),
         "flight_cores": used_between(a, b, pids) / (w1 - w0),
         "other_cores": (m1 - m0 - used_between(a, b, pids)) / (w1 - w0),
         "overall_cores": ((after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime))
@@ -201,7 +306,11 @@ def main() -> None:
     parser.add_argument("--fidelity", choices=("kinematic", "multirotor"), default="kinematic")
     parser.add_argument("--repeats", type=int, default=1, help="runs per swarm size")
     parser.add_argument("--keep", type=Path, help="keep each run's folder under this one")
+    parser.add_argument(
+        "--tree", type=Path, default=ROOT, help="the checkout whose swarm runs (its .venv)"
+    )
     args = parser.parse_args()
+    tree = args.tree.resolve()
     rows = []
     for n in args.uavs:
         for i in range(args.repeats):
@@ -209,19 +318,24 @@ def main() -> None:
                 out = Path(tmp) / "run"
                 if args.keep is not None:
                     out = args.keep / f"{args.fidelity}-{n}-{i}-{int(time.time())}"
-                rows.append(bench(n, args.duration, args.fidelity, out))
+                rows.append(bench(n, args.duration, args.fidelity, out, tree=tree))
             print(f"done: {n} UAVs: {rows[-1]}", file=sys.stderr, flush=True)
     cores = os.cpu_count()
     print(
         f"\n`swarm run nav_3d_5 --uavs N --clock realtime --fidelity {args.fidelity}`, "
         f"{args.duration:g} s simulated at 10 Hz, radio 100 Hz, {cores} cores (shared machine: "
         "others = CPU of everything else on it while flying; load average = the 1-minute "
-        "figure just before the run)\n"
+        "figure just before the run; host = a fixed Python workload's CPU µs, best of 7, "
+        "just before / just after the run, and best / median of its timings every second while "
+        "flying; a 32 MB memory read's wall µs before / after; steal = the hypervisor's, while "
+        "flying)" + ("" if tree == ROOT else f"; tree {tree}") + "\n"
     )
     print("| UAVs | exit | CPU flying (cores) | UAV | radio | router | recorder | loop overrun | "
           "odom age p50 / p99 (ms) | collisions | penetrations | lost | others (cores) | "
-          "load avg before | why it failed |")  # fmt: skip
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+          "load avg before | host µs before / after | host µs flying, best / median | "
+          "memory µs before / after | steal (cores) | "
+          "why it failed |")  # fmt: skip
+    print("|" + "---:|" * 18 + "---|")
     for r in rows:
         overrun = f"{100 * r['overrun']:.2f} %" if r.get("overrun") is not None else "-"
         p50, p99 = (r.get(k) for k in ("age_p50", "age_p99"))
@@ -232,7 +346,10 @@ def main() -> None:
             f"{r.get('cores_router', 0):.2f} | {r.get('cores_record', 0):.2f} | "
             f"{overrun} | {ages} | {r.get('collisions', '-')} | {r.get('penetrations', '-')} | "
             f"{r.get('lost', '-')} | {r['other_cores']:.2f} | {r['load']:.1f} | "
-            f"{r.get('reason') or ''} |",
+            f"{r['host_cpu_us'][0]:,.0f} / {r['host_cpu_us'][1]:,.0f} | "
+            f"{r['host_during_us'][0]:,.0f} / {r['host_during_us'][1]:,.0f} | "
+            f"{r['host_memory_us'][0]:,.0f} / {r['host_memory_us'][1]:,.0f} | "
+            f"{r['steal_cores']:.3f} | {r.get('reason') or ''} |",
             flush=True,
         )
 

@@ -65,6 +65,7 @@ from swarmnet.runtime.lost_link import LinkWatch
 from swarmnet.runtime.overload import reach_guard_for
 from swarmnet.runtime.proc import Inbox, freeze_heap
 from swarmnet.runtime.timing import RX_WINDOW_S, LoopTiming, step_phase_s
+from swarmnet.runtime.uav_kernel import kernel_for, step_fleet
 from swarmnet.runtime.uav_rx import Chunk, RadioInbox, Rx, hear_all
 from swarmnet.runtime.uav_truth import truth_state
 from swarmnet.transport import codec, keys
@@ -93,11 +94,14 @@ def in_process(
     world: str = "nav_3d_5",
     profile: bool = False,
     cold_mb: int = 0,
+    python_step: bool = False,
 ) -> tuple[dict[str, float], float, float, dict, pstats.Stats | None, tuple[float, ...]]:
     """µs per UAV-loop by phase, the radio's µs per tick, obstacle share of step, payloads,
     (``profile``) a cProfile of every UAV's loop work over the measured loops, and the
     garbage collector's collections per UAV-loop by generation and µs in it per UAV-loop
-    (the UAV process freezes its start-up heap, ``proc.freeze_heap``: so does this)."""
+    (the UAV process freezes its start-up heap, ``proc.freeze_heap``: so does this). The
+    step goes through the compiled kernel where the UAV process's does
+    (``swarmnet.runtime.uav_kernel``), unless ``python_step``."""
     scenario = load_scenario(ROOT / "worlds" / f"{world}.toml", uavs=n)
     field = ObstacleField(scenario.obstacles)
     nodes = [UavNode.create(scenario, uid, field) for uid in scenario.uav_ids]
@@ -108,6 +112,7 @@ def in_process(
             node.agent = ColumnAgent.like(node.agent)
             guard = ColumnGuard.like(guard)
         node.agent.guard = guard
+        node.agent.kernel = None if python_step else kernel_for(node.agent)
     bus = MemoryBus()
     inbox: dict[int, list[bytes]] = defaultdict(list)
     for node in nodes:
@@ -511,6 +516,9 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=20.0, help="part 3 simulated s")
     parser.add_argument("--world", default="nav_3d_5", help="parts 1-2 (forest9_3d: obstacles)")
     parser.add_argument("--real-only", action="store_true", help="part 3 only")
+    parser.add_argument("--python-step", action="store_true",
+                        help="parts 1-2: Algorithm 1 in Python even where the flock module "
+                        "built ahead of time is (what UAV processes ran before)")  # fmt: skip
     parser.add_argument("--cold", type=int, default=16, metavar="MB",
                         help="part 1 again, this many MB written between two UAVs' turns "
                         "(what a real run's other processes do to the caches; 0: not)")  # fmt: skip
@@ -521,14 +529,18 @@ def main() -> None:
         real_report(n, args.duration)
     if args.real_only:
         return
-    runs = [in_process(args.uavs, 30, args.loops, args.world) for _ in range(args.repeats)]
-    colds = [in_process(args.uavs, 30, args.loops, args.world, cold_mb=args.cold)
+    py = args.python_step
+    runs = [in_process(args.uavs, 30, args.loops, args.world, python_step=py)
+            for _ in range(args.repeats)]  # fmt: skip
+    colds = [in_process(args.uavs, 30, args.loops, args.world, cold_mb=args.cold, python_step=py)
              for _ in range(args.repeats if args.cold else 0)]  # fmt: skip
-    profiled = in_process(args.uavs, 30, args.loops, args.world, profile=True)[4]
+    profiled = in_process(args.uavs, 30, args.loops, args.world, profile=True, python_step=py)[4]
     zen = [zenoh_loop(args.uavs, 20 * args.loops, runs[0][3]) for _ in range(args.repeats)]
     zen_polled = [zenoh_loop(args.uavs, 20 * args.loops, runs[0][3], polled=True)
                   for _ in range(args.repeats)]  # fmt: skip
-    print(f"{args.uavs} UAVs, {args.world}, kinematic; {args.loops} loops after 30 of warm-up;")
+    step = "Python" if py or step_fleet() is None else "compiled (built ahead of time)"
+    print(f"{args.uavs} UAVs, {args.world}, kinematic; {args.loops} loops after 30 of warm-up; "
+          f"Algorithm 1 {step};")  # fmt: skip
     print(f"min–max of {args.repeats} repeats, µs of CPU per UAV-loop (shared machine)\n")
     cold = f" | caches cold ({args.cold} MB written between turns)" if colds else ""
     print(f"| phase | µs per UAV-loop{cold} |")

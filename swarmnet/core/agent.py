@@ -24,6 +24,7 @@ from dataclasses import dataclass, replace
 from swarmnet.core.flocking import StepResult, swarm_step
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.hearing_rules import FUTURE_TOLERANCE_S, REJECT_REASONS, SEQ_SLACK
+from swarmnet.core.kernel_step import KernelStep
 from swarmnet.core.neighbour_forces import Neighbour
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.reach_guard import ReachGuard
@@ -74,6 +75,9 @@ class SwarmAgent:
         self.guard: ReachGuard | None = None
         """Realtime only: shortens or holds a step that could end where another UAV may be
         (``swarmnet.core.reach_guard``); ``None`` in ``swarm sim`` and lockstep."""
+        self.kernel: KernelStep | None = None
+        """A UAV process: Algorithm 1 through the simulator's kernel built ahead of time
+        (``swarmnet.core.kernel_step``, the same bits); ``None``: ``flocking.swarm_step``."""
 
     def hear(self, odom: Odometry, now: float, late_s: float = 0.0) -> None:
         """Take in one neighbour's odometry (older or duplicate messages are ignored, entries
@@ -207,16 +211,21 @@ class SwarmAgent:
             own.velocity[1] * per_loop,
             own.velocity[2] * per_loop,
         )
-        result = swarm_step(
-            own.position,
-            velocity,
-            neighbours,
-            self.field,
-            self.goal,
-            self.altitude_limits,
-            params,
-            self.sides,
-        )
+        if self.kernel is not None:
+            result = self.kernel.step_neighbours(
+                own.position, velocity, neighbours, params, self.sides
+            )
+        else:
+            result = swarm_step(
+                own.position,
+                velocity,
+                neighbours,
+                self.field,
+                self.goal,
+                self.altitude_limits,
+                params,
+                self.sides,
+            )
         self.sides = result.sides
         if self.guard is not None:
             result = self._guarded(result, own.position, now)

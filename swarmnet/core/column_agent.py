@@ -23,12 +23,14 @@ from collections.abc import Iterator, Mapping
 import numpy as np
 
 from swarmnet.core.agent import NeighbourEvent, SwarmAgent
+from swarmnet.core.flocking import StepResult
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.neighbour_forces import Neighbour
 from swarmnet.core.neighbour_table import NeighbourTable
 from swarmnet.core.odometry_rows import OdometryRows
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.reach_guard_columns import ColumnGuard
+from swarmnet.core.staleness import adapt
 from swarmnet.core.types import Odometry, Vec3
 
 COLUMNS_FROM_UAVS = 32
@@ -147,10 +149,57 @@ class ColumnAgent(SwarmAgent):
             c = self.params.cohesion
             stalled = table.stalled(
                 goal, math.dist(own.position, goal), now, c.progress_m, c.patience_s, c.behind_m
-            )
+            ).tolist()
         else:
             stalled = [False] * len(ids)
         return [
             Neighbour(nid, tuple(o), tuple(v), s)
             for nid, o, v, s in zip(ids, offsets, velocities, stalled, strict=True)
         ]
+
+    def decide(self, own: Odometry, now: float) -> StepResult:
+        """``SwarmAgent.decide``; with a kernel (``swarmnet.core.kernel_step``) the step is fed
+        from the columns, without a ``Neighbour`` per row: the same offsets, velocities,
+        stalled flags, late-data rule and reach guard, the same numbers."""
+        step = self.kernel
+        if step is None:
+            return super().decide(own, now)
+        self.prune(now)
+        table = self.rows
+        params = self.params
+        per_loop = params.loop_period_s
+        goal = self.goal
+        if len(table):
+            offsets = table.carried(own.position, own.stamp)
+            velocities = table.velocity * per_loop
+            if goal is not None:
+                c = params.cohesion
+                stalled = table.stalled(
+                    goal, math.dist(own.position, goal), now, c.progress_m, c.patience_s,
+                    c.behind_m,
+                )  # fmt: skip
+            else:
+                stalled = np.zeros(len(table), np.bool_)
+            late = table.late > 0.0
+            is_late = bool(late.any())
+        else:
+            offsets = velocities = np.zeros((0, 3))
+            stalled = np.zeros(0, np.bool_)
+            is_late = False
+        if is_late or self.lag_s > per_loop:
+            # ``SwarmAgent.decide``'s late neighbours: by id, each offset as the step sees it.
+            stale = (
+                zip(map(tuple, offsets[late].tolist()), table.late[late].tolist(), strict=True)
+                if is_late
+                else ()
+            )
+            params = adapt(params, stale, self.lag_s)
+        v = own.velocity
+        velocity = (v[0] * per_loop, v[1] * per_loop, v[2] * per_loop)
+        result = step.step(
+            own.position, velocity, table.ids, offsets, velocities, stalled, params, self.sides
+        )
+        self.sides = result.sides
+        if self.guard is not None:
+            result = self._guarded(result, own.position, now)
+        return result

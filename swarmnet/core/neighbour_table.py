@@ -225,17 +225,17 @@ class NeighbourTable:
         progress_m: float,
         patience_s: float,
         behind_m: float,
-    ) -> list[bool]:
-        """Per row: a straggler, after renewing its progress record (``SwarmAgent._stalled``:
-        the goal distance by ``math.dist`` of the position it reported, the same
-        comparisons)."""
+    ) -> np.ndarray:
+        """Per row: a straggler (bool), after renewing its progress record
+        (``SwarmAgent._stalled``: the goal distance by ``math.dist`` of the position it
+        reported, the same comparisons)."""
         dist = math.dist
         d = np.array([dist(p, goal) for p in self.position.tolist()])
         best = self.best
         renew = (d <= best - progress_m) | (best == math.inf)
         self.best = np.where(renew, d, best)
         self.since = np.where(renew, now, self.since)
-        return ((now - self.since >= patience_s) & (d - mine > behind_m)).tolist()
+        return (now - self.since >= patience_s) & (d - mine > behind_m)
 
     def carried(self, own_position: tuple[float, float, float], own_stamp: float) -> np.ndarray:
         """(M, 3) offsets from ``own_position``: each neighbour's position carried forward at

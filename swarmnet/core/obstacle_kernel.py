@@ -10,9 +10,14 @@ as ``swarmnet.core.obstacle_steering`` and ``geometry.ray_blocked``.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
 
 from swarmnet.core.neighbour_kernel import Floats, alignment
+
+if TYPE_CHECKING:
+    from swarmnet.core.obstacle_arrays import ObstacleArrays
 
 OBSTACLE_WIDTH = 10
 """Floats per obstacle in ``obs``: cylinder (1.0 or 0.0), centre x, y, radius, half size x,
@@ -29,6 +34,20 @@ def obstacle_row(
         1.0 if cylinder else 0.0, centre[0], centre[1], radius, size[0] / 2, size[1] / 2,
         z_lo, z_hi, size[0], size[1],
     )  # fmt: skip
+
+
+def obstacle_table(arrays: ObstacleArrays) -> np.ndarray:
+    """The obstacles as the kernel's flat table ``obs`` (``OBSTACLE_WIDTH`` floats each): the
+    very numbers ``geometry`` takes from the obstacles (``half`` is ``size / 2``)."""
+    table = np.zeros((arrays.size, OBSTACLE_WIDTH))
+    table[:, 0] = arrays.cylinder
+    table[:, 1:3] = arrays.centre
+    table[:, 3] = arrays.radius
+    table[:, 4:6] = arrays.half[:, :2]
+    table[:, 6] = arrays.z_lo
+    table[:, 7] = arrays.z_hi
+    table[:, 8:10] = arrays.box_size[:, :2]
+    return table.reshape(-1)
 
 
 def ray_blocked(

@@ -62,6 +62,7 @@ from swarmnet.runtime.overload import ThawWatch, held_loops, reach_guard_for
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
 from swarmnet.runtime.timing import LoopTiming, step_phase_s
 from swarmnet.runtime.uav_config import UavConfig
+from swarmnet.runtime.uav_kernel import kernel_for
 from swarmnet.runtime.uav_link import TruthRepeats, follow_link
 from swarmnet.runtime.uav_poll import polls_radio
 from swarmnet.runtime.uav_publish import UavPublisher
@@ -137,6 +138,8 @@ class UavProcess(UavWaits):
         """A realtime UAV of a large swarm hears batches as columns (``ColumnAgent``)."""
         if self.columns:
             self.node.agent = ColumnAgent.like(self.node.agent)
+        # Algorithm 1 compiled, where the flock module built ahead of time is (the same bits).
+        self.node.agent.kernel = kernel_for(self.node.agent)
         self.link = LinkWatch(self.scenario.lost_link)
         probe: list[ProbeRow] | None = [] if self.config.probe_log is not None else None
         self.radio = RadioInbox(

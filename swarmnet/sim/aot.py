@@ -11,9 +11,11 @@ as the JIT twins). :func:`load` hands the family's functions to ``compiled.twins
 instead of numba's twins when a module built from the current sources is there.
 
 Staleness: a module lives under a key (:func:`key`) of the family's source files, this
-file's and the builder's, and the numba, numpy and Python versions; a run with any of them
-changed finds no module under its key and takes numba's JIT path as before. ``SWARMNET_JIT=0``
-(nothing compiled) and ``SWARMNET_JIT=jit`` (numba's JIT only) skip this module.
+file's, the builder's and the loader's (``swarmnet.aot_modules``, which a UAV process uses
+too, without importing ``swarmnet.sim``), and the numba, numpy and Python versions; a run
+with any of them changed finds no module under its key and takes numba's JIT path as before.
+``SWARMNET_JIT=0`` (nothing compiled) and ``SWARMNET_JIT=jit`` (numba's JIT only) skip this
+module.
 
 Types: an extension module built by ``pycc`` checks only an array argument's item size (an
 int64 array passed for a float64 one is read as floats; an array of more dimensions than
@@ -26,17 +28,30 @@ tests hold at zero on every world.
 
 from __future__ import annotations
 
-import hashlib
-import importlib.machinery
-import importlib.util
 import inspect
-import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from swarmnet.aot_modules import (
+    allowed,
+    aot_dir,
+    cache_path,
+    key_of,
+    load_module,
+    mode,
+    module_name,
+    module_path_of,
+    numba_version,
+)
+
+__all__ = [
+    "FAMILIES", "MISMATCHES", "aot_dir", "allowed", "available", "cache_path", "family_of",
+    "forget", "guarded", "key", "load", "mode", "module_name", "module_path", "numba_version",
+]  # fmt: skip
 
 # Argument types, one string each: "f8:2C" is a C-ordered 2-d float64 array ("A": any
 # order), "int", "float" and "bool" scalars (Python's or numpy's), "f8*24" a tuple of 24
@@ -125,66 +140,11 @@ _LOADED: dict[str, dict[str, Callable[..., Any]] | None] = {}
 _PATHS: dict[str, Path] = {}
 
 
-def mode() -> str:
-    """``SWARMNET_JIT``: ``"0"`` nothing compiled, ``"jit"`` numba's JIT twins on every
-    run, else ahead of time when built (``""`` unset, ``"1"`` every run compiled)."""
-    return os.environ.get("SWARMNET_JIT", "").strip().lower()
-
-
-def allowed() -> bool:
-    """Whether ``SWARMNET_JIT`` lets a run take the families built ahead of time."""
-    return mode() not in ("0", "jit")
-
-
-def cache_path(variable: str, leaf: str) -> Path:
-    """``$variable`` if set, else ``swarmnet/<leaf>`` in the user's cache folder
-    (``$XDG_CACHE_HOME`` or ``~/.cache``): where compiled code is kept."""
-    env = os.environ.get(variable)
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "swarmnet" / leaf
-
-
-def aot_dir() -> Path:
-    """Where the built modules are kept (``$SWARMNET_AOT_DIR``, default beside numba's
-    cache: ``~/.cache/swarmnet/aot``)."""
-    return cache_path("SWARMNET_AOT_DIR", "aot")
-
-
-def numba_version() -> str:
-    """The installed numba's version from its ``dist-info`` directory's name, without
-    importing it (``importlib.metadata.version`` costs ~50 ms); ``""`` if not found."""
-    spec = importlib.util.find_spec("numba")
-    if spec is None or spec.origin is None:
-        return ""
-    site = Path(spec.origin).parent.parent
-    names = [p.name for p in site.glob("numba-*.dist-info")]
-    return names[0][len("numba-") : -len(".dist-info")] if len(names) == 1 else ""
-
-
 def key(functions: Sequence[Callable[..., Any]]) -> str:
-    """A digest of the family's source files, this module's, the builder's and the numba,
-    numpy and Python versions (and this platform's extension suffix)."""
-    digest = hashlib.sha256()
-    for part in (numba_version(), np.__version__, sys.version, _suffix()):
-        digest.update(part.encode() + b"\0")
-    here = Path(__file__).resolve()
-    files = {inspect.getfile(f) for f in functions}
-    files |= {str(here), str(here.with_name("aot_build.py"))}
-    for path in sorted(files):
-        digest.update(Path(path).name.encode())
-        digest.update(Path(path).read_bytes())
-    return digest.hexdigest()[:16]
-
-
-def _suffix() -> str:
-    return importlib.machinery.EXTENSION_SUFFIXES[0]
-
-
-def module_name(family: str) -> str:
-    """The extension module's name for ``family``."""
-    return f"swarmnet_aot_{family}"
+    """A digest of the family's source files, this module's, the builder's, the loader's
+    (``swarmnet.aot_modules``) and the numba, numpy and Python versions (and this platform's
+    extension suffix)."""
+    return key_of(inspect.getfile(f) for f in functions)
 
 
 def module_path(family: str, functions: Sequence[Callable[..., Any]]) -> Path:
@@ -192,7 +152,7 @@ def module_path(family: str, functions: Sequence[Callable[..., Any]]) -> Path:
     found once per process (:func:`forget` finds it again)."""
     where = _PATHS.get(family)
     if where is None:
-        where = aot_dir() / f"{family}-{key(functions)}" / (module_name(family) + _suffix())
+        where = module_path_of(family, (inspect.getfile(f) for f in functions))
         _PATHS[family] = where
     return where
 
@@ -228,20 +188,16 @@ def load(functions: Sequence[Callable[..., Any]]) -> dict[str, Callable[..., Any
         return None
     if family in _LOADED:
         return _LOADED[family]
-    path = module_path(family, functions)
+    module = load_module(family, module_path(family, functions))
     made: dict[str, Callable[..., Any]] | None = None
-    if path.is_file():
+    if module is not None:
+        interpreted = {f.__name__: f for f in functions}
         try:
-            spec = importlib.util.spec_from_file_location(module_name(family), path)
-            assert spec is not None and spec.loader is not None
-            module = importlib.util.module_from_spec(spec)
-            spec.loader.exec_module(module)
-            interpreted = {f.__name__: f for f in functions}
             made = {
                 name: guarded(name, getattr(module, name), interpreted[name], kinds)
                 for name, kinds in FAMILIES[family][1].items()
             }
-        except (ImportError, OSError, AttributeError, AssertionError):
+        except AttributeError:
             made = None  # numba's JIT instead
     _LOADED[family] = made
     return made

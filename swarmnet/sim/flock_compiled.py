@@ -24,8 +24,8 @@ from swarmnet.core import obstacle_kernel as ok
 from swarmnet.core.batch_obstacle import steering_hits
 from swarmnet.core.flock_kernel import Floats, swarm_step
 from swarmnet.core.geometry import ObstacleField
-from swarmnet.core.obstacle_arrays import ObstacleArrays
 from swarmnet.core.obstacle_hits import NO_HITS, BatchHits
+from swarmnet.core.obstacle_kernel import obstacle_table
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Vec3
 from swarmnet.sim import aot, compiled
@@ -161,20 +161,6 @@ def make(
     flock = CompiledFlock(n, field, goal, altitude_limits, params, step, hits)
     flock.warm()
     return flock
-
-
-def obstacle_table(arrays: ObstacleArrays) -> np.ndarray:
-    """The obstacles as ``flock_kernel``'s flat table (``OBSTACLE_WIDTH`` floats each): the
-    very numbers ``geometry`` takes from the obstacles (``half`` is ``size / 2``)."""
-    table = np.zeros((arrays.size, ok.OBSTACLE_WIDTH))
-    table[:, 0] = arrays.cylinder
-    table[:, 1:3] = arrays.centre
-    table[:, 3] = arrays.radius
-    table[:, 4:6] = arrays.half[:, :2]
-    table[:, 6] = arrays.z_lo
-    table[:, 7] = arrays.z_hi
-    table[:, 8:10] = arrays.box_size[:, :2]
-    return table.reshape(-1)
 
 
 _NO_INTS = np.zeros(0, np.int64)

@@ -33,6 +33,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
         "swarmnet.segments",
         "swarmnet.radio_graph",
         "swarmnet.live",
+        "swarmnet.aot_modules",
     ),
     (
         "swarmnet.sim",

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from probes import probe_json
 
+from swarmnet import aot_modules
 from swarmnet.record import text_compiled
 from swarmnet.sim import aot, compiled, flock_compiled
 
@@ -127,7 +128,7 @@ def test_a_missing_or_stale_module_leaves_the_jit_path(
         assert aot.available(flock_compiled.FAMILY)
         assert aot.load(flock_compiled.FAMILY) is None
         # A newer numba changes the key.
-        monkeypatch.setattr(aot, "numba_version", lambda: "99.0")
+        monkeypatch.setattr(aot_modules, "numba_version", lambda: "99.0")  # the key's loader
         aot.forget()
         assert aot.module_path("flock", flock_compiled.FAMILY) != path
     finally:
