@@ -8,8 +8,10 @@ Hypothesis: with ``CI`` set (any value but empty, ``0`` or ``false``) the ``ci``
 loaded: derandomized (every CI run draws the same examples, so a red CI is a real regression
 and not a new random case), no example database, no deadline and no ``too_slow`` health check
 (a loaded 2-core machine must not fail a test for its speed); a failure prints its
-reproduction blob. Without ``CI`` the default profile stays random, so a developer's runs keep
-finding new cases. ``HYPOTHESIS_PROFILE=ci`` (or ``default``) chooses explicitly.
+reproduction blob; and every ``swarmnet`` and ``cli`` module is imported first
+(``import_the_project``), so the examples do not depend on which tests a worker ran before.
+Without ``CI`` the default profile stays random, so a developer's runs keep finding new
+cases. ``HYPOTHESIS_PROFILE=ci`` (or ``default``) chooses explicitly.
 """
 
 from __future__ import annotations
@@ -57,6 +59,40 @@ settings.load_profile(hypothesis_profile(os.environ))
 # The suite's runs are short: compiled anyway (as a long run is), so that every lockstep ==
 # sim and engine test also holds the compiled path (sim/flock_compiled.worth_compiling).
 os.environ.setdefault("SWARMNET_JIT", "1")
+
+
+def import_the_project() -> int:
+    """Import every module of ``swarmnet`` and ``cli`` (``__main__`` aside); how many.
+
+    Why, for the ``ci`` profile: besides its own, hypothesis draws the literal constants of the
+    project's modules that the process has imported when a test starts (its "local constants",
+    ``hypothesis.internal.conjecture.providers``). Which those are depended on the tests xdist
+    had given the worker before, so the derandomized profile drew other examples in other
+    runs: ``test_step_is_finite_and_bounded`` made 56 obstacle queries in a fresh process and
+    116 other ones after a unit test of the simulator; with everything imported first, 100
+    queries, the same points, alone or after any other tests (measured by hashing them). It
+    also drew points on a cylinder's axis, where FCL took 1-6 s a query (up to 98 s for the
+    test) until that zone went to the closed form (``geometry.near_axis``).
+    Their heavy libraries (numba, scipy, matplotlib, foxglove) are imported lazily, by calls;
+    all of it costs a worker ~0.7 s.
+    """
+    import importlib
+    import pkgutil
+
+    import cli
+    import swarmnet
+
+    count = 0
+    for package in (swarmnet, cli):
+        for module in pkgutil.walk_packages(package.__path__, f"{package.__name__}."):
+            if not module.name.endswith(".__main__"):  # that one runs the command
+                importlib.import_module(module.name)
+                count += 1
+    return count
+
+
+if hypothesis_profile(os.environ) == "ci":
+    import_the_project()
 
 
 @pytest.fixture(autouse=True, scope="session")

@@ -26,24 +26,39 @@ def test_the_ci_profile_is_derandomized_without_database_or_deadline() -> None:
 
 def loaded_profile(ci: str | None) -> dict[str, object]:
     """What a test module sees after conftest loaded the profile for ``CI=ci``: the default
-    settings and a per-test ``@settings(max_examples=...)`` built on them."""
+    settings and a per-test ``@settings(max_examples=...)`` built on them; and whether every
+    ``swarmnet`` and ``cli`` module is imported by then."""
     script = (
-        "import json, sys\n"
+        "import json, pkgutil, sys\n"
         "sys.path.insert(0, 'tests')\n"
         "import conftest\n"
+        "before = set(sys.modules)\n"
+        "import cli, swarmnet\n"
         "from hypothesis import settings\n"
         "s = settings(max_examples=7)\n"
+        "names = [m.name for p in (swarmnet, cli)\n"
+        "         for m in pkgutil.walk_packages(p.__path__, p.__name__ + '.')\n"
+        "         if not m.name.endswith('.__main__')]\n"
         "print(json.dumps([settings.default.derandomize, s.derandomize, s.max_examples,"
-        " s.database is None]))"
+        " s.database is None, len(names) > 150 and before.issuperset(names)]))"
     )
-    default, per_test, examples, no_db = probe_json(
+    default, per_test, examples, no_db, all_imported = probe_json(
         script, env={"CI": ci, "HYPOTHESIS_PROFILE": None}
     )
-    return {"default": default, "per_test": per_test, "examples": examples, "no_db": no_db}
+    return {
+        "default": default,
+        "per_test": per_test,
+        "examples": examples,
+        "no_db": no_db,
+        "all_imported": all_imported,
+    }
 
 
 def test_conftest_loads_the_ci_profile_only_in_ci() -> None:
+    """In CI also every project module first (``conftest.import_the_project``), so
+    hypothesis's local constants, and with them the examples, are the same whichever tests a
+    worker ran before."""
     assert loaded_profile("true") == {"default": True, "per_test": True, "examples": 7,
-                                      "no_db": True}  # fmt: skip
+                                      "no_db": True, "all_imported": True}  # fmt: skip
     assert loaded_profile(None) == {"default": False, "per_test": False, "examples": 7,
-                                    "no_db": False}  # fmt: skip
+                                    "no_db": False, "all_imported": False}  # fmt: skip
