@@ -24,7 +24,8 @@ CRC checks and stops there (``swarmnet.record.writer`` says how often the writer
 
 from typing import TYPE_CHECKING, Any
 
-from swarmnet.record import schema
+# mcap_writer first: it imports mcap.writer without importlib.metadata.
+from swarmnet.record import mcap_writer, schema  # noqa: F401
 from swarmnet.record.schema import *  # noqa: F403 (the format's names: schema.__all__)
 from swarmnet.record.writer import RunRecorder
 

@@ -28,6 +28,7 @@ print(json.dumps({"code": code, "modules": sorted(sys.modules)}))
 """
 
 NEVER_FOR_A_KINEMATIC_RUN = {"osqp", "scipy.sparse", "rich", "matplotlib", "zenoh", "foxglove"}
+NEVER_FOR_A_KINEMATIC_RUN |= {"importlib.metadata"}  # mcap.writer's version look-up (record)
 
 SWARMNET_NOT_FOR_A_KINEMATIC_RUN = {
     "swarmnet.node",  # the UAV process's node and agents: the batch engine has its tables
