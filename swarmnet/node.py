@@ -15,26 +15,21 @@ import numpy as np
 
 from swarmnet.core.agent import SwarmAgent
 from swarmnet.core.column_agent import ColumnAgent
+from swarmnet.core.flight import seeded_vehicle
 from swarmnet.core.flocking import StepResult
 from swarmnet.core.geometry import ObstacleField
-from swarmnet.core.odometry import OdometrySensor, stream_seed
+from swarmnet.core.odometry import OdometrySensor
 from swarmnet.core.odometry_rows import OdometryRows
 from swarmnet.core.types import Odometry, Vec3
 from swarmnet.core.vehicle import KinematicVehicle, Vehicle
 from swarmnet.scenario import Scenario
 from swarmnet.transport.messages import RxBatch, TxFrame
 
-STREAM_FLIGHT = 4
-
 
 def make_vehicle(scenario: Scenario, uav_id: int, position: Vec3) -> Vehicle:
     """The vehicle ``scenario.fidelity`` asks for, seeded per UAV."""
     if scenario.fidelity == "multirotor":
-        from swarmnet.core.flight import MultirotorVehicle
-
-        return MultirotorVehicle(
-            scenario.flight, position, seed=stream_seed(scenario.seed, uav_id, STREAM_FLIGHT)
-        )
+        return seeded_vehicle(scenario.flight, position, scenario.seed, uav_id)
     return KinematicVehicle(position)
 
 

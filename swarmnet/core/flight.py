@@ -26,7 +26,12 @@ from swarmnet.core.control import ControlParams, GeometricController, control_co
 from swarmnet.core.dynamics import Multirotor, MultirotorParams, MultirotorState, WindParams
 from swarmnet.core.flight_kernel import Floats, fly_steps
 from swarmnet.core.mpc import PRESETS, AxisPlanner, MpcParams, MpcTracker, PlannerFactory
+from swarmnet.core.odometry import stream_seed
 from swarmnet.core.types import Vec3
+
+STREAM_FLIGHT = 4
+"""The random stream of a UAV's flight stack (its wind gusts): ``stream_seed(scenario seed,
+UAV id, STREAM_FLIGHT)``."""
 
 
 @dataclass(frozen=True)
@@ -209,3 +214,11 @@ class MultirotorVehicle:
         """``steps`` physics steps with no MPC solve among them (``fly_steps``)."""
         out = fly_steps(steps, *self.kernel_inputs(steps), *self.constants)
         self.kernel_outputs(*out)
+
+
+def seeded_vehicle(
+    params: FlightParams, position: Vec3, seed: int, uav_id: int
+) -> MultirotorVehicle:
+    """UAV ``uav_id``'s multirotor at ``position`` in a scenario of seed ``seed`` (its own
+    random stream): what a UAV process and ``swarm sim`` both fly."""
+    return MultirotorVehicle(params, position, seed=stream_seed(seed, uav_id, STREAM_FLIGHT))

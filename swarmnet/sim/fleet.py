@@ -21,8 +21,8 @@ import numpy as np
 from swarmnet.scenario import Scenario
 
 if TYPE_CHECKING:
-    # The flight stack is imported by a multirotor fleet only (a kinematic swarm sim never
-    # needs it, nor the UAV node and agents make_vehicle comes with: ~20 ms of start-up).
+    # The flight stack's batch and kernels are imported by a multirotor fleet only (a
+    # kinematic swarm sim never needs them; MultirotorBatch only without the compiled kernel).
     from swarmnet.core.batch_flight import MultirotorBatch
     from swarmnet.core.flight import MultirotorVehicle
     from swarmnet.sim.flight_compiled import CompiledFlight
@@ -44,19 +44,16 @@ class Fleet:
         self._compiled: CompiledFlight | None = None
         self._vehicles: list[MultirotorVehicle] | None = None
         if scenario.fidelity == "multirotor":
-            from swarmnet.core.batch_flight import MultirotorBatch
-            from swarmnet.core.flight import MultirotorVehicle
-            from swarmnet.node import make_vehicle
+            from swarmnet.core.flight import seeded_vehicle
             from swarmnet.sim import flight_compiled
             from swarmnet.sim.compiled import warm
             from swarmnet.sim.flight_compiled import CompiledFlight
 
-            vehicles = [
-                make_vehicle(scenario, uid, p)
+            # The UAV process's vehicles (node.make_vehicle) without the node and its agents.
+            flown = [
+                seeded_vehicle(scenario.flight, p, scenario.seed, uid)
                 for uid, p in zip(scenario.uav_ids, scenario.initial_positions, strict=True)
             ]
-            assert all(isinstance(v, MultirotorVehicle) for v in vehicles)
-            flown: list[MultirotorVehicle] = vehicles  # type: ignore[assignment]
             self._vehicles = flown
             fly = flight_compiled.kernel()
             if fly is not None:
@@ -64,6 +61,8 @@ class Fleet:
                 compiled = self._compiled
                 compiled.warm_seconds = warm("multirotor flight", lambda: compiled.call(0))
             elif len(flown) >= BATCH_FROM_UAVS:
+                from swarmnet.core.batch_flight import MultirotorBatch
+
                 self._batch = MultirotorBatch(flown)
             self._read()
 

@@ -121,6 +121,9 @@ def test_multirotor_sim_imports_the_solver_s_extension_alone(tmp_path: Path) -> 
     assert (out / "run.mcap").stat().st_size > 0
     assert modules.isdisjoint(NEVER_FOR_A_MULTIROTOR_RUN), modules & NEVER_FOR_A_MULTIROTOR_RUN
     assert modules.isdisjoint({"cli.runtime_cmds", "cli.sweep_cmd", "cli.replay_cmd"})
+    # The node and agents, MultirotorBatch (flown only without the compiled kernel), the reader.
+    others = SWARMNET_NOT_FOR_A_KINEMATIC_RUN - {"swarmnet.sim.flight_compiled"}
+    assert modules.isdisjoint(others), modules & others
 
 
 @pytest.mark.slow
