@@ -211,7 +211,7 @@ class AxisPlanner:
             return None
         if sol is None or not np.all(np.isfinite(sol)):
             return None
-        return [float(j) for j in sol]
+        return sol.tolist()  # the same Python floats as float(j) for each j
 
 
 _USABLE = (1, 2)

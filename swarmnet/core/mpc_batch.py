@@ -47,9 +47,10 @@ def batchable(trackers: Sequence[MpcTracker]) -> bool:
     )
 
 
-def solve_all(trackers: Sequence[MpcTracker]) -> list[bool]:
+def solve_all(trackers: Sequence[MpcTracker], out: np.ndarray | None = None) -> list[bool]:
     """``[t.solve() for t in trackers]``: the same plans, statuses and counters, bit for bit
-    (``batchable(trackers)`` must hold)."""
+    (``batchable(trackers)`` must hold). ``out`` (N, 3, horizon), if given, gets the new plan
+    of each tracker that solved (the others' rows are left alone)."""
     first = trackers[0]
     n = first.params.horizon_steps
     # Per tracker and axis (row 3 * tracker + axis), the scalar inputs MpcTracker.solve
@@ -126,6 +127,8 @@ def solve_all(trackers: Sequence[MpcTracker]) -> list[bool]:
             plans[row] = plan
         t.last_ok = ok
         if ok:
+            if out is not None:
+                out[i] = plans[3 * i : 3 * i + 3]
             t._plans = plans[3 * i : 3 * i + 3].tolist()
             t._plan_age = 0.0
             t._jerk_index = -1

@@ -94,8 +94,7 @@ class Fleet:
             return
         if self._compiled is not None:
             flight = self._compiled
-            for i, (s, f) in enumerate(zip(start.tolist(), feed.tolist(), strict=True)):
-                flight.fly_to(i, (s[0], s[1], s[2]), (f[0], f[1], f[2]))
+            flight.fly_all(start, feed)
             flight.advance(dt)
             self._read()
             return

@@ -85,6 +85,19 @@ class CompiledFlight:
         self._vehicles[index].fly_to(target, velocity)
         self.clocks[index, 1] = 0.0  # the command's age
 
+    def fly_all(self, targets: np.ndarray, velocities: np.ndarray) -> None:
+        """``fly_to`` of every vehicle in order, targets and velocities (N, 3) as arrays."""
+        if not (np.isfinite(targets).all() and np.isfinite(velocities).all()):
+            for i, (s, f) in enumerate(zip(targets.tolist(), velocities.tolist(), strict=True)):
+                self.fly_to(i, (s[0], s[1], s[2]), (f[0], f[1], f[2]))  # raises where it must
+            return
+        # MultirotorVehicle.fly_to less its finiteness check, done above for all: the goals
+        # are the same Python floats.
+        for tracker, s, f in zip(self._trackers, targets.tolist(), velocities.tolist(),
+                                 strict=True):  # fmt: skip
+            tracker.set_goal((s[0], s[1], s[2]), (f[0], f[1], f[2]))
+        self.clocks[:, 1] = 0.0  # the commands' age
+
     def _solve(self) -> None:
         refs, clocks = self.refs.tolist(), self.clocks.tolist()
         trackers = self._trackers
@@ -93,13 +106,13 @@ class CompiledFlight:
         # All trackers' solves at once (the same plans bit for bit, mpc_batch); one by one
         # when a tracker is not the plain one (a test's failing planner).
         if mpc_batch.batchable(trackers):
-            solved = mpc_batch.solve_all(trackers)
+            solved = mpc_batch.solve_all(trackers, out=self.plans)
         else:
             solved = [tracker.solve() for tracker in trackers]
-        for i, ok in enumerate(solved):
-            if ok:
-                self.plans[i] = trackers[i].plans
-                self.clocks[i, 0] = 0.0
+            for i, ok in enumerate(solved):
+                if ok:
+                    self.plans[i] = trackers[i].plans
+        self.clocks[np.array(solved, bool), 0] = 0.0
 
     def call(self, steps: int) -> None:
         """``steps`` physics steps of every UAV with no solve among them (``fly_fleet``)."""

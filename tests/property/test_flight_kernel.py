@@ -81,14 +81,32 @@ def fly_both(scenario: Scenario, loops: int) -> None:
     flight = CompiledFlight(fleet, fly)  # type: ignore[arg-type]
     dt = scenario.swarm.loop_period_s
     for loop in range(loops):
-        for i, (v, p) in enumerate(zip(alone, starts, strict=True)):
-            target, vel = command(p, loop, i)
+        commands = [command(p, loop, i) for i, p in enumerate(starts)]
+        for v, (target, vel) in zip(alone, commands, strict=True):
             v.fly_to(target, vel)  # type: ignore[attr-defined]
-            flight.fly_to(i, target, vel)
             v.advance(dt)
+        if loop % 2:  # what swarm sim calls (Fleet.fly), and one by one
+            flight.fly_all(np.array([c[0] for c in commands]), np.array([c[1] for c in commands]))
+        else:
+            for i, (target, vel) in enumerate(commands):
+                flight.fly_to(i, target, vel)
         flight.advance(dt)
         for i, v in enumerate(alone):
             assert flight_bits(flight, i) == body_bits(v), f"UAV {i}, loop {loop}"  # type: ignore[arg-type]
+
+
+def test_fly_all_refuses_a_non_finite_command_as_fly_to_does() -> None:
+    scenario = load_scenario(ROOT / "worlds" / "nav_3d_5.toml", fidelity="multirotor")
+    ids, starts = scenario.uav_ids, scenario.initial_positions
+    fly = flight_compiled.kernel()
+    assert fly is not None
+    fleet = [make_vehicle(scenario, u, p) for u, p in zip(ids, starts, strict=True)]
+    flight = CompiledFlight(fleet, fly)  # type: ignore[arg-type]
+    targets, velocities = np.array(starts, np.float64), np.zeros((len(ids), 3))
+    velocities[2, 1] = math.nan
+    with pytest.raises(ValueError, match="velocity: must be finite"):
+        flight.fly_all(targets, velocities)
+    assert fleet[1].mpc.goal_velocity == (0.0, 0.0, 0.0)  # those before it took theirs
 
 
 @pytest.mark.parametrize("path", WORLDS, ids=lambda p: p.stem)
