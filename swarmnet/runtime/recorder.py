@@ -11,6 +11,10 @@ Time: a realtime run is recorded in Unix time. The file is opened at the radio's
 first (a recorder started late), with the epoch estimated as now minus that message's stamp.
 A lockstep run uses ``swarmnet.record.SIM_EPOCH_NS`` like ``swarm sim``.
 
+Order: a realtime run's events and radio stats are written as they arrive. A lockstep run's
+are held and written after the loop they fall in, sorted (``record_order``), so two lockstep
+runs of one scenario write the same bytes.
+
 Crash safety is ``RunRecorder``'s: chunks are closed and flushed at least every simulated
 second, so a SIGKILLed recorder leaves a file readable up to its last chunk; on SIGTERM/SIGINT
 it writes what it holds and closes the file properly.
@@ -31,6 +35,7 @@ from swarmnet.live.tee import LiveSink
 from swarmnet.record import SIM_EPOCH_NS, RunRecorder, UavSample
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
 from swarmnet.runtime.radio_totals import RadioTotals
+from swarmnet.runtime.record_order import ORDER_MARGIN_LOOPS, HeldItem, TickOrder
 from swarmnet.scenario import Scenario
 from swarmnet.segments import next_segment
 from swarmnet.transport import keys
@@ -39,6 +44,12 @@ from swarmnet.transport.rejects import RejectCounter
 from swarmnet.transport.zenoh import ZenohBus
 
 _log = logging.getLogger(__name__)
+
+
+FINAL_STATS_WAIT_S = 2.0
+"""Lockstep: how long the run's last loops wait for the radio's final stats once every UAV has
+sent its last loop (the radio sends them as it ends; the launcher gives the recorder 3 s after
+the radio's end)."""
 
 
 @dataclass(frozen=True)
@@ -98,12 +109,18 @@ class RecorderProcess:
     _early_events: list[RunEvent] = field(default_factory=list)
     _radio: RadioTotals = field(default_factory=RadioTotals)
     _segment: Path | None = None
+    _order: TickOrder | None = None
+    """Lockstep: the events and radio stats held until their loop is written."""
+    _finished_at: float | None = None
+    """Lockstep: when (monotonic) every UAV had sent its last loop."""
 
     def __post_init__(self) -> None:
         self._safety = SafetyCheck(self.scenario)
         rate = self.scenario.swarm.loop_rate_hz
         self.lag_loops = max(1, round(self.config.lag_s * rate))
         self._watch = ParentWatch(self.config.watch_pid)
+        if self.config.clock == "lockstep":
+            self._order = TickOrder()
 
     # ------------------------------------------------------------------ handlers (Zenoh threads)
 
@@ -159,7 +176,10 @@ class RecorderProcess:
             self.bus.declare_alive(keys.service_alive(run, "record"))
             freeze_heap()
             code = self._loop()
-            self._flush(self._open(None), everything=True)
+            recorder = self._open(None)
+            self._flush(recorder, everything=True)
+            if self._order is not None:
+                self._write_held(recorder, self._order.rest())
         finally:
             if self._recorder is not None:
                 self._recorder.close()
@@ -210,24 +230,18 @@ class RecorderProcess:
                     return EXIT_ORPHANED
                 if self._all_gone(silent):
                     return EXIT_OK
+                if self._order is not None and self._recorder is not None:
+                    self._flush(self._recorder)  # the run's end may wait for nothing more
                 continue
             if isinstance(item, Stop):
                 return EXIT_OK
             if isinstance(item, TruthState):
                 silent, timeout = 0.0, self.config.silence_timeout_s
                 self._take(item)
+            elif isinstance(item, tuple | RunEvent) and self._order is not None:
+                self._order.hold(item)
             elif isinstance(item, tuple):
-                # (shard, stats): a sharded radio's counters are the sums of its shards'.
-                shard, stats = item
-                prev = self._radio.latest.get(shard)
-                if prev is not None and stats.seq < prev.seq:
-                    self._radio.replaced(shard)  # a restarted radio counts from 0 again
-                self._radio.add(shard, stats)
-                merged = self._radio.merged()
-                if self._recorder is not None and merged is not None:
-                    counters = dict(merged.counters)
-                    counters["rejected"] = sum(n for _, n in merged.rejects)
-                    self._recorder.radio_stats(max(0.0, stats.stamp), counters)
+                self._radio_stats(self._recorder, *item)
             elif isinstance(item, RunEvent):
                 if self._recorder is None:
                     self._early_events.append(item)  # before the start tick: kept until then
@@ -240,6 +254,27 @@ class RecorderProcess:
             if self._recorder is not None:
                 self._flush(self._recorder)
         return EXIT_OK
+
+    def _radio_stats(self, recorder: RunRecorder | None, shard: int, stats: RadioStats) -> None:
+        """Write the run's radio counters with ``shard``'s new ones: a sharded radio's
+        counters are the sums of its shards'."""
+        prev = self._radio.latest.get(shard)
+        if prev is not None and stats.seq < prev.seq:
+            self._radio.replaced(shard)  # a restarted radio counts from 0 again
+        self._radio.add(shard, stats)
+        merged = self._radio.merged()
+        if recorder is not None and merged is not None:
+            counters = dict(merged.counters)
+            counters["rejected"] = sum(n for _, n in merged.rejects)
+            recorder.radio_stats(max(0.0, stats.stamp), counters)
+
+    def _write_held(self, recorder: RunRecorder, items: list[HeldItem]) -> None:
+        """Lockstep: held events and radio stats, in the order given (``record_order``)."""
+        for item in items:
+            if isinstance(item, RunEvent):
+                recorder.event(max(0.0, item.stamp), item.kind, item.subject, item.detail)
+            else:
+                self._radio_stats(recorder, *item)
 
     def _all_gone(self, silent_s: float) -> bool:
         """Every UAV's token gone, and nothing heard for ``all_gone_s``, or only for
@@ -278,12 +313,34 @@ class RecorderProcess:
         while self.next_loop < self.scenario.loops:
             k = self.next_loop
             ready = self._complete(k) or self._max_seen >= k + self.lag_loops
+            if ready and self._order is not None and not self._settled(k):
+                ready = False  # lockstep: what falls in loop k may still be on its way
             if not ready and not (everything and self._max_seen >= k):
                 return
             samples = self._buffer.pop(k, {})
             if samples:
                 self._write(recorder, k, samples)
+            if self._order is not None:
+                t_end = (k + 1) * self.scenario.swarm.loop_period_s
+                self._write_held(recorder, self._order.due(t_end))
             self.next_loop += 1
+
+    def _settled(self, k: int) -> bool:
+        """Lockstep: nothing more can fall in loop k (``record_order``): a truth
+        ``ORDER_MARGIN_LOOPS`` later came, or the run is over: every UAV sent its last loop
+        and every radio shard its final stats (not waited for without any radio stats, nor
+        longer than ``FINAL_STATS_WAIT_S``)."""
+        if self._max_seen >= k + ORDER_MARGIN_LOOPS:
+            return True
+        assert self._order is not None
+        if not set(self.scenario.uav_ids) <= self._finished:
+            return False
+        if self._order.radio_done() or not self._order.radio_heard():
+            return True
+        now = time.monotonic()
+        if self._finished_at is None:
+            self._finished_at = now
+        return now - self._finished_at >= FINAL_STATS_WAIT_S
 
     def _write(self, recorder: RunRecorder, k: int, truths: dict[int, TruthState]) -> None:
         dt = self.scenario.swarm.loop_period_s
