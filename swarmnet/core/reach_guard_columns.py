@@ -72,6 +72,8 @@ class ColumnGuard(ReachGuard):
         n = len(rows)
         if not n or not len(self._ids):
             return
+        if n == len(self._ids) and (rows.ids == self._ids).all() and self._note_all(rows, now):
+            return
         at = np.minimum(np.searchsorted(self._ids, rows.ids), len(self._ids) - 1)
         ok = (self._ids[at] == rows.ids) & (rows.stamp <= now + FUTURE_TOLERANCE_S)
         ok &= rows.stamp > self._stamps[at]
@@ -88,6 +90,20 @@ class ColumnGuard(ReachGuard):
         newest = float(stamps.max())
         if newest > self.newest:
             self.newest = newest
+
+    def _note_all(self, rows: OdometryRows, now: float) -> bool:
+        """``note_rows`` of a batch from every UAV the guard follows, in its order (a
+        realtime UAV's usual loop), when each entry is newer and none from the future: the
+        whole columns written. False (nothing written) otherwise: the general pass decides."""
+        stamps = rows.stamp
+        if not ((stamps <= now + FUTURE_TOLERANCE_S) & (stamps > self._stamps)).all():
+            return False
+        self._stamps[:] = stamps
+        self._positions[:] = rows.position
+        newest = float(stamps.max())
+        if newest > self.newest:
+            self.newest = newest
+        return True
 
     def scale(self, position: Vec3, step: Vec3, t: float, dt: float) -> float:
         """The largest of ``SCALES`` of ``step`` (m, from ``position`` at loop time ``t``) whose

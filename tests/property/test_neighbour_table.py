@@ -111,3 +111,60 @@ def test_a_large_batch_of_distinct_senders_takes_the_vectorized_path() -> None:
     age = 10.0 - 9.9  # carried forward as the scalar agent does it
     assert offsets[0] == (0.0 + 0.0 * age - 3.0, 2.0 + 1.0 * age - 0.0, 5.0 + 0.0 * age - 5.0)
     assert 5 not in offsets and OWN not in offsets and len(offsets) == 10
+
+
+def _compare(agent: ColumnAgent, oracle: SwarmAgent, now: float) -> None:
+    assert agent.guard is not None and oracle.guard is not None
+    assert dict(agent.table) == oracle.table
+    assert agent.received == oracle.received
+    assert agent.late == oracle.late
+    assert agent.rejected == oracle.rejected
+    assert agent.events == oracle.events
+    assert agent.guard.stamps == oracle.guard.stamps
+    assert agent.guard.positions == oracle.guard.positions
+    assert agent.guard.newest == oracle.guard.newest
+    own = Odometry(OWN, 0, now - 0.05, (3.0, 1.0, 5.0), (1.0, 0.0, 0.0))
+    assert agent.neighbours(own, now) == oracle.neighbours(own, now)
+
+
+# What may go wrong with one entry of a loop's full batch: nothing (most loops), an older or
+# equal seq, a stamp from the future or past the timeout, a seq jump, an older stamp.
+_MISHAPS = st.sampled_from(["none", "none", "none", "old_seq", "future", "stale", "jump", "back"])
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.integers(0, 11), _MISHAPS, st.sampled_from([0.0, 0.1, 0.1000001, 0.35])),
+        min_size=2,
+        max_size=12,
+    )
+)
+def test_a_full_batch_each_loop_as_the_dict_table(script: list[tuple[int, str, float]]) -> None:
+    """A realtime UAV's usual loop: every neighbour once, in id order, each newer (the column
+    table's and guard's whole-column pass), sometimes with one entry that must be refused or
+    kept out (the general pass then)."""
+    agent, oracle = _column_agent(), _dict_agent()
+    others = [u for u in range(12) if u != OWN]
+    for k, (who, mishap, late_s) in enumerate(script):
+        now = 10.0 + 0.1 * k
+        odoms = []
+        for u in others:
+            seq, stamp = k + 1, now - 0.02
+            if u == who:
+                if mishap == "old_seq":
+                    seq = k
+                elif mishap == "future":
+                    stamp = now + FUTURE_TOLERANCE_S + 0.01
+                elif mishap == "stale":
+                    stamp = now - PARAMS.neighbour_timeout_s - 0.01
+                elif mishap == "jump":
+                    seq = k + 10
+                elif mishap == "back":
+                    stamp = now - 0.5
+            odoms.append(Odometry(u, seq, stamp, (float(u) + 0.01 * k, 1.0, 5.0), (0.5, 0.0, 0.0)))
+        late = [late_s if u == who else 0.0 for u in others]
+        for o, lt in zip(odoms, late, strict=True):
+            oracle.hear(o, now, lt)
+        agent.hear_rows(OdometryRows.of(odoms), now, np.array(late))
+        _compare(agent, oracle, now)
