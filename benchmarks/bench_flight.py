@@ -1,21 +1,31 @@
 """Benchmark of the flight stack (plain script): prints a markdown table.
 
-    .venv/bin/python benchmarks/bench_flight.py [--seconds 60]
+    .venv/bin/python benchmarks/bench_flight.py [--seconds 60] [--world forest9_3d]
+        [--sim-seconds 10] [--repeat 3] [--no-profile]
 
 Measures: one physics step (RK4), one controller update, one MPC solve (all three axes,
 median and p99, while flying a realistic swarm-like goal sequence, held goals and with the
 velocity feed-forward) and the wall time per simulated second of one complete UAV at the
-default rates (200 Hz physics, 10 Hz MPC).
+default rates (200 Hz physics, 10 Hz MPC). Then a fleet's MPC solves as ``swarm sim`` makes
+them, per loop: ``simulate()`` of ``--world``'s multirotors with every tracker solved one by
+one (``MpcTracker.solve``, what a UAV process does) and all at once
+(``mpc_batch.solve_all``), alternated, with OSQP's own share, the same trajectory both ways
+(checked), and a cProfile of each way.
 """
 
 from __future__ import annotations
 
 import argparse
+import cProfile
+import io
 import math
+import pstats
 import statistics
 import time
 from collections.abc import Callable
+from pathlib import Path
 
+from swarmnet.core import mpc_batch, mpc_osqp
 from swarmnet.core.dynamics import WindParams
 from swarmnet.core.flight import FlightParams, MultirotorVehicle
 
@@ -81,10 +91,90 @@ def uav_wall_ms_per_sim_s(seconds: float, goals: Goals) -> float:
     return (time.perf_counter() - start) / seconds * 1e3
 
 
+class Clock:
+    """Seconds inside ``owner.name`` while installed (a context manager)."""
+
+    def __init__(self, owner: type, name: str) -> None:
+        self.seconds = 0.0
+        self._owner, self._name = owner, name
+        self._original = getattr(owner, name)
+
+    def __enter__(self) -> Clock:
+        original, clock = self._original, self
+
+        def timed(*args: object, **kwargs: object) -> object:
+            start = time.perf_counter()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                clock.seconds += time.perf_counter() - start
+
+        setattr(self._owner, self._name, timed)
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        setattr(self._owner, self._name, self._original)
+
+
+def fleet_solves(world: str, seconds: float, one_by_one: bool, profile: bool) -> dict[str, float]:
+    """``simulate()`` of ``world``'s multirotors for ``seconds``: per loop, µs, the MPC
+    solves of the fleet (``CompiledFlight._solve``) and OSQP's own solves among them; the
+    trajectory's hash. ``one_by_one``: each tracker's own ``solve`` (what a UAV process
+    runs), else ``mpc_batch.solve_all``."""
+    from swarmnet.config import load_scenario
+    from swarmnet.sim import flight_compiled, simulate
+
+    scenario = load_scenario(
+        Path(__file__).resolve().parents[1] / "worlds" / f"{world}.toml",
+        duration_s=seconds, fidelity="multirotor",
+    )  # fmt: skip
+    batchable = mpc_batch.batchable
+    if one_by_one:
+        mpc_batch.batchable = lambda _trackers: False  # type: ignore[assignment]
+    profiler = cProfile.Profile() if profile else None
+    try:
+        with (
+            Clock(flight_compiled.CompiledFlight, "_solve") as solves,
+            Clock(mpc_osqp.BuiltinSolver, "solve") as osqp,
+        ):
+            if profiler is not None:
+                profiler.enable()
+            result = simulate(scenario)
+            if profiler is not None:
+                profiler.disable()
+    finally:
+        mpc_batch.batchable = batchable  # type: ignore[assignment]
+    if profiler is not None:
+        text = io.StringIO()
+        pstats.Stats(profiler, stream=text).sort_stats("tottime").print_stats(14)
+        how = "one by one" if one_by_one else "mpc_batch.solve_all"
+        print(f"\ncProfile of simulate(), {world} multirotor {seconds:g} s, {how}:\n\n```")
+        print("\n".join(line for line in text.getvalue().splitlines()[4:] if line.strip()))
+        print("```\n")
+    loops = scenario.loops
+    return {
+        "solves": solves.seconds / loops * 1e6,
+        "osqp": osqp.seconds / loops * 1e6,
+        "hash": result.metrics["trajectory_sha256"],
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=60.0, help="simulated seconds per run")
+    parser.add_argument("--world", default="forest9_3d", help="the fleet's world")
+    parser.add_argument("--sim-seconds", type=float, default=10.0, help="the fleet's run, s")
+    parser.add_argument("--repeat", type=int, default=3, help="fleet runs each way (median)")
+    parser.add_argument("--no-profile", action="store_true", help="no cProfile of the fleet")
     args = parser.parse_args()
+    fleet_solves(args.world, 0.5, one_by_one=False, profile=False)  # set-up, caches
+    fleet: dict[bool, list[dict[str, float]]] = {True: [], False: []}
+    for _ in range(args.repeat):  # alternated
+        for one_by_one in (True, False):
+            fleet[one_by_one].append(fleet_solves(args.world, args.sim_seconds, one_by_one, False))
+    if not args.no_profile:  # passes of their own: the profiler's cost is not timed
+        for one_by_one in (True, False):
+            fleet_solves(args.world, args.sim_seconds, one_by_one, profile=True)
     step = min(physics_step_us(20_000) for _ in range(3))
     ctrl = min(controller_us(20_000) for _ in range(3))
     print("| quantity | measured | target |")
@@ -101,6 +191,17 @@ def main() -> None:
         print(f"| MPC solve, 3 axes, {name}, p99 | {p99:.3f} ms | ≤ 3 ms |")
         print(f"| one UAV, {name}, wall time per simulated s | {wall:.1f} ms | ≤ 20 ms |")
         print(f"| one UAV, {name}, CPU share of a core | {wall / 10.0:.2f} % | ≤ 2 % |")
+    hashes = {run["hash"] for runs in fleet.values() for run in runs}
+    if len(hashes) != 1:
+        raise AssertionError(f"the two ways flew different trajectories: {hashes}")
+    for one_by_one, how in ((True, "one by one"), (False, "at once (mpc_batch)")):
+        total = statistics.median(run["solves"] for run in fleet[one_by_one])
+        osqp = statistics.median(run["osqp"] for run in fleet[one_by_one])
+        print(
+            f"| {args.world} multirotor, the fleet's MPC solves a loop, {how} "
+            f"(median of {args.repeat}) | {total:.0f} µs (OSQP {osqp:.0f}, "
+            f"the rest {total - osqp:.0f}) | – |"
+        )
 
 
 if __name__ == "__main__":

@@ -58,13 +58,9 @@ def solve_all(trackers: Sequence[MpcTracker], out: np.ndarray | None = None) -> 
     # feed-forward velocity (0 unless moving), the command's age; per tracker |v|, |a| of x
     # and y as they are (the boxes' relaxation) and the boxes' scalars.
     moving = [t._moving() for t in trackers]
-    starts: list[tuple[float, float, float]] = []
-    goals: list[float] = []
-    speeds: list[float] = []
-    ages: list[float] = []
+    axes_in: list[tuple[float, float, float, float, float, float]] = []  # p, v, a, goal, w, age
     skip: list[bool] = []
-    raw: list[tuple[tuple[float, float], tuple[float, float]]] = []
-    scalars = []
+    per_tracker: list[tuple[float, ...]] = []  # |v|, |a| of x and y as they are; box scalars
     clip = [(lim.v_max, lim.a_max) for lim in first.limits]
     for t, now_moving in zip(trackers, moving, strict=True):
         t.solves += 1
@@ -72,33 +68,32 @@ def solve_all(trackers: Sequence[MpcTracker], out: np.ndarray | None = None) -> 
         target = t.setpoint
         w_now = t.goal_velocity if now_moving else None
         age = t._command_age
+        goal = target if w_now is None else t.goal
         for axis in range(3):
             p, v, a = state[axis]
             vm, am = clip[axis]
             v = min(max(v, -vm), vm)
             a = min(max(a, -am), am)
-            starts.append((p, v, a))
             w = 0.0 if w_now is None else w_now[axis]
-            speeds.append(w)
-            goals.append(target[axis] if w_now is None else t.goal[axis])
-            ages.append(age)
+            axes_in.append((p, v, a, goal[axis], w, age))
             # At rest on a goal that does not move: the optimum is zero jerk.
             skip.append(
                 w == 0.0 and abs(p - target[axis]) < 1e-6 and abs(v) < 1e-6 and abs(a) < 1e-6
             )
         (_, vx, ax), (_, vy, ay) = state[0], state[1]
-        raw.append(((abs(vx), abs(ax)), (abs(vy), abs(ay))))
-        scalars.append(_box_scalars(t, now_moving))
+        per_tracker.append((abs(vx), abs(ax), abs(vy), abs(ay), *_box_scalars(t, now_moving)))
     count = len(trackers)
+    inputs = np.array(axes_in)
+    tracker_inputs = np.array(per_tracker)
     boxes = np.empty((count, 3, 2 * n))
-    boxes[:, 0], boxes[:, 1] = _horizontal_boxes(first, np.array(raw), np.array(scalars))
+    boxes[:, 0], boxes[:, 1] = _horizontal_boxes(first, tracker_inputs)
     boxes[:, 2] = first._z_box
     q = np.empty((count * 3, n))
     plans = np.zeros((count * 3, n))
     exact = np.zeros(count * 3, bool)
     tracking = np.repeat(np.array(moving, bool), 3)
     j_max = np.array([lim.j_max for lim in first.limits] * count)
-    flat = _Flat(np.array(starts), np.array(goals), np.array(speeds), np.array(ages),
+    flat = _Flat(inputs[:, 0:3], inputs[:, 3], inputs[:, 4], inputs[:, 5],
                  boxes.reshape(-1, 2 * n), j_max)  # fmt: skip
     solved_here = ~np.array(skip, bool)
     for kind in (False, True):
@@ -150,9 +145,9 @@ class _Flat:
     j_max: np.ndarray
 
 
-def _box_scalars(t: MpcTracker, moving: bool) -> tuple[tuple[float, float], ...]:
-    """Per x and y: (the velocity share floored at 0.1 v_max, the acceleration floor), as
-    ``MpcTracker._horizontal_boxes`` computes them, in Python floats."""
+def _box_scalars(t: MpcTracker, moving: bool) -> tuple[float, float, float, float]:
+    """The velocity shares of x and y floored at 0.1 v_max, then their acceleration floors,
+    as ``MpcTracker._horizontal_boxes`` computes them, in Python floats."""
     lim = t.limits[0]
     vm, am = lim.v_max, lim.a_max
     aim = t._aim()
@@ -168,25 +163,27 @@ def _box_scalars(t: MpcTracker, moving: bool) -> tuple[tuple[float, float], ...]
         half_sum = 0.5 * (wx + wy)
         m = -half_sum + math.sqrt(max(half_sum**2 - 0.5 * (wx * wx + wy * wy - vm * vm), 0.0))
         caps = (wx + m, wy + m)
-    return tuple((max(caps[k], 0.1 * vm), max(shares[k], 0.5) * am) for k in (0, 1))
+    floor = 0.1 * vm
+    return (max(caps[0], floor), max(caps[1], floor),
+            max(shares[0], 0.5) * am, max(shares[1], 0.5) * am)  # fmt: skip
 
 
-def _horizontal_boxes(
-    t: MpcTracker, raw: np.ndarray, scalars: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """The x and y boxes (N, 2n) of ``MpcTracker._horizontal_boxes`` for every tracker."""
+def _horizontal_boxes(t: MpcTracker, inputs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The x and y boxes (N, 2n) of ``MpcTracker._horizontal_boxes`` for every tracker, from
+    ``inputs`` (N, 8): |v_x|, |a_x|, |v_y|, |a_y|, the two velocity shares, the two
+    acceleration floors."""
     lim = t.limits[0]
     vm, am, jm = lim.v_max, lim.a_max, lim.j_max
     hold = 2.0 * am / jm
     v_relax, a_box = [], []
     for axis in (0, 1):
-        v, a = raw[:, axis, 0:1], raw[:, axis, 1:2]
+        v, a = inputs[:, 2 * axis : 2 * axis + 1], inputs[:, 2 * axis + 1 : 2 * axis + 2]
         ramp = v + a * hold - t._ramp_down
         v_relax.append(np.minimum(ramp, vm))
-        a_lo = scalars[:, axis, 1:2]
+        a_lo = inputs[:, 6 + axis : 7 + axis]
         a_box.append(np.minimum(np.maximum(a - t._jerk_down, a_lo), am))
-    vx = np.maximum(v_relax[0], scalars[:, 0, 0:1])
-    vy = np.maximum(v_relax[1], scalars[:, 1, 0:1])
+    vx = np.maximum(v_relax[0], inputs[:, 4:5])
+    vy = np.maximum(v_relax[1], inputs[:, 5:6])
     vx = np.maximum(v_relax[0], np.minimum(vx, np.sqrt(np.maximum(vm * vm - vy * vy, 0.0))))
     vy = np.maximum(v_relax[1], np.minimum(vy, np.sqrt(np.maximum(vm * vm - vx * vx, 0.0))))
     return np.concatenate([vx, a_box[0]], axis=1), np.concatenate([vy, a_box[1]], axis=1)
