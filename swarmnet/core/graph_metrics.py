@@ -191,6 +191,8 @@ def _laplacian(n: int, i: np.ndarray, j: np.ndarray, degree: np.ndarray) -> Any:
     distinct pairs i != j (scipy would sum a repeated one)."""
     import scipy.sparse as sp
 
+    if n <= _DENSE_BUILD_MAX_N and n * n <= _DENSE_BUILD_FILL * (2 * len(i) + n):
+        return _laplacian_dense(n, i, j, degree)
     key = i * n + j
     if len(i) > 1 and not (key[1:] > key[:-1]).all():
         order = np.argsort(key, kind="stable")  # the evaluator's edges come sorted
@@ -206,6 +208,39 @@ def _laplacian(n: int, i: np.ndarray, j: np.ndarray, degree: np.ndarray) -> Any:
     np.cumsum(np.bincount(rows, minlength=n), out=indptr[1:])
     data = np.concatenate([np.full(len(i), -1.0), degree, np.full(len(i), -1.0)])[order]
     return sp.csr_array((data, cols[order], indptr), shape=(n, n))
+
+
+_DENSE_BUILD_MAX_N = 4096
+"""Up to this many nodes (a 16 MB boolean matrix) a well-filled Laplacian is built through
+an (N, N) mask (``_laplacian_dense``)."""
+
+_DENSE_BUILD_FILL = 3
+"""... when the mask's N^2 cells are at most this many times its entries (2 E + N): scanning
+them then costs less than the sort (1000 UAVs of the gathered 60 s run, best of 5 on the
+shared machine: 495,721 edges 25.7 -> 14.1 ms; 184,209: 7.4 -> 5.9 ms; 138,604 the same
+5.6 ms; 72,176: 2.4 against 4.3 ms, so the sort)."""
+
+
+def _laplacian_dense(n: int, i: np.ndarray, j: np.ndarray, degree: np.ndarray) -> Any:
+    """``_laplacian``'s arrays through an (N, N) mask: its row-major nonzeros are the
+    canonical CSR's entries in place (each row's columns ascending, the diagonal among
+    them), in any edge order; no sort. The diagonal of row r comes after its lower
+    neighbours (the edges (k, r), counted by ``bincount(j)``)."""
+    import scipy.sparse as sp
+
+    mask = np.zeros((n, n), dtype=bool)
+    mask[i, j] = True
+    mask[j, i] = True
+    mask.flat[:: n + 1] = True
+    # Its own contiguous array: a strided view of nonzero's result would be copied by
+    # every product (2.1 against 0.8 ms a product).
+    cols = np.ascontiguousarray(np.nonzero(mask)[1])
+    lower = np.bincount(j, minlength=n)
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(lower + np.bincount(i, minlength=n) + 1, out=indptr[1:])
+    data = np.full(len(cols), -1.0)
+    data[indptr[:-1] + lower] = degree
+    return sp.csr_array((data, cols, indptr), shape=(n, n))
 
 
 def connectivity(

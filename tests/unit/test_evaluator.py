@@ -334,8 +334,11 @@ def test_the_laplacian_is_scipys_canonical_csr() -> None:
     from swarmnet.core.graph_metrics import _laplacian
 
     rng = np.random.default_rng(9)
-    for n, radius in ((300, 15.0), (700, 30.0)):
-        p = rng.uniform(0, 100, (n, 3)) * (1, 1, 0.2)
+    # The last two are packed swarms (a gathered flock: most pairs linked), built through
+    # the (N, N) mask (graph_metrics._laplacian_dense); the first two by the sort.
+    for n, radius, box in ((300, 15.0, 100.0), (700, 30.0, 100.0), (400, 20.0, 30.0),
+                           (90, 40.0, 30.0)):  # fmt: skip
+        p = rng.uniform(0, box, (n, 3)) * (1, 1, 0.2)
         i, j, _ = close_pairs(p, radius)
         degree = (np.bincount(i, minlength=n) + np.bincount(j, minlength=n)).astype(float)
         d = np.arange(n)
@@ -352,3 +355,5 @@ def test_the_laplacian_is_scipys_canonical_csr() -> None:
             assert np.array_equal(got.indptr, want.indptr)
             assert np.array_equal(got.indices, want.indices)
             assert got.data.tobytes() == want.data.tobytes()
+            # Contiguous arrays: scipy would copy strided ones in every product.
+            assert got.indices.flags["C_CONTIGUOUS"] and got.data.flags["C_CONTIGUOUS"]
