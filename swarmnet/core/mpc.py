@@ -161,6 +161,26 @@ class MpcTracker:
         _, v, a = self._state[axis]
         return clipped_jerk(self._plans[axis], index, v, a, self.limits[axis].j_max)
 
+    def _shares_and_caps(self, moving: bool) -> tuple[tuple[float, float], tuple[float, float]]:
+        """The x and y shares of the direction to the aim, and the velocity caps before their
+        floor: shared along that direction, or centred on a moving setpoint's velocity (see
+        :meth:`_horizontal_boxes`; ``mpc_batch`` builds every tracker's boxes from these)."""
+        vm = self.limits[0].v_max
+        aim = self._aim()
+        dx = aim[0] - self._state[0][0]
+        dy = aim[1] - self._state[1][0]
+        d = math.hypot(dx, dy)
+        shares = (abs(dx) / d, abs(dy) / d) if d > 1e-3 else (math.sqrt(0.5), math.sqrt(0.5))
+        caps = (shares[0] * vm, shares[1] * vm)
+        w = self.goal_velocity
+        if w is not None and moving:
+            wx, wy = abs(w[0]), abs(w[1])
+            # (wx + m)^2 + (wy + m)^2 = vm^2, m >= 0 since |w| <= vm (clipped in set_goal).
+            half_sum = 0.5 * (wx + wy)
+            m = -half_sum + math.sqrt(max(half_sum**2 - 0.5 * (wx * wx + wy * wy - vm * vm), 0.0))
+            caps = (wx + m, wy + m)
+        return shares, caps
+
     def _horizontal_boxes(self) -> tuple[np.ndarray, np.ndarray]:
         """Velocity/acceleration bounds for x and y that keep the horizontal *norm* in limits.
 
@@ -176,19 +196,7 @@ class MpcTracker:
         """
         lim = self.limits[0]
         vm, am, jm = lim.v_max, lim.a_max, lim.j_max
-        aim = self._aim()
-        dx = aim[0] - self._state[0][0]
-        dy = aim[1] - self._state[1][0]
-        d = math.hypot(dx, dy)
-        shares = (abs(dx) / d, abs(dy) / d) if d > 1e-3 else (math.sqrt(0.5), math.sqrt(0.5))
-        caps = (shares[0] * vm, shares[1] * vm)
-        w = self.goal_velocity
-        if w is not None and self._moving():
-            wx, wy = abs(w[0]), abs(w[1])
-            # (wx + m)^2 + (wy + m)^2 = vm^2, m >= 0 since |w| <= vm (clipped in set_goal).
-            half_sum = 0.5 * (wx + wy)
-            m = -half_sum + math.sqrt(max(half_sum**2 - 0.5 * (wx * wx + wy * wy - vm * vm), 0.0))
-            caps = (wx + m, wy + m)
+        shares, caps = self._shares_and_caps(self._moving())
         hold = 2.0 * am / jm  # time to undo any acceleration and build up a deceleration
         v_relax, v_share, a_box = [], [], []
         for axis in (0, 1):

@@ -18,7 +18,6 @@ stay Python floats, as in the tracker (``math.hypot`` is not ``np.hypot``).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -150,19 +149,7 @@ def _box_scalars(t: MpcTracker, moving: bool) -> tuple[float, float, float, floa
     as ``MpcTracker._horizontal_boxes`` computes them, in Python floats."""
     lim = t.limits[0]
     vm, am = lim.v_max, lim.a_max
-    aim = t._aim()
-    dx = aim[0] - t._state[0][0]
-    dy = aim[1] - t._state[1][0]
-    d = math.hypot(dx, dy)
-    shares = (abs(dx) / d, abs(dy) / d) if d > 1e-3 else (math.sqrt(0.5), math.sqrt(0.5))
-    caps = (shares[0] * vm, shares[1] * vm)
-    w = t.goal_velocity
-    if w is not None and moving:
-        wx, wy = abs(w[0]), abs(w[1])
-        # (wx + m)^2 + (wy + m)^2 = vm^2, m >= 0 since |w| <= vm (clipped in set_goal).
-        half_sum = 0.5 * (wx + wy)
-        m = -half_sum + math.sqrt(max(half_sum**2 - 0.5 * (wx * wx + wy * wy - vm * vm), 0.0))
-        caps = (wx + m, wy + m)
+    shares, caps = t._shares_and_caps(moving)
     floor = 0.1 * vm
     return (max(caps[0], floor), max(caps[1], floor),
             max(shares[0], 0.5) * am, max(shares[1], 0.5) * am)  # fmt: skip
