@@ -81,18 +81,7 @@ def test_columns_hear_as_the_dict_table(script: list[tuple[list, bool, float]]) 
         if prune:
             oracle.prune(now)
             agent.prune(now)
-        assert agent.guard is not None and oracle.guard is not None
-        assert dict(agent.table) == oracle.table
-        assert list(agent.table) == sorted(oracle.table)
-        assert agent.received == oracle.received
-        assert agent.late == oracle.late
-        assert agent.rejected == oracle.rejected
-        assert agent.events == oracle.events
-        assert agent.guard.stamps == oracle.guard.stamps
-        assert agent.guard.positions == oracle.guard.positions
-        assert agent.guard.newest == oracle.guard.newest
-        own = Odometry(OWN, 0, now - 0.05, (3.0 + advance, 1.0, 5.0), (1.0, 0.0, 0.0))
-        assert agent.neighbours(own, now) == oracle.neighbours(own, now)  # also stalled
+        _compare(agent, oracle, now, advance)
 
 
 def test_a_large_batch_of_distinct_senders_takes_the_vectorized_path() -> None:
@@ -113,9 +102,12 @@ def test_a_large_batch_of_distinct_senders_takes_the_vectorized_path() -> None:
     assert 5 not in offsets and OWN not in offsets and len(offsets) == 10
 
 
-def _compare(agent: ColumnAgent, oracle: SwarmAgent, now: float) -> None:
+def _compare(agent: ColumnAgent, oracle: SwarmAgent, now: float, advance: float = 0.0) -> None:
+    """Both agents hold the same table (in ascending ids), records and guard, and give the
+    same neighbours (with their stalled flags) to a UAV ``advance`` m along x."""
     assert agent.guard is not None and oracle.guard is not None
     assert dict(agent.table) == oracle.table
+    assert list(agent.table) == sorted(oracle.table)
     assert agent.received == oracle.received
     assert agent.late == oracle.late
     assert agent.rejected == oracle.rejected
@@ -123,7 +115,7 @@ def _compare(agent: ColumnAgent, oracle: SwarmAgent, now: float) -> None:
     assert agent.guard.stamps == oracle.guard.stamps
     assert agent.guard.positions == oracle.guard.positions
     assert agent.guard.newest == oracle.guard.newest
-    own = Odometry(OWN, 0, now - 0.05, (3.0, 1.0, 5.0), (1.0, 0.0, 0.0))
+    own = Odometry(OWN, 0, now - 0.05, (3.0 + advance, 1.0, 5.0), (1.0, 0.0, 0.0))
     assert agent.neighbours(own, now) == oracle.neighbours(own, now)
 
 
