@@ -50,6 +50,9 @@ from swarmnet.core.neighbour_kernel import (
 from swarmnet.core.obstacle_kernel import obstacle
 from swarmnet.core.params import SwarmParams
 
+OUT_WIDTH = 21
+"""Floats of one UAV's result of :func:`swarm_step` (target, velocity, the five forces)."""
+
 
 def constants(params: SwarmParams, altitude_limits: tuple[float, float]) -> Floats:
     """The step's parameters as one tuple of floats (``kp``)."""

@@ -26,16 +26,13 @@ from typing import Any
 
 import numpy as np
 
-from swarmnet.core.flock_kernel import constants
+from swarmnet.core.flock_kernel import OUT_WIDTH, constants
 from swarmnet.core.flocking import Forces, StepResult
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.neighbour_forces import Neighbour
 from swarmnet.core.obstacle_kernel import obstacle_table
 from swarmnet.core.params import SwarmParams
 from swarmnet.core.types import Vec3
-
-OUT_WIDTH = 21
-"""Floats of one UAV's result (``flock_kernel.swarm_step``'s; ``flock_compiled.OUT_WIDTH``)."""
 
 _INTS = np.zeros(0, np.int64)
 _FLOATS = np.zeros(0)

@@ -22,7 +22,7 @@ from swarmnet.core import flock_kernel as fk
 from swarmnet.core import neighbour_kernel as nk
 from swarmnet.core import obstacle_kernel as ok
 from swarmnet.core.batch_obstacle import steering_hits
-from swarmnet.core.flock_kernel import Floats, swarm_step
+from swarmnet.core.flock_kernel import OUT_WIDTH, Floats, swarm_step
 from swarmnet.core.geometry import ObstacleField
 from swarmnet.core.obstacle_hits import NO_HITS, BatchHits
 from swarmnet.core.obstacle_kernel import obstacle_table
@@ -33,9 +33,6 @@ from swarmnet.sim import hit_kernel as hk
 
 if TYPE_CHECKING:
     from swarmnet.scenario import Scenario
-
-OUT_WIDTH = 21
-"""Floats per UAV that :func:`step_fleet` writes (``flock_kernel.swarm_step``'s result)."""
 
 
 def rows_of(owner: Any, start: int, i: int) -> int:
