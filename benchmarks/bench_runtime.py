@@ -61,6 +61,16 @@ def descendants(pid: int) -> list[int]:
     return out
 
 
+def kill_run(proc: subprocess.Popen[Any]) -> None:
+    """A run still going when its benchmark stops (an error, Ctrl-C): SIGKILL it and everything
+    it started, and wait for it (bounded)."""
+    if proc.poll() is None:
+        for pid in [proc.pid, *descendants(proc.pid)]:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+
+
 def cpu_by_pid(pids: list[int]) -> dict[int, float]:
     """CPU seconds (user + system) of each process still there."""
     out = {}
@@ -242,11 +252,7 @@ def bench(
         during, (b, m1, s1, w1) = host_during(max(1.0, left), pids)
         _, stderr = proc.communicate(timeout=duration + 120)
     finally:
-        if proc.poll() is None:
-            for pid in [proc.pid, *descendants(proc.pid)]:
-                with contextlib.suppress(ProcessLookupError):
-                    os.kill(pid, signal.SIGKILL)
-            proc.wait(timeout=10)
+        kill_run(proc)
     wall = time.monotonic() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     host_after = calibrate()
