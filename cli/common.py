@@ -7,7 +7,6 @@ Below every command module (``cli.main``, ``cli.runtime_cmds``, ``cli.radio_ctl`
 from __future__ import annotations
 
 import argparse
-import logging
 import os
 from pathlib import Path
 from typing import Any
@@ -242,6 +241,8 @@ def client_bus(
 
 def setup_logging(name: str) -> None:
     """Warnings and errors to stderr, each line naming the process and its pid."""
+    import logging  # here: `swarm sim` and `swarm check` log nothing (~10 ms of their start)
+
     logging.basicConfig(
         level=logging.WARNING,
         format=f"%(asctime)s {name}[{os.getpid()}] %(levelname)s %(name)s: %(message)s",

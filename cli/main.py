@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import logging
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -272,7 +271,9 @@ def end_process(code: int) -> NoReturn:
     returned (6 runs, load 4): 0.23-0.35 s with numba loaded (its and LLVM's teardown),
     0.28-0.66 s multirotor, 0.05-0.09 s interpreted; under ``swarm run`` after a router
     restart, Zenoh's runtime threads could hold it over 2 s (the launcher's end grace)."""
-    logging.shutdown()
+    logging = sys.modules.get("logging")  # shut down only where used: ~10 ms to import
+    if logging is not None:
+        logging.shutdown()
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)

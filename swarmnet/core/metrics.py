@@ -140,7 +140,9 @@ def order_grouped(velocities: np.ndarray, reach: np.ndarray) -> float | None:
     values = cos[mask]  # row by row, each row's in column order: what cos[i, mask[i]] holds
     starts = np.cumsum(counts) - counts
     per_uav = np.zeros(len(counts))
-    for c in np.unique(counts).tolist():
+    # The counts present, ascending, as np.unique gives them; np.unique's plain path
+    # imports numpy.ma (~20-40 ms of a run's start-up) to look for a mask.
+    for c in np.flatnonzero(np.bincount(counts)).tolist():
         if c:
             rows = np.flatnonzero(counts == c)
             block = values[starts[rows][:, None] + np.arange(c)]

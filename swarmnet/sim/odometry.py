@@ -7,15 +7,15 @@ noise are applied to all UAVs as arrays with the same floating-point operations,
 value is the sensor's to the bit.
 
 A block is drawn without calling ``random.gauss`` 6000 times a loop at 1000 UAVs: after the
-sensor's start-up draws, each UAV's Mersenne Twister state goes over to a numpy
-``RandomState``, whose ``random_sample`` gives the very doubles ``random.random`` gives (the
-same generator and the same 53-bit formula), and ``gauss``'s Box-Muller is computed for all
-of the block at once: ``*``, ``-`` and ``sqrt`` in numpy (correctly rounded, as Python's),
-``log``, ``cos`` and ``sin`` by the ``math`` functions ``random`` calls (numpy's may round
-differently). Each UAV's second value of a pair is kept for its next draw, as ``gauss``
-keeps ``gauss_next``. At start-up the twin is checked against ``random.gauss`` itself on a
-probe stream; if they ever differed (another Python's ``random``) the blocks come from
-``random.gauss`` as before.
+sensor's start-up draws, each UAV's own ``random.Random`` hands over the block's 32-bit words
+at once (``randbytes``: ``getrandbits``'s words, first drawn first), from which numpy makes
+the very doubles ``random.random`` makes of them (its 53-bit formula ``(a >> 5, b >> 6)``,
+every step exact), and ``gauss``'s Box-Muller is computed for all of the block at once:
+``*``, ``-`` and ``sqrt`` in numpy (correctly rounded, as Python's), ``log``, ``cos`` and
+``sin`` by the ``math`` functions ``random`` calls (numpy's may round differently). Each
+UAV's second value of a pair is kept for its next draw, as ``gauss`` keeps ``gauss_next``.
+At start-up the twin is checked against ``random.gauss`` itself on a probe stream; if they
+ever differed (another Python's ``random``) the blocks come from ``random.gauss`` as before.
 
 A draw is kept as ``rng.gauss(0.0, 1.0)`` = ``0.0 + z * 1.0`` (``-0.0`` becomes ``0.0``,
 which ``0.0 + z * sigma`` turns into the same ``0.0`` the sensor gets).
@@ -38,24 +38,29 @@ _DRAWS = 6 * BLOCK
 _TWOPI = 2.0 * math.pi  # random.TWOPI
 
 
-def _numpy_stream(rng: random.Random) -> np.random.RandomState:
-    """A numpy generator in ``rng``'s Mersenne Twister state (``rng`` itself is not used
-    again)."""
-    words = rng.getstate()[1]
-    stream = np.random.RandomState()
-    stream.set_state(("MT19937", np.array(words[:624], dtype=np.uint32), int(words[624]), 0, 0.0))
-    return stream
+_RES53_SHIFTS = np.array([5, 6], np.uint32)
+"""``random.random``'s two words a double: ``a >> 5`` (27 bits) and ``b >> 6`` (26 bits)."""
 
 
-def _gauss_block(
-    streams: Sequence[np.random.RandomState], carry: np.ndarray, pairs: int
-) -> np.ndarray:
+def _random_doubles(rng: random.Random, count: int) -> np.ndarray:
+    """The next ``count`` values of ``rng.random()``, bit for bit, drawn at once.
+
+    ``random.random`` is ``(a * 67108864.0 + b) / 2**53`` of two words; ``randbytes`` is
+    ``getrandbits``, whose words come first drawn first (little-endian; the start-up probe
+    ``_twin_holds`` catches a Python where it is not so). Not numpy's ``RandomState``: its
+    import (``numpy.random``) was ~10 ms of every ``swarm sim``'s start-up."""
+    words = np.frombuffer(rng.randbytes(8 * count), dtype="<u4").reshape(count, 2)
+    a, b = (words >> _RES53_SHIFTS).T
+    return (a * 67108864.0 + b) * (1.0 / 9007199254740992.0)
+
+
+def _gauss_block(streams: Sequence[random.Random], carry: np.ndarray, pairs: int) -> np.ndarray:
     """(N, 1 + 2 * pairs) the next Gaussians of each stream: its kept ``gauss_next``
     (``carry``) and then ``pairs`` Box-Muller pairs, as ``random.gauss`` yields them."""
     n = len(streams)
     u = np.empty((n, 2 * pairs))
     for i, stream in enumerate(streams):
-        u[i] = stream.random_sample(2 * pairs)
+        u[i] = _random_doubles(stream, 2 * pairs)
     x2pi = u[:, 0::2] * _TWOPI
     log = np.fromiter(map(math.log, (1.0 - u[:, 1::2]).ravel().tolist()), float, n * pairs)
     g2rad = np.sqrt(-2.0 * log.reshape(n, pairs))
@@ -74,7 +79,7 @@ def _twin_holds() -> bool:
     twin = random.Random(20261216)
     first = twin.gauss(0.0, 1.0)
     carry = twin.getstate()[2]
-    got = [first, *_gauss_block([_numpy_stream(twin)], np.array([carry]), 20)[0].tolist()]
+    got = [first, *_gauss_block([twin], np.array([carry]), 20)[0].tolist()]
     return [0.0 + z * 1.0 for z in got] == want
 
 
@@ -99,10 +104,10 @@ class BatchOdometry:
         self._next = 0
         # Three start-up draws leave every stream with a kept second value of a pair.
         carried = [r.getstate()[2] for r in self._rngs]
-        self._streams: list[np.random.RandomState] | None = None
+        self._streams: list[random.Random] | None = None
         if self._rngs and all(c is not None for c in carried) and _twin_holds():
             self._carry = np.array(carried, np.float64)
-            self._streams = [_numpy_stream(r) for r in self._rngs]
+            self._streams = self._rngs
 
     def _refill(self) -> None:
         n = len(self._rngs)

@@ -29,6 +29,11 @@ print(json.dumps({"code": code, "modules": sorted(sys.modules)}))
 
 NEVER_FOR_A_KINEMATIC_RUN = {"osqp", "scipy.sparse", "rich", "matplotlib", "zenoh", "foxglove"}
 NEVER_FOR_A_KINEMATIC_RUN |= {"importlib.metadata"}  # mcap.writer's version look-up (record)
+NEVER_FOR_ANY_SIM_RUN = {"logging", "numpy.ma", "numpy.random"}
+"""Start-up no ``swarm sim`` needs (~10-40 ms each): nothing logs (the runtime's processes
+do), ``order``'s counts are found without ``np.unique`` (which imports numpy.ma), and the
+odometry's blocks come from each UAV's own ``random.Random`` (``swarmnet.sim.odometry``)."""
+NEVER_FOR_A_KINEMATIC_RUN |= NEVER_FOR_ANY_SIM_RUN
 
 SWARMNET_NOT_FOR_A_KINEMATIC_RUN = {
     "swarmnet.node",  # the UAV process's node and agents: the batch engine has its tables
@@ -104,6 +109,7 @@ def _sub(parser: argparse.ArgumentParser, name: str) -> argparse.ArgumentParser:
 
 NEVER_FOR_A_MULTIROTOR_RUN = {
     "scipy", "jinja2", "osqp.interface", "rich", "matplotlib", "zenoh", "foxglove", "numba",
+    *NEVER_FOR_ANY_SIM_RUN,
 }  # fmt: skip
 """The planners load OSQP's extension alone (``swarmnet.core.mpc_osqp``): the osqp package's
 Python layer would bring scipy.sparse and jinja2 (~50 ms of a 10 s run's ~0.5 s)."""
