@@ -219,8 +219,8 @@ def main() -> None:
         child(sys.argv[sys.argv.index("--") + 1 :], Path(sys.argv[2]), profile)
         os._exit(0)  # as ``python -m cli`` ends
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from bench_runtime import calibrate
     from bench_sim import ROWS
+    from host_speed import HOST_NOTE, HostSpeed
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rows", nargs="+", default=["9", "100", "1000", "mr9"])
@@ -238,9 +238,7 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.1f} (2 shared cores), {when} UTC, "
           f"median of {args.repeat} processes a row, wall seconds; swarmnet and cli: "
           f"{bytecode}\n")  # fmt: skip
-    print("The host's speed beside each row: `bench_runtime.calibrate`'s fixed Python work, CPU "
-          "µs, best of 7 just before each process, median (this machine runs it in ~2,500 µs "
-          "in its fast phases and ~3,700 in its slow ones, minutes apart).\n")  # fmt: skip
+    print(HOST_NOTE.format(what="process") + "\n")
     print("| row | sim s | wall s | sim s / wall s | host µs | " + " | ".join(PHASES) + " |")
     print("|---|---:|---:|---:|---:|" + "---:|" * len(PHASES))
     packages: dict[str, dict[str, float]] = {}
@@ -248,15 +246,15 @@ def main() -> None:
         row = ROWS[key]
         sim_s = row.scenario().duration_s
         runs = []
-        host = []
+        host = HostSpeed()
         for _ in range(args.repeat):
-            host.append(calibrate()[0])
+            host.before_run()
             with tempfile.TemporaryDirectory() as out:
                 runs.append(run_once(row.cli(Path(out))[3:], source=args.source))
         wall = statistics.median(r["_wall"] for r in runs)
         cells = [f"{statistics.median(phase_of(r, p) for r in runs):.3f}" for p in PHASES]
         print(f"| {row.label} | {sim_s:g} | {wall:.2f} | {sim_s / wall:.1f}x | "
-              f"{statistics.median(host):,.0f} | " + " | ".join(cells) + " |",
+              f"{host.cell()} | " + " | ".join(cells) + " |",
               flush=True)  # fmt: skip
         names = {k for r in runs for k in r if k.startswith("import ")}
         packages[row.label] = {k[7:]: statistics.median(r.get(k, 0.0) for r in runs) for k in names}

@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from host_speed import calibrate
 
 ROOT = Path(__file__).resolve().parent.parent
 TICKS = os.sysconf("SC_CLK_TCK")
@@ -99,40 +100,6 @@ def machine_steal_s() -> float:
     (``/proc/stat``'s eighth column, ``steal``)."""
     fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()[1:]
     return int(fields[7]) / TICKS if len(fields) > 7 else 0.0
-
-
-def _calibration_work() -> float:
-    """A fixed piece of interpreter work: float arithmetic, tuples, small dicts and lists, the
-    operations a UAV loop is made of (~3 ms on this machine)."""
-    total = 0.0
-    table: dict[int, tuple[float, float, float]] = {}
-    for i in range(20_000):
-        p = (i * 0.5, i * 0.25, 1.0)
-        table[i & 63] = p
-        total += p[0] * p[1] - p[2]
-    rows = [v for v in table.values() if v[0] > 1.0]
-    return total + len(rows)
-
-
-_SWEEP = np.zeros(32 << 20, np.uint8)
-"""32 MB, more than the caches: one byte a cache line read is memory's speed."""
-
-
-def calibrate(repeats: int = 7) -> tuple[float, float, float]:
-    """The best of ``repeats`` timings of ``_calibration_work`` (CPU µs, wall µs) and of a
-    read of one byte a cache line of 32 MB (wall µs). Best of a few, so that a preemption
-    inside one timing does not count; what is left is the speed of the core and of the memory
-    this process got (a slow or contended host shows here, the run's own load not)."""
-    cpu, wall, memory = [], [], []
-    for _ in range(repeats):
-        c0, w0 = time.thread_time_ns(), time.perf_counter_ns()
-        _calibration_work()
-        cpu.append(time.thread_time_ns() - c0)
-        wall.append(time.perf_counter_ns() - w0)
-        m0 = time.perf_counter_ns()
-        int(_SWEEP[::64].sum())
-        memory.append(time.perf_counter_ns() - m0)
-    return min(cpu) / 1e3, min(wall) / 1e3, min(memory) / 1e3
 
 
 def used_between(a: dict[int, float], b: dict[int, float], pids: list[int]) -> float:

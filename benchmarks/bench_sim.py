@@ -36,6 +36,8 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from host_speed import HOST_NOTE, HostSpeed
+
 from swarmnet.config import load_scenario
 from swarmnet.scenario import Scenario
 from swarmnet.sim import flock_compiled, simulate
@@ -133,13 +135,14 @@ LONG = ("1000goal",)
 """Rows run only when named (``--rows 1000goal``): minutes each."""
 
 
-def timed(row: Row, engine: str, repeat: int) -> tuple[float, str]:
+def timed(row: Row, engine: str, repeat: int, host: HostSpeed) -> tuple[float, str]:
     """Median wall seconds of ``simulate()`` (scenario loading excluded) and the last run's
-    "collisions / penetrations / at goal"."""
+    "collisions / penetrations / at goal"; the host's speed taken into ``host`` before each."""
     walls = []
     outcome = "-"
     for _ in range(repeat):
         scenario = row.scenario()
+        host.before_run()
         start = time.perf_counter()
         result = simulate(scenario, engine=engine)
         walls.append(time.perf_counter() - start)
@@ -149,10 +152,11 @@ def timed(row: Row, engine: str, repeat: int) -> tuple[float, str]:
     return statistics.median(walls), outcome
 
 
-def timed_cli(row: Row) -> tuple[float, float, str]:
+def timed_cli(row: Row, host: HostSpeed) -> tuple[float, float, str]:
     """(wall seconds, peak MB, "collisions / at goal") of ``swarm sim`` in a subprocess,
-    recording included."""
+    recording included; the host's speed taken into ``host`` just before it."""
     with tempfile.TemporaryDirectory() as tmp:
+        host.before_run()
         start = time.perf_counter()
         proc = subprocess.Popen(row.cli(Path(tmp)), cwd=ROOT, start_new_session=True)
         try:
@@ -206,13 +210,15 @@ def scaling_table(sizes: list[int], duration_s: float) -> None:
     """Print the scaling table, smallest swarm first."""
     print(f"\nScaling, free space ({duration_s:.0f} s simulated, `simulate()` without recording,"
           " one process each):\n")  # fmt: skip
-    print("| UAVs | wall s | sim s / wall s | µs per UAV-loop | UAV-steps per s | peak MB | "
-          "collisions / penetrations / at goal |")  # fmt: skip
-    print("|---:|---:|---:|---:|---:|---:|---|")
+    print("| UAVs | wall s | sim s / wall s | host µs | µs per UAV-loop | UAV-steps per s | "
+          "peak MB | collisions / penetrations / at goal |")  # fmt: skip
+    print("|---:|---:|---:|---:|---:|---:|---:|---|")
     for n in sorted(sizes):
+        host = HostSpeed()
+        host.before_run()
         r = timed_child(n, duration_s)
         steps = n * r["loops"]
-        print(f"| {n} | {r['wall']:.1f} | {duration_s / r['wall']:.2f}x | "
+        print(f"| {n} | {r['wall']:.1f} | {duration_s / r['wall']:.2f}x | {host.cell()} | "
               f"{r['wall'] / steps * 1e6:.0f} | {steps / r['wall']:,.0f} | {r['peak_mb']:.0f} | "
               f"{r['collisions']} / {r['penetrations']} / {r['reached']} of {n} |",
               flush=True)  # fmt: skip
@@ -278,28 +284,32 @@ def main() -> None:
                         help="rows to profile (default: 9)")  # fmt: skip
     args = parser.parse_args()
 
-    print(f"simulate() median of {args.repeat} runs (rows above 20,000 UAV-loops: one run); "
-          "swarm sim once; one process each\n")  # fmt: skip
-    print("| scenario | sim s | reference: sim s / wall s | batch: sim s / wall s | batch µs "
-          "per UAV-loop | `swarm sim --out` (recording): sim s / wall s | peak MB | collisions /"
-          " at goal |")  # fmt: skip
-    print("|---|---:|---:|---:|---:|---:|---:|---|")
+    when = time.strftime("%H:%M", time.gmtime())
+    print(f"load average {os.getloadavg()[0]:.1f} (2 shared cores), {when} UTC; simulate() median "
+          f"of {args.repeat} runs (rows above 20,000 UAV-loops: one run); swarm sim once; one "
+          "process each\n")  # fmt: skip
+    print(HOST_NOTE.format(what="run (the reference's, the batch engine's, swarm sim's)") + "\n")
+    print("| scenario | sim s | host µs | reference: sim s / wall s | batch: sim s / wall s | "
+          "batch µs per UAV-loop | `swarm sim --out` (recording): sim s / wall s | peak MB | "
+          "collisions / at goal |")  # fmt: skip
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---|")
     for key in args.rows:
         row = ROWS[key]
+        host = HostSpeed()
         scenario = row.scenario()
         sim_s, n = scenario.duration_s, len(scenario.uav_ids)
         repeat = args.repeat if n * scenario.loops <= 20_000 else 1  # the big rows once
-        ref = f"{sim_s / timed(row, 'reference', repeat)[0]:.1f}x" if row.reference else "-"
-        wall, sim_outcome = timed(row, "batch", repeat)
+        ref = f"{sim_s / timed(row, 'reference', repeat, host)[0]:.1f}x" if row.reference else "-"
+        wall, sim_outcome = timed(row, "batch", repeat, host)
         per = wall / (scenario.loops * n) * 1e6
         # Which Algorithm 1 the batch engine ran (sim/flock_compiled.worth_compiling).
         ran = "compiled" if flock_compiled.worth_compiling(scenario) else "interpreted"
         cli, peak, outcome = ("-", "-", f"simulate(): {sim_outcome}")
         if not args.no_cli:
-            cli_wall, peak_mb, outcome = timed_cli(row)
+            cli_wall, peak_mb, outcome = timed_cli(row, host)
             cli, peak = f"{sim_s / cli_wall:.1f}x", f"{peak_mb:.0f}"
-        print(f"| {row.label} | {sim_s:.0f} | {ref} | {sim_s / wall:.1f}x ({ran}) | {per:.0f} | "
-              f"{cli} | {peak} | {outcome} |", flush=True)  # fmt: skip
+        print(f"| {row.label} | {sim_s:.0f} | {host.cell()} | {ref} | {sim_s / wall:.1f}x "
+              f"({ran}) | {per:.0f} | {cli} | {peak} | {outcome} |", flush=True)  # fmt: skip
     if args.scaling:
         scaling_table(args.scaling, args.scaling_duration)
     if args.no_profile:
