@@ -19,9 +19,11 @@ the other test worker competing for the 2 cores would be measured with it (docs/
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -182,21 +184,35 @@ class _Stats:
             self.changed.set()
 
     def wait_newer(self, than: RadioStats | None, timeout_s: float = 10.0) -> RadioStats:
+        return self.wait_for(lambda s: than is None or s.seq > than.seq, timeout_s)
+
+    def wait_for(self, enough: Callable[[RadioStats], bool], timeout_s: float) -> RadioStats:
+        """The newest stats once ``enough`` holds for them (the counters only grow, so the
+        first such stats after a run of newer ones); fails after ``timeout_s``."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             latest = self.latest
-            if latest is not None and (than is None or latest.seq > than.seq):
+            if latest is not None and enough(latest):
                 return latest
             self.changed.wait(0.2)
             self.changed.clear()
-        raise AssertionError("no radio stats")
+        raise AssertionError(f"radio stats: not there in {timeout_s} s (newest: {self.latest})")
+
+
+# The run outlasts the test's steps, and the test ends it with Ctrl-C's SIGINT once its checks
+# are done. Every step is bounded (90 s for the first stats, 60 s for a few seconds of flight,
+# 120 s for 1500 deliveries at p = 0.5, 60 s a `swarm radio ctl`), and so is the whole test
+# (pytest's 300 s timeout), so the run outlasts them all. With a 30 s run, on a loaded machine
+# the 1500 deliveries took longer than the run: it ended, its credentials went with it, and
+# the third `swarm radio ctl` could not connect.
+CTL_RUN_S = 600
 
 
 @pytest.mark.slow
 def test_radio_ctl_changes_loss_live_in_a_realtime_run(swarm_out: SwarmRunner) -> None:
     run = "ctl-live"
     launcher = swarm_out(
-        "run", "nav_planar_5", "--clock", "realtime", "--headless", "--duration", "30",
+        "run", "nav_planar_5", "--clock", "realtime", "--headless", "--duration", str(CTL_RUN_S),
         "--run-id", run,
     )  # fmt: skip
     endpoint = launcher.process.router_endpoint(30.0)
@@ -206,17 +222,16 @@ def test_radio_ctl_changes_loss_live_in_a_realtime_run(swarm_out: SwarmRunner) -
     monitor = find_identity(run, "monitor", None).client_config()
     with ZenohBus(connect=[endpoint], open_timeout_s=10.0, extra=monitor) as bus:
         bus.subscribe(keys.radio_stats(run), stats)
-        before = stats.wait_newer(None, timeout_s=90.0)
-        while dict(before.counters)["sent"] < 400:  # a few seconds of flight
-            before = stats.wait_newer(before)
+        stats.wait_newer(None, timeout_s=90.0)
+        # A few seconds of flight.
+        before = stats.wait_for(lambda s: dict(s.counters)["sent"] >= 400, timeout_s=60.0)
         assert dict(before.counters)["dropped_loss"] == 0
         answer = _ctl(endpoint, run, "set", "loss.iid_p=0.5")
         assert answer.returncode == 0, answer.stderr
         assert "applied set loss.iid_p=0.5" in answer.stdout
         applied = stats.wait_newer(before)
-        after = applied
-        while dict(after.counters)["sent"] - dict(applied.counters)["sent"] < 1500:
-            after = stats.wait_newer(after)
+        sent = dict(applied.counters)["sent"]
+        after = stats.wait_for(lambda s: dict(s.counters)["sent"] - sent >= 1500, timeout_s=120.0)
         a, b = dict(applied.counters), dict(after.counters)
         share = (b["dropped_loss"] - a["dropped_loss"]) / (b["sent"] - a["sent"])
         assert 0.4 < share < 0.6, share
@@ -231,8 +246,10 @@ def test_radio_ctl_changes_loss_live_in_a_realtime_run(swarm_out: SwarmRunner) -
         assert len(bad.stderr.strip().splitlines()) == 1
         healed = _ctl(endpoint, run, "set", "loss.iid_p=0")
         assert healed.returncode == 0, healed.stderr
-    launcher.finish(120)
+    launcher.process.signal(signal.SIGINT)  # the checks are done: end the run (exit 130)
+    launcher.finish(60, code=130)
     metrics = launcher.metrics()
+    assert metrics["interrupted"] is True
     assert metrics["radio"]["dropped_loss"] >= b["dropped_loss"] > 0
     events = [e["detail"] for e in launcher.recording().events if e["kind"] == "radio"]
     assert any("applied set loss.iid_p=0.5" in d for d in events), events
