@@ -4,9 +4,8 @@ The codec (``swarmnet.transport.codec``) turns these into versioned msgpack maps
 is the one place that validates them (types, finiteness, ranges), so that a message built here
 and a message decoded from the network obey the same limits.
 
-Sender ids: UAVs use ``0..MAX_UAV_ID``; the infrastructure processes have reserved ids above
-that range (``RADIO_ID``, ``CLOCK_ID``), so a UAV cannot pass for the radio or the clock by
-choosing an id.
+The sender ids (``MAX_UAV_ID``, ``RADIO_ID``, ...) live in ``swarmnet.transport.ids``, with
+what a frame's check needs, and are re-exported here.
 """
 
 from __future__ import annotations
@@ -14,24 +13,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from swarmnet.core.types import Odometry, Vec3
-
-MAX_UAV_ID = 9_999
-"""Largest UAV id; ids are ``0..MAX_UAV_ID`` (the key segment is ``uav<id>``)."""
-
-RADIO_ID = 10_000
-"""Sender id of the radio emulator (the only sender allowed on ``.../<uav>/rx``)."""
-
-CLOCK_ID = 10_001
-"""Sender id of the lockstep clock authority (the only sender of ``ClockTick``)."""
-
-SUPERVISOR_ID = 10_002
-"""Sender id of the launcher (``swarm run``) when it publishes a ``RunEvent``."""
-
-CONTROL_ID = 10_003
-"""Sender id of a radio controller (``swarm radio ctl``) on ``swarm/<run>/radio/ctl``."""
-
-RADIO_ACTIONS = ("partition", "blackout", "heal", "set")
-"""``RadioControl.action`` values (the actions of ``swarmnet.radio.schedule``)."""
+from swarmnet.transport.ids import (
+    CLOCK_ID,
+    CONTROL_ID,
+    MAX_UAV_ID,
+    RADIO_ACTIONS,
+    RADIO_ID,
+    SUPERVISOR_ID,
+    ControlValue,
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -188,10 +178,6 @@ class RadioStats:
     def uav_id(self) -> int:
         """The sender: the radio."""
         return RADIO_ID
-
-
-ControlValue = bool | int | float | str | tuple[float, ...]
-"""A ``RadioControl.changes`` value: what a ``[radio]`` key takes."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -12,7 +12,7 @@ from typing import Final
 
 from swarmnet.core.types import Odometry, Vec3
 from swarmnet.errors import CodecError
-from swarmnet.transport.messages import MAX_UAV_ID, RADIO_ACTIONS, ControlValue
+from swarmnet.transport.ids import MAX_UAV_ID, RADIO_ACTIONS, ControlValue
 
 MAX_PAYLOAD_BYTES: Final = 128 * 1024
 """Largest payload accepted; a full ``MAX_BATCH`` RxBatch is ~75 KiB."""

@@ -42,6 +42,7 @@ SWARMNET_NOT_FOR_A_KINEMATIC_RUN = {
     "swarmnet.core.batch_flight",  # the flight stack's arrays and kernels: multirotor only
     "swarmnet.sim.flight_compiled",
     "swarmnet.transport.codec",  # only for a frame that fails its check
+    "swarmnet.transport.messages",  # the check needs the ids alone (transport.ids)
     "swarmnet.record.reader",  # a run that records does not read
 }
 """swarmnet's own modules a kinematic ``swarm sim --out`` leaves alone (~1-2 ms each)."""
