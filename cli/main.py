@@ -27,6 +27,7 @@ from cli.common import (
     summary_table,
 )
 from cli.help_text import finish_help
+from cli.start_up_heap import StartUpHeap
 from swarmnet.errors import ConfigError, SafetyError, SwarmError
 from swarmnet.exit_codes import (
     EXIT_BAD_INPUT,
@@ -141,6 +142,12 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
 def cmd_sim(args: argparse.Namespace) -> int:
     """``swarm sim``: simulate in this process; metrics.json and run.mcap with --out."""
+    # No garbage collection while the imports and the set-up only add to the heap (~20 ms).
+    with StartUpHeap() as heap:
+        return _sim(args, heap)
+
+
+def _sim(args: argparse.Namespace, heap: StartUpHeap) -> int:
     from cli.live_opts import Pacer, open_foxglove
     from swarmnet.evaluation import check_safety
     from swarmnet.record import RunRecorder
@@ -165,6 +172,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
             err.print("update; 10-30 s, then cached)")
     # The live view is paced at --speed x real time; a plain simulation runs flat out.
     pace = None if live is None else Pacer(scenario.swarm.loop_period_s, args.speed or 1.0)
+    heap.loop_starts()
     try:
         if args.quiet or not err.is_terminal:
             paced = None if pace is None else _paced(pace)
