@@ -8,6 +8,9 @@ process per UAV, plus router, radio, recorder) and reports, as a markdown table:
   (in cores; this machine has ``os.cpu_count()``);
 - CPU use overall: the run's total CPU time (``RUSAGE_CHILDREN``, start-up included) / wall;
 - CPU per process class while flying (UAV processes together, radio, router, recorder);
+- how long each class's threads stood runnable without a CPU while flying (ms per second,
+  ``/proc/<pid>/task/<tid>/schedstat``): the wait of a radio or router that serves every UAV
+  shows whether the scheduler serves it when it wakes (docs/runtime.md "Priorities");
 - loop overrun ratio and odometry age p50/p99 (``metrics.json``'s ``timing``), collisions,
   penetrations, UAVs lost, and the machine's load average (it is shared);
 - the exit code, and for a run that failed why (the launcher's infrastructure failures,
@@ -84,6 +87,22 @@ def cpu_by_pid(pids: list[int]) -> dict[int, float]:
     return out
 
 
+def wait_by_pid(pids: list[int]) -> dict[int, float]:
+    """Seconds each process's threads together stood runnable without a CPU (the second field
+    of ``/proc/<pid>/task/<tid>/schedstat``, summed over the threads still there)."""
+    out = {}
+    for pid in pids:
+        total = 0
+        try:
+            for task in Path(f"/proc/{pid}/task").iterdir():
+                with contextlib.suppress(OSError, IndexError, ValueError):
+                    total += int((task / "schedstat").read_text().split()[1])
+        except OSError:
+            continue
+        out[pid] = total / 1e9
+    return out
+
+
 def cpu_seconds(pids: list[int]) -> float:
     return sum(cpu_by_pid(pids).values())
 
@@ -136,12 +155,19 @@ def recorded_loops(mcap: Path) -> int:
         return 0
 
 
-Sample = tuple[dict[int, float], float, float, float]
-"""CPU seconds by pid, the machine's busy and steal seconds, ``time.monotonic()``."""
+Sample = tuple[dict[int, float], float, float, float, dict[int, float]]
+"""CPU seconds by pid, the machine's busy and steal seconds, ``time.monotonic()``, seconds
+runnable without a CPU by pid."""
 
 
 def sample(pids: list[int]) -> Sample:
-    return cpu_by_pid(pids), machine_busy_s(), machine_steal_s(), time.monotonic()
+    return (
+        cpu_by_pid(pids),
+        machine_busy_s(),
+        machine_steal_s(),
+        time.monotonic(),
+        wait_by_pid(pids),
+    )
 
 
 def host_during(
@@ -215,8 +241,8 @@ def bench(
         # The flight is this far along (the recorder lags ~1 s): measure until ~3 s before
         # its end, while every process is still there.
         left = duration - recorded_loops(out / "run.mcap") / loop_rate - 3.0
-        a, m0, s0, w0 = sample(pids)
-        during, (b, m1, s1, w1) = host_during(max(1.0, left), pids)
+        a, m0, s0, w0, qa = sample(pids)
+        during, (b, m1, s1, w1, qb) = host_during(max(1.0, left), pids)
         _, stderr = proc.communicate(timeout=duration + 120)
     finally:
         kill_run(proc)
@@ -239,6 +265,12 @@ def bench(
         "wall_s": wall,
         **{
             f"cores_{name}": used_between(a, b, group) / (w1 - w0)
+            for name, group in classes.items()
+        },
+        # Runnable without a CPU, ms per second of flight: for a class of one process (the
+        # radio, the router), how long its threads queued for a CPU each second.
+        **{
+            f"wait_{name}": 1e3 * used_between(qa, qb, group) / (w1 - w0)
             for name, group in classes.items()
         },
     }
@@ -307,8 +339,9 @@ def main() -> None:
           "odom age p50 / p99 (ms) | collisions | penetrations | lost | others (cores) | "
           "load avg before | host µs before / after | host µs flying, best / median | "
           "memory µs before / after | steal (cores) | "
+          "runnable ms/s: UAVs / radio / router / recorder / launcher | "
           "why it failed |")  # fmt: skip
-    print("|" + "---:|" * 18 + "---|")
+    print("|" + "---:|" * 19 + "---|")
     for r in rows:
         overrun = f"{100 * r['overrun']:.2f} %" if r.get("overrun") is not None else "-"
         p50, p99 = (r.get(k) for k in ("age_p50", "age_p99"))
@@ -322,7 +355,12 @@ def main() -> None:
             f"{r['host_cpu_us'][0]:,.0f} / {r['host_cpu_us'][1]:,.0f} | "
             f"{r['host_during_us'][0]:,.0f} / {r['host_during_us'][1]:,.0f} | "
             f"{r['host_memory_us'][0]:,.0f} / {r['host_memory_us'][1]:,.0f} | "
-            f"{r['steal_cores']:.3f} | {r.get('reason') or ''} |",
+            f"{r['steal_cores']:.3f} | "
+            + " / ".join(
+                f"{r.get('wait_' + c, 0):.0f}"
+                for c in ("uav", "radio", "router", "record", "launcher")
+            )
+            + f" | {r.get('reason') or ''} |",
             flush=True,
         )
 
