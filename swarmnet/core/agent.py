@@ -226,9 +226,14 @@ class SwarmAgent:
                 params,
                 self.sides,
             )
+        return self._kept(result, own.position, now)
+
+    def _kept(self, result: StepResult, position: Vec3, t: float) -> StepResult:
+        """The end of every step, however it ran: its obstacle sides kept for the next loop,
+        then the reach guard (``_guarded``)."""
         self.sides = result.sides
         if self.guard is not None:
-            result = self._guarded(result, own.position, now)
+            result = self._guarded(result, position, t)
         return result
 
     def _guarded(self, result: StepResult, position: Vec3, t: float) -> StepResult:

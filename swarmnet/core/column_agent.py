@@ -199,7 +199,4 @@ class ColumnAgent(SwarmAgent):
         result = step.step(
             own.position, velocity, table.ids, offsets, velocities, stalled, params, self.sides
         )
-        self.sides = result.sides
-        if self.guard is not None:
-            result = self._guarded(result, own.position, now)
-        return result
+        return self._kept(result, own.position, now)

@@ -12,6 +12,7 @@ not re-derived for them (``metrics.json`` has the collisions of the whole run).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 from swarmnet.record import RunRecorder, UavSample
@@ -37,6 +38,24 @@ class TruthArchive:
             if cell not in recorded:
                 out.setdefault(cell[0], []).append(truth)
         return out
+
+
+def recorded_samples(
+    truths: Sequence[TruthState],
+) -> tuple[list[UavSample], dict[int, tuple[int, ...]]]:
+    """A loop's truth messages as a recording keeps them, the recorder's and this backfill's
+    alike: a sample each (its odometry the truth where the UAV sent none) and whom each UAV
+    listed as its neighbours."""
+    samples = [
+        UavSample(
+            s.uav_id,
+            s.position,
+            s.velocity,
+            s.odom_position if s.odom_position is not None else s.position,
+        )
+        for s in truths
+    ]
+    return samples, {s.uav_id: tuple(s.neighbour_ids or ()) for s in truths}
 
 
 def recorded_cells(folder: Path) -> set[tuple[int, int]]:
@@ -72,16 +91,7 @@ def write_fill(
             0.0, "backfill", None, f"{sum(map(len, missing.values()))} sample(s) from swarm run"
         )
         for loop, truths in sorted(missing.items()):
-            samples = [
-                UavSample(
-                    s.uav_id,
-                    s.position,
-                    s.velocity,
-                    s.odom_position if s.odom_position is not None else s.position,
-                )
-                for s in truths
-            ]
-            neighbours = {s.uav_id: tuple(s.neighbour_ids or ()) for s in truths}
+            samples, neighbours = recorded_samples(truths)
             rec.loop(loop, (loop + 1) * dt, samples, neighbours)
             written += len(samples)
     return path, written

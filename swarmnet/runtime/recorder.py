@@ -32,7 +32,8 @@ import numpy as np
 from swarmnet.evaluation import SafetyCheck
 from swarmnet.exit_codes import EXIT_OK, EXIT_ORPHANED
 from swarmnet.live.tee import LiveSink
-from swarmnet.record import SIM_EPOCH_NS, RunRecorder, UavSample
+from swarmnet.record import SIM_EPOCH_NS, RunRecorder
+from swarmnet.runtime.backfill import recorded_samples
 from swarmnet.runtime.proc import Inbox, ParentWatch, Stop, freeze_heap
 from swarmnet.runtime.radio_totals import RadioTotals
 from swarmnet.runtime.record_order import ORDER_MARGIN_LOOPS, HeldItem, TickOrder
@@ -346,16 +347,7 @@ class RecorderProcess:
         dt = self.scenario.swarm.loop_period_s
         t_loop, t_end = k * dt, (k + 1) * dt
         ordered = [truths[uid] for uid in sorted(truths)]
-        samples = [
-            UavSample(
-                s.uav_id,
-                s.position,
-                s.velocity,
-                s.odom_position if s.odom_position is not None else s.position,
-            )
-            for s in ordered
-        ]
-        neighbours = {s.uav_id: tuple(s.neighbour_ids or ()) for s in ordered}
+        samples, neighbours = recorded_samples(ordered)
         # Whom each UAV heard this loop (the radio graph), if every UAV said so.
         heard: dict[int, tuple[int, ...]] | None = {}
         for s in ordered:
