@@ -17,6 +17,7 @@ so the same trajectory hash, metrics and events (``tests/integration/test_sim_en
 from __future__ import annotations
 
 import math
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -31,11 +32,12 @@ from swarmnet.record import RunRecorder
 from swarmnet.scenario import Scenario
 from swarmnet.sim import flock_compiled, record_compiled
 from swarmnet.sim.fleet import Fleet
+from swarmnet.sim.neighbour_events import LoopEvents, loop_dicts, loop_order
 from swarmnet.sim.odometry import BatchOdometry
 from swarmnet.sim.radio import BatchRadio, Delivered
 from swarmnet.sim.record_lists import RecordLists
 from swarmnet.sim.result import Progress, SimResult, event_dict, radio_counters, t_axis
-from swarmnet.sim.tables import Entries, NeighbourTables
+from swarmnet.sim.tables import NeighbourTables
 from swarmnet.transport import validate
 
 # Imported where used: the codec (with the wire messages) only for a frame that fails its
@@ -86,6 +88,8 @@ def simulate(
 
     evaluator = Evaluator(scenario)
     record_lists = RecordLists(ids, sorted_ids)  # the recorder's id lists (sim.record_lists)
+    # Without a recorder the joined/lost events become dicts only if read (sim.neighbour_events).
+    deferred = LoopEvents(id_list, details) if recorder is None else None
     stats_every = max(1, round(1.0 / dt))
     for k in range(loops):
         t = k * dt
@@ -109,7 +113,11 @@ def simulate(
         counts = tables.counts()
         found = evaluator.loop(k, t_end, ids, fleet.position, fleet.velocity, counts)
         events.extend(e.as_dict() for e in found)
-        _neighbour_events(events, t, id_list, rank, details, got, joined, lost)
+        order = loop_order(rank, got, joined, lost)
+        if order is not None and deferred is not None:
+            deferred.add(len(events), t, order)
+        elif order is not None:
+            events.extend(loop_dicts(t, id_list, details, order))
         if recorder is not None:
             _record(recorder, k, t_end, ids, record_lists, fleet, odom_position, tables, counts,
                     got, accepted, events)  # fmt: skip
@@ -121,7 +129,8 @@ def simulate(
     result_metrics = evaluator.finish()
     # Frames are never refused here: one per UAV and loop, and an invalid one stops the run.
     result_metrics["radio"] = radio_counters(channel, 0)
-    return SimResult(scenario, evaluator.trajectory, t_axis(scenario), result_metrics, events)
+    made = events if deferred is None else partial(deferred.merged, events)  # picklable
+    return SimResult(scenario, evaluator.trajectory, t_axis(scenario), result_metrics, made)
 
 
 SMALL = 1000
@@ -199,34 +208,6 @@ def _algorithm_1(
     )
     sides[:] = step.sides
     return step.target, step.velocity
-
-
-def _neighbour_events(
-    events: list[dict[str, Any]],
-    t: float,
-    ids: list[int],
-    rank: np.ndarray,
-    details: list[str],
-    got: Delivered,
-    joined: np.ndarray,
-    lost: Entries,
-) -> None:
-    """Append this loop's "joined" and "lost" events: UAV by UAV (in ``uav_ids`` order), each
-    UAV's joined ones (as it heard them) before its lost ones (as its table held them).
-    ``details[r]`` is the text naming the neighbour of rank ``r``."""
-    if not len(joined) and not len(lost.receiver):
-        return
-    receiver = np.concatenate([got.receiver[joined], lost.receiver])
-    kind = np.concatenate([np.zeros(len(joined), np.int64), np.ones(len(lost.receiver), np.int64)])
-    neighbour = np.concatenate([rank[got.sender[joined]], lost.sender])
-    by = np.lexsort((np.arange(len(receiver)), kind, receiver))
-    names = ("joined", "lost")
-    events.extend(
-        event_dict(t, names[what], ids[r], details[nr])
-        for r, what, nr in zip(
-            receiver[by].tolist(), kind[by].tolist(), neighbour[by].tolist(), strict=True
-        )
-    )
 
 
 def _record(

@@ -18,13 +18,26 @@ RUN_ID = "sim"
 
 @dataclass
 class SimResult:
-    """Everything a run produced: arrays for analysis, metrics for ``metrics.json``."""
+    """Everything a run produced: arrays for analysis, metrics for ``metrics.json``.
+
+    ``events`` may be given as a function that makes the list: the batch engine without a
+    recorder makes its neighbour events only when they are first read
+    (``swarmnet.sim.neighbour_events``)."""
 
     scenario: Scenario
     trajectory: m.Trajectory
     t: np.ndarray
     metrics: dict[str, Any]
-    events: list[dict[str, Any]] = field(default_factory=list)
+    _events: list[dict[str, Any]] | Callable[[], list[dict[str, Any]]] = field(
+        default_factory=list, repr=False
+    )
+
+    @property
+    def events(self) -> list[dict[str, Any]]:
+        """The run's events in order (``event_dict``): safety, radio, joined and lost."""
+        if callable(self._events):
+            self._events = self._events()
+        return self._events
 
     @property
     def positions(self) -> np.ndarray:

@@ -175,3 +175,20 @@ def test_a_large_swarm_is_the_same() -> None:
     ref, batch = both(scenario)
     assert_same(ref, batch)
     assert any(e["kind"] == "lost" for e in ref.events)
+
+
+def test_the_events_without_a_recorder_are_those_of_a_recorded_run(tmp_path: Path) -> None:
+    """Without a recorder the batch engine makes its joined/lost events only when read
+    (``sim.neighbour_events``): the same list, in the same order among the radio's events."""
+    # A partition and its heal, and links at the ramp's edge that come and go.
+    ramp = ['radio.model="ramp"', "radio.range_m=12", "radio.loss.ramp_start_m=4"]
+    scenario = load_scenario(
+        ROOT / "worlds" / "split_merge.toml",
+        duration_s=30.0,
+        overrides=[*ramp, "radio.loss.edge_p=0.5", "radio.burst.bad_fraction=0.05"],
+    )
+    with RunRecorder(tmp_path / "run.mcap", scenario.meta()) as recorder:
+        recorded = simulate(scenario, recorder=recorder, engine="batch").events
+    plain = simulate(scenario, engine="batch").events
+    assert {e["kind"] for e in plain} >= {"joined", "lost", "radio"}
+    assert plain == [{k: v for k, v in e.items() if k != "recorded"} for e in recorded]
