@@ -16,6 +16,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from cli.blas_threads import import_numpy_on_one_thread
 from cli.common import (
     err,
     escape,
@@ -144,6 +145,7 @@ def cmd_sim(args: argparse.Namespace) -> int:
     """``swarm sim``: simulate in this process; metrics.json and run.mcap with --out."""
     # No garbage collection while the imports and the set-up only add to the heap (~20 ms).
     with StartUpHeap() as heap:
+        import_numpy_on_one_thread()  # OpenBLAS's thread pool: ~50 ms of start-up
         return _sim(args, heap)
 
 

@@ -1,0 +1,35 @@
+"""``swarm sim`` loads numpy with one OpenBLAS thread (its pool was ~50 ms of start-up)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from probes import probe
+
+# The process's threads (OpenBLAS's are native: only /proc sees them) after a `swarm sim`.
+_PROBE = """
+import json, os, sys
+import cli.main
+code = cli.main.main(sys.argv[1:])
+print(json.dumps({"code": code, "threads": len(os.listdir("/proc/self/task")),
+                  "left": os.environ.get("OPENBLAS_NUM_THREADS")}))
+"""
+
+
+def _sim(tmp_path: Path, env: dict[str, str | None]) -> dict[str, object]:
+    args = ["sim", "forest9_3d", "--duration", "1", "--quiet", "--out", str(tmp_path / "run")]
+    return json.loads(probe(_PROBE, *args, env=env, timeout=120).strip().splitlines()[-1])  # type: ignore[no-any-return]
+
+
+def test_swarm_sim_runs_on_one_blas_thread_and_leaves_the_environment_as_it_was(
+    tmp_path: Path,
+) -> None:
+    unset = {"OPENBLAS_NUM_THREADS": None, "GOTO_NUM_THREADS": None, "OMP_NUM_THREADS": None}
+    report = _sim(tmp_path, unset)
+    assert report == {"code": 0, "threads": 1, "left": None}
+
+
+def test_a_thread_count_the_user_set_is_kept(tmp_path: Path) -> None:
+    report = _sim(tmp_path, {"OPENBLAS_NUM_THREADS": "2"})
+    assert report == {"code": 0, "threads": 2, "left": "2"}
