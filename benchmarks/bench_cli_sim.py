@@ -44,6 +44,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from collections import defaultdict
 from collections.abc import Callable
@@ -148,6 +149,13 @@ def child(argv: list[str], report: Path, profile: Path | None) -> None:
         _compile_from_source(ROOT)
     import cli.main
 
+    try:  # numpy as cmd_sim loads it (one OpenBLAS thread), before the patches import it
+        from cli.blas_threads import import_numpy_on_one_thread
+    except ImportError:  # a tree from before it
+        pass
+    else:
+        import_numpy_on_one_thread()
+
     # Patched where the command looks them up (cli.main imports inside cmd_sim).
     cli.main.load_scenario_args = clock.timed("world load", cli.main.load_scenario_args)  # type: ignore[attr-defined]
     for owner, name, phase in (
@@ -192,13 +200,19 @@ def run_once(
         command.append("-" if profile is None else str(profile))
         started = time.perf_counter()
         proc = subprocess.Popen([*command, "--", *args], cwd=ROOT, env=env, start_new_session=True)
+        # A blocking wait, bounded by a timer: Popen.wait(timeout=...) polls every 50 ms and
+        # so rounded every wall figure of this table up to its grid (+0-50 ms).
+        timer = threading.Timer(1800, proc.kill)
+        timer.start()
         try:
-            code = proc.wait(timeout=1800)
+            _pid, status, _usage = os.wait4(proc.pid, 0)
+            wall = time.perf_counter() - started
+            code = proc.returncode = os.waitstatus_to_exitcode(status)
         finally:
-            if proc.poll() is None:
+            timer.cancel()
+            if proc.returncode is None:
                 proc.kill()
                 proc.wait(timeout=10)
-        wall = time.perf_counter() - started
         if code not in (0, 1):
             raise SystemExit(f"swarm {' '.join(args)} failed with {code}")
         totals: dict[str, float] = json.loads(report.read_text(encoding="utf-8"))
