@@ -70,7 +70,10 @@ def test_a_killed_radio_is_restarted_and_the_run_succeeds(swarm_out: SwarmRunner
 
 
 def test_swarm_fault_applies_a_live_fault(swarm_out: SwarmRunner) -> None:
-    launcher = _run(swarm_out, duration=20.0)
+    # The run outlasts the test's steps (each bounded; two `swarm fault` commands and the 2 s
+    # stop took longer than a 20 s run flew on a loaded machine, and a command after its end
+    # finds nobody to answer), and the test ends it once the stopped UAV is resumed.
+    launcher = _run(swarm_out, duration=600.0)
     deadline = time.monotonic() + 60
     line = ""
     while time.monotonic() < deadline and "[run]" not in line:
@@ -87,7 +90,13 @@ def test_swarm_fault_applies_a_live_fault(swarm_out: SwarmRunner) -> None:
     assert "stop uav1" in answer.stdout and "SIGSTOP" in answer.stdout
     bad = run_swarm("fault", "--connect", endpoint, "--run", run_id, "kill", "uav7", timeout=30)
     assert bad.returncode == 2, bad.stderr
-    launcher.finish(90)
+    deadline = time.monotonic() + 60
+    while "SIGCONT after 2 s" not in launcher.stderr() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert "SIGCONT after 2 s" in launcher.stderr(), launcher.stderr()
+    time.sleep(1.0)  # flying again
+    launcher.process.signal(signal.SIGINT)  # the checks are done: Ctrl-C ends the run
+    launcher.finish(90, code=130)
     metrics = launcher.metrics()
     faults = [(f["action"], f["target"], f["outcome"], f["source"]) for f in metrics["faults"]]
     assert faults[0][:3] == ("stop", "uav1", "survived") and faults[0][3].startswith("live")

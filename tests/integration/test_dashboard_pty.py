@@ -244,8 +244,10 @@ def test_swarm_dash_attaches_to_a_secure_swarm_run_by_its_run_id_alone(
     """Security on (the default): `swarm dash` needs nothing but --connect and --run; it finds
     the run's read-only `monitor` credentials, and a run it has none for is one clear line."""
     run = f"ptysec-{os.getpid()}"
+    # The run outlasts the test's steps (each bounded: `swarm dash` may take up to 60 s to show
+    # it on a loaded machine, longer than a 30 s run flew), and the test ends it below.
     launcher = swarm_cli(
-        "run", "worlds/nav_planar_5.toml", "--headless", "--duration", "30", "--run-id", run,
+        "run", "worlds/nav_planar_5.toml", "--headless", "--duration", "600", "--run-id", run,
         name="launcher",
     )  # fmt: skip
     endpoint = None
@@ -269,3 +271,5 @@ def test_swarm_dash_attaches_to_a_secure_swarm_run_by_its_run_id_alone(
         cwd=ROOT, capture_output=True, text=True, timeout=60, start_new_session=True,
     )  # fmt: skip
     assert other.returncode == 2 and "no credentials of user 'monitor'" in other.stderr
+    launcher.signal(signal.SIGINT)  # the checks are done: Ctrl-C ends the run
+    assert launcher.wait(timeout=60) == 130, launcher.stderr()
