@@ -14,6 +14,7 @@ import gc
 import pstats
 import time
 from collections import defaultdict
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +39,7 @@ from swarmnet.transport import codec, keys
 from swarmnet.transport.memory import MemoryBus
 from swarmnet.transport.messages import RxBatch
 from swarmnet.transport.rejects import RejectCounter
+from swarmnet.transport.rx_rows import RxRows
 
 ROOT = Path(__file__).resolve().parent.parent
 RUN = "cpu"
@@ -80,7 +82,7 @@ def in_process(
     bus = MemoryBus()
     inbox: dict[int, list[bytes]] = defaultdict(list)
     for node in nodes:
-        bus.subscribe(keys.rx(RUN, node.uav_id), lambda k, p: inbox[keys.parse_uav(k)].append(p))
+        bus.subscribe(keys.rx(RUN, node.uav_id), partial(_keep, inbox, node.uav_id))
     dt = scenario.swarm.loop_period_s
     # The realtime radio's path: sent ahead, one batch a loop (the receivers' phases say when).
     phases = {uid: step_phase_s(RX_WINDOW_S, dt, uid) for uid in scenario.uav_ids}
@@ -145,7 +147,8 @@ def in_process(
             for b in batches:  # as the realtime handler and loop: pass through, else hold
                 if b is None:
                     continue
-                sizes["batch"] = max(sizes.get("batch", 0), len(b.rows if columns else b.odometry))
+                rows = len(b.rows) if isinstance(b, RxRows) else len(b.odometry)
+                sizes["batch"] = max(sizes.get("batch", 0), rows)
                 radio.on_batch(Rx(b, now), now)
             radio.collect(now, heard)
             c2 = clock()
@@ -180,6 +183,11 @@ def in_process(
     out_stats = pstats.Stats(loop_profile) if loop_profile is not None else None
     gc_per = (*(c / (n * loops) for c in collector.counts), collector.ns / 1e3 / (n * loops))
     return per, radio_ns / 1e3 / loops, own / total if total else 0.0, sizes, out_stats, gc_per
+
+
+def _keep(inbox: dict[int, list[bytes]], uav_id: int, _key: str, payload: bytes) -> None:
+    """A batch for ``uav_id`` kept until its loop takes it (the bus's subscription callback)."""
+    inbox[uav_id].append(payload)
 
 
 class GcCount:
