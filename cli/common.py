@@ -7,6 +7,7 @@ Below every command module (``cli.main``, ``cli.runtime_cmds``, ``cli.radio_ctl`
 from __future__ import annotations
 
 import argparse
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -159,11 +160,62 @@ def positive(text: str) -> float:
     return value
 
 
+def run_id(text: str) -> str:
+    """An argparse type: a run id, one key chunk (``swarmnet.transport.keys.check_run``),
+    checked while parsing so a bad id is bad input (exit 2), not a key that fails to build
+    once the process has connected (a traceback, exit 1)."""
+    from swarmnet.transport.keys import check_run
+
+    try:
+        return check_run(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def process_id(text: str) -> int:
+    """An argparse type: a pid, >= 1. ``kill(0, 0)`` signals the caller's own process group
+    and ``kill(-n, 0)`` another group, so 0 or less would be watched as "alive" or "gone"
+    whatever the launcher does."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a process id, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a process id >= 1, got {text}")
+    return value
+
+
+def finite(text: str) -> float:
+    """An argparse type: a finite number (``float`` also reads nan and inf)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text}")
+    return value
+
+
+def new_file(text: str) -> Path:
+    """An argparse type: a file a process may create at its end (a measurement log): its
+    folder must exist and be writable now, so a typo is bad input at the start, not a
+    traceback after the run."""
+    path = Path(text)
+    folder = path.parent
+    if path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder, expected a file")
+    if not folder.is_dir():
+        raise argparse.ArgumentTypeError(f"no folder {str(folder)!r} for {text!r}")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"folder {str(folder)!r} is not writable")
+    return path
+
+
 def watch_option(p: argparse.ArgumentParser) -> None:
     """--watch-pid: a child of ``swarm run`` stops when its launcher is gone."""
     p.add_argument(
         "--watch-pid",
-        type=int,
+        type=process_id,
         metavar="PID",
         help="exit when process PID is gone (swarm run passes its own pid)",
     )
@@ -180,7 +232,13 @@ def link_options(p: argparse.ArgumentParser) -> None:
         metavar="ENDPOINT",
         help="router endpoint, tcp/HOST:PORT",
     )
-    p.add_argument("--run", required=True, metavar="RUN", help="run id (key space swarm/RUN/**)")
+    p.add_argument(
+        "--run",
+        required=True,
+        type=run_id,
+        metavar="RUN",
+        help="run id (key space swarm/RUN/**)",
+    )
     watch_option(p)
     security_opts.add_options(p)
 

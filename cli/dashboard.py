@@ -39,7 +39,7 @@ def cmd_dash(args: argparse.Namespace) -> int:
 
 def add_dash_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     """The ``swarm dash`` sub-parser (registered by ``cli.tool_cmds``)."""
-    from cli.common import endpoint, positive
+    from cli.common import endpoint, positive, run_id
 
     p = sub.add_parser(
         "dash",
@@ -54,7 +54,7 @@ def add_dash_parser(sub: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         metavar="ENDPOINT",
         help="e.g. tcp/127.0.0.1:7447",
     )
-    p.add_argument("--run", required=True, help="run id of the swarm (its key prefix)")
+    p.add_argument("--run", required=True, type=run_id, help="run id of the swarm (its key prefix)")
     p.add_argument(
         "--scenario", metavar="FILE", help="scenario file: obstacles, goal and expected UAVs"
     )

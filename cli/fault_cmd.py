@@ -21,7 +21,7 @@ Handler = Callable[[argparse.Namespace], int]
 def register(sub: Any) -> dict[str, Handler]:
     """Add the ``fault`` sub-parser to ``sub``; return its handler."""
     from cli import security_opts
-    from cli.common import endpoint
+    from cli.common import endpoint, run_id
     from swarmnet.faults import ACTIONS
 
     p = sub.add_parser(
@@ -38,7 +38,9 @@ def register(sub: Any) -> dict[str, Handler]:
     p.add_argument(
         "--connect", required=True, type=endpoint, metavar="ENDPOINT", help="router, tcp/HOST:PORT"
     )
-    p.add_argument("--run", required=True, metavar="RUN", help="run id (printed by swarm run)")
+    p.add_argument(
+        "--run", required=True, type=run_id, metavar="RUN", help="run id (printed by swarm run)"
+    )
     security_opts.add_options(p)
     p.add_argument("action", choices=ACTIONS, help="what to do")
     p.add_argument("target", help="uav<K>, radio, router, recorder, or host (cpu_hog)")
@@ -62,10 +64,6 @@ def cmd_fault(args: argparse.Namespace) -> int:
     from swarmnet.transport.rejects import RejectCounter
     from swarmnet.transport.zenoh import ZenohBus
 
-    try:
-        keys.check_run(args.run)
-    except ValueError as e:
-        raise ConfigError(f"--run: {e}") from None
     try:
         spec = FaultSpec(0.0, args.action, args.target, args.duration)
     except ValueError as e:

@@ -127,11 +127,6 @@ def cmd_radio_ctl(args: argparse.Namespace) -> int:
     from swarmnet.transport.messages import RunEvent
     from swarmnet.transport.rejects import RejectCounter
 
-    try:
-        keys.check_run(args.run)
-    except ValueError as e:
-        err.print(f"[bold red]error:[/] --run: {e}")
-        return EXIT_BAD_INPUT
     msg = _ctl_message(args)
     answers: queue.SimpleQueue[str] = queue.SimpleQueue()
     radio_up: queue.SimpleQueue[bool] = queue.SimpleQueue()

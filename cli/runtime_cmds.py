@@ -13,10 +13,9 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
-from cli.common import endpoint, link_options, positive, watch_option
+from cli.common import endpoint, finite, link_options, new_file, positive, watch_option
 from cli.radio_ctl import ctl_parser, route_ctl
 from cli.runtime_handlers import cmd_clock, cmd_radio, cmd_record, cmd_router, cmd_run, cmd_uav
 
@@ -164,7 +163,7 @@ def register(
     )
     radio.add_argument(
         "--epoch",
-        type=float,
+        type=finite,
         metavar="UNIX_S",
         help="realtime: the run's epoch is known (a restarted radio): tick on it at once",
     )
@@ -184,7 +183,7 @@ def register(
     )
     radio.add_argument(
         "--decision-log",
-        type=Path,
+        type=new_file,
         metavar="FILE",
         help="measurement: write every channel decision to FILE (CSV) at exit",
     )
@@ -210,7 +209,7 @@ def register(
     _clock_option(uav)
     uav.add_argument(
         "--probe-log",
-        type=Path,
+        type=new_file,
         metavar="FILE",
         help="measurement: write every odometry received (sender, seq, stamp, arrival) to FILE",
     )
