@@ -21,7 +21,7 @@ Handler = Callable[[argparse.Namespace], int]
 def register(sub: Any) -> dict[str, Handler]:
     """Add the ``fault`` sub-parser to ``sub``; return its handler."""
     from cli import security_opts
-    from cli.common import endpoint, run_id
+    from cli.common import endpoint, positive, run_id
     from swarmnet.faults import ACTIONS
 
     p = sub.add_parser(
@@ -46,7 +46,7 @@ def register(sub: Any) -> dict[str, Handler]:
     p.add_argument("target", help="uav<K>, radio, router, recorder, or host (cpu_hog)")
     p.add_argument("--duration", type=float, default=0.0, metavar="S", help="stop, cpu_hog")
     p.add_argument(
-        "--timeout", type=float, default=5.0, metavar="S", help="wait S s for the answer"
+        "--timeout", type=positive, default=5.0, metavar="S", help="wait S s for the answer"
     )
     return {"fault": cmd_fault}
 

@@ -5,7 +5,8 @@ Found by trying them (docs/benchmarks.md, "Judging the claims", session 12): wit
 ``--run a/b`` got as far as building a key and left by a ValueError's traceback (exit 1);
 ``--decision-log`` / ``--probe-log`` into a missing folder by a FileNotFoundError's traceback
 once the process had flown; ``--epoch nan`` made the radio exit 3, ``--watch-pid -5`` exit 4,
-and ``--watch-pid 0`` wait for ever (``kill(0, 0)``: our own process group is always alive).
+and ``--watch-pid 0`` wait for ever (``kill(0, 0)``: our own process group is always alive);
+``swarm fault --timeout -1`` left by a traceback of ``queue.get``.
 The endpoint below has nobody listening, so a case that is not refused at parsing would spend
 the client's 30 s connection retry and exit 3, not 2.
 """
@@ -28,6 +29,8 @@ CASES = [
     (["clock", "nav_3d_5", *LINK, "--run", "x/y"], "--run", "'x/y'"),
     (["dash", *LINK, "--run", "a/b"], "--run", "'a/b'"),
     (["fault", "kill", "uav1", *LINK, "--run", "a/b"], "--run", "'a/b'"),
+    (["fault", "kill", "uav1", *LINK, "--run", "r", "--timeout", "-1"], "--timeout", "-1"),
+    (["fault", "kill", "uav1", *LINK, "--run", "r", "--timeout", "nan"], "--timeout", "nan"),
     (["radio", "ctl", *LINK, "--run", "a/b", "heal"], "--run", "'a/b'"),
     (["compose", "nav_3d_5", "--run", "a/b", "--out", "OUT"], "--run", "'a/b'"),
     (["radio", "nav_3d_5", *LINK, "--run", "r", "--watch-pid", "0"], "--watch-pid", "0"),
