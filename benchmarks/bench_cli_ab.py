@@ -81,6 +81,19 @@ def run(script: Path, args: list[str], timeout_s: float = 600.0) -> tuple[float,
     return wall, usage.ru_utime + usage.ru_stime, digest.hexdigest()[:12]
 
 
+def paired(first: list[tuple[float, float, str]], other: list[tuple[float, float, str]]) -> str:
+    """Repeat by repeat (the same minutes), ``other`` less ``first``: the median difference in
+    ms and how many of the pairs were lower, wall and CPU."""
+    if first is other:
+        return "-"
+    cells = []
+    for i in (0, 1):
+        deltas = [(b[i] - a[i]) * 1e3 for a, b in zip(first, other, strict=True)]
+        lower = sum(d < 0 for d in deltas)
+        cells.append(f"{statistics.median(deltas):+.0f} ms ({lower} of {len(deltas)} lower)")
+    return ", ".join(cells)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--trees", nargs="+", type=Path, default=[ROOT])
@@ -116,8 +129,8 @@ def main() -> None:
           "tree, alternated\n")  # fmt: skip
     print(HOST_NOTE.format(what="process") + "\n")
     print("| row | tree | wall s min-max | wall s median | sim s / wall s | CPU s median "
-          "| host µs | outputs |")  # fmt: skip
-    print("|---|---|---:|---:|---:|---:|---:|---|")
+          "| host µs | pairs: wall, CPU against the first tree | outputs |")  # fmt: skip
+    print("|---|---|---:|---:|---:|---:|---:|---|---|")
     for key in args.rows:
         _, sim_s = command(key)
         digests = {d for tree in trees for _w, _c, d in samples[(key, tree)]}
@@ -129,7 +142,7 @@ def main() -> None:
             cpu = statistics.median(c for _w, c, _d in rows)
             print(f"| {key} | {tree.name} | {walls[0]:.3f}-{walls[-1]:.3f} | {wall:.3f} | "
                   f"{sim_s / wall:.1f}x | {cpu:.3f} | {hosts[(key, tree)].cell()} | "
-                  f"{same} |")  # fmt: skip
+                  f"{paired(samples[(key, trees[0])], rows)} | {same} |")  # fmt: skip
 
 
 if __name__ == "__main__":
