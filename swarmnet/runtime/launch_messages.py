@@ -1,9 +1,19 @@
 """What the launcher takes in: its subscriptions (on Zenoh's threads: decode and queue only)
 and the handling of each message on its own thread (truth, stats, acks, tokens, fault
-requests)."""
+requests).
+
+The truth messages, the bulk of it (every UAV's, every loop: 640 a second at 64 UAVs), wait
+in Zenoh instead (a polled subscription, ``swarmnet.transport.zenoh_polled``) and the
+launcher's loop takes them after each of its waits (``_take_truths``): through a handler each
+one ran Python on zenoh-python's callback thread, took the GIL from the loop, queued and woke
+it; at 64 realtime UAVs on 2 cores the callback threads were ~60 % of the launcher's samples
+in a py-spy profile. Nothing reacts to a truth within a loop: a truth taken up to one wait
+(50 ms) later changes no decision.
+"""
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from swarmnet.runtime.fault_ctl import decode_request, fault_ctl_key, source_tag
@@ -21,6 +31,18 @@ from swarmnet.transport.messages import (
     UavStats,
 )
 from swarmnet.transport.zenoh import ZenohBus
+
+TRUTHS_KEPT_S = 20.0
+"""How many seconds of every UAV's truths Zenoh keeps for the launcher between two takes (the
+oldest is dropped past that, and shows as missing samples: exit 3). The launcher takes them
+every 20-50 ms while flying; its longest stretch without a take is the end of a run (the UAVs
+end, then the radio and the recorder: at most ~13 s of bounded waits, ``launch_stop``), when
+the UAVs have stopped publishing."""
+
+
+def truth_capacity(uavs: int, loop_period_s: float) -> int:
+    """Samples to keep for ``uavs`` UAVs publishing a truth every ``loop_period_s``."""
+    return max(256, math.ceil(uavs * TRUTHS_KEPT_S / loop_period_s))
 
 
 class _Sharded:
@@ -53,7 +75,10 @@ class MessagesPart(LauncherState):
             if msg is not None and shard is not None:
                 self.inbox.put(_Sharded(shard, msg))
 
-        bus.subscribe(keys.all_truth(run), put_decoded(TruthState))
+        self._truths = bus.subscribe_polled(
+            keys.all_truth(run),
+            truth_capacity(len(self.scenario.uav_ids), self.scenario.swarm.loop_period_s),
+        )
         bus.subscribe(keys.all_uav_stats(run), put_decoded(UavStats))
         bus.subscribe(keys.all_radio_stats(run), radio_stats)
         bus.subscribe(keys.clock(run), put_decoded(ClockTick))
@@ -80,11 +105,19 @@ class MessagesPart(LauncherState):
             if not isinstance(item, Stop):
                 self._handle(item)
             item = self.inbox.get(0)
+        self._take_truths()
+
+    def _take_truths(self) -> None:
+        """Handle every truth message Zenoh kept since the last take, in arrival order."""
+        if self._truths is None:
+            return
+        for key, payload in self._truths.drain():
+            truth = self.rejects.decode(key, payload, TruthState)
+            if truth is not None:
+                self._on_truth(truth)
 
     def _handle(self, item: object) -> None:
-        if isinstance(item, TruthState):
-            self._on_truth(item)
-        elif isinstance(item, UavStats):
+        if isinstance(item, UavStats):
             st = self.uavs.get(item.uav_id)
             if st is not None:
                 st.stats = item

@@ -38,6 +38,7 @@ class PhasesPart(MessagesPart, WatchPart):
                 return False
             self._handle(item)
             item = self.inbox.get(0)
+        self._take_truths()
         self._check_children()
         self._supervise()
         return True

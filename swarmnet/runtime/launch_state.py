@@ -26,6 +26,7 @@ from swarmnet.runtime.radio_totals import RadioTotals
 from swarmnet.runtime.supervisor import ServiceSupervisor
 from swarmnet.scenario import Scenario
 from swarmnet.transport import codec, keys, validate
+from swarmnet.transport.base import PolledSubscription
 from swarmnet.transport.messages import ClockTick, RunEvent, UavStats
 from swarmnet.transport.rejects import RejectCounter
 from swarmnet.transport.zenoh import ZenohBus
@@ -78,6 +79,8 @@ class LauncherState:
     radio: RadioTotals
     epoch: float | None
     security: RunSecurity
+    _truths: PolledSubscription | None
+    """Every UAV's truth messages, kept by Zenoh until ``_take_truths`` (``launch_messages``)."""
     aborted: str | None
     archive: TruthArchive
     supervisor: ServiceSupervisor

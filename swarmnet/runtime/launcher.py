@@ -125,6 +125,7 @@ class Launcher(PhasesPart, ReportPart, StopPart):
         self.epoch = None
         self._event_seq = 0
         self._bus = None
+        self._truths = None
         self._authority = None
         self._reported_services = set()
         self._started_at = self.clock.elapsed()
@@ -182,6 +183,7 @@ class Launcher(PhasesPart, ReportPart, StopPart):
             raise
         finally:
             if self._bus is not None:
+                self._take_truths()  # what Zenoh still keeps goes with its session
                 self._bus.close()
             self.security.remove()
         self._drain(0.0)
