@@ -7,7 +7,8 @@ process per UAV, plus router, radio, recorder) and reports, as a markdown table:
   once the swarm is airborne and again near the end, divided by the wall time in between
   (in cores; this machine has ``os.cpu_count()``);
 - CPU use overall: the run's total CPU time (``RUSAGE_CHILDREN``, start-up included) / wall;
-- CPU per process class while flying (UAV processes together, radio, router, recorder);
+- CPU per process class while flying (UAV processes together, radio, router, recorder,
+  launcher);
 - how long each class's threads stood runnable without a CPU while flying (ms per second,
   ``/proc/<pid>/task/<tid>/schedstat``): the wait of a radio or router that serves every UAV
   shows whether the scheduler serves it when it wakes (docs/runtime.md "Priorities");
@@ -335,13 +336,14 @@ def main() -> None:
         "flying; a 32 MB memory read's wall µs before / after; steal = the hypervisor's, while "
         "flying)" + ("" if tree == ROOT else f"; tree {tree}") + "\n"
     )
-    print("| UAVs | exit | CPU flying (cores) | UAV | radio | router | recorder | loop overrun | "
+    print("| UAVs | exit | CPU flying (cores) | UAV | radio | router | recorder | launcher | "
+          "loop overrun | "
           "odom age p50 / p99 (ms) | collisions | penetrations | lost | others (cores) | "
           "load avg before | host µs before / after | host µs flying, best / median | "
           "memory µs before / after | steal (cores) | "
           "runnable ms/s: UAVs / radio / router / recorder / launcher | "
           "why it failed |")  # fmt: skip
-    print("|" + "---:|" * 19 + "---|")
+    print("|" + "---:|" * 20 + "---|")
     for r in rows:
         overrun = f"{100 * r['overrun']:.2f} %" if r.get("overrun") is not None else "-"
         p50, p99 = (r.get(k) for k in ("age_p50", "age_p99"))
@@ -350,6 +352,7 @@ def main() -> None:
             f"| {r['uavs']} | {r['exit']} | {r['flight_cores']:.2f} | "
             f"{r.get('cores_uav', 0):.2f} | {r.get('cores_radio', 0):.2f} | "
             f"{r.get('cores_router', 0):.2f} | {r.get('cores_record', 0):.2f} | "
+            f"{r.get('cores_launcher', 0):.2f} | "
             f"{overrun} | {ages} | {r.get('collisions', '-')} | {r.get('penetrations', '-')} | "
             f"{r.get('lost', '-')} | {r['other_cores']:.2f} | {r['load']:.1f} | "
             f"{r['host_cpu_us'][0]:,.0f} / {r['host_cpu_us'][1]:,.0f} | "

@@ -13,7 +13,6 @@ in a py-spy profile. Nothing reacts to a truth within a loop: a truth taken up t
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from swarmnet.runtime.fault_ctl import decode_request, fault_ctl_key, source_tag
@@ -32,17 +31,17 @@ from swarmnet.transport.messages import (
 )
 from swarmnet.transport.zenoh import ZenohBus
 
-TRUTHS_KEPT_S = 20.0
-"""How many seconds of every UAV's truths Zenoh keeps for the launcher between two takes (the
-oldest is dropped past that, and shows as missing samples: exit 3). The launcher takes them
-every 20-50 ms while flying; its longest stretch without a take is the end of a run (the UAVs
-end, then the radio and the recorder: at most ~13 s of bounded waits, ``launch_stop``), when
-the UAVs have stopped publishing."""
+TRUTHS_KEPT_PER_LOOP = 2
+"""Truths Zenoh keeps for the launcher between two takes: this many per UAV and loop of the
+whole run, so none is ever dropped (a ring drops its oldest when full; the handler's inbox it
+replaces had no bound either). A UAV sends one a loop, and again those an outage held back.
+The ring grows as it fills: nothing is allocated for it up front (5 rings of 200,000 added
+0.3 MB to a process)."""
 
 
-def truth_capacity(uavs: int, loop_period_s: float) -> int:
-    """Samples to keep for ``uavs`` UAVs publishing a truth every ``loop_period_s``."""
-    return max(256, math.ceil(uavs * TRUTHS_KEPT_S / loop_period_s))
+def truth_capacity(uavs: int, loops: int) -> int:
+    """Samples to keep for ``uavs`` UAVs flying ``loops`` loops."""
+    return max(256, TRUTHS_KEPT_PER_LOOP * uavs * loops)
 
 
 class _Sharded:
@@ -77,7 +76,7 @@ class MessagesPart(LauncherState):
 
         self._truths = bus.subscribe_polled(
             keys.all_truth(run),
-            truth_capacity(len(self.scenario.uav_ids), self.scenario.swarm.loop_period_s),
+            truth_capacity(len(self.scenario.uav_ids), self.scenario.loops),
         )
         bus.subscribe(keys.all_uav_stats(run), put_decoded(UavStats))
         bus.subscribe(keys.all_radio_stats(run), radio_stats)

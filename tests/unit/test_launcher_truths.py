@@ -1,5 +1,5 @@
 """The launcher's truth intake: kept by the transport (polled, no handler), taken at every
-step of its loop, and enough of it kept for the longest stretch between two takes."""
+step of its loop, and none dropped however long it goes between two takes."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from swarmnet.config import load_scenario
-from swarmnet.runtime.launch_messages import TRUTHS_KEPT_S, truth_capacity
+from swarmnet.runtime.launch_messages import truth_capacity
 from swarmnet.runtime.launcher import Launcher, LaunchOptions
 from swarmnet.transport import codec, keys
 from swarmnet.transport.memory import MemoryBus
@@ -51,15 +51,15 @@ def test_every_step_takes_the_truths_that_came_before_it() -> None:
     assert {u: t.seq for u, t in launcher.assembled.latest.items()} == dict.fromkeys(ids, 3)
 
 
-def test_twenty_seconds_of_every_uavs_truths_wait_for_one_take() -> None:
+def test_a_whole_runs_truths_wait_for_one_take() -> None:
     launcher, bus = _subscribed()
-    period = launcher.scenario.swarm.loop_period_s
-    loops = round(TRUTHS_KEPT_S / period)
+    loops = launcher.scenario.loops
     _put_truths(launcher, bus, range(loops))
     launcher._drain(0.0)
     assert len(launcher.archive.truths) == loops * len(launcher.scenario.uav_ids)
+    assert launcher.assembled.missing() == 0
 
 
-def test_the_kept_truths_grow_with_the_swarm() -> None:
-    assert truth_capacity(64, 0.1) == 12_800
-    assert truth_capacity(1, 0.1) == 256  # never below the transport's usual ring
+def test_the_kept_truths_grow_with_the_swarm_and_the_run() -> None:
+    assert truth_capacity(64, 300) == 38_400  # twice every truth of the run
+    assert truth_capacity(1, 10) == 256  # never below the transport's usual ring
