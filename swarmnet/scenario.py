@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from swarmnet.core.flight import FlightParams
+from swarmnet.core.flight_params import FlightParams
 from swarmnet.core.params import OdometryParams, SwarmParams
 from swarmnet.core.types import Box, Cylinder, Obstacle, Vec3
 from swarmnet.errors import ConfigError

@@ -20,8 +20,8 @@ from swarmnet.config.world import (
     parse_obstacles,
     place_groups,
 )
-from swarmnet.core.flight import FlightParams
-from swarmnet.core.mpc import PRESETS
+from swarmnet.core.flight_params import FlightParams
+from swarmnet.core.mpc_params import PRESETS
 from swarmnet.core.params import OdometryParams, SwarmParams
 from swarmnet.errors import ConfigError
 from swarmnet.faults import parse_faults, parse_lost_link, parse_supervision

@@ -20,49 +20,18 @@ so the same seed and the same calls give a bit-identical trajectory.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
-from swarmnet.core.control import ControlParams, GeometricController, control_constants
-from swarmnet.core.dynamics import Multirotor, MultirotorParams, MultirotorState, WindParams
+from swarmnet.core.control import GeometricController, control_constants
+from swarmnet.core.dynamics import Multirotor, MultirotorState
 from swarmnet.core.flight_kernel import Floats, fly_steps
-from swarmnet.core.mpc import PRESETS, AxisPlanner, MpcParams, MpcTracker, PlannerFactory
+from swarmnet.core.flight_params import FlightParams
+from swarmnet.core.mpc import PRESETS, AxisPlanner, MpcTracker, PlannerFactory
 from swarmnet.core.odometry import stream_seed
 from swarmnet.core.types import Vec3
 
 STREAM_FLIGHT = 4
 """The random stream of a UAV's flight stack (its wind gusts): ``stream_seed(scenario seed,
 UAV id, STREAM_FLIGHT)``."""
-
-
-@dataclass(frozen=True)
-class FlightParams:
-    """Rates, MPC preset and the nested parameters of every stage."""
-
-    physics_rate_hz: float = 200.0
-    mpc_rate_hz: float = 10.0
-    preset: str = "medium"
-    yaw: float = 0.0  # rad, heading held by the controller
-    multirotor: MultirotorParams = field(default_factory=MultirotorParams)
-    wind: WindParams = field(default_factory=WindParams)
-    control: ControlParams = field(default_factory=ControlParams)
-    mpc: MpcParams = field(default_factory=MpcParams)
-
-    def __post_init__(self) -> None:
-        for name in ("physics_rate_hz", "mpc_rate_hz"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name}: must be > 0, got {value}")
-        ratio = self.physics_rate_hz / self.mpc_rate_hz
-        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ValueError(
-                f"mpc_rate_hz: must divide physics_rate_hz ({self.physics_rate_hz}) into a "
-                f"whole number of steps, got {self.mpc_rate_hz}"
-            )
-        if self.preset not in PRESETS:
-            names = ", ".join(repr(n) for n in PRESETS)
-            raise ValueError(f"preset: must be one of {names}, got {self.preset!r}")
-        if not math.isfinite(self.yaw):
-            raise ValueError(f"yaw: must be finite, got {self.yaw}")
 
 
 def _finite_vec(name: str, v: Vec3) -> Vec3:

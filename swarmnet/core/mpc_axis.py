@@ -33,9 +33,9 @@ from swarmnet.core.types import Vec3
 if TYPE_CHECKING:
     from types import ModuleType
 
-# OSQP's extension is loaded when the first planner is made (a multirotor's start): every
-# scenario imports this module (FlightParams), and a kinematic run never solves a QP. It is
-# driven directly (``mpc_osqp``): the osqp package's own layer would import scipy.sparse and
+# OSQP's extension is loaded when the first planner is made (a multirotor's start), not
+# when this module is imported: a run can import it without solving a QP. It is driven
+# directly (``mpc_osqp``): the osqp package's own layer would import scipy.sparse and
 # jinja2 (~50 ms of `swarm sim`'s start-up) for what are small dense matrices.
 _ALL = np.logical_and.reduce
 

@@ -41,6 +41,10 @@ SWARMNET_NOT_FOR_A_KINEMATIC_RUN = {
     "swarmnet.core.column_agent",
     "swarmnet.core.batch_flight",  # the flight stack's arrays and kernels: multirotor only
     "swarmnet.sim.flight_compiled",
+    "swarmnet.core.flight",  # the stack itself: a scenario holds FlightParams alone
+    "swarmnet.core.mpc",
+    "swarmnet.core.mpc_axis",
+    "swarmnet.core.mpc_osqp",
     "swarmnet.transport.codec",  # only for a frame that fails its check
     "swarmnet.transport.messages",  # the check needs the ids alone (transport.ids)
     "swarmnet.record.reader",  # a run that records does not read
@@ -129,7 +133,12 @@ def test_multirotor_sim_imports_the_solver_s_extension_alone(tmp_path: Path) -> 
     assert modules.isdisjoint(NEVER_FOR_A_MULTIROTOR_RUN), modules & NEVER_FOR_A_MULTIROTOR_RUN
     assert modules.isdisjoint({"cli.runtime_cmds", "cli.sweep_cmd", "cli.replay_cmd"})
     # The node and agents, MultirotorBatch (flown only without the compiled kernel), the reader.
-    others = SWARMNET_NOT_FOR_A_KINEMATIC_RUN - {"swarmnet.sim.flight_compiled"}
+    flown = {"swarmnet.sim.flight_compiled", "swarmnet.core.flight", "swarmnet.core.mpc"}
+    others = (
+        SWARMNET_NOT_FOR_A_KINEMATIC_RUN
+        - flown
+        - {"swarmnet.core.mpc_axis", "swarmnet.core.mpc_osqp"}
+    )
     assert modules.isdisjoint(others), modules & others
 
 
