@@ -1,4 +1,4 @@
-"""numpy loaded with one OpenBLAS thread for a command that computes on one core.
+"""numpy loaded with one OpenBLAS thread for the commands that compute on one core.
 
 numpy's OpenBLAS starts a pool of threads, one per core, when numpy is imported, and
 ``import numpy`` took 50-60 ms longer for it here, wall and CPU (12 alternated processes
@@ -8,6 +8,15 @@ and its matrix products are small (``order``'s (N, 3) by (3, N) cosines, the MPC
 Their bits do not depend on the thread count: (N, 3) by (3, N) products of N = 9 to 5000
 gave the same bytes with 1 and 2 threads, and forest9_3d's runs (kinematic, multirotor, 100
 UAVs) the same ``metrics.json`` and ``run.mcap``.
+
+The processes of ``swarm run`` (``swarm uav``, ``radio``, ``record``, ``clock`` and the
+launcher: ``cli.main.RUNTIME_PROCESS_COMMANDS``) load numpy so too: N UAVs are N pools
+starting on 2 cores while the run launches. Their loops never hand work to the pool (uprobes
+on OpenBLAS's ``exec_blas``, 5 s and 8 s of 5-UAV nav_3d_5 runs: 0 calls; kinematic UAVs
+made no BLAS call, multirotor ones ~180 small gemv a second each, on the calling thread), so
+the pool's thread only sleeps; importing ``swarmnet.runtime.uav`` took ~40 ms less CPU with
+one thread (12 alternated processes each way, 09:11 UTC, load 36: median 0.402 against
+0.360 s; the radio's 0.382 against 0.333 s).
 
 A thread count the user set (``OPENBLAS_NUM_THREADS``, ``GOTO_NUM_THREADS``,
 ``OMP_NUM_THREADS``: OpenBLAS reads them in that order) is left alone, and the variable is

@@ -289,7 +289,15 @@ def end_process(code: int) -> NoReturn:
     os._exit(code)
 
 
+RUNTIME_PROCESS_COMMANDS = ("uav", "radio", "record", "clock", "run")
+"""The sub-commands ``swarm run`` starts as processes (and ``run`` itself): numpy loaded with
+one OpenBLAS thread before their parsers, which load it (``replay``'s and ``sweep``'s
+modules), as ``swarm sim`` loads it (``cli.blas_threads``)."""
+
+
 def _run(argv: list[str]) -> int:
+    if argv and argv[0] in RUNTIME_PROCESS_COMMANDS:
+        import_numpy_on_one_thread()  # N pools starting on 2 cores while a run launches
     only = argv[0] if argv and argv[0] in OWN_COMMANDS else None
     args = build_parser(only).parse_args(argv)
     try:
