@@ -146,6 +146,12 @@ def process_class(pid: int) -> str:
     return "other"
 
 
+AIRBORNE_WAIT_S = 15.0
+"""How long after the last UAV process appeared the flight counts as airborne if the recording
+shows no 2 s of loops yet (a 64-UAV launch took 13-15 s from ``swarm run`` to the first loop,
+session 12, most of it the processes' imports)."""
+
+
 def recorded_loops(mcap: Path) -> int:
     from swarmnet.errors import ConfigError
     from swarmnet.record import read_run
@@ -229,12 +235,23 @@ def bench(
         loop_rate = 10.0
         deadline = time.monotonic() + 120
         pids: list[int] = []
+        all_seen: float | None = None
+        airborne = "never"
         while time.monotonic() < deadline and proc.poll() is None:
-            # Airborne: every UAV process seen and 2 s of loops recorded.
+            # Airborne: every UAV process seen and 2 s of loops recorded. On a slow or loaded
+            # host the recording can show no loop until the flight is nearly over, and the
+            # samples would then come after the run's end and count none of its processes;
+            # so AIRBORNE_WAIT_S after the last UAV appeared it counts as airborne anyway.
             pids = [proc.pid, *descendants(proc.pid)]
             uavs = sum(1 for p in pids if process_class(p) == "uav")
-            if uavs >= n and recorded_loops(out / "run.mcap") >= 2 * loop_rate:
-                break
+            if uavs >= n:
+                all_seen = time.monotonic() if all_seen is None else all_seen
+                if recorded_loops(out / "run.mcap") >= 2 * loop_rate:
+                    airborne = "recorded"
+                    break
+                if time.monotonic() - all_seen > AIRBORNE_WAIT_S:
+                    airborne = "timed"
+                    break
             time.sleep(0.5)
         classes: dict[str, list[int]] = {"launcher": [proc.pid]}
         for pid in pids[1:]:
@@ -264,6 +281,7 @@ def bench(
         "overall_cores": ((after.ru_utime + after.ru_stime) - (before.ru_utime + before.ru_stime))
         / wall,
         "wall_s": wall,
+        "airborne": airborne,
         **{
             f"cores_{name}": used_between(a, b, group) / (w1 - w0)
             for name, group in classes.items()
