@@ -114,10 +114,11 @@ def simulate(
         found = evaluator.loop(k, t_end, ids, fleet.position, fleet.velocity, counts)
         events.extend(e.as_dict() for e in found)
         order = loop_order(rank, got, joined, lost)
-        if order is not None and deferred is not None:
-            deferred.add(len(events), t, order)
-        elif order is not None:
-            events.extend(loop_dicts(t, id_list, details, order))
+        if order is not None:
+            if deferred is None:
+                events.extend(loop_dicts(t, id_list, details, order))
+            else:
+                deferred.add(len(events), t, order)
         if recorder is not None:
             _record(recorder, k, t_end, ids, record_lists, fleet, odom_position, tables, counts,
                     got, accepted, events)  # fmt: skip
