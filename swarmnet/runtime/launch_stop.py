@@ -18,6 +18,10 @@ UAV_END_PER_UAV_S = 0.05
 sessions at once took more than 2 s (they ended with -15): 2 s + 0.05 s per UAV."""
 RADIO_END_S = 4.0
 """A realtime radio relays 1 s past the end (``RadioConfig.linger_s``), then closes."""
+RADIO_FINAL_STATS_S = 3.0
+"""How long the launcher waits for the final stats of the shards that ended by themselves: they
+are put as the shard closes and cross the router after its exit, behind whatever else is queued;
+on a loaded host that took longer than the 0.2 s the launcher used to give them."""
 
 
 class StopPart(MessagesPart):
@@ -44,9 +48,26 @@ class StopPart(MessagesPart):
             # (1 s) past the end of the run, so every late frame is still relayed.
             wait_all(radios, RADIO_END_S, self.clock)
             stop_all(radios, self.clock)
-        self._drain(0.2)  # the radio's final stats
+            self._await_radio_finals()
         record = self.services.get("record")
         if record is not None:
             wait_all([record], 3.0, self.clock)
             stop_all([record], self.clock)
         stop_all(routers, self.clock, term_s=2.0, kill_s=0.5)
+
+    def _await_radio_finals(self) -> None:
+        """Handle messages until every shard that exited 0 has its final stats counted.
+
+        A shard that exited 0 sent them before it ended; one that was stopped or killed may
+        not have, and is not waited for. Without this the run's radio counters could be a
+        shard's last periodic ones, up to a second of decisions short.
+        """
+        ended = {
+            k
+            for k, name in enumerate(self.radio_names)
+            if (child := self.services.get(name)) is not None and child.poll() == 0
+        }
+        limit = self.clock.elapsed() + RADIO_FINAL_STATS_S
+        self._drain(0.2)
+        while not ended <= self.radio.finished() and self.clock.elapsed() < limit:
+            self._drain(0.05)

@@ -42,6 +42,10 @@ class RadioTotals:
             _add(self.past, old.counters)
             _add(self.past_rejects, old.rejects)
 
+    def finished(self) -> set[int]:
+        """The shards whose newest message is their final one (sent as the shard ended)."""
+        return {shard for shard, stats in self.latest.items() if stats.final}
+
     def counters(self) -> dict[str, int]:
         """The summed channel counters."""
         out = dict(self.past)
