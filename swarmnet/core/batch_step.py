@@ -166,23 +166,26 @@ def as_rows(slots: NeighbourSlots | NeighbourRows) -> NeighbourRows:
 def keep_clear_rows(
     velocity: np.ndarray, rows: NeighbourRows, r: np.ndarray, clearance: float
 ) -> np.ndarray:
-    """``neighbour_forces.keep_clear`` per UAV: the step scaled by the smallest ``allowed /
-    closing`` over the neighbours it closes on past the clearance (a minimum, so in any
-    order); ``r`` (M,) the rows' distances."""
+    """``neighbour_forces.keep_clear`` per UAV: the slide, one neighbour rank at a time (every
+    UAV's k-th row in one go, so each UAV's rows in id order), then the step scaled by the
+    smallest ``allowed / closing`` over the neighbours it still closes on past the clearance
+    (a minimum, so in any order); ``r`` (M,) the rows' distances."""
     if clearance <= 0.0 or not len(r):
         return velocity
     # Only a neighbour nearer than clearance + 2 |v| can bind (closing <= |v| < allowed
-    # beyond it; the margin covers rounding): the others are not looked at.
+    # beyond it; the margin covers rounding): the others are not looked at. The slide never
+    # lengthens a step (each pass projects onto a half-space holding 0), so that holds after it.
     sv = velocity * velocity
     reach = clearance + 2.0 * np.sqrt(sv[:, 0] + sv[:, 1] + sv[:, 2]) * (1.0 + 1e-9) + 1e-9
     m = np.flatnonzero((r < reach[rows.owner]) & ~(r < 1e-6))
     if not len(m):
         return velocity
     owner, off, rm = rows.owner[m], rows.offset[m], r[m]
-    vo = velocity[owner] * off
-    closing = (vo[:, 0] + vo[:, 1] + vo[:, 2]) / rm
     gap = rm - clearance
     allowed = np.where(gap < 0.0, 0.0, gap) / 2.0
+    velocity = _slide(velocity, owner, off / rm[:, None], allowed)
+    vo = velocity[owner] * off
+    closing = (vo[:, 0] + vo[:, 1] + vo[:, 2]) / rm
     binds = closing > allowed
     if not binds.any():
         return velocity
@@ -191,6 +194,29 @@ def keep_clear_rows(
     np.minimum.at(factor, owner[binds], ratio)
     # x * 1.0 is x (signed zeros too): the rows nobody binds come out unchanged.
     return velocity * factor[:, None]
+
+
+def _slide(
+    velocity: np.ndarray, owner: np.ndarray, unit: np.ndarray, allowed: np.ndarray
+) -> np.ndarray:
+    """The slide of ``keep_clear``: for each UAV's rows in order (``owner`` sorted), the part of
+    its step closing along ``unit`` past ``allowed`` taken off. Rows of one rank belong to
+    different UAVs, so a rank is one vectorized pass."""
+    vu = velocity[owner] * unit
+    if not ((vu[:, 0] + vu[:, 1] + vu[:, 2]) > allowed).any():
+        return velocity  # nothing binds before the slide: nothing slides
+    velocity = velocity.copy()
+    first = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+    rank = np.arange(len(owner)) - np.repeat(first, np.diff(np.r_[first, len(owner)]))
+    for q in range(int(rank.max()) + 1):
+        sel = np.flatnonzero(rank == q)
+        o, u = owner[sel], unit[sel]
+        vu = velocity[o] * u
+        excess = (vu[:, 0] + vu[:, 1] + vu[:, 2]) - allowed[sel]
+        b = excess > 0.0
+        if b.any():
+            velocity[o[b]] = velocity[o[b]] - excess[b, None] * u[b]
+    return velocity
 
 
 def _separation(

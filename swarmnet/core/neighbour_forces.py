@@ -76,30 +76,48 @@ def separation_force(
 
 
 def keep_clear(velocity: Vec3, neighbours: Sequence[Neighbour], clearance: float) -> Vec3:
-    """``velocity`` shortened so the step closes on no neighbour by more than ``(r -
-    clearance) / 2`` (``r`` the neighbour's distance, the closing the step's component
-    toward it); unchanged when no neighbour binds, or ``clearance`` is 0.
+    """``velocity`` changed so the step closes on no neighbour by more than ``(r - clearance)
+    / 2`` (``r`` the neighbour's distance, the closing the step's component toward it);
+    unchanged when no neighbour binds, or ``clearance`` is 0.
 
     Each UAV takes half of the gap left above ``clearance``, so a pair that both obey it
-    stays at least ``clearance`` apart, whatever the forces (up to localization error). The
-    whole step is scaled, not turned, so one factor satisfies every neighbour at once;
-    moving away from a neighbour, or past it, is never limited by that neighbour.
+    stays at least ``clearance`` apart, whatever the forces (up to localization error).
+
+    Two passes. First the step slides: neighbour by neighbour in id order, the part of it
+    that closes on that neighbour past what it allows is taken off, so a UAV held by one
+    neighbour still moves across it (a crowd pressed toward a goal flows instead of
+    standing). A later neighbour's share can put back some closing on an earlier one, so
+    then, as a guarantee, the whole step is scaled by the one factor that satisfies every
+    neighbour. Moving away from a neighbour, or past it, is never limited by that neighbour.
     """
     if clearance <= 0.0:
         return velocity
     vx, vy, vz = velocity
-    factor = 1.0
     for nb in neighbours:
         ox, oy, oz = nb.offset
         r = math.sqrt(ox * ox + oy * oy + oz * oz)
         if r < 1e-6:
             continue  # no direction to close along: separation's fixed push sorts it out
+        ux, uy, uz = ox / r, oy / r, oz / r
+        closing = vx * ux + vy * uy + vz * uz
+        gap = r - clearance
+        allowed = (0.0 if gap < 0.0 else gap) / 2.0
+        if closing > allowed:
+            excess = closing - allowed
+            vx, vy, vz = vx - excess * ux, vy - excess * uy, vz - excess * uz
+    factor = 1.0
+    for nb in neighbours:
+        ox, oy, oz = nb.offset
+        r = math.sqrt(ox * ox + oy * oy + oz * oz)
+        if r < 1e-6:
+            continue
         closing = (vx * ox + vy * oy + vz * oz) / r
-        allowed = max(r - clearance, 0.0) / 2.0
+        gap = r - clearance
+        allowed = (0.0 if gap < 0.0 else gap) / 2.0
         if closing > allowed:
             factor = min(factor, allowed / closing)
     if factor == 1.0:
-        return velocity
+        return (vx, vy, vz)
     return (vx * factor, vy * factor, vz * factor)
 
 

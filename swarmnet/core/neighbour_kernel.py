@@ -65,9 +65,21 @@ def separation(
 def keep_clear(
     vx: float, vy: float, vz: float, lo: int, hi: int, off: Any, clearance: float
 ) -> tuple[float, float, float]:
-    """``neighbour_forces.keep_clear``."""
+    """``neighbour_forces.keep_clear``: the slide in id order, then the one factor."""
     if clearance <= 0.0:
         return (vx, vy, vz)
+    for k in range(lo, hi):
+        ox, oy, oz = off[3 * k], off[3 * k + 1], off[3 * k + 2]
+        r = math.sqrt(ox * ox + oy * oy + oz * oz)
+        if r < 1e-6:
+            continue
+        ux, uy, uz = ox / r, oy / r, oz / r
+        closing = vx * ux + vy * uy + vz * uz
+        gap = r - clearance
+        allowed = (0.0 if gap < 0.0 else gap) / 2.0
+        if closing > allowed:
+            excess = closing - allowed
+            vx, vy, vz = vx - excess * ux, vy - excess * uy, vz - excess * uz
     factor = 1.0
     for k in range(lo, hi):
         ox, oy, oz = off[3 * k], off[3 * k + 1], off[3 * k + 2]

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from swarmnet.core.flocking import swarm_step
 from swarmnet.core.neighbour_forces import Neighbour, keep_clear
@@ -22,9 +24,10 @@ def test_a_step_toward_a_neighbour_closes_at_most_half_the_gap_above_the_clearan
     r = CLEAR + 0.2
     step = keep_clear((0.2, 0.0, 0.0), [nb(1, (r, 0.0, 0.0))], CLEAR)
     assert step == pytest.approx((0.1, 0.0, 0.0))
-    # Scaled, not turned: a slanted step keeps its direction.
-    slanted = keep_clear((0.1, 0.1, 0.0), [nb(1, (r, 0.0, 0.0))], CLEAR)
-    assert slanted[0] == pytest.approx(slanted[1]) and slanted[0] < 0.1
+    # It slides: a slanted step loses only its excess toward the neighbour, not its sideways
+    # part (a UAV held by a neighbour ahead still moves across it).
+    slanted = keep_clear((0.2, 0.1, 0.0), [nb(1, (r, 0.0, 0.0))], CLEAR)
+    assert slanted == pytest.approx((0.1, 0.1, 0.0))
 
 
 def test_moving_away_from_or_past_a_neighbour_is_not_limited() -> None:
@@ -38,7 +41,8 @@ def test_moving_away_from_or_past_a_neighbour_is_not_limited() -> None:
 
 def test_inside_the_clearance_a_closing_step_stops_and_zero_turns_it_off() -> None:
     close = [nb(1, (CLEAR - 0.2, 0.0, 0.0))]
-    assert keep_clear((0.2, 0.05, 0.0), close, CLEAR) == pytest.approx((0.0, 0.0, 0.0))
+    assert keep_clear((0.2, 0.05, 0.0), close, CLEAR) == pytest.approx((0.0, 0.05, 0.0))
+    assert keep_clear((0.2, 0.0, 0.0), close, CLEAR) == pytest.approx((0.0, 0.0, 0.0))
     assert keep_clear((0.2, 0.05, 0.0), close, 0.0) == (0.2, 0.05, 0.0)
 
 
@@ -51,6 +55,37 @@ def test_one_factor_satisfies_every_neighbour() -> None:
         closing = sum(s * o for s, o in zip(step, n.offset, strict=True)) / r
         assert closing <= (r - CLEAR) / 2 + 1e-12
     assert step[0] > 0.0
+
+
+@given(
+    st.tuples(*[st.floats(-0.5, 0.5)] * 3),
+    st.lists(st.tuples(*[st.floats(-3.0, 3.0)] * 3), max_size=8),
+)
+@settings(max_examples=400, deadline=None)
+def test_after_the_slide_and_the_factor_no_neighbour_is_closed_on_past_its_share(
+    step: Vec3, offsets: list[Vec3]
+) -> None:
+    # The slide alone can put back closing on an earlier neighbour; the factor after it
+    # holds every neighbour to its share, and the step is never longer than it was.
+    nbs = [nb(i, o) for i, o in enumerate(offsets)]
+    out = keep_clear(step, nbs, CLEAR)
+    assert math.hypot(*out) <= math.hypot(*step) * (1 + 1e-12) + 1e-15
+    for n in nbs:
+        r = math.hypot(*n.offset)
+        if r < 1e-6:
+            continue
+        closing = sum(s * o for s, o in zip(out, n.offset, strict=True)) / r
+        assert closing <= max(r - CLEAR, 0.0) / 2 + 1e-12
+
+
+def test_the_slide_in_id_order_then_the_factor() -> None:
+    # Two neighbours ahead, 45 degrees to either side, both inside the step's reach: sliding
+    # along the first turns the step onto the second; the factor then stops what is left.
+    d = CLEAR + 0.1
+    nbs = [nb(1, (d / 2**0.5, d / 2**0.5, 0.0)), nb(2, (d / 2**0.5, -d / 2**0.5, 0.0))]
+    out = keep_clear((0.3, 0.0, 0.0), nbs, CLEAR)
+    assert out[0] > 0.0 and out[0] == pytest.approx(0.05 * 2**0.5)
+    assert abs(out[1]) < 1e-12
 
 
 def test_a_pair_driven_at_each_other_stays_the_clearance_apart() -> None:
