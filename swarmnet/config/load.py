@@ -11,6 +11,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from swarmnet.config.clearance import with_default_clearance
 from swarmnet.config.fields import read_choice, read_int, read_number, read_str
 from swarmnet.config.params import build_params
 from swarmnet.config.world import (
@@ -157,6 +158,7 @@ def build_scenario(
     odometry = build_params(OdometryParams, table.get("odometry", {}), "odometry")
     radio = build_params(RadioParams, table.get("radio", {}), "radio")
     flight = build_params(FlightParams, table.get("flight", {}), "flight")
+    swarm = with_default_clearance(swarm, table.get("swarm", {}), uav_radius, odometry)
 
     if fidelity == "multirotor" and "braking_mps2" not in table.get("swarm", {}):
         # A real multirotor cannot stop at once: look ahead by the braking its tracker
