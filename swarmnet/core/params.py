@@ -28,9 +28,10 @@ class SeparationParams:
     ``clearance_m``: after the forces, a step that would close on a neighbour by more than
     half of what its distance leaves above ``clearance_m`` is shortened (``neighbour_forces.
     keep_clear``), so two UAVs that both obey it stay ``clearance_m`` apart whatever pushes
-    them; 0 turns it off. The 1.0 here is a floor: a scenario that does not set it gets the
-    bodies plus six sigmas of a pair's odometry drift (``swarmnet.config.clearance``). The forces alone could not promise that in a planar crowd: a UAV
-    caught between a tree's barrier and a neighbour was pushed onto the neighbour.
+    them; 0 turns it off. The forces alone could not promise that in a planar crowd: a UAV
+    caught between a tree's barrier and a neighbour was pushed onto the neighbour. The 1.0
+    here is a floor: a scenario that does not set it gets the bodies plus six sigmas of a
+    pair's odometry drift (``swarmnet.config.clearance``).
     """
 
     distance_m: float = 4.0
