@@ -41,6 +41,10 @@ class Session:
     """Advertised channels by id (id, topic, encoding, schemaName, schema, ...)."""
     messages: list[Received] = field(default_factory=list)
     closed: bool = False
+    statuses: list[dict[str, Any]] = field(default_factory=list)
+    """The server's ``status`` messages (a refused subscription says why), for failure reports."""
+    advertised_at: dict[str, float] = field(default_factory=dict)
+    """``time.monotonic()`` when each topic was first advertised."""
 
     def topics(self) -> set[str]:
         return {c["topic"] for c in self.channels.values()}
@@ -86,12 +90,15 @@ def listen(url: str, duration_s: float, *, connect_timeout_s: float = 30.0) -> S
                     subs = []
                     for ch in op["channels"]:
                         session.channels[ch["id"]] = ch
+                        session.advertised_at.setdefault(ch["topic"], time.monotonic())
                         assert ch["encoding"] == "json", ch
                         validators[ch["id"]] = jsonschema.Draft7Validator(json.loads(ch["schema"]))
                         sub_id = len(sub_channel) + 1
                         sub_channel[sub_id] = ch["id"]
                         subs.append({"id": sub_id, "channelId": ch["id"]})
                     ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+                elif op["op"] == "status":
+                    session.statuses.append(op)
                 continue
             assert frame[0] == MESSAGE_DATA, frame[:1]
             sub_id, log_time = struct.unpack_from("<IQ", frame, 1)

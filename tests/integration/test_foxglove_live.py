@@ -46,7 +46,12 @@ def assert_streams_every_loop(session: Session, topics: list[str], last_ns: int)
     """Every topic got every loop from its first message to ``last_ns``, in order."""
     for topic in topics:
         times = [m.log_time for m in session.on(topic)]
-        assert times, f"{topic}: nothing arrived"
+        first = session.messages[0].arrived if session.messages else None
+        assert times, (
+            f"{topic}: nothing arrived (advertised at {session.advertised_at.get(topic)}, first "
+            f"message at {first}, {len(session.messages)} messages; server statuses "
+            f"{session.statuses[:5]})"
+        )
         assert times == sorted(times), f"{topic}: out of order"
         gaps = [b - a for a, b in zip(times, times[1:], strict=False)]
         assert all(g == LOOP_NS for g in gaps), f"{topic}: gaps {sorted(set(gaps))[-3:]} ns"
