@@ -235,7 +235,8 @@ def cmd_check(args: argparse.Namespace) -> int:
         faults = f", {len(s.faults)} fault(s)" if s.faults else ""
         out.print(
             f"[green]ok[/] {name}: {s.name}, {len(s.uav_ids)} UAVs in {len(s.groups)} group(s), "
-            f"{s.mode}, {len(s.obstacles)} obstacle(s){goal}, {s.duration_s:g} s{faults}"
+            f"{s.mode}, {len(s.obstacles)} obstacle(s){goal}, {s.duration_s:g} s{faults}, "
+            f"clearance {s.swarm.separation.clearance_m:.3g} m"
         )
     return EXIT_OK
 

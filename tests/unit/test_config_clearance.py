@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 import pytest
+from conftest import run_swarm
 
 from swarmnet.config import load_scenario
 from swarmnet.config.clearance import CLEARANCE_SIGMAS, default_clearance_m
@@ -47,3 +48,9 @@ def test_the_default_stays_below_the_safety_distance() -> None:
     assert _clearance("uav_radius_m=3") == pytest.approx(0.9 * 1.6)
     wider = ("odometry.position_sigma_m=0.11", "swarm.separation.safety_distance_m=2")
     assert _clearance(*wider) == pytest.approx(0.7 + 6 * 0.11 * 2**0.5)
+
+
+def test_swarm_check_shows_the_clearance_the_run_will_keep() -> None:
+    proc = run_swarm("check", "nav_planar_5", timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert "clearance 1.12 m" in proc.stdout
