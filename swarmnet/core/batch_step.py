@@ -36,7 +36,7 @@ import numpy as np
 from swarmnet.core.batch_obstacle import Group, obstacle_force_batch, steering_hits
 from swarmnet.core.flocking import Forces, StepResult
 from swarmnet.core.geometry import ObstacleField
-from swarmnet.core.neighbour_forces import Neighbour
+from swarmnet.core.neighbour_forces import SLIDE_RESIDUE_M, Neighbour
 from swarmnet.core.neighbour_kernel import coincident_direction
 from swarmnet.core.neighbour_rows import NeighbourRows, RowPlan
 from swarmnet.core.obstacle_hits import BatchHits
@@ -183,10 +183,13 @@ def keep_clear_rows(
     owner, off, rm = rows.owner[m], rows.offset[m], r[m]
     gap = rm - clearance
     allowed = np.where(gap < 0.0, 0.0, gap) / 2.0
-    velocity = _slide(velocity, owner, off / rm[:, None], allowed)
+    velocity, slid = _slide(velocity, owner, off / rm[:, None], allowed)
+    if slid is None:
+        return velocity
     vo = velocity[owner] * off
     closing = (vo[:, 0] + vo[:, 1] + vo[:, 2]) / rm
-    binds = closing > allowed
+    # A UAV that did not slide is left alone; the slide's rounding residue is ignored.
+    binds = (closing > allowed + SLIDE_RESIDUE_M) & slid[owner]
     if not binds.any():
         return velocity
     ratio = allowed[binds] / closing[binds]
@@ -198,14 +201,15 @@ def keep_clear_rows(
 
 def _slide(
     velocity: np.ndarray, owner: np.ndarray, unit: np.ndarray, allowed: np.ndarray
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray | None]:
     """The slide of ``keep_clear``: for each UAV's rows in order (``owner`` sorted), the part of
-    its step closing along ``unit`` past ``allowed`` taken off. Rows of one rank belong to
-    different UAVs, so a rank is one vectorized pass."""
+    its step closing along ``unit`` past ``allowed`` taken off; and which UAVs slid (``None``:
+    none). Rows of one rank belong to different UAVs, so a rank is one vectorized pass."""
     vu = velocity[owner] * unit
     if not ((vu[:, 0] + vu[:, 1] + vu[:, 2]) > allowed).any():
-        return velocity  # nothing binds before the slide: nothing slides
+        return velocity, None  # nothing binds before the slide: nothing slides
     velocity = velocity.copy()
+    slid = np.zeros(len(velocity), dtype=bool)
     first = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
     rank = np.arange(len(owner)) - np.repeat(first, np.diff(np.r_[first, len(owner)]))
     for q in range(int(rank.max()) + 1):
@@ -216,7 +220,8 @@ def _slide(
         b = excess > 0.0
         if b.any():
             velocity[o[b]] = velocity[o[b]] - excess[b, None] * u[b]
-    return velocity
+            slid[o[b]] = True
+    return velocity, slid
 
 
 def _separation(

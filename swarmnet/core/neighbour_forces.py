@@ -75,6 +75,15 @@ def separation_force(
     return (fx, fy, fz)
 
 
+SLIDE_RESIDUE_M = 1e-12
+"""Closing left by the slide's rounding that the factor ignores: inside the clearance a share
+is 0, and a residue of 1e-17 m there would scale the whole step to 0."""
+
+
+def _uav_id(nb: Neighbour) -> int:
+    return nb.uav_id
+
+
 def keep_clear(velocity: Vec3, neighbours: Sequence[Neighbour], clearance: float) -> Vec3:
     """``velocity`` changed so the step closes on no neighbour by more than ``(r - clearance)
     / 2`` (``r`` the neighbour's distance, the closing the step's component toward it);
@@ -93,6 +102,10 @@ def keep_clear(velocity: Vec3, neighbours: Sequence[Neighbour], clearance: float
     if clearance <= 0.0:
         return velocity
     vx, vy, vz = velocity
+    slid = False
+    # The slide depends on its order: id order, however the caller listed them (the kernel
+    # and the batched rows take them so), so a step does not depend on a list's order.
+    neighbours = sorted(neighbours, key=_uav_id)
     for nb in neighbours:
         ox, oy, oz = nb.offset
         r = math.sqrt(ox * ox + oy * oy + oz * oz)
@@ -105,6 +118,9 @@ def keep_clear(velocity: Vec3, neighbours: Sequence[Neighbour], clearance: float
         if closing > allowed:
             excess = closing - allowed
             vx, vy, vz = vx - excess * ux, vy - excess * uy, vz - excess * uz
+            slid = True
+    if not slid:
+        return velocity  # no neighbour's share exceeded: nothing for the factor to hold
     factor = 1.0
     for nb in neighbours:
         ox, oy, oz = nb.offset
@@ -114,7 +130,7 @@ def keep_clear(velocity: Vec3, neighbours: Sequence[Neighbour], clearance: float
         closing = (vx * ox + vy * oy + vz * oz) / r
         gap = r - clearance
         allowed = (0.0 if gap < 0.0 else gap) / 2.0
-        if closing > allowed:
+        if closing > allowed + SLIDE_RESIDUE_M:
             factor = min(factor, allowed / closing)
     if factor == 1.0:
         return (vx, vy, vz)

@@ -68,6 +68,7 @@ def keep_clear(
     """``neighbour_forces.keep_clear``: the slide in id order, then the one factor."""
     if clearance <= 0.0:
         return (vx, vy, vz)
+    slid = False
     for k in range(lo, hi):
         ox, oy, oz = off[3 * k], off[3 * k + 1], off[3 * k + 2]
         r = math.sqrt(ox * ox + oy * oy + oz * oz)
@@ -80,6 +81,9 @@ def keep_clear(
         if closing > allowed:
             excess = closing - allowed
             vx, vy, vz = vx - excess * ux, vy - excess * uy, vz - excess * uz
+            slid = True
+    if not slid:
+        return (vx, vy, vz)
     factor = 1.0
     for k in range(lo, hi):
         ox, oy, oz = off[3 * k], off[3 * k + 1], off[3 * k + 2]
@@ -89,7 +93,7 @@ def keep_clear(
         closing = (vx * ox + vy * oy + vz * oz) / r
         gap = r - clearance
         allowed = (0.0 if gap < 0.0 else gap) / 2.0
-        if closing > allowed:
+        if closing > allowed + 1e-12:  # neighbour_forces.SLIDE_RESIDUE_M
             ratio = allowed / closing
             if ratio < factor:
                 factor = ratio
