@@ -213,6 +213,7 @@ class RadioProcess:
         period = 1.0 / self.config.rate_hz
         end = self.scenario.duration_s + self.config.linger_s
         next_stats = self.config.stats_period_s
+        next_counts = self.config.counts_period_s
         next_start = -math.inf  # at once: the epoch is only start_delay_s ahead
         n = 0
         authority = self.config.shard == 0
@@ -244,8 +245,12 @@ class RadioProcess:
             n = max(n + 1, math.floor(now / period - 0.5) + 1)
             if now >= next_stats:
                 next_stats = now + self.config.stats_period_s
+                next_counts = now + self.config.counts_period_s
                 self._publish_stats()
                 self._check_parent()
+            elif now >= next_counts:
+                next_counts = now + self.config.counts_period_s
+                self._publish_stats(links=False)
 
     def _lockstep(self) -> None:
         gate = FrameGate()
@@ -342,7 +347,7 @@ class RadioProcess:
         if self._watch.gone():
             raise Stopped(EXIT_ORPHANED, "launcher gone")
 
-    def _publish_stats(self, *, final: bool = False) -> None:
+    def _publish_stats(self, *, final: bool = False, links: bool = True) -> None:
         rejects = self.relay.rejects.snapshot()
         for reason, count in self._tick_rejects.snapshot().items():
             rejects[reason] = rejects.get(reason, 0) + count
@@ -354,7 +359,7 @@ class RadioProcess:
             rejects=tuple(sorted(rejects.items())),
             final=final,
             # Bounded by what one message may carry (a full mesh of 32 UAVs).
-            links=tuple(self.relay.link_rows()[: validate.MAX_BATCH]),
+            links=tuple(self.relay.link_rows()[: validate.MAX_BATCH]) if links else (),
         )
         self._stats_seq += 1
         key = keys.radio_stats(cfg.run, cfg.shard if cfg.shards > 1 else None)

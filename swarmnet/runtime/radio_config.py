@@ -24,6 +24,10 @@ class RadioConfig:
     rate_hz: float = 100.0
     """Realtime emulator tick rate."""
     stats_period_s: float = 1.0
+    """Counters with the per-link rows, this often and at the end."""
+    counts_period_s: float = 0.25
+    """Realtime: the counters alone (no link rows, cheap) in between, so a radio killed
+    without its final stats loses at most this long of its counts."""
     linger_s: float = 1.0
     """Realtime: keep relaying this long past the scenario's end (late frames)."""
     start_timeout_s: float = 60.0

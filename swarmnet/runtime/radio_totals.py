@@ -4,6 +4,9 @@ Each shard publishes the counters of the decisions it made (``keys.radio_stats(r
 shards decide for disjoint sets of receivers, so the run's counters are the sums of every
 shard's newest ones, plus the last counters of each shard process that was replaced (a
 restarted radio starts counting at 0). With one radio this is its newest message.
+
+A realtime radio sends its counters alone (no per-link rows) between its full messages, so
+a shard's link rows are those of its newest message that carried any.
 """
 
 from __future__ import annotations
@@ -25,6 +28,8 @@ class RadioTotals:
 
     latest: dict[int, RadioStats] = field(default_factory=dict)
     """Per shard: its newest message (by ``seq``)."""
+    links: dict[int, tuple[tuple[int, int, tuple[int, ...]], ...]] = field(default_factory=dict)
+    """Per shard: the link rows of its newest message that had any."""
     past: dict[str, int] = field(default_factory=dict)
     """Counters of shard processes that were replaced."""
     past_rejects: dict[str, int] = field(default_factory=dict)
@@ -34,10 +39,13 @@ class RadioTotals:
         prev = self.latest.get(shard)
         if prev is None or stats.seq >= prev.seq:
             self.latest[shard] = stats
+            if stats.links:
+                self.links[shard] = stats.links
 
     def replaced(self, shard: int) -> None:
         """Shard ``shard``'s process is started again: keep what the old one counted."""
         old = self.latest.pop(shard, None)
+        self.links.pop(shard, None)
         if old is not None:
             _add(self.past, old.counters)
             _add(self.past_rejects, old.rejects)
@@ -61,7 +69,7 @@ class RadioTotals:
         for stats in self.latest.values():
             _add(rejects, stats.rejects)
         newest = max(self.latest.values(), key=lambda s: s.stamp, default=None)
-        links = tuple(row for s in self.latest.values() for row in s.links)
+        links = tuple(row for shard in self.latest for row in self.links.get(shard, ()))
         return RadioStats(
             seq=sum(s.seq for s in self.latest.values()),
             stamp=newest.stamp if newest is not None else 0.0,

@@ -158,7 +158,8 @@ class UavStats:
 
 @dataclass(frozen=True, slots=True)
 class RadioStats:
-    """The radio's counters on ``swarm/<run>/radio/stats`` (~1 Hz and at its end).
+    """The radio's counters on ``swarm/<run>/radio/stats`` (~1 Hz and at its end; a realtime
+    radio also sends them every 0.25 s without ``links``).
 
     ``counters`` are ``RadioChannel.counters`` and ``rejects`` the reject counts by reason,
     both as sorted ``(name, count)`` pairs (immutable, so the message stays hashable).
@@ -172,7 +173,8 @@ class RadioStats:
     links: tuple[tuple[int, int, tuple[int, ...]], ...] = ()
     """Per-link counters ``(sender, receiver, counts)``, counts in
     ``swarmnet.radio.relay_decide.LINK_KEYS`` order (sent, delivered, dropped_<reason>...); at most
-    ``validate.MAX_BATCH`` links."""
+    ``validate.MAX_BATCH`` links; empty in the counters-only messages (the rows are those of
+    the last message that had any)."""
 
     @property
     def uav_id(self) -> int:

@@ -177,8 +177,13 @@ class _Stats:
         self.changed = threading.Event()
         self.rejects = RejectCounter()
 
+        self.stamps: list[tuple[float, bool]] = []
+        """Every message's ``(stamp, has link rows)``, in arrival order."""
+
     def __call__(self, key: str, payload: bytes) -> None:
         msg = self.rejects.decode(key, payload, RadioStats)
+        if msg is not None:
+            self.stamps.append((msg.stamp, bool(msg.links)))
         if msg is not None and (self.latest is None or msg.seq > self.latest.seq):
             self.latest = msg
             self.changed.set()
@@ -235,8 +240,10 @@ def test_radio_ctl_changes_loss_live_in_a_realtime_run(swarm_out: SwarmRunner) -
         a, b = dict(applied.counters), dict(after.counters)
         share = (b["dropped_loss"] - a["dropped_loss"]) / (b["sent"] - a["sent"])
         assert 0.4 < share < 0.6, share
-        # Per-link counters say the same, link by link.
-        links = {(s, r): c for s, r, c in after.links}
+        # Per-link counters say the same, link by link (a full message: the counters-only
+        # ones between carry no rows).
+        full = stats.wait_for(lambda s: s.seq >= after.seq and bool(s.links), timeout_s=10.0)
+        links = {(s, r): c for s, r, c in full.links}
         assert len(links) == 20
         assert all(c[0] == c[1] + sum(c[2:]) for c in links.values())
         assert all(c[3] > 0 for c in links.values()), "every link lost some (index 3 = loss)"
@@ -246,6 +253,13 @@ def test_radio_ctl_changes_loss_live_in_a_realtime_run(swarm_out: SwarmRunner) -
         assert len(bad.stderr.strip().splitlines()) == 1
         healed = _ctl(endpoint, run, "set", "loss.iid_p=0")
         assert healed.returncode == 0, healed.stderr
+    # The counters come every counts_period_s (0.25 s; a killed radio loses at most that of
+    # them), the link rows with them every stats_period_s (1 s). Medians: a loaded host
+    # delays single ticks.
+    gaps = np.diff([t for t, _ in stats.stamps])
+    full_gaps = np.diff([t for t, rows in stats.stamps if rows])
+    assert len(gaps) > 20 and 0.2 <= float(np.median(gaps)) <= 0.3, gaps
+    assert 0.9 <= float(np.median(full_gaps)) <= 1.2, full_gaps
     launcher.process.signal(signal.SIGINT)  # the checks are done: end the run (exit 130)
     launcher.finish(60, code=130)
     metrics = launcher.metrics()

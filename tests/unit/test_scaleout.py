@@ -223,6 +223,19 @@ def test_radio_totals_sum_the_shards_and_keep_a_replaced_radio_s_counts() -> Non
     assert dict(merged.counters) == {"delivered": 19} and dict(merged.rejects) == {"codec": 1}
 
 
+def test_radio_totals_keep_a_shard_s_link_rows_across_its_counters_only_messages() -> None:
+    rows = ((0, 1, (5, 5, 0)),)
+    totals = RadioTotals()
+    totals.add(0, RadioStats(0, 1.0, (("sent", 5),), links=rows))
+    totals.add(0, RadioStats(1, 1.25, (("sent", 7),)))  # counters only
+    merged = totals.merged()
+    assert merged is not None and merged.links == rows and dict(merged.counters) == {"sent": 7}
+    totals.replaced(0)  # a new process: its own rows, none yet
+    totals.add(0, RadioStats(0, 0.25, (("sent", 1),)))
+    merged = totals.merged()
+    assert merged is not None and merged.links == () and dict(merged.counters) == {"sent": 8}
+
+
 def test_stats_keys_name_their_shard() -> None:
     assert keys.radio_stats(RUN) == f"swarm/{RUN}/radio/stats"
     assert keys.radio_shard_of(keys.radio_stats(RUN)) == 0
