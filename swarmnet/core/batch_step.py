@@ -36,7 +36,8 @@ import numpy as np
 from swarmnet.core.batch_obstacle import Group, obstacle_force_batch, steering_hits
 from swarmnet.core.flocking import Forces, StepResult
 from swarmnet.core.geometry import ObstacleField
-from swarmnet.core.neighbour_forces import SLIDE_RESIDUE_M, Neighbour
+from swarmnet.core.keep_clear_rows import keep_clear_rows
+from swarmnet.core.neighbour_forces import Neighbour
 from swarmnet.core.neighbour_kernel import coincident_direction
 from swarmnet.core.neighbour_rows import NeighbourRows, RowPlan
 from swarmnet.core.obstacle_hits import BatchHits
@@ -161,67 +162,6 @@ def as_rows(slots: NeighbourSlots | NeighbourRows) -> NeighbourRows:
         slots.stalled[k, i],
         slots.size,
     )
-
-
-def keep_clear_rows(
-    velocity: np.ndarray, rows: NeighbourRows, r: np.ndarray, clearance: float
-) -> np.ndarray:
-    """``neighbour_forces.keep_clear`` per UAV: the slide, one neighbour rank at a time (every
-    UAV's k-th row in one go, so each UAV's rows in id order), then the step scaled by the
-    smallest ``allowed / closing`` over the neighbours it still closes on past the clearance
-    (a minimum, so in any order); ``r`` (M,) the rows' distances."""
-    if clearance <= 0.0 or not len(r):
-        return velocity
-    # Only a neighbour nearer than clearance + 2 |v| can bind (closing <= |v| < allowed
-    # beyond it; the margin covers rounding): the others are not looked at. The slide never
-    # lengthens a step (each pass projects onto a half-space holding 0), so that holds after it.
-    sv = velocity * velocity
-    reach = clearance + 2.0 * np.sqrt(sv[:, 0] + sv[:, 1] + sv[:, 2]) * (1.0 + 1e-9) + 1e-9
-    m = np.flatnonzero((r < reach[rows.owner]) & ~(r < 1e-6))
-    if not len(m):
-        return velocity
-    owner, off, rm = rows.owner[m], rows.offset[m], r[m]
-    gap = rm - clearance
-    allowed = np.where(gap < 0.0, 0.0, gap) / 2.0
-    velocity, slid = _slide(velocity, owner, off / rm[:, None], allowed)
-    if slid is None:
-        return velocity
-    vo = velocity[owner] * off
-    closing = (vo[:, 0] + vo[:, 1] + vo[:, 2]) / rm
-    # A UAV that did not slide is left alone; the slide's rounding residue is ignored.
-    binds = (closing > allowed + SLIDE_RESIDUE_M) & slid[owner]
-    if not binds.any():
-        return velocity
-    ratio = allowed[binds] / closing[binds]
-    factor = np.ones(len(velocity))
-    np.minimum.at(factor, owner[binds], ratio)
-    # x * 1.0 is x (signed zeros too): the rows nobody binds come out unchanged.
-    return velocity * factor[:, None]
-
-
-def _slide(
-    velocity: np.ndarray, owner: np.ndarray, unit: np.ndarray, allowed: np.ndarray
-) -> tuple[np.ndarray, np.ndarray | None]:
-    """The slide of ``keep_clear``: for each UAV's rows in order (``owner`` sorted), the part of
-    its step closing along ``unit`` past ``allowed`` taken off; and which UAVs slid (``None``:
-    none). Rows of one rank belong to different UAVs, so a rank is one vectorized pass."""
-    vu = velocity[owner] * unit
-    if not ((vu[:, 0] + vu[:, 1] + vu[:, 2]) > allowed).any():
-        return velocity, None  # nothing binds before the slide: nothing slides
-    velocity = velocity.copy()
-    slid = np.zeros(len(velocity), dtype=bool)
-    first = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
-    rank = np.arange(len(owner)) - np.repeat(first, np.diff(np.r_[first, len(owner)]))
-    for q in range(int(rank.max()) + 1):
-        sel = np.flatnonzero(rank == q)
-        o, u = owner[sel], unit[sel]
-        vu = velocity[o] * u
-        excess = (vu[:, 0] + vu[:, 1] + vu[:, 2]) - allowed[sel]
-        b = excess > 0.0
-        if b.any():
-            velocity[o[b]] = velocity[o[b]] - excess[b, None] * u[b]
-            slid[o[b]] = True
-    return velocity, slid
 
 
 def _separation(
@@ -371,9 +311,10 @@ def swarm_step_batch(
 
     steering = ((((separation + alignment) + cohesion) + obstacle) + navigation) - velocity
     new_velocity = limit_rows(velocity + steering, params.loop_distance_m)
-    new_velocity = keep_clear_rows(new_velocity, rows, r, params.separation.clearance_m)
-    target = position + new_velocity
     lo, hi = altitude_limits
+    rise = (lo - position[:, 2], hi - position[:, 2])  # the vertical step the band leaves
+    new_velocity = keep_clear_rows(new_velocity, rows, r, params.separation.clearance_m, rise)
+    target = position + new_velocity
     tz = target[:, 2]
     z = np.where(lo > tz, lo, tz)
     z = np.where(hi < z, hi, z)

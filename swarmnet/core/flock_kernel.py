@@ -122,9 +122,9 @@ def swarm_step(
     sy = ((((sep[1] + ali[1]) + coh[1]) + obst[1]) + nav[1]) - vy
     sz = ((((sep[2] + ali[2]) + coh[2]) + obst[2]) + nav[2]) - vz
     nvx, nvy, nvz = limit3(vx + sx, vy + sy, vz + sz, kp[20])
-    nvx, nvy, nvz = keep_clear(nvx, nvy, nvz, lo, hi, off, kp[4])
-    tx, ty, tz = px + nvx, py + nvy, pz + nvz
     alt_lo, alt_hi = kp[22], kp[23]
+    nvx, nvy, nvz = keep_clear(nvx, nvy, nvz, lo, hi, off, kp[4], alt_lo - pz, alt_hi - pz)
+    tx, ty, tz = px + nvx, py + nvy, pz + nvz
     z = alt_lo if alt_lo > tz else tz
     z = alt_hi if alt_hi < z else z
     if z != tz:
@@ -137,7 +137,8 @@ def swarm_step(
 
 
 FAMILY_NAMES = (
-    "coincident_direction", "limit3", "separation", "keep_clear", "ray_blocked", "group_of",
+    "coincident_direction", "limit3", "separation", "slide_within", "keep_clear", "ray_blocked",
+    "group_of",
     "alignment", "cohesion", "obstacle", "swarm_step",
 )  # fmt: skip
 """The functions compiled together (``swarm_step`` and everything it calls)."""

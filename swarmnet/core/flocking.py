@@ -119,9 +119,10 @@ def swarm_step(
     # The forces' step, shortened so it closes on no neighbour past the clearance: in a
     # planar crowd a tree's barrier (4x as steep as a neighbour's) pushed a UAV onto its
     # neighbour, and made it swing at the loop distance (docs/design.md, issue 12).
-    new_velocity = keep_clear(new_velocity, neighbours, params.separation.clearance_m)
-    target = add(position, new_velocity)
     lo, hi = altitude_limits
+    rise = (lo - position[2], hi - position[2])  # the vertical step the band leaves
+    new_velocity = keep_clear(new_velocity, neighbours, params.separation.clearance_m, rise)
+    target = add(position, new_velocity)
     z = min(max(target[2], lo), hi)
     if z != target[2]:
         # Saturated: no vertical velocity goes on to the tracker's feed-forward. Otherwise a

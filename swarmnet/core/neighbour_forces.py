@@ -14,7 +14,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from swarmnet.core.neighbour_kernel import coincident_direction
+from swarmnet.core.neighbour_kernel import coincident_direction, slide_within
 from swarmnet.core.params import CohesionParams, NavigationParams, SeparationParams
 from swarmnet.core.types import ZERO3, Vec3, limit, scale, sub
 
@@ -84,7 +84,12 @@ def _uav_id(nb: Neighbour) -> int:
     return nb.uav_id
 
 
-def keep_clear(velocity: Vec3, neighbours: Sequence[Neighbour], clearance: float) -> Vec3:
+def keep_clear(
+    velocity: Vec3,
+    neighbours: Sequence[Neighbour],
+    clearance: float,
+    rise: tuple[float, float] = (-math.inf, math.inf),
+) -> Vec3:
     """``velocity`` changed so the step closes on no neighbour by more than ``(r - clearance)
     / 2`` (``r`` the neighbour's distance, the closing the step's component toward it);
     unchanged when no neighbour binds, or ``clearance`` is 0.
@@ -98,10 +103,21 @@ def keep_clear(velocity: Vec3, neighbours: Sequence[Neighbour], clearance: float
     standing). A later neighbour's share can put back some closing on an earlier one, so
     then, as a guarantee, the whole step is scaled by the one factor that satisfies every
     neighbour. Moving away from a neighbour, or past it, is never limited by that neighbour.
+
+    ``rise`` is the vertical step the altitude band leaves (``alt_min - z``, ``alt_max - z``):
+    the saturation after this takes off whatever goes past it, so the closings are those of
+    the step within it (and of no step at all, which the band always allows here), and a
+    slide that would go past it slides along the band instead. Without that a UAV at the
+    ceiling kept clear of a neighbour below by stepping up, the ceiling took the climb away,
+    and the pair closed (1000 UAVs in 3D: 0.64 m apart, a collision).
     """
     if clearance <= 0.0:
         return velocity
+    zmin = 0.0 if rise[0] > 0.0 else rise[0]
+    zmax = 0.0 if rise[1] < 0.0 else rise[1]
     vx, vy, vz = velocity
+    vz = zmin if zmin > vz else vz
+    vz = zmax if zmax < vz else vz
     slid = False
     # The slide depends on its order: id order, however the caller listed them (the kernel
     # and the batched rows take them so), so a step does not depend on a list's order.
@@ -116,8 +132,9 @@ def keep_clear(velocity: Vec3, neighbours: Sequence[Neighbour], clearance: float
         gap = r - clearance
         allowed = (0.0 if gap < 0.0 else gap) / 2.0
         if closing > allowed:
-            excess = closing - allowed
-            vx, vy, vz = vx - excess * ux, vy - excess * uy, vz - excess * uz
+            vx, vy, vz = slide_within(
+                vx, vy, vz, ux, uy, uz, closing - allowed, allowed, zmin, zmax
+            )
             slid = True
     if not slid:
         return velocity  # no neighbour's share exceeded: nothing for the factor to hold

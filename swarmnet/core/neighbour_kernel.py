@@ -62,12 +62,54 @@ def separation(
     return (fx, fy, fz)
 
 
-def keep_clear(
-    vx: float, vy: float, vz: float, lo: int, hi: int, off: Any, clearance: float
+def slide_within(
+    vx: float,
+    vy: float,
+    vz: float,
+    ux: float,
+    uy: float,
+    uz: float,
+    excess: float,
+    allowed: float,
+    zmin: float,
+    zmax: float,
 ) -> tuple[float, float, float]:
-    """``neighbour_forces.keep_clear``: the slide in id order, then the one factor."""
+    """One neighbour's slide of ``keep_clear``: ``excess`` of the step's closing along
+    ``u`` taken off; if that takes the vertical step out of ``[zmin, zmax]``, the vertical
+    step stops at the bound and the horizontal one alone takes off what is left (nothing when
+    the neighbour is straight above or below: the factor then holds it). The nearest step
+    within both the share and the band: the step never grows."""  # fmt: skip
+    nz = vz - excess * uz
+    if not (nz > zmax or nz < zmin):
+        return (vx - excess * ux, vy - excess * uy, nz)
+    nz = zmax if nz > zmax else zmin
+    h = ux * ux + uy * uy
+    rest = (vx * ux + vy * uy + nz * uz) - allowed
+    if h > 1e-12 and rest > 0.0:
+        return (vx - rest * ux / h, vy - rest * uy / h, nz)
+    return (vx, vy, nz)
+
+
+def keep_clear(
+    vx: float,
+    vy: float,
+    vz: float,
+    lo: int,
+    hi: int,
+    off: Any,
+    clearance: float,
+    rise_lo: float,
+    rise_hi: float,
+) -> tuple[float, float, float]:
+    """``neighbour_forces.keep_clear``: the slide in id order within the band, then the one
+    factor."""  # fmt: skip
     if clearance <= 0.0:
         return (vx, vy, vz)
+    zmin = 0.0 if rise_lo > 0.0 else rise_lo
+    zmax = 0.0 if rise_hi < 0.0 else rise_hi
+    vx0, vy0, vz0 = vx, vy, vz
+    vz = zmin if zmin > vz else vz
+    vz = zmax if zmax < vz else vz
     slid = False
     for k in range(lo, hi):
         ox, oy, oz = off[3 * k], off[3 * k + 1], off[3 * k + 2]
@@ -79,11 +121,12 @@ def keep_clear(
         gap = r - clearance
         allowed = (0.0 if gap < 0.0 else gap) / 2.0
         if closing > allowed:
-            excess = closing - allowed
-            vx, vy, vz = vx - excess * ux, vy - excess * uy, vz - excess * uz
+            vx, vy, vz = slide_within(
+                vx, vy, vz, ux, uy, uz, closing - allowed, allowed, zmin, zmax
+            )
             slid = True
     if not slid:
-        return (vx, vy, vz)
+        return (vx0, vy0, vz0)
     factor = 1.0
     for k in range(lo, hi):
         ox, oy, oz = off[3 * k], off[3 * k + 1], off[3 * k + 2]

@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from swarmnet.core import neighbour_kernel as nk
 from swarmnet.core.flocking import swarm_step
+from swarmnet.core.keep_clear_rows import keep_clear_rows
 from swarmnet.core.neighbour_forces import Neighbour, keep_clear
+from swarmnet.core.neighbour_rows import NeighbourRows
 from swarmnet.core.params import SeparationParams, SwarmParams
 from swarmnet.core.types import Vec3, add, scale, sub
 
@@ -119,3 +123,101 @@ def test_the_clearance_must_lie_below_the_safety_distance() -> None:
         SeparationParams(clearance_m=1.6)
     with pytest.raises(ValueError, match="clearance_m"):
         SeparationParams(clearance_m=-0.1)
+
+
+# ----------------------------------------------------------------------------- the altitude band
+
+
+def _flown(step: Vec3, z: float, band: tuple[float, float]) -> Vec3:
+    """What the step flies once the altitude is saturated (``flocking.swarm_step``)."""
+    tz = min(max(z + step[2], band[0]), band[1])
+    return (step[0], step[1], tz - z)
+
+
+def _closing(step: Vec3, offset: Vec3) -> float:
+    return sum(s * o for s, o in zip(step, offset, strict=True)) / math.hypot(*offset)
+
+
+def test_a_uav_at_the_ceiling_does_not_close_on_a_neighbour_below() -> None:
+    # 1000 UAVs in 3D (nav_3d_5, seed 5): a UAV at the 10 m ceiling kept clear of one 0.4 m
+    # below by climbing, the ceiling took the climb away, and the pair closed to 0.64 m.
+    below: Vec3 = (0.6, 0.0, -0.4)
+    band, z = (2.0, 10.0), 10.0
+    step: Vec3 = (0.2, 0.05, 0.0)
+    blind = _flown(keep_clear(step, [nb(1, below)], CLEAR), z, band)
+    assert _closing(blind, below) > 0.05  # without the band: closes
+    out = keep_clear(step, [nb(1, below)], CLEAR, (band[0] - z, band[1] - z))
+    assert out[2] <= 0.0 and _flown(out, z, band) == out
+    assert _closing(out, below) <= 1e-12
+    assert out[1] == pytest.approx(0.05) and abs(out[0]) < 1e-12  # it slides along the ceiling
+    # A step up into the ceiling counts as no climb: it does not buy closing either.
+    up = keep_clear((0.2, 0.0, 0.3), [nb(1, below)], CLEAR, (band[0] - z, band[1] - z))
+    assert _closing(_flown(up, z, band), below) <= 1e-12
+
+
+def test_a_step_the_band_does_not_bind_is_returned_as_it_came() -> None:
+    # Nothing to keep clear of: the step goes on as given, the saturation after clamps it.
+    far = [nb(1, (5.0, 0.0, 0.0))]
+    assert keep_clear((0.2, 0.0, 0.4), far, CLEAR, (-8.0, 0.0)) == (0.2, 0.0, 0.4)
+
+
+@given(
+    st.tuples(*[st.floats(-0.5, 0.5)] * 3),
+    st.lists(st.tuples(*[st.floats(-3.0, 3.0)] * 3), max_size=8),
+    st.floats(0.0, 1.0),
+    st.floats(-0.3, 0.3),
+)
+@settings(max_examples=400, deadline=None)
+def test_within_a_band_the_step_as_flown_keeps_every_share(
+    step: Vec3, offsets: list[Vec3], depth: float, below_ceiling: float
+) -> None:
+    # A UAV at or near either limit of its band (a planar world's band has no width).
+    z = 10.0 - max(below_ceiling, 0.0)
+    band = (10.0 - depth, 10.0) if below_ceiling >= 0 else (10.0, 10.0)
+    z = min(max(z, band[0]), band[1])
+    nbs = [nb(i, o) for i, o in enumerate(offsets)]
+    out = keep_clear(step, nbs, CLEAR, (band[0] - z, band[1] - z))
+    flown = _flown(out, z, band)
+    assert math.hypot(*flown) <= math.hypot(*step) * (1 + 1e-12) + 1e-15
+    for n in nbs:
+        r = math.hypot(*n.offset)
+        if r < 1e-6:
+            continue
+        assert _closing(flown, n.offset) <= max(r - CLEAR, 0.0) / 2 + 1e-9
+
+
+@given(
+    st.lists(
+        st.tuples(
+            st.tuples(*[st.floats(-0.5, 0.5)] * 3),
+            st.lists(st.tuples(*[st.floats(-2.0, 2.0)] * 3), max_size=6),
+            st.tuples(st.floats(-1.0, 0.2), st.floats(-0.2, 1.0)),
+        ),
+        min_size=1,
+        max_size=5,
+    )
+)
+@settings(max_examples=300, deadline=None)
+def test_the_scalar_the_kernel_and_the_rows_give_the_same_bits(
+    uavs: list[tuple[Vec3, list[Vec3], tuple[float, float]]],
+) -> None:
+    owner = [i for i, (_, offs, _) in enumerate(uavs) for _ in offs]
+    offsets = [o for _, offs, _ in uavs for o in offs]
+    rows = NeighbourRows(
+        np.array(owner, dtype=np.int64),
+        np.array([k for _, offs, _ in uavs for k in range(len(offs))], dtype=np.int64),
+        np.array(offsets, dtype=float).reshape(-1, 3),
+        np.zeros((len(offsets), 3)),
+        np.zeros(len(offsets), dtype=bool),
+        len(uavs),
+    )
+    velocity = np.array([s for s, _, _ in uavs], dtype=float)
+    rise = (np.array([b[0] for *_, b in uavs]), np.array([b[1] for *_, b in uavs]))
+    r = np.sqrt((rows.offset * rows.offset).sum(axis=1)) if offsets else np.zeros(0)
+    batched = keep_clear_rows(velocity, rows, r, CLEAR, rise)
+    for i, (step, offs, band) in enumerate(uavs):
+        scalar = keep_clear(step, [nb(k, o) for k, o in enumerate(offs)], CLEAR, band)
+        flat = [x for o in offs for x in o]
+        kernel = nk.keep_clear(*step, 0, len(offs), flat, CLEAR, *band)
+        assert np.array(scalar).tobytes() == np.array(kernel).tobytes()
+        assert np.array(scalar).tobytes() == batched[i].tobytes(), (scalar, batched[i])
