@@ -138,8 +138,7 @@ def swarm_step(
 
 FAMILY_NAMES = (
     "coincident_direction", "limit3", "separation", "slide_within", "keep_clear", "ray_blocked",
-    "group_of",
-    "alignment", "cohesion", "obstacle", "swarm_step",
+    "group_of", "alignment", "cohesion", "obstacle", "swarm_step",
 )  # fmt: skip
 """The functions compiled together (``swarm_step`` and everything it calls)."""
 

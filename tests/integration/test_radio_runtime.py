@@ -176,7 +176,6 @@ class _Stats:
         self.latest: RadioStats | None = None
         self.changed = threading.Event()
         self.rejects = RejectCounter()
-
         self.stamps: list[tuple[float, bool]] = []
         """Every message's ``(stamp, has link rows)``, in arrival order."""
 

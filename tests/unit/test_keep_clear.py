@@ -24,6 +24,17 @@ def nb(i: int, offset: Vec3, v: Vec3 = (0.0, 0.0, 0.0)) -> Neighbour:
     return Neighbour(i, offset, v)
 
 
+def assert_keeps_every_share(step: Vec3, out: Vec3, nbs: list[Neighbour], tol: float) -> None:
+    """``out`` is no longer than ``step`` and closes on no neighbour past its share."""
+    assert math.hypot(*out) <= math.hypot(*step) * (1 + 1e-12) + 1e-15
+    for n in nbs:
+        r = math.hypot(*n.offset)
+        if r < 1e-6:
+            continue
+        closing = sum(s * o for s, o in zip(out, n.offset, strict=True)) / r
+        assert closing <= max(r - CLEAR, 0.0) / 2 + tol
+
+
 def test_a_step_toward_a_neighbour_closes_at_most_half_the_gap_above_the_clearance() -> None:
     r = CLEAR + 0.2
     step = keep_clear((0.2, 0.0, 0.0), [nb(1, (r, 0.0, 0.0))], CLEAR)
@@ -72,14 +83,7 @@ def test_after_the_slide_and_the_factor_no_neighbour_is_closed_on_past_its_share
     # The slide alone can put back closing on an earlier neighbour; the factor after it
     # holds every neighbour to its share, and the step is never longer than it was.
     nbs = [nb(i, o) for i, o in enumerate(offsets)]
-    out = keep_clear(step, nbs, CLEAR)
-    assert math.hypot(*out) <= math.hypot(*step) * (1 + 1e-12) + 1e-15
-    for n in nbs:
-        r = math.hypot(*n.offset)
-        if r < 1e-6:
-            continue
-        closing = sum(s * o for s, o in zip(out, n.offset, strict=True)) / r
-        assert closing <= max(r - CLEAR, 0.0) / 2 + 1e-12
+    assert_keeps_every_share(step, keep_clear(step, nbs, CLEAR), nbs, 1e-12)
 
 
 def test_the_slide_in_id_order_then_the_factor() -> None:
@@ -177,13 +181,7 @@ def test_within_a_band_the_step_as_flown_keeps_every_share(
     z = min(max(z, band[0]), band[1])
     nbs = [nb(i, o) for i, o in enumerate(offsets)]
     out = keep_clear(step, nbs, CLEAR, (band[0] - z, band[1] - z))
-    flown = _flown(out, z, band)
-    assert math.hypot(*flown) <= math.hypot(*step) * (1 + 1e-12) + 1e-15
-    for n in nbs:
-        r = math.hypot(*n.offset)
-        if r < 1e-6:
-            continue
-        assert _closing(flown, n.offset) <= max(r - CLEAR, 0.0) / 2 + 1e-9
+    assert_keeps_every_share(step, _flown(out, z, band), nbs, 1e-9)
 
 
 @given(
