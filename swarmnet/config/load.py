@@ -30,6 +30,12 @@ from swarmnet.radio.params import RadioParams
 from swarmnet.radio.schedule import parse_schedule
 from swarmnet.scenario import FIDELITIES, MODES, Scenario
 
+MULTIROTOR_RESPONSE_S = 0.25
+"""``swarm.response_s`` for ``--fidelity multirotor``: the MPC tracker at 10 Hz starts braking
+1-2 loops after a stop command, later when it was accelerating (its jerk limit must turn the
+acceleration round first). Measured on the planar forest sweep at 30 UAVs (docs/benchmarks.md,
+session 15): 0.2 s left a pair touching in 2 runs of 10, 0.3 s stalled the crowd in the forest."""
+
 _TOP_KEYS = {
     "name",
     "description",
@@ -165,6 +171,8 @@ def build_scenario(
         # allows, with half the preset's acceleration limit to leave margin for its lag.
         horizontal, _vertical = PRESETS[flight.preset]
         swarm = dataclasses.replace(swarm, braking_mps2=horizontal.a_max / 2)
+    if fidelity == "multirotor" and "response_s" not in table.get("swarm", {}):
+        swarm = dataclasses.replace(swarm, response_s=MULTIROTOR_RESPONSE_S)
     altitude = parse_altitude(table.get("altitude", {}), mode)
     obstacles = tuple(parse_obstacles(table.get("obstacles", []))) + tuple(
         generate_forest(table["forest"], table, seed) if "forest" in table else ()

@@ -218,6 +218,7 @@ def swarm_step_batch(
     rows = as_rows(slots)
     plan = rows.plan
     braking = params.loop_rate_hz**2 / (2.0 * params.braking_mps2)
+    lag = params.response_s * params.loop_rate_hz  # in loops
     off = rows.offset
     sq = off * off
     r = np.sqrt(sq[:, 0] + sq[:, 1] + sq[:, 2])
@@ -313,7 +314,9 @@ def swarm_step_batch(
     new_velocity = limit_rows(velocity + steering, params.loop_distance_m)
     lo, hi = altitude_limits
     rise = (lo - position[:, 2], hi - position[:, 2])  # the vertical step the band leaves
-    new_velocity = keep_clear_rows(new_velocity, rows, r, params.separation.clearance_m, rise)
+    new_velocity = keep_clear_rows(
+        new_velocity, rows, r, params.separation.clearance_m, rise, braking, lag
+    )
     target = position + new_velocity
     tz = target[:, 2]
     z = np.where(lo > tz, lo, tz)

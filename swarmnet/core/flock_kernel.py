@@ -66,7 +66,7 @@ def constants(params: SwarmParams, altitude_limits: tuple[float, float]) -> Floa
         n.gain, n.standoff_m, n.max_m, n.damping,
         o.range_m, o.safety_distance_m, o.gain, o.safety_gain, o.tangential_gain,
         o.lookahead_m, o.follow_speed_m, o.tie_band_m,
-        params.loop_distance_m, braking, lo, hi,
+        params.loop_distance_m, braking, lo, hi, params.response_s * params.loop_rate_hz,
     )  # fmt: skip
     # All floats (a parameter written as an integer is the same number; one type to compile).
     return tuple(float(v) for v in values)
@@ -123,7 +123,9 @@ def swarm_step(
     sz = ((((sep[2] + ali[2]) + coh[2]) + obst[2]) + nav[2]) - vz
     nvx, nvy, nvz = limit3(vx + sx, vy + sy, vz + sz, kp[20])
     alt_lo, alt_hi = kp[22], kp[23]
-    nvx, nvy, nvz = keep_clear(nvx, nvy, nvz, lo, hi, off, kp[4], alt_lo - pz, alt_hi - pz)
+    nvx, nvy, nvz = keep_clear(
+        nvx, nvy, nvz, lo, hi, off, vel, kp[4], kp[21], kp[24], alt_lo - pz, alt_hi - pz
+    )  # fmt: skip
     tx, ty, tz = px + nvx, py + nvy, pz + nvz
     z = alt_lo if alt_lo > tz else tz
     z = alt_hi if alt_hi < z else z
@@ -137,8 +139,8 @@ def swarm_step(
 
 
 FAMILY_NAMES = (
-    "coincident_direction", "limit3", "separation", "slide_within", "keep_clear", "ray_blocked",
-    "group_of", "alignment", "cohesion", "obstacle", "swarm_step",
+    "coincident_direction", "limit3", "separation", "slide_within", "keep_share", "keep_clear",
+    "ray_blocked", "group_of", "alignment", "cohesion", "obstacle", "swarm_step",
 )  # fmt: skip
 """The functions compiled together (``swarm_step`` and everything it calls)."""
 

@@ -80,6 +80,7 @@ def swarm_step(
     """
     # Braking distance per (m/loop)^2 of closing speed: v^2 / (2 a), in loop units.
     braking = params.loop_rate_hz**2 / (2.0 * params.braking_mps2)  # 0 when inf
+    lag = params.response_s * params.loop_rate_hz  # in loops
     separation = separation_force(neighbours, params.separation, velocity, braking)
     cohesion = cohesion_force(neighbours, params.cohesion)
     alignment = alignment_force(neighbours, params.alignment.gain)
@@ -121,7 +122,9 @@ def swarm_step(
     # neighbour, and made it swing at the loop distance (docs/design.md, issue 12).
     lo, hi = altitude_limits
     rise = (lo - position[2], hi - position[2])  # the vertical step the band leaves
-    new_velocity = keep_clear(new_velocity, neighbours, params.separation.clearance_m, rise)
+    new_velocity = keep_clear(
+        new_velocity, neighbours, params.separation.clearance_m, rise, braking, lag
+    )
     target = add(position, new_velocity)
     z = min(max(target[2], lo), hi)
     if z != target[2]:

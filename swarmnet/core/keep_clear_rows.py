@@ -21,6 +21,8 @@ def keep_clear_rows(
     r: np.ndarray,
     clearance: float,
     rise: tuple[np.ndarray, np.ndarray],
+    braking: float = 0.0,
+    lag: float = 0.0,
 ) -> np.ndarray:
     """``neighbour_forces.keep_clear`` per UAV: the step's vertical part within ``rise`` (N,)
     each, the slide one neighbour rank at a time (every UAV's k-th row in one go, so each
@@ -38,15 +40,19 @@ def keep_clear_rows(
     # Only a neighbour nearer than clearance + 2 |v| can bind (closing <= |v| < allowed
     # beyond it; the margin covers rounding): the others are not looked at. The slide never
     # lengthens a step (each pass projects onto a convex set holding 0), so that holds after.
-    sv = within * within
-    reach = clearance + 2.0 * np.sqrt(sv[:, 0] + sv[:, 1] + sv[:, 2]) * (1.0 + 1e-9) + 1e-9
-    m = np.flatnonzero((r < reach[rows.owner]) & ~(r < 1e-6))
+    # With a finite deceleration a far neighbour's share can bind too: every row is looked at.
+    if braking > 0.0:
+        m = np.flatnonzero(~(r < 1e-6))
+    else:
+        sv = within * within
+        reach = clearance + 2.0 * np.sqrt(sv[:, 0] + sv[:, 1] + sv[:, 2]) * (1.0 + 1e-9) + 1e-9
+        m = np.flatnonzero((r < reach[rows.owner]) & ~(r < 1e-6))
     if not len(m):
         return velocity
     owner, off, rm = rows.owner[m], rows.offset[m], r[m]
-    gap = rm - clearance
-    allowed = np.where(gap < 0.0, 0.0, gap) / 2.0
-    moved, slid = _slide(within, owner, off / rm[:, None], allowed, zmin, zmax)
+    unit = off / rm[:, None]
+    allowed = _shares(rm - clearance, braking, lag, unit, rows.velocity[m])
+    moved, slid = _slide(within, owner, unit, allowed, zmin, zmax)
     if slid is None:
         return velocity
     velocity = np.where(slid[:, None], moved, velocity)
@@ -61,6 +67,23 @@ def keep_clear_rows(
     np.minimum.at(factor, owner[binds], ratio)
     # x * 1.0 is x (signed zeros too): the rows nobody binds come out unchanged.
     return velocity * factor[:, None]
+
+
+def _shares(
+    gap: np.ndarray, braking: float, lag: float, unit: np.ndarray, theirs: np.ndarray
+) -> np.ndarray:
+    """``neighbour_kernel.keep_share`` row by row (the same operations): ``theirs`` (M, 3) the
+    neighbours' velocities, ``unit`` the unit offsets."""
+    g = np.where(gap < 0.0, 0.0, gap)
+    allowed = g / 2.0
+    if braking > 0.0:
+        tu = theirs * unit
+        along = tu[:, 0] + tu[:, 1] + tu[:, 2]
+        away = np.where(along > 0.0, along, 0.0)
+        room = allowed + away * away * braking / 2.0
+        share = (np.sqrt(lag * lag + 2.0 * room * braking) - lag) / braking
+        allowed = np.where(share < allowed, share, allowed)
+    return allowed
 
 
 def _slide(

@@ -14,7 +14,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from swarmnet.core.neighbour_kernel import coincident_direction, slide_within
+from swarmnet.core.neighbour_kernel import coincident_direction, keep_share, slide_within
 from swarmnet.core.params import CohesionParams, NavigationParams, SeparationParams
 from swarmnet.core.types import ZERO3, Vec3, limit, scale, sub
 
@@ -89,13 +89,19 @@ def keep_clear(
     neighbours: Sequence[Neighbour],
     clearance: float,
     rise: tuple[float, float] = (-math.inf, math.inf),
+    braking: float = 0.0,
+    lag: float = 0.0,
 ) -> Vec3:
     """``velocity`` changed so the step closes on no neighbour by more than ``(r - clearance)
     / 2`` (``r`` the neighbour's distance, the closing the step's component toward it);
     unchanged when no neighbour binds, or ``clearance`` is 0.
 
     Each UAV takes half of the gap left above ``clearance``, so a pair that both obey it
-    stays at least ``clearance`` apart, whatever the forces (up to localization error).
+    stays at least ``clearance`` apart, whatever the forces (up to localization error). With
+    ``braking`` > 0 (a vehicle that cannot stop at once, ``separation_force``'s factor) the
+    share is also no more than the speed it can stop from in that half after ``lag`` loops
+    (``neighbour_kernel.keep_share``): the ideal tracker's share carried multirotors through
+    each other in planar crowds.
 
     Two passes. First the step slides: neighbour by neighbour in id order, the part of it
     that closes on that neighbour past what it allows is taken off, so a UAV held by one
@@ -129,8 +135,8 @@ def keep_clear(
             continue  # no direction to close along: separation's fixed push sorts it out
         ux, uy, uz = ox / r, oy / r, oz / r
         closing = vx * ux + vy * uy + vz * uz
-        gap = r - clearance
-        allowed = (0.0 if gap < 0.0 else gap) / 2.0
+        nvx, nvy, nvz = nb.velocity
+        allowed = keep_share(r - clearance, braking, lag, nvx * ux + nvy * uy + nvz * uz)
         if closing > allowed:
             vx, vy, vz = slide_within(
                 vx, vy, vz, ux, uy, uz, closing - allowed, allowed, zmin, zmax
@@ -145,8 +151,9 @@ def keep_clear(
         if r < 1e-6:
             continue
         closing = (vx * ox + vy * oy + vz * oz) / r
-        gap = r - clearance
-        allowed = (0.0 if gap < 0.0 else gap) / 2.0
+        ux, uy, uz = ox / r, oy / r, oz / r
+        nvx, nvy, nvz = nb.velocity
+        allowed = keep_share(r - clearance, braking, lag, nvx * ux + nvy * uy + nvz * uz)
         if closing > allowed + SLIDE_RESIDUE_M:
             factor = min(factor, allowed / closing)
     if factor == 1.0:

@@ -90,6 +90,23 @@ def slide_within(
     return (vx, vy, nz)
 
 
+def keep_share(gap: float, braking: float, lag: float, nb_along: float) -> float:
+    """``neighbour_forces.keep_clear``'s share of one neighbour: the closing (m/loop) a step
+    may make on it. Half the ``gap`` left above the clearance. With a finite deceleration
+    (``braking`` > 0, ``separation_force``'s factor) also no more than the speed ``c`` the
+    vehicle can stop from in that half: ``c * lag`` at its speed for ``lag`` loops, then
+    ``c**2 * braking / 2`` braking at twice ``braking_mps2``. A neighbour moving away
+    (``nb_along`` > 0, its velocity along the offset) adds what it needs to stop itself."""
+    g = 0.0 if gap < 0.0 else gap
+    allowed = g / 2.0
+    if braking > 0.0:
+        away = nb_along if nb_along > 0.0 else 0.0
+        room = allowed + away * away * braking / 2.0
+        share = (math.sqrt(lag * lag + 2.0 * room * braking) - lag) / braking
+        allowed = share if share < allowed else allowed
+    return allowed
+
+
 def keep_clear(
     vx: float,
     vy: float,
@@ -97,12 +114,15 @@ def keep_clear(
     lo: int,
     hi: int,
     off: Any,
+    vel: Any,
     clearance: float,
+    braking: float,
+    lag: float,
     rise_lo: float,
     rise_hi: float,
 ) -> tuple[float, float, float]:
     """``neighbour_forces.keep_clear``: the slide in id order within the band, then the one
-    factor."""  # fmt: skip
+    factor; ``vel`` the neighbours' velocities."""  # fmt: skip
     if clearance <= 0.0:
         return (vx, vy, vz)
     zmin = 0.0 if rise_lo > 0.0 else rise_lo
@@ -118,8 +138,8 @@ def keep_clear(
             continue
         ux, uy, uz = ox / r, oy / r, oz / r
         closing = vx * ux + vy * uy + vz * uz
-        gap = r - clearance
-        allowed = (0.0 if gap < 0.0 else gap) / 2.0
+        nb = vel[3 * k] * ux + vel[3 * k + 1] * uy + vel[3 * k + 2] * uz
+        allowed = keep_share(r - clearance, braking, lag, nb)
         if closing > allowed:
             vx, vy, vz = slide_within(
                 vx, vy, vz, ux, uy, uz, closing - allowed, allowed, zmin, zmax
@@ -134,8 +154,9 @@ def keep_clear(
         if r < 1e-6:
             continue
         closing = (vx * ox + vy * oy + vz * oz) / r
-        gap = r - clearance
-        allowed = (0.0 if gap < 0.0 else gap) / 2.0
+        ux, uy, uz = ox / r, oy / r, oz / r
+        nb = vel[3 * k] * ux + vel[3 * k + 1] * uy + vel[3 * k + 2] * uz
+        allowed = keep_share(r - clearance, braking, lag, nb)
         if closing > allowed + 1e-12:  # neighbour_forces.SLIDE_RESIDUE_M
             ratio = allowed / closing
             if ratio < factor:

@@ -167,6 +167,12 @@ class SwarmParams:
     look-ahead; for ``--fidelity multirotor`` the scenario loader sets it to half the MPC
     preset's horizontal acceleration limit (margin for the tracker's lag) unless the scenario
     gives one."""
+    response_s: float = 0.0
+    """How long the vehicle goes on at its speed before a new step slows it (its tracker's lag).
+    With a finite ``braking_mps2`` a step closes on a neighbour by no more than the speed it
+    can stop from, after this lag and braking at ``2 * braking_mps2`` (the preset's limit),
+    within its half of the gap (``neighbour_forces.keep_clear``). For ``--fidelity
+    multirotor`` the scenario loader sets 0.25 s unless the scenario gives one."""
     separation: SeparationParams = field(default_factory=SeparationParams)
     cohesion: CohesionParams = field(default_factory=CohesionParams)
     alignment: AlignmentParams = field(default_factory=AlignmentParams)
@@ -179,6 +185,8 @@ class SwarmParams:
         positive("neighbour_timeout_s", self.neighbour_timeout_s)
         if not (isinstance(self.braking_mps2, int | float) and self.braking_mps2 > 0):
             raise ValueError(f"braking_mps2: must be > 0 (inf allowed), got {self.braking_mps2!r}")
+        if not (math.isfinite(self.response_s) and self.response_s >= 0.0):
+            raise ValueError(f"response_s: must be >= 0 and finite, got {self.response_s!r}")
         if self.loop_rate_hz > 1000:
             raise ValueError(f"loop_rate_hz: must be <= 1000, got {self.loop_rate_hz}")
 

@@ -54,7 +54,7 @@ __all__ = [
 ]  # fmt: skip
 
 # Argument types, one string each: "f8:2C" is a C-ordered 2-d float64 array ("A": any
-# order), "int", "float" and "bool" scalars (Python's or numpy's), "f8*24" a tuple of 24
+# order), "int", "float" and "bool" scalars (Python's or numpy's), "f8*25" a tuple of 25
 # floats. Each family: the module that holds its FAMILY and its entry points' arguments.
 FAMILIES: dict[str, tuple[str, dict[str, tuple[str, ...]]]] = {
     "flock": (
@@ -64,12 +64,12 @@ FAMILIES: dict[str, tuple[str, dict[str, tuple[str, ...]]]] = {
                 "f8:2C", "f8:2C", "i8:1C", "i8:1C", "f8:1C", "f8:1C", "b1:1C",
                 "i8:1C", "i8:1C", "f8:1C", "f8:1C", "f8:1C",
                 "i8:1C", "i8:1C", "i8:1C", "i8:1C",
-                "bool", "float", "float", "float", "f8*24", "f8:2C",
+                "bool", "float", "float", "float", "f8*25", "f8:2C",
                 "i8:1C", "i8:1C", "i8:1C",
             ),
             "select_pairs": (
                 "f8:2C", "f8:2C", "i8:2C", "int", "int", "int", "int", "float",
-                "f8:2C", "f8:2C", "f8:1C", "bool", "float", "float", "float", "f8*24",
+                "f8:2C", "f8:2C", "f8:1C", "bool", "float", "float", "float", "f8*25",
                 "i8:1C", "i8:1C",
             ),
             "rank_hits": (

@@ -85,9 +85,9 @@ def step_fleet(
 
 
 FAMILY = (
-    nk.coincident_direction, nk.limit3, nk.separation, nk.slide_within, nk.keep_clear,
-    ok.ray_blocked, ok.group_of, nk.alignment, nk.cohesion, ok.obstacle, fk.swarm_step, rows_of,
-    step_fleet, hk.estimate, hk.select_pairs, hk.rank_hits,
+    nk.coincident_direction, nk.limit3, nk.separation, nk.slide_within, nk.keep_share,
+    nk.keep_clear, ok.ray_blocked, ok.group_of, nk.alignment, nk.cohesion, ok.obstacle,
+    fk.swarm_step, rows_of, step_fleet, hk.estimate, hk.select_pairs, hk.rank_hits,
 )  # fmt: skip
 """The functions compiled together (``step_fleet`` and everything it calls, and the hits'
 selection of ``swarmnet.sim.hit_kernel``)."""

@@ -123,11 +123,12 @@ def test_batch_step_is_the_scalar_step_bit_for_bit(case) -> None:  # type: ignor
 
 
 @settings(max_examples=100, deadline=None)
-@given(batch(), st.floats(0.5, 5.0), st.floats(1.0, 40.0))
-def test_other_parameters_too(case, braking: float, rate: float) -> None:  # type: ignore[no-untyped-def]
-    """A finite braking deceleration (the look-ahead terms) and another loop rate."""
+@given(batch(), st.floats(0.5, 5.0), st.floats(1.0, 40.0), st.floats(0.0, 0.5))
+def test_other_parameters_too(case, braking: float, rate: float, response: float) -> None:  # type: ignore[no-untyped-def]
+    """A finite braking deceleration (the look-ahead terms and the braking share of the
+    clearance rule, with a lag) and another loop rate."""
     field, goal, uavs = case
-    params = SwarmParams(braking_mps2=braking, loop_rate_hz=rate)
+    params = SwarmParams(braking_mps2=braking, loop_rate_hz=rate, response_s=response)
     together = run_batch(field, goal, uavs, params=params)
     for i, (p, v, nbs, sides) in enumerate(uavs):
         scalar = swarm_step(p, v, nbs, field, goal, (2.0, 12.0), params, sides)

@@ -147,12 +147,22 @@ OBSTACLE_PARAMS = (
 
 
 @settings(max_examples=80, deadline=None)
-@given(batch(), st.floats(0.5, 5.0), st.floats(1.0, 40.0), st.sampled_from(OBSTACLE_PARAMS))
-def test_kernel_with_other_parameters(case, braking: float, rate: float, obstacle) -> None:  # type: ignore[no-untyped-def]
-    """A finite braking deceleration (the look-ahead terms), another loop rate and other
-    obstacle parameters."""
+@given(
+    batch(),
+    st.floats(0.5, 5.0),
+    st.floats(1.0, 40.0),
+    st.sampled_from(OBSTACLE_PARAMS),
+    st.floats(0.0, 0.5),
+)
+def test_kernel_with_other_parameters(  # type: ignore[no-untyped-def]
+    case, braking: float, rate: float, obstacle, response: float
+) -> None:
+    """A finite braking deceleration (the look-ahead terms and the clearance rule's braking
+    share, with a lag), another loop rate and other obstacle parameters."""
     field, goal, uavs = case
-    params = SwarmParams(braking_mps2=braking, loop_rate_hz=rate, obstacle=obstacle)
+    params = SwarmParams(
+        braking_mps2=braking, loop_rate_hz=rate, obstacle=obstacle, response_s=response
+    )
     check_all(field, goal, uavs, params)
 
 

@@ -184,38 +184,52 @@ def test_within_a_band_the_step_as_flown_keeps_every_share(
     assert_keeps_every_share(step, _flown(out, z, band), nbs, 1e-9)
 
 
+# (braking, lag): kinematic; multirotor (1 m/s^2, 0.25 s at 10 Hz); no lag; a hard brake.
+BRAKING = st.sampled_from([(0.0, 0.0), (50.0, 2.5), (50.0, 0.0), (2.5, 1.0)])
+
+
 @given(
     st.lists(
         st.tuples(
             st.tuples(*[st.floats(-0.5, 0.5)] * 3),
-            st.lists(st.tuples(*[st.floats(-2.0, 2.0)] * 3), max_size=6),
+            st.lists(
+                st.tuples(
+                    st.tuples(*[st.floats(-2.0, 2.0)] * 3), st.tuples(*[st.floats(-0.4, 0.4)] * 3)
+                ),
+                max_size=6,
+            ),
             st.tuples(st.floats(-1.0, 0.2), st.floats(-0.2, 1.0)),
         ),
         min_size=1,
         max_size=5,
-    )
+    ),
+    BRAKING,
 )
 @settings(max_examples=300, deadline=None)
 def test_the_scalar_the_kernel_and_the_rows_give_the_same_bits(
-    uavs: list[tuple[Vec3, list[Vec3], tuple[float, float]]],
+    uavs: list[tuple[Vec3, list[tuple[Vec3, Vec3]], tuple[float, float]]],
+    braking: tuple[float, float],
 ) -> None:
-    owner = [i for i, (_, offs, _) in enumerate(uavs) for _ in offs]
-    offsets = [o for _, offs, _ in uavs for o in offs]
+    brake, lag = braking
+    owner = [i for i, (_, nbs, _) in enumerate(uavs) for _ in nbs]
+    pairs = [p for _, nbs, _ in uavs for p in nbs]
     rows = NeighbourRows(
         np.array(owner, dtype=np.int64),
-        np.array([k for _, offs, _ in uavs for k in range(len(offs))], dtype=np.int64),
-        np.array(offsets, dtype=float).reshape(-1, 3),
-        np.zeros((len(offsets), 3)),
-        np.zeros(len(offsets), dtype=bool),
+        np.array([k for _, nbs, _ in uavs for k in range(len(nbs))], dtype=np.int64),
+        np.array([o for o, _ in pairs], dtype=float).reshape(-1, 3),
+        np.array([v for _, v in pairs], dtype=float).reshape(-1, 3),
+        np.zeros(len(pairs), dtype=bool),
         len(uavs),
     )
-    velocity = np.array([s for s, _, _ in uavs], dtype=float)
+    step_rows = np.array([s for s, *_ in uavs], dtype=float)
     rise = (np.array([b[0] for *_, b in uavs]), np.array([b[1] for *_, b in uavs]))
-    r = np.sqrt((rows.offset * rows.offset).sum(axis=1)) if offsets else np.zeros(0)
-    batched = keep_clear_rows(velocity, rows, r, CLEAR, rise)
-    for i, (step, offs, band) in enumerate(uavs):
-        scalar = keep_clear(step, [nb(k, o) for k, o in enumerate(offs)], CLEAR, band)
-        flat = [x for o in offs for x in o]
-        kernel = nk.keep_clear(*step, 0, len(offs), flat, CLEAR, *band)
+    r = np.sqrt((rows.offset * rows.offset).sum(axis=1)) if pairs else np.zeros(0)
+    batched = keep_clear_rows(step_rows, rows, r, CLEAR, rise, brake, lag)
+    for i, (step, nbs, band) in enumerate(uavs):
+        listed = [nb(k, o, v) for k, (o, v) in enumerate(nbs)]
+        scalar = keep_clear(step, listed, CLEAR, band, brake, lag)
+        off = [x for o, _ in nbs for x in o]
+        vel = [x for _, v in nbs for x in v]
+        kernel = nk.keep_clear(*step, 0, len(nbs), off, vel, CLEAR, brake, lag, *band)
         assert np.array(scalar).tobytes() == np.array(kernel).tobytes()
         assert np.array(scalar).tobytes() == batched[i].tobytes(), (scalar, batched[i])
