@@ -8,7 +8,8 @@ hand), this process is the authority instead, with the same pure ``TickAuthority
    ``record`` when recording) has its liveliness token up; after ``start_timeout_s`` it starts
    with the UAVs that are up (none up: exit 4);
 2. it issues tick 0 and advances tick k -> k+1 once every live UAV acknowledged k;
-3. a UAV silent on a tick for ``lockstep_timeout_s`` (or whose token vanished) is dropped: the
+3. a UAV silent on a tick for ``lockstep_timeout_s`` (or whose token vanished, unless it
+   acks within ``TOKEN_GRACE_S``: a UAV that finished leaves so) is dropped: the
    re-issued tick lists the UAVs left, the radio stops waiting for it and the UAV, should it
    wake up, sees it is no longer live and exits (code 3). Each drop is published as a
    ``RunEvent`` (kind ``dropped``) on ``keys.events``, which the recorder writes into the run;
@@ -63,6 +64,13 @@ class _Token:
     uav: int | None
 
 
+TOKEN_GRACE_S = 0.5
+"""How long a UAV whose liveliness token vanished may still ack its tick before it is dropped.
+A UAV acks the last tick and exits, and its token's loss (another subscription) can overtake
+that final ack: dropped at once, the UAVs that finished were reported dropped (3 of 5 in a
+run). A killed UAV is dropped this much later, still well inside ``lockstep_timeout_s``."""
+
+
 @dataclass
 class ClockService:
     """The ``swarm clock`` process: a ``TickAuthority`` fed by the bus's acks, frames and tokens."""
@@ -76,6 +84,8 @@ class ClockService:
     authority: TickAuthority | None = None
     up: set[str] = field(default_factory=set)
     _event_seq: int = 0
+    _vanished: dict[int, float] = field(default_factory=dict)
+    """UAVs whose token vanished while they were live, and when (``TOKEN_GRACE_S``)."""
 
     def __post_init__(self) -> None:
         self._watch = ParentWatch(self.config.watch_pid)
@@ -145,9 +155,16 @@ class ClockService:
         self._publish(authority.start(self.clock.elapsed()).publish)
         while not authority.done:
             self._take(self.inbox.get(0.02))
-            step = authority.poll(self.clock.elapsed())
+            now = self.clock.elapsed()
+            step = authority.poll(now)
             self._report_dead(step.dead)
             self._publish(step.publish)
+            for uid, since in list(self._vanished.items()):
+                if now - since >= TOKEN_GRACE_S and not authority.done:
+                    del self._vanished[uid]
+                    step = authority.drop(uid, now)
+                    self._report_dead(step.dead, "liveliness token gone")
+                    self._publish(step.publish)
 
     def _take(self, item: object) -> None:
         """Handle one inbox item (``None``: nothing came; check the parent)."""
@@ -161,12 +178,12 @@ class ClockService:
         elif isinstance(item, _Token):
             if item.up:
                 self.up.add(item.name)
+                if item.uav is not None:
+                    self._vanished.pop(item.uav, None)
                 return
             self.up.discard(item.name)
             if authority is not None and item.uav is not None:
-                step = authority.drop(item.uav, now)
-                self._report_dead(step.dead, "liveliness token gone")
-                self._publish(step.publish)
+                self._vanished.setdefault(item.uav, now)  # dropped after TOKEN_GRACE_S
         elif authority is None:
             return  # acks and frames before the start belong to nobody's tick
         elif isinstance(item, ClockAck):

@@ -114,5 +114,6 @@ def test_a_frozen_uav_is_dropped_and_the_rest_finish(swarm_cli: SwarmCli, tmp_pa
             break
         assert time.monotonic() < deadline, f"events {data.events[-5:]}, {len(data.loops)} loops"
         time.sleep(0.5)
-    assert dropped[0]["uav_id"] == 3
+    # Only the frozen one: the UAVs that acked the last tick and left are not dropped.
+    assert [e["uav_id"] for e in dropped] == [3], dropped
     assert np.isnan(data.positions[-1, 3]).all() and not np.isnan(data.positions[-1, 0]).any()
