@@ -218,7 +218,7 @@ def swarm_step_batch(
     rows = as_rows(slots)
     plan = rows.plan
     braking = params.loop_rate_hz**2 / (2.0 * params.braking_mps2)
-    lag = params.response_s * params.loop_rate_hz  # in loops
+    lag = params.response_loops
     off = rows.offset
     sq = off * off
     r = np.sqrt(sq[:, 0] + sq[:, 1] + sq[:, 2])

@@ -66,7 +66,7 @@ def constants(params: SwarmParams, altitude_limits: tuple[float, float]) -> Floa
         n.gain, n.standoff_m, n.max_m, n.damping,
         o.range_m, o.safety_distance_m, o.gain, o.safety_gain, o.tangential_gain,
         o.lookahead_m, o.follow_speed_m, o.tie_band_m,
-        params.loop_distance_m, braking, lo, hi, params.response_s * params.loop_rate_hz,
+        params.loop_distance_m, braking, lo, hi, params.response_loops,
     )  # fmt: skip
     # All floats (a parameter written as an integer is the same number; one type to compile).
     return tuple(float(v) for v in values)

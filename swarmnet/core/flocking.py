@@ -80,7 +80,7 @@ def swarm_step(
     """
     # Braking distance per (m/loop)^2 of closing speed: v^2 / (2 a), in loop units.
     braking = params.loop_rate_hz**2 / (2.0 * params.braking_mps2)  # 0 when inf
-    lag = params.response_s * params.loop_rate_hz  # in loops
+    lag = params.response_loops
     separation = separation_force(neighbours, params.separation, velocity, braking)
     cohesion = cohesion_force(neighbours, params.cohesion)
     alignment = alignment_force(neighbours, params.alignment.gain)

@@ -127,8 +127,9 @@ def keep_clear(
     slid = False
     # The slide depends on its order: id order, however the caller listed them (the kernel
     # and the batched rows take them so), so a step does not depend on a list's order.
-    neighbours = sorted(neighbours, key=_uav_id)
-    for nb in neighbours:
+    # Each neighbour's (offset, distance, share), kept for the factor's pass.
+    held: list[tuple[float, float, float, float, float]] = []
+    for nb in sorted(neighbours, key=_uav_id):
         ox, oy, oz = nb.offset
         r = math.sqrt(ox * ox + oy * oy + oz * oz)
         if r < 1e-6:
@@ -137,6 +138,7 @@ def keep_clear(
         closing = vx * ux + vy * uy + vz * uz
         nvx, nvy, nvz = nb.velocity
         allowed = keep_share(r - clearance, braking, lag, nvx * ux + nvy * uy + nvz * uz)
+        held.append((ox, oy, oz, r, allowed))
         if closing > allowed:
             vx, vy, vz = slide_within(
                 vx, vy, vz, ux, uy, uz, closing - allowed, allowed, zmin, zmax
@@ -145,15 +147,8 @@ def keep_clear(
     if not slid:
         return velocity  # no neighbour's share exceeded: nothing for the factor to hold
     factor = 1.0
-    for nb in neighbours:
-        ox, oy, oz = nb.offset
-        r = math.sqrt(ox * ox + oy * oy + oz * oz)
-        if r < 1e-6:
-            continue
+    for ox, oy, oz, r, allowed in held:
         closing = (vx * ox + vy * oy + vz * oz) / r
-        ux, uy, uz = ox / r, oy / r, oz / r
-        nvx, nvy, nvz = nb.velocity
-        allowed = keep_share(r - clearance, braking, lag, nvx * ux + nvy * uy + nvz * uz)
         if closing > allowed + SLIDE_RESIDUE_M:
             factor = min(factor, allowed / closing)
     if factor == 1.0:

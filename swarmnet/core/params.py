@@ -195,6 +195,11 @@ class SwarmParams:
         """Seconds per swarming loop (1 / ``loop_rate_hz``)."""
         return 1.0 / self.loop_rate_hz
 
+    @property
+    def response_loops(self) -> float:
+        """``response_s`` in loops, as the clearance rule takes it."""
+        return self.response_s * self.loop_rate_hz
+
 
 @dataclass(frozen=True)
 class OdometryParams:
