@@ -139,6 +139,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 tick(cell, row)
     except KeyboardInterrupt:
         interrupted = True
+        results.settle()
     finally:
         runner.close()
         signal.signal(signal.SIGTERM, previous)

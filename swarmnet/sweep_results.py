@@ -41,6 +41,13 @@ class ResultsFile:
                     continue
                 self.rows[_row_key(row)] = row
 
+    def settle(self) -> None:
+        """After an interrupt: the file made to hold exactly the rows recorded. A Ctrl-C can
+        land inside ``append``, with the row recorded and its line torn or not yet written;
+        ``summary.json`` (made from the rows) then counted a cell ``results.csv`` did not
+        hold (3 runs in the summary, 2 rows in the file)."""
+        self._rewrite()
+
     def _rewrite(self) -> None:
         """Write the header and the complete rows (drops a torn last line of an interrupt)."""
         tmp = self.path.with_suffix(".csv.tmp")
